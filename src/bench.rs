@@ -1,0 +1,104 @@
+//! `gaswarm bench`: fitness evaluations per second on map 6 with 4 UAVs, on one thread and
+//! on all, and the time of the paper's largest setting (population 5000, 500 generations).
+
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use anyhow::Result;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::cli::BenchArgs;
+use crate::maps::builtin;
+use crate::plan::sim::{Scratch, Simulator};
+use crate::plan::{Bounds, GaConfig, Mission, plan_paper};
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let grid = builtin("map6").expect("map6 is built in").grid()?;
+    let mission = Mission::new(grid, 4, &[])?;
+    let sim = Simulator::new(&mission, 2 * Bounds::new(&mission).count);
+    let table = sim.table();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let genomes: Vec<Vec<u8>> = (0..4096)
+        .map(|_| {
+            (0..sim.genome_len())
+                .map(|gene| match table.n_moves(gene % table.n_free()) {
+                    0 => 0,
+                    n => rng.random_range(0..n),
+                })
+                .collect()
+        })
+        .collect();
+    println!(
+        "gaswarm bench: map6, 4 UAVs, {} threads available",
+        rayon::current_num_threads()
+    );
+
+    let single = evals_per_second(
+        args.seconds,
+        |round| {
+            let mut scratch = Scratch::default();
+            genomes
+                .iter()
+                .map(|g| u64::from(sim.fitness(g, &mut scratch)) + round)
+                .sum::<u64>()
+        },
+        genomes.len(),
+    );
+    println!("fitness evaluations/s, 1 thread:   {single:>12.0}");
+    let all = evals_per_second(
+        args.seconds,
+        |round| {
+            genomes
+                .par_iter()
+                .map_init(Scratch::default, |scratch, g| {
+                    u64::from(sim.fitness(g, scratch)) + round
+                })
+                .sum::<u64>()
+        },
+        genomes.len(),
+    );
+    println!(
+        "fitness evaluations/s, {} threads: {all:>12.0}",
+        rayon::current_num_threads()
+    );
+
+    let cancel = AtomicBool::new(false);
+    for run in 0..args.runs {
+        let config = GaConfig {
+            population: 5000,
+            generations: 500,
+            seed: 1 + run,
+            ..GaConfig::default()
+        };
+        let started = Instant::now();
+        let plan = plan_paper(&mission, &config, &cancel, |_| {})?;
+        let seconds = started.elapsed().as_secs_f64();
+        println!(
+            "population 5000 x 500 generations, seed {}: {seconds:.2} s, {} generations, \
+             {} evaluations ({:.0}/s), epochs {} (covered {}), stop {:?}",
+            config.seed,
+            plan.stats.generations,
+            plan.stats.evaluations,
+            plan.stats.evaluations as f64 / seconds,
+            plan.epochs,
+            plan.covered,
+            plan.stats.stop,
+        );
+    }
+    Ok(())
+}
+
+/// Repeats `round` (which evaluates `per_round` genomes) for about `seconds`.
+fn evals_per_second(seconds: f64, round: impl Fn(u64) -> u64, per_round: usize) -> f64 {
+    let started = Instant::now();
+    let mut rounds = 0u64;
+    let mut sink = 0u64;
+    while started.elapsed().as_secs_f64() < seconds {
+        sink = sink.wrapping_add(round(rounds));
+        rounds += 1;
+    }
+    std::hint::black_box(sink);
+    (rounds as usize * per_round) as f64 / started.elapsed().as_secs_f64()
+}

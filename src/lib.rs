@@ -1,0 +1,24 @@
+//! gaswarm: full-coverage path planning for UAV swarms on cell grids.
+//!
+//! `plan` is the pure planning core; `wire` is the JSON contract; the other modules are the
+//! service and tools around them.
+
+pub mod bench;
+pub mod cli;
+pub mod experiment;
+pub mod maps;
+pub mod plan;
+pub mod render;
+pub mod wire;
+
+/// Builds a rayon pool of `threads` workers (default: one per core).
+///
+/// # Errors
+/// When the operating system refuses the threads.
+pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(threads) = threads {
+        builder = builder.num_threads(threads);
+    }
+    builder.build()
+}

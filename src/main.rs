@@ -1,0 +1,44 @@
+//! The gaswarm binary: parses arguments and calls the library.
+
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+
+use gaswarm::cli::{Cli, Command, PlanArgs};
+use gaswarm::plan::{Grid, Mission, Planner, plan_paper};
+use gaswarm::wire::PlanView;
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Plan(args) => plan(args),
+        Command::Experiment(args) => gaswarm::experiment::run(&args),
+        Command::Bench(args) => gaswarm::bench::run(&args),
+    }
+}
+
+fn plan(args: PlanArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&args.map)
+        .with_context(|| format!("cannot read map file {}", args.map.display()))?;
+    let grid = Grid::parse(&text).with_context(|| format!("invalid map {}", args.map.display()))?;
+    let mission = Mission::new(grid, args.uavs, &args.starts).context("invalid mission")?;
+    let config = args.ga.config();
+    let pool = gaswarm::pool(args.threads)?;
+    let started = Instant::now();
+    let cancel = AtomicBool::new(false);
+    let plan = pool.install(|| match args.planner {
+        Planner::Paper => plan_paper(&mission, &config, &cancel, |_| {}),
+    });
+    let plan = match plan {
+        Ok(plan) => plan,
+        Err(err) => bail!("invalid GA parameters: {err}"),
+    };
+    let view = PlanView::new(&plan, started.elapsed().as_millis() as u64);
+    if args.render {
+        eprint!("{}", gaswarm::render::render(mission.grid(), &plan));
+    }
+    println!("{}", serde_json::to_string_pretty(&view)?);
+    Ok(())
+}

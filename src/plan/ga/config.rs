@@ -1,0 +1,178 @@
+//! GA parameters, their defaults and their validation.
+
+/// Parameters of a GA run. Defaults live in [`GaConfig::default`] and are the documented
+/// CLI and API defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaConfig {
+    /// Individuals per generation.
+    pub population: usize,
+    /// Generations after the initial population (the run may stop earlier).
+    pub generations: u32,
+    /// Probability that a child is a crossover of two parents rather than a copy of one.
+    pub crossover_rate: f64,
+    /// Probability that each gene on a UAV's flown path mutates (at least one always does).
+    pub mutation_rate: f64,
+    /// Individuals drawn per tournament; the fittest of them is a parent.
+    pub tournament_size: usize,
+    /// Best individuals copied unchanged into the next generation.
+    pub elites: usize,
+    /// Seed of every random choice of the run.
+    pub seed: u64,
+    /// Epoch limit of the simulation; `None` means 2 x the count bound, as in the paper.
+    pub max_epochs: Option<u32>,
+    /// Hill-climb each new best individual over the genes on its paths (a memetic step).
+    pub local_search: bool,
+}
+
+impl Default for GaConfig {
+    fn default() -> Self {
+        GaConfig {
+            population: 1000,
+            generations: 500,
+            crossover_rate: 0.9,
+            mutation_rate: 0.02,
+            tournament_size: 3,
+            elites: 2,
+            seed: 1,
+            max_epochs: None,
+            local_search: true,
+        }
+    }
+}
+
+/// Limits on GA parameters.
+pub const MAX_POPULATION: usize = 100_000;
+pub const MAX_GENERATIONS: u32 = 1_000_000;
+pub const MAX_EPOCHS_LIMIT: u32 = 10_000_000;
+
+/// Why a GA configuration is invalid; `field` names the parameter.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: {problem}")]
+pub struct ConfigError {
+    pub field: &'static str,
+    pub problem: String,
+}
+
+impl GaConfig {
+    /// Checks every parameter's range.
+    ///
+    /// # Errors
+    /// A [`ConfigError`] naming the first parameter out of range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let fail = |field, problem: String| Err(ConfigError { field, problem });
+        if !(2..=MAX_POPULATION).contains(&self.population) {
+            return fail(
+                "population",
+                format!(
+                    "must be between 2 and {MAX_POPULATION}, got {}",
+                    self.population
+                ),
+            );
+        }
+        if self.generations > MAX_GENERATIONS {
+            return fail(
+                "generations",
+                format!(
+                    "must be at most {MAX_GENERATIONS}, got {}",
+                    self.generations
+                ),
+            );
+        }
+        for (field, rate) in [
+            ("crossover_rate", self.crossover_rate),
+            ("mutation_rate", self.mutation_rate),
+        ] {
+            if !(0.0..=1.0).contains(&rate) {
+                return fail(field, format!("must be a number in [0, 1], got {rate}"));
+            }
+        }
+        if !(1..=self.population).contains(&self.tournament_size) {
+            return fail(
+                "tournament_size",
+                format!(
+                    "must be between 1 and the population ({}), got {}",
+                    self.population, self.tournament_size
+                ),
+            );
+        }
+        if self.elites >= self.population {
+            return fail(
+                "elites",
+                format!(
+                    "must be below the population ({}), got {}",
+                    self.population, self.elites
+                ),
+            );
+        }
+        if let Some(max_epochs) = self.max_epochs
+            && !(1..=MAX_EPOCHS_LIMIT).contains(&max_epochs)
+        {
+            return fail(
+                "max_epochs",
+                format!("must be between 1 and {MAX_EPOCHS_LIMIT}, got {max_epochs}"),
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(config: GaConfig) -> &'static str {
+        config.validate().unwrap_err().field
+    }
+
+    #[test]
+    fn defaults_are_valid() {
+        GaConfig::default().validate().unwrap();
+    }
+
+    #[test]
+    fn out_of_range_parameters_are_named() {
+        let base = GaConfig::default();
+        assert_eq!(
+            field_of(GaConfig {
+                population: 1,
+                ..base.clone()
+            }),
+            "population"
+        );
+        assert_eq!(
+            field_of(GaConfig {
+                mutation_rate: f64::NAN,
+                ..base.clone()
+            }),
+            "mutation_rate"
+        );
+        assert_eq!(
+            field_of(GaConfig {
+                crossover_rate: -0.1,
+                ..base.clone()
+            }),
+            "crossover_rate"
+        );
+        assert_eq!(
+            field_of(GaConfig {
+                tournament_size: 0,
+                ..base.clone()
+            }),
+            "tournament_size"
+        );
+        assert_eq!(
+            field_of(GaConfig {
+                elites: 1000,
+                ..base.clone()
+            }),
+            "elites"
+        );
+        assert_eq!(
+            field_of(GaConfig {
+                max_epochs: Some(0),
+                ..base
+            }),
+            "max_epochs"
+        );
+    }
+}

@@ -1,0 +1,396 @@
+//! The paper's genetic algorithm over movement-map genomes.
+//!
+//! Genome: one byte per (UAV, free cell), UAV-major; the byte is the index of the move the
+//! UAV makes from that cell among the cell's feasible moves (the paper's gene value in
+//! [0, 1) times the number of moves, rounded down, stored already rounded).
+//!
+//! Operators (the paper leaves them open):
+//! - selection: tournaments of `tournament_size`, the fittest wins, ties to the first drawn;
+//! - crossover (with probability `crossover_rate`): for each UAV's movement map, the child
+//!   takes parent A's map, parent B's map, or A's map with a band of consecutive free cells
+//!   (in row-major order, so a band of map rows) from B, each with probability 1/3;
+//! - mutation: the child is simulated once, and each gene it actually read on a UAV's path
+//!   changes to another feasible move with probability `mutation_rate`; at least one does.
+//!   Genes off the paths do not change the fitness, so mutating them would be wasted;
+//! - elitism: the `elites` best individuals pass unchanged;
+//! - memetic step (`local_search`): each new best individual is hill-climbed, trying every
+//!   other move of every gene on its paths and keeping the first change that lowers the
+//!   fitness, until none does.
+//!
+//! Randomness: every child of generation `g` at index `i` draws from its own ChaCha8 stream
+//! `(seed, g, i)`, so the run is the same on any number of threads. The only shared state
+//! between children is the previous generation, read-only.
+//!
+//! No I/O here; parallelism comes from the caller's rayon pool through `par_iter`.
+
+mod config;
+
+pub use config::{ConfigError, GaConfig, MAX_EPOCHS_LIMIT, MAX_GENERATIONS, MAX_POPULATION};
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use super::bounds::Bounds;
+use super::mission::Mission;
+use super::sim::{Recorder, Scratch, Simulator};
+
+/// Progress of a run, reported once per generation (and once for the initial population).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Progress {
+    /// Generations completed; 0 is the initial population.
+    pub generation: u32,
+    /// The generation limit.
+    pub generations: u32,
+    pub best_fitness: u32,
+    /// Simulations run so far.
+    pub evaluations: u64,
+}
+
+/// Why a run stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// The best plan reached the lower bound: it is optimal.
+    LowerBound,
+    /// The generation limit was reached.
+    Generations,
+    /// The caller asked the run to stop.
+    Cancelled,
+}
+
+/// The result of a run.
+#[derive(Clone, Debug)]
+pub struct GaRun {
+    pub best_genes: Vec<u8>,
+    pub best_fitness: u32,
+    /// Generations completed.
+    pub generations: u32,
+    /// The generation in which the final best fitness was first held.
+    pub best_generation: u32,
+    pub evaluations: u64,
+    pub stop: StopReason,
+}
+
+#[derive(Clone, Debug)]
+struct Individual {
+    genes: Vec<u8>,
+    fitness: u32,
+    /// Already hill-climbed: a local optimum of the memetic step.
+    polished: bool,
+}
+
+/// One GA run: [`Engine::step`] makes one generation, [`Engine::run`] drives it.
+pub struct Engine {
+    sim: Simulator,
+    config: GaConfig,
+    bounds: Bounds,
+    population: Vec<Individual>,
+    generation: u32,
+    evaluations: u64,
+    best_fitness: u32,
+    best_generation: u32,
+}
+
+/// Records the genes a simulation read: the (UAV, cell) pairs of the UAVs' paths.
+struct ReadGenes<'b> {
+    n_free: usize,
+    genes: &'b mut Vec<u32>,
+}
+
+impl Recorder for ReadGenes<'_> {
+    fn visit(&mut self, uav: usize, cell: usize) {
+        self.genes.push((uav * self.n_free + cell) as u32);
+    }
+}
+
+/// The random stream of individual `index` in generation `generation`.
+fn stream(seed: u64, generation: u32, index: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream((u64::from(generation) << 32) | index as u64);
+    rng
+}
+
+impl Engine {
+    /// Builds and evaluates the initial population.
+    ///
+    /// # Errors
+    /// A [`ConfigError`] for a parameter out of range.
+    pub fn new(mission: &Mission, config: GaConfig) -> Result<Engine, ConfigError> {
+        config.validate()?;
+        let bounds = Bounds::new(mission);
+        let max_epochs = config.max_epochs.unwrap_or(2 * bounds.count).max(1);
+        let sim = Simulator::new(mission, max_epochs);
+        let mut engine = Engine {
+            sim,
+            config,
+            bounds,
+            population: Vec::new(),
+            generation: 0,
+            evaluations: 0,
+            best_fitness: u32::MAX,
+            best_generation: 0,
+        };
+        engine.population = (0..engine.config.population)
+            .into_par_iter()
+            .map_init(Scratch::default, |scratch, index| {
+                let mut rng = stream(engine.config.seed, 0, index);
+                let genes = engine.random_genes(&mut rng);
+                let fitness = engine.sim.fitness(&genes, scratch);
+                Individual {
+                    genes,
+                    fitness,
+                    polished: false,
+                }
+            })
+            .collect();
+        engine.evaluations = engine.config.population as u64;
+        engine.after_generation();
+        Ok(engine)
+    }
+
+    pub fn simulator(&self) -> &Simulator {
+        &self.sim
+    }
+
+    pub fn bounds(&self) -> Bounds {
+        self.bounds
+    }
+
+    pub fn progress(&self) -> Progress {
+        Progress {
+            generation: self.generation,
+            generations: self.config.generations,
+            best_fitness: self.best_fitness,
+            evaluations: self.evaluations,
+        }
+    }
+
+    /// Whether the best individual covers the map in the lower bound of epochs.
+    pub fn reached_lower_bound(&self) -> bool {
+        self.best_fitness <= self.sim.max_epochs() && self.best_fitness <= self.bounds.lower
+    }
+
+    fn random_genes(&self, rng: &mut ChaCha8Rng) -> Vec<u8> {
+        let table = self.sim.table();
+        let n_free = table.n_free();
+        (0..self.sim.genome_len())
+            .map(|gene| match table.n_moves(gene % n_free) {
+                0 => 0,
+                n_moves => rng.random_range(0..n_moves),
+            })
+            .collect()
+    }
+
+    /// Makes one generation: elites, then children bred in parallel, then the memetic step.
+    pub fn step(&mut self) {
+        let population_size = self.config.population;
+        let mut order: Vec<usize> = (0..population_size).collect();
+        order.sort_by_key(|&idx| (self.population[idx].fitness, idx));
+        let next_generation = self.generation + 1;
+
+        let mut next: Vec<Individual> = order[..self.config.elites]
+            .iter()
+            .map(|&idx| self.population[idx].clone())
+            .collect();
+        let children: Vec<Individual> = (self.config.elites..population_size)
+            .into_par_iter()
+            .map_init(
+                || (Scratch::default(), Vec::new()),
+                |(scratch, read), index| {
+                    let mut rng = stream(self.config.seed, next_generation, index);
+                    self.breed(&mut rng, scratch, read)
+                },
+            )
+            .collect();
+        self.evaluations += 2 * children.len() as u64;
+        next.extend(children);
+        self.population = next;
+        self.generation = next_generation;
+        self.after_generation();
+    }
+
+    /// Updates the best individual, hill-climbing it first when asked.
+    fn after_generation(&mut self) {
+        let best_idx = (0..self.population.len())
+            .min_by_key(|&idx| (self.population[idx].fitness, idx))
+            .expect("population is not empty");
+        if self.config.local_search && !self.population[best_idx].polished {
+            let mut best = self.population[best_idx].clone();
+            self.evaluations += self.polish(&mut best);
+            self.population[best_idx] = best;
+        }
+        let fitness = self.population[best_idx].fitness;
+        if fitness < self.best_fitness {
+            self.best_fitness = fitness;
+            self.best_generation = self.generation;
+        }
+    }
+
+    fn tournament(&self, rng: &mut ChaCha8Rng) -> &Individual {
+        let mut winner = &self.population[rng.random_range(0..self.population.len())];
+        for _ in 1..self.config.tournament_size {
+            let contender = &self.population[rng.random_range(0..self.population.len())];
+            if contender.fitness < winner.fitness {
+                winner = contender;
+            }
+        }
+        winner
+    }
+
+    fn breed(
+        &self,
+        rng: &mut ChaCha8Rng,
+        scratch: &mut Scratch,
+        read: &mut Vec<u32>,
+    ) -> Individual {
+        let parent_a = self.tournament(rng);
+        let mut genes = parent_a.genes.clone();
+        if rng.random_bool(self.config.crossover_rate) {
+            let parent_b = self.tournament(rng);
+            let n_free = self.sim.table().n_free();
+            for uav in 0..self.sim.n_uavs() {
+                let block = uav * n_free..(uav + 1) * n_free;
+                match rng.random_range(0..3u8) {
+                    0 => {}
+                    1 => genes[block.clone()].copy_from_slice(&parent_b.genes[block]),
+                    _ => {
+                        let mut cut_a = rng.random_range(0..=n_free);
+                        let mut cut_b = rng.random_range(0..=n_free);
+                        if cut_a > cut_b {
+                            std::mem::swap(&mut cut_a, &mut cut_b);
+                        }
+                        let band = block.start + cut_a..block.start + cut_b;
+                        genes[band.clone()].copy_from_slice(&parent_b.genes[band]);
+                    }
+                }
+            }
+        }
+        self.mutate(&mut genes, rng, scratch, read);
+        let fitness = self.sim.fitness(&genes, scratch);
+        Individual {
+            genes,
+            fitness,
+            polished: false,
+        }
+    }
+
+    /// Path-directed mutation: only genes the simulation reads can change the fitness.
+    fn mutate(
+        &self,
+        genes: &mut [u8],
+        rng: &mut ChaCha8Rng,
+        scratch: &mut Scratch,
+        read: &mut Vec<u32>,
+    ) {
+        let table = self.sim.table();
+        let n_free = table.n_free();
+        self.read_genes(genes, scratch, read);
+        read.retain(|&gene| table.n_moves(gene as usize % n_free) > 1);
+        if read.is_empty() {
+            return;
+        }
+        let mut mutated = false;
+        for &gene in read.iter() {
+            if rng.random_bool(self.config.mutation_rate) {
+                self.flip(genes, gene as usize, rng);
+                mutated = true;
+            }
+        }
+        if !mutated {
+            let gene = read[rng.random_range(0..read.len())];
+            self.flip(genes, gene as usize, rng);
+        }
+    }
+
+    /// Sets a gene to another of its cell's moves, uniformly.
+    fn flip(&self, genes: &mut [u8], gene: usize, rng: &mut ChaCha8Rng) {
+        let n_moves = self.sim.table().n_moves(gene % self.sim.table().n_free());
+        let shift = rng.random_range(1..n_moves);
+        genes[gene] = (genes[gene] + shift) % n_moves;
+    }
+
+    fn read_genes(&self, genes: &[u8], scratch: &mut Scratch, read: &mut Vec<u32>) {
+        read.clear();
+        let mut recorder = ReadGenes {
+            n_free: self.sim.table().n_free(),
+            genes: read,
+        };
+        self.sim.simulate(genes, scratch, &mut recorder);
+    }
+
+    /// Hill-climbs an individual: first improvement over every other move of every gene on
+    /// its paths, until no change lowers the fitness. Returns the simulations it ran.
+    fn polish(&self, individual: &mut Individual) -> u64 {
+        let table = self.sim.table();
+        let n_free = table.n_free();
+        let mut scratch = Scratch::default();
+        let mut read = Vec::new();
+        let mut evaluations = 0;
+        'climb: loop {
+            self.read_genes(&individual.genes, &mut scratch, &mut read);
+            evaluations += 1;
+            for &gene in &read {
+                let gene = gene as usize;
+                let original = individual.genes[gene];
+                for alternative in 0..table.n_moves(gene % n_free) {
+                    if alternative == original {
+                        continue;
+                    }
+                    individual.genes[gene] = alternative;
+                    let fitness = self.sim.fitness(&individual.genes, &mut scratch);
+                    evaluations += 1;
+                    if fitness < individual.fitness {
+                        individual.fitness = fitness;
+                        continue 'climb;
+                    }
+                }
+                individual.genes[gene] = original;
+            }
+            break;
+        }
+        individual.polished = true;
+        evaluations
+    }
+
+    /// Runs generations until the lower bound, the generation limit or `cancel`, calling
+    /// `progress` after the initial population and after every generation. `cancel` is
+    /// checked before every generation.
+    pub fn run(mut self, cancel: &AtomicBool, mut progress: impl FnMut(&Progress)) -> GaRun {
+        progress(&self.progress());
+        let stop = loop {
+            if self.reached_lower_bound() {
+                break StopReason::LowerBound;
+            }
+            if self.generation >= self.config.generations {
+                break StopReason::Generations;
+            }
+            if cancel.load(Ordering::Relaxed) {
+                break StopReason::Cancelled;
+            }
+            self.step();
+            progress(&self.progress());
+        };
+        self.finish(stop)
+    }
+
+    /// The best individual so far, as a result.
+    pub fn finish(self, stop: StopReason) -> GaRun {
+        let best = self
+            .population
+            .iter()
+            .enumerate()
+            .min_by_key(|(idx, ind)| (ind.fitness, *idx))
+            .map(|(_, ind)| ind)
+            .expect("population is not empty");
+        GaRun {
+            best_genes: best.genes.clone(),
+            best_fitness: best.fitness,
+            generations: self.generation,
+            best_generation: self.best_generation,
+            evaluations: self.evaluations,
+            stop,
+        }
+    }
+}

@@ -1,0 +1,19 @@
+//! The planning core: grid, mission, bounds, simulation and fitness, the GA, and the
+//! independent plan checker.
+//!
+//! Pure: no I/O, no async, no clock, no logging, no serde, no thread pool of its own
+//! (parallel work uses the caller's rayon pool).
+
+pub mod bounds;
+pub mod check;
+pub mod ga;
+pub mod grid;
+pub mod mission;
+pub mod sim;
+pub mod solution;
+
+pub use bounds::Bounds;
+pub use ga::{GaConfig, Progress, StopReason};
+pub use grid::{Cell, Grid, ParseError};
+pub use mission::{Mission, MissionError};
+pub use solution::{Plan, PlanStats, Planner, Rules, Trajectory, plan_paper};

@@ -1,0 +1,426 @@
+//! Epoch simulation of movement maps under the paper's rules, and the paper's fitness.
+//!
+//! This is the hot loop of the GA: it allocates nothing per evaluation (all state lives in a
+//! reusable [`Scratch`]) and resets nothing per evaluation either (visited marks are
+//! generation stamps). No I/O here.
+
+use super::grid::Cell;
+use super::mission::Mission;
+
+/// Marks a cell with no entry in the dense index (an obstacle).
+const NO_CELL: u32 = u32::MAX;
+
+/// The feasible moves of every free cell, precomputed once per mission.
+///
+/// Free cells are numbered densely (`0..n_free`, row-major); a gene is an index into the
+/// cell's list of moves, in the order up, down, left, right.
+#[derive(Clone, Debug)]
+pub struct MoveTable {
+    /// Dense index of each free cell's neighbours; only the first `n_moves[c]` are valid.
+    moves: Vec<[u32; 4]>,
+    n_moves: Vec<u8>,
+    /// Dense index to cell.
+    cells: Vec<Cell>,
+    /// Row-major grid index to dense index, or `NO_CELL`.
+    dense: Vec<u32>,
+}
+
+impl MoveTable {
+    pub fn new(mission: &Mission) -> MoveTable {
+        let grid = mission.grid();
+        let cells: Vec<Cell> = grid.free_cells().collect();
+        let mut dense = vec![NO_CELL; grid.height() * grid.width()];
+        for (idx, &cell) in cells.iter().enumerate() {
+            dense[grid.index(cell)] = idx as u32;
+        }
+        let mut moves = Vec::with_capacity(cells.len());
+        let mut n_moves = Vec::with_capacity(cells.len());
+        for &cell in &cells {
+            let mut row = [NO_CELL; 4];
+            let mut n = 0;
+            for next in grid.neighbours(cell) {
+                row[n] = dense[grid.index(next)];
+                n += 1;
+            }
+            moves.push(row);
+            n_moves.push(n as u8);
+        }
+        MoveTable {
+            moves,
+            n_moves,
+            cells,
+            dense,
+        }
+    }
+
+    pub fn n_free(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Number of feasible moves from a dense cell.
+    pub fn n_moves(&self, dense_cell: usize) -> u8 {
+        self.n_moves[dense_cell]
+    }
+
+    /// Target of move `gene` from a dense cell.
+    pub fn target(&self, dense_cell: usize, gene: u8) -> usize {
+        debug_assert!(gene < self.n_moves[dense_cell]);
+        self.moves[dense_cell][gene as usize] as usize
+    }
+
+    /// The cell of a dense index.
+    pub fn cell(&self, dense_cell: usize) -> Cell {
+        self.cells[dense_cell]
+    }
+
+    /// The dense index of a free cell, given its row-major grid index.
+    pub fn dense_of(&self, grid_index: usize) -> Option<usize> {
+        match self.dense[grid_index] {
+            NO_CELL => None,
+            idx => Some(idx as usize),
+        }
+    }
+}
+
+/// What one simulation ended with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Outcome {
+    /// The epoch at which every cell was visited, or else the last epoch in which some UAV
+    /// moved (the plan is trimmed there).
+    pub epochs: u32,
+    /// Free cells no UAV visited.
+    pub unvisited: u32,
+}
+
+impl Outcome {
+    pub fn covered(&self) -> bool {
+        self.unvisited == 0
+    }
+
+    /// The paper's fitness (minimised): the epochs when covered, else
+    /// `max_epochs + unvisited`.
+    pub fn fitness(&self, max_epochs: u32) -> u32 {
+        if self.covered() {
+            self.epochs
+        } else {
+            max_epochs + self.unvisited
+        }
+    }
+}
+
+/// Observes a simulation; the default methods do nothing, so the fitness loop pays nothing.
+pub trait Recorder {
+    /// UAV `uav` is in dense cell `cell` for the first time (its start or a move).
+    fn visit(&mut self, _uav: usize, _cell: usize) {}
+    /// All UAVs have made their move of `epoch` (0 is the start); `positions` are dense cells.
+    fn epoch(&mut self, _epoch: u32, _positions: &[u32]) {}
+}
+
+/// A recorder that keeps nothing.
+pub struct NoRecord;
+impl Recorder for NoRecord {}
+
+/// Reusable per-thread state of a simulation.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    /// Current stamp; a mark equal to it was written by this simulation.
+    stamp: u32,
+    /// Per (UAV, dense cell): visited by that UAV.
+    own: Vec<u32>,
+    /// Per dense cell: visited by any UAV.
+    any: Vec<u32>,
+    /// Per dense cell: a UAV is there now. Cleared at the end of each simulation.
+    occupied: Vec<bool>,
+    /// Dense cell of each UAV.
+    positions: Vec<u32>,
+}
+
+impl Scratch {
+    fn begin(&mut self, n_uavs: usize, n_free: usize) {
+        if self.any.len() != n_free || self.own.len() != n_uavs * n_free {
+            self.own = vec![0; n_uavs * n_free];
+            self.any = vec![0; n_free];
+            self.occupied = vec![false; n_free];
+            self.stamp = 0;
+        }
+        if self.stamp == u32::MAX {
+            self.own.fill(0);
+            self.any.fill(0);
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+    }
+}
+
+/// Simulates genomes of one mission under the paper's rules (Algorithm 1).
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    table: MoveTable,
+    /// Dense start cell of each UAV.
+    starts: Vec<u32>,
+    max_epochs: u32,
+}
+
+impl Simulator {
+    pub fn new(mission: &Mission, max_epochs: u32) -> Simulator {
+        let table = MoveTable::new(mission);
+        let grid = mission.grid();
+        let starts = mission
+            .starts()
+            .iter()
+            .map(|&start| table.dense_of(grid.index(start)).expect("starts are free") as u32)
+            .collect();
+        Simulator {
+            table,
+            starts,
+            max_epochs,
+        }
+    }
+
+    pub fn table(&self) -> &MoveTable {
+        &self.table
+    }
+
+    pub fn n_uavs(&self) -> usize {
+        self.starts.len()
+    }
+
+    pub fn max_epochs(&self) -> u32 {
+        self.max_epochs
+    }
+
+    /// Genome length: one gene per (UAV, free cell), UAV-major.
+    pub fn genome_len(&self) -> usize {
+        self.starts.len() * self.table.n_free()
+    }
+
+    /// The paper's fitness of a genome.
+    pub fn fitness(&self, genes: &[u8], scratch: &mut Scratch) -> u32 {
+        self.simulate(genes, scratch, &mut NoRecord)
+            .fitness(self.max_epochs)
+    }
+
+    /// Runs Algorithm 1: UAVs move in UAV order within each epoch; a UAV moves to the cell
+    /// its movement map names only if it never visited that cell and no UAV is there now
+    /// (a UAV that moved earlier in the same epoch has already left its cell). The run ends
+    /// when every cell is visited, when no UAV moved in an epoch (the state can then never
+    /// change, since movement maps are fixed), or after `max_epochs`.
+    ///
+    /// A mission whose starts already cover the map ends at epoch 0.
+    pub fn simulate<R: Recorder>(
+        &self,
+        genes: &[u8],
+        scratch: &mut Scratch,
+        recorder: &mut R,
+    ) -> Outcome {
+        let n_free = self.table.n_free();
+        let n_uavs = self.starts.len();
+        debug_assert_eq!(genes.len(), n_uavs * n_free);
+        scratch.begin(n_uavs, n_free);
+        let stamp = scratch.stamp;
+        let Scratch {
+            own,
+            any,
+            occupied,
+            positions,
+            ..
+        } = scratch;
+        positions.clear();
+        positions.extend_from_slice(&self.starts);
+
+        let mut visited = 0;
+        for (uav, &start) in self.starts.iter().enumerate() {
+            let start = start as usize;
+            own[uav * n_free + start] = stamp;
+            if any[start] != stamp {
+                any[start] = stamp;
+                visited += 1;
+            }
+            occupied[start] = true;
+            recorder.visit(uav, start);
+        }
+        recorder.epoch(0, positions);
+
+        let mut outcome = Outcome {
+            epochs: 0,
+            unvisited: (n_free - visited) as u32,
+        };
+        if visited < n_free {
+            outcome.epochs = self.max_epochs;
+            for epoch in 1..=self.max_epochs {
+                let mut moved = false;
+                for uav in 0..n_uavs {
+                    let here = positions[uav] as usize;
+                    let n_moves = self.table.n_moves[here];
+                    if n_moves == 0 {
+                        continue;
+                    }
+                    let gene = genes[uav * n_free + here];
+                    let target = self.table.moves[here][gene as usize] as usize;
+                    let own_mark = &mut own[uav * n_free + target];
+                    if *own_mark == stamp || occupied[target] {
+                        continue;
+                    }
+                    *own_mark = stamp;
+                    occupied[here] = false;
+                    occupied[target] = true;
+                    positions[uav] = target as u32;
+                    if any[target] != stamp {
+                        any[target] = stamp;
+                        visited += 1;
+                    }
+                    moved = true;
+                    recorder.visit(uav, target);
+                }
+                if !moved {
+                    outcome.epochs = epoch - 1;
+                    break;
+                }
+                recorder.epoch(epoch, positions);
+                if visited == n_free {
+                    outcome.epochs = epoch;
+                    break;
+                }
+            }
+            outcome.unvisited = (n_free - visited) as u32;
+        }
+        for &pos in positions.iter() {
+            occupied[pos as usize] = false;
+        }
+        outcome
+    }
+
+    /// Simulates a genome and returns each UAV's cell at every epoch `0..=epochs`, with the
+    /// outcome and the cells left unvisited.
+    pub fn trajectories(&self, genes: &[u8]) -> (Outcome, Vec<Vec<Cell>>, Vec<Cell>) {
+        struct Track<'t> {
+            table: &'t MoveTable,
+            cells: Vec<Vec<Cell>>,
+            seen: Vec<bool>,
+        }
+        impl Recorder for Track<'_> {
+            fn visit(&mut self, _uav: usize, cell: usize) {
+                self.seen[cell] = true;
+            }
+            fn epoch(&mut self, _epoch: u32, positions: &[u32]) {
+                for (uav, &pos) in positions.iter().enumerate() {
+                    self.cells[uav].push(self.table.cell(pos as usize));
+                }
+            }
+        }
+        let mut track = Track {
+            table: &self.table,
+            cells: vec![Vec::new(); self.n_uavs()],
+            seen: vec![false; self.table.n_free()],
+        };
+        let outcome = self.simulate(genes, &mut Scratch::default(), &mut track);
+        let unvisited = (0..self.table.n_free())
+            .filter(|&cell| !track.seen[cell])
+            .map(|cell| self.table.cell(cell))
+            .collect();
+        (outcome, track.cells, unvisited)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::grid::Grid;
+
+    /// Builds genes from per-UAV arrows drawn on the map: `^ v < >` name the move from that
+    /// cell, any other free-cell character means "first feasible move".
+    fn genes_from_arrows(sim: &Simulator, mission: &Mission, arrows: &[&str]) -> Vec<u8> {
+        let grid = mission.grid();
+        let table = sim.table();
+        let mut genes = vec![0u8; sim.genome_len()];
+        for (uav, drawing) in arrows.iter().enumerate() {
+            let rows: Vec<&str> = drawing.lines().collect();
+            for dense in 0..table.n_free() {
+                let cell = table.cell(dense);
+                let ch = rows[cell.row].as_bytes()[cell.col] as char;
+                let wanted = match ch {
+                    '^' => Some(Cell::new(cell.row.wrapping_sub(1), cell.col)),
+                    'v' => Some(Cell::new(cell.row + 1, cell.col)),
+                    '<' => Some(Cell::new(cell.row, cell.col.wrapping_sub(1))),
+                    '>' => Some(Cell::new(cell.row, cell.col + 1)),
+                    _ => None,
+                };
+                if let Some(wanted) = wanted {
+                    let gene = grid
+                        .neighbours(cell)
+                        .position(|n| n == wanted)
+                        .expect("arrow points at a free neighbour");
+                    genes[uav * table.n_free() + dense] = gene as u8;
+                }
+            }
+        }
+        genes
+    }
+
+    fn check(map: &str, n_uavs: usize, arrows: &[&str], expected: (u32, u32), fitness: u32) {
+        let mission = Mission::new(Grid::parse(map).unwrap(), n_uavs, &[]).unwrap();
+        let max_epochs = 2 * crate::plan::bounds::Bounds::new(&mission).count;
+        let sim = Simulator::new(&mission, max_epochs);
+        let genes = genes_from_arrows(&sim, &mission, arrows);
+        let outcome = sim.simulate(&genes, &mut Scratch::default(), &mut NoRecord);
+        assert_eq!((outcome.epochs, outcome.unvisited), expected);
+        assert_eq!(sim.fitness(&genes, &mut Scratch::default()), fitness);
+    }
+
+    #[test]
+    fn one_uav_snake_covers_in_free_minus_one_epochs() {
+        check("...\n...\n", 1, &[">>v\n^<<\n"], (5, 0), 5);
+    }
+
+    #[test]
+    fn a_uav_pointing_back_at_its_own_trail_is_stuck_for_good() {
+        // Max epochs = 2 * 5 = 10; it moves right twice, then points left at its trail.
+        check("...\n...\n", 1, &["><<\n...\n"], (1, 4), 14);
+        check("...\n...\n", 1, &[">><\n...\n"], (2, 3), 13);
+    }
+
+    #[test]
+    fn uavs_move_in_order_and_may_follow_into_a_vacated_cell() {
+        // UAV 0 top-left, UAV 1 bottom-left. In epoch 1 UAV 1 moves up into the cell UAV 0
+        // left in the same epoch, then points back at its trail; UAV 0 snakes round and
+        // takes UAV 1's start once it is free.
+        check("...\n...\n", 2, &[">>v\n.<<\n", "v..\n^..\n"], (4, 0), 4);
+    }
+
+    #[test]
+    fn a_blocked_uav_waits_and_moves_later() {
+        let mission = Mission::new(Grid::parse("..\n..\n").unwrap(), 2, &[]).unwrap();
+        let sim = Simulator::new(&mission, 4);
+        // UAV 0 wants to go down into UAV 1's start; UAV 1 only leaves after UAV 0's turn.
+        let genes = genes_from_arrows(&sim, &mission, &["v.\n..\n", "..\n>^\n"]);
+        let (outcome, cells, unvisited) = sim.trajectories(&genes);
+        assert_eq!(
+            outcome,
+            Outcome {
+                epochs: 2,
+                unvisited: 0
+            }
+        );
+        let expect = |pairs: &[(usize, usize)]| -> Vec<Cell> {
+            pairs.iter().map(|&(r, c)| Cell::new(r, c)).collect()
+        };
+        assert_eq!(cells[0], expect(&[(0, 0), (0, 0), (1, 0)]));
+        assert_eq!(cells[1], expect(&[(1, 0), (1, 1), (0, 1)]));
+        assert!(unvisited.is_empty());
+    }
+
+    #[test]
+    fn no_co_location_and_no_move_means_stop() {
+        // 1 x 3 with UAVs at both ends pointing at the middle: UAV 0 takes it first and
+        // UAV 1 is blocked; the map is covered after epoch 1.
+        check("...\n", 2, &[">>.\n", ".<<\n"], (1, 0), 1);
+        // 1 x 5: both turn back onto their trails after one move; nobody can move in epoch
+        // 2, so the middle cell stays unvisited: fitness = max epochs (2 * 2) + 1.
+        check(".....\n", 2, &["><...\n", "...><\n"], (1, 1), 5);
+    }
+
+    #[test]
+    fn starts_that_cover_the_map_end_at_epoch_zero() {
+        check("..\n", 2, &["..\n", "..\n"], (0, 0), 0);
+    }
+}
