@@ -81,6 +81,12 @@ pub struct GaArgs {
     /// Turn off the memetic hill-climbing of each new best individual.
     #[arg(long)]
     pub no_local_search: bool,
+    /// Generations without improvement before a restart (0: never) [default: 50].
+    #[arg(long)]
+    pub stagnation: Option<u32>,
+    /// Turn off the repair of genes that would trap a UAV on its own trail.
+    #[arg(long)]
+    pub no_repair: bool,
 }
 
 impl GaArgs {
@@ -96,6 +102,8 @@ impl GaArgs {
             seed: self.seed.unwrap_or(defaults.seed),
             max_epochs: self.max_epochs.or(defaults.max_epochs),
             local_search: !self.no_local_search && defaults.local_search,
+            repair: !self.no_repair && defaults.repair,
+            stagnation: self.stagnation.unwrap_or(defaults.stagnation),
         }
     }
 }

@@ -17,3 +17,6 @@ pub use ga::{GaConfig, Progress, StopReason};
 pub use grid::{Cell, Grid, ParseError};
 pub use mission::{Mission, MissionError};
 pub use solution::{Plan, PlanStats, Planner, Rules, Trajectory, plan_paper};
+
+#[cfg(test)]
+mod tests;

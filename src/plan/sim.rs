@@ -90,6 +90,9 @@ pub struct Outcome {
     pub epochs: u32,
     /// Free cells no UAV visited.
     pub unvisited: u32,
+    /// Sum over visited cells of the epoch of their first visit: lower means the map is
+    /// covered sooner on average. The GA breaks fitness ties with it.
+    pub latency: u32,
 }
 
 impl Outcome {
@@ -106,6 +109,60 @@ impl Outcome {
             max_epochs + self.unvisited
         }
     }
+}
+
+/// Where a simulation reads genes from; a repairing source may rewrite them.
+trait Genes {
+    const REPAIRS: bool;
+    fn fresh_only(&self) -> bool {
+        false
+    }
+    fn len(&self) -> usize;
+    fn get(&self, idx: usize) -> u8;
+    fn set(&mut self, idx: usize, gene: u8);
+}
+
+struct Fixed<'g>(&'g [u8]);
+
+impl Genes for Fixed<'_> {
+    const REPAIRS: bool = false;
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn get(&self, idx: usize) -> u8 {
+        self.0[idx]
+    }
+    fn set(&mut self, _idx: usize, _gene: u8) {
+        unreachable!("fixed genes are never repaired")
+    }
+}
+
+struct Repairing<'g>(&'g mut [u8], Repair);
+
+impl Genes for Repairing<'_> {
+    const REPAIRS: bool = true;
+    fn fresh_only(&self) -> bool {
+        self.1 == Repair::Fresh
+    }
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn get(&self, idx: usize) -> u8 {
+        self.0[idx]
+    }
+    fn set(&mut self, idx: usize, gene: u8) {
+        self.0[idx] = gene;
+    }
+}
+
+/// Which moves a repair may choose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Repair {
+    /// Any cell the UAV has not visited itself: the UAV keeps flying while it can.
+    Open,
+    /// Only cells no UAV has visited: a UAV surrounded by covered cells stops (its gene
+    /// stays as it was), out of the others' way.
+    Fresh,
 }
 
 /// Observes a simulation; the default methods do nothing, so the fitness loop pays nothing.
@@ -213,6 +270,33 @@ impl Simulator {
         scratch: &mut Scratch,
         recorder: &mut R,
     ) -> Outcome {
+        self.run(&mut Fixed(genes), scratch, recorder)
+    }
+
+    /// Simulates like [`Simulator::simulate`] and repairs the genome on the way: when a
+    /// UAV's gene points at a cell it already visited (which would trap it for good) and
+    /// some neighbour is still new to it, the gene is rewritten to that neighbour, choosing
+    /// cells no UAV visited first, then the one with the fewest unvisited neighbours
+    /// (Warnsdorff's rule). The outcome is exactly the paper's simulation of the repaired
+    /// genome (`repair` says which cells the rewritten gene may point at): a UAV reads a
+    /// cell's gene only while it stands there, and it never comes
+    /// back to a cell, so no gene is read again after the UAV has moved on.
+    pub fn simulate_repairing<R: Recorder>(
+        &self,
+        genes: &mut [u8],
+        repair: Repair,
+        scratch: &mut Scratch,
+        recorder: &mut R,
+    ) -> Outcome {
+        self.run(&mut Repairing(genes, repair), scratch, recorder)
+    }
+
+    fn run<G: Genes, R: Recorder>(
+        &self,
+        genes: &mut G,
+        scratch: &mut Scratch,
+        recorder: &mut R,
+    ) -> Outcome {
         let n_free = self.table.n_free();
         let n_uavs = self.starts.len();
         debug_assert_eq!(genes.len(), n_uavs * n_free);
@@ -244,6 +328,7 @@ impl Simulator {
         let mut outcome = Outcome {
             epochs: 0,
             unvisited: (n_free - visited) as u32,
+            latency: 0,
         };
         if visited < n_free {
             outcome.epochs = self.max_epochs;
@@ -255,19 +340,32 @@ impl Simulator {
                     if n_moves == 0 {
                         continue;
                     }
-                    let gene = genes[uav * n_free + here];
-                    let target = self.table.moves[here][gene as usize] as usize;
-                    let own_mark = &mut own[uav * n_free + target];
-                    if *own_mark == stamp || occupied[target] {
+                    let gene_idx = uav * n_free + here;
+                    let mut target = self.table.moves[here][genes.get(gene_idx) as usize] as usize;
+                    if own[uav * n_free + target] == stamp {
+                        if !G::REPAIRS {
+                            continue;
+                        }
+                        let own_row = &own[uav * n_free..(uav + 1) * n_free];
+                        let Some(gene) =
+                            self.warnsdorff(here, own_row, any, stamp, genes.fresh_only())
+                        else {
+                            continue;
+                        };
+                        genes.set(gene_idx, gene);
+                        target = self.table.moves[here][gene as usize] as usize;
+                    }
+                    if occupied[target] {
                         continue;
                     }
-                    *own_mark = stamp;
+                    own[uav * n_free + target] = stamp;
                     occupied[here] = false;
                     occupied[target] = true;
                     positions[uav] = target as u32;
                     if any[target] != stamp {
                         any[target] = stamp;
                         visited += 1;
+                        outcome.latency += epoch;
                     }
                     moved = true;
                     recorder.visit(uav, target);
@@ -288,6 +386,34 @@ impl Simulator {
             occupied[pos as usize] = false;
         }
         outcome
+    }
+
+    /// The move from `here` to a cell the UAV has not visited: cells no UAV visited first,
+    /// then fewest unvisited onward neighbours; `None` when every neighbour is on its trail,
+    /// or, with `fresh_only`, when every neighbour was visited by some UAV.
+    fn warnsdorff(
+        &self,
+        here: usize,
+        own_row: &[u32],
+        any: &[u32],
+        stamp: u32,
+        fresh_only: bool,
+    ) -> Option<u8> {
+        let mut best: Option<(u8, (bool, u8))> = None;
+        for gene in 0..self.table.n_moves[here] {
+            let target = self.table.moves[here][gene as usize] as usize;
+            if own_row[target] == stamp || (fresh_only && any[target] == stamp) {
+                continue;
+            }
+            let onward = (0..self.table.n_moves[target])
+                .filter(|&j| any[self.table.moves[target][j as usize] as usize] != stamp)
+                .count() as u8;
+            let score = (any[target] == stamp, onward);
+            if best.is_none_or(|(_, best_score)| score < best_score) {
+                best = Some((gene, score));
+            }
+        }
+        best.map(|(gene, _)| gene)
     }
 
     /// Simulates a genome and returns each UAV's cell at every epoch `0..=epochs`, with the
@@ -368,6 +494,22 @@ mod tests {
     }
 
     #[test]
+    fn feasible_moves_skip_obstacles_and_borders() {
+        let mission = Mission::new(Grid::parse("..#\n...\n").unwrap(), 1, &[]).unwrap();
+        let table = MoveTable::new(&mission);
+        let moves = |dense: usize| -> Vec<Cell> {
+            (0..table.n_moves(dense))
+                .map(|g| table.cell(table.target(dense, g)))
+                .collect()
+        };
+        // Dense order is row-major over free cells: [0,0], [0,1], [1,0], [1,1], [1,2].
+        assert_eq!(moves(0), vec![Cell::new(1, 0), Cell::new(0, 1)]);
+        assert_eq!(moves(1), vec![Cell::new(1, 1), Cell::new(0, 0)]);
+        assert_eq!(moves(4), vec![Cell::new(1, 1)]);
+        assert_eq!(table.dense_of(2), None);
+    }
+
+    #[test]
     fn one_uav_snake_covers_in_free_minus_one_epochs() {
         check("...\n...\n", 1, &[">>v\n^<<\n"], (5, 0), 5);
     }
@@ -398,7 +540,8 @@ mod tests {
             outcome,
             Outcome {
                 epochs: 2,
-                unvisited: 0
+                unvisited: 0,
+                latency: 3
             }
         );
         let expect = |pairs: &[(usize, usize)]| -> Vec<Cell> {

@@ -22,6 +22,13 @@ pub struct GaConfig {
     pub max_epochs: Option<u32>,
     /// Hill-climb each new best individual over the genes on its paths (a memetic step).
     pub local_search: bool,
+    /// Repair genomes while evaluating them: a gene that would trap its UAV on its own trail
+    /// is rewritten to a move that is still open (Lamarckian repair; the fitness is the
+    /// paper's fitness of the repaired genome).
+    pub repair: bool,
+    /// Restart: after this many generations without a better best, every individual but
+    /// the elites is drawn afresh (0: never).
+    pub stagnation: u32,
 }
 
 impl Default for GaConfig {
@@ -36,6 +43,8 @@ impl Default for GaConfig {
             seed: 1,
             max_epochs: None,
             local_search: true,
+            repair: true,
+            stagnation: 50,
         }
     }
 }

@@ -35,7 +35,7 @@ use rayon::prelude::*;
 
 use super::bounds::Bounds;
 use super::mission::Mission;
-use super::sim::{Recorder, Scratch, Simulator};
+use super::sim::{NoRecord, Recorder, Repair, Scratch, Simulator};
 
 /// Progress of a run, reported once per generation (and once for the initial population).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -77,8 +77,17 @@ pub struct GaRun {
 struct Individual {
     genes: Vec<u8>,
     fitness: u32,
+    /// Tie-breaker of equal fitness (see [`crate::plan::sim::Outcome::latency`]).
+    latency: u32,
     /// Already hill-climbed: a local optimum of the memetic step.
     polished: bool,
+}
+
+impl Individual {
+    /// The ranking key: the paper's fitness, ties broken by latency.
+    fn key(&self) -> (u32, u32) {
+        (self.fitness, self.latency)
+    }
 }
 
 /// One GA run: [`Engine::step`] makes one generation, [`Engine::run`] drives it.
@@ -91,6 +100,8 @@ pub struct Engine {
     evaluations: u64,
     best_fitness: u32,
     best_generation: u32,
+    /// The generation of the last restart (0 if none).
+    last_restart: u32,
 }
 
 /// Records the genes a simulation read: the (UAV, cell) pairs of the UAVs' paths.
@@ -102,6 +113,16 @@ struct ReadGenes<'b> {
 impl Recorder for ReadGenes<'_> {
     fn visit(&mut self, uav: usize, cell: usize) {
         self.genes.push((uav * self.n_free + cell) as u32);
+    }
+}
+
+/// The repair of individual `index`: half the population stops UAVs that have nothing new
+/// around them, the other half keeps them flying; crossover mixes the two.
+fn repair_of(index: usize) -> Option<Repair> {
+    match index % 3 {
+        0 => Some(Repair::Fresh),
+        1 => Some(Repair::Open),
+        _ => None,
     }
 }
 
@@ -131,18 +152,13 @@ impl Engine {
             evaluations: 0,
             best_fitness: u32::MAX,
             best_generation: 0,
+            last_restart: 0,
         };
         engine.population = (0..engine.config.population)
             .into_par_iter()
             .map_init(Scratch::default, |scratch, index| {
-                let mut rng = stream(engine.config.seed, 0, index);
-                let genes = engine.random_genes(&mut rng);
-                let fitness = engine.sim.fitness(&genes, scratch);
-                Individual {
-                    genes,
-                    fitness,
-                    polished: false,
-                }
+                let repair = repair_of(index);
+                engine.random_individual(&mut stream(engine.config.seed, 0, index), repair, scratch)
             })
             .collect();
         engine.evaluations = engine.config.population as u64;
@@ -172,6 +188,22 @@ impl Engine {
         self.best_fitness <= self.sim.max_epochs() && self.best_fitness <= self.bounds.lower
     }
 
+    fn random_individual(
+        &self,
+        rng: &mut ChaCha8Rng,
+        repair: Option<Repair>,
+        scratch: &mut Scratch,
+    ) -> Individual {
+        let mut genes = self.random_genes(rng);
+        let (fitness, latency) = self.evaluate(&mut genes, repair, scratch);
+        Individual {
+            genes,
+            fitness,
+            latency,
+            polished: false,
+        }
+    }
+
     fn random_genes(&self, rng: &mut ChaCha8Rng) -> Vec<u8> {
         let table = self.sim.table();
         let n_free = table.n_free();
@@ -187,8 +219,15 @@ impl Engine {
     pub fn step(&mut self) {
         let population_size = self.config.population;
         let mut order: Vec<usize> = (0..population_size).collect();
-        order.sort_by_key(|&idx| (self.population[idx].fitness, idx));
+        order.sort_by_key(|&idx| (self.population[idx].key(), idx));
         let next_generation = self.generation + 1;
+        let stagnation = self.config.stagnation;
+        let restart = stagnation > 0
+            && self.generation - self.best_generation >= stagnation
+            && self.generation - self.last_restart >= stagnation;
+        if restart {
+            self.last_restart = self.generation;
+        }
 
         let mut next: Vec<Individual> = order[..self.config.elites]
             .iter()
@@ -200,7 +239,11 @@ impl Engine {
                 || (Scratch::default(), Vec::new()),
                 |(scratch, read), index| {
                     let mut rng = stream(self.config.seed, next_generation, index);
-                    self.breed(&mut rng, scratch, read)
+                    if restart {
+                        self.random_individual(&mut rng, repair_of(index), scratch)
+                    } else {
+                        self.breed(&mut rng, repair_of(index), scratch, read)
+                    }
                 },
             )
             .collect();
@@ -214,7 +257,7 @@ impl Engine {
     /// Updates the best individual, hill-climbing it first when asked.
     fn after_generation(&mut self) {
         let best_idx = (0..self.population.len())
-            .min_by_key(|&idx| (self.population[idx].fitness, idx))
+            .min_by_key(|&idx| (self.population[idx].key(), idx))
             .expect("population is not empty");
         if self.config.local_search && !self.population[best_idx].polished {
             let mut best = self.population[best_idx].clone();
@@ -232,7 +275,7 @@ impl Engine {
         let mut winner = &self.population[rng.random_range(0..self.population.len())];
         for _ in 1..self.config.tournament_size {
             let contender = &self.population[rng.random_range(0..self.population.len())];
-            if contender.fitness < winner.fitness {
+            if contender.key() < winner.key() {
                 winner = contender;
             }
         }
@@ -242,6 +285,7 @@ impl Engine {
     fn breed(
         &self,
         rng: &mut ChaCha8Rng,
+        repair: Option<Repair>,
         scratch: &mut Scratch,
         read: &mut Vec<u32>,
     ) -> Individual {
@@ -268,12 +312,31 @@ impl Engine {
             }
         }
         self.mutate(&mut genes, rng, scratch, read);
-        let fitness = self.sim.fitness(&genes, scratch);
+        let (fitness, latency) = self.evaluate(&mut genes, repair, scratch);
         Individual {
             genes,
             fitness,
+            latency,
             polished: false,
         }
+    }
+
+    /// The paper's fitness and the tie-breaking latency, after repairing the genome when
+    /// repair is on.
+    fn evaluate(
+        &self,
+        genes: &mut [u8],
+        repair: Option<Repair>,
+        scratch: &mut Scratch,
+    ) -> (u32, u32) {
+        let outcome = match repair {
+            Some(repair) if self.config.repair => {
+                self.sim
+                    .simulate_repairing(genes, repair, scratch, &mut NoRecord)
+            }
+            _ => self.sim.simulate(genes, scratch, &mut NoRecord),
+        };
+        (outcome.fitness(self.sim.max_epochs()), outcome.latency)
     }
 
     /// Path-directed mutation: only genes the simulation reads can change the fitness.
@@ -327,6 +390,7 @@ impl Engine {
         let n_free = table.n_free();
         let mut scratch = Scratch::default();
         let mut read = Vec::new();
+        let mut candidate = individual.genes.clone();
         let mut evaluations = 0;
         'climb: loop {
             self.read_genes(&individual.genes, &mut scratch, &mut read);
@@ -338,15 +402,24 @@ impl Engine {
                     if alternative == original {
                         continue;
                     }
-                    individual.genes[gene] = alternative;
-                    let fitness = self.sim.fitness(&individual.genes, &mut scratch);
-                    evaluations += 1;
-                    if fitness < individual.fitness {
-                        individual.fitness = fitness;
-                        continue 'climb;
+                    for repair in [Some(Repair::Fresh), Some(Repair::Open), None] {
+                        candidate.copy_from_slice(&individual.genes);
+                        candidate[gene] = alternative;
+                        let (fitness, latency) =
+                            self.evaluate(&mut candidate, repair, &mut scratch);
+                        evaluations += 1;
+                        if (fitness, latency) < individual.key() {
+                            individual.fitness = fitness;
+                            individual.latency = latency;
+                            individual.genes.copy_from_slice(&candidate);
+                            continue 'climb;
+                        }
+                        if !self.config.repair {
+                            // Without repair the three evaluations are the same.
+                            break;
+                        }
                     }
                 }
-                individual.genes[gene] = original;
             }
             break;
         }
@@ -381,7 +454,7 @@ impl Engine {
             .population
             .iter()
             .enumerate()
-            .min_by_key(|(idx, ind)| (ind.fitness, *idx))
+            .min_by_key(|(idx, ind)| (ind.key(), *idx))
             .map(|(_, ind)| ind)
             .expect("population is not empty");
         GaRun {

@@ -1,0 +1,235 @@
+//! Tests across the core: every plan the GA emits passes the independent checker, on the
+//! paper maps and on random maps; runs are deterministic across thread counts; and the
+//! default GA reaches the known optima with fixed seeds.
+
+use std::sync::atomic::AtomicBool;
+
+use proptest::prelude::*;
+
+use super::check::check_plan;
+use super::sim::{NoRecord, Repair, Scratch, Simulator};
+use super::*;
+use crate::maps::{BUILTIN, builtin};
+
+fn small_config(seed: u64) -> GaConfig {
+    GaConfig {
+        population: 40,
+        generations: 15,
+        seed,
+        ..GaConfig::default()
+    }
+}
+
+fn run(mission: &Mission, config: &GaConfig) -> Plan {
+    plan_paper(mission, config, &AtomicBool::new(false), |_| {}).unwrap()
+}
+
+/// A random connected map: obstacles drawn with `density`, then every cell outside the
+/// component of the first free cell turned into an obstacle; starts drawn from its cells.
+fn random_mission(
+    height: usize,
+    width: usize,
+    mask: &[bool],
+    n_uavs: usize,
+    start_picks: &[usize],
+) -> Option<Mission> {
+    let mut free = mask.to_vec();
+    let first = free.iter().position(|&f| f)?;
+    let grid = Grid::from_mask(height, width, free.clone()).ok()?;
+    let dist = grid.bfs_distances(&[grid.cell(first)]);
+    for (idx, slot) in free.iter_mut().enumerate() {
+        *slot = dist[idx].is_some();
+    }
+    let grid = Grid::from_mask(height, width, free).ok()?;
+    let mut cells: Vec<Cell> = grid.free_cells().collect();
+    if cells.len() < n_uavs {
+        return None;
+    }
+    let mut starts = Vec::new();
+    for &pick in start_picks.iter().take(n_uavs) {
+        starts.push(cells.remove(pick % cells.len()));
+    }
+    Mission::new(grid, n_uavs, &starts).ok()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_plan_on_a_random_map_passes_the_checker(
+        height in 1usize..9,
+        width in 1usize..9,
+        mask in proptest::collection::vec(proptest::bool::weighted(0.8), 64),
+        n_uavs in 1usize..5,
+        picks in proptest::collection::vec(0usize..64, 4),
+        seed in 0u64..1000,
+        local_search in any::<bool>(),
+        repair in any::<bool>(),
+    ) {
+        let mask = &mask[..height * width];
+        if let Some(mission) = random_mission(height, width, mask, n_uavs, &picks) {
+            let config = GaConfig { local_search, repair, ..small_config(seed) };
+            let plan = run(&mission, &config);
+            let report = check_plan(&mission, &plan);
+            prop_assert!(report.is_ok(), "{:?}\n{}", report, mission.grid().to_text());
+            if plan.covered {
+                prop_assert!(plan.epochs >= plan.bounds.lower);
+            }
+        }
+    }
+
+    #[test]
+    fn a_repaired_genome_simulates_as_the_repair_did(
+        genes in proptest::collection::vec(0u8..4, 4 * 60),
+        fresh in any::<bool>(),
+    ) {
+        let mission = Mission::new(builtin("map6").unwrap().grid().unwrap(), 4, &[]).unwrap();
+        let sim = Simulator::new(&mission, 28);
+        let table = sim.table();
+        let mut genes: Vec<u8> = genes
+            .iter()
+            .enumerate()
+            .map(|(idx, &g)| match table.n_moves(idx % table.n_free()) {
+                0 => 0,
+                n => g % n,
+            })
+            .collect();
+        let repair = if fresh { Repair::Fresh } else { Repair::Open };
+        let repaired = sim.simulate_repairing(&mut genes, repair, &mut Scratch::default(), &mut NoRecord);
+        let plain = sim.simulate(&genes, &mut Scratch::default(), &mut NoRecord);
+        prop_assert_eq!(repaired, plain);
+    }
+}
+
+#[test]
+fn plans_on_every_paper_map_pass_the_checker() {
+    for map in BUILTIN {
+        for n_uavs in 1..=4 {
+            let mission = Mission::new(map.grid().unwrap(), n_uavs, &[]).unwrap();
+            let plan = run(&mission, &small_config(3));
+            check_plan(&mission, &plan).unwrap_or_else(|v| panic!("{} k={n_uavs}: {v}", map.name));
+            assert_eq!(plan.covered, plan.note.is_none());
+        }
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_plan_on_any_number_of_threads() {
+    let mission = Mission::new(builtin("map4").unwrap().grid().unwrap(), 3, &[]).unwrap();
+    let config = GaConfig {
+        population: 200,
+        generations: 30,
+        seed: 11,
+        ..GaConfig::default()
+    };
+    let on = |threads| {
+        crate::pool(Some(threads))
+            .unwrap()
+            .install(|| run(&mission, &config))
+    };
+    let one = on(1);
+    assert_eq!(one, on(2));
+    assert_eq!(one, on(4));
+    let other_seed = GaConfig {
+        seed: 12,
+        ..config.clone()
+    };
+    let other = crate::pool(Some(2))
+        .unwrap()
+        .install(|| run(&mission, &other_seed));
+    assert_ne!(one.stats.seed, other.stats.seed);
+}
+
+#[test]
+fn cancelling_stops_at_once_with_the_best_so_far() {
+    let mission = Mission::new(builtin("map6").unwrap().grid().unwrap(), 4, &[]).unwrap();
+    let plan = plan_paper(
+        &mission,
+        &GaConfig::default(),
+        &AtomicBool::new(true),
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(plan.stats.stop, StopReason::Cancelled);
+    assert_eq!(plan.stats.generations, 0);
+    check_plan(&mission, &plan).unwrap();
+}
+
+#[test]
+fn progress_is_reported_every_generation() {
+    let mission = Mission::new(builtin("map2").unwrap().grid().unwrap(), 2, &[]).unwrap();
+    let mut seen = Vec::new();
+    let config = GaConfig {
+        generations: 12,
+        ..small_config(5)
+    };
+    let plan = plan_paper(&mission, &config, &AtomicBool::new(false), |p| {
+        seen.push(*p)
+    })
+    .unwrap();
+    let generations: Vec<u32> = seen.iter().map(|p| p.generation).collect();
+    assert_eq!(
+        generations,
+        (0..=plan.stats.generations).collect::<Vec<_>>()
+    );
+    assert!(
+        seen.windows(2)
+            .all(|w| w[1].best_fitness <= w[0].best_fitness)
+    );
+    assert!(seen.windows(2).all(|w| w[1].evaluations > w[0].evaluations));
+    assert_eq!(seen.last().unwrap().evaluations, plan.stats.evaluations);
+}
+
+#[test]
+fn reaching_the_lower_bound_stops_early() {
+    let mission = Mission::new(builtin("map1").unwrap().grid().unwrap(), 4, &[]).unwrap();
+    let plan = run(
+        &mission,
+        &GaConfig {
+            seed: 2,
+            ..GaConfig::default()
+        },
+    );
+    assert!(plan.optimal());
+    assert_eq!(plan.stats.stop, StopReason::LowerBound);
+    assert!(plan.stats.generations < GaConfig::default().generations);
+}
+
+/// With default settings (but 150 generations, to keep the test quick) and a fixed seed the
+/// GA covers every map the paper's rules allow
+/// and lands within one epoch of the proven optimum (map 5 with 3 UAVs excepted: see
+/// docs/results.md; there it must still cover the map).
+#[test]
+fn default_settings_reach_the_paper_rule_optima() {
+    for map in BUILTIN {
+        for n_uavs in 1..=4 {
+            let Some(optimum) = map.paper_optimum[n_uavs - 1] else {
+                continue;
+            };
+            let mission = Mission::new(map.grid().unwrap(), n_uavs, &[]).unwrap();
+            let config = GaConfig {
+                generations: 150,
+                seed: 1,
+                ..GaConfig::default()
+            };
+            let plan = run(&mission, &config);
+            assert!(plan.covered, "{} k={n_uavs} not covered", map.name);
+            let slack = if (map.name, n_uavs) == ("map5", 3) {
+                2
+            } else {
+                1
+            };
+            assert!(
+                plan.epochs <= optimum + slack,
+                "{} k={n_uavs}: {} epochs, optimum {optimum}",
+                map.name,
+                plan.epochs
+            );
+            assert!(
+                plan.epochs >= optimum,
+                "{} k={n_uavs} beat a proven optimum",
+                map.name
+            );
+        }
+    }
+}
