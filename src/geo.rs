@@ -61,6 +61,11 @@ pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
 /// Within 5° of a pole `cos φ0` is so small that the east-west scale, and so the
 /// approximation's error, blow up; and a grid over a pole has no sensible "north".
 pub const MAX_ORIGIN_LAT_DEG: f64 = 85.0;
+/// The smallest accepted cell side, in metres.
+///
+/// Below 10 cm a cell is no UAV's footprint, and exports round positions to 1e-7° (about
+/// 1 cm), which would squash such cells.
+pub const MIN_CELL_SIZE_M: f64 = 0.1;
 /// The largest accepted cell side, in metres.
 ///
 /// A UAV's sensor footprint, which is what a cell stands for, is metres to tens of metres;
@@ -142,7 +147,7 @@ impl GeoError {
 ///
 /// Invariants (checked by [`GeoRef::new`]): every value is finite;
 /// `|origin.lat| <= MAX_ORIGIN_LAT_DEG`; `origin.lon` in [-180, 180];
-/// `0 < cell_size_m <= MAX_CELL_SIZE_M`; `rotation_deg` in [0, 360);
+/// `MIN_CELL_SIZE_M <= cell_size_m <= MAX_CELL_SIZE_M`; `rotation_deg` in [0, 360);
 /// `0 < altitude_m <= MAX_ALTITUDE_M`; `0 < speed_m_s <= MAX_SPEED_M_S`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GeoRef {
@@ -165,7 +170,7 @@ impl GeoRef {
     ///
     /// - `origin`: the outer north-west corner of cell `[0, 0]`; latitude in [-90, 90] and at
     ///   most [`MAX_ORIGIN_LAT_DEG`] from the equator, longitude in [-180, 180].
-    /// - `cell_size_m`: the side of a cell, in (0, [`MAX_CELL_SIZE_M`]].
+    /// - `cell_size_m`: the side of a cell, in [[`MIN_CELL_SIZE_M`], [`MAX_CELL_SIZE_M`]].
     /// - `rotation_deg`: clockwise from true north, any finite value, normalised into [0, 360).
     /// - `altitude_m`: flight altitude above home (the ground at the take-off point), in
     ///   (0, [`MAX_ALTITUDE_M`]].
@@ -208,11 +213,11 @@ impl GeoRef {
             return Err(out(GeoField::OriginLon, lon, "a longitude in [-180, 180]"));
         }
         let cell_size_m = finite(GeoField::CellSize, cell_size_m)?;
-        if !(cell_size_m > 0.0 && cell_size_m <= MAX_CELL_SIZE_M) {
+        if !(MIN_CELL_SIZE_M..=MAX_CELL_SIZE_M).contains(&cell_size_m) {
             return Err(out(
                 GeoField::CellSize,
                 cell_size_m,
-                "more than 0 and at most 1000 metres",
+                "between 0.1 and 1000 metres",
             ));
         }
         let rotation_deg = finite(GeoField::Rotation, rotation_deg)?;

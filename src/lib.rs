@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod cli;
 pub mod experiment;
+pub mod export;
 pub mod geo;
 pub mod maps;
 pub mod plan;

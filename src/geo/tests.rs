@@ -227,6 +227,7 @@ fn validation_names_the_field() {
         ((at(45.0, 7.0), 0.0, 0.0, 30.0, 5.0), GeoField::CellSize),
         ((at(45.0, 7.0), -2.0, 0.0, 30.0, 5.0), GeoField::CellSize),
         ((at(45.0, 7.0), 1000.5, 0.0, 30.0, 5.0), GeoField::CellSize),
+        ((at(45.0, 7.0), 0.09, 0.0, 30.0, 5.0), GeoField::CellSize),
         (
             (at(45.0, 7.0), 10.0, f64::NAN, 30.0, 5.0),
             GeoField::Rotation,
@@ -246,7 +247,7 @@ fn validation_names_the_field() {
     // The extremes of each range are accepted.
     for input in [
         (at(85.0, 180.0), 1000.0, -1e6, 500.0, 50.0),
-        (at(-85.0, -180.0), 0.01, 1e6, 0.1, 0.1),
+        (at(-85.0, -180.0), 0.1, 1e6, 0.1, 0.1),
     ] {
         assert_eq!(field(input), None, "{input:?}");
     }

@@ -1,0 +1,313 @@
+//! A picture of the plan as SVG, for people: the grid with its obstacles, each UAV's path in
+//! its own colour, start markers, epoch ticks with their numbers, waits, and a legend.
+//!
+//! Needs no georeference: it draws grid cells, row 0 at the top as in the map text.
+//! Overlapping paths are drawn a few pixels apart so each stays visible.
+
+use super::{ExportError, UavCells, route, uav_colour};
+use crate::plan::{Cell, Grid};
+use crate::wire::PlanView;
+
+/// The side of a cell, in pixels.
+const CELL_PX: f64 = 48.0;
+/// Room for the column and row numbers.
+const MARGIN_PX: f64 = 32.0;
+/// Room for the title above the grid.
+const TITLE_PX: f64 = 28.0;
+/// One legend line per UAV below the grid.
+const LEGEND_LINE_PX: f64 = 20.0;
+/// At most this many epoch numbers per UAV; beyond it every n-th epoch is numbered.
+const MAX_EPOCH_LABELS: usize = 40;
+
+/// The plan as an SVG document.
+///
+/// # Errors
+/// [`ExportError::EmptyPath`] or [`ExportError::OutsideGrid`] when the plan does not fit
+/// `grid`.
+pub fn plan_svg(plan: &PlanView, grid: &Grid) -> Result<String, ExportError> {
+    let paths = super::uav_paths(plan, grid)?;
+    let grid_width = grid.width() as f64 * CELL_PX;
+    let grid_height = grid.height() as f64 * CELL_PX;
+    let width = (MARGIN_PX + grid_width + MARGIN_PX / 2.0).max(420.0);
+    let legend_top = TITLE_PX + MARGIN_PX + grid_height + 16.0;
+    let height = legend_top + LEGEND_LINE_PX * (paths.len() as f64 + 1.0);
+
+    let mut svg = String::new();
+    let mut line = |text: String| {
+        svg.push_str(&text);
+        svg.push('\n');
+    };
+    line(format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif">"#
+    ));
+    let summary = format!(
+        "{} UAVs, {} epochs (lower bound {}), {}",
+        plan.paths.len(),
+        plan.epochs,
+        plan.lower_bound,
+        if plan.covered {
+            "every free cell covered".to_owned()
+        } else {
+            format!("{:.1}% covered", plan.coverage * 100.0)
+        }
+    );
+    line(format!("<title>gaswarm plan: {}</title>", escape(&summary)));
+    line(format!(
+        r#"<rect class="background" x="0" y="0" width="{width}" height="{height}" fill="white"/>"#
+    ));
+    line(format!(
+        r#"<text class="heading" x="{MARGIN_PX}" y="20" font-size="15" font-weight="bold">gaswarm plan: {}</text>"#,
+        escape(&summary)
+    ));
+
+    // The grid, shifted below the title and right of the row numbers.
+    let (left, top) = (MARGIN_PX, TITLE_PX + MARGIN_PX);
+    line(format!(
+        r#"<g class="grid" transform="translate({left} {top})">"#
+    ));
+    let mut visited = vec![false; grid.height() * grid.width()];
+    for path in &paths {
+        for &cell in &path.cells {
+            visited[grid.index(cell)] = true;
+        }
+    }
+    for row in 0..grid.height() {
+        for col in 0..grid.width() {
+            let cell = Cell::new(row, col);
+            let (class, fill) = if !grid.is_free(cell) {
+                ("obstacle", "#404040")
+            } else if visited[grid.index(cell)] {
+                ("free", "#ffffff")
+            } else {
+                ("unvisited", "#fdd0a2")
+            };
+            line(format!(
+                r##"<rect class="{class}" x="{x}" y="{y}" width="{CELL_PX}" height="{CELL_PX}" fill="{fill}" stroke="#c8c8c8"><title>[{row}, {col}] {class}</title></rect>"##,
+                x = col as f64 * CELL_PX,
+                y = row as f64 * CELL_PX,
+            ));
+        }
+    }
+    for col in 0..grid.width() {
+        line(format!(
+            r##"<text class="col-label" x="{x}" y="-8" font-size="11" text-anchor="middle" fill="#555">{col}</text>"##,
+            x = (col as f64 + 0.5) * CELL_PX
+        ));
+    }
+    for row in 0..grid.height() {
+        line(format!(
+            r##"<text class="row-label" x="-8" y="{y}" font-size="11" text-anchor="end" dominant-baseline="middle" fill="#555">{row}</text>"##,
+            y = (row as f64 + 0.5) * CELL_PX
+        ));
+    }
+    for path in &paths {
+        draw_path(&mut line, path, paths.len());
+    }
+    line("</g>".to_owned());
+
+    // The legend.
+    for (idx, path) in paths.iter().enumerate() {
+        let y = legend_top + idx as f64 * LEGEND_LINE_PX;
+        let waits: usize = route(&path.cells).iter().map(|w| w.hold_epochs).sum();
+        let moves = path
+            .cells
+            .windows(2)
+            .filter(|pair| pair[0] != pair[1])
+            .count();
+        line(format!(
+            r#"<g class="legend uav-{uav}"><rect x="{MARGIN_PX}" y="{box_y}" width="24" height="6" fill="{colour}"/><text x="{text_x}" y="{y}" font-size="12" dominant-baseline="middle">UAV {uav}: start [{row}, {col}], {moves} moves, {waits} epochs waiting</text></g>"#,
+            uav = path.uav,
+            box_y = y - 3.0,
+            colour = uav_colour(path.uav),
+            text_x = MARGIN_PX + 32.0,
+            row = path.cells[0].row,
+            col = path.cells[0].col,
+        ));
+    }
+    line(format!(
+        r##"<text class="legend-note" x="{MARGIN_PX}" y="{y}" font-size="11" fill="#555">Numbers along a path are epochs; a ring marks a wait; a circle marks the start, a square the end.</text>"##,
+        y = legend_top + paths.len() as f64 * LEGEND_LINE_PX
+    ));
+    line("</svg>".to_owned());
+    Ok(svg)
+}
+
+/// Draws one UAV: its route as a polyline, a tick and number at each epoch it arrives in a
+/// new cell, a ring where it waits, a start circle and an end square.
+fn draw_path(line: &mut impl FnMut(String), path: &UavCells, n_uavs: usize) {
+    let colour = uav_colour(path.uav);
+    // Spread the UAVs' lines across the cell so overlapping legs stay apart.
+    let spread = (CELL_PX * 0.5 / n_uavs.max(1) as f64).min(6.0);
+    let offset = (path.uav as f64 - (n_uavs as f64 - 1.0) / 2.0) * spread;
+    let centre = |cell: Cell| {
+        (
+            (cell.col as f64 + 0.5) * CELL_PX + offset,
+            (cell.row as f64 + 0.5) * CELL_PX + offset,
+        )
+    };
+    let waypoints = route(&path.cells);
+    line(format!(r#"<g class="uav uav-{}">"#, path.uav));
+    if waypoints.len() > 1 {
+        let points: Vec<String> = waypoints
+            .iter()
+            .map(|w| {
+                let (x, y) = centre(w.cell);
+                format!("{x:.1},{y:.1}")
+            })
+            .collect();
+        line(format!(
+            r#"<polyline class="path" points="{}" fill="none" stroke="{colour}" stroke-width="3" stroke-linejoin="round" stroke-linecap="round" opacity="0.9"/>"#,
+            points.join(" ")
+        ));
+    }
+    let arrivals: Vec<(usize, Cell)> = path
+        .cells
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|&(epoch, cell)| *cell != path.cells[epoch - 1])
+        .map(|(epoch, &cell)| (epoch, cell))
+        .collect();
+    let label_every = arrivals.len().div_ceil(MAX_EPOCH_LABELS).max(1);
+    for (idx, &(epoch, cell)) in arrivals.iter().enumerate() {
+        let (x, y) = centre(cell);
+        line(format!(
+            r#"<circle class="tick" cx="{x:.1}" cy="{y:.1}" r="2.5" fill="{colour}"><title>UAV {uav} at [{row}, {col}], epoch {epoch}</title></circle>"#,
+            uav = path.uav,
+            row = cell.row,
+            col = cell.col,
+        ));
+        if idx % label_every == 0 || idx + 1 == arrivals.len() {
+            line(format!(
+                r#"<text class="epoch" x="{tx:.1}" y="{ty:.1}" font-size="9" fill="{colour}">{epoch}</text>"#,
+                tx = x + 3.0,
+                ty = y - 3.0,
+            ));
+        }
+    }
+    for waypoint in waypoints.iter().filter(|w| w.hold_epochs > 0) {
+        let (x, y) = centre(waypoint.cell);
+        line(format!(
+            r#"<circle class="wait" cx="{x:.1}" cy="{y:.1}" r="7" fill="none" stroke="{colour}" stroke-width="1.5" stroke-dasharray="2 2"><title>UAV {uav} waits {hold} epochs at [{row}, {col}] from epoch {epoch}</title></circle>"#,
+            uav = path.uav,
+            hold = waypoint.hold_epochs,
+            row = waypoint.cell.row,
+            col = waypoint.cell.col,
+            epoch = waypoint.epoch,
+        ));
+    }
+    let end = waypoints[waypoints.len() - 1].cell;
+    if waypoints.len() > 1 {
+        let (x, y) = centre(end);
+        line(format!(
+            r#"<rect class="end" x="{x:.1}" y="{y:.1}" width="9" height="9" fill="{colour}" stroke="white" transform="translate(-4.5 -4.5)"><title>UAV {uav} ends at [{row}, {col}]</title></rect>"#,
+            uav = path.uav,
+            row = end.row,
+            col = end.col,
+        ));
+    }
+    let (x, y) = centre(path.cells[0]);
+    line(format!(
+        r#"<circle class="start" cx="{x:.1}" cy="{y:.1}" r="9" fill="{colour}" stroke="white" stroke-width="1.5"><title>UAV {uav} starts at [{row}, {col}]</title></circle>"#,
+        uav = path.uav,
+        row = path.cells[0].row,
+        col = path.cells[0].col,
+    ));
+    line(format!(
+        r#"<text class="start-label" x="{x:.1}" y="{y:.1}" font-size="10" font-weight="bold" fill="white" text-anchor="middle" dominant-baseline="central">{}</text>"#,
+        path.uav
+    ));
+    line("</g>".to_owned());
+}
+
+/// Escapes text for XML content and attributes.
+fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::export::tests::{fixture, plan_view};
+
+    /// Parses the SVG and counts elements of `class` (the first class word).
+    fn count(svg: &str, class: &str) -> usize {
+        let document = roxmltree::Document::parse(svg).unwrap();
+        document
+            .descendants()
+            .filter(|node| {
+                node.attribute("class")
+                    .is_some_and(|value| value.split(' ').next() == Some(class))
+            })
+            .count()
+    }
+
+    #[test]
+    fn draws_the_map_paths_starts_and_epochs() {
+        let (grid, plan) = fixture();
+        let svg = plan_svg(&plan, &grid).unwrap();
+        let document = roxmltree::Document::parse(&svg).unwrap();
+        let root = document.root_element();
+        assert_eq!(root.tag_name().name(), "svg");
+        assert_eq!(
+            root.tag_name().namespace(),
+            Some("http://www.w3.org/2000/svg")
+        );
+        assert!(root.attribute("viewBox").is_some());
+        assert_eq!(count(&svg, "obstacle"), 1);
+        assert_eq!(count(&svg, "free"), 7);
+        assert_eq!(count(&svg, "unvisited"), 4);
+        // UAV 1 never moves: no line, but a start marker.
+        assert_eq!(count(&svg, "path"), 1);
+        assert_eq!(count(&svg, "start"), 2);
+        assert_eq!(count(&svg, "end"), 1);
+        // UAV 0 arrives in a new cell at epochs 1..=5.
+        assert_eq!(count(&svg, "tick"), 5);
+        assert_eq!(count(&svg, "epoch"), 5);
+        assert_eq!(count(&svg, "wait"), 0);
+        assert_eq!(count(&svg, "col-label"), 4);
+        assert_eq!(count(&svg, "row-label"), 3);
+        assert_eq!(count(&svg, "legend"), 2);
+        assert!(svg.contains("<title>gaswarm plan: 2 UAVs, 6 epochs"));
+        assert!(svg.contains(uav_colour(0)) && svg.contains(uav_colour(1)));
+    }
+
+    #[test]
+    fn marks_waits() {
+        let grid = Grid::parse(crate::export::tests::MAP).unwrap();
+        let plan = plan_view(&[&[[0, 0], [0, 1], [0, 1], [0, 2]]]);
+        let svg = plan_svg(&plan, &grid).unwrap();
+        assert_eq!(count(&svg, "wait"), 1);
+        assert!(svg.contains("waits 1 epochs at [0, 1] from epoch 1"));
+    }
+
+    #[test]
+    fn numbers_only_some_epochs_on_long_paths() {
+        let row = ".".repeat(100);
+        let grid = Grid::parse(&row).unwrap();
+        let cells: Vec<[usize; 2]> = (0..100).map(|col| [0, col]).collect();
+        let plan = plan_view(&[&cells]);
+        let svg = plan_svg(&plan, &grid).unwrap();
+        assert_eq!(count(&svg, "tick"), 99);
+        let labels = count(&svg, "epoch");
+        assert!(
+            (MAX_EPOCH_LABELS / 2..=MAX_EPOCH_LABELS + 1).contains(&labels),
+            "{labels}"
+        );
+    }
+
+    #[test]
+    fn escapes_text() {
+        assert_eq!(escape(r#"a<b>&"c""#), "a&lt;b&gt;&amp;&quot;c&quot;");
+    }
+}
