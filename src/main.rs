@@ -24,6 +24,8 @@ fn plan(args: PlanArgs) -> Result<()> {
         .with_context(|| format!("cannot read map file {}", args.map.display()))?;
     let grid = Grid::parse(&text).with_context(|| format!("invalid map {}", args.map.display()))?;
     let mission = Mission::new(grid, args.uavs, &args.starts).context("invalid mission")?;
+    // Checked before planning, so a typo does not cost a GA run.
+    let geo = args.export.geo().context("invalid georeference")?;
     let config = args.ga.config();
     let pool = gaswarm::pool(args.threads)?;
     let started = Instant::now();
@@ -40,5 +42,15 @@ fn plan(args: PlanArgs) -> Result<()> {
         eprint!("{}", gaswarm::render::render(mission.grid(), &plan));
     }
     println!("{}", serde_json::to_string_pretty(&view)?);
+    if let Some(dir) = &args.export.dir {
+        if geo.is_none() {
+            eprintln!(
+                "no georeference (--geo, or --geo-lat, --geo-lon and --cell-size): only the SVG"
+            );
+        }
+        for path in gaswarm::export::write::write_all(dir, &view, mission.grid(), geo.as_ref())? {
+            eprintln!("wrote {}", path.display());
+        }
+    }
     Ok(())
 }
