@@ -16,6 +16,8 @@ const MARGIN_PX: f64 = 32.0;
 const TITLE_PX: f64 = 28.0;
 /// One legend line per UAV below the grid.
 const LEGEND_LINE_PX: f64 = 20.0;
+/// How to read the marks.
+const LEGEND_NOTE: &str = "Numbers along a path are epochs; a ring marks a wait; a circle marks the start, a square the end.";
 /// At most this many epoch numbers per UAV; beyond it every n-th epoch is numbered.
 const MAX_EPOCH_LABELS: usize = 40;
 
@@ -28,18 +30,9 @@ pub fn plan_svg(plan: &PlanView, grid: &Grid) -> Result<String, ExportError> {
     let paths = super::uav_paths(plan, grid)?;
     let grid_width = grid.width() as f64 * CELL_PX;
     let grid_height = grid.height() as f64 * CELL_PX;
-    let width = (MARGIN_PX + grid_width + MARGIN_PX / 2.0).max(420.0);
     let legend_top = TITLE_PX + MARGIN_PX + grid_height + 16.0;
     let height = legend_top + LEGEND_LINE_PX * (paths.len() as f64 + 1.0);
 
-    let mut svg = String::new();
-    let mut line = |text: String| {
-        svg.push_str(&text);
-        svg.push('\n');
-    };
-    line(format!(
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif">"#
-    ));
     let summary = format!(
         "{} UAVs, {} epochs (lower bound {}), {}",
         plan.paths.len(),
@@ -51,13 +44,30 @@ pub fn plan_svg(plan: &PlanView, grid: &Grid) -> Result<String, ExportError> {
             format!("{:.1}% covered", plan.coverage * 100.0)
         }
     );
-    line(format!("<title>gaswarm plan: {}</title>", escape(&summary)));
+    let heading = format!("gaswarm plan: {summary}");
+    // Wide enough for the grid and for the longest text line; sans-serif glyphs average about
+    // 0.6 of the font size.
+    let text_width = (heading.chars().count() as f64 * 0.62 * 15.0)
+        .max(LEGEND_NOTE.chars().count() as f64 * 0.6 * 11.0);
+    let width = (MARGIN_PX + grid_width + MARGIN_PX / 2.0)
+        .max(MARGIN_PX + text_width + MARGIN_PX / 2.0)
+        .ceil();
+
+    let mut svg = String::new();
+    let mut line = |text: String| {
+        svg.push_str(&text);
+        svg.push('\n');
+    };
+    line(format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif">"#
+    ));
+    line(format!("<title>{}</title>", escape(&heading)));
     line(format!(
         r#"<rect class="background" x="0" y="0" width="{width}" height="{height}" fill="white"/>"#
     ));
     line(format!(
-        r#"<text class="heading" x="{MARGIN_PX}" y="20" font-size="15" font-weight="bold">gaswarm plan: {}</text>"#,
-        escape(&summary)
+        r#"<text class="heading" x="{MARGIN_PX}" y="20" font-size="15" font-weight="bold">{}</text>"#,
+        escape(&heading)
     ));
 
     // The grid, shifted below the title and right of the row numbers.
@@ -125,7 +135,7 @@ pub fn plan_svg(plan: &PlanView, grid: &Grid) -> Result<String, ExportError> {
         ));
     }
     line(format!(
-        r##"<text class="legend-note" x="{MARGIN_PX}" y="{y}" font-size="11" fill="#555">Numbers along a path are epochs; a ring marks a wait; a circle marks the start, a square the end.</text>"##,
+        r##"<text class="legend-note" x="{MARGIN_PX}" y="{y}" font-size="11" fill="#555">{LEGEND_NOTE}</text>"##,
         y = legend_top + paths.len() as f64 * LEGEND_LINE_PX
     ));
     line("</svg>".to_owned());

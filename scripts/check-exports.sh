@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Exports map 6 with 4 UAVs and checks every file with the tools' own parsers
+# (pymavlink, the geojson package, shapely, a re-implementation of QGroundControl's
+# plan-loader rules, an XML parser); see scripts/check_exports.py.
+# Needs cargo and python3 with venv; PyPI packages go into a venv under the temp dir, reused
+# across runs. Prints "N passed, M failed" last and exits non-zero on any failure.
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+tmp_root="${TMPDIR:-/tmp}"
+venv="${GASWARM_EXPORT_VENV:-$tmp_root/gaswarm-export-venv}"
+out="$(mktemp -d "$tmp_root/gaswarm-exports.XXXXXX")"
+trap '[[ -n "${GASWARM_KEEP_EXPORTS:-}" ]] || rm -rf "$out"' EXIT
+
+cd "$root"
+# A debug build: the GA on map 6 takes seconds, and it spares a slow LTO release build.
+cargo build --quiet --locked
+bin="${CARGO_TARGET_DIR:-$root/target}/debug/gaswarm"
+
+if [[ ! -x "$venv/bin/python" ]] || ! "$venv/bin/python" -c 'import pymavlink, geojson, shapely' 2>/dev/null; then
+    python3 -m venv "$venv"
+    "$venv/bin/pip" install --quiet --disable-pip-version-check \
+        'pymavlink==2.4.50' 'geojson==3.3.0' 'shapely==2.2.0'
+fi
+
+cell_size=10
+uavs=4
+# A field near Zurich, rotated 15° so that rotation is exercised; seeded, so runs repeat.
+"$bin" plan maps/map6.txt --uavs "$uavs" --seed 7 \
+    --export "$out" --geo-lat 47.3977 --geo-lon 8.5456 --cell-size "$cell_size" \
+    --rotation 15 --altitude 25 --speed 4 >"$out/plan.json" 2>"$out/stderr.txt" ||
+    { cat "$out/stderr.txt" >&2; echo "0 passed, 1 failed"; exit 1; }
+
+"$venv/bin/python" scripts/check_exports.py "$out" "$uavs" "$cell_size"

@@ -1,0 +1,223 @@
+"""Checks gaswarm's exports with the tools' own parsers.
+
+Usage: python check_exports.py DIR UAVS CELL_SIZE_M
+DIR holds what `gaswarm plan ... --export DIR` wrote, plus the plan JSON as plan.json.
+
+- uav-N.waypoints: pymavlink's MAVWPLoader reads it (and QGC's stricter rule holds:
+  exactly 12 tab-separated fields per line);
+- plan.geojson: the `geojson` package's validator accepts it, shapely finds every geometry
+  valid and every exterior ring counter-clockwise, positions are [lon, lat];
+- uav-N.plan: a re-implementation of QGroundControl's required-key rules
+  (MissionController::_loadJsonMissionFileV2, MissionItem::load);
+- plan.svg: parses as XML with an <svg> root;
+- and the formats agree: same waypoints in .plan and .waypoints, and flying each route at
+  the cruise speed with its hold times takes the plan's epochs.
+
+Prints one line per check and finally "N passed, M failed"; exits 1 on any failure.
+"""
+
+import json
+import math
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import geojson
+import shapely.geometry
+import shapely.validation
+from pymavlink import mavutil, mavwp
+
+DIR = Path(sys.argv[1])
+UAVS = int(sys.argv[2])
+CELL_SIZE_M = float(sys.argv[3])
+results = []
+
+
+def check(name):
+    """Runs the decorated function as a named check and records the outcome."""
+
+    def run(fn):
+        try:
+            fn()
+        except Exception as err:  # noqa: BLE001 - any failure is a failed check
+            results.append(False)
+            print(f"FAIL {name}: {type(err).__name__}: {err}")
+        else:
+            results.append(True)
+            print(f"ok   {name}")
+        return fn
+
+    return run
+
+
+def require(condition, message):
+    if not condition:
+        raise AssertionError(message)
+
+
+def metres(a, b):
+    """Haversine distance in metres; plenty for 10 m legs."""
+    lat1, lon1, lat2, lon2 = map(math.radians, (a[0], a[1], b[0], b[1]))
+    h = math.sin((lat2 - lat1) / 2) ** 2 + math.cos(lat1) * math.cos(lat2) * math.sin((lon2 - lon1) / 2) ** 2
+    return 2 * 6371008.8 * math.asin(math.sqrt(h))
+
+
+plan_json = json.loads((DIR / "plan.json").read_text())
+
+
+def load_qgc_plan(path):
+    """QGC's loader rules, raising on the first key it would reject."""
+    plan = json.loads(path.read_text())
+    require(plan.get("fileType") == "Plan", "fileType must be Plan")
+    require(isinstance(plan.get("version"), int) and plan["version"] == 1, "version must be 1")
+    require(isinstance(plan.get("groundStation"), str), "groundStation is a string")
+    mission = plan.get("mission")
+    require(isinstance(mission, dict), "mission object is required")
+    require(mission.get("version") in (1, 2), "mission.version must be 1 or 2")
+    require(isinstance(mission.get("firmwareType"), int), "mission.firmwareType is required")
+    require(mission.get("firmwareType") in (0, 3, 12), "firmwareType is a MAV_AUTOPILOT")
+    for key in ("cruiseSpeed", "hoverSpeed"):
+        require(isinstance(mission.get(key), (int, float)) and mission[key] > 0, f"{key} > 0")
+    home = mission.get("plannedHomePosition")
+    require(isinstance(home, list) and len(home) == 3, "plannedHomePosition is [lat, lon, alt]")
+    require(all(isinstance(x, (int, float)) for x in home), "plannedHomePosition holds numbers")
+    items = mission.get("items")
+    require(isinstance(items, list) and items, "mission.items is a non-empty array")
+    for idx, item in enumerate(items):
+        where = f"items[{idx}]"
+        require(item.get("type") == "SimpleItem", f"{where}.type")
+        for key in ("frame", "command"):
+            require(isinstance(item.get(key), int), f"{where}.{key} is an integer")
+        require(isinstance(item.get("autoContinue"), bool), f"{where}.autoContinue is a bool")
+        params = item.get("params")
+        require(isinstance(params, list) and len(params) == 7, f"{where}.params has 7 entries")
+        require(all(p is None or isinstance(p, (int, float)) for p in params), f"{where}.params are numbers or null")
+        require(item.get("doJumpId") == idx + 1, f"{where}.doJumpId counts from 1")
+        require(item["command"] == 16 and item["frame"] == 3, f"{where} is NAV_WAYPOINT, frame 3")
+        require(-90 <= params[4] <= 90 and -180 <= params[5] <= 180, f"{where} lat/lon in range")
+    for key, empty in (("geoFence", ("circles", "polygons")), ("rallyPoints", ("points",))):
+        section = plan.get(key)
+        require(isinstance(section, dict) and section.get("version") == 2, f"{key}.version is 2")
+        require(all(section.get(name) == [] for name in empty), f"{key} is empty")
+    return plan
+
+
+qgc_plans = {}
+wpl_loaders = {}
+
+for uav in range(UAVS):
+
+    @check(f"uav-{uav}.plan passes QGC's required-key rules")
+    def _():
+        qgc_plans[uav] = load_qgc_plan(DIR / f"uav-{uav}.plan")
+
+    @check(f"uav-{uav}.waypoints loads in pymavlink and keeps QGC's 12 tab fields")
+    def _():
+        path = DIR / f"uav-{uav}.waypoints"
+        lines = path.read_text().splitlines()
+        require(lines[0] == "QGC WPL 110", "header line")
+        for number, line in enumerate(lines[1:], start=2):
+            require(len(line.split("\t")) == 12, f"line {number} has {len(line.split(chr(9)))} tab fields")
+        loader = mavwp.MAVWPLoader()
+        count = loader.load(str(path))
+        require(count == len(lines) - 1, f"pymavlink read {count} of {len(lines) - 1} rows")
+        home = loader.wp(0)
+        require(home.seq == 0 and home.current == 1 and home.frame == 0, "row 0 is home")
+        for seq in range(1, count):
+            wp = loader.wp(seq)
+            require(wp.seq == seq, f"row {seq} sequence")
+            require(wp.command == mavutil.mavlink.MAV_CMD_NAV_WAYPOINT, f"row {seq} is NAV_WAYPOINT")
+            require(wp.frame == mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, f"row {seq} frame 3")
+            require(wp.autocontinue == 1 and wp.z > 0, f"row {seq} autocontinue and altitude")
+        wpl_loaders[uav] = loader
+
+    @check(f"uav-{uav}: .plan and .waypoints carry the same waypoints and home")
+    def _():
+        plan, loader = qgc_plans[uav], wpl_loaders[uav]
+        items = plan["mission"]["items"]
+        require(len(items) == loader.count() - 1, f"{len(items)} items vs {loader.count() - 1} rows")
+        for item, seq in zip(items, range(1, loader.count())):
+            wp = loader.wp(seq)
+            p = item["params"]
+            require(abs(p[4] - wp.x) < 2e-7 and abs(p[5] - wp.y) < 2e-7, f"row {seq} position")
+            require(abs(p[0] - wp.param1) < 1e-6 and abs(p[6] - wp.z) < 1e-6, f"row {seq} hold/alt")
+        home = plan["mission"]["plannedHomePosition"]
+        require(abs(home[0] - loader.wp(0).x) < 2e-7 and abs(home[1] - loader.wp(0).y) < 2e-7, "home")
+
+    @check(f"uav-{uav}: flying the route with its holds takes the plan's epochs")
+    def _():
+        mission = qgc_plans[uav]["mission"]
+        speed = mission["cruiseSpeed"]
+        items = mission["items"]
+        cells = next(p for p in plan_json["paths"] if p["uav"] == uav)["cells"]
+        moves = [i for i in range(1, len(cells)) if cells[i] != cells[i - 1]]
+        last_move_epoch = moves[-1] if moves else 0
+        epoch_s = CELL_SIZE_M / speed
+        positions = [(it["params"][4], it["params"][5]) for it in items]
+        legs_m = sum(metres(a, b) for a, b in zip(positions, positions[1:]))
+        # Each move is one cell; the spherical distance is within 0.5 % of the ellipsoid's.
+        require(abs(legs_m - len(moves) * CELL_SIZE_M) <= 0.005 * max(legs_m, 1), f"legs {legs_m:.1f} m for {len(moves)} moves")
+        holds_s = sum(it["params"][0] for it in items)
+        waits_s = (last_move_epoch - len(moves)) * epoch_s
+        require(abs(holds_s - waits_s) < 1e-6, f"holds {holds_s} s, waits before the last move {waits_s} s")
+        flown_s = len(moves) * epoch_s + holds_s
+        require(abs(flown_s - last_move_epoch * epoch_s) < 1e-6, "in step with the plan")
+
+
+@check("plan.geojson is valid GeoJSON (geojson package)")
+def _():
+    collection = geojson.loads((DIR / "plan.geojson").read_text())
+    require(collection.type == "FeatureCollection", "a FeatureCollection")
+    require(collection.is_valid, f"errors: {collection.errors()}")
+    require(not collection.errors(), f"errors: {collection.errors()}")
+
+
+@check("plan.geojson geometries are valid (shapely), rings CCW, UAV lines lon/lat")
+def _():
+    data = json.loads((DIR / "plan.geojson").read_text())
+    uav_features = [f for f in data["features"] if "uav" in f["properties"]]
+    require(len(uav_features) == UAVS, f"{len(uav_features)} UAV features")
+    require(all(f["geometry"]["type"] in ("LineString", "Point") for f in uav_features), "lines or points")
+    polygons = []
+    for feature in data["features"]:
+        shape = shapely.geometry.shape(feature["geometry"])
+        require(shape.is_valid, f"{feature['id']} is invalid: {shapely.validation.explain_validity(shape)}")
+        if feature["geometry"]["type"] == "Polygon":
+            require(shape.exterior.is_ccw, f"{feature['id']} exterior ring is clockwise")
+            polygons.append(shape)
+    # The rectangles tile the grid without overlap. Positions are rounded to 1e-7 degrees
+    # (about 1 cm), so where a corner meets the middle of another rectangle's edge they may
+    # overlap by a sliver of about 0.1 % of a 10 m cell; anything bigger is a real overlap.
+    smallest = min(p.area for p in polygons)
+    worst = max(
+        (a.intersection(b).area for i, a in enumerate(polygons) for b in polygons[i + 1 :]),
+        default=0.0,
+    )
+    require(worst < 0.01 * smallest, f"rectangles overlap by {worst / smallest:.1%} of a cell")
+    total = sum(p.area for p in polygons)
+    union = shapely.union_all(polygons)
+    require(abs(union.area - total) < 1e-3 * total, "the rectangles' union is their sum")
+    cells = sum(f["properties"]["cells"] for f in data["features"] if f["geometry"]["type"] == "Polygon")
+    require(cells == 81, f"map 6 has 81 cells, polygons hold {cells}")
+    west, south, east, north = data["bbox"]
+    for feature in uav_features:
+        coords = feature["geometry"]["coordinates"]
+        coords = [coords] if feature["geometry"]["type"] == "Point" else coords
+        for lon, lat in coords:
+            require(west <= lon <= east and south <= lat <= north, "inside the bbox")
+        # Longitude first: the script places map 6 near (47.398 N, 8.546 E).
+        require(all(abs(lon - 8.546) < 0.01 and abs(lat - 47.398) < 0.01 for lon, lat in coords), "lon/lat order")
+
+
+@check("plan.svg parses as XML with an <svg> root")
+def _():
+    root = ET.parse(DIR / "plan.svg").getroot()
+    require(root.tag == "{http://www.w3.org/2000/svg}svg", f"root is {root.tag}")
+    starts = [e for e in root.iter() if e.get("class") == "start"]
+    require(len(starts) == UAVS, f"{len(starts)} start markers")
+
+
+passed = sum(results)
+failed = len(results) - passed
+print(f"{passed} passed, {failed} failed")
+sys.exit(1 if failed else 0)
