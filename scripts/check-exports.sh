@@ -31,4 +31,23 @@ uavs=4
     --rotation 15 --altitude 25 --speed 4 >"$out/plan.json" 2>"$out/stderr.txt" ||
     { cat "$out/stderr.txt" >&2; echo "0 passed, 1 failed"; exit 1; }
 
-"$venv/bin/python" scripts/check_exports.py "$out" "$uavs" "$cell_size"
+# The GA seldom makes a UAV wait on map 6, so also export a copy of the plan in which UAV 0
+# waits two epochs at its third cell (the others wait at their ends), through `gaswarm export`.
+mkdir "$out/ga" "$out/waits"
+mv "$out"/plan.* "$out"/uav-* "$out/ga/"
+"$venv/bin/python" - "$out/ga/plan.json" "$out/waits/plan.json" <<'PY'
+import json, sys
+plan = json.load(open(sys.argv[1]))
+cells = plan["paths"][0]["cells"]
+plan["paths"][0]["cells"] = cells[:3] + [cells[2]] * 2 + cells[3:]
+plan["epochs"] += 2
+for path in plan["paths"][1:]:
+    path["cells"] += [path["cells"][-1]] * 2
+json.dump(plan, open(sys.argv[2], "w"))
+PY
+"$bin" export "$out/waits/plan.json" --map maps/map6.txt \
+    --export "$out/waits" --geo-lat 47.3977 --geo-lon 8.5456 --cell-size "$cell_size" \
+    --rotation 15 --altitude 25 --speed 4 2>>"$out/stderr.txt" ||
+    { cat "$out/stderr.txt" >&2; echo "0 passed, 1 failed"; exit 1; }
+
+"$venv/bin/python" scripts/check_exports.py "$uavs" "$cell_size" "$out/ga" "$out/waits:holds"

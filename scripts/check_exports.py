@@ -1,7 +1,8 @@
 """Checks gaswarm's exports with the tools' own parsers.
 
-Usage: python check_exports.py DIR UAVS CELL_SIZE_M
-DIR holds what `gaswarm plan ... --export DIR` wrote, plus the plan JSON as plan.json.
+Usage: python check_exports.py UAVS CELL_SIZE_M DIR[:holds]...
+Each DIR holds what `gaswarm plan|export ... --export DIR` wrote, plus the plan JSON as
+plan.json; `:holds` says the plan has waits, so some waypoint must carry a hold time.
 
 - uav-N.waypoints: pymavlink's MAVWPLoader reads it (and QGC's stricter rule holds:
   exactly 12 tab-separated fields per line);
@@ -27,10 +28,10 @@ import shapely.geometry
 import shapely.validation
 from pymavlink import mavutil, mavwp
 
-DIR = Path(sys.argv[1])
-UAVS = int(sys.argv[2])
-CELL_SIZE_M = float(sys.argv[3])
+UAVS = int(sys.argv[1])
+CELL_SIZE_M = float(sys.argv[2])
 results = []
+label = ""  # the folder being checked, before each check's name
 
 
 def check(name):
@@ -41,10 +42,10 @@ def check(name):
             fn()
         except Exception as err:  # noqa: BLE001 - any failure is a failed check
             results.append(False)
-            print(f"FAIL {name}: {type(err).__name__}: {err}")
+            print(f"FAIL {label}/{name}: {type(err).__name__}: {err}")
         else:
             results.append(True)
-            print(f"ok   {name}")
+            print(f"ok   {label}/{name}")
         return fn
 
     return run
@@ -60,9 +61,6 @@ def metres(a, b):
     lat1, lon1, lat2, lon2 = map(math.radians, (a[0], a[1], b[0], b[1]))
     h = math.sin((lat2 - lat1) / 2) ** 2 + math.cos(lat1) * math.cos(lat2) * math.sin((lon2 - lon1) / 2) ** 2
     return 2 * 6371008.8 * math.asin(math.sqrt(h))
-
-
-plan_json = json.loads((DIR / "plan.json").read_text())
 
 
 def load_qgc_plan(path):
@@ -102,120 +100,135 @@ def load_qgc_plan(path):
     return plan
 
 
-qgc_plans = {}
-wpl_loaders = {}
+def check_dir(DIR, expect_holds):
+    """Runs every check on one export folder."""
+    plan_json = json.loads((DIR / "plan.json").read_text())
+    qgc_plans = {}
+    wpl_loaders = {}
 
-for uav in range(UAVS):
+    for uav in range(UAVS):
 
-    @check(f"uav-{uav}.plan passes QGC's required-key rules")
+        @check(f"uav-{uav}.plan passes QGC's required-key rules")
+        def _():
+            qgc_plans[uav] = load_qgc_plan(DIR / f"uav-{uav}.plan")
+
+        @check(f"uav-{uav}.waypoints loads in pymavlink and keeps QGC's 12 tab fields")
+        def _():
+            path = DIR / f"uav-{uav}.waypoints"
+            lines = path.read_text().splitlines()
+            require(lines[0] == "QGC WPL 110", "header line")
+            for number, line in enumerate(lines[1:], start=2):
+                require(len(line.split("\t")) == 12, f"line {number} has {len(line.split(chr(9)))} tab fields")
+            loader = mavwp.MAVWPLoader()
+            count = loader.load(str(path))
+            require(count == len(lines) - 1, f"pymavlink read {count} of {len(lines) - 1} rows")
+            home = loader.wp(0)
+            require(home.seq == 0 and home.current == 1 and home.frame == 0, "row 0 is home")
+            for seq in range(1, count):
+                wp = loader.wp(seq)
+                require(wp.seq == seq, f"row {seq} sequence")
+                require(wp.command == mavutil.mavlink.MAV_CMD_NAV_WAYPOINT, f"row {seq} is NAV_WAYPOINT")
+                require(wp.frame == mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, f"row {seq} frame 3")
+                require(wp.autocontinue == 1 and wp.z > 0, f"row {seq} autocontinue and altitude")
+            wpl_loaders[uav] = loader
+
+        @check(f"uav-{uav}: .plan and .waypoints carry the same waypoints and home")
+        def _():
+            plan, loader = qgc_plans[uav], wpl_loaders[uav]
+            items = plan["mission"]["items"]
+            require(len(items) == loader.count() - 1, f"{len(items)} items vs {loader.count() - 1} rows")
+            for item, seq in zip(items, range(1, loader.count())):
+                wp = loader.wp(seq)
+                p = item["params"]
+                require(abs(p[4] - wp.x) < 2e-7 and abs(p[5] - wp.y) < 2e-7, f"row {seq} position")
+                require(abs(p[0] - wp.param1) < 1e-6 and abs(p[6] - wp.z) < 1e-6, f"row {seq} hold/alt")
+            home = plan["mission"]["plannedHomePosition"]
+            require(abs(home[0] - loader.wp(0).x) < 2e-7 and abs(home[1] - loader.wp(0).y) < 2e-7, "home")
+
+        @check(f"uav-{uav}: flying the route with its holds takes the plan's epochs")
+        def _():
+            mission = qgc_plans[uav]["mission"]
+            speed = mission["cruiseSpeed"]
+            items = mission["items"]
+            cells = next(p for p in plan_json["paths"] if p["uav"] == uav)["cells"]
+            moves = [i for i in range(1, len(cells)) if cells[i] != cells[i - 1]]
+            last_move_epoch = moves[-1] if moves else 0
+            epoch_s = CELL_SIZE_M / speed
+            positions = [(it["params"][4], it["params"][5]) for it in items]
+            legs_m = sum(metres(a, b) for a, b in zip(positions, positions[1:]))
+            # Each move is one cell; the spherical distance is within 0.5 % of the ellipsoid's.
+            require(abs(legs_m - len(moves) * CELL_SIZE_M) <= 0.005 * max(legs_m, 1), f"legs {legs_m:.1f} m for {len(moves)} moves")
+            holds_s = sum(it["params"][0] for it in items)
+            waits_s = (last_move_epoch - len(moves)) * epoch_s
+            require(abs(holds_s - waits_s) < 1e-6, f"holds {holds_s} s, waits before the last move {waits_s} s")
+            flown_s = len(moves) * epoch_s + holds_s
+            require(abs(flown_s - last_move_epoch * epoch_s) < 1e-6, "in step with the plan")
+
+
+    @check("plan.geojson is valid GeoJSON (geojson package)")
     def _():
-        qgc_plans[uav] = load_qgc_plan(DIR / f"uav-{uav}.plan")
+        collection = geojson.loads((DIR / "plan.geojson").read_text())
+        require(collection.type == "FeatureCollection", "a FeatureCollection")
+        require(collection.is_valid, f"errors: {collection.errors()}")
+        require(not collection.errors(), f"errors: {collection.errors()}")
 
-    @check(f"uav-{uav}.waypoints loads in pymavlink and keeps QGC's 12 tab fields")
+
+    @check("plan.geojson geometries are valid (shapely), rings CCW, UAV lines lon/lat")
     def _():
-        path = DIR / f"uav-{uav}.waypoints"
-        lines = path.read_text().splitlines()
-        require(lines[0] == "QGC WPL 110", "header line")
-        for number, line in enumerate(lines[1:], start=2):
-            require(len(line.split("\t")) == 12, f"line {number} has {len(line.split(chr(9)))} tab fields")
-        loader = mavwp.MAVWPLoader()
-        count = loader.load(str(path))
-        require(count == len(lines) - 1, f"pymavlink read {count} of {len(lines) - 1} rows")
-        home = loader.wp(0)
-        require(home.seq == 0 and home.current == 1 and home.frame == 0, "row 0 is home")
-        for seq in range(1, count):
-            wp = loader.wp(seq)
-            require(wp.seq == seq, f"row {seq} sequence")
-            require(wp.command == mavutil.mavlink.MAV_CMD_NAV_WAYPOINT, f"row {seq} is NAV_WAYPOINT")
-            require(wp.frame == mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, f"row {seq} frame 3")
-            require(wp.autocontinue == 1 and wp.z > 0, f"row {seq} autocontinue and altitude")
-        wpl_loaders[uav] = loader
+        data = json.loads((DIR / "plan.geojson").read_text())
+        uav_features = [f for f in data["features"] if "uav" in f["properties"]]
+        require(len(uav_features) == UAVS, f"{len(uav_features)} UAV features")
+        require(all(f["geometry"]["type"] in ("LineString", "Point") for f in uav_features), "lines or points")
+        polygons = []
+        for feature in data["features"]:
+            shape = shapely.geometry.shape(feature["geometry"])
+            require(shape.is_valid, f"{feature['id']} is invalid: {shapely.validation.explain_validity(shape)}")
+            if feature["geometry"]["type"] == "Polygon":
+                require(shape.exterior.is_ccw, f"{feature['id']} exterior ring is clockwise")
+                polygons.append(shape)
+        # The rectangles tile the grid without overlap. Positions are rounded to 1e-7 degrees
+        # (about 1 cm), so where a corner meets the middle of another rectangle's edge they may
+        # overlap by a sliver of about 0.1 % of a 10 m cell; anything bigger is a real overlap.
+        smallest = min(p.area for p in polygons)
+        worst = max(
+            (a.intersection(b).area for i, a in enumerate(polygons) for b in polygons[i + 1 :]),
+            default=0.0,
+        )
+        require(worst < 0.01 * smallest, f"rectangles overlap by {worst / smallest:.1%} of a cell")
+        total = sum(p.area for p in polygons)
+        union = shapely.union_all(polygons)
+        require(abs(union.area - total) < 1e-3 * total, "the rectangles' union is their sum")
+        cells = sum(f["properties"]["cells"] for f in data["features"] if f["geometry"]["type"] == "Polygon")
+        require(cells == 81, f"map 6 has 81 cells, polygons hold {cells}")
+        west, south, east, north = data["bbox"]
+        for feature in uav_features:
+            coords = feature["geometry"]["coordinates"]
+            coords = [coords] if feature["geometry"]["type"] == "Point" else coords
+            for lon, lat in coords:
+                require(west <= lon <= east and south <= lat <= north, "inside the bbox")
+            # Longitude first: the script places map 6 near (47.398 N, 8.546 E).
+            require(all(abs(lon - 8.546) < 0.01 and abs(lat - 47.398) < 0.01 for lon, lat in coords), "lon/lat order")
 
-    @check(f"uav-{uav}: .plan and .waypoints carry the same waypoints and home")
+    @check("plan.svg parses as XML with an <svg> root")
     def _():
-        plan, loader = qgc_plans[uav], wpl_loaders[uav]
-        items = plan["mission"]["items"]
-        require(len(items) == loader.count() - 1, f"{len(items)} items vs {loader.count() - 1} rows")
-        for item, seq in zip(items, range(1, loader.count())):
-            wp = loader.wp(seq)
-            p = item["params"]
-            require(abs(p[4] - wp.x) < 2e-7 and abs(p[5] - wp.y) < 2e-7, f"row {seq} position")
-            require(abs(p[0] - wp.param1) < 1e-6 and abs(p[6] - wp.z) < 1e-6, f"row {seq} hold/alt")
-        home = plan["mission"]["plannedHomePosition"]
-        require(abs(home[0] - loader.wp(0).x) < 2e-7 and abs(home[1] - loader.wp(0).y) < 2e-7, "home")
+        root = ET.parse(DIR / "plan.svg").getroot()
+        require(root.tag == "{http://www.w3.org/2000/svg}svg", f"root is {root.tag}")
+        starts = [e for e in root.iter() if e.get("class") == "start"]
+        require(len(starts) == UAVS, f"{len(starts)} start markers")
 
-    @check(f"uav-{uav}: flying the route with its holds takes the plan's epochs")
-    def _():
-        mission = qgc_plans[uav]["mission"]
-        speed = mission["cruiseSpeed"]
-        items = mission["items"]
-        cells = next(p for p in plan_json["paths"] if p["uav"] == uav)["cells"]
-        moves = [i for i in range(1, len(cells)) if cells[i] != cells[i - 1]]
-        last_move_epoch = moves[-1] if moves else 0
-        epoch_s = CELL_SIZE_M / speed
-        positions = [(it["params"][4], it["params"][5]) for it in items]
-        legs_m = sum(metres(a, b) for a, b in zip(positions, positions[1:]))
-        # Each move is one cell; the spherical distance is within 0.5 % of the ellipsoid's.
-        require(abs(legs_m - len(moves) * CELL_SIZE_M) <= 0.005 * max(legs_m, 1), f"legs {legs_m:.1f} m for {len(moves)} moves")
-        holds_s = sum(it["params"][0] for it in items)
-        waits_s = (last_move_epoch - len(moves)) * epoch_s
-        require(abs(holds_s - waits_s) < 1e-6, f"holds {holds_s} s, waits before the last move {waits_s} s")
-        flown_s = len(moves) * epoch_s + holds_s
-        require(abs(flown_s - last_move_epoch * epoch_s) < 1e-6, "in step with the plan")
+    if expect_holds:
+
+        @check("some waypoint holds, in both formats")
+        def _():
+            holds = [it["params"][0] for plan in qgc_plans.values() for it in plan["mission"]["items"]]
+            rows = [loader.wp(seq).param1 for loader in wpl_loaders.values() for seq in range(1, loader.count())]
+            require(any(h > 0 for h in holds) and any(h > 0 for h in rows), "no hold time anywhere")
 
 
-@check("plan.geojson is valid GeoJSON (geojson package)")
-def _():
-    collection = geojson.loads((DIR / "plan.geojson").read_text())
-    require(collection.type == "FeatureCollection", "a FeatureCollection")
-    require(collection.is_valid, f"errors: {collection.errors()}")
-    require(not collection.errors(), f"errors: {collection.errors()}")
-
-
-@check("plan.geojson geometries are valid (shapely), rings CCW, UAV lines lon/lat")
-def _():
-    data = json.loads((DIR / "plan.geojson").read_text())
-    uav_features = [f for f in data["features"] if "uav" in f["properties"]]
-    require(len(uav_features) == UAVS, f"{len(uav_features)} UAV features")
-    require(all(f["geometry"]["type"] in ("LineString", "Point") for f in uav_features), "lines or points")
-    polygons = []
-    for feature in data["features"]:
-        shape = shapely.geometry.shape(feature["geometry"])
-        require(shape.is_valid, f"{feature['id']} is invalid: {shapely.validation.explain_validity(shape)}")
-        if feature["geometry"]["type"] == "Polygon":
-            require(shape.exterior.is_ccw, f"{feature['id']} exterior ring is clockwise")
-            polygons.append(shape)
-    # The rectangles tile the grid without overlap. Positions are rounded to 1e-7 degrees
-    # (about 1 cm), so where a corner meets the middle of another rectangle's edge they may
-    # overlap by a sliver of about 0.1 % of a 10 m cell; anything bigger is a real overlap.
-    smallest = min(p.area for p in polygons)
-    worst = max(
-        (a.intersection(b).area for i, a in enumerate(polygons) for b in polygons[i + 1 :]),
-        default=0.0,
-    )
-    require(worst < 0.01 * smallest, f"rectangles overlap by {worst / smallest:.1%} of a cell")
-    total = sum(p.area for p in polygons)
-    union = shapely.union_all(polygons)
-    require(abs(union.area - total) < 1e-3 * total, "the rectangles' union is their sum")
-    cells = sum(f["properties"]["cells"] for f in data["features"] if f["geometry"]["type"] == "Polygon")
-    require(cells == 81, f"map 6 has 81 cells, polygons hold {cells}")
-    west, south, east, north = data["bbox"]
-    for feature in uav_features:
-        coords = feature["geometry"]["coordinates"]
-        coords = [coords] if feature["geometry"]["type"] == "Point" else coords
-        for lon, lat in coords:
-            require(west <= lon <= east and south <= lat <= north, "inside the bbox")
-        # Longitude first: the script places map 6 near (47.398 N, 8.546 E).
-        require(all(abs(lon - 8.546) < 0.01 and abs(lat - 47.398) < 0.01 for lon, lat in coords), "lon/lat order")
-
-
-@check("plan.svg parses as XML with an <svg> root")
-def _():
-    root = ET.parse(DIR / "plan.svg").getroot()
-    require(root.tag == "{http://www.w3.org/2000/svg}svg", f"root is {root.tag}")
-    starts = [e for e in root.iter() if e.get("class") == "start"]
-    require(len(starts) == UAVS, f"{len(starts)} start markers")
-
+for arg in sys.argv[3:]:
+    folder, _, flag = arg.partition(":")
+    label = Path(folder).name
+    check_dir(Path(folder), flag == "holds")
 
 passed = sum(results)
 failed = len(results) - passed

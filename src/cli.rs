@@ -23,6 +23,8 @@ pub struct Cli {
 pub enum Command {
     /// Plan a mission on a map file and print the plan JSON on stdout.
     Plan(PlanArgs),
+    /// Export a plan JSON (as printed by `plan`) for ground stations and maps, without planning.
+    Export(ExportCommandArgs),
     /// Run a grid of (map, UAVs, population, generations) experiments and write Markdown and CSV.
     Experiment(crate::experiment::ExperimentArgs),
     /// Measure fitness evaluations per second and the paper's largest setting.
@@ -51,6 +53,17 @@ pub struct PlanArgs {
     /// Also draw the map and paths as text on stderr.
     #[arg(long)]
     pub render: bool,
+    #[command(flatten)]
+    pub export: ExportArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct ExportCommandArgs {
+    /// Plan JSON file, as printed by `gaswarm plan`.
+    pub plan: PathBuf,
+    /// The map file the plan was made on.
+    #[arg(long)]
+    pub map: PathBuf,
     #[command(flatten)]
     pub export: ExportArgs,
 }

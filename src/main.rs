@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 
-use gaswarm::cli::{Cli, Command, PlanArgs};
+use gaswarm::cli::{Cli, Command, ExportCommandArgs, PlanArgs};
 use gaswarm::plan::{Grid, Mission, Planner, plan_paper};
 use gaswarm::wire::PlanView;
 
@@ -14,6 +14,7 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Plan(args) => plan(args),
+        Command::Export(args) => export(args),
         Command::Experiment(args) => gaswarm::experiment::run(&args),
         Command::Bench(args) => gaswarm::bench::run(&args),
     }
@@ -51,6 +52,26 @@ fn plan(args: PlanArgs) -> Result<()> {
         for path in gaswarm::export::write::write_all(dir, &view, mission.grid(), geo.as_ref())? {
             eprintln!("wrote {}", path.display());
         }
+    }
+    Ok(())
+}
+
+fn export(args: ExportCommandArgs) -> Result<()> {
+    let dir = args
+        .export
+        .dir
+        .as_ref()
+        .context("--export DIR is required")?;
+    let geo = args.export.geo().context("invalid georeference")?;
+    let text = std::fs::read_to_string(&args.map)
+        .with_context(|| format!("cannot read map file {}", args.map.display()))?;
+    let grid = Grid::parse(&text).with_context(|| format!("invalid map {}", args.map.display()))?;
+    let plan = std::fs::read_to_string(&args.plan)
+        .with_context(|| format!("cannot read plan file {}", args.plan.display()))?;
+    let view: PlanView = serde_json::from_str(&plan)
+        .with_context(|| format!("{} is not a plan JSON", args.plan.display()))?;
+    for path in gaswarm::export::write::write_all(dir, &view, &grid, geo.as_ref())? {
+        eprintln!("wrote {}", path.display());
     }
     Ok(())
 }

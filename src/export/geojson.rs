@@ -506,6 +506,34 @@ mod tests {
     }
 
     proptest! {
+        /// On any map and rotation, every area polygon is a closed counter-clockwise ring and
+        /// the areas hold every cell of the grid once.
+        #[test]
+        fn areas_tile_any_grid_counter_clockwise(
+            (height, width, mask) in (1usize..7, 1usize..7).prop_flat_map(|(h, w)| {
+                (Just(h), Just(w), proptest::collection::vec(any::<bool>(), h * w))
+            }),
+            rotation in -360.0..360.0f64,
+        ) {
+            let mut free = mask.clone();
+            free[0] = true;
+            let grid = Grid::from_mask(height, width, free).unwrap();
+            let plan = plan_view(&[&[[0, 0]]]);
+            let json = feature_collection(&plan, &grid, Some(&geo(rotation))).unwrap();
+            let mut cells = 0;
+            for feature in features_of(&json) {
+                if feature["geometry"]["type"] == "Polygon" {
+                    let ring = feature["geometry"]["coordinates"][0].as_array().unwrap().clone();
+                    prop_assert_eq!(&ring[0], &ring[4]);
+                    prop_assert!(signed_area(&ring) > 0.0);
+                    cells += feature["properties"]["cells"].as_u64().unwrap();
+                } else {
+                    prop_assert_eq!(&feature["geometry"]["type"], "Point");
+                }
+            }
+            prop_assert_eq!(cells as usize, height * width);
+        }
+
         #[test]
         fn rectangles_tile_the_mask_exactly(
             (height, width, mask) in (1usize..8, 1usize..8).prop_flat_map(|(h, w)| {

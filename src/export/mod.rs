@@ -36,6 +36,11 @@ pub const WPL_CONTENT_TYPE: &str = "text/plain; charset=utf-8";
 pub const SVG_CONTENT_TYPE: &str = "image/svg+xml";
 
 /// Why an export cannot be made.
+///
+/// For HTTP: `GeoMissing` is the client's (the job exists but was submitted without `geo`:
+/// 409 Conflict suits, with a problem saying that `geo` is needed); `UnknownUav` is a missing
+/// resource (404); `EmptyPath` and `OutsideGrid` mean a stored plan does not fit its stored
+/// grid, a server bug (500).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ExportError {
     /// The mission has no georeference; only the grid-cell JSON and the SVG can be made.
@@ -46,7 +51,7 @@ pub enum ExportError {
     /// A per-UAV export asked for a UAV the plan does not have.
     #[error("the plan has no UAV {uav}: it has {uavs} UAVs, numbered from 0")]
     UnknownUav { uav: usize, uavs: usize },
-    /// The plan does not fit the grid: it was not planned on it (a bug or a mismatched store).
+    /// The plan gives a UAV no cell at all: it was not made by the planner.
     #[error("UAV {uav} has no cell in the plan")]
     EmptyPath { uav: usize },
     /// The plan does not fit the grid: it was not planned on it (a bug or a mismatched store).
