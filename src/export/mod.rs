@@ -16,6 +16,22 @@
 //! hold time of `w` epochs, so it leaves when the plan says and the swarm stays in step
 //! (up to the time each vehicle loses in its turns).
 
+//!
+//! # Serving them
+//!
+//! | route | function | `Content-Type` |
+//! |---|---|---|
+//! | `GET /v1/jobs/{id}/plan.geojson` | [`geojson::feature_collection`] | [`GEOJSON_CONTENT_TYPE`] |
+//! | `GET /v1/jobs/{id}/uavs/{uav}/mission.plan` | [`qgc::mission_plan`] | [`QGC_PLAN_CONTENT_TYPE`] |
+//! | `GET /v1/jobs/{id}/uavs/{uav}/mission.waypoints` | [`wpl::waypoints`] | [`WPL_CONTENT_TYPE`] |
+//! | `GET /v1/jobs/{id}/plan.svg` | [`svg::plan_svg`] | [`SVG_CONTENT_TYPE`] |
+//!
+//! Each takes the stored plan JSON, the job's grid and its `Option<&GeoRef>` (from the
+//! mission's `wire::GeoView` with `TryFrom`), and returns the document as a `String` or an
+//! [`ExportError`] (its documentation suggests the HTTP status of each variant).
+//! [`write::plan_file`] and [`write::waypoints_file`] give file names for
+//! `Content-Disposition`.
+
 pub mod geojson;
 pub mod qgc;
 pub mod svg;
