@@ -65,19 +65,37 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     );
 
     let cancel = AtomicBool::new(false);
-    for run in 0..args.runs {
+    let plain = GaConfig {
+        repair: false,
+        local_search: false,
+        stagnation: 0,
+        ..GaConfig::default()
+    };
+    // The default operators usually stop early at the optimum; plain operators (no repair,
+    // no local search, no restarts) run all 500 generations, which times the whole setting.
+    let settings = (0..args.runs)
+        .map(|run| {
+            (
+                "default operators",
+                GaConfig {
+                    seed: 1 + run,
+                    ..GaConfig::default()
+                },
+            )
+        })
+        .chain(std::iter::once(("plain operators", plain)));
+    for (label, config) in settings {
         let config = GaConfig {
             population: 5000,
             generations: 500,
-            seed: 1 + run,
-            ..GaConfig::default()
+            ..config
         };
         let started = Instant::now();
         let plan = plan_paper(&mission, &config, &cancel, |_| {})?;
         let seconds = started.elapsed().as_secs_f64();
         println!(
-            "population 5000 x 500 generations, seed {}: {seconds:.2} s, {} generations, \
-             {} evaluations ({:.0}/s), epochs {} (covered {}), stop {:?}",
+            "population 5000 x 500 generations, {label}, seed {}: {seconds:.2} s, \
+             {} generations, {} evaluations ({:.0}/s), epochs {} (covered {}), stop {:?}",
             config.seed,
             plan.stats.generations,
             plan.stats.evaluations,

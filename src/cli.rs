@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use crate::geo::{GeoError, GeoRef, LatLon};
-use crate::plan::{Cell, GaConfig, Planner};
+use crate::plan::{Cell, GaConfig, PlanOptions, Planner, RevisitConfig, Settings};
 use crate::wire::GeoView;
 
 #[derive(Debug, Parser)]
@@ -47,6 +47,19 @@ pub struct PlanArgs {
     pub starts: Vec<Cell>,
     #[command(flatten)]
     pub ga: GaArgs,
+    /// Every UAV flies back to its start; the makespan includes the flight back.
+    #[arg(long)]
+    pub return_to_start: bool,
+    /// Speed of the next UAV as `1/p` (it moves every p-th epoch) or `1`; repeat in UAV
+    /// order; UAVs without one fly at speed 1.
+    #[arg(long = "speed", value_parser = parse_speed)]
+    pub speeds: Vec<u32>,
+    /// Revisit planner: starting partitions searched [default: 8].
+    #[arg(long)]
+    pub restarts: Option<u32>,
+    /// Revisit planner: route evaluations per restart's local search [default: 4000].
+    #[arg(long)]
+    pub budget: Option<u64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -55,6 +68,37 @@ pub struct PlanArgs {
     pub render: bool,
     #[command(flatten)]
     pub export: ExportArgs,
+}
+
+impl PlanArgs {
+    /// The planner settings these arguments ask for.
+    pub fn settings(&self) -> Settings {
+        let revisit_defaults = RevisitConfig::default();
+        Settings {
+            planner: self.planner,
+            options: PlanOptions {
+                return_to_start: self.return_to_start,
+                periods: self.speeds.clone(),
+            },
+            ga: self.ga.config(),
+            revisit: RevisitConfig {
+                restarts: self.restarts.unwrap_or(revisit_defaults.restarts),
+                budget: self.budget.unwrap_or(revisit_defaults.budget),
+            },
+        }
+    }
+}
+
+/// Parses a speed `1/p` or `1` into the period `p`.
+pub fn parse_speed(text: &str) -> Result<u32, String> {
+    let period = match text.trim().split_once('/') {
+        None if text.trim() == "1" => Some(1),
+        Some((one, period)) if one.trim() == "1" => period.trim().parse::<u32>().ok(),
+        _ => None,
+    };
+    period
+        .filter(|&p| p >= 1)
+        .ok_or_else(|| format!("{text:?} is not a speed: write 1 or 1/p with a whole p >= 1"))
 }
 
 #[derive(Debug, Args)]

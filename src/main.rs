@@ -3,11 +3,11 @@
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Parser;
 
 use gaswarm::cli::{Cli, Command, ExportCommandArgs, PlanArgs};
-use gaswarm::plan::{Grid, Mission, Planner, plan_paper};
+use gaswarm::plan::{Grid, Mission, solve};
 use gaswarm::wire::PlanView;
 
 fn main() -> Result<()> {
@@ -27,17 +27,14 @@ fn plan(args: PlanArgs) -> Result<()> {
     let mission = Mission::new(grid, args.uavs, &args.starts).context("invalid mission")?;
     // Checked before planning, so a typo does not cost a GA run.
     let geo = args.export.geo().context("invalid georeference")?;
-    let config = args.ga.config();
+    let settings = args.settings();
+    settings.validate(&mission).context("invalid settings")?;
     let pool = gaswarm::pool(args.threads)?;
     let started = Instant::now();
     let cancel = AtomicBool::new(false);
-    let plan = pool.install(|| match args.planner {
-        Planner::Paper => plan_paper(&mission, &config, &cancel, |_| {}),
-    });
-    let plan = match plan {
-        Ok(plan) => plan,
-        Err(err) => bail!("invalid GA parameters: {err}"),
-    };
+    let plan = pool
+        .install(|| solve(&mission, &settings, &cancel, |_| {}))
+        .context("invalid settings")?;
     let view = PlanView::new(&plan, started.elapsed().as_millis() as u64);
     if args.render {
         eprint!("{}", gaswarm::render::render(mission.grid(), &plan));

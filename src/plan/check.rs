@@ -6,7 +6,7 @@ use std::collections::HashSet;
 
 use super::grid::Cell;
 use super::mission::Mission;
-use super::solution::{Plan, Rules};
+use super::solution::{Plan, PlanOptions, Rules};
 
 /// The first rule a plan breaks.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -63,6 +63,18 @@ pub enum Violation {
         epoch: usize,
         cell: Cell,
     },
+    #[error("UAV {uav} of period {period} moves at epoch {epoch}")]
+    TooFast {
+        uav: usize,
+        period: u32,
+        epoch: usize,
+    },
+    #[error("UAV {uav} ends at {found} instead of back at its start {start}")]
+    NotBack {
+        uav: usize,
+        start: Cell,
+        found: Cell,
+    },
     #[error("the plan claims {claimed} but the trajectories give {actual}")]
     Claim { claimed: String, actual: String },
 }
@@ -84,6 +96,21 @@ pub struct Report {
 pub fn check_trajectories(
     mission: &Mission,
     rules: Rules,
+    trajectories: &[Vec<Cell>],
+) -> Result<Report, Violation> {
+    check_with_options(mission, rules, &PlanOptions::default(), trajectories)
+}
+
+/// Checks trajectories like [`check_trajectories`], under plan options: a UAV of period
+/// `p` moves only in epochs divisible by `p`, and with return to start every UAV ends at
+/// its start.
+///
+/// # Errors
+/// The first [`Violation`].
+pub fn check_with_options(
+    mission: &Mission,
+    rules: Rules,
+    options: &PlanOptions,
     trajectories: &[Vec<Cell>],
 ) -> Result<Report, Violation> {
     let grid = mission.grid();
@@ -139,6 +166,10 @@ pub fn check_trajectories(
                 if moved && rules == Rules::Paper && own_visited[uav].contains(&cell) {
                     return Err(Violation::Revisit { uav, epoch, cell });
                 }
+                let period = options.period(uav);
+                if moved && epoch % period as usize != 0 {
+                    return Err(Violation::TooFast { uav, period, epoch });
+                }
             }
             own_visited[uav].insert(cell);
             visited.insert(cell);
@@ -166,6 +197,18 @@ pub fn check_trajectories(
             covered_at = Some(epoch);
         }
     }
+    if options.return_to_start {
+        for (uav, cells) in trajectories.iter().enumerate() {
+            let found = cells[length - 1];
+            if found != starts[uav] {
+                return Err(Violation::NotBack {
+                    uav,
+                    start: starts[uav],
+                    found,
+                });
+            }
+        }
+    }
     let unvisited = grid.free_cells().filter(|c| !visited.contains(c)).collect();
     Ok(Report {
         covered_at,
@@ -188,7 +231,7 @@ pub fn check_plan(mission: &Mission, plan: &Plan) -> Result<Report, Violation> {
             ));
         }
     }
-    let report = check_trajectories(mission, plan.planner.rules(), &cells)?;
+    let report = check_with_options(mission, plan.planner.rules(), &plan.options, &cells)?;
     let length = plan.epochs as usize + 1;
     if cells[0].len() != length {
         return Err(claim(
@@ -202,8 +245,10 @@ pub fn check_plan(mission: &Mission, plan: &Plan) -> Result<Report, Violation> {
             format!("covered = {}", report.covered_at.is_some()),
         ));
     }
+    // With return to start the flight back comes after coverage.
     if let Some(at) = report.covered_at
-        && at != plan.epochs as usize
+        && (at > plan.epochs as usize
+            || (at != plan.epochs as usize && !plan.options.return_to_start))
     {
         return Err(claim(
             format!("coverage at epoch {}", plan.epochs),

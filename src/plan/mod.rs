@@ -6,17 +6,24 @@
 
 pub mod bounds;
 pub mod check;
+pub mod deconflict;
 pub mod ga;
 pub mod grid;
 pub mod mission;
+pub mod revisit;
 pub mod sim;
 pub mod solution;
+pub mod territory;
 
 pub use bounds::Bounds;
 pub use ga::{GaConfig, Progress, StopReason};
 pub use grid::{Cell, Grid, ParseError};
 pub use mission::{Mission, MissionError};
-pub use solution::{Plan, PlanStats, Planner, Rules, Trajectory, plan_paper};
+pub use revisit::{RevisitConfig, plan_revisit};
+pub use solution::{
+    OptionsError, Plan, PlanOptions, PlanStats, Planner, Rules, Settings, SettingsError,
+    Trajectory, plan_paper, solve,
+};
 
 #[cfg(test)]
 mod tests;

@@ -14,14 +14,21 @@ use super::mission::Mission;
 pub enum Planner {
     /// The paper's GA: fixed movement maps, no UAV re-enters a cell it visited.
     Paper,
+    /// Territories balanced by memetic local search, coverage routes that may revisit
+    /// cells, and time deconfliction.
+    Revisit,
+    /// The constructive baseline: balanced territories and greedy routes, no search.
+    Greedy,
 }
 
 impl Planner {
-    pub const ALL: [Planner; 1] = [Planner::Paper];
+    pub const ALL: [Planner; 3] = [Planner::Paper, Planner::Revisit, Planner::Greedy];
 
     pub fn name(self) -> &'static str {
         match self {
             Planner::Paper => "paper",
+            Planner::Revisit => "revisit",
+            Planner::Greedy => "greedy",
         }
     }
 
@@ -36,6 +43,7 @@ impl Planner {
     pub fn rules(self) -> Rules {
         match self {
             Planner::Paper => Rules::Paper,
+            Planner::Revisit | Planner::Greedy => Rules::Revisit,
         }
     }
 }
@@ -47,6 +55,81 @@ pub enum Rules {
     Paper,
     /// UAVs may fly over cells they visited before.
     Revisit,
+}
+
+/// Options beyond the paper's setting.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct PlanOptions {
+    /// Every UAV flies back to its start; the makespan includes the flight back.
+    pub return_to_start: bool,
+    /// Per UAV, its period: a UAV of period `p` (speed `1/p`) moves only in epochs divisible
+    /// by `p`. Missing entries are 1.
+    pub periods: Vec<u32>,
+}
+
+/// The largest accepted UAV period (slowest speed 1/16).
+pub const MAX_PERIOD: u32 = 16;
+
+/// Why plan options do not fit a mission or planner.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum OptionsError {
+    #[error("{n_periods} speeds given for {n_uavs} UAVs")]
+    TooManyPeriods { n_periods: usize, n_uavs: usize },
+    #[error("speed of UAV {uav}: the period must be between 1 and {max}, got {period}", max = MAX_PERIOD)]
+    Period { uav: usize, period: u32 },
+    #[error("the {planner} planner cannot {what}; use the revisit or greedy planner")]
+    Unsupported {
+        planner: &'static str,
+        what: &'static str,
+    },
+}
+
+impl PlanOptions {
+    /// The period of UAV `uav`.
+    pub fn period(&self, uav: usize) -> u32 {
+        self.periods.get(uav).copied().unwrap_or(1)
+    }
+
+    /// Whether the options are those of the paper (no return, all at speed 1).
+    pub fn is_paper(&self) -> bool {
+        !self.return_to_start && self.periods.iter().all(|&p| p == 1)
+    }
+
+    /// Checks the options against a mission and planner.
+    ///
+    /// # Errors
+    /// An [`OptionsError`] naming the UAV or option at fault.
+    pub fn validate(&self, n_uavs: usize, planner: Planner) -> Result<(), OptionsError> {
+        if self.periods.len() > n_uavs {
+            return Err(OptionsError::TooManyPeriods {
+                n_periods: self.periods.len(),
+                n_uavs,
+            });
+        }
+        if let Some((uav, &period)) = self
+            .periods
+            .iter()
+            .enumerate()
+            .find(|&(_, &p)| !(1..=MAX_PERIOD).contains(&p))
+        {
+            return Err(OptionsError::Period { uav, period });
+        }
+        if planner == Planner::Paper {
+            if self.return_to_start {
+                return Err(OptionsError::Unsupported {
+                    planner: "paper",
+                    what: "return to start (its UAVs never re-enter a cell)",
+                });
+            }
+            if !self.is_paper() {
+                return Err(OptionsError::Unsupported {
+                    planner: "paper",
+                    what: "fly UAVs at different speeds",
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// One UAV's cells, one per epoch from 0 to the plan's epochs; `cells[0]` is its start.
@@ -80,6 +163,8 @@ pub struct Plan {
     pub unvisited: Vec<Cell>,
     pub n_free: usize,
     pub trajectories: Vec<Trajectory>,
+    /// The options the plan was made under.
+    pub options: PlanOptions,
     pub stats: PlanStats,
     /// Why the plan does not cover the map, when it does not.
     pub note: Option<String>,
@@ -147,6 +232,7 @@ pub fn plan_paper(
             .enumerate()
             .map(|(uav, cells)| Trajectory { uav, cells })
             .collect(),
+        options: PlanOptions::default(),
         stats: PlanStats {
             generations: run.generations,
             best_generation: run.best_generation,
@@ -155,5 +241,72 @@ pub fn plan_paper(
             stop: run.stop,
         },
         note,
+    })
+}
+
+/// Everything a planner needs besides the mission.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    pub planner: Planner,
+    pub options: PlanOptions,
+    /// The paper planner's parameters; its `seed` seeds every planner.
+    pub ga: GaConfig,
+    pub revisit: super::revisit::RevisitConfig,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            planner: Planner::Paper,
+            options: PlanOptions::default(),
+            ga: GaConfig::default(),
+            revisit: super::revisit::RevisitConfig::default(),
+        }
+    }
+}
+
+/// Why settings are invalid.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    #[error(transparent)]
+    Ga(#[from] ConfigError),
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+}
+
+impl Settings {
+    /// Checks the settings against a mission without planning.
+    ///
+    /// # Errors
+    /// The first parameter or option out of range.
+    pub fn validate(&self, mission: &Mission) -> Result<(), SettingsError> {
+        self.options.validate(mission.n_uavs(), self.planner)?;
+        self.ga.validate()?;
+        Ok(())
+    }
+}
+
+/// Plans a mission with the planner the settings name: the one entry point of the core.
+///
+/// # Errors
+/// A [`SettingsError`] for invalid settings.
+pub fn solve(
+    mission: &Mission,
+    settings: &Settings,
+    cancel: &AtomicBool,
+    progress: impl FnMut(&Progress),
+) -> Result<Plan, SettingsError> {
+    settings.validate(mission)?;
+    Ok(match settings.planner {
+        Planner::Paper => plan_paper(mission, &settings.ga, cancel, progress)?,
+        planner => super::revisit::plan_revisit(
+            mission,
+            planner,
+            &settings.options,
+            &settings.revisit,
+            settings.ga.seed,
+            cancel,
+            progress,
+        )?,
     })
 }

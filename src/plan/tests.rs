@@ -79,6 +79,37 @@ proptest! {
     }
 
     #[test]
+    fn revisit_and_greedy_plans_on_random_maps_pass_the_checker(
+        height in 1usize..12,
+        width in 1usize..12,
+        mask in proptest::collection::vec(proptest::bool::weighted(0.75), 144),
+        n_uavs in 1usize..7,
+        picks in proptest::collection::vec(0usize..144, 6),
+        seed in 0u64..1000,
+        greedy in any::<bool>(),
+        return_to_start in any::<bool>(),
+        periods in proptest::collection::vec(1u32..4, 0..6),
+    ) {
+        let mask = &mask[..height * width];
+        if let Some(mission) = random_mission(height, width, mask, n_uavs, &picks) {
+            let settings = Settings {
+                planner: if greedy { Planner::Greedy } else { Planner::Revisit },
+                options: PlanOptions {
+                    return_to_start,
+                    periods: periods.into_iter().take(mission.n_uavs()).collect(),
+                },
+                ga: GaConfig { seed, ..GaConfig::default() },
+                revisit: RevisitConfig { restarts: 3, budget: 200 },
+            };
+            let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap();
+            let report = check_plan(&mission, &plan);
+            prop_assert!(report.is_ok(), "{:?}\n{}", report, mission.grid().to_text());
+            prop_assert!(plan.covered, "{:?}\n{}", plan.note, mission.grid().to_text());
+            prop_assert!(plan.epochs >= plan.bounds.lower);
+        }
+    }
+
+    #[test]
     fn a_repaired_genome_simulates_as_the_repair_did(
         genes in proptest::collection::vec(0u8..4, 4 * 60),
         fresh in any::<bool>(),

@@ -1,0 +1,233 @@
+//! Time deconfliction: turns each UAV's route (a walk over free cells, revisits allowed)
+//! into trajectories in synchronized epochs that never put two UAVs in one cell and never
+//! swap two UAVs along an edge.
+//!
+//! UAVs move in UAV order within an epoch, as in the paper's simulation, so a UAV may
+//! follow another into the cell it just left, and a swap cannot happen. A blocked UAV waits;
+//! when it has waited `PATIENCE` epochs behind a UAV that is parked or blocked itself, one
+//! of the two steps aside (the parked one, or else the higher-numbered one) to the nearest
+//! cell off the other's way, and comes back if it still has a route to fly.
+//! No I/O here.
+
+use std::collections::VecDeque;
+
+use super::sim::MoveTable;
+
+/// Epochs a UAV waits before a blockage is resolved by stepping aside.
+const PATIENCE: u32 = 2;
+
+/// How many of the next cells of a UAV's route a yielding UAV keeps clear of.
+const KEEP_CLEAR: usize = 12;
+
+const NOBODY: u32 = u32::MAX;
+
+/// What to time.
+pub struct Flight<'r> {
+    /// Dense start cell of each UAV.
+    pub starts: &'r [u32],
+    /// Each UAV's route after its start: consecutive cells are neighbours (or equal).
+    pub routes: &'r [Vec<u32>],
+    /// A UAV of period `p` moves only in epochs divisible by `p` (speed `1/p`).
+    pub periods: &'r [u32],
+    /// Fly back to the start after the route.
+    pub return_to_start: bool,
+}
+
+/// Timed trajectories: `cells[u][t]` is UAV `u`'s dense cell at epoch `t`.
+pub struct Timed {
+    pub cells: Vec<Vec<u32>>,
+    /// The epoch at which every route cell had been visited, if that happened.
+    pub covered_at: Option<u32>,
+    /// Whether every UAV finished its route (and, if asked, is back at its start).
+    pub finished: bool,
+}
+
+struct Uav {
+    position: u32,
+    queue: VecDeque<u32>,
+    waited: u32,
+    period: u32,
+}
+
+/// Times the routes, stopping after `max_epochs` at the latest.
+pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Timed {
+    let n_free = table.n_free();
+    let n_uavs = flight.starts.len();
+    let mut occupant = vec![NOBODY; n_free];
+    let mut must_visit = vec![false; n_free];
+    let mut uavs: Vec<Uav> = (0..n_uavs)
+        .map(|uav| {
+            let start = flight.starts[uav];
+            occupant[start as usize] = uav as u32;
+            let mut queue: VecDeque<u32> = flight.routes[uav].iter().copied().collect();
+            for &cell in &queue {
+                must_visit[cell as usize] = true;
+            }
+            if flight.return_to_start {
+                let end = queue.back().copied().unwrap_or(start);
+                queue.extend(shortest_path(table, end, start, |_| true).unwrap_or_default());
+            }
+            Uav {
+                position: start,
+                queue,
+                waited: 0,
+                period: flight.periods[uav].max(1),
+            }
+        })
+        .collect();
+    let mut remaining = must_visit.iter().filter(|&&m| m).count();
+    for &start in flight.starts {
+        if std::mem::take(&mut must_visit[start as usize]) {
+            remaining -= 1;
+        }
+    }
+    let mut cells: Vec<Vec<u32>> = flight.starts.iter().map(|&s| vec![s]).collect();
+    let mut covered_at = (remaining == 0).then_some(0);
+
+    let mut epoch = 0;
+    while epoch < max_epochs && uavs.iter().any(|u| !u.queue.is_empty()) {
+        epoch += 1;
+        for uav in 0..n_uavs {
+            if epoch % uavs[uav].period != 0 {
+                continue;
+            }
+            // Skip steps that stay in place.
+            while uavs[uav].queue.front() == Some(&uavs[uav].position) {
+                uavs[uav].queue.pop_front();
+            }
+            let Some(&next) = uavs[uav].queue.front() else {
+                continue;
+            };
+            let blocker = occupant[next as usize];
+            if blocker == NOBODY {
+                let here = uavs[uav].position;
+                occupant[here as usize] = NOBODY;
+                occupant[next as usize] = uav as u32;
+                uavs[uav].position = next;
+                uavs[uav].queue.pop_front();
+                uavs[uav].waited = 0;
+                if std::mem::take(&mut must_visit[next as usize]) {
+                    remaining -= 1;
+                    if remaining == 0 {
+                        covered_at = Some(epoch);
+                    }
+                }
+                continue;
+            }
+            uavs[uav].waited += 1;
+            if uavs[uav].waited < PATIENCE {
+                continue;
+            }
+            let blocker = blocker as usize;
+            let blocker_stuck = uavs[blocker].queue.is_empty() || uavs[blocker].waited > 0;
+            if !blocker_stuck {
+                continue;
+            }
+            // The parked blocker yields; between two blocked UAVs the higher-numbered one.
+            let (yielder, keeper) = if uavs[blocker].queue.is_empty() || blocker > uav {
+                (blocker, uav)
+            } else {
+                (uav, blocker)
+            };
+            step_aside(table, &mut uavs, &occupant, yielder, keeper, flight);
+        }
+        for (uav, state) in uavs.iter().enumerate() {
+            cells[uav].push(state.position);
+        }
+    }
+    // Trim epochs after the last move.
+    let last_move = (0..cells[0].len())
+        .rev()
+        .find(|&t| t == 0 || cells.iter().any(|c| c[t] != c[t - 1]))
+        .unwrap_or(0);
+    for trajectory in &mut cells {
+        trajectory.truncate(last_move + 1);
+    }
+    let finished = uavs.iter().all(|u| u.queue.is_empty());
+    Timed {
+        cells,
+        covered_at,
+        finished,
+    }
+}
+
+/// Moves `yielder` off the next cells of `keeper`'s route: it flies to the nearest free,
+/// unoccupied cell clear of them, then back to where it was if it still has a route to fly
+/// or a start to return to.
+fn step_aside(
+    table: &MoveTable,
+    uavs: &mut [Uav],
+    occupant: &[u32],
+    yielder: usize,
+    keeper: usize,
+    flight: &Flight<'_>,
+) {
+    let keep_clear: Vec<u32> = std::iter::once(uavs[keeper].position)
+        .chain(uavs[keeper].queue.iter().copied().take(KEEP_CLEAR))
+        .collect();
+    let from = uavs[yielder].position;
+    let Some(detour) = nearest(
+        table,
+        from,
+        |cell| occupant[cell as usize] == NOBODY && !keep_clear.contains(&cell),
+        |cell| cell == from || occupant[cell as usize] == NOBODY,
+    ) else {
+        return;
+    };
+    let mut queue: VecDeque<u32> = detour.iter().copied().collect();
+    if !uavs[yielder].queue.is_empty() || flight.return_to_start {
+        // Come back the same way, then carry on with the route (or stay home).
+        queue.extend(detour.iter().rev().skip(1).copied());
+        queue.push_back(from);
+        queue.extend(uavs[yielder].queue.iter().copied());
+    }
+    uavs[yielder].queue = queue;
+    uavs[yielder].waited = 0;
+}
+
+/// Breadth-first search from `from` through cells allowed by `passable` to the nearest
+/// cell satisfying `goal`; returns the path after `from`.
+fn nearest(
+    table: &MoveTable,
+    from: u32,
+    goal: impl Fn(u32) -> bool,
+    passable: impl Fn(u32) -> bool,
+) -> Option<Vec<u32>> {
+    let n_free = table.n_free();
+    let mut parent = vec![NOBODY; n_free];
+    let mut queue = VecDeque::from([from]);
+    parent[from as usize] = from;
+    while let Some(cell) = queue.pop_front() {
+        if cell != from && goal(cell) {
+            let mut path = vec![cell];
+            let mut at = cell;
+            while parent[at as usize] != from {
+                at = parent[at as usize];
+                path.push(at);
+            }
+            path.reverse();
+            return Some(path);
+        }
+        for gene in 0..table.n_moves(cell as usize) {
+            let next = table.target(cell as usize, gene) as u32;
+            if parent[next as usize] == NOBODY && passable(next) {
+                parent[next as usize] = cell;
+                queue.push_back(next);
+            }
+        }
+    }
+    None
+}
+
+/// The shortest path from `from` to `to` through passable cells, after `from`.
+pub fn shortest_path(
+    table: &MoveTable,
+    from: u32,
+    to: u32,
+    passable: impl Fn(u32) -> bool,
+) -> Option<Vec<u32>> {
+    if from == to {
+        return Some(Vec::new());
+    }
+    nearest(table, from, |cell| cell == to, passable)
+}

@@ -1,0 +1,328 @@
+//! The revisit and greedy planners: UAVs may fly over cells they visited before.
+//!
+//! A plan is built in three layers. Territories assign every free cell to a UAV, grown from
+//! the starts by a balanced breadth-first search (`territory::grow`). Each UAV's route
+//! covers its territory greedily (`territory::greedy_route`). Deconfliction times the
+//! routes into epochs without collisions (`deconflict`).
+//!
+//! The greedy planner stops there. The revisit planner searches territories: a local
+//! search moves boundary cells of the UAV with the longest route to a neighbouring
+//! territory while that shortens the longest of the two routes (the territory-boundary
+//! local search of multi-robot coverage planning), from several starting partitions:
+//! restart 0 grows territories deterministically, the others with random look-ahead.
+//! Restarts run in parallel on the caller's rayon pool, in rounds; each draws from its own
+//! ChaCha8 stream `(seed, restart)`, and the best plan wins with ties to the lowest
+//! restart, so the result does not depend on the number of threads.
+//! No I/O here.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use super::bounds::Bounds;
+use super::deconflict::{Flight, deconflict, shortest_path};
+use super::ga::{Progress, StopReason};
+use super::mission::Mission;
+use super::sim::MoveTable;
+use super::solution::{OptionsError, Plan, PlanOptions, PlanStats, Planner, Trajectory};
+use super::territory::{Search, greedy_route, grow};
+
+/// Parameters of the revisit planner.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RevisitConfig {
+    /// Starting partitions searched (at least 1); the greedy planner uses only the first.
+    pub restarts: u32,
+    /// Route evaluations each restart's local search may spend.
+    pub budget: u64,
+}
+
+impl Default for RevisitConfig {
+    fn default() -> Self {
+        RevisitConfig {
+            restarts: 8,
+            budget: 4000,
+        }
+    }
+}
+
+/// Candidate boundary moves tried per local-search step.
+const MOVES_PER_STEP: usize = 48;
+
+struct Candidate {
+    cells: Vec<Vec<u32>>,
+    covered_at: Option<u32>,
+    finished: bool,
+    evaluations: u64,
+}
+
+impl Candidate {
+    /// Ranking: covering (and finished) first, then fewer epochs.
+    fn key(&self) -> (bool, u32) {
+        let epochs = self.cells[0].len() as u32 - 1;
+        (!(self.covered_at.is_some() && self.finished), epochs)
+    }
+}
+
+struct Planning<'m> {
+    table: MoveTable,
+    starts: Vec<u32>,
+    periods: Vec<u32>,
+    options: &'m PlanOptions,
+    max_epochs: u32,
+}
+
+impl Planning<'_> {
+    /// The route of `uav` over its territory, and its cost in epochs without conflicts.
+    fn route(&self, labels: &[u32], uav: usize, search: &mut Search) -> (Vec<u32>, u64) {
+        let mut target: Vec<bool> = labels.iter().map(|&l| l == uav as u32).collect();
+        let route = greedy_route(&self.table, self.starts[uav], &mut target, search, None);
+        let mut moves = route.len() as u64;
+        if self.options.return_to_start {
+            let end = route.last().copied().unwrap_or(self.starts[uav]);
+            moves += shortest_path(&self.table, end, self.starts[uav], |_| true)
+                .map_or(0, |p| p.len() as u64);
+        }
+        (route, moves * u64::from(self.periods[uav]))
+    }
+
+    fn search(
+        &self,
+        restart: u32,
+        config: &RevisitConfig,
+        seed: u64,
+        local_search: bool,
+    ) -> Candidate {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(u64::from(restart));
+        let mut labels = grow(
+            &self.table,
+            &self.starts,
+            &self.periods,
+            (restart > 0).then_some(&mut rng),
+        );
+        let n_uavs = self.starts.len();
+        let mut search = Search::default();
+        let mut routes = Vec::with_capacity(n_uavs);
+        let mut costs = Vec::with_capacity(n_uavs);
+        for uav in 0..n_uavs {
+            let (route, cost) = self.route(&labels, uav, &mut search);
+            routes.push(route);
+            costs.push(cost);
+        }
+        let mut evaluations = n_uavs as u64;
+        if local_search && n_uavs > 1 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(u64::from(restart) | 1 << 32);
+            'improve: while evaluations < config.budget {
+                let worst = (0..n_uavs)
+                    .max_by_key(|&u| (costs[u], std::cmp::Reverse(u)))
+                    .unwrap_or(0);
+                let mut moves = self.boundary_moves(&labels, worst);
+                moves.shuffle(&mut rng);
+                for &(cell, to) in moves.iter().take(MOVES_PER_STEP) {
+                    labels[cell as usize] = to;
+                    let (route_from, cost_from) = self.route(&labels, worst, &mut search);
+                    let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
+                    evaluations += 2;
+                    if cost_from.max(cost_to) < costs[worst] {
+                        routes[worst] = route_from;
+                        costs[worst] = cost_from;
+                        routes[to as usize] = route_to;
+                        costs[to as usize] = cost_to;
+                        continue 'improve;
+                    }
+                    labels[cell as usize] = worst as u32;
+                    if evaluations >= config.budget {
+                        break;
+                    }
+                }
+                break;
+            }
+        }
+        let timed = deconflict(
+            &self.table,
+            &Flight {
+                starts: &self.starts,
+                routes: &routes,
+                periods: &self.periods,
+                return_to_start: self.options.return_to_start,
+            },
+            self.max_epochs,
+        );
+        Candidate {
+            cells: timed.cells,
+            covered_at: timed.covered_at,
+            finished: timed.finished,
+            evaluations,
+        }
+    }
+
+    /// Cells of `uav`'s territory (its start excepted) next to another territory, with the
+    /// neighbouring UAV, in cell order.
+    fn boundary_moves(&self, labels: &[u32], uav: usize) -> Vec<(u32, u32)> {
+        let mut moves = Vec::new();
+        for cell in 0..self.table.n_free() {
+            if labels[cell] != uav as u32 || cell as u32 == self.starts[uav] {
+                continue;
+            }
+            for gene in 0..self.table.n_moves(cell) {
+                let other = labels[self.table.target(cell, gene)];
+                if other != uav as u32 && !moves.contains(&(cell as u32, other)) {
+                    moves.push((cell as u32, other));
+                }
+            }
+        }
+        moves
+    }
+}
+
+/// Plans a mission with the revisit planner (or, with `Planner::Greedy`, the constructive
+/// baseline alone). `cancel` is checked between rounds of restarts; `progress` is called
+/// after each round, with rounds as generations and the best epochs as fitness.
+///
+/// # Errors
+/// An [`OptionsError`] when the options do not fit the mission.
+pub fn plan_revisit(
+    mission: &Mission,
+    planner: Planner,
+    options: &PlanOptions,
+    config: &RevisitConfig,
+    seed: u64,
+    cancel: &AtomicBool,
+    mut progress: impl FnMut(&Progress),
+) -> Result<Plan, OptionsError> {
+    options.validate(mission.n_uavs(), planner)?;
+    let table = MoveTable::new(mission);
+    let grid = mission.grid();
+    let starts: Vec<u32> = mission
+        .starts()
+        .iter()
+        .map(|&s| table.dense_of(grid.index(s)).expect("starts are free") as u32)
+        .collect();
+    let periods: Vec<u32> = (0..starts.len()).map(|uav| options.period(uav)).collect();
+    let bounds = Bounds::with_options(mission, options);
+    // Generous: every UAV could fly its whole territory twice over, at its speed.
+    let max_period = u64::from(periods.iter().copied().max().unwrap_or(1));
+    let max_epochs =
+        u32::try_from((4 * table.n_free() as u64 + 16) * max_period).unwrap_or(u32::MAX);
+    let planning = Planning {
+        table,
+        starts,
+        periods,
+        options,
+        max_epochs,
+    };
+    let (restarts, local_search) = match planner {
+        Planner::Greedy => (1, false),
+        _ => (config.restarts.max(1), true),
+    };
+    let batch = rayon::current_num_threads().max(1) as u32;
+    let rounds = restarts.div_ceil(batch);
+    let mut best: Option<Candidate> = None;
+    let mut evaluations = 0;
+    let mut done_rounds = 0;
+    let mut stop = StopReason::Generations;
+    for round in 0..rounds {
+        if cancel.load(Ordering::Relaxed) {
+            stop = StopReason::Cancelled;
+            break;
+        }
+        let first = round * batch;
+        let candidates: Vec<Candidate> = (first..(first + batch).min(restarts))
+            .into_par_iter()
+            .map(|restart| planning.search(restart, config, seed, local_search))
+            .collect();
+        for candidate in candidates {
+            evaluations += candidate.evaluations;
+            if best.as_ref().is_none_or(|b| candidate.key() < b.key()) {
+                best = Some(candidate);
+            }
+        }
+        done_rounds = round + 1;
+        let best_epochs = best.as_ref().map_or(u32::MAX, |b| b.key().1);
+        progress(&Progress {
+            generation: done_rounds,
+            generations: rounds,
+            best_fitness: best_epochs,
+            evaluations,
+        });
+        if best
+            .as_ref()
+            .is_some_and(|b| !b.key().0 && b.key().1 <= bounds.lower)
+        {
+            stop = StopReason::LowerBound;
+            break;
+        }
+    }
+    let best = match best {
+        Some(best) => best,
+        // Cancelled before the first round: the greedy plan, so there is always a plan.
+        None => planning.search(0, config, seed, false),
+    };
+    let table = &planning.table;
+    let trajectories: Vec<Trajectory> = best
+        .cells
+        .iter()
+        .enumerate()
+        .map(|(uav, cells)| Trajectory {
+            uav,
+            cells: cells.iter().map(|&c| table.cell(c as usize)).collect(),
+        })
+        .collect();
+    let mut seen = vec![false; table.n_free()];
+    for cells in &best.cells {
+        for &cell in cells {
+            seen[cell as usize] = true;
+        }
+    }
+    let unvisited: Vec<_> = (0..table.n_free())
+        .filter(|&c| !seen[c])
+        .map(|c| table.cell(c))
+        .collect();
+    let covered = unvisited.is_empty();
+    let complete = covered && best.finished;
+    let epochs = if complete && !options.return_to_start {
+        best.covered_at.unwrap_or(0)
+    } else {
+        best.cells[0].len() as u32 - 1
+    };
+    let trajectories = trajectories
+        .into_iter()
+        .map(|mut t| {
+            t.cells.truncate(epochs as usize + 1);
+            t
+        })
+        .collect();
+    let note = (!complete).then(|| {
+        if covered {
+            "the UAVs could not all get back to their starts within the epoch limit".to_owned()
+        } else {
+            format!(
+                "{} free cells are left unvisited: the UAVs blocked each other within the \
+                 epoch limit; try other starts or fewer UAVs",
+                unvisited.len()
+            )
+        }
+    });
+    Ok(Plan {
+        planner,
+        covered,
+        epochs,
+        bounds,
+        unvisited,
+        n_free: table.n_free(),
+        trajectories,
+        options: options.clone(),
+        stats: PlanStats {
+            generations: done_rounds,
+            best_generation: done_rounds,
+            evaluations,
+            seed,
+            stop,
+        },
+        note,
+    })
+}

@@ -1,0 +1,168 @@
+//! Territories and coverage routes for the revisit and greedy planners.
+//!
+//! A territory assigns every free cell to one UAV; a UAV's route visits every cell of its
+//! territory from its start, flying over any free cell (revisits allowed). Routes are
+//! built greedily (nearest uncovered cell first, ties to the cell with the fewest
+//! uncovered neighbours, Warnsdorff's rule) and improved by 2-opt on small territories.
+//! No I/O here.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+use super::sim::MoveTable;
+
+const NOBODY: u32 = u32::MAX;
+
+/// Territories grown from the starts by a balanced breadth-first search: the UAV with the
+/// least work so far (cells times period) claims the next cell of its frontier. With `rng`,
+/// each claim looks a random number of frontier cells ahead, for varied territories.
+pub fn grow(
+    table: &MoveTable,
+    starts: &[u32],
+    periods: &[u32],
+    mut rng: Option<&mut ChaCha8Rng>,
+) -> Vec<u32> {
+    let n_free = table.n_free();
+    let mut label = vec![NOBODY; n_free];
+    let mut frontiers: Vec<std::collections::VecDeque<u32>> =
+        vec![Default::default(); starts.len()];
+    let mut sizes = vec![0u64; starts.len()];
+    let mut heap = BinaryHeap::new();
+    for (uav, &start) in starts.iter().enumerate() {
+        label[start as usize] = uav as u32;
+        sizes[uav] = 1;
+        push_neighbours(table, start, &label, &mut frontiers[uav]);
+        heap.push(Reverse((u64::from(periods[uav]), uav)));
+    }
+    while let Some(Reverse((_, uav))) = heap.pop() {
+        let frontier = &mut frontiers[uav];
+        let look_ahead = match rng.as_deref_mut() {
+            Some(rng) if frontier.len() > 1 => rng.random_range(0..frontier.len().min(3)),
+            _ => 0,
+        };
+        let mut claimed = None;
+        if look_ahead > 0 && label[frontier[look_ahead] as usize] == NOBODY {
+            claimed = frontier.remove(look_ahead);
+        }
+        while claimed.is_none() {
+            match frontier.pop_front() {
+                Some(cell) if label[cell as usize] == NOBODY => claimed = Some(cell),
+                Some(_) => {}
+                None => break,
+            }
+        }
+        let Some(cell) = claimed else { continue };
+        label[cell as usize] = uav as u32;
+        sizes[uav] += 1;
+        push_neighbours(table, cell, &label, &mut frontiers[uav]);
+        heap.push(Reverse((sizes[uav] * u64::from(periods[uav]), uav)));
+    }
+    label
+}
+
+fn push_neighbours(
+    table: &MoveTable,
+    cell: u32,
+    label: &[u32],
+    frontier: &mut std::collections::VecDeque<u32>,
+) {
+    for gene in 0..table.n_moves(cell as usize) {
+        let next = table.target(cell as usize, gene) as u32;
+        if label[next as usize] == NOBODY {
+            frontier.push_back(next);
+        }
+    }
+}
+
+/// Reusable breadth-first-search buffers.
+#[derive(Default)]
+pub struct Search {
+    stamp: u32,
+    seen: Vec<u32>,
+    parent: Vec<u32>,
+    queue: Vec<u32>,
+}
+
+impl Search {
+    fn begin(&mut self, n_free: usize) {
+        if self.seen.len() != n_free || self.stamp == u32::MAX {
+            self.seen = vec![0; n_free];
+            self.parent = vec![NOBODY; n_free];
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+    }
+}
+
+/// A greedy coverage route from `start` over the cells with `target[c]` set (cleared as
+/// they are covered): the path after the start, consecutive cells adjacent.
+pub fn greedy_route(
+    table: &MoveTable,
+    start: u32,
+    target: &mut [bool],
+    search: &mut Search,
+    mut rng: Option<&mut ChaCha8Rng>,
+) -> Vec<u32> {
+    let n_free = table.n_free();
+    let mut remaining = target.iter().filter(|&&t| t).count();
+    if target[start as usize] {
+        target[start as usize] = false;
+        remaining -= 1;
+    }
+    let mut route = Vec::new();
+    let mut here = start;
+    while remaining > 0 {
+        // Level-by-level search; among the nearest targets pick the fewest onward targets.
+        search.begin(n_free);
+        let stamp = search.stamp;
+        search.queue.clear();
+        search.queue.push(here);
+        search.seen[here as usize] = stamp;
+        let mut level_start = 0;
+        let mut best: Option<(u32, (usize, u64))> = None;
+        while best.is_none() && level_start < search.queue.len() {
+            let level_end = search.queue.len();
+            for idx in level_start..level_end {
+                let cell = search.queue[idx];
+                for gene in 0..table.n_moves(cell as usize) {
+                    let next = table.target(cell as usize, gene) as u32;
+                    if search.seen[next as usize] == stamp {
+                        continue;
+                    }
+                    search.seen[next as usize] = stamp;
+                    search.parent[next as usize] = cell;
+                    search.queue.push(next);
+                    if target[next as usize] {
+                        let onward = (0..table.n_moves(next as usize))
+                            .filter(|&g| target[table.target(next as usize, g)])
+                            .count();
+                        let jitter = rng.as_deref_mut().map_or(0, |rng| rng.random::<u64>());
+                        let score = (onward, jitter);
+                        if best.is_none_or(|(_, s)| score < s) {
+                            best = Some((next, score));
+                        }
+                    }
+                }
+            }
+            level_start = level_end;
+        }
+        let Some((goal, _)) = best else { break };
+        let leg_start = route.len();
+        let mut at = goal;
+        while at != here {
+            route.push(at);
+            at = search.parent[at as usize];
+        }
+        route[leg_start..].reverse();
+        for &cell in &route[leg_start..] {
+            if std::mem::take(&mut target[cell as usize]) {
+                remaining -= 1;
+            }
+        }
+        here = goal;
+    }
+    route
+}
