@@ -52,7 +52,7 @@ pub struct PlanArgs {
     pub return_to_start: bool,
     /// Speed of the next UAV as `1/p` (it moves every p-th epoch) or `1`; repeat in UAV
     /// order; UAVs without one fly at speed 1.
-    #[arg(long = "speed", value_parser = parse_speed)]
+    #[arg(long = "uav-speed", value_parser = parse_speed)]
     pub speeds: Vec<u32>,
     /// Revisit planner: starting partitions searched [default: 8].
     #[arg(long)]
@@ -84,6 +84,7 @@ impl PlanArgs {
             revisit: RevisitConfig {
                 restarts: self.restarts.unwrap_or(revisit_defaults.restarts),
                 budget: self.budget.unwrap_or(revisit_defaults.budget),
+                ..revisit_defaults
             },
         }
     }

@@ -24,11 +24,11 @@ use rayon::prelude::*;
 
 use super::bounds::Bounds;
 use super::deconflict::{Flight, deconflict, shortest_path};
-use super::ga::{Progress, StopReason};
+use super::ga::{Engine, GaConfig, Progress, StopReason};
 use super::mission::Mission;
 use super::sim::MoveTable;
-use super::solution::{OptionsError, Plan, PlanOptions, PlanStats, Planner, Trajectory};
-use super::territory::{Search, greedy_route, grow};
+use super::solution::{OptionsError, Plan, PlanOptions, PlanStats, Planner, Rules, Trajectory};
+use super::territory::{Search, greedy_route, grow, two_opt};
 
 /// Parameters of the revisit planner.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -37,6 +37,11 @@ pub struct RevisitConfig {
     pub restarts: u32,
     /// Route evaluations each restart's local search may spend.
     pub budget: u64,
+    /// The revisit decoder GA (speed 1, no return) runs too on maps up to this many free
+    /// cells, and the better plan wins.
+    pub decoder_max_cells: usize,
+    pub decoder_population: usize,
+    pub decoder_generations: u32,
 }
 
 impl Default for RevisitConfig {
@@ -44,6 +49,9 @@ impl Default for RevisitConfig {
         RevisitConfig {
             restarts: 8,
             budget: 4000,
+            decoder_max_cells: 400,
+            decoder_population: 300,
+            decoder_generations: 200,
         }
     }
 }
@@ -140,6 +148,16 @@ impl Planning<'_> {
                     }
                 }
                 break;
+            }
+        }
+        for (uav, route) in routes.iter_mut().enumerate() {
+            if let Some(shorter) = two_opt(
+                &self.table,
+                self.starts[uav],
+                route,
+                self.options.return_to_start,
+            ) {
+                *route = shorter;
             }
         }
         let timed = deconflict(
@@ -257,11 +275,57 @@ pub fn plan_revisit(
             break;
         }
     }
-    let best = match best {
+    let mut best = match best {
         Some(best) => best,
         // Cancelled before the first round: the greedy plan, so there is always a plan.
         None => planning.search(0, config, seed, false),
     };
+    if planner == Planner::Revisit
+        && options.is_paper()
+        && planning.table.n_free() <= config.decoder_max_cells
+        && stop != StopReason::Cancelled
+        && best.key().1 > bounds.lower
+    {
+        let ga = GaConfig {
+            population: config.decoder_population,
+            generations: config.decoder_generations,
+            seed,
+            ..GaConfig::default()
+        };
+        let engine = Engine::with_rules(mission, ga, Rules::Revisit).expect("valid GA settings");
+        let sim = engine.simulator().clone();
+        let run = engine.run(cancel, |p| {
+            progress(&Progress {
+                generation: done_rounds + p.generation,
+                generations: rounds + p.generations,
+                best_fitness: p.best_fitness.min(best.key().1),
+                evaluations: evaluations + p.evaluations,
+            })
+        });
+        evaluations += run.evaluations;
+        done_rounds += run.generations;
+        let (outcome, cells, _) = sim.trajectories(&run.best_genes);
+        if outcome.covered() && outcome.epochs < best.key().1 {
+            best = Candidate {
+                cells: cells
+                    .iter()
+                    .map(|t| {
+                        t.iter()
+                            .map(|&c| planning.table.dense_of(grid.index(c)).unwrap_or(0) as u32)
+                            .collect()
+                    })
+                    .collect(),
+                covered_at: Some(outcome.epochs),
+                finished: true,
+                evaluations: 0,
+            };
+        }
+        if run.stop == StopReason::Cancelled {
+            stop = StopReason::Cancelled;
+        } else if best.key().1 <= bounds.lower {
+            stop = StopReason::LowerBound;
+        }
+    }
     let table = &planning.table;
     let trajectories: Vec<Trajectory> = best
         .cells

@@ -6,6 +6,7 @@
 
 use super::grid::Cell;
 use super::mission::Mission;
+use super::solution::Rules;
 
 /// Marks a cell with no entry in the dense index (an obstacle).
 const NO_CELL: u32 = u32::MAX;
@@ -190,6 +191,14 @@ pub struct Scratch {
     occupied: Vec<bool>,
     /// Dense cell of each UAV.
     positions: Vec<u32>,
+    /// Revisit decoder: breadth-first-search marks, queue and parents.
+    seen: Vec<u32>,
+    seen_stamp: u32,
+    queue: Vec<u32>,
+    parent: Vec<u32>,
+    /// Revisit decoder: the UAV heading for a cell (valid when `claim_stamp` is current).
+    claim_owner: Vec<u32>,
+    claim_stamp: Vec<u32>,
 }
 
 impl Scratch {
@@ -216,6 +225,7 @@ pub struct Simulator {
     /// Dense start cell of each UAV.
     starts: Vec<u32>,
     max_epochs: u32,
+    rules: Rules,
 }
 
 impl Simulator {
@@ -231,7 +241,21 @@ impl Simulator {
             table,
             starts,
             max_epochs,
+            rules: Rules::Paper,
         }
+    }
+
+    /// A simulator under `rules`: the paper's Algorithm 1, or the revisit decoder (see
+    /// [`Simulator::simulate`]).
+    pub fn with_rules(mission: &Mission, max_epochs: u32, rules: Rules) -> Simulator {
+        Simulator {
+            rules,
+            ..Simulator::new(mission, max_epochs)
+        }
+    }
+
+    pub fn rules(&self) -> Rules {
+        self.rules
     }
 
     pub fn table(&self) -> &MoveTable {
@@ -297,6 +321,9 @@ impl Simulator {
         scratch: &mut Scratch,
         recorder: &mut R,
     ) -> Outcome {
+        if self.rules == Rules::Revisit {
+            return self.run_revisit(genes, scratch, recorder);
+        }
         let n_free = self.table.n_free();
         let n_uavs = self.starts.len();
         debug_assert_eq!(genes.len(), n_uavs * n_free);
@@ -386,6 +413,165 @@ impl Simulator {
             occupied[pos as usize] = false;
         }
         outcome
+    }
+
+    /// The revisit decoder: the paper's epochs and UAV order, but a UAV may fly over cells
+    /// visited before. Each move, a UAV takes the cell its gene names if no UAV visited it
+    /// yet; else the unvisited neighbour with the fewest unvisited neighbours (Warnsdorff);
+    /// else the first step of a shortest path to the nearest unvisited cell no other UAV
+    /// is heading for (it then heads for that cell). It never enters an occupied cell, so
+    /// no two UAVs share a cell and none swap; a blocked UAV waits. The run ends when every
+    /// cell is visited, when no UAV moved in an epoch, or after `max_epochs`.
+    fn run_revisit<G: Genes, R: Recorder>(
+        &self,
+        genes: &mut G,
+        scratch: &mut Scratch,
+        recorder: &mut R,
+    ) -> Outcome {
+        let n_free = self.table.n_free();
+        let n_uavs = self.starts.len();
+        scratch.begin(n_uavs, n_free);
+        if scratch.seen.len() != n_free {
+            scratch.seen = vec![0; n_free];
+            scratch.parent = vec![0; n_free];
+            scratch.claim_owner = vec![0; n_free];
+            scratch.claim_stamp = vec![0; n_free];
+            scratch.seen_stamp = 0;
+        }
+        let stamp = scratch.stamp;
+        if stamp == 1 {
+            scratch.claim_stamp.fill(0);
+        }
+        let mut visited = 0;
+        scratch.positions.clear();
+        scratch.positions.extend_from_slice(&self.starts);
+        for (uav, &start) in self.starts.iter().enumerate() {
+            let start = start as usize;
+            if scratch.any[start] != stamp {
+                scratch.any[start] = stamp;
+                visited += 1;
+            }
+            scratch.occupied[start] = true;
+            recorder.visit(uav, start);
+        }
+        recorder.epoch(0, &scratch.positions);
+        let mut outcome = Outcome {
+            epochs: 0,
+            unvisited: (n_free - visited) as u32,
+            latency: 0,
+        };
+        if visited < n_free {
+            outcome.epochs = self.max_epochs;
+            for epoch in 1..=self.max_epochs {
+                let mut moved = false;
+                for uav in 0..n_uavs {
+                    let here = scratch.positions[uav] as usize;
+                    let Some(target) = self.revisit_step(uav, here, genes, scratch) else {
+                        continue;
+                    };
+                    if scratch.occupied[target] {
+                        continue;
+                    }
+                    scratch.occupied[here] = false;
+                    scratch.occupied[target] = true;
+                    scratch.positions[uav] = target as u32;
+                    if scratch.any[target] != stamp {
+                        scratch.any[target] = stamp;
+                        visited += 1;
+                        outcome.latency += epoch;
+                    }
+                    moved = true;
+                    recorder.visit(uav, target);
+                }
+                if !moved {
+                    outcome.epochs = epoch - 1;
+                    break;
+                }
+                recorder.epoch(epoch, &scratch.positions);
+                if visited == n_free {
+                    outcome.epochs = epoch;
+                    break;
+                }
+            }
+            outcome.unvisited = (n_free - visited) as u32;
+        }
+        for &pos in &scratch.positions {
+            scratch.occupied[pos as usize] = false;
+        }
+        outcome
+    }
+
+    /// Where a UAV at `here` wants to go next under the revisit decoder, if anywhere.
+    fn revisit_step<G: Genes>(
+        &self,
+        uav: usize,
+        here: usize,
+        genes: &G,
+        scratch: &mut Scratch,
+    ) -> Option<usize> {
+        let n_moves = self.table.n_moves[here];
+        if n_moves == 0 {
+            return None;
+        }
+        let stamp = scratch.stamp;
+        let fresh = |cell: usize, scratch: &Scratch| scratch.any[cell] != stamp;
+        let gene = genes.get(uav * self.table.n_free() + here);
+        let named = self.table.moves[here][gene as usize] as usize;
+        if fresh(named, scratch) && !scratch.occupied[named] {
+            return Some(named);
+        }
+        let mut best: Option<(usize, u8)> = None;
+        for slot in 0..n_moves {
+            let next = self.table.moves[here][slot as usize] as usize;
+            if !fresh(next, scratch) || scratch.occupied[next] {
+                continue;
+            }
+            let onward = (0..self.table.n_moves[next])
+                .filter(|&j| fresh(self.table.moves[next][j as usize] as usize, scratch))
+                .count() as u8;
+            if best.is_none_or(|(_, b)| onward < b) {
+                best = Some((next, onward));
+            }
+        }
+        if let Some((next, _)) = best {
+            return Some(next);
+        }
+        // Nearest unvisited cell nobody else is heading for.
+        if scratch.seen_stamp == u32::MAX {
+            scratch.seen.fill(0);
+            scratch.seen_stamp = 0;
+        }
+        scratch.seen_stamp += 1;
+        let seen_stamp = scratch.seen_stamp;
+        scratch.queue.clear();
+        scratch.queue.push(here as u32);
+        scratch.seen[here] = seen_stamp;
+        let mut head = 0;
+        while head < scratch.queue.len() {
+            let cell = scratch.queue[head] as usize;
+            head += 1;
+            for slot in 0..self.table.n_moves[cell] {
+                let next = self.table.moves[cell][slot as usize] as usize;
+                if scratch.seen[next] == seen_stamp {
+                    continue;
+                }
+                scratch.seen[next] = seen_stamp;
+                scratch.parent[next] = cell as u32;
+                let claimed_by_other =
+                    scratch.claim_stamp[next] == stamp && scratch.claim_owner[next] != uav as u32;
+                if fresh(next, scratch) && !claimed_by_other {
+                    scratch.claim_stamp[next] = stamp;
+                    scratch.claim_owner[next] = uav as u32;
+                    let mut step = next;
+                    while scratch.parent[step] as usize != here {
+                        step = scratch.parent[step] as usize;
+                    }
+                    return Some(step);
+                }
+                scratch.queue.push(next as u32);
+            }
+        }
+        None
     }
 
     /// The move from `here` to a cell the UAV has not visited: cells no UAV visited first,

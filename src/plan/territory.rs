@@ -166,3 +166,99 @@ pub fn greedy_route(
     }
     route
 }
+
+/// The most targets a route's 2-opt improves (it keeps a distance matrix of their square).
+pub const MAX_TWO_OPT: usize = 700;
+
+/// Improves a route by 2-opt over the order in which it first reaches its cells, with
+/// shortest-path distances (and the flight back to `start` when `closed`). Returns the new
+/// route when it is shorter, walking shortest paths between consecutive cells.
+pub fn two_opt(table: &MoveTable, start: u32, route: &[u32], closed: bool) -> Option<Vec<u32>> {
+    let n_free = table.n_free();
+    let mut first_seen = vec![false; n_free];
+    first_seen[start as usize] = true;
+    let mut nodes = vec![start];
+    for &cell in route {
+        if !std::mem::replace(&mut first_seen[cell as usize], true) {
+            nodes.push(cell);
+        }
+    }
+    let n = nodes.len();
+    if !(4..=MAX_TWO_OPT + 1).contains(&n) {
+        return None;
+    }
+    let mut index_of = vec![u32::MAX; n_free];
+    for (idx, &cell) in nodes.iter().enumerate() {
+        index_of[cell as usize] = idx as u32;
+    }
+    // dist[a * n + b]: moves between node a and node b.
+    let mut dist = vec![u32::MAX; n * n];
+    let mut level = vec![u32::MAX; n_free];
+    let mut queue = Vec::with_capacity(n_free);
+    for (a, &from) in nodes.iter().enumerate() {
+        level.fill(u32::MAX);
+        level[from as usize] = 0;
+        queue.clear();
+        queue.push(from);
+        let mut head = 0;
+        while head < queue.len() {
+            let cell = queue[head];
+            head += 1;
+            let node = index_of[cell as usize];
+            if node != u32::MAX {
+                dist[a * n + node as usize] = level[cell as usize];
+            }
+            for gene in 0..table.n_moves(cell as usize) {
+                let next = table.target(cell as usize, gene);
+                if level[next] == u32::MAX {
+                    level[next] = level[cell as usize] + 1;
+                    queue.push(next as u32);
+                }
+            }
+        }
+    }
+    let d = |a: usize, b: usize| i64::from(dist[a * n + b]);
+    // order[k] is a node index; order[0] is the start and stays first.
+    let mut order: Vec<usize> = (0..n).collect();
+    let length = |order: &[usize]| -> i64 {
+        let open: i64 = order.windows(2).map(|w| d(w[0], w[1])).sum();
+        open + if closed { d(order[n - 1], order[0]) } else { 0 }
+    };
+    let before = length(&order);
+    let mut improved = true;
+    let mut passes = 0;
+    while improved && passes < 50 {
+        improved = false;
+        passes += 1;
+        for i in 1..n - 1 {
+            for j in i + 1..n {
+                let (a, b, c) = (order[i - 1], order[i], order[j]);
+                let after_c = if j + 1 < n {
+                    Some(order[j + 1])
+                } else if closed {
+                    Some(order[0])
+                } else {
+                    None
+                };
+                let delta = match after_c {
+                    Some(e) => d(a, c) + d(b, e) - d(a, b) - d(c, e),
+                    None => d(a, c) - d(a, b),
+                };
+                if delta < 0 {
+                    order[i..=j].reverse();
+                    improved = true;
+                }
+            }
+        }
+    }
+    if length(&order) >= before {
+        return None;
+    }
+    let mut walk = Vec::new();
+    for pair in order.windows(2) {
+        let leg =
+            super::deconflict::shortest_path(table, nodes[pair[0]], nodes[pair[1]], |_| true)?;
+        walk.extend(leg);
+    }
+    (walk.len() < route.len()).then_some(walk)
+}

@@ -99,7 +99,7 @@ proptest! {
                     periods: periods.into_iter().take(mission.n_uavs()).collect(),
                 },
                 ga: GaConfig { seed, ..GaConfig::default() },
-                revisit: RevisitConfig { restarts: 3, budget: 200 },
+                revisit: RevisitConfig { restarts: 3, budget: 200, decoder_population: 20, decoder_generations: 5, ..RevisitConfig::default() },
             };
             let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap();
             let report = check_plan(&mission, &plan);

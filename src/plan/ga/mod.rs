@@ -36,6 +36,7 @@ use rayon::prelude::*;
 use super::bounds::Bounds;
 use super::mission::Mission;
 use super::sim::{NoRecord, Recorder, Repair, Scratch, Simulator};
+use super::solution::Rules;
 
 /// Progress of a run, reported once per generation (and once for the initial population).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -139,10 +140,29 @@ impl Engine {
     /// # Errors
     /// A [`ConfigError`] for a parameter out of range.
     pub fn new(mission: &Mission, config: GaConfig) -> Result<Engine, ConfigError> {
+        Engine::with_rules(mission, config, Rules::Paper)
+    }
+
+    /// Builds the initial population of a GA whose genomes decode under `rules`: the
+    /// paper's Algorithm 1, or the revisit decoder (where repair does not apply: its
+    /// decoder never traps a UAV). The revisit default epoch limit is 2 x the lower bound
+    /// plus 8.
+    ///
+    /// # Errors
+    /// A [`ConfigError`] for a parameter out of range.
+    pub fn with_rules(
+        mission: &Mission,
+        config: GaConfig,
+        rules: Rules,
+    ) -> Result<Engine, ConfigError> {
         config.validate()?;
         let bounds = Bounds::new(mission);
-        let max_epochs = config.max_epochs.unwrap_or(2 * bounds.count).max(1);
-        let sim = Simulator::new(mission, max_epochs);
+        let default_epochs = match rules {
+            Rules::Paper => 2 * bounds.count,
+            Rules::Revisit => 2 * bounds.lower + 8,
+        };
+        let max_epochs = config.max_epochs.unwrap_or(default_epochs).max(1);
+        let sim = Simulator::with_rules(mission, max_epochs, rules);
         let mut engine = Engine {
             sim,
             config,
@@ -330,10 +350,9 @@ impl Engine {
         scratch: &mut Scratch,
     ) -> (u32, u32) {
         let outcome = match repair {
-            Some(repair) if self.config.repair => {
-                self.sim
-                    .simulate_repairing(genes, repair, scratch, &mut NoRecord)
-            }
+            Some(repair) if self.config.repair && self.sim.rules() == Rules::Paper => self
+                .sim
+                .simulate_repairing(genes, repair, scratch, &mut NoRecord),
             _ => self.sim.simulate(genes, scratch, &mut NoRecord),
         };
         (outcome.fitness(self.sim.max_epochs()), outcome.latency)
@@ -414,7 +433,7 @@ impl Engine {
                             individual.genes.copy_from_slice(&candidate);
                             continue 'climb;
                         }
-                        if !self.config.repair {
+                        if !self.config.repair || self.sim.rules() == Rules::Revisit {
                             // Without repair the three evaluations are the same.
                             break;
                         }
