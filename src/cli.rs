@@ -27,6 +27,8 @@ pub enum Command {
     Export(ExportCommandArgs),
     /// Run a grid of (map, UAVs, population, generations) experiments and write Markdown and CSV.
     Experiment(crate::experiment::ExperimentArgs),
+    /// Plan random fields of growing size and UAV count; report gaps, time and memory.
+    Scale(crate::scale::ScaleArgs),
     /// Measure fitness evaluations per second and the paper's largest setting.
     Bench(BenchArgs),
 }

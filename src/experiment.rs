@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use crate::cli::GaArgs;
 use crate::maps::{BUILTIN, BuiltinMap, builtin};
-use crate::plan::{GaConfig, Mission, plan_paper};
+use crate::plan::{GaConfig, Mission, Planner, Settings, solve};
 
 /// The paper's best share of successful runs over all GA settings, per map and 1..=4 UAVs.
 const PAPER_SUCCESS: [[u32; 4]; 6] = [
@@ -64,6 +64,10 @@ pub struct ExperimentArgs {
     /// over six maps and four UAV counts with 50 runs).
     #[arg(long)]
     pub paper_grid: bool,
+    /// Planner: paper (the paper's experiment), revisit or greedy; the optimum column is
+    /// the paper-rule optimum for paper and the revisit optimum for the others.
+    #[arg(long, default_value = "paper", value_parser = crate::cli::parse_planner)]
+    pub planner: Planner,
     /// Other GA parameters (population and generations come from the grid above).
     #[command(flatten)]
     pub ga: GaArgs,
@@ -148,7 +152,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
                 seed: base.seed.wrapping_add(run),
                 ..base.clone()
             };
-            let record = run_one(configuration, &config);
+            let record = run_one(configuration, args.planner, &config);
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
             let mut last = last_report.lock().expect("progress lock");
             if last.elapsed().as_secs_f64() > 2.0 || finished == total {
@@ -174,7 +178,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         args,
         started.elapsed().as_secs_f64(),
     );
-    let csv = csv(&configurations, &per_config);
+    let csv = csv(&configurations, &per_config, args.planner);
     let md_path = args.out.join("experiment.md");
     let csv_path = args.out.join("experiment.csv");
     std::fs::write(&md_path, &markdown)
@@ -186,7 +190,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_one(configuration: &Configuration, config: &GaConfig) -> RunRecord {
+fn run_one(configuration: &Configuration, planner: Planner, config: &GaConfig) -> RunRecord {
     let grid = configuration.map.grid().expect("built-in maps parse");
     let mission =
         Mission::new(grid, configuration.n_uavs, &[]).expect("built-in missions are valid");
@@ -194,7 +198,12 @@ fn run_one(configuration: &Configuration, config: &GaConfig) -> RunRecord {
     let mut best_seen = u32::MAX;
     let mut seconds_to_best = 0.0;
     let cancel = AtomicBool::new(false);
-    let plan = plan_paper(&mission, config, &cancel, |progress| {
+    let settings = Settings {
+        planner,
+        ga: config.clone(),
+        ..Settings::default()
+    };
+    let plan = solve(&mission, &settings, &cancel, |progress| {
         if progress.best_fitness < best_seen {
             best_seen = progress.best_fitness;
             seconds_to_best = started.elapsed().as_secs_f64();
@@ -202,13 +211,22 @@ fn run_one(configuration: &Configuration, config: &GaConfig) -> RunRecord {
     })
     .expect("validated configuration");
     let seconds = started.elapsed().as_secs_f64();
-    let optimum = configuration.map.paper_optimum[configuration.n_uavs - 1];
+    let optimum = optimum_of(configuration, planner);
     RunRecord {
         covered: plan.covered,
         epochs: plan.epochs,
         at_optimum: plan.covered && Some(plan.epochs) == optimum,
         seconds,
         seconds_to_best,
+    }
+}
+
+/// The proven optimum the runs are compared with.
+fn optimum_of(configuration: &Configuration, planner: Planner) -> Option<u32> {
+    let k = configuration.n_uavs - 1;
+    match planner {
+        Planner::Paper => configuration.map.paper_optimum[k],
+        _ => Some(configuration.map.revisit_optimum[k]),
     }
 }
 
@@ -258,8 +276,9 @@ fn markdown(
     let base = args.ga.config();
     let _ = writeln!(
         text,
-        "Paper planner, {} runs per configuration, {} threads, {:.0} s in all. \
+        "{} planner, {} runs per configuration, {} threads, {:.0} s in all. \
          GA: crossover {}, mutation {}, tournament {}, elites {}, local search {}, seeds {}..{}.\n",
+        args.planner.name(),
         args.runs,
         rayon::current_num_threads(),
         seconds,
@@ -273,7 +292,7 @@ fn markdown(
     );
     text.push_str(
         "| map | UAVs | population | generations | success | min / mean / max epochs | \
-         optimum (paper rules) | at optimum | paper: best success | paper: fewest epochs | \
+         optimum | at optimum | paper: best success | paper: fewest epochs | \
          s per run | s to best |\n",
     );
     text.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -291,7 +310,7 @@ fn markdown(
             opt_text(s.min),
             s.mean.map_or_else(|| "-".to_owned(), |m| format!("{m:.2}")),
             opt_text(s.max),
-            configuration.map.paper_optimum[k]
+            optimum_of(configuration, args.planner)
                 .map_or_else(|| "infeasible".to_owned(), |o| o.to_string()),
             100.0 * s.at_optimum as f64 / s.runs.max(1) as f64,
             PAPER_SUCCESS[configuration.map_idx][k],
@@ -303,10 +322,14 @@ fn markdown(
     text
 }
 
-fn csv(configurations: &[Configuration], per_config: &[Vec<RunRecord>]) -> String {
+fn csv(
+    configurations: &[Configuration],
+    per_config: &[Vec<RunRecord>],
+    planner: Planner,
+) -> String {
     let mut text = String::from(
         "map,uavs,population,generations,runs,successes,min_epochs,mean_epochs,max_epochs,\
-         paper_optimum,at_optimum,mean_seconds,mean_seconds_to_best\n",
+         optimum,at_optimum,mean_seconds,mean_seconds_to_best\n",
     );
     for (configuration, records) in configurations.iter().zip(per_config) {
         let s = summarize(records);
@@ -322,8 +345,7 @@ fn csv(configurations: &[Configuration], per_config: &[Vec<RunRecord>]) -> Strin
             s.min.map_or(String::new(), |v| v.to_string()),
             s.mean.map_or(String::new(), |v| format!("{v:.3}")),
             s.max.map_or(String::new(), |v| v.to_string()),
-            configuration.map.paper_optimum[configuration.n_uavs - 1]
-                .map_or(String::new(), |v| v.to_string()),
+            optimum_of(configuration, planner).map_or(String::new(), |v| v.to_string()),
             s.at_optimum,
             s.mean_seconds,
             s.mean_seconds_to_best,

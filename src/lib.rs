@@ -11,6 +11,7 @@ pub mod geo;
 pub mod maps;
 pub mod plan;
 pub mod render;
+pub mod scale;
 pub mod wire;
 
 /// Builds a rayon pool of `threads` workers (default: one per core).

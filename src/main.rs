@@ -17,6 +17,7 @@ fn main() -> Result<()> {
         Command::Export(args) => export(args),
         Command::Experiment(args) => gaswarm::experiment::run(&args),
         Command::Bench(args) => gaswarm::bench::run(&args),
+        Command::Scale(args) => gaswarm::scale::run(&args),
     }
 }
 

@@ -8,6 +8,7 @@ pub mod bounds;
 pub mod check;
 pub mod deconflict;
 pub mod ga;
+pub mod generate;
 pub mod grid;
 pub mod mission;
 pub mod revisit;

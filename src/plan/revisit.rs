@@ -17,8 +17,8 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use rand::SeedableRng;
 use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
@@ -28,7 +28,7 @@ use super::ga::{Engine, GaConfig, Progress, StopReason};
 use super::mission::Mission;
 use super::sim::MoveTable;
 use super::solution::{OptionsError, Plan, PlanOptions, PlanStats, Planner, Rules, Trajectory};
-use super::territory::{Search, greedy_route, grow, two_opt};
+use super::territory::{Search, assign, distances_from, greedy_route, grow, two_opt};
 
 /// Parameters of the revisit planner.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -56,8 +56,11 @@ impl Default for RevisitConfig {
     }
 }
 
-/// Candidate boundary moves tried per local-search step.
-const MOVES_PER_STEP: usize = 48;
+/// Rounds of the territory rebalancing.
+const BALANCE_ROUNDS: usize = 40;
+
+/// Territory labels, each UAV's route and its cost.
+type Partition = (Vec<u32>, Vec<Vec<u32>>, Vec<u64>);
 
 struct Candidate {
     cells: Vec<Vec<u32>>,
@@ -76,6 +79,8 @@ impl Candidate {
 
 struct Planning<'m> {
     table: MoveTable,
+    /// Breadth-first distances from each UAV's start.
+    distances: Vec<Vec<u32>>,
     starts: Vec<u32>,
     periods: Vec<u32>,
     options: &'m PlanOptions,
@@ -105,22 +110,67 @@ impl Planning<'_> {
     ) -> Candidate {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(u64::from(restart));
-        let mut labels = grow(
-            &self.table,
-            &self.starts,
-            &self.periods,
-            (restart > 0).then_some(&mut rng),
-        );
         let n_uavs = self.starts.len();
         let mut search = Search::default();
-        let mut routes = Vec::with_capacity(n_uavs);
-        let mut costs = Vec::with_capacity(n_uavs);
-        for uav in 0..n_uavs {
-            let (route, cost) = self.route(&labels, uav, &mut search);
-            routes.push(route);
-            costs.push(cost);
+        // Rebalance, keeping the best partition seen. Even restarts grow territories by a
+        // balanced breadth-first search and scale each UAV's weight by its route cost over
+        // the mean; odd restarts assign cells to the nearest start under capacities and
+        // scale each UAV's capacity by the mean cost over its cost. Neither wins everywhere.
+        let capacitated = restart % 2 == 1;
+        let total_speed: f64 = self.periods.iter().map(|&p| 1.0 / f64::from(p)).sum();
+        let n_free = self.table.n_free() as f64;
+        let mut shares: Vec<f64> = (0..n_uavs)
+            .map(|uav| {
+                let jitter = if restart > 1 {
+                    rng.random_range(0.85..1.15)
+                } else {
+                    1.0
+                };
+                jitter / f64::from(self.periods[uav]) / total_speed
+            })
+            .collect();
+        let mut weights = vec![1.0; n_uavs];
+        let mut best: Option<Partition> = None;
+        let mut evaluations = 0;
+        let rounds = if local_search { BALANCE_ROUNDS } else { 1 };
+        for _ in 0..rounds {
+            let labels = if capacitated {
+                let sum: f64 = shares.iter().sum();
+                let capacities: Vec<usize> = shares
+                    .iter()
+                    .map(|s| (s / sum * n_free).ceil() as usize)
+                    .collect();
+                assign(&self.distances, &self.periods, &capacities)
+            } else {
+                grow(
+                    &self.table,
+                    &self.starts,
+                    &self.periods,
+                    &weights,
+                    (restart > 1).then_some(&mut rng),
+                )
+            };
+            let (routes, costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
+                .map(|uav| self.route(&labels, uav, &mut search))
+                .unzip();
+            evaluations += n_uavs as u64;
+            let worst = costs.iter().copied().max().unwrap_or(0);
+            let mean = costs.iter().sum::<u64>() as f64 / n_uavs as f64;
+            for uav in 0..n_uavs {
+                let cost = (costs[uav] as f64).max(1.0);
+                if mean > 0.0 {
+                    shares[uav] *= (mean / cost).powf(0.5);
+                    weights[uav] *= (cost / mean).powf(0.7);
+                }
+            }
+            if best
+                .as_ref()
+                .is_none_or(|(_, _, c)| worst < c.iter().copied().max().unwrap_or(0))
+            {
+                best = Some((labels, routes, costs));
+            }
         }
-        let mut evaluations = n_uavs as u64;
+        let (mut labels, mut routes, mut costs) = best.expect("at least one round");
         if local_search && n_uavs > 1 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(u64::from(restart) | 1 << 32);
@@ -130,7 +180,7 @@ impl Planning<'_> {
                     .unwrap_or(0);
                 let mut moves = self.boundary_moves(&labels, worst);
                 moves.shuffle(&mut rng);
-                for &(cell, to) in moves.iter().take(MOVES_PER_STEP) {
+                for &(cell, to) in &moves {
                     labels[cell as usize] = to;
                     let (route_from, cost_from) = self.route(&labels, worst, &mut search);
                     let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
@@ -226,7 +276,9 @@ pub fn plan_revisit(
     let max_period = u64::from(periods.iter().copied().max().unwrap_or(1));
     let max_epochs =
         u32::try_from((4 * table.n_free() as u64 + 16) * max_period).unwrap_or(u32::MAX);
+    let distances: Vec<Vec<u32>> = starts.iter().map(|&s| distances_from(&table, s)).collect();
     let planning = Planning {
+        distances,
         table,
         starts,
         periods,

@@ -17,14 +17,19 @@ use super::sim::MoveTable;
 const NOBODY: u32 = u32::MAX;
 
 /// Territories grown from the starts by a balanced breadth-first search: the UAV with the
-/// least work so far (cells times period) claims the next cell of its frontier. With `rng`,
-/// each claim looks a random number of frontier cells ahead, for varied territories.
+/// least weighted work so far (cells times period times weight) claims the next cell of its
+/// frontier. With `rng`, each claim looks a random number of frontier cells ahead, for
+/// varied territories.
 pub fn grow(
     table: &MoveTable,
     starts: &[u32],
     periods: &[u32],
+    weights: &[f64],
     mut rng: Option<&mut ChaCha8Rng>,
 ) -> Vec<u32> {
+    let work = |uav: usize, size: u64| -> u64 {
+        (size as f64 * f64::from(periods[uav]) * weights[uav] * 1024.0) as u64
+    };
     let n_free = table.n_free();
     let mut label = vec![NOBODY; n_free];
     let mut frontiers: Vec<std::collections::VecDeque<u32>> =
@@ -35,7 +40,7 @@ pub fn grow(
         label[start as usize] = uav as u32;
         sizes[uav] = 1;
         push_neighbours(table, start, &label, &mut frontiers[uav]);
-        heap.push(Reverse((u64::from(periods[uav]), uav)));
+        heap.push(Reverse((work(uav, 1), uav)));
     }
     while let Some(Reverse((_, uav))) = heap.pop() {
         let frontier = &mut frontiers[uav];
@@ -58,7 +63,7 @@ pub fn grow(
         label[cell as usize] = uav as u32;
         sizes[uav] += 1;
         push_neighbours(table, cell, &label, &mut frontiers[uav]);
-        heap.push(Reverse((sizes[uav] * u64::from(periods[uav]), uav)));
+        heap.push(Reverse((work(uav, sizes[uav]), uav)));
     }
     label
 }
@@ -75,6 +80,60 @@ fn push_neighbours(
             frontier.push_back(next);
         }
     }
+}
+
+/// Breadth-first distances from one dense cell to every dense cell (`u32::MAX` where
+/// unreachable).
+pub fn distances_from(table: &MoveTable, from: u32) -> Vec<u32> {
+    let mut dist = vec![u32::MAX; table.n_free()];
+    let mut queue = std::collections::VecDeque::from([from]);
+    dist[from as usize] = 0;
+    while let Some(cell) = queue.pop_front() {
+        for gene in 0..table.n_moves(cell as usize) {
+            let next = table.target(cell as usize, gene);
+            if dist[next] == u32::MAX {
+                dist[next] = dist[cell as usize] + 1;
+                queue.push_back(next as u32);
+            }
+        }
+    }
+    dist
+}
+
+/// Territories by capacitated nearest-start assignment: (UAV, cell) pairs are taken in
+/// order of travel time (distance x period) and a cell goes to the first UAV that still has
+/// room under its capacity. Unlike a plain nearest-start (Voronoi) partition this splits a
+/// region behind a bottleneck between UAVs; cells left over when capacities run out go to
+/// the nearest UAV.
+pub fn assign(distances: &[Vec<u32>], periods: &[u32], capacities: &[usize]) -> Vec<u32> {
+    let n_free = distances.first().map_or(0, Vec::len);
+    let mut pairs: Vec<(u64, u32, u32)> = Vec::with_capacity(n_free * distances.len());
+    for (uav, dist) in distances.iter().enumerate() {
+        for (cell, &d) in dist.iter().enumerate() {
+            if d != u32::MAX {
+                pairs.push((
+                    u64::from(d) * u64::from(periods[uav]),
+                    cell as u32,
+                    uav as u32,
+                ));
+            }
+        }
+    }
+    pairs.sort_unstable();
+    let mut label = vec![NOBODY; n_free];
+    let mut sizes = vec![0usize; distances.len()];
+    for &(_, cell, uav) in &pairs {
+        if label[cell as usize] == NOBODY && sizes[uav as usize] < capacities[uav as usize] {
+            label[cell as usize] = uav;
+            sizes[uav as usize] += 1;
+        }
+    }
+    for &(_, cell, uav) in &pairs {
+        if label[cell as usize] == NOBODY {
+            label[cell as usize] = uav;
+        }
+    }
+    label
 }
 
 /// Reusable breadth-first-search buffers.
