@@ -25,6 +25,72 @@ pub enum Command {
     Experiment(crate::experiment::ExperimentArgs),
     /// Measure fitness evaluations per second and the paper's largest setting.
     Bench(BenchArgs),
+    /// Run the planning service: the HTTP API, the job store and the worker pool.
+    Serve(ServeArgs),
+    /// Ask a running server's /healthz; exit 0 when it answers 200 (for container health checks).
+    Healthcheck(HealthcheckArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Address to listen on; port 0 picks a free port. The bound address is printed on stdout.
+    #[arg(long, env = "GASWARM_ADDR", default_value = crate::config::DEFAULT_ADDR)]
+    pub addr: String,
+    /// Worker threads for the GA, and so jobs planned at once [default: one per core].
+    #[arg(long, env = "GASWARM_WORKERS")]
+    pub workers: Option<usize>,
+    /// Jobs that may wait for a worker; beyond that, submissions get 503 with Retry-After.
+    #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = crate::config::DEFAULT_QUEUE_CAPACITY)]
+    pub queue_capacity: usize,
+    /// Directory of the job store (SQLite, created if missing).
+    #[arg(long, env = "GASWARM_DATA_DIR", default_value = "./data")]
+    pub data_dir: PathBuf,
+    /// Origin allowed to call the API from a browser (CORS); repeat, or separate with commas.
+    /// CORS is off without one.
+    #[arg(
+        long = "cors-origin",
+        env = "GASWARM_CORS_ORIGIN",
+        value_delimiter = ','
+    )]
+    pub cors_origins: Vec<String>,
+    /// Log format on stderr (the level comes from RUST_LOG, default info).
+    #[arg(long, env = "GASWARM_LOG_FORMAT", value_enum, default_value_t = crate::telemetry::LogFormat::Human)]
+    pub log_format: crate::telemetry::LogFormat,
+    /// Largest accepted request body, in bytes.
+    #[arg(long, env = "GASWARM_MAX_BODY_BYTES", default_value_t = crate::config::DEFAULT_BODY_LIMIT)]
+    pub max_body_bytes: usize,
+    /// Runs a job may start (restarts after crashes included) before it is failed.
+    #[arg(long, env = "GASWARM_MAX_ATTEMPTS", default_value_t = crate::config::DEFAULT_MAX_ATTEMPTS)]
+    pub max_attempts: u32,
+    /// Seconds each shutdown step may wait (running jobs, open connections).
+    #[arg(long, env = "GASWARM_SHUTDOWN_GRACE_SECS", default_value_t = crate::config::DEFAULT_SHUTDOWN_GRACE_SECS)]
+    pub shutdown_grace_secs: u64,
+}
+
+impl ServeArgs {
+    pub fn settings(&self) -> crate::config::Settings {
+        let workers = self
+            .workers
+            .unwrap_or_else(crate::config::default_workers)
+            .max(1);
+        let mut settings = crate::config::Settings::new(self.data_dir.clone(), workers);
+        settings.jobs.queue_capacity = self.queue_capacity;
+        settings.jobs.max_attempts = self.max_attempts.max(1);
+        settings.cors_origins = self.cors_origins.clone();
+        settings.body_limit = self.max_body_bytes;
+        settings.shutdown_grace = std::time::Duration::from_secs(self.shutdown_grace_secs);
+        settings
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct HealthcheckArgs {
+    /// Address of the server; an unspecified host (0.0.0.0, [::]) means this machine.
+    #[arg(long, env = "GASWARM_ADDR", default_value = crate::config::DEFAULT_ADDR)]
+    pub addr: String,
+    /// Seconds to wait for the answer.
+    #[arg(long, default_value_t = 3)]
+    pub timeout_secs: u64,
 }
 
 #[derive(Debug, Args)]

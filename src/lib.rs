@@ -5,10 +5,15 @@
 
 pub mod bench;
 pub mod cli;
+pub mod config;
 pub mod experiment;
+pub mod http;
+pub mod jobs;
 pub mod maps;
 pub mod plan;
 pub mod render;
+pub mod server;
+pub mod telemetry;
 pub mod wire;
 
 /// Builds a rayon pool of `threads` workers (default: one per core).

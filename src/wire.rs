@@ -126,3 +126,412 @@ impl PlanView {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// The service's JSON: mission requests, jobs, problems. Mirrors `openapi.yaml`.
+// ---------------------------------------------------------------------------------------------
+
+use serde_json::value::RawValue;
+
+use crate::plan::grid::ParseErrorKind;
+use crate::plan::{GaConfig, Grid, Mission, MissionError, Planner};
+
+/// The longest accepted `label`, in characters.
+pub const MAX_LABEL_CHARS: usize = 200;
+
+/// `POST /v1/jobs`: a mission to plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CreateJobRequest {
+    pub map: MapSpec,
+    pub uavs: usize,
+    /// Starts of the first UAVs, `[row, col]`; the others take the default starts.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub starts: Vec<CellView>,
+    #[serde(default = "default_planner")]
+    pub planner: String,
+    #[serde(default)]
+    pub ga: GaParams,
+    /// Free text echoed back with the job.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+}
+
+fn default_planner() -> String {
+    Planner::Paper.name().to_owned()
+}
+
+/// The map of a mission: inline `rows` or a built-in map's `name`, exactly one of them.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rows: Option<Vec<String>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+}
+
+/// GA parameters of a request; each missing one takes its [`GaConfig::default`] value.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaParams {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generations: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crossover_rate: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mutation_rate: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tournament_size: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elites: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_epochs: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub local_search: Option<bool>,
+}
+
+impl GaParams {
+    /// The full configuration: the given parameters over the defaults.
+    pub fn config(&self) -> GaConfig {
+        let defaults = GaConfig::default();
+        GaConfig {
+            population: self.population.unwrap_or(defaults.population),
+            generations: self.generations.unwrap_or(defaults.generations),
+            crossover_rate: self.crossover_rate.unwrap_or(defaults.crossover_rate),
+            mutation_rate: self.mutation_rate.unwrap_or(defaults.mutation_rate),
+            tournament_size: self.tournament_size.unwrap_or(defaults.tournament_size),
+            elites: self.elites.unwrap_or(defaults.elites),
+            seed: self.seed.unwrap_or(defaults.seed),
+            max_epochs: self.max_epochs.or(defaults.max_epochs),
+            local_search: self.local_search.unwrap_or(defaults.local_search),
+        }
+    }
+}
+
+/// A validated request: what a planner needs.
+#[derive(Clone, Debug)]
+pub struct PlanInput {
+    pub mission: Mission,
+    pub config: GaConfig,
+    pub planner: Planner,
+}
+
+/// Why a request is not a valid mission: the field at fault (`ga.population`, `starts[1]`),
+/// its JSON Pointer into the request (`/ga/population`, `/starts/1`) and what is wrong.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{detail}")]
+pub struct InputError {
+    pub field: String,
+    pub pointer: String,
+    pub detail: String,
+}
+
+impl InputError {
+    fn new(
+        field: impl Into<String>,
+        pointer: impl Into<String>,
+        detail: impl Into<String>,
+    ) -> Self {
+        InputError {
+            field: field.into(),
+            pointer: pointer.into(),
+            detail: detail.into(),
+        }
+    }
+}
+
+impl CreateJobRequest {
+    /// Validates the request into a mission, a GA configuration and a planner.
+    ///
+    /// # Errors
+    /// An [`InputError`] naming the first field at fault (for a map, the row and column).
+    pub fn to_input(&self) -> Result<PlanInput, InputError> {
+        let planner = Planner::from_name(&self.planner).ok_or_else(|| {
+            let names: Vec<&str> = Planner::ALL.iter().map(|p| p.name()).collect();
+            InputError::new(
+                "planner",
+                "/planner",
+                format!(
+                    "planner: unknown planner {:?}; choose one of {}",
+                    self.planner,
+                    names.join(", ")
+                ),
+            )
+        })?;
+        if let Some(label) = &self.label
+            && label.chars().count() > MAX_LABEL_CHARS
+        {
+            return Err(InputError::new(
+                "label",
+                "/label",
+                format!("label: at most {MAX_LABEL_CHARS} characters are accepted"),
+            ));
+        }
+        let grid = self.map.grid()?;
+        let starts: Vec<Cell> = self.starts.iter().copied().map(cell_from_view).collect();
+        let mission = Mission::new(grid, self.uavs, &starts).map_err(mission_error)?;
+        let config = self.ga.config();
+        config.validate().map_err(|err| {
+            InputError::new(
+                format!("ga.{}", err.field),
+                format!("/ga/{}", err.field),
+                format!("ga.{}: {}", err.field, err.problem),
+            )
+        })?;
+        Ok(PlanInput {
+            mission,
+            config,
+            planner,
+        })
+    }
+}
+
+impl MapSpec {
+    /// The grid of this map.
+    ///
+    /// # Errors
+    /// An [`InputError`] for a map that is neither or both forms, an unknown built-in name, or
+    /// rows that do not parse (naming the row and column).
+    pub fn grid(&self) -> Result<Grid, InputError> {
+        match (&self.rows, &self.name) {
+            (Some(rows), None) => Grid::from_rows(rows).map_err(|err| {
+                let whole = matches!(
+                    err.kind,
+                    ParseErrorKind::Empty
+                        | ParseErrorKind::NoFreeCell
+                        | ParseErrorKind::TooLarge { .. }
+                );
+                if whole {
+                    InputError::new("map.rows", "/map/rows", format!("map.rows: {}", err.kind))
+                } else {
+                    let row = err.line - 1;
+                    InputError::new(
+                        format!("map.rows[{row}]"),
+                        format!("/map/rows/{row}"),
+                        format!("map.rows[{row}], column {}: {}", err.column, err.kind),
+                    )
+                }
+            }),
+            (None, Some(name)) => {
+                let map = crate::maps::builtin(name).ok_or_else(|| {
+                    let names: Vec<&str> = crate::maps::BUILTIN.iter().map(|m| m.name).collect();
+                    InputError::new(
+                        "map.name",
+                        "/map/name",
+                        format!(
+                            "map.name: no built-in map {name:?}; choose one of {}",
+                            names.join(", ")
+                        ),
+                    )
+                })?;
+                map.grid().map_err(|err| {
+                    InputError::new("map.name", "/map/name", format!("map.name: {err}"))
+                })
+            }
+            (Some(_), Some(_)) => Err(InputError::new(
+                "map",
+                "/map",
+                "map: give either rows or name, not both",
+            )),
+            (None, None) => Err(InputError::new(
+                "map",
+                "/map",
+                "map: give rows (an array of strings of '.' and '#') or the name of a built-in map",
+            )),
+        }
+    }
+}
+
+fn mission_error(err: MissionError) -> InputError {
+    let detail = err.to_string();
+    let (field, pointer) = match &err {
+        MissionError::NoUavs
+        | MissionError::TooManyUavs { .. }
+        | MissionError::MoreUavsThanCells { .. } => ("uavs".to_owned(), "/uavs".to_owned()),
+        MissionError::TooManyStarts { .. } | MissionError::DefaultStartOnObstacle { .. } => {
+            ("starts".to_owned(), "/starts".to_owned())
+        }
+        MissionError::StartOutOfBounds { uav, .. }
+        | MissionError::StartOnObstacle { uav, .. }
+        | MissionError::SharedStart { uav, .. } => {
+            (format!("starts[{uav}]"), format!("/starts/{uav}"))
+        }
+        MissionError::Unreachable { .. } => ("map".to_owned(), "/map".to_owned()),
+    };
+    let detail = format!("{field}: {detail}");
+    InputError {
+        field,
+        pointer,
+        detail,
+    }
+}
+
+/// The state of a job.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobStatusView {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+/// Progress of a running or finished job.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProgressView {
+    pub generation: u32,
+    pub generations: u32,
+    pub best_fitness: u32,
+    pub evaluations: u64,
+}
+
+impl From<&crate::plan::Progress> for ProgressView {
+    fn from(progress: &crate::plan::Progress) -> Self {
+        ProgressView {
+            generation: progress.generation,
+            generations: progress.generations,
+            best_fitness: progress.best_fitness,
+            evaluations: progress.evaluations,
+        }
+    }
+}
+
+/// `GET /v1/jobs/{id}`: a job. `request`, `result` and `error` are stored JSON, served as
+/// stored (byte for byte).
+#[derive(Debug, Serialize, Deserialize)]
+pub struct JobView {
+    pub id: String,
+    pub status: JobStatusView,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    /// Times a worker started the job (a restart interrupting a run counts).
+    pub attempts: u32,
+    /// A cancel was asked for and the job has not stopped yet, or stopped because of it.
+    pub cancel_requested: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    pub progress: Option<ProgressView>,
+    pub request: Box<RawValue>,
+    /// The plan: final for `succeeded`, the best so far for `cancelled` (null if it never ran).
+    pub result: Option<Box<RawValue>>,
+    /// Why a `failed` job failed.
+    pub error: Option<Box<RawValue>>,
+}
+
+/// One job in a list: the job without its request, result and error.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct JobSummaryView {
+    pub id: String,
+    pub status: JobStatusView,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    pub attempts: u32,
+    pub cancel_requested: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    pub progress: Option<ProgressView>,
+}
+
+/// `GET /v1/jobs`: a page of jobs, newest first; `next_cursor` fetches the next page.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct JobListView {
+    pub items: Vec<JobSummaryView>,
+    pub next_cursor: Option<String>,
+}
+
+/// An RFC 9457 problem: `type`, `title`, `status`, `detail`, and for input faults the
+/// `field` and its JSON `pointer` into the request.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ProblemView {
+    #[serde(rename = "type")]
+    pub problem_type: String,
+    pub title: String,
+    pub status: u16,
+    pub detail: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pointer: Option<String>,
+}
+
+/// `GET /v1/maps`: one built-in map.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MapSummaryView {
+    pub name: String,
+    pub height: usize,
+    pub width: usize,
+    pub free_cells: usize,
+    pub description: String,
+}
+
+/// `GET /v1/maps/{name}`: a built-in map with its rows.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MapView {
+    pub name: String,
+    pub height: usize,
+    pub width: usize,
+    pub free_cells: usize,
+    pub description: String,
+    pub rows: Vec<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MapListView {
+    pub items: Vec<MapSummaryView>,
+}
+
+impl MapView {
+    /// The view of a built-in map.
+    ///
+    /// # Errors
+    /// Never for the shipped maps (a test parses them all).
+    pub fn new(map: &crate::maps::BuiltinMap) -> Result<MapView, crate::plan::ParseError> {
+        let grid = map.grid()?;
+        Ok(MapView {
+            name: map.name.to_owned(),
+            height: grid.height(),
+            width: grid.width(),
+            free_cells: grid.n_free(),
+            description: map.description(),
+            rows: grid.rows(),
+        })
+    }
+
+    pub fn summary(self) -> MapSummaryView {
+        MapSummaryView {
+            name: self.name,
+            height: self.height,
+            width: self.width,
+            free_cells: self.free_cells,
+            description: self.description,
+        }
+    }
+}
+
+/// The `type` URIs of the problems gaswarm answers and stores.
+pub mod problem_types {
+    pub const INVALID_JSON: &str = "urn:gaswarm:problem:invalid-json";
+    pub const INVALID_REQUEST: &str = "urn:gaswarm:problem:invalid-request";
+    pub const INVALID_MISSION: &str = "urn:gaswarm:problem:invalid-mission";
+    pub const UNSUPPORTED_MEDIA_TYPE: &str = "urn:gaswarm:problem:unsupported-media-type";
+    pub const BODY_TOO_LARGE: &str = "urn:gaswarm:problem:body-too-large";
+    pub const NOT_FOUND: &str = "urn:gaswarm:problem:not-found";
+    pub const NO_ROUTE: &str = "urn:gaswarm:problem:no-route";
+    pub const METHOD_NOT_ALLOWED: &str = "urn:gaswarm:problem:method-not-allowed";
+    pub const JOB_FINISHED: &str = "urn:gaswarm:problem:job-finished";
+    pub const QUEUE_FULL: &str = "urn:gaswarm:problem:queue-full";
+    pub const SHUTTING_DOWN: &str = "urn:gaswarm:problem:shutting-down";
+    pub const NOT_READY: &str = "urn:gaswarm:problem:not-ready";
+    pub const INTERNAL: &str = "urn:gaswarm:problem:internal";
+    pub const PLANNER_FAILED: &str = "urn:gaswarm:problem:planner-failed";
+    pub const ATTEMPTS_EXHAUSTED: &str = "urn:gaswarm:problem:attempts-exhausted";
+}

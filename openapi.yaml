@@ -1,0 +1,486 @@
+openapi: 3.1.0
+info:
+  title: gaswarm
+  version: 0.1.0
+  summary: Full-coverage flight paths for UAV swarms on cell-grid maps, planned by a genetic algorithm.
+  description: |
+    Submit a mission (a map, a number of UAVs, optional starts and GA parameters) as a job,
+    follow its progress, and read the plan: one path of cells per UAV.
+    Jobs are stored (SQLite) before they are accepted and survive restarts.
+    Every error is an RFC 9457 problem (`application/problem+json`) whose `detail` names the
+    field or cell at fault; input faults also carry `field` and a JSON `pointer` into the request.
+  license:
+    name: MIT
+servers:
+  - url: http://127.0.0.1:8080
+tags:
+  - name: jobs
+  - name: maps
+  - name: operations
+paths:
+  /v1/jobs:
+    post:
+      tags: [jobs]
+      operationId: createJob
+      summary: Submit a mission
+      description: |
+        Validates the mission synchronously (400/415/422 on bad input, never 202), stores the
+        job, queues it, and answers 202 with its `Location`.
+        A full queue answers 503 with `Retry-After`.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: '#/components/schemas/CreateJobRequest' }
+            examples:
+              builtin:
+                summary: Built-in map 6 with 4 UAVs
+                value: { map: { name: map6 }, uavs: 4, ga: { population: 200, generations: 100, seed: 7 }, label: field 12 north }
+              inline:
+                summary: An inline map, with the first UAV's start
+                value: { map: { rows: ["..#..", ".....", "....."] }, uavs: 2, starts: [[0, 0]], planner: paper }
+      responses:
+        '202':
+          description: Accepted; the job is stored and queued.
+          headers:
+            Location:
+              description: The job's URL.
+              schema: { type: string, examples: [/v1/jobs/01a2722a-f5a8-72e1-a620-669d3c31beb9] }
+            x-request-id: { $ref: '#/components/headers/RequestId' }
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Job' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '413': { $ref: '#/components/responses/TooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/InvalidMission' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+    get:
+      tags: [jobs]
+      operationId: listJobs
+      summary: List jobs, newest first
+      parameters:
+        - name: status
+          in: query
+          required: false
+          schema: { $ref: '#/components/schemas/JobStatus' }
+        - name: limit
+          in: query
+          required: false
+          description: Page size.
+          schema: { type: integer, minimum: 1, maximum: 100, default: 20 }
+        - name: cursor
+          in: query
+          required: false
+          description: The `next_cursor` of the previous page (opaque).
+          schema: { type: string, pattern: '^j[0-9a-f]{32}$' }
+      responses:
+        '200':
+          description: A page of jobs.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/JobList' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+  /v1/jobs/{id}:
+    get:
+      tags: [jobs]
+      operationId: getJob
+      summary: A job, with its progress and, once finished, its plan
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The job.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Job' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+  /v1/jobs/{id}/cancel:
+    post:
+      tags: [jobs]
+      operationId: cancelJob
+      summary: Cancel a queued or running job (idempotent)
+      description: |
+        A queued job becomes `cancelled` at once (200).
+        A running job is told to stop at its next generation (202, `cancel_requested: true`);
+        it then becomes `cancelled` with its best plan so far as `result`.
+        Cancelling a cancelled job answers 200 again; a succeeded or failed job answers 409.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The job is cancelled.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Job' }
+        '202':
+          description: The running job stops at its next generation.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Job' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '409':
+          description: The job already succeeded or failed.
+          content:
+            application/problem+json:
+              schema: { $ref: '#/components/schemas/Problem' }
+  /v1/jobs/{id}/events:
+    get:
+      tags: [jobs]
+      operationId: jobEvents
+      summary: Server-Sent Events of a job's progress and end
+      description: |
+        `event: progress` (`id:` the generation, `data:` a Progress) each time a generation
+        completes (a slow client gets the latest), then one `event: done` (`data:` the Job)
+        when the job is finished, and the stream closes.
+        A finished job gives `done` at once. Comment lines keep the connection alive.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The event stream.
+          content:
+            text/event-stream:
+              schema: { type: string }
+              example: |
+                event: progress
+                id: 1
+                data: {"generation":1,"generations":20,"best_fitness":41,"evaluations":102}
+
+                event: done
+                data: {"id":"01a2722a-f5a8-72e1-a620-669d3c31beb9","status":"succeeded", ...}
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+  /v1/maps:
+    get:
+      tags: [maps]
+      operationId: listMaps
+      summary: The built-in maps
+      responses:
+        '200':
+          description: The built-in maps.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/MapList' }
+  /v1/maps/{name}:
+    get:
+      tags: [maps]
+      operationId: getMap
+      summary: A built-in map with its rows
+      parameters:
+        - name: name
+          in: path
+          required: true
+          schema: { type: string, examples: [map6] }
+      responses:
+        '200':
+          description: The map.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Map' }
+        '404': { $ref: '#/components/responses/NotFound' }
+  /healthz:
+    get:
+      tags: [operations]
+      operationId: healthz
+      summary: 'Liveness: the process answers'
+      responses:
+        '200':
+          description: Alive.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Health' }
+  /readyz:
+    get:
+      tags: [operations]
+      operationId: readyz
+      summary: 'Readiness: the store answers, the pool is up, not shutting down'
+      responses:
+        '200':
+          description: Ready.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Ready' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /metrics:
+    get:
+      tags: [operations]
+      operationId: metrics
+      summary: Prometheus metrics
+      description: |
+        `gaswarm_jobs{status}`, `gaswarm_queue_depth`, `gaswarm_queue_capacity`, `gaswarm_workers`,
+        `gaswarm_workers_busy`, `gaswarm_evaluations_total`, `gaswarm_evaluations_per_second`,
+        `gaswarm_jobs_finished_total{status}`, `gaswarm_http_requests_total{method,route,status}`,
+        `gaswarm_http_request_duration_seconds{method,route}` (histogram).
+      responses:
+        '200':
+          description: The Prometheus text format.
+          content:
+            text/plain:
+              schema: { type: string }
+components:
+  headers:
+    RequestId:
+      description: The request id (the client's `x-request-id`, or one made by the server); it is in every log line of the request.
+      schema: { type: string }
+  parameters:
+    JobId:
+      name: id
+      in: path
+      required: true
+      description: A job id (UUID v7).
+      schema: { type: string, format: uuid, examples: [01a2722a-f5a8-72e1-a620-669d3c31beb9] }
+  responses:
+    BadRequest:
+      description: Malformed JSON, a bad path parameter or a bad query parameter.
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:invalid-request', title: Invalid request, status: 400, detail: 'limit: "0" is not a whole number from 1 to 100', field: limit }
+    TooLarge:
+      description: The body is larger than `--max-body-bytes`.
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+    UnsupportedMediaType:
+      description: The body is not sent as `application/json`.
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+    InvalidMission:
+      description: JSON of the wrong shape, or a mission that cannot be planned (the problem names the field, row and column).
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:invalid-mission', title: Invalid mission, status: 422, detail: "map.rows[0], column 3: unknown character 'x' (use '.' for free and '#' for obstacle)", field: 'map.rows[0]', pointer: /map/rows/0 }
+    NotFound:
+      description: No such job or map.
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+    Unavailable:
+      description: The queue is full or the server is shutting down; retry after `Retry-After` seconds.
+      headers:
+        Retry-After:
+          schema: { type: integer, minimum: 0 }
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+  schemas:
+    Cell:
+      description: A cell as [row, col], row 0 being the map's first row.
+      type: array
+      items: { type: integer, minimum: 0 }
+      minItems: 2
+      maxItems: 2
+      examples: [[0, 0]]
+    CreateJobRequest:
+      type: object
+      additionalProperties: false
+      required: [map, uavs]
+      properties:
+        map: { $ref: '#/components/schemas/MapSpec' }
+        uavs: { type: integer, minimum: 1, maximum: 256, description: Number of UAVs. }
+        starts:
+          description: Starts of the first UAVs, in UAV order; the others take the default starts (corners, then edge midpoints, ...).
+          type: array
+          items: { $ref: '#/components/schemas/Cell' }
+        planner: { type: string, enum: [paper], default: paper }
+        ga: { $ref: '#/components/schemas/GaParams' }
+        label: { type: string, maxLength: 200, description: Free text echoed back. }
+    MapSpec:
+      description: Exactly one of `rows` (inline; `.` free, `#` obstacle) and `name` (a built-in map).
+      type: object
+      additionalProperties: false
+      properties:
+        rows:
+          type: array
+          items: { type: string, pattern: '^[.#]*$' }
+          examples: [["..#..", "....."]]
+        name: { type: string, examples: [map6] }
+    GaParams:
+      description: GA parameters; each missing one takes its default.
+      type: object
+      additionalProperties: false
+      properties:
+        population: { type: integer, minimum: 2, maximum: 100000, default: 1000 }
+        generations: { type: integer, minimum: 0, maximum: 1000000, default: 500 }
+        crossover_rate: { type: number, minimum: 0, maximum: 1, default: 0.9 }
+        mutation_rate: { type: number, minimum: 0, maximum: 1, default: 0.02 }
+        tournament_size: { type: integer, minimum: 1, default: 3, description: At most the population. }
+        elites: { type: integer, minimum: 0, default: 2, description: Below the population. }
+        seed: { type: integer, minimum: 0, default: 1, description: Seed of every random choice; the same request and seed give the same plan. }
+        max_epochs: { type: integer, minimum: 1, maximum: 10000000, description: 'Simulation epoch limit (default: 2 x the count bound).' }
+        local_search: { type: boolean, default: true }
+    JobStatus:
+      type: string
+      enum: [queued, running, succeeded, failed, cancelled]
+    Progress:
+      type: object
+      additionalProperties: false
+      required: [generation, generations, best_fitness, evaluations]
+      properties:
+        generation: { type: integer, minimum: 0, description: Generations completed; 0 is the initial population. }
+        generations: { type: integer, minimum: 0, description: The generation limit. }
+        best_fitness: { type: integer, minimum: 0 }
+        evaluations: { type: integer, minimum: 0, description: Simulations run so far. }
+    Timestamp:
+      type: string
+      format: date-time
+      examples: ['2026-12-14T01:29:07.752Z']
+    Job:
+      type: object
+      additionalProperties: false
+      required: [id, status, created_at, started_at, finished_at, attempts, cancel_requested, progress, request, result, error]
+      properties:
+        id: { type: string, format: uuid }
+        status: { $ref: '#/components/schemas/JobStatus' }
+        created_at: { $ref: '#/components/schemas/Timestamp' }
+        started_at: { oneOf: [{ $ref: '#/components/schemas/Timestamp' }, { type: 'null' }] }
+        finished_at: { oneOf: [{ $ref: '#/components/schemas/Timestamp' }, { type: 'null' }] }
+        attempts: { type: integer, minimum: 0, description: Times a worker started the job. }
+        cancel_requested: { type: boolean }
+        label: { type: string }
+        progress: { oneOf: [{ $ref: '#/components/schemas/Progress' }, { type: 'null' }] }
+        request: { $ref: '#/components/schemas/CreateJobRequest' }
+        result:
+          description: The plan; for a cancelled job the best plan so far (null if it never ran).
+          oneOf: [{ $ref: '#/components/schemas/Plan' }, { type: 'null' }]
+        error:
+          description: Why a failed job failed.
+          oneOf: [{ $ref: '#/components/schemas/Problem' }, { type: 'null' }]
+    JobSummary:
+      type: object
+      additionalProperties: false
+      required: [id, status, created_at, started_at, finished_at, attempts, cancel_requested, progress]
+      properties:
+        id: { type: string, format: uuid }
+        status: { $ref: '#/components/schemas/JobStatus' }
+        created_at: { $ref: '#/components/schemas/Timestamp' }
+        started_at: { oneOf: [{ $ref: '#/components/schemas/Timestamp' }, { type: 'null' }] }
+        finished_at: { oneOf: [{ $ref: '#/components/schemas/Timestamp' }, { type: 'null' }] }
+        attempts: { type: integer, minimum: 0 }
+        cancel_requested: { type: boolean }
+        label: { type: string }
+        progress: { oneOf: [{ $ref: '#/components/schemas/Progress' }, { type: 'null' }] }
+    JobList:
+      type: object
+      additionalProperties: false
+      required: [items, next_cursor]
+      properties:
+        items:
+          type: array
+          items: { $ref: '#/components/schemas/JobSummary' }
+        next_cursor:
+          description: Pass as `cursor` for the next page; null on the last page.
+          oneOf: [{ type: string }, { type: 'null' }]
+    Plan:
+      description: The plan JSON, the same as `gaswarm plan` prints.
+      type: object
+      additionalProperties: false
+      required: [planner, uavs, covered, epochs, lower_bound, bounds, optimal, coverage, gap_percent, unvisited, paths, stats]
+      properties:
+        planner: { type: string }
+        uavs: { type: integer, minimum: 1 }
+        covered: { type: boolean, description: Every free cell is visited. }
+        epochs: { type: integer, minimum: 0, description: The makespan; every path has epochs + 1 cells. }
+        lower_bound: { type: integer, minimum: 0 }
+        bounds:
+          type: object
+          additionalProperties: false
+          required: [count, distance, parity]
+          properties:
+            count: { type: integer, minimum: 0 }
+            distance: { type: integer, minimum: 0 }
+            parity: { type: integer, minimum: 0 }
+        optimal: { type: boolean }
+        coverage: { type: number, minimum: 0, maximum: 1 }
+        gap_percent: { oneOf: [{ type: number }, { type: 'null' }] }
+        unvisited:
+          type: array
+          items: { $ref: '#/components/schemas/Cell' }
+        paths:
+          type: array
+          items: { $ref: '#/components/schemas/UavPath' }
+        stats:
+          type: object
+          additionalProperties: false
+          required: [generations, best_generation, evaluations, elapsed_ms, seed, stop_reason]
+          properties:
+            generations: { type: integer, minimum: 0 }
+            best_generation: { type: integer, minimum: 0 }
+            evaluations: { type: integer, minimum: 0 }
+            elapsed_ms: { type: integer, minimum: 0 }
+            seed: { type: integer, minimum: 0 }
+            stop_reason: { type: string, enum: [lower_bound, generations, cancelled] }
+        note: { type: string }
+    UavPath:
+      type: object
+      additionalProperties: false
+      required: [uav, start, cells]
+      properties:
+        uav: { type: integer, minimum: 0 }
+        start: { $ref: '#/components/schemas/Cell' }
+        cells:
+          description: cells[t] is the UAV's cell at epoch t; a wait repeats the cell.
+          type: array
+          items: { $ref: '#/components/schemas/Cell' }
+    Problem:
+      description: An RFC 9457 problem.
+      type: object
+      required: [type, title, status, detail]
+      properties:
+        type: { type: string, format: uri, examples: ['urn:gaswarm:problem:invalid-mission'] }
+        title: { type: string }
+        status: { type: integer, minimum: 400, maximum: 599 }
+        detail: { type: string }
+        field: { type: string, description: 'The field at fault, e.g. ga.population, starts[1], map.rows[2].' }
+        pointer: { type: string, description: 'A JSON Pointer to the field in the request, e.g. /ga/population.' }
+    MapSummary:
+      type: object
+      additionalProperties: false
+      required: [name, height, width, free_cells, description]
+      properties:
+        name: { type: string }
+        height: { type: integer, minimum: 1 }
+        width: { type: integer, minimum: 1 }
+        free_cells: { type: integer, minimum: 1 }
+        description: { type: string }
+    Map:
+      type: object
+      additionalProperties: false
+      required: [name, height, width, free_cells, description, rows]
+      properties:
+        name: { type: string }
+        height: { type: integer, minimum: 1 }
+        width: { type: integer, minimum: 1 }
+        free_cells: { type: integer, minimum: 1 }
+        description: { type: string }
+        rows:
+          type: array
+          items: { type: string, pattern: '^[.#]+$' }
+    MapList:
+      type: object
+      additionalProperties: false
+      required: [items]
+      properties:
+        items:
+          type: array
+          items: { $ref: '#/components/schemas/MapSummary' }
+    Health:
+      type: object
+      additionalProperties: false
+      required: [status]
+      properties:
+        status: { type: string, const: ok }
+    Ready:
+      type: object
+      additionalProperties: false
+      required: [status, workers, queue_depth, queue_capacity]
+      properties:
+        status: { type: string, const: ready }
+        workers: { type: integer, minimum: 1 }
+        queue_depth: { type: integer, minimum: 0 }
+        queue_capacity: { type: integer, minimum: 0 }

@@ -1,0 +1,329 @@
+//! The one mapping from errors to HTTP: [`ApiError`] → `application/problem+json`
+//! (RFC 9457), and the extractor wrappers that turn malformed JSON, bad path parameters and
+//! bad query strings into problems too.
+
+use axum::body::Bytes;
+use axum::extract::rejection::{PathRejection, QueryRejection};
+use axum::extract::{FromRequest, FromRequestParts, Request};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header, request::Parts};
+use axum::response::{IntoResponse, Response};
+use serde::de::DeserializeOwned;
+use tracing::{debug, error};
+
+use crate::jobs::QueueError;
+use crate::jobs::{StoreError, SubmitError};
+use crate::wire::{InputError, ProblemView, problem_types};
+
+/// Every error a handler can answer.
+#[derive(Debug, thiserror::Error)]
+pub enum ApiError {
+    /// The body is not JSON (syntax) — 400.
+    #[error("{detail}")]
+    InvalidJson { detail: String },
+    /// A bad path parameter or query string — 400.
+    #[error("{detail}")]
+    InvalidRequest {
+        detail: String,
+        field: Option<String>,
+    },
+    /// JSON of the wrong shape or a mission that is not valid — 422.
+    #[error("{0}")]
+    InvalidMission(InputError),
+    #[error("{detail}")]
+    UnsupportedMediaType { detail: String },
+    #[error("the request body is larger than the server's limit (--max-body-bytes)")]
+    BodyTooLarge,
+    #[error("{detail}")]
+    NotFound { detail: String },
+    #[error("no route for {path}")]
+    NoRoute { path: String },
+    #[error("method not allowed")]
+    MethodNotAllowed,
+    /// Cancelling a job that already succeeded or failed — 409.
+    #[error("{detail}")]
+    JobFinished { detail: String },
+    #[error("the job queue is full ({capacity} jobs wait)")]
+    QueueFull { capacity: usize, retry_after: u64 },
+    #[error("the server is shutting down")]
+    ShuttingDown,
+    #[error("{detail}")]
+    NotReady { detail: String },
+    /// A server fault; the cause is logged, the client gets a generic detail — 500.
+    #[error("{0}")]
+    Internal(String),
+}
+
+impl ApiError {
+    pub fn status(&self) -> StatusCode {
+        match self {
+            ApiError::InvalidJson { .. } | ApiError::InvalidRequest { .. } => {
+                StatusCode::BAD_REQUEST
+            }
+            ApiError::InvalidMission(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            ApiError::BodyTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+            ApiError::NotFound { .. } | ApiError::NoRoute { .. } => StatusCode::NOT_FOUND,
+            ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+            ApiError::JobFinished { .. } => StatusCode::CONFLICT,
+            ApiError::QueueFull { .. } | ApiError::ShuttingDown | ApiError::NotReady { .. } => {
+                StatusCode::SERVICE_UNAVAILABLE
+            }
+            ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    /// The problem body.
+    pub fn problem(&self) -> ProblemView {
+        let (problem_type, title) = match self {
+            ApiError::InvalidJson { .. } => (problem_types::INVALID_JSON, "Invalid JSON"),
+            ApiError::InvalidRequest { .. } => (problem_types::INVALID_REQUEST, "Invalid request"),
+            ApiError::InvalidMission(_) => (problem_types::INVALID_MISSION, "Invalid mission"),
+            ApiError::UnsupportedMediaType { .. } => (
+                problem_types::UNSUPPORTED_MEDIA_TYPE,
+                "Unsupported media type",
+            ),
+            ApiError::BodyTooLarge => (problem_types::BODY_TOO_LARGE, "Request body too large"),
+            ApiError::NotFound { .. } => (problem_types::NOT_FOUND, "Not found"),
+            ApiError::NoRoute { .. } => (problem_types::NO_ROUTE, "No such route"),
+            ApiError::MethodNotAllowed => (problem_types::METHOD_NOT_ALLOWED, "Method not allowed"),
+            ApiError::JobFinished { .. } => (problem_types::JOB_FINISHED, "Job already finished"),
+            ApiError::QueueFull { .. } => (problem_types::QUEUE_FULL, "Queue full"),
+            ApiError::ShuttingDown => (problem_types::SHUTTING_DOWN, "Shutting down"),
+            ApiError::NotReady { .. } => (problem_types::NOT_READY, "Not ready"),
+            ApiError::Internal(_) => (problem_types::INTERNAL, "Internal error"),
+        };
+        let (field, pointer) = match self {
+            ApiError::InvalidMission(err) => (Some(err.field.clone()), Some(err.pointer.clone())),
+            ApiError::InvalidRequest { field, .. } => (field.clone(), None),
+            _ => (None, None),
+        };
+        let detail = match self {
+            ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
+            other => other.to_string(),
+        };
+        ProblemView {
+            problem_type: problem_type.to_owned(),
+            title: title.to_owned(),
+            status: self.status().as_u16(),
+            detail,
+            field,
+            pointer,
+        }
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = self.status();
+        if status.is_server_error()
+            && !matches!(
+                self,
+                ApiError::QueueFull { .. } | ApiError::ShuttingDown | ApiError::NotReady { .. }
+            )
+        {
+            error!(error = %self, "request failed");
+        } else {
+            debug!(status = status.as_u16(), error = %self, "request refused");
+        }
+        let mut headers = HeaderMap::new();
+        headers.insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/problem+json"),
+        );
+        if let ApiError::QueueFull { retry_after, .. } = self {
+            headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
+        }
+        if matches!(self, ApiError::ShuttingDown) {
+            headers.insert(header::RETRY_AFTER, HeaderValue::from(5u64));
+        }
+        let body = serde_json::to_vec(&self.problem()).expect("a problem serialises");
+        (status, headers, body).into_response()
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(err: StoreError) -> Self {
+        ApiError::Internal(format!("store: {err}"))
+    }
+}
+
+impl ApiError {
+    /// The error of a failed submission; `retry_after` is the full queue's `Retry-After`.
+    pub fn from_submit(err: SubmitError, retry_after: u64) -> ApiError {
+        match err {
+            SubmitError::Queue(QueueError::Full { capacity }) => ApiError::QueueFull {
+                capacity,
+                retry_after,
+            },
+            SubmitError::Queue(QueueError::Closed) => ApiError::ShuttingDown,
+            SubmitError::Store(err) => err.into(),
+            SubmitError::Task(err) => ApiError::Internal(format!("submission task: {err}")),
+        }
+    }
+}
+
+/// A JSON body: `application/json` (or `+json`), parsed with the path of a bad field kept.
+pub struct ApiJson<T>(pub T);
+
+impl<S, T> FromRequest<S> for ApiJson<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        let content_type = req
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .and_then(|value| value.to_str().ok())
+            .unwrap_or("");
+        let essence = content_type
+            .split(';')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_ascii_lowercase();
+        if essence != "application/json"
+            && !(essence.starts_with("application/") && essence.ends_with("+json"))
+        {
+            return Err(ApiError::UnsupportedMediaType {
+                detail: format!(
+                    "the body must be JSON sent with content-type application/json, got {:?}",
+                    content_type
+                ),
+            });
+        }
+        let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
+            if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                ApiError::BodyTooLarge
+            } else {
+                ApiError::InvalidJson {
+                    detail: format!("cannot read the body: {}", rejection.body_text()),
+                }
+            }
+        })?;
+        decode_json(&bytes).map(ApiJson)
+    }
+}
+
+/// Parses JSON, naming the field at fault: syntax errors are 400, wrong shapes 422.
+///
+/// # Errors
+/// [`ApiError::InvalidJson`] or [`ApiError::InvalidMission`].
+pub fn decode_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    let mut deserializer = serde_json::Deserializer::from_slice(bytes);
+    let value: Result<T, _> = serde_path_to_error::deserialize(&mut deserializer);
+    if value.is_ok() {
+        deserializer.end().map_err(|err| ApiError::InvalidJson {
+            detail: format!("the body is not valid JSON: {err}"),
+        })?;
+    }
+    value.map_err(|err| {
+        let inner = err.inner();
+        let message = inner.to_string();
+        match inner.classify() {
+            serde_json::error::Category::Syntax
+            | serde_json::error::Category::Eof
+            | serde_json::error::Category::Io => ApiError::InvalidJson {
+                detail: format!("the body is not valid JSON: {message}"),
+            },
+            serde_json::error::Category::Data => {
+                let mut segments: Vec<String> = err
+                    .path()
+                    .iter()
+                    .filter_map(|segment| match segment {
+                        serde_path_to_error::Segment::Seq { index } => Some(index.to_string()),
+                        serde_path_to_error::Segment::Map { key } => Some(key.clone()),
+                        serde_path_to_error::Segment::Enum { variant } => Some(variant.clone()),
+                        serde_path_to_error::Segment::Unknown => None,
+                    })
+                    .collect();
+                // A missing field is reported on its parent: name the field.
+                if let Some(rest) = message.strip_prefix("missing field `")
+                    && let Some(name) = rest.split('`').next()
+                {
+                    segments.push(name.to_owned());
+                }
+                let field = dotted(&segments);
+                let pointer = segments
+                    .iter()
+                    .map(|s| format!("/{}", s.replace('~', "~0").replace('/', "~1")))
+                    .collect::<String>();
+                let message = message
+                    .split(" at line ")
+                    .next()
+                    .unwrap_or(&message)
+                    .to_owned();
+                let field_name = if field.is_empty() {
+                    "body".to_owned()
+                } else {
+                    field
+                };
+                ApiError::InvalidMission(InputError {
+                    detail: format!("{field_name}: {message}"),
+                    field: field_name,
+                    pointer,
+                })
+            }
+        }
+    })
+}
+
+/// `ga.population`, `starts[1]`, `map.rows[0]`.
+fn dotted(segments: &[String]) -> String {
+    let mut out = String::new();
+    for segment in segments {
+        if segment.parse::<usize>().is_ok() {
+            out.push_str(&format!("[{segment}]"));
+        } else {
+            if !out.is_empty() {
+                out.push('.');
+            }
+            out.push_str(segment);
+        }
+    }
+    out
+}
+
+/// Path parameters, with a bad one answered as a problem.
+pub struct ApiPath<T>(pub T);
+
+impl<S, T> FromRequestParts<S> for ApiPath<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned + Send,
+{
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
+        axum::extract::Path::<T>::from_request_parts(parts, state)
+            .await
+            .map(|axum::extract::Path(value)| ApiPath(value))
+            .map_err(|rejection: PathRejection| ApiError::InvalidRequest {
+                detail: rejection.body_text(),
+                field: None,
+            })
+    }
+}
+
+/// A query string, with a bad one answered as a problem.
+pub struct ApiQuery<T>(pub T);
+
+impl<S, T> FromRequestParts<S> for ApiQuery<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
+        axum::extract::Query::<T>::from_request_parts(parts, state)
+            .await
+            .map(|axum::extract::Query(value)| ApiQuery(value))
+            .map_err(|rejection: QueryRejection| ApiError::InvalidRequest {
+                detail: rejection.body_text(),
+                field: None,
+            })
+    }
+}

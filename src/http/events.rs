@@ -1,0 +1,105 @@
+//! `GET /v1/jobs/{id}/events`: Server-Sent Events of a job's progress, then its end.
+//!
+//! Events: `progress` (data: the progress JSON, id: the generation) whenever a generation
+//! completes — a slow client may miss some, it always gets the latest — then one `done`
+//! (data: the job JSON, as `GET /v1/jobs/{id}` gives it) when the job is finished, and the
+//! stream closes. A finished job gives `done` at once. Comments keep the connection alive.
+
+use std::convert::Infallible;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::extract::State;
+use axum::response::sse::{Event, KeepAlive, Sse};
+use futures_util::stream::{self, Stream};
+use tokio::sync::watch;
+use tokio_util::sync::CancellationToken;
+
+use super::error::{ApiError, ApiPath};
+use super::jobs::job_id;
+use super::state::AppState;
+use crate::jobs::{JobId, Jobs, LiveState, job_view};
+use crate::wire::ProgressView;
+
+struct Follow {
+    jobs: Arc<Jobs>,
+    id: JobId,
+    /// `None` once the job is known to be finished.
+    live: Option<watch::Receiver<LiveState>>,
+    last_generation: Option<u32>,
+    shutdown: CancellationToken,
+    done: bool,
+}
+
+pub async fn job_events(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
+    let id = job_id(&id)?;
+    // Subscribe before reading the row, so an end between the two is not missed.
+    let live = state.jobs.subscribe(id);
+    if state.jobs.get(id).await?.is_none() {
+        return Err(ApiError::NotFound {
+            detail: format!("no job {id}"),
+        });
+    }
+    let follow = Follow {
+        jobs: Arc::clone(&state.jobs),
+        id,
+        live,
+        last_generation: None,
+        shutdown: state.shutdown.clone(),
+        done: false,
+    };
+    let events = stream::unfold(follow, |mut follow| async move {
+        let event = follow.next_event().await?;
+        Some((Ok(event), follow))
+    });
+    Ok(Sse::new(events).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
+}
+
+impl Follow {
+    /// The next event, or `None` to close the stream.
+    async fn next_event(&mut self) -> Option<Event> {
+        if self.done {
+            return None;
+        }
+        while let Some(live) = self.live.as_mut() {
+            let state = *live.borrow_and_update();
+            if state.status.is_terminal() {
+                self.live = None;
+                break;
+            }
+            if let Some(progress) = state.progress
+                && self.last_generation != Some(progress.generation)
+            {
+                self.last_generation = Some(progress.generation);
+                let data = serde_json::to_string(&ProgressView::from(&progress)).ok()?;
+                return Some(
+                    Event::default()
+                        .event("progress")
+                        .id(progress.generation.to_string())
+                        .data(data),
+                );
+            }
+            tokio::select! {
+                changed = live.changed() => {
+                    // The sender is dropped with the live state: the job has ended (or a
+                    // shutdown requeued it); the store says which.
+                    if changed.is_err() {
+                        self.live = None;
+                    }
+                }
+                () = self.shutdown.cancelled() => return None,
+            }
+        }
+        self.done = true;
+        let (record, progress) = self.jobs.get(self.id).await.ok()??;
+        if !record.status.is_terminal() {
+            // Requeued by a shutdown: nothing final to tell.
+            return None;
+        }
+        let data = serde_json::to_string(&job_view(record, progress).ok()?).ok()?;
+        Some(Event::default().event("done").data(data))
+    }
+}

@@ -1,0 +1,166 @@
+//! `/v1/jobs`: submit, list, look up and cancel jobs.
+
+use axum::Json;
+use axum::extract::State;
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+use tracing::info;
+
+use super::error::{ApiError, ApiJson, ApiPath, ApiQuery};
+use super::state::AppState;
+use crate::jobs::{CancelOutcome, JobId, JobStatus, job_summary_view, job_view};
+use crate::wire::{CreateJobRequest, JobListView};
+
+/// The default and largest page size of `GET /v1/jobs`.
+pub const DEFAULT_LIMIT: u32 = 20;
+pub const MAX_LIMIT: u32 = 100;
+
+/// Parses a job id path parameter.
+///
+/// # Errors
+/// [`ApiError::InvalidRequest`] naming `id`.
+pub fn job_id(text: &str) -> Result<JobId, ApiError> {
+    JobId::parse(text).ok_or_else(|| ApiError::InvalidRequest {
+        detail: format!(
+            "id: {text:?} is not a job id (a UUID like 0190b6d2-9c4e-7a11-8f00-3c1d2e4f5a6b)"
+        ),
+        field: Some("id".to_owned()),
+    })
+}
+
+fn not_found(id: JobId) -> ApiError {
+    ApiError::NotFound {
+        detail: format!("no job {id}"),
+    }
+}
+
+pub async fn create_job(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(request): ApiJson<CreateJobRequest>,
+) -> Result<Response, ApiError> {
+    // Validate now, so a bad mission is answered here and never queued.
+    request.to_input().map_err(ApiError::InvalidMission)?;
+    let request_id = headers
+        .get("x-request-id")
+        .and_then(|value| value.to_str().ok())
+        .unwrap_or("")
+        .to_owned();
+    let record = state
+        .jobs
+        .submit(&request, request_id)
+        .await
+        .map_err(|err| ApiError::from_submit(err, state.retry_after_secs))?;
+    info!(job_id = %record.id, "job accepted");
+    let location = format!("/v1/jobs/{}", record.id);
+    let view = job_view(record, None)?;
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, location)],
+        Json(view),
+    )
+        .into_response())
+}
+
+pub async fn get_job(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Response, ApiError> {
+    let id = job_id(&id)?;
+    let (record, progress) = state.jobs.get(id).await?.ok_or_else(|| not_found(id))?;
+    Ok(Json(job_view(record, progress)?).into_response())
+}
+
+pub async fn cancel_job(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Response, ApiError> {
+    let id = job_id(&id)?;
+    match state.jobs.cancel(id).await? {
+        CancelOutcome::NotFound => Err(not_found(id)),
+        CancelOutcome::Cancelled(record) => Ok(Json(job_view(record, None)?).into_response()),
+        CancelOutcome::Stopping(record) => {
+            let progress = state.jobs.get(id).await?.and_then(|(_, progress)| progress);
+            Ok((StatusCode::ACCEPTED, Json(job_view(record, progress)?)).into_response())
+        }
+        CancelOutcome::Finished(record) => Err(ApiError::JobFinished {
+            detail: format!(
+                "job {id} already {}; only queued or running jobs can be cancelled",
+                record.status.as_str()
+            ),
+        }),
+    }
+}
+
+/// The query of `GET /v1/jobs`; parsed by hand so each fault names its parameter.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ListParams {
+    status: Option<String>,
+    limit: Option<String>,
+    cursor: Option<String>,
+}
+
+fn bad_param(field: &str, detail: String) -> ApiError {
+    ApiError::InvalidRequest {
+        detail: format!("{field}: {detail}"),
+        field: Some(field.to_owned()),
+    }
+}
+
+pub async fn list_jobs(
+    State(state): State<AppState>,
+    ApiQuery(params): ApiQuery<ListParams>,
+) -> Result<Json<JobListView>, ApiError> {
+    let status = params
+        .status
+        .as_deref()
+        .map(|text| {
+            JobStatus::parse(text).ok_or_else(|| {
+                bad_param(
+                    "status",
+                    format!("{text:?} is not one of queued, running, succeeded, failed, cancelled"),
+                )
+            })
+        })
+        .transpose()?;
+    let limit = match params.limit.as_deref() {
+        None => DEFAULT_LIMIT,
+        Some(text) => text
+            .parse::<u32>()
+            .ok()
+            .filter(|limit| (1..=MAX_LIMIT).contains(limit))
+            .ok_or_else(|| {
+                bad_param(
+                    "limit",
+                    format!("{text:?} is not a whole number from 1 to {MAX_LIMIT}"),
+                )
+            })?,
+    };
+    let before = params
+        .cursor
+        .as_deref()
+        .map(|text| {
+            JobId::from_cursor(text).ok_or_else(|| {
+                bad_param(
+                    "cursor",
+                    format!("{text:?} is not a cursor from an earlier page"),
+                )
+            })
+        })
+        .transpose()?;
+    // One more than asked tells whether a next page exists.
+    let mut jobs = state.jobs.list(status, before, limit + 1).await?;
+    let next_cursor = if jobs.len() > limit as usize {
+        jobs.truncate(limit as usize);
+        jobs.last().map(|(record, _)| record.id.cursor())
+    } else {
+        None
+    };
+    let items = jobs
+        .into_iter()
+        .map(|(record, progress)| job_summary_view(record, progress))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Json(JobListView { items, next_cursor }))
+}

@@ -1,0 +1,22 @@
+//! What every handler shares.
+
+use std::sync::Arc;
+
+use axum::http::HeaderValue;
+use tokio_util::sync::CancellationToken;
+
+use super::metrics::HttpMetrics;
+use crate::jobs::Jobs;
+
+#[derive(Clone)]
+pub struct AppState {
+    pub jobs: Arc<Jobs>,
+    pub metrics: Arc<HttpMetrics>,
+    /// Cancelled when the server begins to shut down; event streams end on it.
+    pub shutdown: CancellationToken,
+    /// Origins allowed by CORS; empty turns CORS off.
+    pub cors_origins: Vec<HeaderValue>,
+    pub body_limit: usize,
+    /// The `Retry-After` of a full queue, in seconds.
+    pub retry_after_secs: u64,
+}

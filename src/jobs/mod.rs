@@ -1,0 +1,815 @@
+//! Jobs: ids and states, the store, the queue, the worker pool, and [`Jobs`], which ties them
+//! together: submit, look up, cancel, list, run, and shut down.
+//!
+//! A job's life: `submit` reserves a queue slot, commits a `queued` row, registers the job's
+//! [`Live`] state and queues its id. The dispatcher takes ids oldest first whenever a worker
+//! is free, claims the row (`running`), and hands the mission to the pool; the outcome is
+//! written back with a conditional update, then the live state turns terminal and is dropped.
+//! The store is the truth; the live state only carries what changes every generation
+//! (progress) and the cancel flag the planner polls.
+
+pub mod queue;
+pub mod store;
+pub mod worker;
+
+use std::collections::HashMap;
+use std::fmt;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use serde_json::value::RawValue;
+use tokio::sync::{Semaphore, watch};
+use tokio::task::JoinHandle;
+use tokio_util::sync::CancellationToken;
+use tokio_util::task::TaskTracker;
+use tracing::{Instrument, error, info, info_span, warn};
+use uuid::Uuid;
+
+use crate::plan::{Progress, StopReason};
+use crate::wire::{
+    CreateJobRequest, JobStatusView, JobSummaryView, JobView, PlanView, ProblemView, ProgressView,
+    problem_types,
+};
+
+pub use queue::{Queue, QueueError};
+pub use store::{Finish, JobRecord, Store, StoreError};
+pub use worker::{Outcome, WorkerPool, run_planner};
+
+/// A job id: a UUID v7, so ids sort by creation time (the list's keyset order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct JobId(Uuid);
+
+impl JobId {
+    /// A fresh id; ids made by one process are strictly increasing.
+    #[allow(clippy::new_without_default)]
+    pub fn new() -> JobId {
+        JobId(Uuid::now_v7())
+    }
+
+    /// Parses the hyphenated form; `None` for anything else.
+    pub fn parse(text: &str) -> Option<JobId> {
+        if text.len() != 36 {
+            return None;
+        }
+        Uuid::try_parse(text).ok().map(JobId)
+    }
+
+    /// The opaque pagination cursor that lists jobs older than this one.
+    pub fn cursor(self) -> String {
+        format!("j{}", self.0.simple())
+    }
+
+    /// Reads a cursor made by [`JobId::cursor`]; `None` for anything else.
+    pub fn from_cursor(cursor: &str) -> Option<JobId> {
+        let hex = cursor.strip_prefix('j')?;
+        if hex.len() != 32 {
+            return None;
+        }
+        Uuid::try_parse(hex).ok().map(JobId)
+    }
+}
+
+impl fmt::Display for JobId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.0.hyphenated())
+    }
+}
+
+/// The state of a job. `queued` → `running` → one of the three terminal states; a queued
+/// job can also be cancelled directly, and a running one goes back to `queued` when a
+/// shutdown or crash interrupts it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum JobStatus {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+impl JobStatus {
+    pub const ALL: [JobStatus; 5] = [
+        JobStatus::Queued,
+        JobStatus::Running,
+        JobStatus::Succeeded,
+        JobStatus::Failed,
+        JobStatus::Cancelled,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobStatus::Queued => "queued",
+            JobStatus::Running => "running",
+            JobStatus::Succeeded => "succeeded",
+            JobStatus::Failed => "failed",
+            JobStatus::Cancelled => "cancelled",
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<JobStatus> {
+        JobStatus::ALL
+            .into_iter()
+            .find(|status| status.as_str() == text)
+    }
+
+    pub fn is_terminal(self) -> bool {
+        matches!(
+            self,
+            JobStatus::Succeeded | JobStatus::Failed | JobStatus::Cancelled
+        )
+    }
+
+    pub fn view(self) -> JobStatusView {
+        match self {
+            JobStatus::Queued => JobStatusView::Queued,
+            JobStatus::Running => JobStatusView::Running,
+            JobStatus::Succeeded => JobStatusView::Succeeded,
+            JobStatus::Failed => JobStatusView::Failed,
+            JobStatus::Cancelled => JobStatusView::Cancelled,
+        }
+    }
+}
+
+/// What changes while a job waits and runs, for `GET` and the event stream.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LiveState {
+    pub status: JobStatus,
+    pub progress: Option<Progress>,
+}
+
+/// The in-memory side of a job that has not finished.
+#[derive(Debug)]
+pub struct Live {
+    /// Polled by the planner once per generation: a user's cancel or a shutdown.
+    cancel: Arc<AtomicBool>,
+    /// Set by a user's cancel only, so a shutdown's stop is told apart (it requeues).
+    user_cancel: AtomicBool,
+    state: watch::Sender<LiveState>,
+    /// The `x-request-id` of the submission, for the job's log lines.
+    request_id: String,
+}
+
+impl Live {
+    fn new(request_id: String) -> Arc<Live> {
+        Arc::new(Live {
+            cancel: Arc::new(AtomicBool::new(false)),
+            user_cancel: AtomicBool::new(false),
+            state: watch::Sender::new(LiveState {
+                status: JobStatus::Queued,
+                progress: None,
+            }),
+            request_id,
+        })
+    }
+}
+
+/// Settings of the job machinery (from the command line).
+#[derive(Clone, Debug)]
+pub struct JobsConfig {
+    /// Rayon worker threads, and so jobs planned at once.
+    pub workers: usize,
+    /// Jobs that may wait for a worker; more are refused.
+    pub queue_capacity: usize,
+    /// Runs a job may start (restarts after crashes included) before it is `failed`.
+    pub max_attempts: u32,
+}
+
+/// Counters for `/metrics`.
+#[derive(Debug, Default)]
+pub struct JobCounters {
+    /// Fitness evaluations (simulations) of every job.
+    pub evaluations: AtomicU64,
+    /// Jobs finished since start, by terminal status (succeeded, failed, cancelled).
+    pub finished: [AtomicU64; 3],
+}
+
+/// Why a submission was not accepted.
+#[derive(Debug, thiserror::Error)]
+pub enum SubmitError {
+    #[error(transparent)]
+    Queue(#[from] QueueError),
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error("the submission task failed: {0}")]
+    Task(#[from] tokio::task::JoinError),
+}
+
+/// What a cancel did.
+#[derive(Debug)]
+pub enum CancelOutcome {
+    /// The job is `cancelled` now (it was queued, or was cancelled before).
+    Cancelled(JobRecord),
+    /// The job runs and stops at its next generation.
+    Stopping(JobRecord),
+    /// The job had already succeeded or failed.
+    Finished(JobRecord),
+    NotFound,
+}
+
+/// How long a claim's lease runs. Nothing renews or enforces it yet: with one process per
+/// store, recovery on start requeues every `running` row.
+const LEASE_MS: i64 = 60_000;
+
+/// The job service. Shared as `Arc<Jobs>`.
+pub struct Jobs {
+    store: Store,
+    queue: Queue,
+    pool: WorkerPool,
+    config: JobsConfig,
+    /// Jobs not finished yet. A `std` mutex: lookups and inserts only, never across an `.await`.
+    live: Mutex<HashMap<JobId, Arc<Live>>>,
+    /// This process's claim owner.
+    owner: String,
+    /// Free workers: the dispatcher takes a permit before it takes a job.
+    permits: Arc<Semaphore>,
+    /// The jobs on the pool, waited for on shutdown.
+    tracker: TaskTracker,
+    /// Jobs claimed and not yet recorded as ended.
+    busy: AtomicUsize,
+    stopping: CancellationToken,
+    pub counters: JobCounters,
+}
+
+/// Milliseconds since the Unix epoch.
+pub fn now_ms() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |since| {
+            i64::try_from(since.as_millis()).unwrap_or(i64::MAX)
+        })
+}
+
+/// An RFC 3339 timestamp with milliseconds, in UTC.
+pub fn format_time(ms: i64) -> String {
+    let time = UNIX_EPOCH + Duration::from_millis(u64::try_from(ms).unwrap_or(0));
+    humantime::format_rfc3339_millis(time).to_string()
+}
+
+impl Jobs {
+    /// Recovers the store's jobs (see [`Store::recover`]), builds the pool and starts the
+    /// dispatcher; the handle ends once [`Jobs::shutdown`] has stopped it.
+    ///
+    /// # Errors
+    /// When the store cannot be read or the pool cannot be built.
+    pub async fn start(
+        store: Store,
+        config: JobsConfig,
+    ) -> Result<(Arc<Jobs>, JoinHandle<()>), StartError> {
+        let give_up = problem_json(&ProblemView {
+            problem_type: problem_types::ATTEMPTS_EXHAUSTED.to_owned(),
+            title: "Attempts exhausted".to_owned(),
+            status: 500,
+            detail: format!(
+                "the job was interrupted {} times (crashes or restarts) and is not tried again",
+                config.max_attempts
+            ),
+            field: None,
+            pointer: None,
+        });
+        let recovery = store
+            .recover(now_ms(), config.max_attempts, give_up)
+            .await?;
+        if !recovery.requeued.is_empty() || !recovery.given_up.is_empty() {
+            warn!(
+                requeued = recovery.requeued.len(),
+                given_up = recovery.given_up.len(),
+                "recovered jobs left running by an earlier process"
+            );
+        }
+        let pool = WorkerPool::new(config.workers)?;
+        let jobs = Arc::new(Jobs {
+            store,
+            queue: Queue::new(config.queue_capacity),
+            pool,
+            live: Mutex::new(HashMap::new()),
+            owner: Uuid::now_v7().to_string(),
+            permits: Arc::new(Semaphore::new(config.workers)),
+            tracker: TaskTracker::new(),
+            busy: AtomicUsize::new(0),
+            stopping: CancellationToken::new(),
+            counters: JobCounters::default(),
+            config,
+        });
+        for &id in &recovery.queued {
+            jobs.live_map().insert(id, Live::new(String::new()));
+            jobs.queue.push_recovered(id);
+        }
+        if !recovery.queued.is_empty() {
+            info!(
+                queued = recovery.queued.len(),
+                "queued jobs picked up again"
+            );
+        }
+        let dispatcher = tokio::spawn(Arc::clone(&jobs).dispatch());
+        Ok((jobs, dispatcher))
+    }
+
+    fn live_map(&self) -> std::sync::MutexGuard<'_, HashMap<JobId, Arc<Live>>> {
+        self.live
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    fn live_entry(&self, id: JobId) -> Option<Arc<Live>> {
+        self.live_map().get(&id).cloned()
+    }
+
+    pub fn store(&self) -> &Store {
+        &self.store
+    }
+
+    pub fn config(&self) -> &JobsConfig {
+        &self.config
+    }
+
+    /// Jobs waiting for a worker.
+    pub fn queue_depth(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// Jobs on the pool now.
+    pub fn running(&self) -> usize {
+        self.busy.load(Ordering::Relaxed)
+    }
+
+    /// Whether new jobs are taken (false once shutdown began).
+    pub fn accepting(&self) -> bool {
+        !self.stopping.is_cancelled()
+    }
+
+    /// Accepts a job: commits its row, then queues it. Runs in its own task so a client that
+    /// hangs up mid-way cannot leave a stored job unqueued.
+    ///
+    /// # Errors
+    /// [`QueueError::Full`] or [`QueueError::Closed`] before anything is stored, or a store failure.
+    pub async fn submit(
+        self: &Arc<Self>,
+        request: &CreateJobRequest,
+        request_id: String,
+    ) -> Result<JobRecord, SubmitError> {
+        let jobs = Arc::clone(self);
+        let record = JobRecord {
+            id: JobId::new(),
+            status: JobStatus::Queued,
+            created_at: now_ms(),
+            started_at: None,
+            finished_at: None,
+            attempts: 0,
+            cancel_requested: false,
+            label: request.label.clone(),
+            request: serde_json::to_string(request).expect("a request serialises"),
+            progress: None,
+            result: None,
+            error: None,
+        };
+        tokio::spawn(async move {
+            let slot = jobs.queue.reserve()?;
+            jobs.store.insert(record.clone()).await?;
+            jobs.live_map().insert(record.id, Live::new(request_id));
+            slot.fill(record.id);
+            Ok(record)
+        })
+        .await?
+    }
+
+    /// A job's row, and its live progress while it runs.
+    ///
+    /// # Errors
+    /// When the store fails.
+    pub async fn get(
+        &self,
+        id: JobId,
+    ) -> Result<Option<(JobRecord, Option<Progress>)>, StoreError> {
+        let Some(record) = self.store.get(id).await? else {
+            return Ok(None);
+        };
+        let progress = self.live_progress(&record);
+        Ok(Some((record, progress)))
+    }
+
+    fn live_progress(&self, record: &JobRecord) -> Option<Progress> {
+        if record.status == JobStatus::Running {
+            self.live_entry(record.id)
+                .and_then(|live| live.state.borrow().progress)
+        } else {
+            None
+        }
+    }
+
+    /// A page of jobs, newest first, each with its live progress while it runs.
+    ///
+    /// # Errors
+    /// When the store fails.
+    pub async fn list(
+        &self,
+        status: Option<JobStatus>,
+        before: Option<JobId>,
+        limit: u32,
+    ) -> Result<Vec<(JobRecord, Option<Progress>)>, StoreError> {
+        let records = self.store.list(status, before, limit).await?;
+        Ok(records
+            .into_iter()
+            .map(|record| {
+                let progress = self.live_progress(&record);
+                (record, progress)
+            })
+            .collect())
+    }
+
+    /// Follows a job that has not finished; `None` once it has.
+    pub fn subscribe(&self, id: JobId) -> Option<watch::Receiver<LiveState>> {
+        self.live_entry(id).map(|live| live.state.subscribe())
+    }
+
+    /// Cancels a job. Idempotent: a queued job becomes `cancelled` at once; a running one is
+    /// told to stop at its next generation and keeps its best plan so far; a cancelled one
+    /// stays so.
+    ///
+    /// # Errors
+    /// When the store fails.
+    pub async fn cancel(&self, id: JobId) -> Result<CancelOutcome, StoreError> {
+        let Some(record) = self.store.get(id).await? else {
+            return Ok(CancelOutcome::NotFound);
+        };
+        match record.status {
+            JobStatus::Succeeded | JobStatus::Failed => return Ok(CancelOutcome::Finished(record)),
+            JobStatus::Cancelled => return Ok(CancelOutcome::Cancelled(record)),
+            JobStatus::Queued | JobStatus::Running => {}
+        }
+        // Flag first: if the dispatcher claims the job meanwhile, the planner sees the flag
+        // before its first generation.
+        if let Some(live) = self.live_entry(id) {
+            live.user_cancel.store(true, Ordering::SeqCst);
+            live.cancel.store(true, Ordering::SeqCst);
+        }
+        if self.store.cancel_queued(id, now_ms()).await? {
+            self.queue.remove(id);
+            if let Some(live) = self.live_map().remove(&id) {
+                live.state
+                    .send_modify(|state| state.status = JobStatus::Cancelled);
+            }
+            info!(job_id = %id, "queued job cancelled");
+        } else {
+            self.store.request_cancel(id).await?;
+            info!(job_id = %id, "running job asked to stop");
+        }
+        let Some(record) = self.store.get(id).await? else {
+            return Ok(CancelOutcome::NotFound);
+        };
+        Ok(match record.status {
+            JobStatus::Cancelled => CancelOutcome::Cancelled(record),
+            JobStatus::Queued | JobStatus::Running => CancelOutcome::Stopping(record),
+            JobStatus::Succeeded | JobStatus::Failed => CancelOutcome::Finished(record),
+        })
+    }
+
+    /// The dispatcher: whenever a worker is free, the oldest queued job goes to the pool.
+    async fn dispatch(self: Arc<Self>) {
+        loop {
+            let permit = tokio::select! {
+                permit = Arc::clone(&self.permits).acquire_owned() => match permit {
+                    Ok(permit) => permit,
+                    Err(_) => return,
+                },
+                () = self.stopping.cancelled() => return,
+            };
+            let id = tokio::select! {
+                id = self.queue.pop() => match id {
+                    Some(id) => id,
+                    None => return,
+                },
+                () = self.stopping.cancelled() => return,
+            };
+            let Some(live) = self.live_entry(id) else {
+                continue;
+            };
+            if live.user_cancel.load(Ordering::SeqCst) {
+                continue;
+            }
+            let now = now_ms();
+            match self
+                .store
+                .claim(id, self.owner.clone(), now, now + LEASE_MS)
+                .await
+            {
+                Ok(Some(record)) => self.run_claimed(record, live, permit),
+                Ok(None) => {
+                    self.live_map().remove(&id);
+                }
+                Err(err) => {
+                    // The row stays queued; the next start picks it up again.
+                    error!(job_id = %id, error = %err, "cannot claim a queued job");
+                }
+            }
+        }
+    }
+
+    /// Runs a claimed job on the pool and records its outcome.
+    fn run_claimed(
+        self: &Arc<Self>,
+        record: JobRecord,
+        live: Arc<Live>,
+        permit: tokio::sync::OwnedSemaphorePermit,
+    ) {
+        let id = record.id;
+        let span = info_span!("job", job_id = %id, request_id = %live.request_id);
+        let jobs = Arc::clone(self);
+        self.busy.fetch_add(1, Ordering::Relaxed);
+        let task = async move {
+            let _busy = Busy(&jobs.busy);
+            info!(attempt = record.attempts, "job started");
+            live.state
+                .send_modify(|state| state.status = JobStatus::Running);
+            let request: Result<CreateJobRequest, _> = serde_json::from_str(&record.request);
+            let input = match request.as_ref().map(CreateJobRequest::to_input) {
+                Ok(Ok(input)) => input,
+                Ok(Err(err)) => {
+                    let problem = invalid_mission_problem(err.detail, err.field, err.pointer);
+                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
+                        .await;
+                    return;
+                }
+                Err(err) => {
+                    let problem =
+                        internal_problem(format!("the stored request cannot be read: {err}"));
+                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
+                        .await;
+                    return;
+                }
+            };
+            let progress = {
+                let live = Arc::clone(&live);
+                let jobs = Arc::clone(&jobs);
+                let mut last_evaluations = 0;
+                move |progress: &Progress| {
+                    let delta = progress.evaluations.saturating_sub(last_evaluations);
+                    last_evaluations = progress.evaluations;
+                    jobs.counters
+                        .evaluations
+                        .fetch_add(delta, Ordering::Relaxed);
+                    live.state
+                        .send_modify(|state| state.progress = Some(*progress));
+                }
+            };
+            let outcome = jobs
+                .pool
+                .spawn(
+                    input,
+                    Arc::clone(&live.cancel),
+                    tracing::Span::current(),
+                    progress,
+                )
+                .await;
+            match outcome {
+                Ok(Outcome::Planned { plan, elapsed_ms }) => {
+                    let view = PlanView::new(&plan, elapsed_ms);
+                    let result = serde_json::to_string(&view).expect("a plan serialises");
+                    let status = match plan.stats.stop {
+                        StopReason::Cancelled if !live.user_cancel.load(Ordering::SeqCst) => {
+                            // A shutdown stopped it: back to the queue for the next start.
+                            match jobs.store.requeue(id, jobs.owner.clone()).await {
+                                Ok(_) => info!("job interrupted by shutdown, queued again"),
+                                Err(err) => {
+                                    error!(error = %err, "cannot requeue an interrupted job")
+                                }
+                            }
+                            jobs.live_map().remove(&id);
+                            live.state
+                                .send_modify(|state| state.status = JobStatus::Queued);
+                            drop(permit);
+                            return;
+                        }
+                        StopReason::Cancelled => JobStatus::Cancelled,
+                        StopReason::LowerBound | StopReason::Generations => JobStatus::Succeeded,
+                    };
+                    info!(
+                        status = status.as_str(),
+                        epochs = plan.epochs,
+                        covered = plan.covered,
+                        generations = plan.stats.generations,
+                        elapsed_ms,
+                        "job finished"
+                    );
+                    jobs.end(id, &live, status, Some(result), None).await;
+                }
+                Ok(Outcome::Refused(err)) => {
+                    let problem = invalid_mission_problem(
+                        format!("ga.{}: {}", err.field, err.problem),
+                        format!("ga.{}", err.field),
+                        format!("/ga/{}", err.field),
+                    );
+                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
+                        .await;
+                }
+                Ok(Outcome::Panicked(message)) => {
+                    error!(panic = %message, "the planner panicked; the job failed");
+                    let problem = ProblemView {
+                        problem_type: problem_types::PLANNER_FAILED.to_owned(),
+                        title: "Planner failed".to_owned(),
+                        status: 500,
+                        detail: "the planner failed unexpectedly; this is a bug, please report it"
+                            .to_owned(),
+                        field: None,
+                        pointer: None,
+                    };
+                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
+                        .await;
+                }
+                Err(_) => {
+                    let problem = internal_problem("the worker went away".to_owned());
+                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
+                        .await;
+                }
+            }
+            drop(permit);
+        };
+        self.tracker.spawn(task.instrument(span));
+    }
+
+    /// Records a job's end, then tells its followers and forgets its live state.
+    async fn end(
+        &self,
+        id: JobId,
+        live: &Live,
+        status: JobStatus,
+        result: Option<String>,
+        error: Option<ProblemView>,
+    ) {
+        let progress =
+            live.state.borrow().progress.map(|p| {
+                serde_json::to_string(&ProgressView::from(&p)).expect("progress serialises")
+            });
+        let finish = Finish {
+            status,
+            progress,
+            result,
+            error: error.as_ref().map(problem_json),
+        };
+        match self
+            .store
+            .finish(id, self.owner.clone(), now_ms(), finish)
+            .await
+        {
+            Ok(true) => {}
+            Ok(false) => warn!("the job was not ours to finish any more"),
+            Err(err) => {
+                error!(error = %err, "cannot record the job's end; it is requeued at the next start")
+            }
+        }
+        let slot = match status {
+            JobStatus::Succeeded => 0,
+            JobStatus::Failed => 1,
+            _ => 2,
+        };
+        self.counters.finished[slot].fetch_add(1, Ordering::Relaxed);
+        self.live_map().remove(&id);
+        live.state.send_modify(|state| state.status = status);
+    }
+
+    /// Stops the machinery: refuses new jobs, stops the dispatcher, tells running jobs to stop
+    /// at their next generation and waits up to `grace` for them to be requeued. Jobs still
+    /// running after that stay `running` in the store and are requeued at the next start.
+    pub async fn shutdown(&self, dispatcher: JoinHandle<()>, grace: Duration) {
+        self.stopping.cancel();
+        self.queue.close();
+        if tokio::time::timeout(grace, dispatcher).await.is_err() {
+            warn!("the dispatcher did not stop in time");
+        }
+        for live in self.live_map().values() {
+            live.cancel.store(true, Ordering::SeqCst);
+        }
+        self.tracker.close();
+        if tokio::time::timeout(grace, self.tracker.wait())
+            .await
+            .is_err()
+        {
+            warn!(
+                running = self.tracker.len(),
+                "jobs still running after the grace period; they are requeued at the next start"
+            );
+        }
+    }
+}
+
+/// Counts a job as busy while alive.
+struct Busy<'a>(&'a AtomicUsize);
+
+impl Drop for Busy<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+/// Why [`Jobs::start`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error("cannot start the worker pool: {0}")]
+    Pool(#[from] rayon::ThreadPoolBuildError),
+}
+
+fn problem_json(problem: &ProblemView) -> String {
+    serde_json::to_string(problem).expect("a problem serialises")
+}
+
+fn invalid_mission_problem(detail: String, field: String, pointer: String) -> ProblemView {
+    ProblemView {
+        problem_type: problem_types::INVALID_MISSION.to_owned(),
+        title: "Invalid mission".to_owned(),
+        status: 422,
+        detail,
+        field: Some(field),
+        pointer: Some(pointer),
+    }
+}
+
+fn internal_problem(detail: String) -> ProblemView {
+    ProblemView {
+        problem_type: problem_types::INTERNAL.to_owned(),
+        title: "Internal error".to_owned(),
+        status: 500,
+        detail,
+        field: None,
+        pointer: None,
+    }
+}
+
+fn raw(json: &str, id: JobId, column: &str) -> Result<Box<RawValue>, StoreError> {
+    RawValue::from_string(json.to_owned()).map_err(|err| StoreError::Corrupt {
+        id: id.to_string(),
+        problem: format!("{column} is not JSON: {err}"),
+    })
+}
+
+fn progress_view(
+    record: &JobRecord,
+    live: Option<Progress>,
+) -> Result<Option<ProgressView>, StoreError> {
+    if let Some(progress) = live {
+        return Ok(Some(ProgressView::from(&progress)));
+    }
+    record
+        .progress
+        .as_deref()
+        .map(|json| {
+            serde_json::from_str(json).map_err(|err| StoreError::Corrupt {
+                id: record.id.to_string(),
+                problem: format!("progress is not JSON: {err}"),
+            })
+        })
+        .transpose()
+}
+
+/// The JSON view of a job.
+///
+/// # Errors
+/// [`StoreError::Corrupt`] when a stored JSON column does not parse.
+pub fn job_view(record: JobRecord, live: Option<Progress>) -> Result<JobView, StoreError> {
+    let progress = progress_view(&record, live)?;
+    Ok(JobView {
+        id: record.id.to_string(),
+        status: record.status.view(),
+        created_at: format_time(record.created_at),
+        started_at: record.started_at.map(format_time),
+        finished_at: record.finished_at.map(format_time),
+        attempts: record.attempts,
+        cancel_requested: record.cancel_requested,
+        label: record.label.clone(),
+        progress,
+        request: raw(&record.request, record.id, "request")?,
+        result: record
+            .result
+            .as_deref()
+            .map(|json| raw(json, record.id, "result"))
+            .transpose()?,
+        error: record
+            .error
+            .as_deref()
+            .map(|json| raw(json, record.id, "error"))
+            .transpose()?,
+    })
+}
+
+/// The JSON view of a job in a list.
+///
+/// # Errors
+/// [`StoreError::Corrupt`] when the stored progress does not parse.
+pub fn job_summary_view(
+    record: JobRecord,
+    live: Option<Progress>,
+) -> Result<JobSummaryView, StoreError> {
+    let progress = progress_view(&record, live)?;
+    Ok(JobSummaryView {
+        id: record.id.to_string(),
+        status: record.status.view(),
+        created_at: format_time(record.created_at),
+        started_at: record.started_at.map(format_time),
+        finished_at: record.finished_at.map(format_time),
+        attempts: record.attempts,
+        cancel_requested: record.cancel_requested,
+        label: record.label,
+        progress,
+    })
+}

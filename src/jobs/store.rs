@@ -1,0 +1,625 @@
+//! The job store: one SQLite file under the data dir (WAL mode, bundled SQLite).
+//!
+//! The schema is shaped for a shared queue: a job is claimed by an owner with a lease
+//! (`lease_owner`, `lease_until`), and every state change is a conditional `UPDATE` on the
+//! state it expects, so a Postgres backend with `FOR UPDATE SKIP LOCKED` can follow with the
+//! same semantics. SQLite calls are blocking: every method runs on tokio's blocking pool
+//! behind one connection, which also serialises writes (SQLite has one writer anyway).
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use rusqlite::{Connection, OptionalExtension, params};
+
+use super::{JobId, JobStatus};
+
+/// The schema, one entry per version; `PRAGMA user_version` records how many were applied.
+const MIGRATIONS: [&str; 1] = [r#"
+CREATE TABLE jobs (
+    id               TEXT PRIMARY KEY,          -- UUID v7, hyphenated lower case: sorts by creation
+    status           TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+    created_at       INTEGER NOT NULL,          -- milliseconds since the Unix epoch
+    started_at       INTEGER,
+    finished_at      INTEGER,
+    attempts         INTEGER NOT NULL DEFAULT 0,
+    lease_owner      TEXT,                      -- the process that claimed the job
+    lease_until      INTEGER,
+    cancel_requested INTEGER NOT NULL DEFAULT 0,
+    label            TEXT,
+    request          TEXT NOT NULL,             -- the request JSON, as accepted
+    progress         TEXT,                      -- the last progress JSON, for finished jobs
+    result           TEXT,                      -- the plan JSON
+    error            TEXT                       -- the problem JSON of a failed job
+);
+CREATE INDEX jobs_status_id ON jobs (status, id);
+"#];
+
+/// A store failure: the database cannot be opened, read or written, or it was closed.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("cannot create the data dir {path}: {source}")]
+    DataDir {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("database error: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    #[error("the store is closed")]
+    Closed,
+    #[error("a store task failed: {0}")]
+    Task(#[from] tokio::task::JoinError),
+    #[error("corrupt row for job {id}: {problem}")]
+    Corrupt { id: String, problem: String },
+}
+
+/// One job row.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct JobRecord {
+    pub id: JobId,
+    pub status: JobStatus,
+    pub created_at: i64,
+    pub started_at: Option<i64>,
+    pub finished_at: Option<i64>,
+    pub attempts: u32,
+    pub cancel_requested: bool,
+    pub label: Option<String>,
+    /// Empty in list rows, which skip the large columns.
+    pub request: String,
+    pub progress: Option<String>,
+    pub result: Option<String>,
+    pub error: Option<String>,
+}
+
+/// How a worker ends a job it owns.
+#[derive(Clone, Debug)]
+pub struct Finish {
+    pub status: JobStatus,
+    pub progress: Option<String>,
+    pub result: Option<String>,
+    pub error: Option<String>,
+}
+
+/// What [`Store::recover`] did on start.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Recovery {
+    /// Jobs found `running` (a crash or a shutdown past its grace) and queued again.
+    pub requeued: Vec<JobId>,
+    /// Jobs found `running` that had used up their attempts, now `failed`.
+    pub given_up: Vec<JobId>,
+    /// Every queued job, oldest first: the queue to rebuild.
+    pub queued: Vec<JobId>,
+}
+
+/// The SQLite job store. Cloning shares the connection.
+#[derive(Clone)]
+pub struct Store {
+    /// `None` once closed. A `std` mutex: it is only held inside blocking tasks, never across
+    /// an `.await`.
+    conn: Arc<Mutex<Option<Connection>>>,
+}
+
+const COLUMNS: &str = "id, status, created_at, started_at, finished_at, attempts, \
+                       cancel_requested, label, request, progress, result, error";
+const SUMMARY_COLUMNS: &str = "id, status, created_at, started_at, finished_at, attempts, \
+                               cancel_requested, label, '' AS request, progress, NULL AS result, \
+                               NULL AS error";
+
+impl Store {
+    /// Opens (creating if needed) `gaswarm.db` under `data_dir` and brings its schema up to date.
+    ///
+    /// # Errors
+    /// When the directory or the database cannot be created or migrated.
+    pub async fn open(data_dir: &Path) -> Result<Store, StoreError> {
+        let data_dir = data_dir.to_owned();
+        let conn = tokio::task::spawn_blocking(move || open_blocking(&data_dir)).await??;
+        Ok(Store {
+            conn: Arc::new(Mutex::new(Some(conn))),
+        })
+    }
+
+    /// Runs `work` on the connection in a blocking task.
+    async fn with<T, F>(&self, work: F) -> Result<T, StoreError>
+    where
+        T: Send + 'static,
+        F: FnOnce(&mut Connection) -> Result<T, StoreError> + Send + 'static,
+    {
+        let conn = Arc::clone(&self.conn);
+        tokio::task::spawn_blocking(move || {
+            let mut guard = conn.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+            match guard.as_mut() {
+                Some(conn) => work(conn),
+                None => Err(StoreError::Closed),
+            }
+        })
+        .await?
+    }
+
+    /// Checks that the store answers.
+    ///
+    /// # Errors
+    /// When it is closed or the database fails.
+    pub async fn ping(&self) -> Result<(), StoreError> {
+        self.with(|conn| {
+            conn.query_row("SELECT 1", [], |_| Ok(()))?;
+            Ok(())
+        })
+        .await
+    }
+
+    /// Inserts a queued job; the row is committed (and, with `synchronous=FULL`, on disk)
+    /// when this returns.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn insert(&self, job: JobRecord) -> Result<(), StoreError> {
+        self.with(move |conn| {
+            conn.execute(
+                "INSERT INTO jobs (id, status, created_at, attempts, label, request) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![
+                    job.id.to_string(),
+                    job.status.as_str(),
+                    job.created_at,
+                    job.attempts,
+                    job.label,
+                    job.request
+                ],
+            )?;
+            Ok(())
+        })
+        .await
+    }
+
+    /// One job, with every column.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn get(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
+        self.with(move |conn| {
+            let sql = format!("SELECT {COLUMNS} FROM jobs WHERE id = ?1");
+            let row = conn
+                .query_row(&sql, [id.to_string()], read_row)
+                .optional()?;
+            row.transpose()
+        })
+        .await
+    }
+
+    /// Up to `limit` jobs older than `before` (all if `None`), newest first, optionally of
+    /// one status. List rows leave out the request, result and error.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn list(
+        &self,
+        status: Option<JobStatus>,
+        before: Option<JobId>,
+        limit: u32,
+    ) -> Result<Vec<JobRecord>, StoreError> {
+        self.with(move |conn| {
+            let sql = format!(
+                "SELECT {SUMMARY_COLUMNS} FROM jobs \
+                 WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR id < ?2) \
+                 ORDER BY id DESC LIMIT ?3"
+            );
+            let mut statement = conn.prepare_cached(&sql)?;
+            let rows = statement.query_map(
+                params![
+                    status.map(JobStatus::as_str),
+                    before.map(|id| id.to_string()),
+                    limit
+                ],
+                read_row,
+            )?;
+            let mut jobs = Vec::new();
+            for row in rows {
+                jobs.push(row??);
+            }
+            Ok(jobs)
+        })
+        .await
+    }
+
+    /// Claims a queued job for `owner`: `running`, one more attempt, a lease until
+    /// `lease_until`. `None` when the job is not queued any more (cancelled meanwhile).
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn claim(
+        &self,
+        id: JobId,
+        owner: String,
+        now: i64,
+        lease_until: i64,
+    ) -> Result<Option<JobRecord>, StoreError> {
+        self.with(move |conn| {
+            let sql = format!(
+                "UPDATE jobs SET status = 'running', attempts = attempts + 1, started_at = ?2, \
+                 lease_owner = ?3, lease_until = ?4 \
+                 WHERE id = ?1 AND status = 'queued' RETURNING {COLUMNS}"
+            );
+            let row = conn
+                .query_row(
+                    &sql,
+                    params![id.to_string(), now, owner, lease_until],
+                    read_row,
+                )
+                .optional()?;
+            row.transpose()
+        })
+        .await
+    }
+
+    /// Ends a running job owned by `owner`. `false` when the job is not this owner's running
+    /// job any more (so a worker that lost its job changes nothing).
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn finish(
+        &self,
+        id: JobId,
+        owner: String,
+        now: i64,
+        finish: Finish,
+    ) -> Result<bool, StoreError> {
+        self.with(move |conn| {
+            let changed = conn.execute(
+                "UPDATE jobs SET status = ?3, finished_at = ?4, progress = ?5, result = ?6, \
+                 error = ?7, lease_owner = NULL, lease_until = NULL \
+                 WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
+                params![
+                    id.to_string(),
+                    owner,
+                    finish.status.as_str(),
+                    now,
+                    finish.progress,
+                    finish.result,
+                    finish.error
+                ],
+            )?;
+            Ok(changed == 1)
+        })
+        .await
+    }
+
+    /// Puts a running job owned by `owner` back to `queued` (a shutdown interrupted it);
+    /// the interrupted attempt is not counted.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn requeue(&self, id: JobId, owner: String) -> Result<bool, StoreError> {
+        self.with(move |conn| {
+            let changed = conn.execute(
+                "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
+                 lease_until = NULL, attempts = MAX(attempts - 1, 0) \
+                 WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
+                params![id.to_string(), owner],
+            )?;
+            Ok(changed == 1)
+        })
+        .await
+    }
+
+    /// Cancels a queued job. `false` when it is not queued.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn cancel_queued(&self, id: JobId, now: i64) -> Result<bool, StoreError> {
+        self.with(move |conn| {
+            let changed = conn.execute(
+                "UPDATE jobs SET status = 'cancelled', finished_at = ?2, cancel_requested = 1 \
+                 WHERE id = ?1 AND status = 'queued'",
+                params![id.to_string(), now],
+            )?;
+            Ok(changed == 1)
+        })
+        .await
+    }
+
+    /// Records that a cancel was asked for a running job. `false` when it is not running.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn request_cancel(&self, id: JobId) -> Result<bool, StoreError> {
+        self.with(move |conn| {
+            let changed = conn.execute(
+                "UPDATE jobs SET cancel_requested = 1 WHERE id = ?1 AND status = 'running'",
+                [id.to_string()],
+            )?;
+            Ok(changed == 1)
+        })
+        .await
+    }
+
+    /// On start: jobs left `running` (by a crash) are queued again, or `failed` once they
+    /// have used `max_attempts`; returns them and the queue to rebuild, oldest first.
+    ///
+    /// This store has one process as its only user, so every `running` row is an orphan.
+    /// A shared backend would instead requeue only rows whose lease has expired.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn recover(
+        &self,
+        now: i64,
+        max_attempts: u32,
+        give_up_error: String,
+    ) -> Result<Recovery, StoreError> {
+        self.with(move |conn| {
+            let tx = conn.transaction()?;
+            let mut recovery = Recovery::default();
+            {
+                let mut statement = tx.prepare(
+                    "SELECT id, attempts FROM jobs WHERE status = 'running' ORDER BY id",
+                )?;
+                let rows = statement.query_map([], |row| {
+                    Ok((row.get::<_, String>(0)?, row.get::<_, u32>(1)?))
+                })?;
+                for row in rows {
+                    let (id, attempts) = row?;
+                    let id = parse_id(&id)?;
+                    if attempts >= max_attempts {
+                        recovery.given_up.push(id);
+                    } else {
+                        recovery.requeued.push(id);
+                    }
+                }
+            }
+            for id in &recovery.given_up {
+                tx.execute(
+                    "UPDATE jobs SET status = 'failed', finished_at = ?2, error = ?3, \
+                     lease_owner = NULL, lease_until = NULL WHERE id = ?1",
+                    params![id.to_string(), now, give_up_error],
+                )?;
+            }
+            for id in &recovery.requeued {
+                tx.execute(
+                    "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
+                     lease_until = NULL WHERE id = ?1",
+                    [id.to_string()],
+                )?;
+            }
+            {
+                let mut statement =
+                    tx.prepare("SELECT id FROM jobs WHERE status = 'queued' ORDER BY id")?;
+                let rows = statement.query_map([], |row| row.get::<_, String>(0))?;
+                for row in rows {
+                    recovery.queued.push(parse_id(&row?)?);
+                }
+            }
+            tx.commit()?;
+            Ok(recovery)
+        })
+        .await
+    }
+
+    /// The number of jobs in each status.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
+        self.with(|conn| {
+            let mut statement =
+                conn.prepare_cached("SELECT status, COUNT(*) FROM jobs GROUP BY status")?;
+            let rows = statement.query_map([], |row| {
+                Ok((row.get::<_, String>(0)?, row.get::<_, i64>(1)?))
+            })?;
+            let mut counts = Vec::new();
+            for row in rows {
+                let (status, count) = row?;
+                let status = JobStatus::parse(&status).ok_or_else(|| StoreError::Corrupt {
+                    id: String::new(),
+                    problem: format!("unknown status {status:?}"),
+                })?;
+                counts.push((status, u64::try_from(count).unwrap_or(0)));
+            }
+            Ok(counts)
+        })
+        .await
+    }
+
+    /// Checkpoints the WAL into the main file and closes the connection; later calls fail
+    /// with [`StoreError::Closed`].
+    ///
+    /// # Errors
+    /// When the checkpoint or the close fails.
+    pub async fn close(&self) -> Result<(), StoreError> {
+        let conn = Arc::clone(&self.conn);
+        tokio::task::spawn_blocking(move || {
+            let taken = conn
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner())
+                .take();
+            if let Some(conn) = taken {
+                conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()))?;
+                conn.close().map_err(|(_, err)| err)?;
+            }
+            Ok(())
+        })
+        .await?
+    }
+}
+
+fn open_blocking(data_dir: &Path) -> Result<Connection, StoreError> {
+    std::fs::create_dir_all(data_dir).map_err(|source| StoreError::DataDir {
+        path: data_dir.to_owned(),
+        source,
+    })?;
+    let mut conn = Connection::open(data_dir.join("gaswarm.db"))?;
+    // WAL lets readers run beside the writer; synchronous=FULL fsyncs each commit, so a job
+    // whose 202 has left survives a power cut, not only a crash.
+    conn.query_row("PRAGMA journal_mode = WAL", [], |_| Ok(()))?;
+    conn.execute_batch("PRAGMA synchronous = FULL; PRAGMA busy_timeout = 5000;")?;
+    let version: i64 = conn.query_row("PRAGMA user_version", [], |row| row.get(0))?;
+    let version = usize::try_from(version).unwrap_or(0);
+    let tx = conn.transaction()?;
+    for (idx, migration) in MIGRATIONS.iter().enumerate().skip(version) {
+        tx.execute_batch(migration)?;
+        tx.execute_batch(&format!("PRAGMA user_version = {}", idx + 1))?;
+    }
+    tx.commit()?;
+    Ok(conn)
+}
+
+fn parse_id(text: &str) -> Result<JobId, StoreError> {
+    JobId::parse(text).ok_or_else(|| StoreError::Corrupt {
+        id: text.to_owned(),
+        problem: "not a UUID".to_owned(),
+    })
+}
+
+/// Reads a row of [`COLUMNS`]; the outer error is SQLite's, the inner one a corrupt value.
+fn read_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<Result<JobRecord, StoreError>> {
+    let id: String = row.get(0)?;
+    let status: String = row.get(1)?;
+    let record = (|| {
+        Ok(JobRecord {
+            id: parse_id(&id)?,
+            status: JobStatus::parse(&status).ok_or_else(|| StoreError::Corrupt {
+                id: id.clone(),
+                problem: format!("unknown status {status:?}"),
+            })?,
+            created_at: row.get(2)?,
+            started_at: row.get(3)?,
+            finished_at: row.get(4)?,
+            attempts: row.get(5)?,
+            cancel_requested: row.get::<_, i64>(6)? != 0,
+            label: row.get(7)?,
+            request: row.get(8)?,
+            progress: row.get(9)?,
+            result: row.get(10)?,
+            error: row.get(11)?,
+        })
+    })();
+    Ok(record)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(id: JobId) -> JobRecord {
+        JobRecord {
+            id,
+            status: JobStatus::Queued,
+            created_at: 1,
+            started_at: None,
+            finished_at: None,
+            attempts: 0,
+            cancel_requested: false,
+            label: Some("north".to_owned()),
+            request: "{}".to_owned(),
+            progress: None,
+            result: None,
+            error: None,
+        }
+    }
+
+    fn runtime() -> tokio::runtime::Runtime {
+        tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap()
+    }
+
+    #[test]
+    fn a_job_goes_through_claim_finish_and_survives_reopening() {
+        runtime().block_on(async {
+            let dir = tempfile::tempdir().unwrap();
+            let store = Store::open(dir.path()).await.unwrap();
+            let id = JobId::new();
+            store.insert(record(id)).await.unwrap();
+            let claimed = store.claim(id, "me".into(), 5, 10).await.unwrap().unwrap();
+            assert_eq!((claimed.status, claimed.attempts), (JobStatus::Running, 1));
+            assert!(
+                store
+                    .claim(id, "other".into(), 5, 10)
+                    .await
+                    .unwrap()
+                    .is_none()
+            );
+            let finish = Finish {
+                status: JobStatus::Succeeded,
+                progress: None,
+                result: Some("{\"plan\":1}".into()),
+                error: None,
+            };
+            assert!(
+                !store
+                    .finish(id, "other".into(), 6, finish.clone())
+                    .await
+                    .unwrap()
+            );
+            assert!(store.finish(id, "me".into(), 6, finish).await.unwrap());
+            store.close().await.unwrap();
+            assert!(matches!(store.ping().await, Err(StoreError::Closed)));
+
+            let store = Store::open(dir.path()).await.unwrap();
+            let job = store.get(id).await.unwrap().unwrap();
+            assert_eq!(job.status, JobStatus::Succeeded);
+            assert_eq!(job.result.as_deref(), Some("{\"plan\":1}"));
+            assert_eq!(job.finished_at, Some(6));
+        });
+    }
+
+    #[test]
+    fn recovery_requeues_orphans_and_gives_up_after_the_attempts() {
+        runtime().block_on(async {
+            let dir = tempfile::tempdir().unwrap();
+            let store = Store::open(dir.path()).await.unwrap();
+            let (a, b, c) = (JobId::new(), JobId::new(), JobId::new());
+            for id in [a, b, c] {
+                store.insert(record(id)).await.unwrap();
+            }
+            store.claim(a, "me".into(), 1, 2).await.unwrap();
+            store.claim(b, "me".into(), 1, 2).await.unwrap();
+            let recovery = store.recover(3, 1, "{}".into()).await.unwrap();
+            assert_eq!(recovery.given_up, vec![a, b]);
+            assert_eq!(recovery.queued, vec![c]);
+            let recovery = store.recover(3, 3, "{}".into()).await.unwrap();
+            assert_eq!(
+                recovery,
+                Recovery {
+                    queued: vec![c],
+                    ..Recovery::default()
+                }
+            );
+        });
+    }
+
+    #[test]
+    fn list_pages_newest_first_and_filters_by_status() {
+        runtime().block_on(async {
+            let dir = tempfile::tempdir().unwrap();
+            let store = Store::open(dir.path()).await.unwrap();
+            let ids: Vec<JobId> = (0..5).map(|_| JobId::new()).collect();
+            for &id in &ids {
+                store.insert(record(id)).await.unwrap();
+            }
+            store.cancel_queued(ids[1], 9).await.unwrap();
+            let page: Vec<JobId> = store
+                .list(None, None, 2)
+                .await
+                .unwrap()
+                .iter()
+                .map(|j| j.id)
+                .collect();
+            assert_eq!(page, vec![ids[4], ids[3]]);
+            let page: Vec<JobId> = store
+                .list(None, Some(ids[3]), 10)
+                .await
+                .unwrap()
+                .iter()
+                .map(|j| j.id)
+                .collect();
+            assert_eq!(page, vec![ids[2], ids[1], ids[0]]);
+            let cancelled = store
+                .list(Some(JobStatus::Cancelled), None, 10)
+                .await
+                .unwrap();
+            assert_eq!(cancelled.len(), 1);
+            assert_eq!(cancelled[0].id, ids[1]);
+            assert!(cancelled[0].cancel_requested);
+        });
+    }
+}

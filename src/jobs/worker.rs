@@ -1,0 +1,157 @@
+//! The tokio ↔ rayon bridge: runs a planner on the worker pool, never on tokio's threads.
+//!
+//! A job is handed to the pool with `rayon::ThreadPool::spawn`; inside, the planner's own
+//! `par_iter` uses the same pool, so `--workers` bounds all GA threads. Progress goes out
+//! through the job's [`Live`](super::Live) state (a `watch` channel, safe to send from any
+//! thread); cancellation comes in through its `AtomicBool`, which the planner checks once per
+//! generation; the outcome comes back over a `oneshot`. A panic in a planner is caught here
+//! and fails that job alone: rayon would otherwise abort the whole process.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use tokio::sync::oneshot;
+use tracing::Span;
+
+use crate::plan::ga::ConfigError;
+use crate::plan::{Plan, Planner, Progress, plan_paper};
+use crate::wire::PlanInput;
+
+/// Plans a validated mission with the planner it names. Every job goes through here, so a
+/// new planner is one more arm.
+///
+/// # Errors
+/// A [`ConfigError`] for GA parameters out of range (validated before queueing, so only a
+/// changed default could cause it).
+pub fn run_planner(
+    input: &PlanInput,
+    cancel: &AtomicBool,
+    progress: impl FnMut(&Progress),
+) -> Result<Plan, ConfigError> {
+    match input.planner {
+        Planner::Paper => plan_paper(&input.mission, &input.config, cancel, progress),
+    }
+}
+
+/// How a run on the pool ended.
+#[derive(Debug)]
+pub enum Outcome {
+    /// A plan: complete, or the best so far when the run was cancelled.
+    Planned { plan: Box<Plan>, elapsed_ms: u64 },
+    /// The planner refused its parameters.
+    Refused(ConfigError),
+    /// The planner panicked; the message of the panic.
+    Panicked(String),
+}
+
+/// The rayon pool that runs every planner.
+#[derive(Clone)]
+pub struct WorkerPool {
+    pool: Arc<rayon::ThreadPool>,
+    threads: usize,
+}
+
+impl WorkerPool {
+    /// A pool of `threads` named threads.
+    ///
+    /// # Errors
+    /// When the operating system refuses the threads.
+    pub fn new(threads: usize) -> Result<WorkerPool, rayon::ThreadPoolBuildError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|idx| format!("gaswarm-worker-{idx}"))
+            .build()?;
+        Ok(WorkerPool {
+            pool: Arc::new(pool),
+            threads,
+        })
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Starts `input` on the pool; the receiver yields the outcome. `span` (the job's, with
+    /// its id) is entered on the worker thread so the planner's log lines carry the job id.
+    pub fn spawn(
+        &self,
+        input: PlanInput,
+        cancel: Arc<AtomicBool>,
+        span: Span,
+        mut progress: impl FnMut(&Progress) + Send + 'static,
+    ) -> oneshot::Receiver<Outcome> {
+        let (done, outcome) = oneshot::channel();
+        self.pool.spawn(move || {
+            let _entered = span.enter();
+            let started = Instant::now();
+            let result = catch_unwind(AssertUnwindSafe(|| {
+                run_planner(&input, &cancel, |p| progress(p))
+            }));
+            let outcome = match result {
+                Ok(Ok(plan)) => Outcome::Planned {
+                    plan: Box::new(plan),
+                    elapsed_ms: u64::try_from(started.elapsed().as_millis()).unwrap_or(u64::MAX),
+                },
+                Ok(Err(err)) => Outcome::Refused(err),
+                Err(panic) => Outcome::Panicked(panic_message(panic.as_ref())),
+            };
+            // The receiver is gone only if the server stopped waiting (shutdown past its
+            // grace): nothing is left to tell.
+            let _ = done.send(outcome);
+        });
+        outcome
+    }
+}
+
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    if let Some(text) = panic.downcast_ref::<&str>() {
+        (*text).to_owned()
+    } else if let Some(text) = panic.downcast_ref::<String>() {
+        text.clone()
+    } else {
+        "a planner panicked".to_owned()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::CreateJobRequest;
+
+    fn input(json: &str) -> PlanInput {
+        serde_json::from_str::<CreateJobRequest>(json)
+            .unwrap()
+            .to_input()
+            .unwrap()
+    }
+
+    #[test]
+    fn a_cancelled_run_keeps_a_plan_and_a_panic_is_caught() {
+        let runtime = tokio::runtime::Builder::new_current_thread()
+            .build()
+            .unwrap();
+        let pool = WorkerPool::new(1).unwrap();
+        let mission = input(
+            r#"{"map":{"rows":["....","....","...."]},"uavs":2,"ga":{"population":20,"generations":1000}}"#,
+        );
+        let cancel = Arc::new(AtomicBool::new(true));
+        let outcome = runtime.block_on(pool.spawn(mission.clone(), cancel, Span::none(), |_| {}));
+        match outcome.unwrap() {
+            Outcome::Planned { plan, .. } => {
+                assert_eq!(plan.stats.stop, crate::plan::StopReason::Cancelled);
+                assert_eq!(plan.trajectories.len(), 2);
+            }
+            other => panic!("unexpected outcome {other:?}"),
+        }
+        let cancel = Arc::new(AtomicBool::new(false));
+        let outcome = runtime.block_on(pool.spawn(mission, cancel, Span::none(), |_| {
+            panic!("progress callback failed")
+        }));
+        match outcome.unwrap() {
+            Outcome::Panicked(message) => assert_eq!(message, "progress callback failed"),
+            other => panic!("unexpected outcome {other:?}"),
+        }
+    }
+}
