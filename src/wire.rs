@@ -535,3 +535,46 @@ pub mod problem_types {
     pub const PLANNER_FAILED: &str = "urn:gaswarm:problem:planner-failed";
     pub const ATTEMPTS_EXHAUSTED: &str = "urn:gaswarm:problem:attempts-exhausted";
 }
+
+/// Rebuilds a core [`Plan`] from its JSON view, e.g. to re-check a served plan with
+/// [`check_plan`](crate::plan::check::check_plan). `n_free` comes from the mission.
+///
+/// # Errors
+/// When the planner name is unknown.
+pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
+    let planner = Planner::from_name(&view.planner)
+        .ok_or_else(|| format!("unknown planner {:?}", view.planner))?;
+    Ok(Plan {
+        planner,
+        covered: view.covered,
+        epochs: view.epochs,
+        bounds: crate::plan::Bounds {
+            count: view.bounds.count,
+            distance: view.bounds.distance,
+            parity: view.bounds.parity,
+            lower: view.lower_bound,
+        },
+        unvisited: view.unvisited.iter().copied().map(cell_from_view).collect(),
+        n_free,
+        trajectories: view
+            .paths
+            .iter()
+            .map(|path| crate::plan::Trajectory {
+                uav: path.uav,
+                cells: path.cells.iter().copied().map(cell_from_view).collect(),
+            })
+            .collect(),
+        stats: crate::plan::PlanStats {
+            generations: view.stats.generations,
+            best_generation: view.stats.best_generation,
+            evaluations: view.stats.evaluations,
+            seed: view.stats.seed,
+            stop: match view.stats.stop_reason {
+                StopReasonView::LowerBound => StopReason::LowerBound,
+                StopReasonView::Generations => StopReason::Generations,
+                StopReasonView::Cancelled => StopReason::Cancelled,
+            },
+        },
+        note: view.note.clone(),
+    })
+}

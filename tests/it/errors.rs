@@ -1,0 +1,265 @@
+//! Bad input gets a problem naming the field at fault, never a 5xx, and nothing is stored.
+
+use serde_json::{Value, json};
+
+use crate::helpers::{assert_problem, spawn_app};
+
+fn mission(patch: impl FnOnce(&mut Value)) -> Value {
+    let mut mission = json!({
+        "map": { "rows": ["....", ".#..", "...."] },
+        "uavs": 2,
+        "ga": { "population": 20, "generations": 2 }
+    });
+    patch(&mut mission);
+    mission
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_missions_get_a_problem_that_names_the_field() {
+    let app = spawn_app().await;
+    let cases: Vec<(&str, Value, u16, &str)> = vec![
+        (
+            "wrong type",
+            mission(|m| m["uavs"] = json!("2")),
+            422,
+            "uavs",
+        ),
+        (
+            "missing field",
+            json!({ "map": { "name": "map1" } }),
+            422,
+            "uavs",
+        ),
+        (
+            "unknown field",
+            mission(|m| m["colour"] = json!("red")),
+            422,
+            "colour",
+        ),
+        (
+            "unknown GA field",
+            mission(|m| m["ga"]["populaton"] = json!(3)),
+            422,
+            "ga.populaton",
+        ),
+        (
+            "huge number",
+            mission(|m| m["uavs"] = json!(1e30)),
+            422,
+            "uavs",
+        ),
+        (
+            "negative seed",
+            mission(|m| m["ga"]["seed"] = json!(-1)),
+            422,
+            "ga.seed",
+        ),
+        (
+            "ragged rows",
+            mission(|m| m["map"]["rows"] = json!(["....", "..."])),
+            422,
+            "map.rows[1]",
+        ),
+        (
+            "unknown character",
+            mission(|m| m["map"]["rows"] = json!(["..x."])),
+            422,
+            "map.rows[0]",
+        ),
+        (
+            "empty map",
+            mission(|m| m["map"]["rows"] = json!([])),
+            422,
+            "map.rows",
+        ),
+        (
+            "no free cell",
+            mission(|m| m["map"]["rows"] = json!(["##"])),
+            422,
+            "map.rows",
+        ),
+        (
+            "rows and name",
+            mission(|m| m["map"]["name"] = json!("map1")),
+            422,
+            "map",
+        ),
+        ("no map form", mission(|m| m["map"] = json!({})), 422, "map"),
+        (
+            "unknown built-in",
+            json!({ "map": { "name": "map9" }, "uavs": 1 }),
+            422,
+            "map.name",
+        ),
+        (
+            "unreachable cells",
+            mission(|m| m["map"]["rows"] = json!(["....", ".#..", "#.#.", ".#.."])),
+            422,
+            "map",
+        ),
+        ("zero UAVs", mission(|m| m["uavs"] = json!(0)), 422, "uavs"),
+        (
+            "too many UAVs",
+            mission(|m| m["uavs"] = json!(100_000)),
+            422,
+            "uavs",
+        ),
+        (
+            "start on obstacle",
+            mission(|m| m["starts"] = json!([[1, 1]])),
+            422,
+            "starts[0]",
+        ),
+        (
+            "start out of bounds",
+            mission(|m| m["starts"] = json!([[0, 0], [9, 9]])),
+            422,
+            "starts[1]",
+        ),
+        (
+            "duplicate start",
+            mission(|m| m["starts"] = json!([[0, 0], [0, 0]])),
+            422,
+            "starts[1]",
+        ),
+        (
+            "more starts than UAVs",
+            mission(|m| m["starts"] = json!([[0, 0], [0, 1], [0, 2]])),
+            422,
+            "starts",
+        ),
+        (
+            "bad cell",
+            mission(|m| m["starts"] = json!([[0]])),
+            422,
+            "starts[0]",
+        ),
+        (
+            "population too small",
+            mission(|m| m["ga"]["population"] = json!(1)),
+            422,
+            "ga.population",
+        ),
+        (
+            "rate out of range",
+            mission(|m| m["ga"]["mutation_rate"] = json!(1.5)),
+            422,
+            "ga.mutation_rate",
+        ),
+        (
+            "unknown planner",
+            mission(|m| m["planner"] = json!("greedy")),
+            422,
+            "planner",
+        ),
+        (
+            "long label",
+            mission(|m| m["label"] = json!("x".repeat(201))),
+            422,
+            "label",
+        ),
+    ];
+    for (name, body, status, field) in cases {
+        let response = app.post_json("/v1/jobs", &body).await;
+        assert_eq!(response.status().as_u16(), status, "{name}");
+        let problem = assert_problem(response, status, Some(field)).await;
+        assert_eq!(
+            problem["type"], "urn:gaswarm:problem:invalid-mission",
+            "{name}: {problem}"
+        );
+        assert!(
+            problem["pointer"].as_str().unwrap().starts_with('/'),
+            "{name}: {problem}"
+        );
+    }
+    // Nothing was accepted.
+    let list: Value = app.get_json("/v1/jobs", reqwest::StatusCode::OK).await;
+    assert_eq!(list["items"], json!([]));
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_bodies_paths_and_queries_get_problems() {
+    let app = spawn_app().await;
+    let raw = |body: &'static str, content_type: &'static str| {
+        app.client
+            .post(app.url("/v1/jobs"))
+            .header("content-type", content_type)
+            .body(body)
+            .send()
+    };
+    let problem = assert_problem(raw("{", "application/json").await.unwrap(), 400, None).await;
+    assert_eq!(problem["type"], "urn:gaswarm:problem:invalid-json");
+    let trailing = r#"{"map":{"name":"map1"},"uavs":1} {}"#;
+    assert_problem(raw(trailing, "application/json").await.unwrap(), 400, None).await;
+    assert_problem(
+        raw("uavs=2", "application/x-www-form-urlencoded")
+            .await
+            .unwrap(),
+        415,
+        None,
+    )
+    .await;
+    assert_problem(raw("{}", "text/plain").await.unwrap(), 415, None).await;
+
+    let huge = format!("{{\"label\": \"{}\"}}", "x".repeat(2 * 1024 * 1024));
+    let response = app
+        .client
+        .post(app.url("/v1/jobs"))
+        .header("content-type", "application/json")
+        .body(huge)
+        .send()
+        .await
+        .unwrap();
+    assert_problem(response, 413, None).await;
+
+    let get = |path: &'static str| app.client.get(app.url(path)).send();
+    assert_problem(get("/v1/jobs/not-a-uuid").await.unwrap(), 400, Some("id")).await;
+    assert_problem(
+        get("/v1/jobs/not-a-uuid/events").await.unwrap(),
+        400,
+        Some("id"),
+    )
+    .await;
+    let unknown = "/v1/jobs/01a2722a-f5a8-72e1-a620-669d3c31beb9";
+    let problem = assert_problem(get(unknown).await.unwrap(), 404, None).await;
+    assert_eq!(problem["type"], "urn:gaswarm:problem:not-found");
+    assert_problem(
+        get("/v1/jobs/01a2722a-f5a8-72e1-a620-669d3c31beb9/events")
+            .await
+            .unwrap(),
+        404,
+        None,
+    )
+    .await;
+    assert_problem(
+        app.cancel("01a2722a-f5a8-72e1-a620-669d3c31beb9").await,
+        404,
+        None,
+    )
+    .await;
+    assert_problem(get("/v1/jobs?limit=0").await.unwrap(), 400, Some("limit")).await;
+    assert_problem(get("/v1/jobs?limit=abc").await.unwrap(), 400, Some("limit")).await;
+    assert_problem(
+        get("/v1/jobs?status=done").await.unwrap(),
+        400,
+        Some("status"),
+    )
+    .await;
+    assert_problem(
+        get("/v1/jobs?cursor=xyz").await.unwrap(),
+        400,
+        Some("cursor"),
+    )
+    .await;
+    assert_problem(get("/v1/jobs?sort=asc").await.unwrap(), 400, None).await;
+    assert_problem(get("/v1/maps/map9").await.unwrap(), 404, None).await;
+    let problem = assert_problem(get("/v2/jobs").await.unwrap(), 404, None).await;
+    assert_eq!(problem["type"], "urn:gaswarm:problem:no-route");
+    let delete = app.client.delete(app.url("/v1/jobs")).send().await.unwrap();
+    assert_problem(delete, 405, None).await;
+
+    // Still serving.
+    app.get_json("/healthz", reqwest::StatusCode::OK).await;
+    app.stop().await;
+}

@@ -1,0 +1,10 @@
+//! Integration tests: the real server on 127.0.0.1:0 with a temporary data dir, driven over
+//! HTTP, every JSON answer validated against `openapi.yaml`.
+
+mod contract;
+mod errors;
+mod events;
+mod helpers;
+mod jobs;
+mod operations;
+mod restart;
