@@ -210,7 +210,7 @@ paths:
       operationId: metrics
       summary: Prometheus metrics
       description: |
-        `gaswarm_jobs{status}`, `gaswarm_queue_depth`, `gaswarm_queue_capacity`, `gaswarm_workers`,
+        `gaswarm_jobs{status}`, `gaswarm_queue_depth`, `gaswarm_queue_capacity`, `gaswarm_workers`, `gaswarm_parallel_jobs`,
         `gaswarm_workers_busy`, `gaswarm_evaluations_total`, `gaswarm_evaluations_per_second`,
         `gaswarm_jobs_finished_total{status}`, `gaswarm_http_requests_total{method,route,status}`,
         `gaswarm_http_request_duration_seconds{method,route}` (histogram).
@@ -478,9 +478,10 @@ components:
     Ready:
       type: object
       additionalProperties: false
-      required: [status, workers, queue_depth, queue_capacity]
+      required: [status, workers, parallel_jobs, queue_depth, queue_capacity]
       properties:
         status: { type: string, const: ready }
-        workers: { type: integer, minimum: 1 }
+        workers: { type: integer, minimum: 1, description: GA worker threads. }
+        parallel_jobs: { type: integer, minimum: 1, description: Jobs planned at once. }
         queue_depth: { type: integer, minimum: 0 }
         queue_capacity: { type: integer, minimum: 0 }

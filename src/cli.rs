@@ -36,9 +36,12 @@ pub struct ServeArgs {
     /// Address to listen on; port 0 picks a free port. The bound address is printed on stdout.
     #[arg(long, env = "GASWARM_ADDR", default_value = crate::config::DEFAULT_ADDR)]
     pub addr: String,
-    /// Worker threads for the GA, and so jobs planned at once [default: one per core].
+    /// Worker threads for the GA, all jobs together [default: one per core].
     #[arg(long, env = "GASWARM_WORKERS")]
     pub workers: Option<usize>,
+    /// Jobs planned at once; the workers are split evenly between them [default: one per worker].
+    #[arg(long, env = "GASWARM_PARALLEL_JOBS")]
+    pub parallel_jobs: Option<usize>,
     /// Jobs that may wait for a worker; beyond that, submissions get 503 with Retry-After.
     #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = crate::config::DEFAULT_QUEUE_CAPACITY)]
     pub queue_capacity: usize,
@@ -75,6 +78,7 @@ impl ServeArgs {
             .max(1);
         let mut settings = crate::config::Settings::new(self.data_dir.clone(), workers);
         settings.jobs.queue_capacity = self.queue_capacity;
+        settings.jobs.parallel_jobs = self.parallel_jobs;
         settings.jobs.max_attempts = self.max_attempts.max(1);
         settings.cors_origins = self.cors_origins.clone();
         settings.body_limit = self.max_body_bytes;

@@ -34,6 +34,7 @@ impl Settings {
         Settings {
             jobs: JobsConfig {
                 workers,
+                parallel_jobs: None,
                 queue_capacity: DEFAULT_QUEUE_CAPACITY,
                 max_attempts: DEFAULT_MAX_ATTEMPTS,
             },

@@ -29,6 +29,7 @@ pub async fn readyz(State(state): State<AppState>) -> Result<Json<Value>, ApiErr
     Ok(Json(json!({
         "status": "ready",
         "workers": state.jobs.config().workers,
+        "parallel_jobs": state.jobs.parallel_jobs(),
         "queue_depth": state.jobs.queue_depth(),
         "queue_capacity": state.jobs.config().queue_capacity,
     })))

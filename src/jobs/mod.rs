@@ -167,8 +167,10 @@ impl Live {
 /// Settings of the job machinery (from the command line).
 #[derive(Clone, Debug)]
 pub struct JobsConfig {
-    /// Rayon worker threads, and so jobs planned at once.
+    /// Rayon worker threads for the GA, all jobs together.
     pub workers: usize,
+    /// Jobs planned at once (`None`: one per worker); the workers are split evenly between them.
+    pub parallel_jobs: Option<usize>,
     /// Jobs that may wait for a worker; more are refused.
     pub queue_capacity: usize,
     /// Runs a job may start (restarts after crashes included) before it is `failed`.
@@ -277,14 +279,17 @@ impl Jobs {
                 "recovered jobs left running by an earlier process"
             );
         }
-        let pool = WorkerPool::new(config.workers)?;
+        let pool = WorkerPool::new(
+            config.workers,
+            config.parallel_jobs.unwrap_or(config.workers),
+        )?;
         let jobs = Arc::new(Jobs {
+            permits: Arc::new(Semaphore::new(pool.slots())),
             store,
             queue: Queue::new(config.queue_capacity),
             pool,
             live: Mutex::new(HashMap::new()),
             owner: Uuid::now_v7().to_string(),
-            permits: Arc::new(Semaphore::new(config.workers)),
             tracker: TaskTracker::new(),
             busy: AtomicUsize::new(0),
             stopping: CancellationToken::new(),
@@ -321,6 +326,11 @@ impl Jobs {
 
     pub fn config(&self) -> &JobsConfig {
         &self.config
+    }
+
+    /// Jobs planned at once.
+    pub fn parallel_jobs(&self) -> usize {
+        self.pool.slots()
     }
 
     /// Jobs waiting for a worker.

@@ -265,7 +265,8 @@ impl Store {
         self.with(move |conn| {
             let changed = conn.execute(
                 "UPDATE jobs SET status = ?3, finished_at = ?4, progress = ?5, result = ?6, \
-                 error = ?7, lease_owner = NULL, lease_until = NULL \
+                 error = ?7, lease_owner = NULL, lease_until = NULL, \
+                 cancel_requested = CASE WHEN ?3 = 'cancelled' THEN 1 ELSE cancel_requested END \
                  WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
                 params![
                     id.to_string(),

@@ -1,15 +1,19 @@
-//! The tokio ↔ rayon bridge: runs a planner on the worker pool, never on tokio's threads.
+//! The tokio ↔ rayon bridge: runs a planner on the worker pools, never on tokio's threads.
 //!
-//! A job is handed to the pool with `rayon::ThreadPool::spawn`; inside, the planner's own
-//! `par_iter` uses the same pool, so `--workers` bounds all GA threads. Progress goes out
+//! The `--workers` threads are split into one rayon pool per job slot, and a slot runs one
+//! job at a time: the job is handed to its slot's pool with `rayon::ThreadPool::spawn`, and
+//! the planner's own `par_iter` stays inside that pool. One pool per running job matters: a
+//! rayon thread that waits inside a `par_iter` join may pick up any job injected into its
+//! pool, so two long jobs sharing one pool could nest, the outer one frozen until the inner
+//! one ends. Progress goes out
 //! through the job's [`Live`](super::Live) state (a `watch` channel, safe to send from any
 //! thread); cancellation comes in through its `AtomicBool`, which the planner checks once per
 //! generation; the outcome comes back over a `oneshot`. A panic in a planner is caught here
 //! and fails that job alone: rayon would otherwise abort the whole process.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use tokio::sync::oneshot;
@@ -46,35 +50,57 @@ pub enum Outcome {
     Panicked(String),
 }
 
-/// The rayon pool that runs every planner.
+/// The rayon pools that run every planner: one per job slot.
 #[derive(Clone)]
 pub struct WorkerPool {
-    pool: Arc<rayon::ThreadPool>,
+    pools: Arc<Vec<rayon::ThreadPool>>,
+    /// Slots not running a job. A `std` mutex: a push or a pop, never across an `.await`.
+    free: Arc<Mutex<Vec<usize>>>,
     threads: usize,
 }
 
 impl WorkerPool {
-    /// A pool of `threads` named threads.
+    /// `threads` named threads (at least one per slot) in `slots` pools (at least one).
     ///
     /// # Errors
     /// When the operating system refuses the threads.
-    pub fn new(threads: usize) -> Result<WorkerPool, rayon::ThreadPoolBuildError> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|idx| format!("gaswarm-worker-{idx}"))
-            .build()?;
+    pub fn new(threads: usize, slots: usize) -> Result<WorkerPool, rayon::ThreadPoolBuildError> {
+        let slots = slots.clamp(1, threads.max(1));
+        let threads = threads.max(slots);
+        let pools = (0..slots)
+            .map(|slot| {
+                // Spread the threads: the first `threads % slots` pools get one more.
+                let size = threads / slots + usize::from(slot < threads % slots);
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(size)
+                    .thread_name(move |idx| format!("gaswarm-worker-{slot}-{idx}"))
+                    .start_handler(|_| lower_priority())
+                    .build()
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(WorkerPool {
-            pool: Arc::new(pool),
+            pools: Arc::new(pools),
+            free: Arc::new(Mutex::new((0..slots).rev().collect())),
             threads,
         })
     }
 
+    /// GA threads, all slots together.
     pub fn threads(&self) -> usize {
         self.threads
     }
 
-    /// Starts `input` on the pool; the receiver yields the outcome. `span` (the job's, with
-    /// its id) is entered on the worker thread so the planner's log lines carry the job id.
+    /// Jobs that can run at once.
+    pub fn slots(&self) -> usize {
+        self.pools.len()
+    }
+
+    /// Starts `input` on a free slot's pool; the receiver yields the outcome. `span` (the
+    /// job's, with its id) is entered on the worker thread so the planner's log lines carry
+    /// the job id.
+    ///
+    /// # Panics
+    /// When no slot is free: callers hold one of [`WorkerPool::slots`] permits per job.
     pub fn spawn(
         &self,
         input: PlanInput,
@@ -83,7 +109,14 @@ impl WorkerPool {
         mut progress: impl FnMut(&Progress) + Send + 'static,
     ) -> oneshot::Receiver<Outcome> {
         let (done, outcome) = oneshot::channel();
-        self.pool.spawn(move || {
+        let slot = self
+            .free
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .pop()
+            .expect("a free slot for every permit");
+        let free = Arc::clone(&self.free);
+        self.pools[slot].spawn(move || {
             let _entered = span.enter();
             let started = Instant::now();
             let result = catch_unwind(AssertUnwindSafe(|| {
@@ -97,11 +130,26 @@ impl WorkerPool {
                 Ok(Err(err)) => Outcome::Refused(err),
                 Err(panic) => Outcome::Panicked(panic_message(panic.as_ref())),
             };
+            free.lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner())
+                .push(slot);
             // The receiver is gone only if the server stopped waiting (shutdown past its
             // grace): nothing is left to tell.
             let _ = done.send(outcome);
         });
         outcome
+    }
+}
+
+/// Lowers the calling worker thread's scheduling priority (nice 10), so the HTTP threads win
+/// the CPU whenever they have work: the API stays responsive while every worker is busy.
+/// Best effort: a refusal leaves the priority as it was.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority has no memory-safety preconditions; on Linux, PRIO_PROCESS with
+    // id 0 names the calling thread.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, 10);
     }
 }
 
@@ -132,7 +180,7 @@ mod tests {
         let runtime = tokio::runtime::Builder::new_current_thread()
             .build()
             .unwrap();
-        let pool = WorkerPool::new(1).unwrap();
+        let pool = WorkerPool::new(1, 1).unwrap();
         let mission = input(
             r#"{"map":{"rows":["....","....","...."]},"uavs":2,"ga":{"population":20,"generations":1000}}"#,
         );

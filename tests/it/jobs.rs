@@ -61,7 +61,12 @@ fn paths(job: &Value) -> (Value, Value) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_same_request_and_seed_give_the_same_paths_on_one_or_two_workers() {
     let one = spawn_app_with(|s| s.jobs.workers = 1).await;
-    let two = spawn_app_with(|s| s.jobs.workers = 2).await;
+    // Two threads for one job: its par_iter really runs on both.
+    let two = spawn_app_with(|s| {
+        s.jobs.workers = 2;
+        s.jobs.parallel_jobs = Some(1);
+    })
+    .await;
     let mission = json!({
         "map": { "name": "map3" },
         "uavs": 2,
@@ -236,6 +241,32 @@ async fn the_list_pages_newest_first_and_filters_by_status() {
     app.cancel(&blocker_id).await;
     for id in &ids[1..4] {
         assert_eq!(app.wait_finished(id).await["status"], "succeeded");
+    }
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_long_jobs_on_two_workers_both_make_progress() {
+    // Each job has its own pool: neither can be swallowed by the other's par_iter waits.
+    let app = spawn_app().await;
+    let a = app.submit(&endless_mission()).await;
+    let b = app.submit(&endless_mission()).await;
+    let (a, b) = (a["id"].as_str().unwrap(), b["id"].as_str().unwrap());
+    for id in [a, b] {
+        app.wait_for_job(id, |job| {
+            job["progress"]["generation"]
+                .as_u64()
+                .is_some_and(|g| g >= 3)
+        })
+        .await;
+    }
+    let list = app
+        .get_json("/v1/jobs?status=running", StatusCode::OK)
+        .await;
+    assert_eq!(list["items"].as_array().unwrap().len(), 2);
+    for id in [a, b] {
+        app.cancel(id).await;
+        assert_eq!(app.wait_finished(id).await["status"], "cancelled");
     }
     app.stop().await;
 }
