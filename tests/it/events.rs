@@ -93,3 +93,34 @@ async fn a_stream_follows_a_job_to_its_end() {
     assert_eq!(events[0].2, finished);
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_shutdown_ends_open_streams_and_requeues_the_running_job() {
+    let app = spawn_app().await;
+    let job = app.submit(&endless_mission()).await;
+    let id = job["id"].as_str().unwrap().to_owned();
+    let stream = app
+        .client
+        .get(app.url(&format!("/v1/jobs/{id}/events")))
+        .send()
+        .await
+        .unwrap();
+    app.wait_running(&id).await;
+    let data_dir = app.data_dir.clone();
+    let reader = tokio::spawn(read_events(stream));
+    let dir = app.stop().await;
+    let events = reader.await.unwrap();
+    assert!(
+        events.iter().all(|(event, _, _)| event == "progress"),
+        "no done: the job did not end"
+    );
+
+    // The interrupted job is queued again, its attempt given back.
+    let app = crate::helpers::spawn_app_in(&data_dir, |s| s.jobs.workers = 1).await;
+    let job = app.wait_running(&id).await;
+    assert_eq!(job["attempts"], 1);
+    app.cancel(&id).await;
+    app.wait_finished(&id).await;
+    app.stop().await;
+    drop(dir);
+}
