@@ -50,6 +50,7 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/Job' }
+              example: {"id":"01a27238-cbbc-736a-a089-4aea72f26743","status":"queued","created_at":"2026-12-14T01:44:14.524Z","started_at":null,"finished_at":null,"attempts":0,"cancel_requested":false,"label":"yard","progress":null,"request":{"map":{"rows":["...",".#.","..."]},"uavs":2,"planner":"paper","ga":{"population":20,"generations":10,"seed":7},"label":"yard"},"result":null,"error":null}
         '400': { $ref: '#/components/responses/BadRequest' }
         '413': { $ref: '#/components/responses/TooLarge' }
         '415': { $ref: '#/components/responses/UnsupportedMediaType' }
@@ -80,6 +81,7 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/JobList' }
+              example: {"items":[{"id":"01a27238-cbbc-736a-a089-4aea72f26743","status":"succeeded","created_at":"2026-12-14T01:44:14.524Z","started_at":"2026-12-14T01:44:14.527Z","finished_at":"2026-12-14T01:44:14.547Z","attempts":1,"cancel_requested":false,"label":"yard","progress":{"generation":10,"generations":10,"best_fitness":5,"evaluations":390}}],"next_cursor":null}
         '400': { $ref: '#/components/responses/BadRequest' }
   /v1/jobs/{id}:
     get:
@@ -94,6 +96,7 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/Job' }
+              example: {"id":"01a27238-cbbc-736a-a089-4aea72f26743","status":"succeeded","created_at":"2026-12-14T01:44:14.524Z","started_at":"2026-12-14T01:44:14.527Z","finished_at":"2026-12-14T01:44:14.547Z","attempts":1,"cancel_requested":false,"label":"yard","progress":{"generation":10,"generations":10,"best_fitness":5,"evaluations":390},"request":{"map":{"rows":["...",".#.","..."]},"uavs":2,"planner":"paper","ga":{"population":20,"generations":10,"seed":7},"label":"yard"},"result":{"planner":"paper","uavs":2,"covered":true,"epochs":5,"lower_bound":3,"bounds":{"count":3,"distance":3,"parity":3},"optimal":false,"coverage":1.0,"gap_percent":66.67,"unvisited":[],"paths":[{"uav":0,"start":[0,0],"cells":[[0,0],[1,0],[2,0],[2,0],[2,0],[2,0]]},{"uav":1,"start":[2,0],"cells":[[2,0],[2,1],[2,2],[1,2],[0,2],[0,1]]}],"stats":{"generations":10,"best_generation":0,"evaluations":390,"elapsed_ms":15,"seed":7,"stop_reason":"generations"}},"error":null}
         '400': { $ref: '#/components/responses/BadRequest' }
         '404': { $ref: '#/components/responses/NotFound' }
   /v1/jobs/{id}/cancel:
@@ -260,6 +263,7 @@ components:
       content:
         application/problem+json:
           schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:not-found', title: Not found, status: 404, detail: 'no job 01a2722a-f5a8-72e1-a620-669d3c31beb9' }
     Unavailable:
       description: The queue is full or the server is shutting down; retry after `Retry-After` seconds.
       headers:
@@ -268,6 +272,7 @@ components:
       content:
         application/problem+json:
           schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:queue-full', title: Queue full, status: 503, detail: 'the job queue is full (64 jobs wait)' }
   schemas:
     Cell:
       description: A cell as [row, col], row 0 being the map's first row.

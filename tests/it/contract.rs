@@ -48,3 +48,54 @@ async fn every_route_is_in_the_spec_and_every_spec_path_is_routed() {
     }
     app.stop().await;
 }
+
+/// Every JSON example in the spec (request bodies, responses) validates against its schema,
+/// so the examples cannot drift from the contract either.
+#[test]
+fn every_example_in_the_spec_validates_against_its_schema() {
+    fn check_media(media: &serde_json::Value, checked: &mut usize) {
+        let Some(schema_ref) = media["schema"]["$ref"].as_str() else {
+            return;
+        };
+        let name = schema_ref.rsplit('/').next().unwrap();
+        if let Some(example) = media.get("example") {
+            crate::helpers::assert_schema(name, example);
+            *checked += 1;
+        }
+        if let Some(examples) = media.get("examples").and_then(|e| e.as_object()) {
+            for example in examples.values() {
+                crate::helpers::assert_schema(name, &example["value"]);
+                *checked += 1;
+            }
+        }
+    }
+    fn check_content(content: &serde_json::Value, checked: &mut usize) {
+        if let Some(content) = content.as_object() {
+            for (media_type, media) in content {
+                if media_type.contains("json") {
+                    check_media(media, checked);
+                }
+            }
+        }
+    }
+    let spec = contract();
+    let mut checked = 0;
+    for item in spec["paths"].as_object().unwrap().values() {
+        for operation in item.as_object().unwrap().values() {
+            check_content(&operation["requestBody"]["content"], &mut checked);
+            if let Some(responses) = operation["responses"].as_object() {
+                for response in responses.values() {
+                    check_content(&response["content"], &mut checked);
+                }
+            }
+        }
+    }
+    for response in spec["components"]["responses"]
+        .as_object()
+        .unwrap()
+        .values()
+    {
+        check_content(&response["content"], &mut checked);
+    }
+    assert!(checked >= 8, "only {checked} examples checked");
+}
