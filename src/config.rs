@@ -26,7 +26,8 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
 pub const DEFAULT_QUEUE_CAPACITY: usize = 64;
 pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
 pub const DEFAULT_BODY_LIMIT: usize = 1024 * 1024;
-pub const DEFAULT_SHUTDOWN_GRACE_SECS: u64 = 10;
+/// Three bounded waits of this length stay inside Docker's default 10 s stop timeout.
+pub const DEFAULT_SHUTDOWN_GRACE_SECS: u64 = 3;
 
 impl Settings {
     /// The defaults, with `workers` threads and the store under `data_dir`.
