@@ -310,7 +310,7 @@ components:
       type: object
       additionalProperties: false
       properties:
-        population: { type: integer, minimum: 2, maximum: 100000, default: 1000 }
+        population: { type: integer, minimum: 2, maximum: 100000, default: 1000, description: 'population x uavs x free cells may be at most 268435456 (the genomes of one generation, in bytes).' }
         generations: { type: integer, minimum: 0, maximum: 1000000, default: 500 }
         crossover_rate: { type: number, minimum: 0, maximum: 1, default: 0.9 }
         mutation_rate: { type: number, minimum: 0, maximum: 1, default: 0.02 }

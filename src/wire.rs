@@ -139,6 +139,11 @@ use crate::plan::{GaConfig, Grid, Mission, MissionError, Planner};
 /// The longest accepted `label`, in characters.
 pub const MAX_LABEL_CHARS: usize = 200;
 
+/// The largest accepted `population x uavs x free cells`: the bytes of one generation's
+/// genomes (the GA holds two generations). Without it one request could exhaust the
+/// server's memory. Issue 4 turns this into configuration beside an evaluation budget.
+pub const MAX_GENOME_BYTES: u64 = 256 * 1024 * 1024;
+
 /// `POST /v1/jobs`: a mission to plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -283,6 +288,20 @@ impl CreateJobRequest {
                 format!("ga.{}: {}", err.field, err.problem),
             )
         })?;
+        let genome_bytes = (config.population as u64)
+            .saturating_mul(mission.n_uavs() as u64)
+            .saturating_mul(mission.grid().n_free() as u64);
+        if genome_bytes > MAX_GENOME_BYTES {
+            return Err(InputError::new(
+                "ga.population",
+                "/ga/population",
+                format!(
+                    "ga.population: population x uavs x free cells is {genome_bytes}; at most \
+                     {MAX_GENOME_BYTES} is accepted (use a smaller population, fewer UAVs or a \
+                     smaller map)"
+                ),
+            ));
+        }
         Ok(PlanInput {
             mission,
             config,
