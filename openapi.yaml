@@ -299,6 +299,9 @@ components:
       description: Exactly one of `rows` (inline; `.` free, `#` obstacle) and `name` (a built-in map).
       type: object
       additionalProperties: false
+      oneOf:
+        - required: [rows]
+        - required: [name]
       properties:
         rows:
           type: array
