@@ -13,9 +13,14 @@ out="$(mktemp -d "$tmp_root/gaswarm-exports.XXXXXX")"
 trap '[[ -n "${GASWARM_KEEP_EXPORTS:-}" ]] || rm -rf "$out"' EXIT
 
 cd "$root"
-# A debug build: the GA on map 6 takes seconds, and it spares a slow LTO release build.
-cargo build --quiet --locked
-bin="${CARGO_TARGET_DIR:-$root/target}/debug/gaswarm"
+# GASWARM_BIN reuses a built binary; otherwise a debug build (the GA on map 6 takes
+# seconds, and it spares a slow LTO release build).
+if [[ -n "${GASWARM_BIN:-}" ]]; then
+    bin="$GASWARM_BIN"
+else
+    cargo build --quiet --locked
+    bin="${CARGO_TARGET_DIR:-$root/target}/debug/gaswarm"
+fi
 
 if [[ ! -x "$venv/bin/python" ]] || ! "$venv/bin/python" -c 'import pymavlink, geojson, shapely' 2>/dev/null; then
     python3 -m venv "$venv"

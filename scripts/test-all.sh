@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
-# Runs every test of the project: the Rust unit and integration tests, then the script
-# checks (curl walkthroughs, export parsers, Dockerfile lint) where they exist.
+# Runs every test of the project: the Rust unit and integration tests (against a real
+# server on port 0), then the script checks against the release binary: the curl
+# walkthroughs, the exports read by the ground-station tools' own parsers, the Dockerfile
+# lint, and a bounded schemathesis run of openapi.yaml against the live server.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 cargo build --locked --release --bin gaswarm
+export GASWARM_BIN="$PWD/target/release/gaswarm"
 cargo test --locked
 
-for check in tests/curl/run.sh scripts/check-exports.sh scripts/check-dockerfile.sh; do
-  if [ -x "$check" ]; then
-    echo "== $check"
-    "$check"
-  fi
+for check in tests/curl/run.sh scripts/check-exports.sh scripts/check-dockerfile.sh scripts/schemathesis.sh; do
+  echo "== $check"
+  bash "$check"
 done

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod cli;
+pub mod config;
 pub mod experiment;
 pub mod export;
 pub mod geo;
@@ -12,6 +13,10 @@ pub mod maps;
 pub mod plan;
 pub mod render;
 pub mod scale;
+pub mod http;
+pub mod jobs;
+pub mod server;
+pub mod telemetry;
 pub mod wire;
 
 /// Builds a rayon pool of `threads` workers (default: one per core).

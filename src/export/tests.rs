@@ -43,6 +43,8 @@ pub(crate) fn plan_view(paths: &[&[CellView]]) -> PlanView {
                 cells: cells.to_vec(),
             })
             .collect(),
+        return_to_start: false,
+        periods: vec![1; paths.len()],
         stats: StatsView {
             generations: 0,
             best_generation: 0,

@@ -10,7 +10,7 @@
 //! territory while that shortens the longest of the two routes (the territory-boundary
 //! local search of multi-robot coverage planning), from several starting partitions:
 //! restart 0 grows territories deterministically, the others with random look-ahead.
-//! Restarts run in parallel on the caller's rayon pool, in rounds; each draws from its own
+//! Restarts run in parallel on the caller's rayon pool, in rounds of four; each draws from its own
 //! ChaCha8 stream `(seed, restart)`, and the best plan wins with ties to the lowest
 //! restart, so the result does not depend on the number of threads.
 //! No I/O here.
@@ -55,6 +55,10 @@ impl Default for RevisitConfig {
         }
     }
 }
+
+/// Restarts searched in parallel per round; the run may stop at the lower bound between
+/// rounds.
+const RESTARTS_PER_ROUND: u32 = 4;
 
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
@@ -289,7 +293,9 @@ pub fn plan_revisit(
         Planner::Greedy => (1, false),
         _ => (config.restarts.max(1), true),
     };
-    let batch = rayon::current_num_threads().max(1) as u32;
+    // A fixed round size keeps the work done, and so every statistic, the same on any
+    // number of threads.
+    let batch = RESTARTS_PER_ROUND;
     let rounds = restarts.div_ceil(batch);
     let mut best: Option<Candidate> = None;
     let mut evaluations = 0;

@@ -172,6 +172,25 @@ fn the_same_seed_gives_the_same_plan_on_any_number_of_threads() {
 }
 
 #[test]
+fn the_revisit_planner_is_the_same_on_any_number_of_threads() {
+    let mission = Mission::new(builtin("map5").unwrap().grid().unwrap(), 3, &[]).unwrap();
+    let settings = Settings {
+        planner: Planner::Revisit,
+        ga: GaConfig { seed: 5, ..GaConfig::default() },
+        revisit: RevisitConfig { decoder_generations: 20, ..RevisitConfig::default() },
+        ..Settings::default()
+    };
+    let on = |threads| {
+        crate::pool(Some(threads))
+            .unwrap()
+            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap())
+    };
+    let one = on(1);
+    assert_eq!(one, on(2));
+    assert_eq!(one, on(3));
+}
+
+#[test]
 fn cancelling_stops_at_once_with_the_best_so_far() {
     let mission = Mission::new(builtin("map6").unwrap().grid().unwrap(), 4, &[]).unwrap();
     let plan = plan_paper(
