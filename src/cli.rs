@@ -111,7 +111,7 @@ pub struct PlanArgs {
     #[arg(long, short = 'k')]
     pub uavs: usize,
     /// Planner.
-    #[arg(long, default_value = "paper", value_parser = parse_planner)]
+    #[arg(long, default_value = "revisit", value_parser = parse_planner)]
     pub planner: Planner,
     /// Start cell `row,col` of the next UAV; repeat once per UAV, in UAV order. UAVs without
     /// one take the default starts.

@@ -122,7 +122,9 @@ impl PlanView {
                 })
                 .collect(),
             return_to_start: plan.options.return_to_start,
-            periods: (0..plan.trajectories.len()).map(|uav| plan.options.period(uav)).collect(),
+            periods: (0..plan.trajectories.len())
+                .map(|uav| plan.options.period(uav))
+                .collect(),
             stats: StatsView {
                 generations: plan.stats.generations,
                 best_generation: plan.stats.best_generation,
@@ -508,14 +510,20 @@ impl RevisitParams {
             return Err(InputError::new(
                 "revisit.restarts",
                 "/revisit/restarts",
-                format!("revisit.restarts: must be between 1 and {MAX_RESTARTS}, got {}", config.restarts),
+                format!(
+                    "revisit.restarts: must be between 1 and {MAX_RESTARTS}, got {}",
+                    config.restarts
+                ),
             ));
         }
         if config.budget > 10_000_000 {
             return Err(InputError::new(
                 "revisit.budget",
                 "/revisit/budget",
-                format!("revisit.budget: must be at most 10000000, got {}", config.budget),
+                format!(
+                    "revisit.budget: must be at most 10000000, got {}",
+                    config.budget
+                ),
             ));
         }
         if !(2..=crate::plan::ga::MAX_POPULATION).contains(&config.decoder_population) {
@@ -677,7 +685,9 @@ impl CreateJobRequest {
         };
         options.validate(mission.n_uavs(), planner).map_err(|err| {
             let (field, pointer) = match err {
-                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => ("speeds", "/speeds"),
+                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => {
+                    ("speeds", "/speeds")
+                }
                 OptionsError::Unsupported { .. } if options.return_to_start => {
                     ("return_to_start", "/return_to_start")
                 }

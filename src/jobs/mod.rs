@@ -611,7 +611,8 @@ impl Jobs {
                         }
                         SettingsError::Options(_) => ("speeds".to_owned(), "/speeds".to_owned()),
                     };
-                    let problem = invalid_mission_problem(format!("{field}: {err}"), field, pointer);
+                    let problem =
+                        invalid_mission_problem(format!("{field}: {err}"), field, pointer);
                     jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
                         .await;
                 }

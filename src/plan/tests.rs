@@ -176,8 +176,14 @@ fn the_revisit_planner_is_the_same_on_any_number_of_threads() {
     let mission = Mission::new(builtin("map5").unwrap().grid().unwrap(), 3, &[]).unwrap();
     let settings = Settings {
         planner: Planner::Revisit,
-        ga: GaConfig { seed: 5, ..GaConfig::default() },
-        revisit: RevisitConfig { decoder_generations: 20, ..RevisitConfig::default() },
+        ga: GaConfig {
+            seed: 5,
+            ..GaConfig::default()
+        },
+        revisit: RevisitConfig {
+            decoder_generations: 20,
+            ..RevisitConfig::default()
+        },
         ..Settings::default()
     };
     let on = |threads| {
