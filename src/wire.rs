@@ -304,6 +304,9 @@ pub const MAX_LABEL_CHARS: usize = 200;
 /// server's memory. Issue 4 turns this into configuration beside an evaluation budget.
 pub const MAX_GENOME_BYTES: u64 = 256 * 1024 * 1024;
 
+/// Bytes the revisit planner holds per (UAV, free cell): a distance and an assignment pair.
+const REVISIT_BYTES_PER_PAIR: u64 = 24;
+
 /// `POST /v1/jobs`: a mission to plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -664,10 +667,12 @@ impl CreateJobRequest {
                 format!("ga.{}: {}", err.field, err.problem),
             )
         })?;
+        let n_uavs = mission.n_uavs() as u64;
+        let n_free = mission.grid().n_free() as u64;
         let genome_bytes = (config.population as u64)
-            .saturating_mul(mission.n_uavs() as u64)
-            .saturating_mul(mission.grid().n_free() as u64);
-        if genome_bytes > MAX_GENOME_BYTES {
+            .saturating_mul(n_uavs)
+            .saturating_mul(n_free);
+        if planner == Planner::Paper && genome_bytes > MAX_GENOME_BYTES {
             return Err(InputError::new(
                 "ga.population",
                 "/ga/population",
@@ -696,6 +701,36 @@ impl CreateJobRequest {
             InputError::new(field, pointer, format!("{field}: {err}"))
         })?;
         let revisit = self.revisit.config()?;
+        if planner != Planner::Paper {
+            // The territory search keeps a distance map and an assignment pair per (UAV,
+            // free cell); the decoder GA, on small maps, a genome per individual.
+            let pair_bytes = REVISIT_BYTES_PER_PAIR.saturating_mul(n_uavs).saturating_mul(n_free);
+            if pair_bytes > MAX_GENOME_BYTES {
+                return Err(InputError::new(
+                    "uavs",
+                    "/uavs",
+                    format!(
+                        "uavs: uavs x free cells is {}; at most {} is accepted for this planner \
+                         (use fewer UAVs or a smaller map)",
+                        n_uavs * n_free,
+                        MAX_GENOME_BYTES / REVISIT_BYTES_PER_PAIR
+                    ),
+                ));
+            }
+            let decoder_bytes = (revisit.decoder_population as u64)
+                .saturating_mul(n_uavs)
+                .saturating_mul(n_free.min(revisit.decoder_max_cells as u64));
+            if decoder_bytes > MAX_GENOME_BYTES {
+                return Err(InputError::new(
+                    "revisit.population",
+                    "/revisit/population",
+                    format!(
+                        "revisit.population: population x uavs x free cells is {decoder_bytes}; \
+                         at most {MAX_GENOME_BYTES} is accepted"
+                    ),
+                ));
+            }
+        }
         Ok(PlanInput {
             mission,
             settings: Settings {
