@@ -28,6 +28,9 @@ pub struct ScaleArgs {
     /// Planner.
     #[arg(long, default_value = "revisit", value_parser = crate::cli::parse_planner)]
     pub planner: Planner,
+    /// Revisit planner restarts [default: 8].
+    #[arg(long)]
+    pub restarts: Option<u32>,
     /// Output directory for scale.md, scale.csv and scale.svg.
     #[arg(long, default_value = "experiment-out")]
     pub out: PathBuf,

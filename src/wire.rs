@@ -704,7 +704,9 @@ impl CreateJobRequest {
         if planner != Planner::Paper {
             // The territory search keeps a distance map and an assignment pair per (UAV,
             // free cell); the decoder GA, on small maps, a genome per individual.
-            let pair_bytes = REVISIT_BYTES_PER_PAIR.saturating_mul(n_uavs).saturating_mul(n_free);
+            let pair_bytes = REVISIT_BYTES_PER_PAIR
+                .saturating_mul(n_uavs)
+                .saturating_mul(n_free);
             if pair_bytes > MAX_GENOME_BYTES {
                 return Err(InputError::new(
                     "uavs",
