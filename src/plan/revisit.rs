@@ -406,10 +406,20 @@ pub fn plan_revisit(
         .collect();
     let covered = unvisited.is_empty();
     let complete = covered && best.finished;
-    let epochs = if complete && !options.return_to_start {
+    // A plan that covers the map but could not bring every UAV home is served truthfully as
+    // a plan without the flight back, ending at coverage.
+    let returned = options.return_to_start && complete;
+    let epochs = if covered && !returned {
         best.covered_at.unwrap_or(0)
     } else {
         best.cells[0].len() as u32 - 1
+    };
+    let mut plan_options = options.clone();
+    plan_options.return_to_start = returned;
+    let bounds = if returned == options.return_to_start {
+        bounds
+    } else {
+        Bounds::with_options(mission, &plan_options)
     };
     let trajectories = trajectories
         .into_iter()
@@ -420,7 +430,10 @@ pub fn plan_revisit(
         .collect();
     let note = (!complete).then(|| {
         if covered {
-            "the UAVs could not all get back to their starts within the epoch limit".to_owned()
+            "the UAVs cover the map but could not all get back to their starts (they block \
+             each other in narrow passages), so this plan ends at coverage, without the \
+             flight back"
+                .to_owned()
         } else {
             format!(
                 "{} free cells are left unvisited: the UAVs blocked each other within the \
@@ -437,7 +450,7 @@ pub fn plan_revisit(
         unvisited,
         n_free: table.n_free(),
         trajectories,
-        options: options.clone(),
+        options: plan_options,
         stats: PlanStats {
             generations: done_rounds,
             best_generation: done_rounds,

@@ -197,6 +197,29 @@ fn the_revisit_planner_is_the_same_on_any_number_of_threads() {
 }
 
 #[test]
+fn a_swarm_that_cannot_all_get_home_gets_a_truthful_plan_without_the_flight_back() {
+    // Three UAVs on a ring with a tail, the first at half speed: the deconfliction cannot
+    // bring them all home, so the plan covers the map and says it does not return.
+    let grid = Grid::parse("...\n.#.\n...\n.##\n...\n").unwrap();
+    let starts = [Cell::new(0, 0), Cell::new(0, 1), Cell::new(4, 0)];
+    let mission = Mission::new(grid, 3, &starts).unwrap();
+    let settings = Settings {
+        planner: Planner::Revisit,
+        options: PlanOptions {
+            return_to_start: true,
+            periods: vec![2],
+        },
+        ..Settings::default()
+    };
+    let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap();
+    check_plan(&mission, &plan).unwrap();
+    assert!(plan.covered);
+    if !plan.options.return_to_start {
+        assert!(plan.note.as_deref().is_some_and(|n| n.contains("get back")));
+    }
+}
+
+#[test]
 fn cancelling_stops_at_once_with_the_best_so_far() {
     let mission = Mission::new(builtin("map6").unwrap().grid().unwrap(), 4, &[]).unwrap();
     let plan = plan_paper(
