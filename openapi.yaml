@@ -36,6 +36,9 @@ paths:
               builtin:
                 summary: Built-in map 6 with 4 UAVs
                 value: { map: { name: map6 }, uavs: 4, ga: { population: 200, generations: 100, seed: 7 }, label: field 12 north }
+              geo:
+                summary: Map 6 placed on Earth, 10 m cells, for the geographic exports
+                value: { map: { name: map6 }, uavs: 4, geo: { origin: { lat: 47.3977, lon: 8.5456 }, cell_size_m: 10, rotation_deg: 0, altitude_m: 30, speed_m_s: 5 } }
               inline:
                 summary: An inline map, with the first UAV's start
                 value: { map: { rows: ["..#..", ".....", "....."] }, uavs: 2, starts: [[0, 0]], planner: paper }
@@ -306,6 +309,27 @@ components:
           items: { type: number, exclusiveMinimum: 0, maximum: 1 }
           examples: [[1, 0.5]]
         label: { type: string, maxLength: 200, description: Free text echoed back. }
+        geo: { $ref: '#/components/schemas/Geo' }
+    Geo:
+      description: |
+        Where the grid lies on Earth and how it is flown; the geographic exports (GeoJSON, QGroundControl plan, WPL) need it.
+        The origin is the outer north-west corner of cell [0, 0]; rows run south and columns east, then the grid turns clockwise by `rotation_deg` about the origin.
+        A bad value answers 422 naming the field, e.g. `geo.origin.lat` with pointer `/geo/origin/lat`.
+      type: object
+      additionalProperties: false
+      required: [origin, cell_size_m]
+      properties:
+        origin:
+          type: object
+          additionalProperties: false
+          required: [lat, lon]
+          properties:
+            lat: { type: number, minimum: -85, maximum: 85, description: 'WGS 84 latitude in degrees (within 5 degrees of a pole the tangent-plane conversion breaks down).' }
+            lon: { type: number, minimum: -180, maximum: 180, description: WGS 84 longitude in degrees. }
+        cell_size_m: { type: number, minimum: 0.1, maximum: 1000, description: The side of a cell in metres. }
+        rotation_deg: { type: number, default: 0, description: 'Azimuth of the grid''s up (decreasing rows), clockwise from true north, in degrees.' }
+        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: Flight altitude above home in metres. }
+        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second; an epoch lasts cell_size_m / speed_m_s seconds.' }
     MapSpec:
       description: Exactly one of `rows` (inline; `.` free, `#` obstacle) and `name` (a built-in map).
       type: object

@@ -122,7 +122,9 @@ impl PlanView {
                 })
                 .collect(),
             return_to_start: plan.options.return_to_start,
-            periods: (0..plan.trajectories.len()).map(|uav| plan.options.period(uav)).collect(),
+            periods: (0..plan.trajectories.len())
+                .map(|uav| plan.options.period(uav))
+                .collect(),
             stats: StatsView {
                 generations: plan.stats.generations,
                 best_generation: plan.stats.best_generation,
@@ -279,6 +281,50 @@ mod tests {
                 .unwrap();
         assert_eq!(rotated.rotation_deg(), 315.0);
     }
+
+    /// Validates a request with the given `"geo"` on map 6; `Err` is the field and pointer.
+    fn check_request_geo(geo: &str) -> Result<Option<GeoRef>, (String, String)> {
+        let json = format!(r#"{{"map": {{"name": "map6"}}, "uavs": 4, "geo": {geo}}}"#);
+        let request: CreateJobRequest =
+            serde_json::from_str(&json).map_err(|err| (err.to_string(), String::new()))?;
+        request
+            .to_input()
+            .map(|input| input.geo)
+            .map_err(|err| (err.field, err.pointer))
+    }
+
+    #[test]
+    fn a_request_carries_its_geo_and_a_bad_one_names_the_field() {
+        let geo =
+            check_request_geo(r#"{"origin": {"lat": 47.39, "lon": 8.54}, "cell_size_m": 10}"#)
+                .unwrap()
+                .unwrap();
+        assert_eq!(geo.cell_size_m(), 10.0);
+        let err = |geo| check_request_geo(geo).unwrap_err();
+        let field = |name: &str, pointer: &str| (name.to_owned(), pointer.to_owned());
+        assert_eq!(
+            err(r#"{"origin": {"lat": 91, "lon": 8}, "cell_size_m": 10}"#),
+            field("geo.origin.lat", "/geo/origin/lat")
+        );
+        assert_eq!(
+            err(r#"{"origin": {"lat": 47, "lon": 181}, "cell_size_m": 10}"#),
+            field("geo.origin.lon", "/geo/origin/lon")
+        );
+        assert_eq!(
+            err(r#"{"origin": {"lat": 47, "lon": 8}, "cell_size_m": 0}"#),
+            field("geo.cell_size_m", "/geo/cell_size_m")
+        );
+        assert_eq!(
+            err(r#"{"origin": {"lat": 47, "lon": 8}, "cell_size_m": 5, "altitude_m": 9000}"#),
+            field("geo.altitude_m", "/geo/altitude_m")
+        );
+        // Absent is no geo; null is refused like every other optional field.
+        let request: CreateJobRequest =
+            serde_json::from_str(r#"{"map": {"name": "map6"}, "uavs": 4}"#).unwrap();
+        assert!(request.to_input().unwrap().geo.is_none());
+        assert!(!serde_json::to_string(&request).unwrap().contains("geo"));
+        assert!(check_request_geo("null").is_err());
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -339,6 +385,13 @@ pub struct CreateJobRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub label: Option<String>,
+    /// Where the grid lies on Earth and how it is flown; needed by the geographic exports.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub geo: Option<GeoView>,
 }
 
 /// An optional field that, when present, must not be null (`openapi.yaml` has no nullable
@@ -508,14 +561,20 @@ impl RevisitParams {
             return Err(InputError::new(
                 "revisit.restarts",
                 "/revisit/restarts",
-                format!("revisit.restarts: must be between 1 and {MAX_RESTARTS}, got {}", config.restarts),
+                format!(
+                    "revisit.restarts: must be between 1 and {MAX_RESTARTS}, got {}",
+                    config.restarts
+                ),
             ));
         }
         if config.budget > 10_000_000 {
             return Err(InputError::new(
                 "revisit.budget",
                 "/revisit/budget",
-                format!("revisit.budget: must be at most 10000000, got {}", config.budget),
+                format!(
+                    "revisit.budget: must be at most 10000000, got {}",
+                    config.budget
+                ),
             ));
         }
         if !(2..=crate::plan::ga::MAX_POPULATION).contains(&config.decoder_population) {
@@ -592,6 +651,8 @@ impl GaParams {
 pub struct PlanInput {
     pub mission: Mission,
     pub settings: Settings,
+    /// The mission's georeference, if it has one.
+    pub geo: Option<GeoRef>,
 }
 
 /// Why a request is not a valid mission: the field at fault (`ga.population`, `starts[1]`),
@@ -677,7 +738,9 @@ impl CreateJobRequest {
         };
         options.validate(mission.n_uavs(), planner).map_err(|err| {
             let (field, pointer) = match err {
-                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => ("speeds", "/speeds"),
+                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => {
+                    ("speeds", "/speeds")
+                }
                 OptionsError::Unsupported { .. } if options.return_to_start => {
                     ("return_to_start", "/return_to_start")
                 }
@@ -686,6 +749,7 @@ impl CreateJobRequest {
             InputError::new(field, pointer, format!("{field}: {err}"))
         })?;
         let revisit = self.revisit.config()?;
+        let geo = self.geo.as_ref().map(geo_ref).transpose()?;
         Ok(PlanInput {
             mission,
             settings: Settings {
@@ -694,6 +758,7 @@ impl CreateJobRequest {
                 ga: config,
                 revisit,
             },
+            geo,
         })
     }
 }
@@ -752,6 +817,15 @@ impl MapSpec {
             )),
         }
     }
+}
+
+/// The georeference of a request's `"geo"`, with a problem naming the field (`geo.origin.lat`,
+/// pointer `/geo/origin/lat`).
+fn geo_ref(view: &GeoView) -> Result<GeoRef, InputError> {
+    GeoRef::try_from(view).map_err(|err| {
+        let field = err.field();
+        InputError::new(field.to_string(), field.pointer(), err.to_string())
+    })
 }
 
 fn mission_error(err: MissionError) -> InputError {
@@ -935,6 +1009,8 @@ pub mod problem_types {
     pub const NO_ROUTE: &str = "urn:gaswarm:problem:no-route";
     pub const METHOD_NOT_ALLOWED: &str = "urn:gaswarm:problem:method-not-allowed";
     pub const JOB_FINISHED: &str = "urn:gaswarm:problem:job-finished";
+    pub const NO_PLAN: &str = "urn:gaswarm:problem:no-plan";
+    pub const GEO_MISSING: &str = "urn:gaswarm:problem:geo-missing";
     pub const QUEUE_FULL: &str = "urn:gaswarm:problem:queue-full";
     pub const SHUTTING_DOWN: &str = "urn:gaswarm:problem:shutting-down";
     pub const NOT_READY: &str = "urn:gaswarm:problem:not-ready";
