@@ -15,8 +15,10 @@ servers:
   - url: http://127.0.0.1:8080
 tags:
   - name: jobs
+  - name: exports
   - name: maps
   - name: operations
+  - name: web
 paths:
   /v1/jobs:
     post:
@@ -159,6 +161,93 @@ paths:
                 data: {"id":"01a2722a-f5a8-72e1-a620-669d3c31beb9","status":"succeeded", ...}
         '400': { $ref: '#/components/responses/BadRequest' }
         '404': { $ref: '#/components/responses/NotFound' }
+  /v1/jobs/{id}/plan.geojson:
+    get:
+      tags: [exports]
+      operationId: exportGeojson
+      summary: The plan as GeoJSON (RFC 7946)
+      description: |
+        A FeatureCollection in WGS 84 (lon, lat): one LineString per UAV (properties uav, epochs, cells), the covered area and the obstacles as polygons.
+        Needs the mission's `geo`.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The GeoJSON FeatureCollection.
+          headers:
+            Content-Disposition: { $ref: '#/components/headers/Attachment' }
+          content:
+            application/geo+json:
+              schema: { type: object, required: [type, features], properties: { type: { const: FeatureCollection }, features: { type: array } } }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '409': { $ref: '#/components/responses/ExportConflict' }
+  /v1/jobs/{id}/uavs/{uav}/mission.plan:
+    get:
+      tags: [exports]
+      operationId: exportQgcPlan
+      summary: One UAV's mission as a QGroundControl .plan file
+      description: |
+        MAV_CMD_NAV_WAYPOINT items at the mission altitude (frame 3, relative to home) at the route's start, turns, waits and end, with hold times where the plan makes the UAV wait; `plannedHomePosition` at the UAV's start; cruise and hover speed from `geo.speed_m_s`.
+        Needs the mission's `geo`.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - $ref: '#/components/parameters/Uav'
+      responses:
+        '200':
+          description: The QGroundControl plan (JSON).
+          headers:
+            Content-Disposition: { $ref: '#/components/headers/Attachment' }
+          content:
+            application/json:
+              schema: { type: object, required: [fileType, version, groundStation, mission], properties: { fileType: { const: Plan } } }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '409': { $ref: '#/components/responses/ExportConflict' }
+  /v1/jobs/{id}/uavs/{uav}/mission.waypoints:
+    get:
+      tags: [exports]
+      operationId: exportWaypoints
+      summary: One UAV's mission as a QGC WPL 110 waypoint file
+      description: |
+        The text format of Mission Planner and ArduPilot tools: the header `QGC WPL 110`, then one line of 12 tab-separated fields per item (row 0 is home), the same items as the .plan.
+        Needs the mission's `geo`.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - $ref: '#/components/parameters/Uav'
+      responses:
+        '200':
+          description: The waypoint file.
+          headers:
+            Content-Disposition: { $ref: '#/components/headers/Attachment' }
+          content:
+            text/plain:
+              schema: { type: string }
+              example: "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47.39765502\t8.54566610\t0.000000\t1\n"
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '409': { $ref: '#/components/responses/ExportConflict' }
+  /v1/jobs/{id}/plan.svg:
+    get:
+      tags: [exports]
+      operationId: exportSvg
+      summary: A picture of the plan
+      description: |
+        The map, its obstacles and each UAV's path in its own colour, with start markers, epoch ticks and a legend.
+        Needs no `geo`.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The SVG document (served inline).
+          headers:
+            Content-Disposition: { $ref: '#/components/headers/Attachment' }
+          content:
+            image/svg+xml:
+              schema: { type: string }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '409': { $ref: '#/components/responses/ExportConflict' }
   /v1/maps:
     get:
       tags: [maps]
@@ -226,12 +315,57 @@ paths:
           content:
             text/plain:
               schema: { type: string }
+  /:
+    get:
+      tags: [web]
+      operationId: webPage
+      summary: The built-in mission page
+      description: |
+        A small page for the dashboard operator, compiled into the binary (works offline): pick or paste a map, set UAVs and planner, submit, watch progress live, see the plan drawn, cancel, download the exports.
+        It uses only this API, and asks for a bearer token when a call answers 401.
+      responses:
+        '200':
+          description: The page.
+          content:
+            text/html:
+              schema: { type: string }
+  /app.js:
+    get:
+      tags: [web]
+      operationId: webScript
+      summary: The mission page's script
+      responses:
+        '200':
+          description: The script.
+          content:
+            text/javascript:
+              schema: { type: string }
+  /style.css:
+    get:
+      tags: [web]
+      operationId: webStyle
+      summary: The mission page's style sheet
+      responses:
+        '200':
+          description: The style sheet.
+          content:
+            text/css:
+              schema: { type: string }
 components:
   headers:
     RequestId:
       description: The request id (the client's `x-request-id`, or one made by the server); it is in every log line of the request.
       schema: { type: string }
+    Attachment:
+      description: 'The file name to save the export under, e.g. `attachment; filename="gaswarm-<job id>-uav-0.plan"` (`inline` for the SVG).'
+      schema: { type: string }
   parameters:
+    Uav:
+      name: uav
+      in: path
+      required: true
+      description: A UAV of the plan, counted from 0 as in the plan JSON.
+      schema: { type: integer, minimum: 0, examples: [0] }
     JobId:
       name: id
       in: path
@@ -267,6 +401,13 @@ components:
         application/problem+json:
           schema: { $ref: '#/components/schemas/Problem' }
           example: { type: 'urn:gaswarm:problem:not-found', title: Not found, status: 404, detail: 'no job 01a2722a-f5a8-72e1-a620-669d3c31beb9' }
+    ExportConflict:
+      description: |
+        The job has no plan yet (`urn:gaswarm:problem:no-plan`: queued, running or failed), or the export is geographic and the mission has no `geo` (`urn:gaswarm:problem:geo-missing`, with `field` geo).
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:geo-missing', title: Georeference needed, status: 409, detail: 'geo is needed for this export: the mission has no "geo" (origin, cell_size_m, ...) to place the grid on Earth', field: geo, pointer: /geo }
     Unavailable:
       description: The queue is full or the server is shutting down; retry after `Retry-After` seconds.
       headers:

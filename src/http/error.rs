@@ -10,6 +10,7 @@ use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 use tracing::{debug, error};
 
+use crate::export::ExportError;
 use crate::jobs::QueueError;
 use crate::jobs::{StoreError, SubmitError};
 use crate::wire::{InputError, ProblemView, problem_types};
@@ -42,6 +43,12 @@ pub enum ApiError {
     /// Cancelling a job that already succeeded or failed — 409.
     #[error("{detail}")]
     JobFinished { detail: String },
+    /// Exporting the plan of a job that has none (yet) — 409.
+    #[error("{detail}")]
+    NoPlan { detail: String },
+    /// A geographic export of a job submitted without `geo` — 409.
+    #[error("{detail}")]
+    GeoMissing { detail: String },
     #[error("the job queue is full ({capacity} jobs wait)")]
     QueueFull { capacity: usize, retry_after: u64 },
     #[error("the server is shutting down")]
@@ -64,7 +71,9 @@ impl ApiError {
             ApiError::BodyTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::NotFound { .. } | ApiError::NoRoute { .. } => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            ApiError::JobFinished { .. } => StatusCode::CONFLICT,
+            ApiError::JobFinished { .. }
+            | ApiError::NoPlan { .. }
+            | ApiError::GeoMissing { .. } => StatusCode::CONFLICT,
             ApiError::QueueFull { .. } | ApiError::ShuttingDown | ApiError::NotReady { .. } => {
                 StatusCode::SERVICE_UNAVAILABLE
             }
@@ -87,6 +96,8 @@ impl ApiError {
             ApiError::NoRoute { .. } => (problem_types::NO_ROUTE, "No such route"),
             ApiError::MethodNotAllowed => (problem_types::METHOD_NOT_ALLOWED, "Method not allowed"),
             ApiError::JobFinished { .. } => (problem_types::JOB_FINISHED, "Job already finished"),
+            ApiError::NoPlan { .. } => (problem_types::NO_PLAN, "No plan yet"),
+            ApiError::GeoMissing { .. } => (problem_types::GEO_MISSING, "Georeference needed"),
             ApiError::QueueFull { .. } => (problem_types::QUEUE_FULL, "Queue full"),
             ApiError::ShuttingDown => (problem_types::SHUTTING_DOWN, "Shutting down"),
             ApiError::NotReady { .. } => (problem_types::NOT_READY, "Not ready"),
@@ -95,6 +106,7 @@ impl ApiError {
         let (field, pointer) = match self {
             ApiError::InvalidMission(err) => (Some(err.field.clone()), Some(err.pointer.clone())),
             ApiError::InvalidRequest { field, .. } => (field.clone(), None),
+            ApiError::GeoMissing { .. } => (Some("geo".to_owned()), Some("/geo".to_owned())),
             _ => (None, None),
         };
         let detail = match self {
@@ -144,6 +156,24 @@ impl IntoResponse for ApiError {
 impl From<StoreError> for ApiError {
     fn from(err: StoreError) -> Self {
         ApiError::Internal(format!("store: {err}"))
+    }
+}
+
+impl From<ExportError> for ApiError {
+    /// A missing `geo` is the client's conflict (409), an unknown UAV a missing resource
+    /// (404); a stored plan that does not fit its stored map is a server fault.
+    fn from(err: ExportError) -> Self {
+        match err {
+            ExportError::GeoMissing => ApiError::GeoMissing {
+                detail: err.to_string(),
+            },
+            ExportError::UnknownUav { .. } => ApiError::NotFound {
+                detail: err.to_string(),
+            },
+            ExportError::EmptyPath { .. } | ExportError::OutsideGrid { .. } => {
+                ApiError::Internal(format!("export: {err}"))
+            }
+        }
     }
 }
 

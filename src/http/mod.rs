@@ -4,11 +4,13 @@
 
 pub mod error;
 pub mod events;
+pub mod exports;
 pub mod health;
 pub mod jobs;
 pub mod maps;
 pub mod metrics;
 pub mod state;
+pub mod web;
 
 use std::time::Duration;
 
@@ -31,7 +33,7 @@ pub use state::AppState;
 
 /// Every route as (method, path template), as `openapi.yaml` must list them; a test checks
 /// both ways.
-pub const ROUTES: [(&str, &str); 10] = [
+pub const ROUTES: [(&str, &str); 17] = [
     ("POST", "/v1/jobs"),
     ("GET", "/v1/jobs"),
     ("GET", "/v1/jobs/{id}"),
@@ -42,6 +44,13 @@ pub const ROUTES: [(&str, &str); 10] = [
     ("GET", "/healthz"),
     ("GET", "/readyz"),
     ("GET", "/metrics"),
+    ("GET", "/v1/jobs/{id}/plan.geojson"),
+    ("GET", "/v1/jobs/{id}/uavs/{uav}/mission.plan"),
+    ("GET", "/v1/jobs/{id}/uavs/{uav}/mission.waypoints"),
+    ("GET", "/v1/jobs/{id}/plan.svg"),
+    ("GET", "/"),
+    ("GET", "/app.js"),
+    ("GET", "/style.css"),
 ];
 
 /// The router with its middleware: request ids (kept from `x-request-id` or made), a
@@ -58,6 +67,19 @@ pub fn app(state: AppState) -> Router {
         .route("/healthz", get(health::healthz))
         .route("/readyz", get(health::readyz))
         .route("/metrics", get(metrics::metrics))
+        .route("/v1/jobs/{id}/plan.geojson", get(exports::plan_geojson))
+        .route(
+            "/v1/jobs/{id}/uavs/{uav}/mission.plan",
+            get(exports::mission_plan),
+        )
+        .route(
+            "/v1/jobs/{id}/uavs/{uav}/mission.waypoints",
+            get(exports::mission_waypoints),
+        )
+        .route("/v1/jobs/{id}/plan.svg", get(exports::plan_svg))
+        .route("/", get(web::index))
+        .route("/app.js", get(web::app_js))
+        .route("/style.css", get(web::style_css))
         .fallback(no_route)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(axum::middleware::from_fn_with_state(

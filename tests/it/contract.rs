@@ -28,7 +28,8 @@ async fn every_route_is_in_the_spec_and_every_spec_path_is_routed() {
     for (method, path) in &routed {
         let concrete = path
             .replace("{id}", "01a2722a-f5a8-72e1-a620-669d3c31beb9")
-            .replace("{name}", "map1");
+            .replace("{name}", "map1")
+            .replace("{uav}", "0");
         let method = reqwest::Method::from_bytes(method.as_bytes()).unwrap();
         let response = app
             .client

@@ -4,7 +4,9 @@
 mod contract;
 mod errors;
 mod events;
+mod exports;
 mod helpers;
 mod jobs;
 mod operations;
 mod restart;
+mod web;

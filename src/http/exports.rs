@@ -1,0 +1,166 @@
+//! `GET /v1/jobs/{id}/plan.geojson`, `.../uavs/{uav}/mission.plan`,
+//! `.../uavs/{uav}/mission.waypoints` and `.../plan.svg`: a job's plan in the formats that
+//! ground stations and dashboards load, made from the stored request and result by
+//! [`crate::export`].
+//!
+//! A job without a plan (queued, running, failed) answers 409; the geographic exports of a
+//! job submitted without `geo` answer 409 saying `geo` is needed; an unknown UAV answers 404.
+
+use axum::extract::State;
+use axum::http::header;
+use axum::response::{IntoResponse, Response};
+
+use super::error::{ApiError, ApiPath};
+use super::jobs::job_id;
+use super::state::AppState;
+use crate::export::{self, geojson, qgc, svg, wpl};
+use crate::geo::GeoRef;
+use crate::jobs::JobId;
+use crate::plan::Grid;
+use crate::wire::{CreateJobRequest, PlanView};
+
+/// What every export is made from: the job's stored plan, its map and its georeference.
+struct Stored {
+    id: JobId,
+    plan: PlanView,
+    grid: Grid,
+    geo: Option<GeoRef>,
+}
+
+async fn stored(state: &AppState, id: &str) -> Result<Stored, ApiError> {
+    let id = job_id(id)?;
+    let (record, _) = state
+        .jobs
+        .get(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound {
+            detail: format!("no job {id}"),
+        })?;
+    let Some(result) = record.result.as_deref() else {
+        return Err(ApiError::NoPlan {
+            detail: format!(
+                "job {id} is {} and has no plan to export; exports are made once it has succeeded (or was cancelled after it ran)",
+                record.status.as_str()
+            ),
+        });
+    };
+    let corrupt = |what: &str, err: &dyn std::fmt::Display| {
+        ApiError::Internal(format!("the stored {what} of job {id}: {err}"))
+    };
+    let plan: PlanView = serde_json::from_str(result).map_err(|err| corrupt("plan", &err))?;
+    let request: CreateJobRequest =
+        serde_json::from_str(&record.request).map_err(|err| corrupt("request", &err))?;
+    let grid = request.map.grid().map_err(|err| corrupt("map", &err))?;
+    let geo = request
+        .geo
+        .as_ref()
+        .map(GeoRef::try_from)
+        .transpose()
+        .map_err(|err| corrupt("geo", &err))?;
+    Ok(Stored {
+        id,
+        plan,
+        grid,
+        geo,
+    })
+}
+
+fn uav_param(text: &str) -> Result<usize, ApiError> {
+    text.parse().map_err(|_| ApiError::InvalidRequest {
+        detail: format!("uav: {text:?} is not a UAV number (0, 1, ... as in the plan JSON)"),
+        field: Some("uav".to_owned()),
+    })
+}
+
+/// Makes the document off the async threads (a large map makes a large SVG) and answers it
+/// with its content type and a file name.
+async fn document(
+    stored: Stored,
+    content_type: &'static str,
+    disposition: &'static str,
+    file_name: String,
+    make: impl FnOnce(&Stored) -> Result<String, export::ExportError> + Send + 'static,
+) -> Result<Response, ApiError> {
+    let body = tokio::task::spawn_blocking(move || make(&stored))
+        .await
+        .map_err(|err| ApiError::Internal(format!("export task: {err}")))??;
+    Ok((
+        [
+            (header::CONTENT_TYPE, content_type.to_owned()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("{disposition}; filename=\"{file_name}\""),
+            ),
+        ],
+        body,
+    )
+        .into_response())
+}
+
+/// `gaswarm-<job id>-<name>`: unique per job, and says where the file came from.
+fn file_name(id: JobId, name: &str) -> String {
+    format!("gaswarm-{id}-{name}")
+}
+
+pub async fn plan_geojson(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Response, ApiError> {
+    let stored = stored(&state, &id).await?;
+    let name = file_name(stored.id, export::write::GEOJSON_FILE);
+    document(
+        stored,
+        export::GEOJSON_CONTENT_TYPE,
+        "attachment",
+        name,
+        |s| geojson::feature_collection(&s.plan, &s.grid, s.geo.as_ref()),
+    )
+    .await
+}
+
+pub async fn mission_plan(
+    State(state): State<AppState>,
+    ApiPath((id, uav)): ApiPath<(String, String)>,
+) -> Result<Response, ApiError> {
+    let uav = uav_param(&uav)?;
+    let stored = stored(&state, &id).await?;
+    let name = file_name(stored.id, &export::write::plan_file(uav));
+    document(
+        stored,
+        export::QGC_PLAN_CONTENT_TYPE,
+        "attachment",
+        name,
+        move |s| qgc::mission_plan(&s.plan, &s.grid, s.geo.as_ref(), uav),
+    )
+    .await
+}
+
+pub async fn mission_waypoints(
+    State(state): State<AppState>,
+    ApiPath((id, uav)): ApiPath<(String, String)>,
+) -> Result<Response, ApiError> {
+    let uav = uav_param(&uav)?;
+    let stored = stored(&state, &id).await?;
+    let name = file_name(stored.id, &export::write::waypoints_file(uav));
+    document(
+        stored,
+        export::WPL_CONTENT_TYPE,
+        "attachment",
+        name,
+        move |s| wpl::waypoints(&s.plan, &s.grid, s.geo.as_ref(), uav),
+    )
+    .await
+}
+
+pub async fn plan_svg(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Response, ApiError> {
+    let stored = stored(&state, &id).await?;
+    let name = file_name(stored.id, export::write::SVG_FILE);
+    // Inline: a browser shows the picture rather than saving it.
+    document(stored, export::SVG_CONTENT_TYPE, "inline", name, |s| {
+        svg::plan_svg(&s.plan, &s.grid)
+    })
+    .await
+}

@@ -1,0 +1,240 @@
+//! The exports of a job's plan: GeoJSON, QGroundControl `.plan`, `QGC WPL 110` and SVG, and
+//! the problems of a job without a plan, without `geo`, or without the UAV asked for.
+
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+
+use crate::helpers::{TestApp, assert_problem, endless_mission, small_mission, spawn_app};
+
+/// Map 6 with 4 UAVs, placed near Zurich with 10 m cells.
+fn map6_with_geo() -> Value {
+    json!({
+        "map": { "name": "map6" },
+        "uavs": 4,
+        "geo": { "origin": { "lat": 47.3977, "lon": 8.5456 }, "cell_size_m": 10, "altitude_m": 25, "speed_m_s": 4 },
+        "label": "map6 on Earth"
+    })
+}
+
+/// GETs an export, asserts 200, its content type and a `Content-Disposition` naming
+/// `file_name`; returns the body.
+async fn export(app: &TestApp, path: &str, content_type: &str, file_name: &str) -> String {
+    let response = app.client.get(app.url(path)).send().await.expect("sent");
+    assert_eq!(response.status(), StatusCode::OK, "GET {path}");
+    let header = |name: &str| {
+        response
+            .headers()
+            .get(name)
+            .map(|value| value.to_str().unwrap().to_owned())
+            .unwrap_or_default()
+    };
+    assert_eq!(header("content-type"), content_type, "GET {path}");
+    let disposition = header("content-disposition");
+    assert!(
+        disposition.ends_with(&format!("filename=\"{file_name}\"")),
+        "GET {path}: {disposition}"
+    );
+    response.text().await.expect("a body")
+}
+
+async fn succeeded(app: &TestApp, mission: &Value) -> String {
+    let job = app.submit(mission).await;
+    let id = job["id"].as_str().unwrap().to_owned();
+    let job = app.wait_finished(&id).await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    id
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn map6_with_four_uavs_and_a_geo_exports_in_every_format() {
+    let app = spawn_app().await;
+    let id = succeeded(&app, &map6_with_geo()).await;
+    let job = app.job(&id).await;
+    assert_eq!(job["request"]["geo"]["cell_size_m"], 10.0);
+
+    let geojson = export(
+        &app,
+        &format!("/v1/jobs/{id}/plan.geojson"),
+        "application/geo+json",
+        &format!("gaswarm-{id}-plan.geojson"),
+    )
+    .await;
+    let geojson: Value = serde_json::from_str(&geojson).expect("GeoJSON is JSON");
+    assert_eq!(geojson["type"], "FeatureCollection");
+    let lines: Vec<&Value> = geojson["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|feature| feature["geometry"]["type"] == "LineString")
+        .collect();
+    assert_eq!(lines.len(), 4, "one LineString per UAV: {geojson}");
+    for (uav, line) in lines.iter().enumerate() {
+        assert_eq!(line["properties"]["uav"], uav);
+        // Longitude first (RFC 7946), within a few hundred metres of the origin.
+        let first = &line["geometry"]["coordinates"][0];
+        assert!(
+            (first[0].as_f64().unwrap() - 8.5456).abs() < 0.01,
+            "{first}"
+        );
+        assert!(
+            (first[1].as_f64().unwrap() - 47.3977).abs() < 0.01,
+            "{first}"
+        );
+    }
+    assert!(
+        geojson["features"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|feature| feature["geometry"]["type"] == "Polygon"),
+        "the area and obstacles are polygons"
+    );
+
+    for uav in 0..4 {
+        let plan = export(
+            &app,
+            &format!("/v1/jobs/{id}/uavs/{uav}/mission.plan"),
+            "application/json",
+            &format!("gaswarm-{id}-uav-{uav}.plan"),
+        )
+        .await;
+        let plan: Value = serde_json::from_str(&plan).expect("a .plan is JSON");
+        // The keys QGroundControl's loader requires.
+        assert_eq!(plan["fileType"], "Plan");
+        assert_eq!(plan["version"], 1);
+        assert!(plan["groundStation"].is_string());
+        let mission = &plan["mission"];
+        assert_eq!(mission["version"], 2);
+        assert!(mission["firmwareType"].is_u64());
+        assert_eq!(mission["plannedHomePosition"].as_array().unwrap().len(), 3);
+        let items = mission["items"].as_array().unwrap();
+        assert!(!items.is_empty());
+        for item in items {
+            assert_eq!(item["type"], "SimpleItem", "{item}");
+            assert_eq!(item["command"], 16, "MAV_CMD_NAV_WAYPOINT: {item}");
+            assert!(item["frame"].is_u64(), "{item}");
+            assert!(item["autoContinue"].is_boolean(), "{item}");
+            assert_eq!(item["params"].as_array().unwrap().len(), 7, "{item}");
+            assert_eq!(item["params"][6], 25.0, "at the mission altitude: {item}");
+        }
+
+        let waypoints = export(
+            &app,
+            &format!("/v1/jobs/{id}/uavs/{uav}/mission.waypoints"),
+            "text/plain; charset=utf-8",
+            &format!("gaswarm-{id}-uav-{uav}.waypoints"),
+        )
+        .await;
+        let mut lines = waypoints.lines();
+        assert_eq!(lines.next(), Some("QGC WPL 110"));
+        let rows: Vec<&str> = lines.collect();
+        // Home, then the same items as the .plan.
+        assert_eq!(rows.len(), items.len() + 1, "{waypoints}");
+        for (index, row) in rows.iter().enumerate() {
+            let fields: Vec<&str> = row.split('\t').collect();
+            assert_eq!(fields.len(), 12, "12 tab-separated fields: {row:?}");
+            assert_eq!(fields[0], index.to_string(), "{row:?}");
+        }
+    }
+
+    let svg = export(
+        &app,
+        &format!("/v1/jobs/{id}/plan.svg"),
+        "image/svg+xml",
+        &format!("gaswarm-{id}-plan.svg"),
+    )
+    .await;
+    assert!(svg.contains("<svg"), "{svg}");
+    assert_eq!(svg.matches(r#"<polyline class="path""#).count(), 4);
+
+    // A UAV the plan does not have, and one that is no number.
+    let response = app
+        .client
+        .get(app.url(&format!("/v1/jobs/{id}/uavs/4/mission.plan")))
+        .send()
+        .await
+        .unwrap();
+    let problem = assert_problem(response, 404, None).await;
+    assert!(
+        problem["detail"].as_str().unwrap().contains("no UAV 4"),
+        "{problem}"
+    );
+    let response = app
+        .client
+        .get(app.url(&format!("/v1/jobs/{id}/uavs/first/mission.waypoints")))
+        .send()
+        .await
+        .unwrap();
+    assert_problem(response, 400, Some("uav")).await;
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn without_geo_the_geographic_exports_say_geo_is_needed_and_the_svg_is_served() {
+    let app = spawn_app().await;
+    let id = succeeded(&app, &small_mission(4)).await;
+    for path in [
+        format!("/v1/jobs/{id}/plan.geojson"),
+        format!("/v1/jobs/{id}/uavs/0/mission.plan"),
+        format!("/v1/jobs/{id}/uavs/1/mission.waypoints"),
+    ] {
+        let response = app.client.get(app.url(&path)).send().await.unwrap();
+        let problem = assert_problem(response, 409, Some("geo")).await;
+        assert_eq!(problem["type"], "urn:gaswarm:problem:geo-missing", "{path}");
+        assert_eq!(problem["pointer"], "/geo", "{path}");
+    }
+    let svg = export(
+        &app,
+        &format!("/v1/jobs/{id}/plan.svg"),
+        "image/svg+xml",
+        &format!("gaswarm-{id}-plan.svg"),
+    )
+    .await;
+    assert_eq!(svg.matches(r#"<polyline class="path""#).count(), 2);
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_without_a_plan_has_no_exports_and_an_unknown_job_is_not_found() {
+    let app = spawn_app().await;
+    let mut mission = endless_mission();
+    mission["geo"] = json!({ "origin": { "lat": 0, "lon": 0 }, "cell_size_m": 5 });
+    let job = app.submit(&mission).await;
+    let id = job["id"].as_str().unwrap();
+    app.wait_running(id).await;
+    for path in [
+        format!("/v1/jobs/{id}/plan.svg"),
+        format!("/v1/jobs/{id}/plan.geojson"),
+        format!("/v1/jobs/{id}/uavs/0/mission.plan"),
+    ] {
+        let response = app.client.get(app.url(&path)).send().await.unwrap();
+        let problem = assert_problem(response, 409, None).await;
+        assert_eq!(problem["type"], "urn:gaswarm:problem:no-plan", "{path}");
+    }
+    app.cancel(id).await;
+    app.wait_finished(id).await;
+
+    let response = app
+        .client
+        .get(app.url("/v1/jobs/01a2722a-f5a8-72e1-a620-669d3c31beb9/plan.svg"))
+        .send()
+        .await
+        .unwrap();
+    assert_problem(response, 404, None).await;
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bad_geo_is_refused_naming_the_field() {
+    let app = spawn_app().await;
+    let mut mission = map6_with_geo();
+    mission["geo"]["origin"]["lat"] = json!(91);
+    let response = app.post_json("/v1/jobs", &mission).await;
+    let problem = assert_problem(response, 422, Some("geo.origin.lat")).await;
+    assert_eq!(problem["pointer"], "/geo/origin/lat");
+    let mut mission = map6_with_geo();
+    mission["geo"]["speed_m_s"] = json!(0);
+    let response = app.post_json("/v1/jobs", &mission).await;
+    assert_problem(response, 422, Some("geo.speed_m_s")).await;
+    app.stop().await;
+}
