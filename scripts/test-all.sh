@@ -10,7 +10,7 @@ cargo build --locked --release --bin gaswarm
 export GASWARM_BIN="$PWD/target/release/gaswarm"
 cargo test --locked
 
-for check in tests/curl/run.sh scripts/check-exports.sh scripts/check-dockerfile.sh scripts/schemathesis.sh; do
+for check in tests/curl/run.sh tests/browser/run.sh scripts/check-exports.sh scripts/check-dockerfile.sh scripts/schemathesis.sh; do
   echo "== $check"
   bash "$check"
 done

@@ -1,0 +1,250 @@
+// End-to-end test of gaswarm's mission page: the real `gaswarm serve` on 127.0.0.1:0 with a
+// temporary data dir, driven in Debian's headless Chromium by Playwright.
+//
+// Environment: GASWARM_BIN (the binary; default target/release/gaswarm), CHROMIUM (default
+// /usr/bin/chromium), GASWARM_BROWSER_ARTEFACTS (where screenshots and the server log go;
+// default target/browser). Prints "N passed, M failed" last and exits non-zero on a failure.
+
+import { spawn, execFileSync } from 'node:child_process';
+import { mkdtempSync, mkdirSync, readFileSync, rmSync, createWriteStream } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { createInterface } from 'node:readline';
+import { chromium } from 'playwright-core';
+
+const ROOT = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
+const BIN = process.env.GASWARM_BIN || join(ROOT, 'target/release/gaswarm');
+const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+const ARTEFACTS = resolve(process.env.GASWARM_BROWSER_ARTEFACTS || join(ROOT, 'target/browser'));
+/** How long any wait may take before the test fails (a bound, not a sleep). */
+const DEADLINE_MS = 120_000;
+const TOKEN = 'e2e-secret-token';
+
+mkdirSync(ARTEFACTS, { recursive: true });
+const scratch = mkdtempSync(join(tmpdir(), 'gaswarm-e2e-'));
+
+function check(condition, message) {
+  if (!condition) throw new Error(message);
+}
+
+/** Starts `gaswarm serve` and resolves with its base URL, read from the line it prints. */
+function startServer(name, extraArgs = []) {
+  const dataDir = join(scratch, `data-${name}`);
+  const log = createWriteStream(join(ARTEFACTS, `server-${name}.log`));
+  const child = spawn(BIN, ['serve', '--addr', '127.0.0.1:0', '--data-dir', dataDir, '--workers', '2', ...extraArgs], {
+    stdio: ['ignore', 'pipe', 'pipe'],
+  });
+  child.stderr.pipe(log);
+  const base = new Promise((resolveBase, reject) => {
+    const timer = setTimeout(() => reject(new Error(`${name}: no "gaswarm listening on" line within the deadline`)), DEADLINE_MS);
+    child.once('exit', (code) => reject(new Error(`${name}: gaswarm exited with ${code} before listening`)));
+    createInterface({ input: child.stdout }).on('line', (line) => {
+      log.write(`${line}\n`);
+      const match = /^gaswarm listening on (http:\/\/\S+)$/.exec(line);
+      if (match) {
+        clearTimeout(timer);
+        resolveBase(match[1]);
+      }
+    });
+  });
+  return { child, base };
+}
+
+async function stopServer(server) {
+  if (server.child.exitCode !== null) return;
+  const exited = new Promise((resolveExit) => server.child.once('exit', resolveExit));
+  server.child.kill('SIGTERM');
+  const timer = setTimeout(() => server.child.kill('SIGKILL'), 15_000);
+  await exited;
+  clearTimeout(timer);
+}
+
+async function launch(name) {
+  return chromium.launchPersistentContext(join(scratch, `profile-${name}`), {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: [
+      '--headless',
+      '--no-sandbox',
+      '--disable-gpu',
+      '--disable-quic',
+      '--no-first-run',
+      '--disable-background-networking',
+      '--disable-component-update',
+      '--disable-sync',
+    ],
+    viewport: { width: 1400, height: 1000 },
+    acceptDownloads: true,
+  });
+}
+
+/** Opens the page with a fresh tab; page errors fail the test. */
+async function openPage(context, base) {
+  const page = await context.newPage();
+  const errors = [];
+  page.on('pageerror', (err) => errors.push(String(err)));
+  page.on('console', (message) => {
+    if (message.type() === 'error' && !/401/.test(message.text())) errors.push(message.text());
+  });
+  await page.goto(`${base}/`);
+  await page.locator('#map-name option[value="map6"]').waitFor({ state: 'attached', timeout: DEADLINE_MS });
+  return { page, errors };
+}
+
+async function waitStatus(page, status) {
+  await page.locator(`#status.${status}`).waitFor({ timeout: DEADLINE_MS });
+}
+
+const tests = [];
+const test = (name, body) => tests.push({ name, body });
+
+let server;
+let base;
+let context;
+
+test('the page lists the built-in maps and has no console errors', async () => {
+  const { page, errors } = await openPage(context, base);
+  const names = await page.locator('#map-name option').evaluateAll((options) => options.map((o) => o.value));
+  for (const name of ['map1', 'map2', 'map3', 'map4', 'map5', 'map6']) check(names.includes(name), `no ${name} in ${names}`);
+  check((await page.title()).includes('gaswarm'), 'title');
+  check(errors.length === 0, `page errors: ${errors}`);
+  await page.close();
+});
+
+test('map6 with 4 UAVs: submitted, followed live, drawn, with its downloads', async () => {
+  const { page, errors } = await openPage(context, base);
+  await page.selectOption('#map-name', 'map6');
+  await page.fill('#uavs', '4');
+  await page.fill('#geo-lat', '47.3977');
+  await page.fill('#geo-lon', '8.5456');
+  await page.fill('#geo-cell', '10');
+  await page.click('#submit');
+  await waitStatus(page, 'succeeded');
+  // The drawing: one path per UAV, each with its start marker, in the plan's own colours.
+  const paths = page.locator('#plan svg polyline.path');
+  await paths.nth(3).waitFor({ timeout: DEADLINE_MS });
+  check((await paths.count()) === 4, `${await paths.count()} paths drawn`);
+  check((await page.locator('#plan svg circle.start').count()) === 4, 'four start markers');
+  const colours = new Set(await paths.evaluateAll((lines) => lines.map((line) => line.getAttribute('stroke'))));
+  check(colours.size === 4, `paths share colours: ${[...colours]}`);
+  const epochs = await page.textContent('#epochs');
+  check(/^\d+ \(lower bound \d+, /.test(epochs), `epochs shown as ${JSON.stringify(epochs)}`);
+  const jobId = await page.textContent('#job-id');
+  check(/^[0-9a-f-]{36}$/.test(jobId), `job id ${jobId}`);
+  // SVG, GeoJSON, and a .plan and .waypoints per UAV.
+  check((await page.locator('#download-list a').count()) === 10, 'ten downloads');
+  await page.screenshot({ path: join(ARTEFACTS, 'map6-4-uavs.png'), fullPage: true });
+
+  const [download] = await Promise.all([
+    page.waitForEvent('download', { timeout: DEADLINE_MS }),
+    page.click('#download-list a:text("UAV 2: .waypoints")'),
+  ]);
+  check(download.suggestedFilename() === `gaswarm-${jobId}-uav-2.waypoints`, `file name ${download.suggestedFilename()}`);
+  const saved = join(ARTEFACTS, download.suggestedFilename());
+  await download.saveAs(saved);
+  const lines = readFileSync(saved, 'utf8').trimEnd().split('\n');
+  check(lines[0] === 'QGC WPL 110', `first line ${lines[0]}`);
+  check(lines.slice(1).every((line) => line.split('\t').length === 12), '12 tab-separated fields per line');
+  check(errors.length === 0, `page errors: ${errors}`);
+  await page.close();
+});
+
+test('a running job can be cancelled from the page', async () => {
+  const { page, errors } = await openPage(context, base);
+  // One UAV cannot cover map 6 under the paper's rules: the GA runs all its generations.
+  await page.selectOption('#map-name', 'map6');
+  await page.fill('#uavs', '1');
+  await page.selectOption('#planner', 'paper');
+  await page.click('#submit');
+  await page.locator('#cancel:not([disabled])').waitFor({ timeout: DEADLINE_MS });
+  await page.locator('#generation', { hasText: 'generation' }).waitFor({ timeout: DEADLINE_MS });
+  await page.click('#cancel');
+  await waitStatus(page, 'cancelled');
+  check(await page.locator('#submit:not([disabled])').count() === 1, 'submit enabled again');
+  check(errors.length === 0, `page errors: ${errors}`);
+  await page.screenshot({ path: join(ARTEFACTS, 'cancelled.png'), fullPage: true });
+  await page.close();
+});
+
+test('a pasted map with a fault shows the problem naming the row', async () => {
+  const { page } = await openPage(context, base);
+  await page.selectOption('#map-name', '');
+  await page.fill('#map-rows', '....\n..x.\n....');
+  await page.fill('#uavs', '2');
+  await page.click('#submit');
+  await page.locator('#error:not([hidden])').waitFor({ timeout: DEADLINE_MS });
+  const text = await page.textContent('#error');
+  check(text.includes('map.rows[1]'), `error shows ${JSON.stringify(text)}`);
+  await page.close();
+});
+
+function serverHasTokens() {
+  try {
+    return execFileSync(BIN, ['serve', '--help'], { encoding: 'utf8' }).includes('--api-token');
+  } catch {
+    return false;
+  }
+}
+
+let passed = 0;
+let failed = 0;
+try {
+  server = startServer('main');
+  base = await server.base;
+  context = await launch('main');
+  for (const { name, body } of tests) {
+    try {
+      await body();
+      passed += 1;
+      console.log(`ok: ${name}`);
+    } catch (err) {
+      failed += 1;
+      console.log(`FAILED: ${name}\n  ${err.stack || err}`);
+      for (const page of context.pages()) {
+        await page.screenshot({ path: join(ARTEFACTS, `failed-${passed + failed}.png`), fullPage: true }).catch(() => {});
+      }
+    }
+  }
+  await context.close();
+  await stopServer(server);
+
+  if (serverHasTokens()) {
+    // With tokens set, the page asks for one on the first 401 and sends it on every call,
+    // the event stream included.
+    server = startServer('token', ['--api-token', TOKEN]);
+    base = await server.base;
+    context = await launch('token');
+    try {
+      const page = await context.newPage();
+      await page.goto(`${base}/`);
+      await page.locator('#token-dialog[open]').waitFor({ timeout: DEADLINE_MS });
+      await page.fill('#token', TOKEN);
+      await page.click('#token-form button');
+      await page.locator('#map-name option[value="map6"]').waitFor({ state: 'attached', timeout: DEADLINE_MS });
+      await page.selectOption('#map-name', 'map2');
+      await page.fill('#uavs', '2');
+      await page.click('#submit');
+      await waitStatus(page, 'succeeded');
+      await page.locator('#plan svg polyline.path').nth(1).waitFor({ timeout: DEADLINE_MS });
+      passed += 1;
+      console.log('ok: with --api-token the page asks for a token and uses it');
+    } catch (err) {
+      failed += 1;
+      console.log(`FAILED: with --api-token the page asks for a token and uses it\n  ${err.stack || err}`);
+    }
+    await context.close();
+    await stopServer(server);
+  } else {
+    console.log('skipped: the token flow (this gaswarm has no --api-token)');
+  }
+} catch (err) {
+  failed += 1;
+  console.log(`FAILED: setup\n  ${err.stack || err}`);
+  if (server) await stopServer(server);
+} finally {
+  rmSync(scratch, { recursive: true, force: true });
+}
+console.log(`screenshots and logs: ${ARTEFACTS}`);
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed === 0 ? 0 : 1);
