@@ -11,6 +11,7 @@ import { tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { createInterface } from 'node:readline';
+import { createServer, request as httpRequest } from 'node:http';
 import { chromium } from 'playwright-core';
 
 const ROOT = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
@@ -179,6 +180,54 @@ test('a pasted map with a fault shows the problem naming the row', async () => {
   await page.close();
 });
 
+/**
+ * A proxy in front of gaswarm that answers 401 to any /v1/ call without the bearer token, for
+ * a gaswarm that has no --api-token of its own. Records each /v1/ call and whether it had it.
+ */
+async function startTokenProxy(upstream) {
+  const calls = [];
+  const proxy = createServer((req, res) => {
+    const authorised = req.headers.authorization === `Bearer ${TOKEN}`;
+    if (req.url.startsWith('/v1/')) calls.push({ path: req.url, authorised });
+    if (req.url.startsWith('/v1/') && !authorised) {
+      res.writeHead(401, { 'Content-Type': 'application/problem+json', 'WWW-Authenticate': 'Bearer' });
+      res.end(JSON.stringify({ type: 'urn:gaswarm:problem:unauthorized', title: 'Unauthorized', status: 401, detail: 'a bearer token is needed' }));
+      return;
+    }
+    const target = new URL(req.url, upstream);
+    const forward = httpRequest(target, { method: req.method, headers: req.headers }, (answer) => {
+      res.writeHead(answer.statusCode, answer.headers);
+      answer.pipe(res);
+    });
+    forward.on('error', () => res.destroy());
+    req.pipe(forward);
+  });
+  await new Promise((resolveListen) => proxy.listen(0, '127.0.0.1', resolveListen));
+  return { proxy, calls, base: `http://127.0.0.1:${proxy.address().port}` };
+}
+
+async function tokenFlow(pageBase, calls) {
+  const page = await context.newPage();
+  await page.goto(`${pageBase}/`);
+  await page.locator('#token-dialog[open]').waitFor({ timeout: DEADLINE_MS });
+  await page.fill('#token', TOKEN);
+  await page.click('#token-form button');
+  await page.locator('#map-name option[value="map6"]').waitFor({ state: 'attached', timeout: DEADLINE_MS });
+  await page.selectOption('#map-name', 'map2');
+  await page.fill('#uavs', '2');
+  await page.click('#submit');
+  await waitStatus(page, 'succeeded');
+  await page.locator('#plan svg polyline.path').nth(1).waitFor({ timeout: DEADLINE_MS });
+  await page.screenshot({ path: join(ARTEFACTS, 'token.png'), fullPage: true });
+  if (calls) {
+    const refused = calls.filter((call) => !call.authorised);
+    check(refused.length === 1 && refused[0].path === '/v1/maps', `calls without the token: ${JSON.stringify(refused)}`);
+    check(calls.some((call) => /^\/v1\/jobs\/[0-9a-f-]{36}\/events$/.test(call.path) && call.authorised), 'the event stream carried the token');
+    check(calls.some((call) => call.path.endsWith('/plan.svg') && call.authorised), 'the picture carried the token');
+  }
+  await page.close();
+}
+
 function serverHasTokens() {
   try {
     return execFileSync(BIN, ['serve', '--help'], { encoding: 'utf8' }).includes('--api-token');
@@ -209,35 +258,25 @@ try {
   await context.close();
   await stopServer(server);
 
-  if (serverHasTokens()) {
-    // With tokens set, the page asks for one on the first 401 and sends it on every call,
-    // the event stream included.
-    server = startServer('token', ['--api-token', TOKEN]);
-    base = await server.base;
-    context = await launch('token');
-    try {
-      const page = await context.newPage();
-      await page.goto(`${base}/`);
-      await page.locator('#token-dialog[open]').waitFor({ timeout: DEADLINE_MS });
-      await page.fill('#token', TOKEN);
-      await page.click('#token-form button');
-      await page.locator('#map-name option[value="map6"]').waitFor({ state: 'attached', timeout: DEADLINE_MS });
-      await page.selectOption('#map-name', 'map2');
-      await page.fill('#uavs', '2');
-      await page.click('#submit');
-      await waitStatus(page, 'succeeded');
-      await page.locator('#plan svg polyline.path').nth(1).waitFor({ timeout: DEADLINE_MS });
-      passed += 1;
-      console.log('ok: with --api-token the page asks for a token and uses it');
-    } catch (err) {
-      failed += 1;
-      console.log(`FAILED: with --api-token the page asks for a token and uses it\n  ${err.stack || err}`);
-    }
-    await context.close();
-    await stopServer(server);
-  } else {
-    console.log('skipped: the token flow (this gaswarm has no --api-token)');
+  // With tokens set, the page asks for one on the first 401 and sends it on every call,
+  // the event stream included.
+  const name = 'the page asks for a token on a 401 and sends it on every call, the event stream included';
+  const ownTokens = serverHasTokens();
+  server = startServer('token', ownTokens ? ['--api-token', TOKEN] : []);
+  base = await server.base;
+  const proxy = ownTokens ? null : await startTokenProxy(base);
+  context = await launch('token');
+  try {
+    await tokenFlow(proxy ? proxy.base : base, proxy?.calls);
+    passed += 1;
+    console.log(`ok: ${name}${proxy ? ' (behind a token-checking proxy: this gaswarm has no --api-token)' : ''}`);
+  } catch (err) {
+    failed += 1;
+    console.log(`FAILED: ${name}\n  ${err.stack || err}`);
   }
+  await context.close();
+  proxy?.proxy.close();
+  await stopServer(server);
 } catch (err) {
   failed += 1;
   console.log(`FAILED: setup\n  ${err.stack || err}`);

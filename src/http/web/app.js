@@ -126,7 +126,8 @@ function showJob(job) {
     // A run may stop early (at the lower bound, or cancelled): say so rather than show a
     // bar that stopped part way.
     const stop = plan.stats.stop_reason.replace('_', ' ');
-    $('generation').textContent = `${plan.stats.generations} generations, stopped: ${stop}`;
+    const generations = plan.stats.generations;
+    $('generation').textContent = `${generations} generation${generations === 1 ? '' : 's'}, stopped: ${stop}`;
     if (plan.stats.stop_reason !== 'cancelled') $('progress').value = $('progress').max;
   }
   if (job.status === 'failed' && job.error) showError(`The job failed: ${job.error.detail}`);
