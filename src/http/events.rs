@@ -37,11 +37,16 @@ pub async fn job_events(
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
     let id = job_id(&id)?;
     // Subscribe before reading the row, so an end between the two is not missed.
-    let live = state.jobs.subscribe(id);
-    if state.jobs.get(id).await?.is_none() {
+    let mut live = state.jobs.subscribe(id);
+    let Some((record, _)) = state.jobs.get(id).await? else {
         return Err(ApiError::NotFound {
             detail: format!("no job {id}"),
         });
+    };
+    // A job already finished in the store gets its `done` at once, even while its live
+    // state is still being dropped.
+    if record.status.is_terminal() {
+        live = None;
     }
     let follow = Follow {
         jobs: Arc::clone(&state.jobs),

@@ -660,6 +660,14 @@ impl Jobs {
             result,
             error: error.as_ref().map(problem_json),
         };
+        // Counted before the row turns terminal, so whoever sees the job finished also sees
+        // it in the metrics.
+        let slot = match status {
+            JobStatus::Succeeded => 0,
+            JobStatus::Failed => 1,
+            _ => 2,
+        };
+        self.counters.finished[slot].fetch_add(1, Ordering::Relaxed);
         match self
             .store
             .finish(id, self.owner.clone(), now_ms(), finish)
@@ -671,12 +679,6 @@ impl Jobs {
                 error!(error = %err, "cannot record the job's end; it is requeued at the next start")
             }
         }
-        let slot = match status {
-            JobStatus::Succeeded => 0,
-            JobStatus::Failed => 1,
-            _ => 2,
-        };
-        self.counters.finished[slot].fetch_add(1, Ordering::Relaxed);
         self.live_map().remove(&id);
         live.state.send_modify(|state| state.status = status);
     }
