@@ -60,6 +60,12 @@ impl Default for RevisitConfig {
 /// rounds.
 const RESTARTS_PER_ROUND: u32 = 4;
 
+/// Cells of routes the balancing rounds may build per restart (fewer rounds on huge fields).
+const BALANCE_WORK: usize = 16_000_000;
+
+/// Route cells the local search may build per unit of its evaluation budget.
+const WORK_PER_EVALUATION: u64 = 1000;
+
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
 
@@ -136,7 +142,13 @@ impl Planning<'_> {
         let mut weights = vec![1.0; n_uavs];
         let mut best: Option<Partition> = None;
         let mut evaluations = 0;
-        let rounds = if local_search { BALANCE_ROUNDS } else { 1 };
+        // Huge fields get fewer rounds, so a plan stays within minutes.
+        let affordable = (BALANCE_WORK / self.table.n_free().max(1)).max(2);
+        let rounds = if local_search {
+            BALANCE_ROUNDS.min(affordable)
+        } else {
+            1
+        };
         for _ in 0..rounds {
             let labels = if capacitated {
                 let sum: f64 = shares.iter().sum();
@@ -178,7 +190,11 @@ impl Planning<'_> {
         if local_search && n_uavs > 1 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(u64::from(restart) | 1 << 32);
-            'improve: while evaluations < config.budget {
+            // The budget counts route evaluations, and also the cells they cover, so that
+            // routes over huge territories do not stretch it without end.
+            let work_budget = config.budget.saturating_mul(WORK_PER_EVALUATION);
+            let mut work = 0u64;
+            'improve: while evaluations < config.budget && work < work_budget {
                 let worst = (0..n_uavs)
                     .max_by_key(|&u| (costs[u], std::cmp::Reverse(u)))
                     .unwrap_or(0);
@@ -189,6 +205,7 @@ impl Planning<'_> {
                     let (route_from, cost_from) = self.route(&labels, worst, &mut search);
                     let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
                     evaluations += 2;
+                    work += (route_from.len() + route_to.len()) as u64;
                     if cost_from.max(cost_to) < costs[worst] {
                         routes[worst] = route_from;
                         costs[worst] = cost_from;
@@ -197,7 +214,7 @@ impl Planning<'_> {
                         continue 'improve;
                     }
                     labels[cell as usize] = worst as u32;
-                    if evaluations >= config.budget {
+                    if evaluations >= config.budget || work >= work_budget {
                         break;
                     }
                 }
