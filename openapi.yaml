@@ -11,6 +11,9 @@ info:
     field or cell at fault; input faults also carry `field` and a JSON `pointer` into the request.
   license:
     name: MIT
+security:
+  - {}
+  - bearerAuth: []
 servers:
   - url: http://127.0.0.1:8080
 tags:
@@ -27,6 +30,20 @@ paths:
         Validates the mission synchronously (400/415/422 on bad input, never 202), stores the
         job, queues it, and answers 202 with its `Location`.
         A full queue answers 503 with `Retry-After`.
+        Work limits (`--max-map-side`, `--max-free-cells`, `--max-uavs`, `--max-population`,
+        `--max-generations`, `--max-evaluations`) are refused with 422 naming the field and the flag.
+
+        With an `Idempotency-Key`, a retry with the same key and the same body answers 200 with
+        the job made by the first request (its current state, `Idempotent-Replayed: true`) and
+        queues nothing; the same key with another body answers 422
+        (`urn:gaswarm:problem:idempotency-conflict`, `field: Idempotency-Key`).
+        Keys are scoped by bearer token and expire with their job (`--retention`).
+      parameters:
+        - name: Idempotency-Key
+          in: header
+          required: false
+          description: 'A Structured-Field string (`"8e03978e-40d5-43e8-bc93-6894a57f9324"`) or a bare token; 1 to 255 visible ASCII characters.'
+          schema: { type: string, minLength: 1, maxLength: 257, examples: ['"8e03978e-40d5-43e8-bc93-6894a57f9324"'] }
       requestBody:
         required: true
         content:
@@ -40,6 +57,7 @@ paths:
                 summary: An inline map, with the first UAV's start
                 value: { map: { rows: ["..#..", ".....", "....."] }, uavs: 2, starts: [[0, 0]], planner: paper }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '202':
           description: Accepted; the job is stored and queued.
           headers:
@@ -51,6 +69,19 @@ paths:
             application/json:
               schema: { $ref: '#/components/schemas/Job' }
               example: {"id":"01a27238-cbbc-736a-a089-4aea72f26743","status":"queued","created_at":"2026-12-14T01:44:14.524Z","started_at":null,"finished_at":null,"attempts":0,"cancel_requested":false,"label":"yard","progress":null,"request":{"map":{"rows":["...",".#.","..."]},"uavs":2,"planner":"paper","ga":{"population":20,"generations":10,"seed":7},"label":"yard"},"result":null,"error":null}
+        '200':
+          description: A retry with a known `Idempotency-Key` and the same body; the earlier job, nothing new queued.
+          headers:
+            Location:
+              description: The job's URL.
+              schema: { type: string }
+            Idempotent-Replayed:
+              description: Always `true`.
+              schema: { type: string, enum: ['true'] }
+            x-request-id: { $ref: '#/components/headers/RequestId' }
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Job' }
         '400': { $ref: '#/components/responses/BadRequest' }
         '413': { $ref: '#/components/responses/TooLarge' }
         '415': { $ref: '#/components/responses/UnsupportedMediaType' }
@@ -76,6 +107,7 @@ paths:
           description: The `next_cursor` of the previous page (opaque).
           schema: { type: string, pattern: '^j[0-9a-f]{32}$' }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: A page of jobs.
           content:
@@ -91,6 +123,7 @@ paths:
       parameters:
         - $ref: '#/components/parameters/JobId'
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The job.
           content:
@@ -112,6 +145,7 @@ paths:
       parameters:
         - $ref: '#/components/parameters/JobId'
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The job is cancelled.
           content:
@@ -142,6 +176,7 @@ paths:
       parameters:
         - $ref: '#/components/parameters/JobId'
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The event stream.
           content:
@@ -156,12 +191,14 @@ paths:
                 data: {"id":"01a2722a-f5a8-72e1-a620-669d3c31beb9","status":"succeeded", ...}
         '400': { $ref: '#/components/responses/BadRequest' }
         '404': { $ref: '#/components/responses/NotFound' }
+        '429': { $ref: '#/components/responses/TooManyStreams' }
   /v1/maps:
     get:
       tags: [maps]
       operationId: listMaps
       summary: The built-in maps
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The built-in maps.
           content:
@@ -178,6 +215,7 @@ paths:
           required: true
           schema: { type: string, examples: [map6] }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The map.
           content:
@@ -189,6 +227,7 @@ paths:
       tags: [operations]
       operationId: healthz
       summary: 'Liveness: the process answers'
+      security: []
       responses:
         '200':
           description: Alive.
@@ -200,6 +239,7 @@ paths:
       tags: [operations]
       operationId: readyz
       summary: 'Readiness: the store answers, the pool is up, not shutting down'
+      security: []
       responses:
         '200':
           description: Ready.
@@ -218,6 +258,7 @@ paths:
         `gaswarm_jobs_finished_total{status}`, `gaswarm_http_requests_total{method,route,status}`,
         `gaswarm_http_request_duration_seconds{method,route}` (histogram).
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The Prometheus text format.
           content:
@@ -235,7 +276,30 @@ components:
       required: true
       description: A job id (UUID v7).
       schema: { type: string, format: uuid, examples: [01a2722a-f5a8-72e1-a620-669d3c31beb9] }
+  securitySchemes:
+    bearerAuth:
+      type: http
+      scheme: bearer
+      description: Only when the server has tokens (`--api-token`, `--api-token-file`, `GASWARM_API_TOKENS`); every `/v1` route then needs one, and `/metrics` unless `--metrics-public`.
   responses:
+    Unauthorized:
+      description: "Tokens are configured and the request has no valid `Authorization: Bearer` token."
+      headers:
+        WWW-Authenticate:
+          schema: { type: string, examples: ['Bearer realm="gaswarm"'] }
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:unauthorized', title: Unauthorized, status: 401, detail: 'this route needs an Authorization: Bearer <token> header' }
+    TooManyStreams:
+      description: '`--max-event-streams` streams are open; retry after `Retry-After` seconds.'
+      headers:
+        Retry-After:
+          schema: { type: integer, minimum: 0 }
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:too-many-streams', title: Too many event streams, status: 429, detail: '256 event streams are open, the most this server keeps (--max-event-streams)' }
     BadRequest:
       description: Malformed JSON, a bad path parameter or a bad query parameter.
       content:

@@ -74,10 +74,58 @@ pub struct ServeArgs {
     /// Seconds each shutdown step may wait (running jobs, open connections).
     #[arg(long, env = "GASWARM_SHUTDOWN_GRACE_SECS", default_value_t = crate::config::DEFAULT_SHUTDOWN_GRACE_SECS)]
     pub shutdown_grace_secs: u64,
+    /// Wall time one run of a job may take (e.g. 90s, 30m, 2h); past it the job is failed
+    /// with its best plan so far. 0 turns the limit off.
+    #[arg(long, env = "GASWARM_JOB_TIMEOUT", default_value = "1h", value_parser = humantime::parse_duration)]
+    pub job_timeout: std::time::Duration,
+    /// Finished jobs older than this are deleted with their idempotency keys (e.g. 7d, 24h).
+    /// 0 keeps them forever.
+    #[arg(long, env = "GASWARM_RETENTION", default_value = "7d", value_parser = humantime::parse_duration)]
+    pub retention: std::time::Duration,
+    /// Bearer token that opens /v1 (and /metrics unless --metrics-public); repeat for
+    /// several (rotation). Without any token the API is open.
+    #[arg(
+        long = "api-token",
+        env = "GASWARM_API_TOKENS",
+        value_delimiter = ',',
+        hide_env_values = true
+    )]
+    pub api_tokens: Vec<crate::config::ApiToken>,
+    /// File of bearer tokens, one a line (blank lines and lines starting with # skipped).
+    #[arg(long, env = "GASWARM_API_TOKEN_FILE")]
+    pub api_token_file: Option<PathBuf>,
+    /// Serve /metrics without a token even when tokens are set.
+    #[arg(long, env = "GASWARM_METRICS_PUBLIC")]
+    pub metrics_public: bool,
+    /// Largest map height and width, in cells.
+    #[arg(long, env = "GASWARM_MAX_MAP_SIDE", default_value_t = crate::wire::Limits::default().max_side)]
+    pub max_map_side: usize,
+    /// Most free cells of a map.
+    #[arg(long, env = "GASWARM_MAX_FREE_CELLS", default_value_t = crate::wire::Limits::default().max_free_cells)]
+    pub max_free_cells: usize,
+    /// Most UAVs of a mission.
+    #[arg(long, env = "GASWARM_MAX_UAVS", default_value_t = crate::wire::Limits::default().max_uavs)]
+    pub max_uavs: usize,
+    /// Largest GA population (paper planner).
+    #[arg(long, env = "GASWARM_MAX_POPULATION", default_value_t = crate::wire::Limits::default().max_population)]
+    pub max_population: usize,
+    /// Most GA generations (paper planner).
+    #[arg(long, env = "GASWARM_MAX_GENERATIONS", default_value_t = crate::wire::Limits::default().max_generations)]
+    pub max_generations: u32,
+    /// Largest evaluation budget, population x generations x free cells (paper planner).
+    #[arg(long, env = "GASWARM_MAX_EVALUATIONS", default_value_t = crate::wire::Limits::default().max_evaluations)]
+    pub max_evaluations: u64,
+    /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
+    #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = crate::config::DEFAULT_MAX_EVENT_STREAMS)]
+    pub max_event_streams: usize,
 }
 
 impl ServeArgs {
-    pub fn settings(&self) -> crate::config::Settings {
+    /// The settings these arguments ask for.
+    ///
+    /// # Errors
+    /// When `--api-token-file` cannot be read or holds a bad token.
+    pub fn settings(&self) -> Result<crate::config::Settings, String> {
         let workers = self
             .workers
             .unwrap_or_else(crate::config::default_workers)
@@ -89,7 +137,35 @@ impl ServeArgs {
         settings.cors_origins = self.cors_origins.clone();
         settings.body_limit = self.max_body_bytes;
         settings.shutdown_grace = std::time::Duration::from_secs(self.shutdown_grace_secs);
-        settings
+        let zero_is_off = |d: std::time::Duration| (!d.is_zero()).then_some(d);
+        settings.jobs.job_timeout = zero_is_off(self.job_timeout);
+        settings.jobs.retention = zero_is_off(self.retention);
+        settings.api_tokens = self.api_tokens.clone();
+        if let Some(path) = &self.api_token_file {
+            let text = std::fs::read_to_string(path)
+                .map_err(|err| format!("cannot read --api-token-file {}: {err}", path.display()))?;
+            for (idx, line) in text.lines().enumerate() {
+                let line = line.trim();
+                if line.is_empty() || line.starts_with('#') {
+                    continue;
+                }
+                let token = line
+                    .parse()
+                    .map_err(|err| format!("{}, line {}: {err}", path.display(), idx + 1))?;
+                settings.api_tokens.push(token);
+            }
+        }
+        settings.metrics_public = self.metrics_public;
+        settings.limits = crate::wire::Limits {
+            max_side: self.max_map_side,
+            max_free_cells: self.max_free_cells,
+            max_uavs: self.max_uavs,
+            max_population: self.max_population,
+            max_generations: self.max_generations,
+            max_evaluations: self.max_evaluations,
+        };
+        settings.max_event_streams = self.max_event_streams;
+        Ok(settings)
     }
 }
 

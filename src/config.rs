@@ -20,12 +20,48 @@ pub struct Settings {
     pub body_limit: usize,
     /// The `Retry-After` of a full queue, in seconds.
     pub retry_after_secs: u64,
+    /// Bearer tokens that open `/v1`; empty leaves the API open. Never logged: the
+    /// `Debug` of [`ApiToken`] hides it.
+    pub api_tokens: Vec<ApiToken>,
+    /// `/metrics` needs no token even when tokens are set.
+    pub metrics_public: bool,
+    /// Work limits of one mission.
+    pub limits: crate::wire::Limits,
+    /// Event streams open at once; more get 429 with `Retry-After`.
+    pub max_event_streams: usize,
+}
+
+/// A bearer token, with a `Debug` that does not show it.
+#[derive(Clone, PartialEq, Eq)]
+pub struct ApiToken(pub String);
+
+impl std::fmt::Debug for ApiToken {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ApiToken(<redacted>)")
+    }
+}
+
+impl std::str::FromStr for ApiToken {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<ApiToken, String> {
+        let token = text.trim();
+        if token.is_empty() || !token.bytes().all(|b| b.is_ascii_graphic()) {
+            return Err("a token is one or more visible ASCII characters".to_owned());
+        }
+        Ok(ApiToken(token.to_owned()))
+    }
 }
 
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
 pub const DEFAULT_QUEUE_CAPACITY: usize = 64;
 pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
 pub const DEFAULT_BODY_LIMIT: usize = 1024 * 1024;
+/// One hour: a run of the paper's largest setting takes minutes on a few cores.
+pub const DEFAULT_JOB_TIMEOUT_SECS: u64 = 3600;
+/// Seven days: well past the 24 h clients are told results stay.
+pub const DEFAULT_RETENTION_SECS: u64 = 7 * 24 * 3600;
+pub const DEFAULT_MAX_EVENT_STREAMS: usize = 256;
 /// Three bounded waits of this length stay inside Docker's default 10 s stop timeout.
 pub const DEFAULT_SHUTDOWN_GRACE_SECS: u64 = 3;
 
@@ -38,12 +74,19 @@ impl Settings {
                 parallel_jobs: None,
                 queue_capacity: DEFAULT_QUEUE_CAPACITY,
                 max_attempts: DEFAULT_MAX_ATTEMPTS,
+                job_timeout: Some(Duration::from_secs(DEFAULT_JOB_TIMEOUT_SECS)),
+                retention: Some(Duration::from_secs(DEFAULT_RETENTION_SECS)),
+                retention_interval: Duration::from_secs(60),
             },
             data_dir,
             cors_origins: Vec::new(),
             shutdown_grace: Duration::from_secs(DEFAULT_SHUTDOWN_GRACE_SECS),
             body_limit: DEFAULT_BODY_LIMIT,
             retry_after_secs: 5,
+            api_tokens: Vec::new(),
+            metrics_public: false,
+            limits: crate::wire::Limits::default(),
+            max_event_streams: DEFAULT_MAX_EVENT_STREAMS,
         }
     }
 }

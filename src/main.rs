@@ -25,7 +25,7 @@ fn main() -> Result<()> {
 
 fn serve(args: &ServeArgs) -> Result<()> {
     gaswarm::telemetry::init(args.log_format);
-    let settings = args.settings();
+    let settings = args.settings().map_err(anyhow::Error::msg)?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("gaswarm-io")

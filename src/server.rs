@@ -56,11 +56,17 @@ pub async fn serve(
         cors_origins,
         body_limit: settings.body_limit,
         retry_after_secs: settings.retry_after_secs,
+        tokens: http::auth::ApiTokens::new(settings.api_tokens.iter().map(|t| t.0.as_str())),
+        metrics_public: settings.metrics_public,
+        limits: settings.limits,
+        event_streams: Arc::new(tokio::sync::Semaphore::new(settings.max_event_streams)),
+        max_event_streams: settings.max_event_streams,
     };
     info!(
         data_dir = %settings.data_dir.display(),
         workers = settings.jobs.workers,
         queue_capacity = settings.jobs.queue_capacity,
+        api_tokens = state.tokens.len(),
         "gaswarm serving"
     );
     let server = {

@@ -122,7 +122,9 @@ impl PlanView {
                 })
                 .collect(),
             return_to_start: plan.options.return_to_start,
-            periods: (0..plan.trajectories.len()).map(|uav| plan.options.period(uav)).collect(),
+            periods: (0..plan.trajectories.len())
+                .map(|uav| plan.options.period(uav))
+                .collect(),
             stats: StatsView {
                 generations: plan.stats.generations,
                 best_generation: plan.stats.best_generation,
@@ -306,6 +308,7 @@ pub const MAX_GENOME_BYTES: u64 = 256 * 1024 * 1024;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CreateJobRequest {
+    #[serde(deserialize_with = "object")]
     pub map: MapSpec,
     pub uavs: usize,
     /// Starts of the first UAVs, `[row, col]`; the others take the default starts.
@@ -313,10 +316,14 @@ pub struct CreateJobRequest {
     pub starts: Vec<CellView>,
     #[serde(default = "default_planner")]
     pub planner: String,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object")]
     pub ga: GaParams,
     /// The revisit planner's parameters.
-    #[serde(default, skip_serializing_if = "is_default")]
+    #[serde(
+        default,
+        deserialize_with = "object",
+        skip_serializing_if = "is_default"
+    )]
     pub revisit: RevisitParams,
     /// Every UAV flies back to its start; the makespan includes the flight back.
     #[serde(
@@ -339,6 +346,26 @@ pub struct CreateJobRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub label: Option<String>,
+}
+
+/// A struct field that must be a JSON object: serde's derive also reads structs from arrays
+/// (`[20, 2]` as a population and generations), which `openapi.yaml` does not allow.
+fn object<'de, D, T>(deserializer: D) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    struct ObjectOnly<T>(std::marker::PhantomData<T>);
+    impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for ObjectOnly<T> {
+        type Value = T;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("an object")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+            T::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+        }
+    }
+    deserializer.deserialize_map(ObjectOnly(std::marker::PhantomData))
 }
 
 /// An optional field that, when present, must not be null (`openapi.yaml` has no nullable
@@ -508,14 +535,20 @@ impl RevisitParams {
             return Err(InputError::new(
                 "revisit.restarts",
                 "/revisit/restarts",
-                format!("revisit.restarts: must be between 1 and {MAX_RESTARTS}, got {}", config.restarts),
+                format!(
+                    "revisit.restarts: must be between 1 and {MAX_RESTARTS}, got {}",
+                    config.restarts
+                ),
             ));
         }
         if config.budget > 10_000_000 {
             return Err(InputError::new(
                 "revisit.budget",
                 "/revisit/budget",
-                format!("revisit.budget: must be at most 10000000, got {}", config.budget),
+                format!(
+                    "revisit.budget: must be at most 10000000, got {}",
+                    config.budget
+                ),
             ));
         }
         if !(2..=crate::plan::ga::MAX_POPULATION).contains(&config.decoder_population) {
@@ -677,7 +710,9 @@ impl CreateJobRequest {
         };
         options.validate(mission.n_uavs(), planner).map_err(|err| {
             let (field, pointer) = match err {
-                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => ("speeds", "/speeds"),
+                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => {
+                    ("speeds", "/speeds")
+                }
                 OptionsError::Unsupported { .. } if options.return_to_start => {
                     ("return_to_start", "/return_to_start")
                 }
@@ -695,6 +730,125 @@ impl CreateJobRequest {
                 revisit,
             },
         })
+    }
+}
+
+/// The service's work limits, checked on a valid request before it is queued (the CLI
+/// does not use them). Each refusal names the field and the `gaswarm serve` flag that sets
+/// the limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Largest map height and width, in cells (`--max-map-side`).
+    pub max_side: usize,
+    /// Most free cells of a map (`--max-free-cells`).
+    pub max_free_cells: usize,
+    /// Most UAVs (`--max-uavs`).
+    pub max_uavs: usize,
+    /// Largest GA population (`--max-population`), paper planner.
+    pub max_population: usize,
+    /// Most GA generations (`--max-generations`), paper planner.
+    pub max_generations: u32,
+    /// Largest population x generations x free cells (`--max-evaluations`), paper planner.
+    pub max_evaluations: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits {
+            max_side: crate::plan::grid::MAX_SIDE,
+            max_free_cells: 250_000,
+            max_uavs: crate::plan::mission::MAX_UAVS,
+            max_population: 10_000,
+            max_generations: 1_000_000,
+            max_evaluations: 100_000_000_000,
+        }
+    }
+}
+
+impl Limits {
+    /// Checks a validated request against the limits.
+    ///
+    /// # Errors
+    /// An [`InputError`] naming the field and the limit's flag.
+    pub fn check(&self, input: &PlanInput) -> Result<(), InputError> {
+        let grid = input.mission.grid();
+        let map_field = "map";
+        if grid.height() > self.max_side || grid.width() > self.max_side {
+            return Err(InputError::new(
+                map_field,
+                "/map",
+                format!(
+                    "map: the map is {} x {} cells; this server takes at most {} x {} \
+                     (--max-map-side)",
+                    grid.height(),
+                    grid.width(),
+                    self.max_side,
+                    self.max_side
+                ),
+            ));
+        }
+        if grid.n_free() > self.max_free_cells {
+            return Err(InputError::new(
+                map_field,
+                "/map",
+                format!(
+                    "map: the map has {} free cells; this server takes at most {} \
+                     (--max-free-cells)",
+                    grid.n_free(),
+                    self.max_free_cells
+                ),
+            ));
+        }
+        if input.mission.n_uavs() > self.max_uavs {
+            return Err(InputError::new(
+                "uavs",
+                "/uavs",
+                format!(
+                    "uavs: {} UAVs; this server takes at most {} (--max-uavs)",
+                    input.mission.n_uavs(),
+                    self.max_uavs
+                ),
+            ));
+        }
+        if input.settings.planner != Planner::Paper {
+            return Ok(());
+        }
+        let ga = &input.settings.ga;
+        if ga.population > self.max_population {
+            return Err(InputError::new(
+                "ga.population",
+                "/ga/population",
+                format!(
+                    "ga.population: {}; this server takes at most {} (--max-population)",
+                    ga.population, self.max_population
+                ),
+            ));
+        }
+        if ga.generations > self.max_generations {
+            return Err(InputError::new(
+                "ga.generations",
+                "/ga/generations",
+                format!(
+                    "ga.generations: {}; this server takes at most {} (--max-generations)",
+                    ga.generations, self.max_generations
+                ),
+            ));
+        }
+        let evaluations = (ga.population as u64)
+            .saturating_mul(u64::from(ga.generations))
+            .saturating_mul(grid.n_free() as u64);
+        if evaluations > self.max_evaluations {
+            return Err(InputError::new(
+                "ga.generations",
+                "/ga/generations",
+                format!(
+                    "ga.generations: population x generations x free cells is {evaluations}; \
+                     this server takes at most {} (--max-evaluations)",
+                    self.max_evaluations
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -941,6 +1095,10 @@ pub mod problem_types {
     pub const INTERNAL: &str = "urn:gaswarm:problem:internal";
     pub const PLANNER_FAILED: &str = "urn:gaswarm:problem:planner-failed";
     pub const ATTEMPTS_EXHAUSTED: &str = "urn:gaswarm:problem:attempts-exhausted";
+    pub const JOB_TIMEOUT: &str = "urn:gaswarm:problem:job-timeout";
+    pub const UNAUTHORIZED: &str = "urn:gaswarm:problem:unauthorized";
+    pub const IDEMPOTENCY_CONFLICT: &str = "urn:gaswarm:problem:idempotency-conflict";
+    pub const TOO_MANY_STREAMS: &str = "urn:gaswarm:problem:too-many-streams";
 }
 
 /// Rebuilds a core [`Plan`] from its JSON view, e.g. to re-check a served plan with

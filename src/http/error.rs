@@ -48,6 +48,15 @@ pub enum ApiError {
     ShuttingDown,
     #[error("{detail}")]
     NotReady { detail: String },
+    /// No valid bearer token on a guarded route — 401 with `WWW-Authenticate: Bearer`.
+    #[error("{detail}")]
+    Unauthorized { detail: String },
+    /// An `Idempotency-Key` reused with another body — 422.
+    #[error("{detail}")]
+    IdempotencyConflict { detail: String },
+    /// Every event-stream slot is taken — 429 with `Retry-After`.
+    #[error("{limit} event streams are open, the most this server keeps (--max-event-streams)")]
+    TooManyStreams { limit: usize, retry_after: u64 },
     /// A server fault; the cause is logged, the client gets a generic detail — 500.
     #[error("{0}")]
     Internal(String),
@@ -59,7 +68,11 @@ impl ApiError {
             ApiError::InvalidJson { .. } | ApiError::InvalidRequest { .. } => {
                 StatusCode::BAD_REQUEST
             }
-            ApiError::InvalidMission(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::InvalidMission(_) | ApiError::IdempotencyConflict { .. } => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
+            ApiError::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
+            ApiError::TooManyStreams { .. } => StatusCode::TOO_MANY_REQUESTS,
             ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::BodyTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::NotFound { .. } | ApiError::NoRoute { .. } => StatusCode::NOT_FOUND,
@@ -90,11 +103,20 @@ impl ApiError {
             ApiError::QueueFull { .. } => (problem_types::QUEUE_FULL, "Queue full"),
             ApiError::ShuttingDown => (problem_types::SHUTTING_DOWN, "Shutting down"),
             ApiError::NotReady { .. } => (problem_types::NOT_READY, "Not ready"),
+            ApiError::Unauthorized { .. } => (problem_types::UNAUTHORIZED, "Unauthorized"),
+            ApiError::IdempotencyConflict { .. } => (
+                problem_types::IDEMPOTENCY_CONFLICT,
+                "Idempotency key conflict",
+            ),
+            ApiError::TooManyStreams { .. } => {
+                (problem_types::TOO_MANY_STREAMS, "Too many event streams")
+            }
             ApiError::Internal(_) => (problem_types::INTERNAL, "Internal error"),
         };
         let (field, pointer) = match self {
             ApiError::InvalidMission(err) => (Some(err.field.clone()), Some(err.pointer.clone())),
             ApiError::InvalidRequest { field, .. } => (field.clone(), None),
+            ApiError::IdempotencyConflict { .. } => (Some("Idempotency-Key".to_owned()), None),
             _ => (None, None),
         };
         let detail = match self {
@@ -130,8 +152,16 @@ impl IntoResponse for ApiError {
             header::CONTENT_TYPE,
             HeaderValue::from_static("application/problem+json"),
         );
-        if let ApiError::QueueFull { retry_after, .. } = self {
+        if let ApiError::QueueFull { retry_after, .. }
+        | ApiError::TooManyStreams { retry_after, .. } = self
+        {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
+        }
+        if matches!(self, ApiError::Unauthorized { .. }) {
+            headers.insert(
+                header::WWW_AUTHENTICATE,
+                HeaderValue::from_static("Bearer realm=\"gaswarm\""),
+            );
         }
         if matches!(self, ApiError::ShuttingDown) {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(5u64));
@@ -158,6 +188,12 @@ impl ApiError {
             SubmitError::Queue(QueueError::Closed) => ApiError::ShuttingDown,
             SubmitError::Store(err) => err.into(),
             SubmitError::Task(err) => ApiError::Internal(format!("submission task: {err}")),
+            SubmitError::KeyConflict { id } => ApiError::IdempotencyConflict {
+                detail: format!(
+                    "Idempotency-Key: this key was already used for job {id} with a different \
+                     request body; use a new key for a new mission"
+                ),
+            },
         }
     }
 }
@@ -222,13 +258,20 @@ pub fn decode_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     value.map_err(|err| {
         let inner = err.inner();
         let message = inner.to_string();
-        match inner.classify() {
-            serde_json::error::Category::Syntax
-            | serde_json::error::Category::Eof
-            | serde_json::error::Category::Io => ApiError::InvalidJson {
+        // serde_json reports some shape faults of valid JSON (an array longer than a
+        // fixed-size tuple: "trailing characters") as syntax; valid JSON is a 422.
+        let syntax = match inner.classify() {
+            serde_json::error::Category::Syntax => {
+                serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_err()
+            }
+            serde_json::error::Category::Eof | serde_json::error::Category::Io => true,
+            serde_json::error::Category::Data => false,
+        };
+        match syntax {
+            true => ApiError::InvalidJson {
                 detail: format!("the body is not valid JSON: {message}"),
             },
-            serde_json::error::Category::Data => {
+            false => {
                 let mut segments: Vec<String> = err
                     .path()
                     .iter()

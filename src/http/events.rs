@@ -29,6 +29,8 @@ struct Follow {
     last_generation: Option<u32>,
     shutdown: CancellationToken,
     done: bool,
+    /// This stream's slot of `--max-event-streams`, given back when the stream is dropped.
+    _slot: tokio::sync::OwnedSemaphorePermit,
 }
 
 pub async fn job_events(
@@ -36,6 +38,12 @@ pub async fn job_events(
     ApiPath(id): ApiPath<String>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
     let id = job_id(&id)?;
+    let slot = Arc::clone(&state.event_streams)
+        .try_acquire_owned()
+        .map_err(|_| ApiError::TooManyStreams {
+            limit: state.max_event_streams,
+            retry_after: state.retry_after_secs,
+        })?;
     // Subscribe before reading the row, so an end between the two is not missed.
     let live = state.jobs.subscribe(id);
     if state.jobs.get(id).await?.is_none() {
@@ -50,6 +58,7 @@ pub async fn job_events(
         last_generation: None,
         shutdown: state.shutdown.clone(),
         done: false,
+        _slot: slot,
     };
     let events = stream::unfold(follow, |mut follow| async move {
         let event = follow.next_event().await?;

@@ -2,14 +2,17 @@
 
 use axum::Json;
 use axum::extract::State;
-use axum::http::{HeaderMap, StatusCode, header};
+use axum::http::{HeaderMap, HeaderName, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use tracing::info;
 
+use sha2::{Digest, Sha256};
+
+use super::auth::Client;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery};
 use super::state::AppState;
-use crate::jobs::{CancelOutcome, JobId, JobStatus, job_summary_view, job_view};
+use crate::jobs::{CancelOutcome, IdempotencyKey, JobId, JobStatus, job_summary_view, job_view};
 use crate::wire::{CreateJobRequest, JobListView};
 
 /// The default and largest page size of `GET /v1/jobs`.
@@ -35,25 +38,115 @@ fn not_found(id: JobId) -> ApiError {
     }
 }
 
+/// The longest accepted `Idempotency-Key` (Stripe's limit).
+pub const MAX_IDEMPOTENCY_KEY_CHARS: usize = 255;
+
+/// Reads `Idempotency-Key`: a Structured-Field string (`"abc"`, as the draft says) or a
+/// bare token (`abc`, as many clients send); 1 to 255 visible ASCII characters.
+///
+/// # Errors
+/// [`ApiError::InvalidRequest`] naming `Idempotency-Key`.
+pub fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
+    let bad = |detail: &str| ApiError::InvalidRequest {
+        detail: format!("Idempotency-Key: {detail}"),
+        field: Some("Idempotency-Key".to_owned()),
+    };
+    let mut values = headers.get_all("idempotency-key").iter();
+    let Some(value) = values.next() else {
+        return Ok(None);
+    };
+    if values.next().is_some() {
+        return Err(bad("send the header once"));
+    }
+    let text = value
+        .to_str()
+        .map_err(|_| bad("only visible ASCII characters are accepted"))?
+        .trim();
+    let key = match text.strip_prefix('"') {
+        Some(quoted) => {
+            let inner = quoted
+                .strip_suffix('"')
+                .ok_or_else(|| bad("a quoted key must end with a quote"))?;
+            let mut key = String::new();
+            let mut chars = inner.chars();
+            while let Some(c) = chars.next() {
+                match c {
+                    '\\' => match chars.next() {
+                        Some(escaped @ ('"' | '\\')) => key.push(escaped),
+                        _ => return Err(bad("only \\\" and \\\\ may be escaped")),
+                    },
+                    '"' => return Err(bad("a quote inside the key must be escaped")),
+                    c => key.push(c),
+                }
+            }
+            key
+        }
+        None => text.to_owned(),
+    };
+    if key.is_empty() || key.len() > MAX_IDEMPOTENCY_KEY_CHARS {
+        return Err(bad(&format!(
+            "a key has 1 to {MAX_IDEMPOTENCY_KEY_CHARS} characters"
+        )));
+    }
+    if !key.bytes().all(|b| (0x20..0x7f).contains(&b)) {
+        return Err(bad("only visible ASCII characters are accepted"));
+    }
+    Ok(Some(key))
+}
+
 pub async fn create_job(
     State(state): State<AppState>,
     headers: HeaderMap,
+    client: Option<axum::Extension<Client>>,
     ApiJson(request): ApiJson<CreateJobRequest>,
 ) -> Result<Response, ApiError> {
+    let key = idempotency_key(&headers)?;
     // Validate now, so a bad mission is answered here and never queued.
-    request.to_input().map_err(ApiError::InvalidMission)?;
+    let input = request.to_input().map_err(ApiError::InvalidMission)?;
+    state
+        .limits
+        .check(&input)
+        .map_err(ApiError::InvalidMission)?;
+    // The fingerprint is of the request as parsed, so spacing and key order do not matter.
+    let key = key.map(|key| IdempotencyKey {
+        client: client.map(|c| c.0.0).unwrap_or_default(),
+        key,
+        body_sha256: Sha256::digest(serde_json::to_vec(&request).expect("a request serialises"))
+            .iter()
+            .map(|byte| format!("{byte:02x}"))
+            .collect(),
+    });
     let request_id = headers
         .get("x-request-id")
         .and_then(|value| value.to_str().ok())
         .unwrap_or("")
         .to_owned();
-    let record = state
+    let submitted = state
         .jobs
-        .submit(&request, request_id)
+        .submit_idempotent(&request, request_id, key)
         .await
         .map_err(|err| ApiError::from_submit(err, state.retry_after_secs))?;
-    info!(job_id = %record.id, "job accepted");
+    let record = submitted.record;
     let location = format!("/v1/jobs/{}", record.id);
+    if submitted.replayed {
+        // The same key and body again: the earlier job, as it is now; nothing new queued.
+        info!(job_id = %record.id, "idempotent retry: the existing job");
+        let progress = state.jobs.get(record.id).await?.and_then(|(_, p)| p);
+        let view = job_view(record, progress)?;
+        return Ok((
+            StatusCode::OK,
+            [
+                (header::LOCATION, location),
+                (
+                    HeaderName::from_static("idempotent-replayed"),
+                    "true".to_owned(),
+                ),
+            ],
+            Json(view),
+        )
+            .into_response());
+    }
+    info!(job_id = %record.id, "job accepted");
     let view = job_view(record, None)?;
     Ok((
         StatusCode::ACCEPTED,

@@ -2,6 +2,7 @@
 //! error-to-HTTP mapping. Handlers validate, call [`Jobs`](crate::jobs::Jobs), and answer
 //! JSON through `wire`; they never plan.
 
+pub mod auth;
 pub mod error;
 pub mod events;
 pub mod health;
@@ -64,7 +65,11 @@ pub fn app(state: AppState) -> Router {
             state.clone(),
             metrics::track,
         ))
-        .layer(DefaultBodyLimit::max(state.body_limit));
+        .layer(DefaultBodyLimit::max(state.body_limit))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ));
     if !state.cors_origins.is_empty() {
         router = router.layer(
             CorsLayer::new()
@@ -79,6 +84,7 @@ pub fn app(state: AppState) -> Router {
                 ])
                 .expose_headers([
                     header::LOCATION,
+                    header::WWW_AUTHENTICATE,
                     header::RETRY_AFTER,
                     HeaderName::from_static("x-request-id"),
                 ])

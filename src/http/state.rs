@@ -19,4 +19,14 @@ pub struct AppState {
     pub body_limit: usize,
     /// The `Retry-After` of a full queue, in seconds.
     pub retry_after_secs: u64,
+    /// Bearer tokens; empty leaves the API open.
+    pub tokens: super::auth::ApiTokens,
+    /// `/metrics` needs no token even when tokens are set.
+    pub metrics_public: bool,
+    /// The work limits checked before a job is queued.
+    pub limits: crate::wire::Limits,
+    /// One permit per open event stream.
+    pub event_streams: Arc<tokio::sync::Semaphore>,
+    /// The most event streams open at once (the semaphore's size).
+    pub max_event_streams: usize,
 }

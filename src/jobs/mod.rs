@@ -34,7 +34,7 @@ use crate::wire::{
 };
 
 pub use queue::{Queue, QueueError};
-pub use store::{Finish, JobRecord, Store, StoreError};
+pub use store::{Finish, IdempotencyKey, Inserted, JobRecord, Store, StoreError};
 pub use worker::{Outcome, WorkerPool, run_planner};
 
 /// A job id: a UUID v7, so ids sort by creation time (the list's keyset order).
@@ -146,6 +146,8 @@ pub struct Live {
     cancel: Arc<AtomicBool>,
     /// Set by a user's cancel only, so a shutdown's stop is told apart (it requeues).
     user_cancel: AtomicBool,
+    /// Set when the job ran past its wall-time limit (it fails with its best plan so far).
+    timed_out: AtomicBool,
     state: watch::Sender<LiveState>,
     /// The `x-request-id` of the submission, for the job's log lines.
     request_id: String,
@@ -156,6 +158,7 @@ impl Live {
         Arc::new(Live {
             cancel: Arc::new(AtomicBool::new(false)),
             user_cancel: AtomicBool::new(false),
+            timed_out: AtomicBool::new(false),
             state: watch::Sender::new(LiveState {
                 status: JobStatus::Queued,
                 progress: None,
@@ -176,6 +179,13 @@ pub struct JobsConfig {
     pub queue_capacity: usize,
     /// Runs a job may start (restarts after crashes included) before it is `failed`.
     pub max_attempts: u32,
+    /// Wall time one run of a job may take; past it the job is `failed` with its best plan
+    /// so far. `None`: no limit.
+    pub job_timeout: Option<Duration>,
+    /// Finished jobs older than this are deleted (with their idempotency keys). `None`: kept.
+    pub retention: Option<Duration>,
+    /// How often the retention sweep runs.
+    pub retention_interval: Duration,
 }
 
 /// Counters for `/metrics`.
@@ -196,6 +206,17 @@ pub enum SubmitError {
     Store(#[from] StoreError),
     #[error("the submission task failed: {0}")]
     Task(#[from] tokio::task::JoinError),
+    /// The `Idempotency-Key` was used before with another body.
+    #[error("the Idempotency-Key was already used for job {id} with a different request body")]
+    KeyConflict { id: JobId },
+}
+
+/// An accepted submission.
+#[derive(Debug)]
+pub struct Submitted {
+    pub record: JobRecord,
+    /// True when the `Idempotency-Key` was seen before: `record` is the earlier job.
+    pub replayed: bool,
 }
 
 /// What a cancel did.
@@ -307,6 +328,9 @@ impl Jobs {
                 "queued jobs picked up again"
             );
         }
+        if let Some(retention) = jobs.config.retention {
+            tokio::spawn(Arc::clone(&jobs).sweep(retention));
+        }
         let dispatcher = tokio::spawn(Arc::clone(&jobs).dispatch());
         Ok((jobs, dispatcher))
     }
@@ -349,6 +373,30 @@ impl Jobs {
         !self.stopping.is_cancelled()
     }
 
+    /// The retention sweep: every `retention_interval`, deletes jobs that finished more than
+    /// `retention` ago, with their idempotency keys. Ends with the shutdown.
+    async fn sweep(self: Arc<Self>, retention: Duration) {
+        let age = i64::try_from(retention.as_millis()).unwrap_or(i64::MAX);
+        let mut ticks = tokio::time::interval(self.config.retention_interval);
+        ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        loop {
+            tokio::select! {
+                _ = ticks.tick() => {}
+                () = self.stopping.cancelled() => return,
+            }
+            match self
+                .store
+                .purge_finished(now_ms().saturating_sub(age))
+                .await
+            {
+                Ok(0) => {}
+                Ok(deleted) => info!(deleted, "retention: old finished jobs deleted"),
+                Err(StoreError::Closed) => return,
+                Err(err) => warn!(error = %err, "retention sweep failed"),
+            }
+        }
+    }
+
     /// Accepts a job: commits its row, then queues it. Runs in its own task so a client that
     /// hangs up mid-way cannot leave a stored job unqueued.
     ///
@@ -359,6 +407,23 @@ impl Jobs {
         request: &CreateJobRequest,
         request_id: String,
     ) -> Result<JobRecord, SubmitError> {
+        self.submit_idempotent(request, request_id, None)
+            .await
+            .map(|submitted| submitted.record)
+    }
+
+    /// [`Jobs::submit`] with an optional idempotency key: a key seen before with the same
+    /// body gives the earlier job back (nothing new is stored or queued), with another body
+    /// [`SubmitError::KeyConflict`].
+    ///
+    /// # Errors
+    /// As [`Jobs::submit`], and [`SubmitError::KeyConflict`].
+    pub async fn submit_idempotent(
+        self: &Arc<Self>,
+        request: &CreateJobRequest,
+        request_id: String,
+        key: Option<IdempotencyKey>,
+    ) -> Result<Submitted, SubmitError> {
         let jobs = Arc::clone(self);
         let record = JobRecord {
             id: JobId::new(),
@@ -375,13 +440,50 @@ impl Jobs {
             error: None,
         };
         tokio::spawn(async move {
+            // A retry of a known key is answered even when the queue is full.
+            if let Some(key) = &key
+                && let Some((id, digest)) = jobs
+                    .store
+                    .find_key(key.client.clone(), key.key.clone())
+                    .await?
+            {
+                return jobs.replay(id, digest == key.body_sha256).await;
+            }
             let slot = jobs.queue.reserve()?;
-            jobs.store.insert(record.clone()).await?;
+            match jobs.store.insert_idempotent(record.clone(), key).await? {
+                Inserted::New => {}
+                Inserted::Existing { id, same_body } => {
+                    drop(slot);
+                    return jobs.replay(id, same_body).await;
+                }
+            }
             jobs.live_map().insert(record.id, Live::new(request_id));
             slot.fill(record.id);
-            Ok(record)
+            Ok(Submitted {
+                record,
+                replayed: false,
+            })
         })
         .await?
+    }
+
+    /// The earlier job of a repeated idempotency key.
+    async fn replay(&self, id: JobId, same_body: bool) -> Result<Submitted, SubmitError> {
+        if !same_body {
+            return Err(SubmitError::KeyConflict { id });
+        }
+        let record = self
+            .store
+            .get(id)
+            .await?
+            .ok_or_else(|| StoreError::Corrupt {
+                id: id.to_string(),
+                problem: "an idempotency key names a job that is gone".to_owned(),
+            })?;
+        Ok(Submitted {
+            record,
+            replayed: true,
+        })
     }
 
     /// A job's row, and its live progress while it runs.
@@ -527,8 +629,17 @@ impl Jobs {
         let span = info_span!("job", job_id = %id, request_id = %live.request_id);
         let jobs = Arc::clone(self);
         self.busy.fetch_add(1, Ordering::Relaxed);
+        let timer = self.config.job_timeout.map(|limit| {
+            let live = Arc::clone(&live);
+            tokio::spawn(async move {
+                tokio::time::sleep(limit).await;
+                live.timed_out.store(true, Ordering::SeqCst);
+                live.cancel.store(true, Ordering::SeqCst);
+            })
+        });
         let task = async move {
             let _busy = Busy(&jobs.busy);
+            let _timer = timer.map(AbortOnDrop);
             info!(attempt = record.attempts, "job started");
             live.state
                 .send_modify(|state| state.status = JobStatus::Running);
@@ -577,6 +688,26 @@ impl Jobs {
                     let view = PlanView::new(&plan, elapsed_ms);
                     let result = serde_json::to_string(&view).expect("a plan serialises");
                     let status = match plan.stats.stop {
+                        StopReason::Cancelled if live.timed_out.load(Ordering::SeqCst) => {
+                            let limit = jobs.config.job_timeout.unwrap_or_default();
+                            warn!(elapsed_ms, "job ran past its wall-time limit; failed");
+                            let problem = ProblemView {
+                                problem_type: problem_types::JOB_TIMEOUT.to_owned(),
+                                title: "Job timed out".to_owned(),
+                                status: 500,
+                                detail: format!(
+                                    "the job ran past its wall-time limit of {} (--job-timeout); \
+                                     the result is the best plan found by then",
+                                    humantime::format_duration(limit)
+                                ),
+                                field: None,
+                                pointer: None,
+                            };
+                            jobs.end(id, &live, JobStatus::Failed, Some(result), Some(problem))
+                                .await;
+                            drop(permit);
+                            return;
+                        }
                         StopReason::Cancelled if !live.user_cancel.load(Ordering::SeqCst) => {
                             // A shutdown stopped it: back to the queue for the next start.
                             match jobs.store.requeue(id, jobs.owner.clone()).await {
@@ -611,7 +742,8 @@ impl Jobs {
                         }
                         SettingsError::Options(_) => ("speeds".to_owned(), "/speeds".to_owned()),
                     };
-                    let problem = invalid_mission_problem(format!("{field}: {err}"), field, pointer);
+                    let problem =
+                        invalid_mission_problem(format!("{field}: {err}"), field, pointer);
                     jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
                         .await;
                 }
@@ -702,6 +834,15 @@ impl Jobs {
                 "jobs still running after the grace period; they are requeued at the next start"
             );
         }
+    }
+}
+
+/// Aborts a task when dropped (the job's wall-time timer once the job has ended).
+struct AbortOnDrop(JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
     }
 }
 

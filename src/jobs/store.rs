@@ -14,7 +14,8 @@ use rusqlite::{Connection, OptionalExtension, params};
 use super::{JobId, JobStatus};
 
 /// The schema, one entry per version; `PRAGMA user_version` records how many were applied.
-const MIGRATIONS: [&str; 1] = [r#"
+const MIGRATIONS: [&str; 2] = [
+    r#"
 CREATE TABLE jobs (
     id               TEXT PRIMARY KEY,          -- UUID v7, hyphenated lower case: sorts by creation
     status           TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
@@ -32,7 +33,22 @@ CREATE TABLE jobs (
     error            TEXT                       -- the problem JSON of a failed job
 );
 CREATE INDEX jobs_status_id ON jobs (status, id);
-"#];
+"#,
+    // Idempotency keys, scoped by client (a digest of its bearer token, '' without auth).
+    // A key lives as long as its job: retention deletes both.
+    r#"
+CREATE TABLE idempotency_keys (
+    client       TEXT NOT NULL,
+    key          TEXT NOT NULL,
+    body_sha256  TEXT NOT NULL,             -- hex SHA-256 of the request body as sent
+    job_id       TEXT NOT NULL,
+    created_at   INTEGER NOT NULL,
+    PRIMARY KEY (client, key)
+);
+CREATE INDEX idempotency_keys_job ON idempotency_keys (job_id);
+CREATE INDEX jobs_finished_at ON jobs (finished_at) WHERE finished_at IS NOT NULL;
+"#,
+];
 
 /// A store failure: the database cannot be opened, read or written, or it was closed.
 #[derive(Debug, thiserror::Error)]
@@ -88,6 +104,25 @@ pub struct Recovery {
     pub given_up: Vec<JobId>,
     /// Every queued job, oldest first: the queue to rebuild.
     pub queued: Vec<JobId>,
+}
+
+/// An `Idempotency-Key` of a submission, scoped by client.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct IdempotencyKey {
+    /// Who sent it: a digest of the bearer token, or empty without auth.
+    pub client: String,
+    pub key: String,
+    /// Hex SHA-256 of the request body.
+    pub body_sha256: String,
+}
+
+/// What [`Store::insert_idempotent`] did.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Inserted {
+    /// The job is stored (with its key, if any).
+    New,
+    /// The key was used before, by job `id`; `same_body` tells whether the bodies match.
+    Existing { id: JobId, same_body: bool },
 }
 
 /// The SQLite job store. Cloning shares the connection.
@@ -166,6 +201,95 @@ impl Store {
                 ],
             )?;
             Ok(())
+        })
+        .await
+    }
+
+    /// Inserts a queued job and, when given, its idempotency key, in one transaction; with a
+    /// key already used, inserts nothing and says which job has it. The row is committed
+    /// (and fsync'd) when this returns.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn insert_idempotent(
+        &self,
+        job: JobRecord,
+        key: Option<IdempotencyKey>,
+    ) -> Result<Inserted, StoreError> {
+        self.with(move |conn| {
+            let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+            if let Some(key) = &key
+                && let Some(existing) = lookup_key(&tx, &key.client, &key.key)?
+            {
+                return Ok(Inserted::Existing {
+                    id: existing.0,
+                    same_body: existing.1 == key.body_sha256,
+                });
+            }
+            tx.execute(
+                "INSERT INTO jobs (id, status, created_at, attempts, label, request) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![
+                    job.id.to_string(),
+                    job.status.as_str(),
+                    job.created_at,
+                    job.attempts,
+                    job.label,
+                    job.request
+                ],
+            )?;
+            if let Some(key) = &key {
+                tx.execute(
+                    "INSERT INTO idempotency_keys (client, key, body_sha256, job_id, created_at) \
+                     VALUES (?1, ?2, ?3, ?4, ?5)",
+                    params![
+                        key.client,
+                        key.key,
+                        key.body_sha256,
+                        job.id.to_string(),
+                        job.created_at
+                    ],
+                )?;
+            }
+            tx.commit()?;
+            Ok(Inserted::New)
+        })
+        .await
+    }
+
+    /// The job an idempotency key was used for, and the body digest it was used with.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn find_key(
+        &self,
+        client: String,
+        key: String,
+    ) -> Result<Option<(JobId, String)>, StoreError> {
+        self.with(move |conn| lookup_key(conn, &client, &key)).await
+    }
+
+    /// Deletes finished jobs (and their idempotency keys) that ended before `before`;
+    /// returns how many jobs went.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub async fn purge_finished(&self, before: i64) -> Result<usize, StoreError> {
+        self.with(move |conn| {
+            let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+            tx.execute(
+                "DELETE FROM idempotency_keys WHERE job_id IN \
+                 (SELECT id FROM jobs WHERE finished_at IS NOT NULL AND finished_at < ?1 \
+                  AND status IN ('succeeded', 'failed', 'cancelled'))",
+                [before],
+            )?;
+            let deleted = tx.execute(
+                "DELETE FROM jobs WHERE finished_at IS NOT NULL AND finished_at < ?1 \
+                 AND status IN ('succeeded', 'failed', 'cancelled')",
+                [before],
+            )?;
+            tx.commit()?;
+            Ok(deleted)
         })
         .await
     }
@@ -462,6 +586,22 @@ fn open_blocking(data_dir: &Path) -> Result<Connection, StoreError> {
     Ok(conn)
 }
 
+fn lookup_key(
+    conn: &Connection,
+    client: &str,
+    key: &str,
+) -> Result<Option<(JobId, String)>, StoreError> {
+    let row = conn
+        .query_row(
+            "SELECT job_id, body_sha256 FROM idempotency_keys WHERE client = ?1 AND key = ?2",
+            params![client, key],
+            |row| Ok((row.get::<_, String>(0)?, row.get::<_, String>(1)?)),
+        )
+        .optional()?;
+    row.map(|(id, digest)| Ok((parse_id(&id)?, digest)))
+        .transpose()
+}
+
 fn parse_id(text: &str) -> Result<JobId, StoreError> {
     JobId::parse(text).ok_or_else(|| StoreError::Corrupt {
         id: text.to_owned(),
@@ -585,6 +725,48 @@ mod tests {
                     ..Recovery::default()
                 }
             );
+        });
+    }
+
+    #[test]
+    fn a_key_names_its_job_once_and_goes_with_it() {
+        runtime().block_on(async {
+            let dir = tempfile::tempdir().unwrap();
+            let store = Store::open(dir.path()).await.unwrap();
+            let key = |digest: &str| IdempotencyKey {
+                client: String::new(),
+                key: "k1".to_owned(),
+                body_sha256: digest.to_owned(),
+            };
+            let (a, b) = (JobId::new(), JobId::new());
+            let first = store.insert_idempotent(record(a), Some(key("d1"))).await;
+            assert_eq!(first.unwrap(), Inserted::New);
+            let again = store.insert_idempotent(record(b), Some(key("d1"))).await;
+            assert_eq!(
+                again.unwrap(),
+                Inserted::Existing {
+                    id: a,
+                    same_body: true
+                }
+            );
+            let other = store.insert_idempotent(record(b), Some(key("d2"))).await;
+            assert_eq!(
+                other.unwrap(),
+                Inserted::Existing {
+                    id: a,
+                    same_body: false
+                }
+            );
+            assert!(store.get(b).await.unwrap().is_none(), "no second job");
+
+            // Only finished jobs older than the cutoff go, and their keys with them.
+            assert_eq!(store.purge_finished(100).await.unwrap(), 0);
+            store.cancel_queued(a, 50).await.unwrap();
+            assert_eq!(store.purge_finished(50).await.unwrap(), 0);
+            assert_eq!(store.purge_finished(51).await.unwrap(), 1);
+            assert!(store.get(a).await.unwrap().is_none());
+            let fresh = store.insert_idempotent(record(b), Some(key("d2"))).await;
+            assert_eq!(fresh.unwrap(), Inserted::New);
         });
     }
 

@@ -185,7 +185,158 @@ async fn bad_missions_get_a_problem_that_names_the_field() {
             422,
             "label",
         ),
+        (
+            "negative UAVs",
+            mission(|m| m["uavs"] = json!(-1)),
+            422,
+            "uavs",
+        ),
+        (
+            "fractional UAVs",
+            mission(|m| m["uavs"] = json!(2.5)),
+            422,
+            "uavs",
+        ),
+        (
+            "null UAVs",
+            mission(|m| m["uavs"] = json!(null)),
+            422,
+            "uavs",
+        ),
+        (
+            "rows not an array",
+            mission(|m| m["map"]["rows"] = json!("....")),
+            422,
+            "map.rows",
+        ),
+        (
+            "a row that is a number",
+            mission(|m| m["map"]["rows"] = json!(["....", 7])),
+            422,
+            "map.rows[1]",
+        ),
+        (
+            "map not an object",
+            mission(|m| m["map"] = json!("map1")),
+            422,
+            "map",
+        ),
+        (
+            "negative start",
+            mission(|m| m["starts"] = json!([[-1, 0]])),
+            422,
+            "starts[0][0]",
+        ),
+        (
+            "start with three coordinates",
+            mission(|m| m["starts"] = json!([[0, 0, 0]])),
+            422,
+            "starts[0]",
+        ),
+        (
+            "negative crossover rate",
+            mission(|m| m["ga"]["crossover_rate"] = json!(-0.1)),
+            422,
+            "ga.crossover_rate",
+        ),
+        (
+            "crossover rate above 1",
+            mission(|m| m["ga"]["crossover_rate"] = json!(1.01)),
+            422,
+            "ga.crossover_rate",
+        ),
+        (
+            "negative mutation rate",
+            mission(|m| m["ga"]["mutation_rate"] = json!(-1e-9)),
+            422,
+            "ga.mutation_rate",
+        ),
+        (
+            "a rate that is a string",
+            mission(|m| m["ga"]["mutation_rate"] = json!("NaN")),
+            422,
+            "ga.mutation_rate",
+        ),
+        (
+            "huge population",
+            mission(|m| m["ga"]["population"] = json!(1_000_000)),
+            422,
+            "ga.population",
+        ),
+        (
+            "generations beyond u32",
+            mission(|m| m["ga"]["generations"] = json!(5_000_000_000u64)),
+            422,
+            "ga.generations",
+        ),
+        (
+            "seed beyond u64",
+            mission(|m| m["ga"]["seed"] = json!(1e20)),
+            422,
+            "ga.seed",
+        ),
+        (
+            "zero tournament",
+            mission(|m| m["ga"]["tournament_size"] = json!(0)),
+            422,
+            "ga.tournament_size",
+        ),
+        (
+            "zero max epochs",
+            mission(|m| m["ga"]["max_epochs"] = json!(0)),
+            422,
+            "ga.max_epochs",
+        ),
+        (
+            "ga not an object",
+            mission(|m| m["ga"] = json!([20, 2])),
+            422,
+            "ga",
+        ),
+        (
+            "zero speed",
+            mission(|m| m["speeds"] = json!([0])),
+            422,
+            "speeds[0]",
+        ),
+        (
+            "negative speed",
+            mission(|m| m["speeds"] = json!([-0.5])),
+            422,
+            "speeds[0]",
+        ),
+        (
+            "null planner",
+            mission(|m| m["planner"] = json!(null)),
+            422,
+            "planner",
+        ),
+        (
+            "label that is a number",
+            mission(|m| m["label"] = json!(42)),
+            422,
+            "label",
+        ),
+        (
+            "huge revisit budget",
+            mission(|m| m["revisit"] = json!({ "budget": 1u64 << 40 })),
+            422,
+            "revisit.budget",
+        ),
+        (
+            "revisit population of one",
+            mission(|m| m["revisit"] = json!({ "population": 1 })),
+            422,
+            "revisit.population",
+        ),
+        (
+            "map too large",
+            mission(|m| m["map"]["rows"] = json!([".".repeat(1025)])),
+            422,
+            "map.rows",
+        ),
     ];
+    assert!(cases.len() >= 40, "the table has {} cases", cases.len());
     for (name, body, status, field) in cases {
         let response = app.post_json("/v1/jobs", &body).await;
         assert_eq!(response.status().as_u16(), status, "{name}");
@@ -215,6 +366,17 @@ async fn bad_bodies_paths_and_queries_get_problems() {
             .body(body)
             .send()
     };
+    for (body, content_type, status) in [
+        ("", "application/json", 400),
+        ("{\"uavs\": NaN}", "application/json", 400),
+        ("{\"uavs\": 2,}", "application/json", 400),
+        ("\u{feff}{}", "application/json", 400),
+        ("{}", "application/xml", 415),
+        ("{}", "", 415),
+    ] {
+        let response = raw(body, content_type).await.unwrap();
+        assert_problem(response, status, None).await;
+    }
     let problem = assert_problem(raw("{", "application/json").await.unwrap(), 400, None).await;
     assert_eq!(problem["type"], "urn:gaswarm:problem:invalid-json");
     let trailing = r#"{"map":{"name":"map1"},"uavs":1} {}"#;

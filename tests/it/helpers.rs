@@ -80,6 +80,36 @@ pub async fn spawn_app_in(data_dir: &Path, adjust: impl FnOnce(&mut Settings)) -
 }
 
 impl TestApp {
+    /// A handle on a server this test did not start in-process (e.g. the real binary);
+    /// it cannot be stopped through the handle.
+    pub fn attach(base: String, data_dir: PathBuf) -> TestApp {
+        TestApp {
+            base,
+            client: reqwest::Client::builder()
+                .timeout(Duration::from_secs(30))
+                .build()
+                .unwrap(),
+            data_dir,
+            _dir: None,
+            shutdown: None,
+            handle: None,
+        }
+    }
+
+    /// Sends `Authorization: Bearer <token>` with every later request of `self.client`.
+    pub fn use_token(&mut self, token: &str) {
+        let mut headers = reqwest::header::HeaderMap::new();
+        headers.insert(
+            reqwest::header::AUTHORIZATION,
+            format!("Bearer {token}").parse().unwrap(),
+        );
+        self.client = reqwest::Client::builder()
+            .timeout(Duration::from_secs(30))
+            .default_headers(headers)
+            .build()
+            .unwrap();
+    }
+
     pub fn url(&self, path: &str) -> String {
         format!("{}{path}", self.base)
     }

@@ -2,9 +2,12 @@
 //! HTTP, every JSON answer validated against `openapi.yaml`.
 
 mod contract;
+mod crash;
 mod errors;
 mod events;
+mod hardening;
 mod helpers;
 mod jobs;
 mod operations;
+mod properties;
 mod restart;

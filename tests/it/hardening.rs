@@ -1,0 +1,275 @@
+//! Idempotent submission, bearer tokens, work limits, the wall-time limit and retention.
+
+use std::time::Duration;
+
+use gaswarm::config::ApiToken;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+
+use crate::helpers::{
+    assert_problem, assert_schema, endless_mission, small_mission, spawn_app_with,
+};
+
+async fn post_with_key(
+    app: &crate::helpers::TestApp,
+    key: &str,
+    body: &Value,
+) -> reqwest::Response {
+    app.client
+        .post(app.url("/v1/jobs"))
+        .header("idempotency-key", key)
+        .json(body)
+        .send()
+        .await
+        .unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_idempotency_key_gives_one_job_per_body() {
+    let app = spawn_app_with(|_| {}).await;
+    let mission = small_mission(3);
+    let first = post_with_key(&app, "\"order-7\"", &mission).await;
+    assert_eq!(first.status(), StatusCode::ACCEPTED);
+    let first: Value = first.json().await.unwrap();
+    assert_schema("Job", &first);
+    let id = first["id"].as_str().unwrap();
+
+    // The same key, quoted or bare, with the same body (other spacing): the same job.
+    for key in ["\"order-7\"", "order-7"] {
+        let again = post_with_key(&app, key, &mission).await;
+        assert_eq!(again.status(), StatusCode::OK, "{key}");
+        assert_eq!(
+            again.headers()["location"].to_str().unwrap(),
+            format!("/v1/jobs/{id}")
+        );
+        assert_eq!(again.headers()["idempotent-replayed"], "true");
+        let again: Value = again.json().await.unwrap();
+        assert_schema("Job", &again);
+        assert_eq!(again["id"], id);
+    }
+    // The same key with another body: refused, naming the conflict.
+    let other = post_with_key(&app, "order-7", &small_mission(4)).await;
+    let problem = assert_problem(other, 422, Some("Idempotency-Key")).await;
+    assert_eq!(problem["type"], "urn:gaswarm:problem:idempotency-conflict");
+    assert!(
+        problem["detail"].as_str().unwrap().contains(id),
+        "{problem}"
+    );
+    // Bad keys.
+    for key in ["\"unterminated", "\"\"", &"k".repeat(256), "\"a\"b\""] {
+        let bad = post_with_key(&app, key, &mission).await;
+        assert_problem(bad, 400, Some("Idempotency-Key")).await;
+    }
+    // A new key is a new job; only two jobs exist.
+    app.submit(&mission).await;
+    let list = app.get_json("/v1/jobs", StatusCode::OK).await;
+    assert_eq!(list["items"].as_array().unwrap().len(), 2);
+    app.wait_finished(id).await;
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn finished_jobs_and_their_keys_expire_after_the_retention() {
+    let app = spawn_app_with(|s| {
+        s.jobs.retention = Some(Duration::from_millis(1));
+        s.jobs.retention_interval = Duration::from_millis(20);
+    })
+    .await;
+    let mission = small_mission(5);
+    let job: Value = post_with_key(&app, "daily", &mission)
+        .await
+        .json()
+        .await
+        .unwrap();
+    let id = job["id"].as_str().unwrap().to_owned();
+    app.wait_until(|| async {
+        app.client
+            .get(app.url(&format!("/v1/jobs/{id}")))
+            .send()
+            .await
+            .is_ok_and(|r| r.status() == StatusCode::NOT_FOUND)
+    })
+    .await;
+    // The key went with its job: it makes a new one.
+    let again = post_with_key(&app, "daily", &mission).await;
+    assert_eq!(again.status(), StatusCode::ACCEPTED);
+    let again: Value = again.json().await.unwrap();
+    assert_ne!(again["id"], json!(id));
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_past_its_wall_time_fails_with_its_best_plan() {
+    let app = spawn_app_with(|s| s.jobs.job_timeout = Some(Duration::from_millis(300))).await;
+    let id = app.submit(&endless_mission()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let job = app.wait_finished(&id).await;
+    assert_eq!(job["status"], "failed", "{job}");
+    assert_eq!(job["error"]["type"], "urn:gaswarm:problem:job-timeout");
+    assert!(
+        job["error"]["detail"]
+            .as_str()
+            .unwrap()
+            .contains("--job-timeout")
+    );
+    assert_schema("Plan", &job["result"]);
+    assert!(job["result"]["stats"]["generations"].as_u64().unwrap() >= 1);
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bearer_tokens_guard_v1_and_leave_health_open() {
+    let mut app = spawn_app_with(|s| {
+        s.api_tokens = vec![ApiToken("first-token".into()), ApiToken("second".into())];
+    })
+    .await;
+    let check_401 = |response: reqwest::Response| async move {
+        let challenge = response
+            .headers()
+            .get("www-authenticate")
+            .map(|v| v.to_str().unwrap().to_owned());
+        assert!(challenge.unwrap().starts_with("Bearer"));
+        let problem = assert_problem(response, 401, None).await;
+        assert_eq!(problem["type"], "urn:gaswarm:problem:unauthorized");
+    };
+    for path in ["/v1/jobs", "/v1/maps", "/v1/maps/map1", "/metrics"] {
+        check_401(app.client.get(app.url(path)).send().await.unwrap()).await;
+        for wrong in ["Bearer first-toke", "Bearer first-token2", "Basic Zmlyc3Q="] {
+            let response = app
+                .client
+                .get(app.url(path))
+                .header("authorization", wrong)
+                .send()
+                .await
+                .unwrap();
+            check_401(response).await;
+        }
+    }
+    check_401(app.post_json("/v1/jobs", &small_mission(1)).await).await;
+    app.get_json("/healthz", StatusCode::OK).await;
+    app.get_json("/readyz", StatusCode::OK).await;
+    // Nothing was accepted without a token.
+    app.use_token("second");
+    let list = app.get_json("/v1/jobs", StatusCode::OK).await;
+    assert_eq!(list["items"], json!([]));
+    app.use_token("first-token");
+    let id = app.submit(&small_mission(2)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    app.wait_finished(&id).await;
+    let metrics = app.client.get(app.url("/metrics")).send().await.unwrap();
+    assert_eq!(metrics.status(), StatusCode::OK);
+    app.stop().await;
+
+    let app = spawn_app_with(|s| {
+        s.api_tokens = vec![ApiToken("t".into())];
+        s.metrics_public = true;
+    })
+    .await;
+    let metrics = app.client.get(app.url("/metrics")).send().await.unwrap();
+    assert_eq!(metrics.status(), StatusCode::OK);
+    check_401(app.client.get(app.url("/v1/jobs")).send().await.unwrap()).await;
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_work_limit_is_configurable_and_named() {
+    let app = spawn_app_with(|s| {
+        s.limits.max_side = 8;
+        s.limits.max_free_cells = 30;
+        s.limits.max_uavs = 3;
+        s.limits.max_population = 100;
+        s.limits.max_generations = 50;
+        s.limits.max_evaluations = 20 * 40 * 19;
+    })
+    .await;
+    let base = |patch: &dyn Fn(&mut Value)| {
+        let mut mission = json!({
+            "map": { "rows": [".....", "..#..", ".....", "....."] },
+            "uavs": 2,
+            "planner": "paper",
+            "ga": { "population": 20, "generations": 10 }
+        });
+        patch(&mut mission);
+        mission
+    };
+    let cases: Vec<(Value, &str, &str)> = vec![
+        (
+            base(&|m| m["map"]["rows"] = json!([".........", "........."])),
+            "map",
+            "--max-map-side",
+        ),
+        (
+            base(&|m| m["map"]["rows"] = json!(vec!["........"; 4])),
+            "map",
+            "--max-free-cells",
+        ),
+        (base(&|m| m["uavs"] = json!(4)), "uavs", "--max-uavs"),
+        (
+            base(&|m| m["ga"]["population"] = json!(101)),
+            "ga.population",
+            "--max-population",
+        ),
+        (
+            base(&|m| m["ga"]["generations"] = json!(51)),
+            "ga.generations",
+            "--max-generations",
+        ),
+        (
+            base(&|m| m["ga"] = json!({ "population": 20, "generations": 41 })),
+            "ga.generations",
+            "--max-evaluations",
+        ),
+    ];
+    for (mission, field, flag) in cases {
+        let response = app.post_json("/v1/jobs", &mission).await;
+        let problem = assert_problem(response, 422, Some(field)).await;
+        assert!(
+            problem["detail"].as_str().unwrap().contains(flag),
+            "{problem}"
+        );
+    }
+    // At the limits it is accepted.
+    let id = app
+        .submit(&base(&|m| {
+            m["ga"] = json!({ "population": 20, "generations": 40 })
+        }))
+        .await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    app.wait_finished(&id).await;
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn event_streams_beyond_the_limit_get_429() {
+    let app = spawn_app_with(|s| s.max_event_streams = 1).await;
+    let id = app.submit(&endless_mission()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let events = format!("/v1/jobs/{id}/events");
+    let open = app.client.get(app.url(&events)).send().await.unwrap();
+    assert_eq!(open.status(), StatusCode::OK);
+    let refused = app.client.get(app.url(&events)).send().await.unwrap();
+    assert!(refused.headers().contains_key("retry-after"));
+    let problem = assert_problem(refused, 429, None).await;
+    assert_eq!(problem["type"], "urn:gaswarm:problem:too-many-streams");
+    // Closing the stream frees its slot.
+    drop(open);
+    app.wait_until(|| async {
+        app.client
+            .get(app.url(&events))
+            .send()
+            .await
+            .is_ok_and(|r| r.status() == StatusCode::OK)
+    })
+    .await;
+    app.cancel(&id).await;
+    app.wait_finished(&id).await;
+    app.stop().await;
+}
