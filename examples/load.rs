@@ -76,7 +76,11 @@ fn mission(n: usize) -> Value {
                 .collect()
         })
         .collect();
-    let planner = if n.is_multiple_of(10) { "revisit" } else { "greedy" };
+    let planner = if n.is_multiple_of(10) {
+        "revisit"
+    } else {
+        "greedy"
+    };
     json!({
         "map": { "rows": rows },
         "uavs": 1 + n % 3,
@@ -123,7 +127,9 @@ async fn main() {
         .args(["--queue-capacity", &args.queue_capacity.to_string()])
         .arg("--data-dir")
         .arg(data_dir.path())
-        .env("RUST_LOG", "warn")
+        // tower-http's trace layer logs every 5xx, the expected 503s of a full queue
+        // included, at ERROR; those lines are noise here (the refusals are counted below).
+        .env("RUST_LOG", "warn,tower_http::trace::on_failure=off")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
