@@ -542,4 +542,72 @@ mod tests {
         std::fs::remove_file(&path).unwrap();
         assert!(matches!(args.geo(), Err(GeoArgsError::Read { .. })));
     }
+
+    fn serve_settings(args: &[&str]) -> Result<crate::config::Settings, String> {
+        let mut argv = vec!["gaswarm", "serve"];
+        argv.extend_from_slice(args);
+        match Cli::try_parse_from(argv)
+            .map_err(|err| err.to_string())?
+            .command
+        {
+            Command::Serve(serve) => serve.settings(),
+            other => panic!("parsed {other:?}"),
+        }
+    }
+
+    #[test]
+    fn serve_hardening_flags() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("tokens");
+        std::fs::write(&file, "# rotation\nfile-one\n\n  file-two  \n").unwrap();
+        let settings = serve_settings(&[
+            "--api-token",
+            "cli-token",
+            "--api-token-file",
+            file.to_str().unwrap(),
+            "--job-timeout",
+            "90s",
+            "--retention",
+            "0",
+            "--max-uavs",
+            "8",
+            "--max-evaluations",
+            "1000",
+            "--metrics-public",
+        ])
+        .unwrap();
+        let tokens: Vec<&str> = settings.api_tokens.iter().map(|t| t.0.as_str()).collect();
+        assert_eq!(tokens, ["cli-token", "file-one", "file-two"]);
+        assert_eq!(
+            settings.jobs.job_timeout,
+            Some(std::time::Duration::from_secs(90))
+        );
+        assert_eq!(settings.jobs.retention, None);
+        assert_eq!(settings.limits.max_uavs, 8);
+        assert_eq!(settings.limits.max_evaluations, 1000);
+        assert!(settings.metrics_public);
+        // Tokens never show in a settings dump.
+        let dump = format!("{settings:?}");
+        for token in tokens {
+            assert!(!dump.contains(token), "{dump}");
+        }
+
+        let defaults = serve_settings(&[]).unwrap();
+        assert_eq!(
+            defaults.jobs.job_timeout,
+            Some(std::time::Duration::from_secs(
+                crate::config::DEFAULT_JOB_TIMEOUT_SECS
+            ))
+        );
+        assert_eq!(
+            defaults.jobs.retention,
+            Some(std::time::Duration::from_secs(
+                crate::config::DEFAULT_RETENTION_SECS
+            ))
+        );
+        assert!(defaults.api_tokens.is_empty() || std::env::var("GASWARM_API_TOKENS").is_ok());
+        std::fs::write(&file, "bad token\n").unwrap();
+        let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
+        assert!(err.contains("line 1"), "{err}");
+    }
 }
