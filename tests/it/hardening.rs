@@ -162,6 +162,15 @@ async fn bearer_tokens_guard_v1_and_leave_health_open() {
     app.wait_finished(&id).await;
     let metrics = app.client.get(app.url("/metrics")).send().await.unwrap();
     assert_eq!(metrics.status(), StatusCode::OK);
+    // Idempotency keys are scoped by token: another client's key is its own.
+    let mission = small_mission(6);
+    let mine = post_with_key(&app, "shared-key", &mission).await;
+    assert_eq!(mine.status(), StatusCode::ACCEPTED);
+    let again = post_with_key(&app, "shared-key", &mission).await;
+    assert_eq!(again.status(), StatusCode::OK);
+    app.use_token("second");
+    let theirs = post_with_key(&app, "shared-key", &mission).await;
+    assert_eq!(theirs.status(), StatusCode::ACCEPTED);
     app.stop().await;
 
     let app = spawn_app_with(|s| {
