@@ -2,7 +2,8 @@
 # Runs every test of the project: the Rust unit and integration tests (against a real
 # server on port 0), then the script checks against the release binary: the curl
 # walkthroughs, the exports read by the ground-station tools' own parsers, the Dockerfile
-# lint, and a bounded schemathesis run of openapi.yaml against the live server.
+# lint, a bounded schemathesis run of openapi.yaml against the live server, and the bounded
+# load run (2,000 missions from 50 clients; every accepted job checked).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -10,7 +11,7 @@ cargo build --locked --release --bin gaswarm
 export GASWARM_BIN="$PWD/target/release/gaswarm"
 cargo test --locked
 
-for check in tests/curl/run.sh scripts/check-exports.sh scripts/check-dockerfile.sh scripts/schemathesis.sh; do
+for check in tests/curl/run.sh scripts/check-exports.sh scripts/check-dockerfile.sh scripts/schemathesis.sh scripts/load.sh; do
   echo "== $check"
   bash "$check"
 done
