@@ -2,6 +2,7 @@
 //! error-to-HTTP mapping. Handlers validate, call [`Jobs`](crate::jobs::Jobs), and answer
 //! JSON through `wire`; they never plan.
 
+pub mod auth;
 pub mod error;
 pub mod events;
 pub mod exports;
@@ -25,7 +26,7 @@ use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::sensitive_headers::SetSensitiveRequestHeadersLayer;
-use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::{Level, Span, info_span};
 
 pub use error::ApiError;
@@ -86,7 +87,11 @@ pub fn app(state: AppState) -> Router {
             state.clone(),
             metrics::track,
         ))
-        .layer(DefaultBodyLimit::max(state.body_limit));
+        .layer(DefaultBodyLimit::max(state.body_limit))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ));
     if !state.cors_origins.is_empty() {
         router = router.layer(
             CorsLayer::new()
@@ -101,6 +106,7 @@ pub fn app(state: AppState) -> Router {
                 ])
                 .expose_headers([
                     header::LOCATION,
+                    header::WWW_AUTHENTICATE,
                     header::RETRY_AFTER,
                     HeaderName::from_static("x-request-id"),
                 ])
@@ -117,7 +123,10 @@ pub fn app(state: AppState) -> Router {
                 .layer(
                     TraceLayer::new_for_http()
                         .make_span_with(request_span)
-                        .on_response(DefaultOnResponse::new().level(Level::INFO)),
+                        .on_response(DefaultOnResponse::new().level(Level::INFO))
+                        // `ApiError` logs a real 5xx once, with its cause; expected 503s
+                        // (a full queue) are no errors at all.
+                        .on_failure(DefaultOnFailure::new().level(Level::DEBUG)),
                 )
                 .layer(PropagateRequestIdLayer::x_request_id())
                 .layer(CatchPanicLayer::custom(panic_response)),

@@ -2,11 +2,14 @@
 //! HTTP, every JSON answer validated against `openapi.yaml`.
 
 mod contract;
+mod crash;
 mod errors;
 mod events;
 mod exports;
+mod hardening;
 mod helpers;
 mod jobs;
 mod operations;
+mod properties;
 mod restart;
 mod web;
