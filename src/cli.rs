@@ -387,21 +387,22 @@ pub struct GaArgs {
 }
 
 impl GaArgs {
+    /// The configuration, through the same defaults as the API's `ga` object.
     pub fn config(&self) -> GaConfig {
-        let defaults = GaConfig::default();
-        GaConfig {
-            population: self.population.unwrap_or(defaults.population),
-            generations: self.generations.unwrap_or(defaults.generations),
-            crossover_rate: self.crossover_rate.unwrap_or(defaults.crossover_rate),
-            mutation_rate: self.mutation_rate.unwrap_or(defaults.mutation_rate),
-            tournament_size: self.tournament_size.unwrap_or(defaults.tournament_size),
-            elites: self.elites.unwrap_or(defaults.elites),
-            seed: self.seed.unwrap_or(defaults.seed),
-            max_epochs: self.max_epochs.or(defaults.max_epochs),
-            local_search: !self.no_local_search && defaults.local_search,
-            repair: !self.no_repair && defaults.repair,
-            stagnation: self.stagnation.unwrap_or(defaults.stagnation),
+        crate::wire::GaParams {
+            population: self.population,
+            generations: self.generations,
+            crossover_rate: self.crossover_rate,
+            mutation_rate: self.mutation_rate,
+            tournament_size: self.tournament_size,
+            elites: self.elites,
+            seed: self.seed,
+            max_epochs: self.max_epochs,
+            local_search: self.no_local_search.then_some(false),
+            repair: self.no_repair.then_some(false),
+            stagnation: self.stagnation,
         }
+        .config()
     }
 }
 
