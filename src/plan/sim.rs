@@ -321,132 +321,56 @@ impl Simulator {
         scratch: &mut Scratch,
         recorder: &mut R,
     ) -> Outcome {
+        let n_free = self.table.n_free();
+        debug_assert_eq!(genes.len(), self.starts.len() * n_free);
+        scratch.begin(self.starts.len(), n_free);
         if self.rules == Rules::Revisit {
             return self.run_revisit(genes, scratch, recorder);
         }
-        let n_free = self.table.n_free();
-        let n_uavs = self.starts.len();
-        debug_assert_eq!(genes.len(), n_uavs * n_free);
-        scratch.begin(n_uavs, n_free);
-        let stamp = scratch.stamp;
-        let Scratch {
-            own,
-            any,
-            occupied,
-            positions,
-            ..
-        } = scratch;
-        positions.clear();
-        positions.extend_from_slice(&self.starts);
-
-        let mut visited = 0;
-        for (uav, &start) in self.starts.iter().enumerate() {
-            let start = start as usize;
-            own[uav * n_free + start] = stamp;
-            if any[start] != stamp {
-                any[start] = stamp;
-                visited += 1;
+        self.epochs(scratch, recorder, |uav, here, scratch| {
+            if self.table.n_moves[here] == 0 {
+                return None;
             }
-            occupied[start] = true;
-            recorder.visit(uav, start);
-        }
-        recorder.epoch(0, positions);
-
-        let mut outcome = Outcome {
-            epochs: 0,
-            unvisited: (n_free - visited) as u32,
-            latency: 0,
-        };
-        if visited < n_free {
-            outcome.epochs = self.max_epochs;
-            for epoch in 1..=self.max_epochs {
-                let mut moved = false;
-                for uav in 0..n_uavs {
-                    let here = positions[uav] as usize;
-                    let n_moves = self.table.n_moves[here];
-                    if n_moves == 0 {
-                        continue;
-                    }
-                    let gene_idx = uav * n_free + here;
-                    let mut target = self.table.moves[here][genes.get(gene_idx) as usize] as usize;
-                    if own[uav * n_free + target] == stamp {
-                        if !G::REPAIRS {
-                            continue;
-                        }
-                        let own_row = &own[uav * n_free..(uav + 1) * n_free];
-                        let Some(gene) =
-                            self.warnsdorff(here, own_row, any, stamp, genes.fresh_only())
-                        else {
-                            continue;
-                        };
-                        genes.set(gene_idx, gene);
-                        target = self.table.moves[here][gene as usize] as usize;
-                    }
-                    if occupied[target] {
-                        continue;
-                    }
-                    own[uav * n_free + target] = stamp;
-                    occupied[here] = false;
-                    occupied[target] = true;
-                    positions[uav] = target as u32;
-                    if any[target] != stamp {
-                        any[target] = stamp;
-                        visited += 1;
-                        outcome.latency += epoch;
-                    }
-                    moved = true;
-                    recorder.visit(uav, target);
-                }
-                if !moved {
-                    outcome.epochs = epoch - 1;
-                    break;
-                }
-                recorder.epoch(epoch, positions);
-                if visited == n_free {
-                    outcome.epochs = epoch;
-                    break;
-                }
+            let gene_idx = uav * n_free + here;
+            let target = self.table.moves[here][genes.get(gene_idx) as usize] as usize;
+            if scratch.own[uav * n_free + target] != scratch.stamp {
+                return Some(target);
             }
-            outcome.unvisited = (n_free - visited) as u32;
-        }
-        for &pos in positions.iter() {
-            occupied[pos as usize] = false;
-        }
-        outcome
+            if !G::REPAIRS {
+                return None;
+            }
+            let own_row = &scratch.own[uav * n_free..(uav + 1) * n_free];
+            let gene = self.warnsdorff(
+                here,
+                own_row,
+                &scratch.any,
+                scratch.stamp,
+                genes.fresh_only(),
+            )?;
+            genes.set(gene_idx, gene);
+            Some(self.table.moves[here][gene as usize] as usize)
+        })
     }
 
-    /// The revisit decoder: the paper's epochs and UAV order, but a UAV may fly over cells
-    /// visited before. Each move, a UAV takes the cell its gene names if no UAV visited it
-    /// yet; else the unvisited neighbour with the fewest unvisited neighbours (Warnsdorff);
-    /// else the first step of a shortest path to the nearest unvisited cell no other UAV
-    /// is heading for (it then heads for that cell). It never enters an occupied cell, so
-    /// no two UAVs share a cell and none swap; a blocked UAV waits. The run ends when every
-    /// cell is visited, when no UAV moved in an epoch, or after `max_epochs`.
-    fn run_revisit<G: Genes, R: Recorder>(
+    /// The epoch loop both rule sets share: UAVs in UAV order, each moving to the cell
+    /// `choose` names unless a UAV is there now (a UAV that moved earlier in the same epoch
+    /// has already left its cell). The run ends when every cell is visited, when no UAV
+    /// moved in an epoch, or after `max_epochs`.
+    fn epochs<R: Recorder>(
         &self,
-        genes: &mut G,
         scratch: &mut Scratch,
         recorder: &mut R,
+        mut choose: impl FnMut(usize, usize, &mut Scratch) -> Option<usize>,
     ) -> Outcome {
         let n_free = self.table.n_free();
         let n_uavs = self.starts.len();
-        scratch.begin(n_uavs, n_free);
-        if scratch.seen.len() != n_free {
-            scratch.seen = vec![0; n_free];
-            scratch.parent = vec![0; n_free];
-            scratch.claim_owner = vec![0; n_free];
-            scratch.claim_stamp = vec![0; n_free];
-            scratch.seen_stamp = 0;
-        }
         let stamp = scratch.stamp;
-        if stamp == 1 {
-            scratch.claim_stamp.fill(0);
-        }
-        let mut visited = 0;
         scratch.positions.clear();
         scratch.positions.extend_from_slice(&self.starts);
+        let mut visited = 0;
         for (uav, &start) in self.starts.iter().enumerate() {
             let start = start as usize;
+            scratch.own[uav * n_free + start] = stamp;
             if scratch.any[start] != stamp {
                 scratch.any[start] = stamp;
                 visited += 1;
@@ -455,6 +379,7 @@ impl Simulator {
             recorder.visit(uav, start);
         }
         recorder.epoch(0, &scratch.positions);
+
         let mut outcome = Outcome {
             epochs: 0,
             unvisited: (n_free - visited) as u32,
@@ -466,12 +391,13 @@ impl Simulator {
                 let mut moved = false;
                 for uav in 0..n_uavs {
                     let here = scratch.positions[uav] as usize;
-                    let Some(target) = self.revisit_step(uav, here, genes, scratch) else {
+                    let Some(target) = choose(uav, here, scratch) else {
                         continue;
                     };
                     if scratch.occupied[target] {
                         continue;
                     }
+                    scratch.own[uav * n_free + target] = stamp;
                     scratch.occupied[here] = false;
                     scratch.occupied[target] = true;
                     scratch.positions[uav] = target as u32;
@@ -499,6 +425,62 @@ impl Simulator {
             scratch.occupied[pos as usize] = false;
         }
         outcome
+    }
+
+    /// The move from `here` to a cell the UAV has not visited: cells no UAV visited first,
+    /// then fewest unvisited onward neighbours; `None` when every neighbour is on its trail,
+    /// or, with `fresh_only`, when every neighbour was visited by some UAV.
+    fn warnsdorff(
+        &self,
+        here: usize,
+        own_row: &[u32],
+        any: &[u32],
+        stamp: u32,
+        fresh_only: bool,
+    ) -> Option<u8> {
+        let mut best: Option<(u8, (bool, u8))> = None;
+        for gene in 0..self.table.n_moves[here] {
+            let target = self.table.moves[here][gene as usize] as usize;
+            if own_row[target] == stamp || (fresh_only && any[target] == stamp) {
+                continue;
+            }
+            let onward = (0..self.table.n_moves[target])
+                .filter(|&j| any[self.table.moves[target][j as usize] as usize] != stamp)
+                .count() as u8;
+            let score = (any[target] == stamp, onward);
+            if best.is_none_or(|(_, best_score)| score < best_score) {
+                best = Some((gene, score));
+            }
+        }
+        best.map(|(gene, _)| gene)
+    }
+
+    /// The revisit decoder: the paper's epochs and UAV order, but a UAV may fly over cells
+    /// visited before. Each move, a UAV takes the cell its gene names if no UAV visited it
+    /// yet; else the unvisited neighbour with the fewest unvisited neighbours (Warnsdorff);
+    /// else the first step of a shortest path to the nearest unvisited cell no other UAV
+    /// is heading for (it then heads for that cell). It never enters an occupied cell, so
+    /// no two UAVs share a cell and none swap; a blocked UAV waits.
+    fn run_revisit<G: Genes, R: Recorder>(
+        &self,
+        genes: &mut G,
+        scratch: &mut Scratch,
+        recorder: &mut R,
+    ) -> Outcome {
+        let n_free = self.table.n_free();
+        if scratch.seen.len() != n_free {
+            scratch.seen = vec![0; n_free];
+            scratch.parent = vec![0; n_free];
+            scratch.claim_owner = vec![0; n_free];
+            scratch.claim_stamp = vec![0; n_free];
+            scratch.seen_stamp = 0;
+        }
+        if scratch.stamp == 1 {
+            scratch.claim_stamp.fill(0);
+        }
+        self.epochs(scratch, recorder, |uav, here, scratch| {
+            self.revisit_step(uav, here, genes, scratch)
+        })
     }
 
     /// Where a UAV at `here` wants to go next under the revisit decoder, if anywhere.
@@ -572,34 +554,6 @@ impl Simulator {
             }
         }
         None
-    }
-
-    /// The move from `here` to a cell the UAV has not visited: cells no UAV visited first,
-    /// then fewest unvisited onward neighbours; `None` when every neighbour is on its trail,
-    /// or, with `fresh_only`, when every neighbour was visited by some UAV.
-    fn warnsdorff(
-        &self,
-        here: usize,
-        own_row: &[u32],
-        any: &[u32],
-        stamp: u32,
-        fresh_only: bool,
-    ) -> Option<u8> {
-        let mut best: Option<(u8, (bool, u8))> = None;
-        for gene in 0..self.table.n_moves[here] {
-            let target = self.table.moves[here][gene as usize] as usize;
-            if own_row[target] == stamp || (fresh_only && any[target] == stamp) {
-                continue;
-            }
-            let onward = (0..self.table.n_moves[target])
-                .filter(|&j| any[self.table.moves[target][j as usize] as usize] != stamp)
-                .count() as u8;
-            let score = (any[target] == stamp, onward);
-            if best.is_none_or(|(_, best_score)| score < best_score) {
-                best = Some((gene, score));
-            }
-        }
-        best.map(|(gene, _)| gene)
     }
 
     /// Simulates a genome and returns each UAV's cell at every epoch `0..=epochs`, with the
