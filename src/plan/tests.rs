@@ -168,7 +168,11 @@ fn the_same_seed_gives_the_same_plan_on_any_number_of_threads() {
     let other = crate::pool(Some(2))
         .unwrap()
         .install(|| run(&mission, &other_seed));
-    assert_ne!(one.stats.seed, other.stats.seed);
+    // Another seed is another search: the run takes another course.
+    assert_ne!(
+        (&one.trajectories, one.stats.evaluations),
+        (&other.trajectories, other.stats.evaluations)
+    );
 }
 
 #[test]
