@@ -175,6 +175,11 @@ impl IntoResponse for ApiError {
                 HeaderValue::from_static("Bearer realm=\"gaswarm\""),
             );
         }
+        if matches!(self, ApiError::BodyTooLarge) {
+            // The rest of the body is never read, so the connection cannot carry another
+            // request: say so, or a client may reuse it and lose its next request.
+            headers.insert(header::CONNECTION, HeaderValue::from_static("close"));
+        }
         if matches!(self, ApiError::ShuttingDown) {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(5u64));
         }

@@ -400,6 +400,8 @@ async fn bad_bodies_paths_and_queries_get_problems() {
         .send()
         .await
         .unwrap();
+    // The unread rest of the body leaves the connection unusable; the answer says so.
+    assert_eq!(response.headers()["connection"], "close");
     assert_problem(response, 413, None).await;
 
     let get = |path: &'static str| app.client.get(app.url(path)).send();
