@@ -658,6 +658,13 @@ components:
             count: { type: integer, minimum: 0 }
             distance: { type: integer, minimum: 0 }
             parity: { type: integer, minimum: 0 }
+            reach:
+              type: integer
+              minimum: 0
+              description: >-
+                The smallest makespan at which the free cells can be shared out among the
+                UAVs, each taking only cells it reaches in time and no more than it can
+                visit. Absent from plans stored before this bound existed.
         optimal: { type: boolean }
         coverage: { type: number, minimum: 0, maximum: 1 }
         gap_percent: { oneOf: [{ type: number }, { type: 'null' }] }

@@ -54,6 +54,9 @@ pub struct BoundsView {
     pub count: u32,
     pub distance: u32,
     pub parity: u32,
+    /// Absent from plans stored before the reach bound existed.
+    #[serde(default)]
+    pub reach: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -107,6 +110,7 @@ impl PlanView {
                 count: plan.bounds.count,
                 distance: plan.bounds.distance,
                 parity: plan.bounds.parity,
+                reach: plan.bounds.reach,
             },
             optimal: plan.optimal(),
             coverage: plan.coverage(),
@@ -1220,6 +1224,7 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
             count: view.bounds.count,
             distance: view.bounds.distance,
             parity: view.bounds.parity,
+            reach: view.bounds.reach,
             lower: view.lower_bound,
         },
         unvisited: view.unvisited.iter().copied().map(cell_from_view).collect(),

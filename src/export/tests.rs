@@ -29,6 +29,7 @@ pub(crate) fn plan_view(paths: &[&[CellView]]) -> PlanView {
             count: epochs,
             distance: epochs,
             parity: epochs,
+            reach: epochs,
         },
         optimal: false,
         coverage: 0.0,

@@ -7,6 +7,11 @@
 use super::mission::Mission;
 use super::solution::PlanOptions;
 
+/// The reach bound is computed on missions of at most this many (free cell, UAV) pairs;
+/// above, it is the largest of the other bounds (each of its searches is linear in the
+/// pairs).
+pub const REACH_MAX_PAIRS: usize = 16 << 20;
+
 /// The lower bounds of a mission, in epochs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Bounds {
@@ -20,6 +25,13 @@ pub struct Bounds {
     /// start's colour and `ceil(M/2)` of the other (`floor(M/2)` of each, its start
     /// included, on a closed walk); both colours must be covered.
     pub parity: u32,
+    /// Reach: in `M` epochs a UAV visits only cells it can reach (and, with return to
+    /// start, come back from) in time, and at most its parity capacities; the smallest `M`
+    /// for which the free cells can be shared out among the UAVs under both limits (a
+    /// transportation problem, solved as a maximum flow). At least the three above, and
+    /// far above them where starts crowd together or cells lie far from most starts.
+    /// (Above [`REACH_MAX_PAIRS`], the largest of the others.)
+    pub reach: u32,
     /// The largest of the above.
     pub lower: u32,
 }
@@ -99,15 +111,197 @@ impl Bounds {
             let caps = totals(epochs);
             caps[0] >= per_colour[0] && caps[1] >= per_colour[1]
         });
+        // Each cell's arrival time from each start (there and back with return), in epochs.
+        let pairs = if n_free as usize * n_uavs <= REACH_MAX_PAIRS {
+            n_uavs
+        } else {
+            0
+        };
+        let reach_times: Vec<Vec<u64>> = (0..pairs)
+            .map(|uav| {
+                grid.free_cells()
+                    .map(|cell| {
+                        per_start[uav][grid.index(cell)].map_or(u64::MAX, |d| {
+                            u64::from(d) * periods[uav] * if back { 2 } else { 1 }
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        let cell_colours: Vec<usize> = grid.free_cells().map(|c| c.colour()).collect();
+        let floor = count.max(distance).max(parity);
+        let reach = if n_free as usize * n_uavs <= REACH_MAX_PAIRS {
+            smallest_from(floor, |epochs| {
+                shareable(&reach_times, &cell_colours, epochs, |uav| {
+                    capacity(uav, epochs)
+                })
+            })
+        } else {
+            floor
+        };
         let clamp = |value: u64| u32::try_from(value).unwrap_or(u32::MAX);
-        let (count, distance, parity) = (clamp(count), clamp(distance), clamp(parity));
+        let (count, distance, parity, reach) =
+            (clamp(count), clamp(distance), clamp(parity), clamp(reach));
         Bounds {
             count,
             distance,
             parity,
-            lower: count.max(distance).max(parity),
+            reach,
+            lower: count.max(distance).max(parity).max(reach),
         }
     }
+}
+
+/// Whether every free cell can go to a UAV that reaches it within `epochs` (per
+/// `reach_times[uav][cell]`) without any UAV taking more cells of a colour than
+/// `capacity(uav)` allows. Cells that the same UAVs reach, of one colour, form one supply
+/// node, so the flow network stays small however large the map.
+fn shareable(
+    reach_times: &[Vec<u64>],
+    cell_colours: &[usize],
+    epochs: u64,
+    capacity: impl Fn(usize) -> [u64; 2],
+) -> bool {
+    let n_uavs = reach_times.len();
+    let words = n_uavs.div_ceil(64);
+    let mut groups: std::collections::HashMap<(Vec<u64>, usize), u64> = Default::default();
+    let mut mask = vec![0u64; words];
+    for (cell, &colour) in cell_colours.iter().enumerate() {
+        mask.fill(0);
+        for (uav, times) in reach_times.iter().enumerate() {
+            if times[cell] <= epochs {
+                mask[uav / 64] |= 1 << (uav % 64);
+            }
+        }
+        if mask.iter().all(|&w| w == 0) {
+            return false;
+        }
+        *groups.entry((mask.clone(), colour)).or_default() += 1;
+    }
+    // Nodes: source 0, sink 1, one per group, then one per (UAV, colour).
+    let mut groups: Vec<_> = groups.into_iter().collect();
+    groups.sort_unstable();
+    let mut flow = MaxFlow::new(2 + groups.len() + 2 * n_uavs);
+    let uav_node = |uav: usize, colour: usize| 2 + groups.len() + 2 * uav + colour;
+    for (g, ((mask, colour), cells)) in groups.iter().enumerate() {
+        flow.edge(0, 2 + g, *cells);
+        for uav in 0..n_uavs {
+            if mask[uav / 64] >> (uav % 64) & 1 == 1 {
+                flow.edge(2 + g, uav_node(uav, *colour), *cells);
+            }
+        }
+    }
+    for uav in 0..n_uavs {
+        let caps = capacity(uav);
+        for (colour, &cap) in caps.iter().enumerate() {
+            flow.edge(uav_node(uav, colour), 1, cap);
+        }
+    }
+    flow.max_flow(0, 1) >= cell_colours.len() as u64
+}
+
+/// Dinic's maximum flow on a small network.
+struct MaxFlow {
+    /// Per node: indices into `edges`.
+    adjacent: Vec<Vec<usize>>,
+    /// (to, remaining capacity); edge `e ^ 1` is the reverse of `e`.
+    edges: Vec<(usize, u64)>,
+}
+
+impl MaxFlow {
+    fn new(nodes: usize) -> MaxFlow {
+        MaxFlow {
+            adjacent: vec![Vec::new(); nodes],
+            edges: Vec::new(),
+        }
+    }
+
+    fn edge(&mut self, from: usize, to: usize, capacity: u64) {
+        self.adjacent[from].push(self.edges.len());
+        self.edges.push((to, capacity));
+        self.adjacent[to].push(self.edges.len());
+        self.edges.push((from, 0));
+    }
+
+    fn max_flow(&mut self, source: usize, sink: usize) -> u64 {
+        let n = self.adjacent.len();
+        let mut total = 0;
+        loop {
+            let mut level = vec![u32::MAX; n];
+            level[source] = 0;
+            let mut queue = std::collections::VecDeque::from([source]);
+            while let Some(node) = queue.pop_front() {
+                for &e in &self.adjacent[node] {
+                    let (to, cap) = self.edges[e];
+                    if cap > 0 && level[to] == u32::MAX {
+                        level[to] = level[node] + 1;
+                        queue.push_back(to);
+                    }
+                }
+            }
+            if level[sink] == u32::MAX {
+                return total;
+            }
+            let mut next = vec![0usize; n];
+            loop {
+                let pushed = self.push(source, sink, u64::MAX, &level, &mut next);
+                if pushed == 0 {
+                    break;
+                }
+                total += pushed;
+            }
+        }
+    }
+
+    /// One augmenting path along level-increasing edges (the recursion is as deep as the
+    /// network: three edges here).
+    fn push(
+        &mut self,
+        node: usize,
+        sink: usize,
+        limit: u64,
+        level: &[u32],
+        next: &mut [usize],
+    ) -> u64 {
+        if node == sink {
+            return limit;
+        }
+        while next[node] < self.adjacent[node].len() {
+            let e = self.adjacent[node][next[node]];
+            let (to, cap) = self.edges[e];
+            if cap > 0 && level[to] == level[node] + 1 {
+                let pushed = self.push(to, sink, limit.min(cap), level, next);
+                if pushed > 0 {
+                    self.edges[e].1 -= pushed;
+                    self.edges[e ^ 1].1 += pushed;
+                    return pushed;
+                }
+            }
+            next[node] += 1;
+        }
+        0
+    }
+}
+
+/// The smallest `epochs` at or above `floor` for which a monotone predicate holds (it
+/// holds at `2^40`).
+fn smallest_from(floor: u64, holds: impl Fn(u64) -> bool) -> u64 {
+    if holds(floor) {
+        return floor;
+    }
+    let (mut low, mut high) = (floor, floor.max(1) * 2);
+    while !holds(high) {
+        low = high;
+        high *= 2;
+        if high >= 1 << 40 {
+            return high;
+        }
+    }
+    while high - low > 1 {
+        let mid = low + (high - low) / 2;
+        if holds(mid) { high = mid } else { low = mid }
+    }
+    high
 }
 
 /// The smallest `epochs` for which a monotone predicate holds (it holds at `2^40`).
@@ -134,7 +328,7 @@ fn smallest(holds: impl Fn(u64) -> bool) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::grid::Grid;
+    use crate::plan::grid::{Cell, Grid};
 
     fn check_with(map: &str, n_uavs: usize, options: &PlanOptions, expected: (u32, u32, u32, u32)) {
         let mission = Mission::new(Grid::parse(map).unwrap(), n_uavs, &[]).unwrap();
@@ -160,6 +354,41 @@ mod tests {
         // Parity binds: on 3 x 2 both UAVs start on colour 0, and two moves each reach only
         // two of the three colour-1 cells.
         check("..\n..\n..\n", 2, (2, 2, 3, 3));
+    }
+
+    #[test]
+    fn reach_binds_when_a_lone_uav_owns_a_room() {
+        // A 4 x 4 room with UAV 0, and a corridor leading to three UAVs 11 to 13 cells away:
+        // count and distance say 7 and 8, but within 8 epochs the others cannot reach the
+        // room, and UAV 0 alone cannot visit its 16 cells.
+        let mut map = String::from(".................\n");
+        for _ in 0..3 {
+            map.push_str("....#############\n");
+        }
+        let grid = Grid::parse(&map).unwrap();
+        let starts = [
+            Cell::new(3, 0),
+            Cell::new(0, 16),
+            Cell::new(0, 15),
+            Cell::new(0, 14),
+        ];
+        let mission = Mission::new(grid, 4, &starts).unwrap();
+        let b = Bounds::new(&mission);
+        assert_eq!((b.count, b.distance), (7, 8));
+        assert!(b.reach >= 12, "{b:?}");
+        assert_eq!(b.lower, b.reach);
+        let plan = crate::plan::solve(
+            &mission,
+            &crate::plan::Settings::default(),
+            &std::sync::atomic::AtomicBool::new(false),
+            |_| {},
+        )
+        .unwrap();
+        assert!(
+            plan.covered && plan.epochs >= b.reach,
+            "{} {b:?}",
+            plan.epochs
+        );
     }
 
     #[test]

@@ -12,6 +12,7 @@ pub mod generate;
 pub mod grid;
 pub mod mission;
 pub mod revisit;
+pub mod route;
 pub mod sim;
 pub mod solution;
 pub mod territory;

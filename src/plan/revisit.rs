@@ -26,6 +26,7 @@ use super::bounds::Bounds;
 use super::deconflict::{Flight, deconflict, shortest_path};
 use super::ga::{Engine, GaConfig, Progress, StopReason};
 use super::mission::Mission;
+use super::route::{Distances, improve_route};
 use super::sim::MoveTable;
 use super::solution::{OptionsError, Plan, PlanOptions, PlanStats, Planner, Rules, Trajectory};
 use super::territory::{Search, assign, distances_from, greedy_route, grow, two_opt};
@@ -221,12 +222,22 @@ impl Planning<'_> {
                 break;
             }
         }
+        let mut distances = Distances::default();
         for (uav, route) in routes.iter_mut().enumerate() {
             if let Some(shorter) = two_opt(
                 &self.table,
                 self.starts[uav],
                 route,
                 self.options.return_to_start,
+            ) {
+                *route = shorter;
+            }
+            if let Some(shorter) = improve_route(
+                &self.table,
+                self.starts[uav],
+                route,
+                self.options.return_to_start,
+                &mut distances,
             ) {
                 *route = shorter;
             }

@@ -1,0 +1,473 @@
+//! Route improvement for coverage routes of any size.
+//!
+//! A coverage route is seen as a tour over the order in which it first reaches its cells,
+//! each leg a shortest path. Almost every leg of a good route is one move; the rest are
+//! jumps, and every improving 2-opt or Or-opt move removes at least one jump. So the
+//! search looks only at jumps and at the grid neighbours of their ends (neighbour lists of
+//! four), and measures the one unknown distance of a move by a breadth-first search cut
+//! off at the length that would still improve. No distance matrix: the work and memory
+//! grow with the number of jumps, not with the square of the territory.
+//! No I/O here.
+
+use super::sim::MoveTable;
+
+const NONE: u32 = u32::MAX;
+
+/// Passes over the jumps; each pass tries every jump once.
+const MAX_PASSES: usize = 30;
+
+/// Reusable buffers for cut-off breadth-first distances.
+#[derive(Default)]
+pub struct Distances {
+    stamp: u32,
+    seen: Vec<u32>,
+    parent: Vec<u32>,
+    queue: Vec<u32>,
+}
+
+impl Distances {
+    fn begin(&mut self, n_free: usize) -> u32 {
+        if self.seen.len() != n_free || self.stamp == u32::MAX {
+            self.seen = vec![0; n_free];
+            self.parent = vec![NONE; n_free];
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        self.queue.clear();
+        self.stamp
+    }
+
+    /// Moves from `from` to `to` if at most `limit`, else `None`.
+    fn within(&mut self, table: &MoveTable, from: u32, to: u32, limit: u32) -> Option<u32> {
+        if from == to {
+            return Some(0);
+        }
+        if limit == 0 {
+            return None;
+        }
+        if adjacent(table, from, to) {
+            return Some(1);
+        }
+        if limit == 1 {
+            return None;
+        }
+        let stamp = self.begin(table.n_free());
+        self.queue.push(from);
+        self.seen[from as usize] = stamp;
+        let mut level_start = 0;
+        for depth in 1..=limit {
+            let level_end = self.queue.len();
+            if level_start == level_end {
+                return None;
+            }
+            for idx in level_start..level_end {
+                let cell = self.queue[idx] as usize;
+                for gene in 0..table.n_moves(cell) {
+                    let next = table.target(cell, gene) as u32;
+                    if self.seen[next as usize] == stamp {
+                        continue;
+                    }
+                    if next == to {
+                        return Some(depth);
+                    }
+                    self.seen[next as usize] = stamp;
+                    self.queue.push(next);
+                }
+            }
+            level_start = level_end;
+        }
+        None
+    }
+
+    /// A shortest path from `from` to `to`, `from` excluded; appended to `walk`.
+    fn path_into(&mut self, table: &MoveTable, from: u32, to: u32, walk: &mut Vec<u32>) {
+        if from == to {
+            return;
+        }
+        let stamp = self.begin(table.n_free());
+        self.queue.push(from);
+        self.seen[from as usize] = stamp;
+        let mut head = 0;
+        'search: while head < self.queue.len() {
+            let cell = self.queue[head] as usize;
+            head += 1;
+            for gene in 0..table.n_moves(cell) {
+                let next = table.target(cell, gene);
+                if self.seen[next] == stamp {
+                    continue;
+                }
+                self.seen[next] = stamp;
+                self.parent[next] = cell as u32;
+                if next as u32 == to {
+                    break 'search;
+                }
+                self.queue.push(next as u32);
+            }
+        }
+        let leg_start = walk.len();
+        let mut at = to;
+        while at != from {
+            walk.push(at);
+            at = self.parent[at as usize];
+        }
+        walk[leg_start..].reverse();
+    }
+}
+
+fn adjacent(table: &MoveTable, a: u32, b: u32) -> bool {
+    (0..table.n_moves(a as usize)).any(|g| table.target(a as usize, g) as u32 == b)
+}
+
+/// A tour over first visits: `order[0]` is the start; when closed, the last entry is the
+/// start again. `legs[k]` is the distance from `order[k]` to `order[k + 1]`.
+struct Tour {
+    order: Vec<u32>,
+    legs: Vec<u32>,
+    /// Position of each cell in `order` (`NONE` when not a node; the start's is 0).
+    pos: Vec<u32>,
+    /// First position that may move (1), and one past the last.
+    end: usize,
+}
+
+impl Tour {
+    fn new(table: &MoveTable, start: u32, route: &[u32], closed: bool, d: &mut Distances) -> Tour {
+        let mut pos = vec![NONE; table.n_free()];
+        pos[start as usize] = 0;
+        let mut order = vec![start];
+        for &cell in route {
+            if pos[cell as usize] == NONE {
+                pos[cell as usize] = order.len() as u32;
+                order.push(cell);
+            }
+        }
+        let end = order.len();
+        if closed {
+            order.push(start);
+        }
+        let legs = order
+            .windows(2)
+            .map(|w| {
+                d.within(table, w[0], w[1], u32::MAX)
+                    .unwrap_or(u32::MAX / 4)
+            })
+            .collect();
+        Tour {
+            order,
+            legs,
+            pos,
+            end,
+        }
+    }
+
+    fn length(&self) -> u64 {
+        self.legs.iter().map(|&l| u64::from(l)).sum()
+    }
+
+    /// Reverses `order[from..=to]` (both movable), keeping `legs` and `pos` true.
+    fn reverse(&mut self, from: usize, to: usize) {
+        self.order[from..=to].reverse();
+        self.legs[from..to].reverse();
+        for k in from..=to {
+            self.pos[self.order[k] as usize] = k as u32;
+        }
+    }
+
+    /// Recomputes `pos` and `legs` over `order[lo..=hi]` after a move changed it.
+    fn refresh(&mut self, table: &MoveTable, lo: usize, hi: usize, d: &mut Distances) {
+        let hi = hi.min(self.order.len() - 1);
+        for k in lo..=hi {
+            if k < self.end {
+                self.pos[self.order[k] as usize] = k as u32;
+            }
+        }
+        for k in lo.saturating_sub(1)..hi.min(self.legs.len()) {
+            self.legs[k] = d
+                .within(table, self.order[k], self.order[k + 1], u32::MAX)
+                .unwrap_or(u32::MAX / 4);
+        }
+        if hi < self.legs.len() {
+            self.legs[hi] = d
+                .within(table, self.order[hi], self.order[hi + 1], u32::MAX)
+                .unwrap_or(u32::MAX / 4);
+        }
+    }
+}
+
+/// Improves a coverage route from `start` by 2-opt and Or-opt moves around its jumps (and
+/// the flight back to `start` when `closed`). Returns the new route when it is shorter,
+/// walking shortest paths between consecutive first visits.
+pub fn improve_route(
+    table: &MoveTable,
+    start: u32,
+    route: &[u32],
+    closed: bool,
+    d: &mut Distances,
+) -> Option<Vec<u32>> {
+    let mut tour = Tour::new(table, start, route, closed, d);
+    if tour.end < 4 {
+        return None;
+    }
+    let before = route.len() as u64
+        + if closed {
+            u64::from(tour.legs.last().copied().unwrap_or(0))
+        } else {
+            0
+        };
+    for _ in 0..MAX_PASSES {
+        let mut improved = false;
+        let mut k = 0;
+        while k + 1 < tour.order.len() {
+            if tour.legs[k] >= 2
+                && (two_opt_at(table, &mut tour, k, d) || or_opt_at(table, &mut tour, k, d))
+            {
+                improved = true;
+                continue;
+            }
+            k += 1;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let mut walk = Vec::with_capacity(route.len());
+    for w in tour.order[..tour.end].windows(2) {
+        d.path_into(table, w[0], w[1], &mut walk);
+    }
+    let back = if closed {
+        u64::from(tour.legs[tour.end - 1])
+    } else {
+        0
+    };
+    (walk.len() as u64 + back < before && tour.length() < before).then_some(walk)
+}
+
+/// Tries the 2-opt moves that remove the jump `order[k] -> order[k + 1]` and join one of
+/// its ends to a grid neighbour; applies the first that shortens the tour.
+///
+/// A move `(i, j)` reverses `order[i + 1..=j]`: legs `(i, i + 1)` and `(j, j + 1)` become
+/// `(i, j)` and `(i + 1, j + 1)`; on an open tour `j` may be the last node, and then the
+/// second leg is absent.
+fn two_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut Distances) -> bool {
+    let (u, v) = (tour.order[k], tour.order[k + 1]);
+    for end in [u, v] {
+        for gene in 0..table.n_moves(end as usize) {
+            let c = table.target(end as usize, gene) as u32;
+            let m = tour.pos[c as usize];
+            if m == NONE {
+                continue;
+            }
+            let m = m as usize;
+            let (i, j) = match (end == u, m > k) {
+                // New leg (u, c).
+                (true, true) => (k, m),
+                (true, false) => (m, k),
+                // New leg (v, c).
+                (false, true) if m >= k + 2 => (k, m - 1),
+                (false, false) if m >= 1 => (m - 1, k),
+                _ => continue,
+            };
+            if try_two_opt(table, tour, i, j, d) {
+                return true;
+            }
+        }
+    }
+    // The open end: reverse the whole tail after u.
+    let last = tour.order.len() - 1;
+    tour.end == tour.order.len() && k + 1 < last && try_two_opt(table, tour, k, last, d)
+}
+
+fn try_two_opt(table: &MoveTable, tour: &mut Tour, i: usize, j: usize, d: &mut Distances) -> bool {
+    if i + 1 >= j || j >= tour.end {
+        return false;
+    }
+    let last = tour.order.len() - 1;
+    let second = j < last;
+    let old = tour.legs[i] + if second { tour.legs[j] } else { 0 };
+    let Some(new_first) = d.within(table, tour.order[i], tour.order[j], old - 1) else {
+        return false;
+    };
+    let new_second = if second {
+        let limit = old - new_first - 1;
+        match d.within(table, tour.order[i + 1], tour.order[j + 1], limit) {
+            Some(x) => x,
+            None => return false,
+        }
+    } else {
+        0
+    };
+    if new_first + new_second >= old {
+        return false;
+    }
+    tour.reverse(i + 1, j);
+    tour.legs[i] = new_first;
+    if second {
+        tour.legs[j] = new_second;
+    }
+    true
+}
+
+/// Tries Or-opt moves: a segment of one to three nodes next to the jump
+/// `order[k] -> order[k + 1]` moves beside a grid neighbour of one of its ends elsewhere in
+/// the tour; applies the first that shortens the tour.
+fn or_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut Distances) -> bool {
+    let n = tour.order.len();
+    for len in 1..=3usize {
+        let mut segments = vec![(k + 1, k + len)];
+        if k + 1 >= len {
+            segments.push((k + 1 - len, k));
+        }
+        for (from, to) in segments {
+            if from < 1 || to >= tour.end {
+                continue;
+            }
+            let prev = tour.order[from - 1];
+            let next = (to + 1 < n).then(|| tour.order[to + 1]);
+            let removed = tour.legs[from - 1] + if next.is_some() { tour.legs[to] } else { 0 };
+            let bridge = match next {
+                Some(next) => match d.within(table, prev, next, removed - 1) {
+                    Some(x) => x,
+                    None => continue,
+                },
+                None => 0,
+            };
+            let gain = removed - bridge;
+            let (first, last) = (tour.order[from], tour.order[to]);
+            for (end, other) in [(first, last), (last, first)] {
+                for gene in 0..table.n_moves(end as usize) {
+                    let c = table.target(end as usize, gene) as u32;
+                    let q = tour.pos[c as usize];
+                    if q == NONE || (from as u32..=to as u32).contains(&q) {
+                        continue;
+                    }
+                    let q = q as usize;
+                    // c to the left of the segment (which then begins with `end`), or to
+                    // its right (the segment then ends with `end`).
+                    for c_left in [true, false] {
+                        let after = if c_left { q } else { q.wrapping_sub(1) };
+                        if after == usize::MAX || (from - 1..=to).contains(&after) {
+                            continue;
+                        }
+                        let right = (after + 1 < n).then(|| tour.order[after + 1]);
+                        if right.is_none() && tour.end != n {
+                            continue;
+                        }
+                        let old_leg = if right.is_some() { tour.legs[after] } else { 0 };
+                        let budget = gain + old_leg;
+                        if budget < 2 {
+                            continue;
+                        }
+                        let (seg_first, seg_last) =
+                            if c_left { (end, other) } else { (other, end) };
+                        let in_left = if c_left {
+                            1
+                        } else {
+                            match d.within(table, tour.order[after], seg_first, budget - 2) {
+                                Some(x) => x,
+                                None => continue,
+                            }
+                        };
+                        let in_right = match right {
+                            Some(_) if !c_left => 1,
+                            Some(r) => match d.within(table, seg_last, r, budget - in_left - 1) {
+                                Some(x) => x,
+                                None => continue,
+                            },
+                            None => 0,
+                        };
+                        if in_left + in_right >= budget {
+                            continue;
+                        }
+                        move_segment(table, tour, (from, to), after, seg_first != first, d);
+                        return true;
+                    }
+                }
+            }
+        }
+    }
+    false
+}
+
+/// Moves `order[from..=to]` to follow the node now at `after` (outside the segment),
+/// reversed when `flip`, and refreshes the legs around both places.
+fn move_segment(
+    table: &MoveTable,
+    tour: &mut Tour,
+    (from, to): (usize, usize),
+    after: usize,
+    flip: bool,
+    d: &mut Distances,
+) {
+    let mut segment: Vec<u32> = tour.order.drain(from..=to).collect();
+    if flip {
+        segment.reverse();
+    }
+    let len = segment.len();
+    let at = if after > to {
+        after - len + 1
+    } else {
+        after + 1
+    };
+    tour.order.splice(at..at, segment);
+    let (lo, hi) = (from.min(at), to.max(at + len - 1));
+    tour.refresh(table, lo, hi + 1, d);
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::seq::SliceRandom;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::plan::grid::Grid;
+    use crate::plan::mission::Mission;
+
+    /// A route through every free cell in a random order, walking shortest paths.
+    fn shuffled_route(table: &MoveTable, seed: u64, d: &mut Distances) -> Vec<u32> {
+        let mut cells: Vec<u32> = (1..table.n_free() as u32).collect();
+        cells.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+        let mut walk = Vec::new();
+        let mut here = 0;
+        for cell in cells {
+            d.path_into(table, here, cell, &mut walk);
+            here = cell;
+        }
+        walk
+    }
+
+    fn assert_covering_walk(table: &MoveTable, route: &[u32]) {
+        let mut seen = vec![false; table.n_free()];
+        seen[0] = true;
+        let mut here = 0;
+        for &cell in route {
+            assert!(adjacent(table, here, cell), "{here} -> {cell} is no move");
+            seen[cell as usize] = true;
+            here = cell;
+        }
+        assert!(seen.iter().all(|&s| s), "a cell is left out");
+    }
+
+    #[test]
+    fn improved_routes_are_shorter_covering_walks() {
+        let map = "........\n..##....\n..#...#.\n......#.\n.####.#.\n........\n";
+        let mission = Mission::new(Grid::parse(map).unwrap(), 1, &[]).unwrap();
+        let table = MoveTable::new(&mission);
+        let mut d = Distances::default();
+        for seed in 0..20 {
+            let route = shuffled_route(&table, seed, &mut d);
+            for closed in [false, true] {
+                let better = improve_route(&table, 0, &route, closed, &mut d)
+                    .expect("a random order always improves");
+                assert!(better.len() < route.len());
+                assert_covering_walk(&table, &better);
+                if closed {
+                    // The flight back is part of the length that must not grow.
+                    let mut back = |r: &[u32]| {
+                        d.within(&table, *r.last().unwrap(), 0, u32::MAX).unwrap() as usize
+                    };
+                    assert!(better.len() + back(&better) < route.len() + back(&route));
+                }
+            }
+        }
+    }
+}
