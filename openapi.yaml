@@ -573,7 +573,7 @@ components:
       type: object
       additionalProperties: false
       properties:
-        restarts: { type: integer, minimum: 1, maximum: 1024, default: 8, description: Starting partitions of the territory search. }
+        restarts: { type: integer, minimum: 1, maximum: 1024, default: 24, description: Starting partitions of the territory search. }
         budget: { type: integer, minimum: 0, maximum: 10000000, default: 4000, description: Route evaluations per restart's local search. }
         population: { type: integer, minimum: 2, maximum: 100000, default: 300, description: Population of the decoder GA run on maps of up to 400 free cells. }
         generations: { type: integer, minimum: 0, maximum: 1000000, default: 200, description: Generations of that decoder GA. }

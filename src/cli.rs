@@ -202,7 +202,7 @@ pub struct PlanArgs {
     /// order; UAVs without one fly at speed 1.
     #[arg(long = "uav-speed", value_parser = parse_speed)]
     pub speeds: Vec<u32>,
-    /// Revisit planner: starting partitions searched [default: 8].
+    /// Revisit planner: starting partitions searched [default: 24].
     #[arg(long)]
     pub restarts: Option<u32>,
     /// Revisit planner: route evaluations per restart's local search [default: 4000].

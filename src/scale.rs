@@ -28,7 +28,7 @@ pub struct ScaleArgs {
     /// Planner.
     #[arg(long, default_value = "revisit", value_parser = crate::cli::parse_planner)]
     pub planner: Planner,
-    /// Revisit planner restarts [default: 8].
+    /// Revisit planner restarts [default: 24].
     #[arg(long)]
     pub restarts: Option<u32>,
     /// Output directory for scale.md, scale.csv and scale.svg.
@@ -55,16 +55,25 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
             for field in 0..args.fields {
                 let share = 0.10 + 0.20 * ((field * 7919 + size as u64) % 101) as f64 / 100.0;
                 let grid = random_field(size, size, share, field);
-                if let Ok(dir) = std::env::var("GASWARM_SCALE_DUMP") {
-                    let _ =
-                        std::fs::write(format!("{dir}/field-{size}-{field}.txt"), grid.to_text());
-                }
                 let starts = spread_starts(&grid, n_uavs);
+                if let Ok(dir) = std::env::var("GASWARM_SCALE_DUMP") {
+                    // The field, with its starts as `gaswarm plan` arguments in a comment.
+                    let args: Vec<String> = starts
+                        .iter()
+                        .map(|s| format!("--start {},{}", s.row, s.col))
+                        .collect();
+                    let text = format!("; {}\n{}", args.join(" "), grid.to_text());
+                    let _ =
+                        std::fs::write(format!("{dir}/field-{size}-{n_uavs}-{field}.txt"), text);
+                }
                 let mission = Mission::new(grid, n_uavs, &starts).context("random mission")?;
-                let settings = Settings {
+                let mut settings = Settings {
                     planner: args.planner,
                     ..Settings::default()
                 };
+                if let Some(restarts) = args.restarts {
+                    settings.revisit.restarts = restarts;
+                }
                 reset_peak_memory();
                 let started = Instant::now();
                 let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {})?;

@@ -15,6 +15,7 @@ pub mod revisit;
 pub mod route;
 pub mod sim;
 pub mod solution;
+pub mod split;
 pub mod territory;
 
 pub use bounds::Bounds;

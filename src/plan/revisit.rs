@@ -29,6 +29,7 @@ use super::mission::Mission;
 use super::route::{Distances, improve_route};
 use super::sim::MoveTable;
 use super::solution::{OptionsError, Plan, PlanOptions, PlanStats, Planner, Rules, Trajectory};
+use super::split::split_tour;
 use super::territory::{Search, assign, distances_from, greedy_route, grow, two_opt};
 
 /// Parameters of the revisit planner.
@@ -48,7 +49,7 @@ pub struct RevisitConfig {
 impl Default for RevisitConfig {
     fn default() -> Self {
         RevisitConfig {
-            restarts: 8,
+            restarts: 24,
             budget: 4000,
             decoder_max_cells: 400,
             decoder_population: 300,
@@ -75,6 +76,9 @@ type Partition = (Vec<u32>, Vec<Vec<u32>>, Vec<u64>);
 
 struct Candidate {
     cells: Vec<Vec<u32>>,
+    /// The makespan the plan would report: coverage, or with return to start, the last
+    /// UAV home.
+    epochs: u32,
     covered_at: Option<u32>,
     finished: bool,
     evaluations: u64,
@@ -83,8 +87,7 @@ struct Candidate {
 impl Candidate {
     /// Ranking: covering (and finished) first, then fewer epochs.
     fn key(&self) -> (bool, u32) {
-        let epochs = self.cells[0].len() as u32 - 1;
-        (!(self.covered_at.is_some() && self.finished), epochs)
+        (!(self.covered_at.is_some() && self.finished), self.epochs)
     }
 }
 
@@ -127,12 +130,12 @@ impl Planning<'_> {
         // balanced breadth-first search and scale each UAV's weight by its route cost over
         // the mean; odd restarts assign cells to the nearest start under capacities and
         // scale each UAV's capacity by the mean cost over its cost. Neither wins everywhere.
-        let capacitated = restart % 2 == 1;
+        let capacitated = restart % 3 == 1;
         let total_speed: f64 = self.periods.iter().map(|&p| 1.0 / f64::from(p)).sum();
         let n_free = self.table.n_free() as f64;
         let mut shares: Vec<f64> = (0..n_uavs)
             .map(|uav| {
-                let jitter = if restart > 1 {
+                let jitter = if restart > 2 {
                     rng.random_range(0.85..1.15)
                 } else {
                     1.0
@@ -143,9 +146,16 @@ impl Planning<'_> {
         let mut weights = vec![1.0; n_uavs];
         let mut best: Option<Partition> = None;
         let mut evaluations = 0;
+        let mut distances = Distances::default();
+        if restart % 3 == 2 {
+            best = Some(self.split(restart, &mut rng, &mut search, &mut distances));
+            evaluations += n_uavs as u64;
+        }
         // Huge fields get fewer rounds, so a plan stays within minutes.
         let affordable = (BALANCE_WORK / self.table.n_free().max(1)).max(2);
-        let rounds = if local_search {
+        let rounds = if best.is_some() {
+            0
+        } else if local_search {
             BALANCE_ROUNDS.min(affordable)
         } else {
             1
@@ -164,7 +174,7 @@ impl Planning<'_> {
                     &self.starts,
                     &self.periods,
                     &weights,
-                    (restart > 1).then_some(&mut rng),
+                    (restart > 2).then_some(&mut rng),
                 )
             };
             let (routes, costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
@@ -222,7 +232,6 @@ impl Planning<'_> {
                 break;
             }
         }
-        let mut distances = Distances::default();
         for (uav, route) in routes.iter_mut().enumerate() {
             if let Some(shorter) = two_opt(
                 &self.table,
@@ -252,12 +261,56 @@ impl Planning<'_> {
             },
             self.max_epochs,
         );
+        let epochs = match timed.covered_at {
+            Some(at) if !self.options.return_to_start => at,
+            _ => timed.cells[0].len() as u32 - 1,
+        };
         Candidate {
             cells: timed.cells,
+            epochs,
             covered_at: timed.covered_at,
             finished: timed.finished,
             evaluations,
         }
+    }
+
+    /// A partition from one covering tour of the whole map, cut among the UAVs
+    /// (`split::split_tour`). The tour is a greedy route from one of the starts, jittered
+    /// after the first such restart, improved as a closed tour.
+    fn split(
+        &self,
+        restart: u32,
+        rng: &mut ChaCha8Rng,
+        search: &mut Search,
+        distances: &mut Distances,
+    ) -> Partition {
+        let n_uavs = self.starts.len();
+        let from = self.starts[(restart / 3) as usize % n_uavs];
+        let mut target = vec![true; self.table.n_free()];
+        let jitter = (restart > 2).then_some(rng);
+        let mut tour = greedy_route(&self.table, from, &mut target, search, jitter);
+        if let Some(shorter) = improve_route(&self.table, from, &tour, true, distances) {
+            tour = shorter;
+        }
+        let mut seen = vec![false; self.table.n_free()];
+        seen[from as usize] = true;
+        let mut order = vec![from];
+        for &cell in &tour {
+            if !std::mem::replace(&mut seen[cell as usize], true) {
+                order.push(cell);
+            }
+        }
+        let (labels, shares) = split_tour(
+            &self.table,
+            &order,
+            &self.starts,
+            &self.distances,
+            &self.periods,
+            self.options.return_to_start,
+            distances,
+        );
+        let (routes, costs) = shares.into_iter().map(|s| (s.route, s.cost)).unzip();
+        (labels, routes, costs)
     }
 
     /// Cells of `uav`'s territory (its start excepted) next to another territory, with the
@@ -401,6 +454,7 @@ pub fn plan_revisit(
                             .collect()
                     })
                     .collect(),
+                epochs: outcome.epochs,
                 covered_at: Some(outcome.epochs),
                 finished: true,
                 evaluations: 0,

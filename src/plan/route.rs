@@ -38,7 +38,7 @@ impl Distances {
     }
 
     /// Moves from `from` to `to` if at most `limit`, else `None`.
-    fn within(&mut self, table: &MoveTable, from: u32, to: u32, limit: u32) -> Option<u32> {
+    pub fn within(&mut self, table: &MoveTable, from: u32, to: u32, limit: u32) -> Option<u32> {
         if from == to {
             return Some(0);
         }
@@ -80,7 +80,7 @@ impl Distances {
     }
 
     /// A shortest path from `from` to `to`, `from` excluded; appended to `walk`.
-    fn path_into(&mut self, table: &MoveTable, from: u32, to: u32, walk: &mut Vec<u32>) {
+    pub fn path_into(&mut self, table: &MoveTable, from: u32, to: u32, walk: &mut Vec<u32>) {
         if from == to {
             return;
         }
@@ -414,8 +414,8 @@ fn move_segment(
 
 #[cfg(test)]
 mod tests {
-    use rand::seq::SliceRandom;
     use rand::SeedableRng;
+    use rand::seq::SliceRandom;
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
