@@ -8,8 +8,11 @@
 //! The greedy planner stops there. The revisit planner searches territories: a local
 //! search moves boundary cells of the UAV with the longest route to a neighbouring
 //! territory while that shortens the longest of the two routes (the territory-boundary
-//! local search of multi-robot coverage planning), from several starting partitions:
-//! restart 0 grows territories deterministically, the others with random look-ahead.
+//! local search of multi-robot coverage planning), from several starting partitions, by
+//! restart number modulo 3: grown by a balanced breadth-first search, assigned to the
+//! nearest start under capacities, or cut from one covering tour of the whole map
+//! (`split`); restarts 0 to 2 deterministically, later ones with random look-ahead or
+//! jittered tours. Final routes are shortened by 2-opt and Or-opt (`route`).
 //! Restarts run in parallel on the caller's rayon pool, in rounds of four; each draws from its own
 //! ChaCha8 stream `(seed, restart)`, and the best plan wins with ties to the lowest
 //! restart, so the result does not depend on the number of threads.

@@ -12,6 +12,9 @@
 use super::route::Distances;
 use super::sim::MoveTable;
 
+/// The most cut points tried.
+const MAX_CUTS: usize = 32;
+
 /// One UAV's share of the tour: its route from its start and the cost in epochs.
 pub struct Share {
     pub route: Vec<u32>,
@@ -61,6 +64,9 @@ pub fn split_tour(
         cuts.push((here, j));
         cuts.push(((here + gap / 2) % n, (j + 1) % n_uavs));
     }
+    // Each cut costs a few packings of the whole tour: many UAVs try a spread of them.
+    let step = cuts.len().div_ceil(MAX_CUTS);
+    let cuts: Vec<(usize, usize)> = cuts.into_iter().step_by(step).collect();
     let cost = |uav: usize, first: usize, last: usize, moves: u64| -> u64 {
         let to_first = u64::from(distances[uav][order[first] as usize]);
         let to_last = u64::from(distances[uav][order[last] as usize]);
