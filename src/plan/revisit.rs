@@ -65,6 +65,9 @@ impl Default for RevisitConfig {
 /// rounds.
 const RESTARTS_PER_ROUND: u32 = 4;
 
+/// Rounds of restarts tried beyond the configured ones while no plan is complete.
+const EXTRA_ROUNDS: u32 = 8;
+
 /// Cells of routes the balancing rounds may build per restart (fewer rounds on huge fields).
 const BALANCE_WORK: usize = 16_000_000;
 
@@ -235,7 +238,8 @@ impl Planning<'_> {
                 break;
             }
         }
-        for (uav, route) in routes.iter_mut().enumerate() {
+        let mut shortened = routes.clone();
+        for (uav, route) in shortened.iter_mut().enumerate() {
             if let Some(shorter) = two_opt(
                 &self.table,
                 self.starts[uav],
@@ -254,11 +258,25 @@ impl Planning<'_> {
                 *route = shorter;
             }
         }
+        let mut candidate = self.timed(&shortened, evaluations);
+        // Shorter routes can meet head-on where the longer ones did not; in crowded spaces
+        // deconfliction may then fail, so the unshortened routes get their chance.
+        if candidate.key().0 && shortened != routes {
+            let plain = self.timed(&routes, evaluations);
+            if plain.key() < candidate.key() {
+                candidate = plain;
+            }
+        }
+        candidate
+    }
+
+    /// Times routes into epochs without conflicts.
+    fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Candidate {
         let timed = deconflict(
             &self.table,
             &Flight {
                 starts: &self.starts,
-                routes: &routes,
+                routes,
                 periods: &self.periods,
                 return_to_start: self.options.return_to_start,
             },
@@ -385,13 +403,31 @@ pub fn plan_revisit(
     let mut evaluations = 0;
     let mut done_rounds = 0;
     let mut stop = StopReason::Generations;
-    for round in 0..rounds {
+    // Rounds planned; while no restart has found a complete plan (UAVs that block each
+    // other in crowded spaces), a few more rounds are tried.
+    let mut planned = rounds;
+    let mut round = 0;
+    loop {
+        if round == planned {
+            let incomplete = best.as_ref().is_none_or(|b| b.key().0);
+            if incomplete && planned < rounds + EXTRA_ROUNDS {
+                planned += 1;
+            } else {
+                break;
+            }
+        }
         if cancel.load(Ordering::Relaxed) {
             stop = StopReason::Cancelled;
             break;
         }
         let first = round * batch;
-        let candidates: Vec<Candidate> = (first..(first + batch).min(restarts))
+        let last = if round < rounds {
+            (first + batch).min(restarts)
+        } else {
+            first + batch
+        };
+        round += 1;
+        let candidates: Vec<Candidate> = (first..last)
             .into_par_iter()
             .map(|restart| planning.search(restart, config, seed, local_search))
             .collect();
@@ -401,11 +437,11 @@ pub fn plan_revisit(
                 best = Some(candidate);
             }
         }
-        done_rounds = round + 1;
+        done_rounds = round;
         let best_epochs = best.as_ref().map_or(u32::MAX, |b| b.key().1);
         progress(&Progress {
             generation: done_rounds,
-            generations: rounds,
+            generations: planned,
             best_fitness: best_epochs,
             evaluations,
         });
@@ -439,7 +475,7 @@ pub fn plan_revisit(
         let run = engine.run(cancel, |p| {
             progress(&Progress {
                 generation: done_rounds + p.generation,
-                generations: rounds + p.generations,
+                generations: planned + p.generations,
                 best_fitness: p.best_fitness.min(best.key().1),
                 evaluations: evaluations + p.evaluations,
             })

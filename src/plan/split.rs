@@ -114,7 +114,7 @@ pub fn split_tour(
     for &(cut, first_uav) in &cuts {
         let (mut low, mut high) = (0u64, (3 * total + 3 * n as u64 + 2) * slowest);
         if let Some((limit, _, _)) = best {
-            if pack(limit.saturating_sub(1), cut, first_uav).is_none() {
+            if limit == 0 || pack(limit - 1, cut, first_uav).is_none() {
                 continue;
             }
             high = limit - 1;
@@ -138,14 +138,20 @@ pub fn split_tour(
     }
     let packed = pack(limit, cut, first_uav).expect("the limit packs");
     // Offsets from the cut may leave [0, n) as the refinement shifts the first boundary.
-    let moves_to = |t: i64| -> u64 {
+    let moves_to = |t: i64| -> i64 {
         let laps = t.div_euclid(n as i64);
         let rest = t.rem_euclid(n as i64) as usize;
-        (laps * total as i64) as u64 + prefix[rest]
+        laps * total as i64 + prefix[rest] as i64
     };
     let cell_at = |t: i64| -> usize { (cut as i64 + t).rem_euclid(n as i64) as usize };
-    let cost_at =
-        |uav: usize, x: i64, y: i64| cost(uav, cell_at(x), cell_at(y), moves_to(y) - moves_to(x));
+    let cost_at = |uav: usize, x: i64, y: i64| {
+        cost(
+            uav,
+            cell_at(x),
+            cell_at(y),
+            (moves_to(y) - moves_to(x)) as u64,
+        )
+    };
     let stretches = refine(&packed, n, n_uavs, &cost_at);
     let mut labels = vec![0u32; table.n_free()];
     let mut shares: Vec<Share> = (0..n_uavs)

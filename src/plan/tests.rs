@@ -104,7 +104,13 @@ proptest! {
             let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap();
             let report = check_plan(&mission, &plan);
             prop_assert!(report.is_ok(), "{:?}\n{}", report, mission.grid().to_text());
-            prop_assert!(plan.covered, "{:?}\n{}", plan.note, mission.grid().to_text());
+            prop_assert!(
+                plan.covered,
+                "{:?} from {:?}\n{}",
+                plan.note,
+                mission.starts(),
+                mission.grid().to_text()
+            );
             prop_assert!(plan.epochs >= plan.bounds.lower);
         }
     }
@@ -314,5 +320,39 @@ fn default_settings_reach_the_paper_rule_optima() {
                 map.name
             );
         }
+    }
+}
+
+#[test]
+fn crowded_uavs_behind_a_corridor_still_get_a_complete_plan() {
+    // Five UAVs of three speeds on 13 cells joined by a one-cell corridor, flying home: the
+    // first restarts' routes block each other there, later ones do not.
+    let grid = Grid::parse("...\n...\n.##\n...\n...\n").unwrap();
+    let starts = [(1, 1), (0, 2), (1, 0), (3, 2), (3, 1)].map(|(r, c)| Cell::new(r, c));
+    let mission = Mission::new(grid, 5, &starts).unwrap();
+    for planner in [Planner::Revisit, Planner::Greedy] {
+        let settings = Settings {
+            planner,
+            options: PlanOptions {
+                return_to_start: true,
+                periods: vec![1, 2, 3, 2],
+            },
+            ga: GaConfig {
+                seed: 0,
+                ..GaConfig::default()
+            },
+            revisit: RevisitConfig {
+                restarts: 3,
+                budget: 200,
+                ..RevisitConfig::default()
+            },
+        };
+        let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap();
+        assert!(
+            plan.covered && plan.options.return_to_start,
+            "{:?}",
+            plan.note
+        );
+        check_plan(&mission, &plan).unwrap();
     }
 }
