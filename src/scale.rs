@@ -31,6 +31,9 @@ pub struct ScaleArgs {
     /// Revisit planner restarts [default: 24].
     #[arg(long)]
     pub restarts: Option<u32>,
+    /// Revisit planner: route evaluations per restart's local search [default: 4000].
+    #[arg(long)]
+    pub budget: Option<u64>,
     /// Output directory for scale.md, scale.csv and scale.svg.
     #[arg(long, default_value = "experiment-out")]
     pub out: PathBuf,
@@ -73,6 +76,9 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                 };
                 if let Some(restarts) = args.restarts {
                     settings.revisit.restarts = restarts;
+                }
+                if let Some(budget) = args.budget {
+                    settings.revisit.budget = budget;
                 }
                 reset_peak_memory();
                 let started = Instant::now();

@@ -211,28 +211,32 @@ impl Planning<'_> {
             // routes over huge territories do not stretch it without end.
             let work_budget = config.budget.saturating_mul(WORK_PER_EVALUATION);
             let mut work = 0u64;
+            // From the costliest UAV down: a boundary cell moves to a neighbouring territory
+            // when that lowers the larger of the two routes. Moves between UAVs below the
+            // makespan make room for the costliest one next time round.
             'improve: while evaluations < config.budget && work < work_budget {
-                let worst = (0..n_uavs)
-                    .max_by_key(|&u| (costs[u], std::cmp::Reverse(u)))
-                    .unwrap_or(0);
-                let mut moves = self.boundary_moves(&labels, worst);
-                moves.shuffle(&mut rng);
-                for &(cell, to) in &moves {
-                    labels[cell as usize] = to;
-                    let (route_from, cost_from) = self.route(&labels, worst, &mut search);
-                    let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
-                    evaluations += 2;
-                    work += (route_from.len() + route_to.len()) as u64;
-                    if cost_from.max(cost_to) < costs[worst] {
-                        routes[worst] = route_from;
-                        costs[worst] = cost_from;
-                        routes[to as usize] = route_to;
-                        costs[to as usize] = cost_to;
-                        continue 'improve;
-                    }
-                    labels[cell as usize] = worst as u32;
-                    if evaluations >= config.budget || work >= work_budget {
-                        break;
+                let mut by_cost: Vec<usize> = (0..n_uavs).collect();
+                by_cost.sort_by_key(|&u| (std::cmp::Reverse(costs[u]), u));
+                for &from in &by_cost {
+                    let mut moves = self.boundary_moves(&labels, from);
+                    moves.shuffle(&mut rng);
+                    for &(cell, to) in &moves {
+                        labels[cell as usize] = to;
+                        let (route_from, cost_from) = self.route(&labels, from, &mut search);
+                        let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
+                        evaluations += 2;
+                        work += (route_from.len() + route_to.len()) as u64;
+                        if cost_from.max(cost_to) < costs[from] {
+                            routes[from] = route_from;
+                            costs[from] = cost_from;
+                            routes[to as usize] = route_to;
+                            costs[to as usize] = cost_to;
+                            continue 'improve;
+                        }
+                        labels[cell as usize] = from as u32;
+                        if evaluations >= config.budget || work >= work_budget {
+                            break 'improve;
+                        }
                     }
                 }
                 break;
