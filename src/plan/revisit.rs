@@ -39,6 +39,8 @@ use super::territory::{Search, assign, distances_from, greedy_route, grow, two_o
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RevisitConfig {
     /// Starting partitions searched (at least 1); the greedy planner uses only the first.
+    /// Restarts run in rounds of four, at most `2^20 / free cells` rounds and at least one
+    /// (`ROUND_CELLS`): huge fields search fewer.
     pub restarts: u32,
     /// Route evaluations each restart's local search may spend.
     pub budget: u64,
@@ -64,6 +66,10 @@ impl Default for RevisitConfig {
 /// Restarts searched in parallel per round; the run may stop at the lower bound between
 /// rounds.
 const RESTARTS_PER_ROUND: u32 = 4;
+
+/// Free cells times rounds of restarts a plan may take: 80 rounds on 128 x 128, one on
+/// a million cells.
+const ROUND_CELLS: usize = 1 << 20;
 
 /// Rounds of restarts tried beyond the configured ones while no plan is complete.
 const EXTRA_ROUNDS: u32 = 8;
@@ -402,7 +408,11 @@ pub fn plan_revisit(
     // A fixed round size keeps the work done, and so every statistic, the same on any
     // number of threads.
     let batch = RESTARTS_PER_ROUND;
-    let rounds = restarts.div_ceil(batch);
+    // Huge fields get fewer rounds (at least one), so a plan stays within minutes.
+    let affordable = u32::try_from(ROUND_CELLS / planning.table.n_free().max(1))
+        .unwrap_or(u32::MAX)
+        .max(1);
+    let rounds = restarts.div_ceil(batch).min(affordable);
     let mut best: Option<Candidate> = None;
     let mut evaluations = 0;
     let mut done_rounds = 0;
@@ -414,7 +424,7 @@ pub fn plan_revisit(
     loop {
         if round == planned {
             let incomplete = best.as_ref().is_none_or(|b| b.key().0);
-            if incomplete && planned < rounds + EXTRA_ROUNDS {
+            if incomplete && planned < rounds + EXTRA_ROUNDS.min(affordable) {
                 planned += 1;
             } else {
                 break;
