@@ -3,10 +3,13 @@
 //! swap two UAVs along an edge.
 //!
 //! UAVs move in UAV order within an epoch, as in the paper's simulation, so a UAV may
-//! follow another into the cell it just left, and a swap cannot happen. A blocked UAV waits;
+//! follow another into the cell it just left, and a swap cannot happen; a UAV blocked by
+//! one later in the order follows it too, once it has moved, so no UAV waits for the order
+//! alone (every move is into a cell empty at that moment, so no swap or cycle arises). A blocked UAV waits;
 //! when it has waited `PATIENCE` epochs behind a UAV that is parked or blocked itself, one
 //! of the two steps aside (the parked one, or else the higher-numbered one) to the nearest
-//! cell off the other's way, and comes back if it still has a route to fly.
+//! cell off the other's way, holds there until the other, however slow, can have passed,
+//! and comes back if it still has a route to fly.
 //! No I/O here.
 
 use std::collections::VecDeque;
@@ -47,6 +50,9 @@ struct Uav {
     queue: VecDeque<u32>,
     waited: u32,
     period: u32,
+    /// After stepping aside: stay in this cell until this epoch, so that the UAV it made
+    /// way for, however slow, gets past before it comes back.
+    hold: Option<(u32, u32)>,
 }
 
 /// Times the routes, stopping after `max_epochs` at the latest.
@@ -72,6 +78,7 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
                 queue,
                 waited: 0,
                 period: flight.periods[uav].max(1),
+                hold: None,
             }
         })
         .collect();
@@ -85,11 +92,20 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
     let mut covered_at = (remaining == 0).then_some(0);
 
     let mut epoch = 0;
+    let mut blocked = Vec::with_capacity(n_uavs);
     while epoch < max_epochs && uavs.iter().any(|u| !u.queue.is_empty()) {
         epoch += 1;
+        blocked.clear();
         for uav in 0..n_uavs {
             if epoch % uavs[uav].period != 0 {
                 continue;
+            }
+            if let Some((cell, until)) = uavs[uav].hold {
+                if epoch >= until {
+                    uavs[uav].hold = None;
+                } else if uavs[uav].position == cell {
+                    continue;
+                }
             }
             // Skip steps that stay in place.
             while uavs[uav].queue.front() == Some(&uavs[uav].position) {
@@ -100,12 +116,7 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
             };
             let blocker = occupant[next as usize];
             if blocker == NOBODY {
-                let here = uavs[uav].position;
-                occupant[here as usize] = NOBODY;
-                occupant[next as usize] = uav as u32;
-                uavs[uav].position = next;
-                uavs[uav].queue.pop_front();
-                uavs[uav].waited = 0;
+                advance(&mut uavs[uav], uav, &mut occupant);
                 if std::mem::take(&mut must_visit[next as usize]) {
                     remaining -= 1;
                     if remaining == 0 {
@@ -114,6 +125,7 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
                 }
                 continue;
             }
+            blocked.push(uav);
             uavs[uav].waited += 1;
             if uavs[uav].waited < PATIENCE {
                 continue;
@@ -129,7 +141,40 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
             } else {
                 (uav, blocker)
             };
-            step_aside(table, &mut uavs, &occupant, yielder, keeper, flight);
+            if !step_aside(
+                table,
+                &mut uavs,
+                &occupant,
+                (yielder, keeper),
+                flight,
+                epoch,
+            ) {
+                // Nowhere to step aside to (the keeper's way fills the space): the blocked
+                // UAV goes round the blocker instead, if there is a way.
+                reroute(table, &mut uavs[uav], &occupant);
+            }
+        }
+        // A UAV blocked by one that moved later in the epoch follows it into the cell it
+        // left, as a UAV later in the order would: no one waits for the order alone.
+        let mut moved = true;
+        while moved {
+            moved = false;
+            for &uav in &blocked {
+                let Some(&next) = uavs[uav].queue.front() else {
+                    continue;
+                };
+                if uavs[uav].waited == 0 || occupant[next as usize] != NOBODY {
+                    continue;
+                }
+                advance(&mut uavs[uav], uav, &mut occupant);
+                moved = true;
+                if std::mem::take(&mut must_visit[next as usize]) {
+                    remaining -= 1;
+                    if remaining == 0 {
+                        covered_at = Some(epoch);
+                    }
+                }
+            }
         }
         for (uav, state) in uavs.iter().enumerate() {
             cells[uav].push(state.position);
@@ -151,6 +196,15 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
     }
 }
 
+/// Moves `uav` to the next cell of its queue, which is free.
+fn advance(state: &mut Uav, uav: usize, occupant: &mut [u32]) {
+    let next = state.queue.pop_front().expect("a next cell");
+    occupant[state.position as usize] = NOBODY;
+    occupant[next as usize] = uav as u32;
+    state.position = next;
+    state.waited = 0;
+}
+
 /// Moves `yielder` off the next cells of `keeper`'s route: it flies to the nearest free,
 /// unoccupied cell clear of them, then back to where it was if it still has a route to fly
 /// or a start to return to.
@@ -158,10 +212,10 @@ fn step_aside(
     table: &MoveTable,
     uavs: &mut [Uav],
     occupant: &[u32],
-    yielder: usize,
-    keeper: usize,
+    (yielder, keeper): (usize, usize),
     flight: &Flight<'_>,
-) {
+    epoch: u32,
+) -> bool {
     let keep_clear: Vec<u32> = std::iter::once(uavs[keeper].position)
         .chain(uavs[keeper].queue.iter().copied().take(KEEP_CLEAR))
         .collect();
@@ -172,7 +226,7 @@ fn step_aside(
         |cell| occupant[cell as usize] == NOBODY && !keep_clear.contains(&cell),
         |cell| cell == from || occupant[cell as usize] == NOBODY,
     ) else {
-        return;
+        return false;
     };
     let mut queue: VecDeque<u32> = detour.iter().copied().collect();
     if !uavs[yielder].queue.is_empty() || flight.return_to_start {
@@ -180,9 +234,38 @@ fn step_aside(
         queue.extend(detour.iter().rev().skip(1).copied());
         queue.push_back(from);
         queue.extend(uavs[yielder].queue.iter().copied());
+        // Only a slower keeper needs the wait; a keeper as fast gets past in time.
+        if uavs[keeper].period > uavs[yielder].period {
+            let until =
+                epoch + (detour.len() as u32 + 1) * uavs[yielder].period + 2 * uavs[keeper].period;
+            uavs[yielder].hold = detour.last().map(|&cell| (cell, until));
+        }
     }
     uavs[yielder].queue = queue;
     uavs[yielder].waited = 0;
+    true
+}
+
+/// Replaces the start of a blocked UAV's queue, up to the first cell after its blocked
+/// next one that is empty, by a shortest path through empty cells, when one exists.
+fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32]) {
+    let Some(rejoin) = state
+        .queue
+        .iter()
+        .skip(1)
+        .position(|&cell| occupant[cell as usize] == NOBODY)
+        .map(|i| i + 1)
+    else {
+        return;
+    };
+    let target = state.queue[rejoin];
+    if let Some(path) = shortest_path(table, state.position, target, |cell| {
+        occupant[cell as usize] == NOBODY
+    }) {
+        let rest: Vec<u32> = state.queue.iter().skip(rejoin + 1).copied().collect();
+        state.queue = path.into_iter().chain(rest).collect();
+        state.waited = 0;
+    }
 }
 
 /// Breadth-first search from `from` through cells allowed by `passable` to the nearest

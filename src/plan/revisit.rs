@@ -97,9 +97,10 @@ struct Candidate {
 }
 
 impl Candidate {
-    /// Ranking: covering (and finished) first, then fewer epochs.
-    fn key(&self) -> (bool, u32) {
-        (!(self.covered_at.is_some() && self.finished), self.epochs)
+    /// Ranking: complete (covering and finished) first, then covering, then fewer epochs.
+    fn key(&self) -> (bool, bool, u32) {
+        let covered = self.covered_at.is_some();
+        (!(covered && self.finished), !covered, self.epochs)
     }
 }
 
@@ -452,7 +453,7 @@ pub fn plan_revisit(
             }
         }
         done_rounds = round;
-        let best_epochs = best.as_ref().map_or(u32::MAX, |b| b.key().1);
+        let best_epochs = best.as_ref().map_or(u32::MAX, |b| b.key().2);
         progress(&Progress {
             generation: done_rounds,
             generations: planned,
@@ -461,7 +462,7 @@ pub fn plan_revisit(
         });
         if best
             .as_ref()
-            .is_some_and(|b| !b.key().0 && b.key().1 <= bounds.lower)
+            .is_some_and(|b| !b.key().0 && b.key().2 <= bounds.lower)
         {
             stop = StopReason::LowerBound;
             break;
@@ -476,7 +477,7 @@ pub fn plan_revisit(
         && options.is_paper()
         && planning.table.n_free() <= config.decoder_max_cells
         && stop != StopReason::Cancelled
-        && best.key().1 > bounds.lower
+        && best.key().2 > bounds.lower
     {
         let ga = GaConfig {
             population: config.decoder_population,
@@ -490,14 +491,14 @@ pub fn plan_revisit(
             progress(&Progress {
                 generation: done_rounds + p.generation,
                 generations: planned + p.generations,
-                best_fitness: p.best_fitness.min(best.key().1),
+                best_fitness: p.best_fitness.min(best.key().2),
                 evaluations: evaluations + p.evaluations,
             })
         });
         evaluations += run.evaluations;
         done_rounds += run.generations;
         let (outcome, cells, _) = sim.trajectories(&run.best_genes);
-        if outcome.covered() && outcome.epochs < best.key().1 {
+        if outcome.covered() && (best.key().0 || outcome.epochs < best.key().2) {
             best = Candidate {
                 cells: cells
                     .iter()
@@ -515,7 +516,7 @@ pub fn plan_revisit(
         }
         if run.stop == StopReason::Cancelled {
             stop = StopReason::Cancelled;
-        } else if best.key().1 <= bounds.lower {
+        } else if best.key().2 <= bounds.lower {
             stop = StopReason::LowerBound;
         }
     }
