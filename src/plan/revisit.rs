@@ -71,6 +71,11 @@ const RESTARTS_PER_ROUND: u32 = 4;
 /// a million cells.
 const ROUND_CELLS: usize = 1 << 20;
 
+/// On fields up to this many free cells the local search weighs routes after their 2-opt
+/// and Or-opt, not only greedy ones: better balanced territories for about three times the
+/// time, which larger fields cannot afford.
+const SHORTENED_SEARCH_CELLS: usize = 4096;
+
 /// Rounds of restarts tried beyond the configured ones while no plan is complete.
 const EXTRA_ROUNDS: u32 = 8;
 
@@ -115,10 +120,28 @@ struct Planning<'m> {
 }
 
 impl Planning<'_> {
-    /// The route of `uav` over its territory, and its cost in epochs without conflicts.
-    fn route(&self, labels: &[u32], uav: usize, search: &mut Search) -> (Vec<u32>, u64) {
+    /// The route of `uav` over its territory, and its cost in epochs without conflicts:
+    /// greedy, then shortened on fields of up to `SHORTENED_SEARCH_CELLS` free cells.
+    fn route(
+        &self,
+        labels: &[u32],
+        uav: usize,
+        search: &mut Search,
+        distances: &mut Distances,
+    ) -> (Vec<u32>, u64) {
         let mut target: Vec<bool> = labels.iter().map(|&l| l == uav as u32).collect();
-        let route = greedy_route(&self.table, self.starts[uav], &mut target, search, None);
+        let mut route = greedy_route(&self.table, self.starts[uav], &mut target, search, None);
+        if self.table.n_free() <= SHORTENED_SEARCH_CELLS
+            && let Some(shorter) = improve_route(
+                &self.table,
+                self.starts[uav],
+                &route,
+                self.options.return_to_start,
+                distances,
+            )
+        {
+            route = shorter;
+        }
         let mut moves = route.len() as u64;
         if self.options.return_to_start {
             let end = route.last().copied().unwrap_or(self.starts[uav]);
@@ -191,7 +214,7 @@ impl Planning<'_> {
                 )
             };
             let (routes, costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
-                .map(|uav| self.route(&labels, uav, &mut search))
+                .map(|uav| self.route(&labels, uav, &mut search, &mut distances))
                 .unzip();
             evaluations += n_uavs as u64;
             let worst = costs.iter().copied().max().unwrap_or(0);
@@ -229,8 +252,10 @@ impl Planning<'_> {
                     moves.shuffle(&mut rng);
                     for &(cell, to) in &moves {
                         labels[cell as usize] = to;
-                        let (route_from, cost_from) = self.route(&labels, from, &mut search);
-                        let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
+                        let (route_from, cost_from) =
+                            self.route(&labels, from, &mut search, &mut distances);
+                        let (route_to, cost_to) =
+                            self.route(&labels, to as usize, &mut search, &mut distances);
                         evaluations += 2;
                         work += (route_from.len() + route_to.len()) as u64;
                         if cost_from.max(cost_to) < costs[from] {
