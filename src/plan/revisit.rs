@@ -29,11 +29,11 @@ use super::bounds::Bounds;
 use super::deconflict::{Flight, deconflict, shortest_path};
 use super::ga::{Engine, GaConfig, Progress, StopReason};
 use super::mission::Mission;
-use super::route::{Distances, improve_route};
+use super::route::{Distances, first_visits, improve_route};
 use super::sim::MoveTable;
 use super::solution::{OptionsError, Plan, PlanOptions, PlanStats, Planner, Rules, Trajectory};
 use super::split::split_tour;
-use super::territory::{Search, assign, distances_from, greedy_route, grow, two_opt};
+use super::territory::{assign, distances_from, greedy_route, grow, two_opt};
 
 /// Parameters of the revisit planner.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -122,13 +122,7 @@ struct Planning<'m> {
 impl Planning<'_> {
     /// The route of `uav` over its territory, and its cost in epochs without conflicts:
     /// greedy, then shortened on fields of up to `SHORTENED_SEARCH_CELLS` free cells.
-    fn route(
-        &self,
-        labels: &[u32],
-        uav: usize,
-        search: &mut Search,
-        distances: &mut Distances,
-    ) -> (Vec<u32>, u64) {
+    fn route(&self, labels: &[u32], uav: usize, search: &mut Distances) -> (Vec<u32>, u64) {
         let mut target: Vec<bool> = labels.iter().map(|&l| l == uav as u32).collect();
         let mut route = greedy_route(&self.table, self.starts[uav], &mut target, search, None);
         if self.table.n_free() <= SHORTENED_SEARCH_CELLS
@@ -137,7 +131,7 @@ impl Planning<'_> {
                 self.starts[uav],
                 &route,
                 self.options.return_to_start,
-                distances,
+                search,
             )
         {
             route = shorter;
@@ -161,7 +155,7 @@ impl Planning<'_> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(u64::from(restart));
         let n_uavs = self.starts.len();
-        let mut search = Search::default();
+        let mut search = Distances::default();
         // Rebalance, keeping the best partition seen. Even restarts grow territories by a
         // balanced breadth-first search and scale each UAV's weight by its route cost over
         // the mean; odd restarts assign cells to the nearest start under capacities and
@@ -182,9 +176,8 @@ impl Planning<'_> {
         let mut weights = vec![1.0; n_uavs];
         let mut best: Option<Partition> = None;
         let mut evaluations = 0;
-        let mut distances = Distances::default();
         if restart % 3 == 2 {
-            best = Some(self.split(restart, &mut rng, &mut search, &mut distances));
+            best = Some(self.split(restart, &mut rng, &mut search));
             evaluations += n_uavs as u64;
         }
         // Huge fields get fewer rounds, so a plan stays within minutes.
@@ -214,7 +207,7 @@ impl Planning<'_> {
                 )
             };
             let (routes, costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
-                .map(|uav| self.route(&labels, uav, &mut search, &mut distances))
+                .map(|uav| self.route(&labels, uav, &mut search))
                 .unzip();
             evaluations += n_uavs as u64;
             let worst = costs.iter().copied().max().unwrap_or(0);
@@ -252,10 +245,8 @@ impl Planning<'_> {
                     moves.shuffle(&mut rng);
                     for &(cell, to) in &moves {
                         labels[cell as usize] = to;
-                        let (route_from, cost_from) =
-                            self.route(&labels, from, &mut search, &mut distances);
-                        let (route_to, cost_to) =
-                            self.route(&labels, to as usize, &mut search, &mut distances);
+                        let (route_from, cost_from) = self.route(&labels, from, &mut search);
+                        let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
                         evaluations += 2;
                         work += (route_from.len() + route_to.len()) as u64;
                         if cost_from.max(cost_to) < costs[from] {
@@ -289,7 +280,7 @@ impl Planning<'_> {
                 self.starts[uav],
                 route,
                 self.options.return_to_start,
-                &mut distances,
+                &mut search,
             ) {
                 *route = shorter;
             }
@@ -334,29 +325,16 @@ impl Planning<'_> {
     /// A partition from one covering tour of the whole map, cut among the UAVs
     /// (`split::split_tour`). The tour is a greedy route from one of the starts, jittered
     /// after the first such restart, improved as a closed tour.
-    fn split(
-        &self,
-        restart: u32,
-        rng: &mut ChaCha8Rng,
-        search: &mut Search,
-        distances: &mut Distances,
-    ) -> Partition {
+    fn split(&self, restart: u32, rng: &mut ChaCha8Rng, search: &mut Distances) -> Partition {
         let n_uavs = self.starts.len();
         let from = self.starts[(restart / 3) as usize % n_uavs];
         let mut target = vec![true; self.table.n_free()];
         let jitter = (restart > 2).then_some(rng);
         let mut tour = greedy_route(&self.table, from, &mut target, search, jitter);
-        if let Some(shorter) = improve_route(&self.table, from, &tour, true, distances) {
+        if let Some(shorter) = improve_route(&self.table, from, &tour, true, search) {
             tour = shorter;
         }
-        let mut seen = vec![false; self.table.n_free()];
-        seen[from as usize] = true;
-        let mut order = vec![from];
-        for &cell in &tour {
-            if !std::mem::replace(&mut seen[cell as usize], true) {
-                order.push(cell);
-            }
-        }
+        let order = first_visits(self.table.n_free(), from, &tour);
         let (labels, shares) = split_tour(
             &self.table,
             &order,
@@ -364,7 +342,7 @@ impl Planning<'_> {
             &self.distances,
             &self.periods,
             self.options.return_to_start,
-            distances,
+            search,
         );
         let (routes, costs) = shares.into_iter().map(|s| (s.route, s.cost)).unzip();
         (labels, routes, costs)

@@ -16,17 +16,19 @@ const NONE: u32 = u32::MAX;
 /// Passes over the jumps; each pass tries every jump once.
 const MAX_PASSES: usize = 30;
 
-/// Reusable buffers for cut-off breadth-first distances.
+/// Reusable breadth-first-search buffers (stamped, so a search costs nothing to reset),
+/// shared by route building (`territory::greedy_route`) and route improvement.
 #[derive(Default)]
 pub struct Distances {
     stamp: u32,
-    seen: Vec<u32>,
-    parent: Vec<u32>,
-    queue: Vec<u32>,
+    pub(super) seen: Vec<u32>,
+    pub(super) parent: Vec<u32>,
+    pub(super) queue: Vec<u32>,
 }
 
 impl Distances {
-    fn begin(&mut self, n_free: usize) -> u32 {
+    /// Starts a search over `n_free` cells with an empty queue; returns its stamp.
+    pub(super) fn begin(&mut self, n_free: usize) -> u32 {
         if self.seen.len() != n_free || self.stamp == u32::MAX {
             self.seen = vec![0; n_free];
             self.parent = vec![NONE; n_free];
@@ -114,6 +116,19 @@ impl Distances {
     }
 }
 
+/// The start, then each cell of `route` where the route first reaches it.
+pub fn first_visits(n_free: usize, start: u32, route: &[u32]) -> Vec<u32> {
+    let mut seen = vec![false; n_free];
+    seen[start as usize] = true;
+    let mut order = vec![start];
+    for &cell in route {
+        if !std::mem::replace(&mut seen[cell as usize], true) {
+            order.push(cell);
+        }
+    }
+    order
+}
+
 fn adjacent(table: &MoveTable, a: u32, b: u32) -> bool {
     (0..table.n_moves(a as usize)).any(|g| table.target(a as usize, g) as u32 == b)
 }
@@ -131,14 +146,10 @@ struct Tour {
 
 impl Tour {
     fn new(table: &MoveTable, start: u32, route: &[u32], closed: bool, d: &mut Distances) -> Tour {
+        let mut order = first_visits(table.n_free(), start, route);
         let mut pos = vec![NONE; table.n_free()];
-        pos[start as usize] = 0;
-        let mut order = vec![start];
-        for &cell in route {
-            if pos[cell as usize] == NONE {
-                pos[cell as usize] = order.len() as u32;
-                order.push(cell);
-            }
+        for (k, &cell) in order.iter().enumerate() {
+            pos[cell as usize] = k as u32;
         }
         let end = order.len();
         if closed {

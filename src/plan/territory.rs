@@ -12,6 +12,7 @@ use std::collections::BinaryHeap;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
+use super::route::Distances;
 use super::sim::MoveTable;
 
 const NOBODY: u32 = u32::MAX;
@@ -136,33 +137,13 @@ pub fn assign(distances: &[Vec<u32>], periods: &[u32], capacities: &[usize]) -> 
     label
 }
 
-/// Reusable breadth-first-search buffers.
-#[derive(Default)]
-pub struct Search {
-    stamp: u32,
-    seen: Vec<u32>,
-    parent: Vec<u32>,
-    queue: Vec<u32>,
-}
-
-impl Search {
-    fn begin(&mut self, n_free: usize) {
-        if self.seen.len() != n_free || self.stamp == u32::MAX {
-            self.seen = vec![0; n_free];
-            self.parent = vec![NOBODY; n_free];
-            self.stamp = 0;
-        }
-        self.stamp += 1;
-    }
-}
-
 /// A greedy coverage route from `start` over the cells with `target[c]` set (cleared as
 /// they are covered): the path after the start, consecutive cells adjacent.
 pub fn greedy_route(
     table: &MoveTable,
     start: u32,
     target: &mut [bool],
-    search: &mut Search,
+    search: &mut Distances,
     mut rng: Option<&mut ChaCha8Rng>,
 ) -> Vec<u32> {
     let n_free = table.n_free();
@@ -175,9 +156,7 @@ pub fn greedy_route(
     let mut here = start;
     while remaining > 0 {
         // Level-by-level search; among the nearest targets pick the fewest onward targets.
-        search.begin(n_free);
-        let stamp = search.stamp;
-        search.queue.clear();
+        let stamp = search.begin(n_free);
         search.queue.push(here);
         search.seen[here as usize] = stamp;
         let mut level_start = 0;
@@ -234,14 +213,7 @@ pub const MAX_TWO_OPT: usize = 700;
 /// route when it is shorter, walking shortest paths between consecutive cells.
 pub fn two_opt(table: &MoveTable, start: u32, route: &[u32], closed: bool) -> Option<Vec<u32>> {
     let n_free = table.n_free();
-    let mut first_seen = vec![false; n_free];
-    first_seen[start as usize] = true;
-    let mut nodes = vec![start];
-    for &cell in route {
-        if !std::mem::replace(&mut first_seen[cell as usize], true) {
-            nodes.push(cell);
-        }
-    }
+    let nodes = super::route::first_visits(n_free, start, route);
     let n = nodes.len();
     if !(4..=MAX_TWO_OPT + 1).contains(&n) {
         return None;
