@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::cli::BenchArgs;
 use crate::maps::builtin;
-use crate::plan::sim::{Scratch, Simulator};
+use crate::plan::ga::{Scratch, Simulator};
 use crate::plan::{Bounds, GaConfig, Mission, plan_paper};
 
 pub fn run(args: &BenchArgs) -> Result<()> {

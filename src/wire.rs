@@ -337,8 +337,8 @@ mod tests {
 
 use serde_json::value::RawValue;
 
+use crate::plan::MAX_PERIOD;
 use crate::plan::grid::ParseErrorKind;
-use crate::plan::solution::MAX_PERIOD;
 use crate::plan::{
     GaConfig, Grid, Mission, MissionError, OptionsError, PlanOptions, Planner, RevisitConfig,
     Settings,

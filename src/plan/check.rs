@@ -4,9 +4,7 @@
 
 use std::collections::HashSet;
 
-use super::grid::Cell;
-use super::mission::Mission;
-use super::solution::{Plan, PlanOptions, Rules};
+use super::model::{Cell, Mission, Plan, PlanOptions, Rules};
 
 /// The first rule a plan breaks.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -277,7 +275,7 @@ fn claim(claimed: String, actual: String) -> Violation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::grid::Grid;
+    use crate::plan::model::Grid;
 
     fn mission(map: &str, n_uavs: usize) -> Mission {
         Mission::new(Grid::parse(map).unwrap(), n_uavs, &[]).unwrap()

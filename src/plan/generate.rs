@@ -4,8 +4,8 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::grid::{Cell, Grid};
-use super::mission::default_starts;
+use super::model::mission::default_starts;
+use super::model::{Cell, Grid};
 
 /// A `height` x `width` field with about `obstacle_share` of its cells blocked (clamped to
 /// [0, 0.6]) by rectangular blobs and straight walls with gaps; cells cut off from the
@@ -129,7 +129,7 @@ pub fn spread_starts(grid: &Grid, n_uavs: usize) -> Vec<Cell> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::mission::Mission;
+    use crate::plan::model::Mission;
 
     #[test]
     fn fields_are_connected_deterministic_and_near_their_share() {

@@ -1,32 +1,32 @@
-//! The planning core: grid, mission, bounds, simulation and fitness, the GA, and the
+//! The planning core: the shared model (grid, mission, free-cell graph, bounds, plan), the
+//! paper's GA and its planner, the revisit and greedy planners, `solve` on top, and the
 //! independent plan checker.
 //!
 //! Pure: no I/O, no async, no clock, no logging, no serde, no thread pool of its own
 //! (parallel work uses the caller's rayon pool).
+//!
+//! Dependencies point one way: `model` <- `ga` <- `paper`; `model` <- `ga` <- `revisit`
+//! (its decoder GA); `solve` -> `paper`, `revisit`. `check` and `generate` use `model` only.
 
-pub mod bounds;
 pub mod check;
-pub mod deconflict;
 pub mod ga;
 pub mod generate;
-pub mod grid;
-pub mod mission;
+pub mod model;
+pub mod paper;
 pub mod revisit;
-pub mod route;
-pub mod sim;
-pub mod solution;
-pub mod split;
-pub mod territory;
+pub mod solve;
 
-pub use bounds::Bounds;
-pub use ga::{GaConfig, Progress, StopReason};
-pub use grid::{Cell, Grid, ParseError};
-pub use mission::{Mission, MissionError};
-pub use revisit::{RevisitConfig, plan_revisit};
-pub use solution::{
-    OptionsError, Plan, PlanOptions, PlanStats, Planner, Rules, Settings, SettingsError,
-    Trajectory, plan_paper, solve,
+// Outside code names these two model modules by path (`plan::grid::MAX_SIDE`).
+pub use model::{grid, mission};
+
+pub use ga::GaConfig;
+pub use model::{
+    Bounds, Cell, Grid, MAX_PERIOD, Mission, MissionError, OptionsError, ParseError, Plan,
+    PlanOptions, PlanStats, Planner, Progress, Rules, StopReason, Trajectory,
 };
+pub use paper::plan_paper;
+pub use revisit::{RevisitConfig, plan_revisit};
+pub use solve::{Settings, SettingsError, solve};
 
 #[cfg(test)]
 mod tests;

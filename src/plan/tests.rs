@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 use proptest::prelude::*;
 
 use super::check::check_plan;
-use super::sim::{NoRecord, Repair, Scratch, Simulator};
+use super::ga::sim::{NoRecord, Repair, Scratch, Simulator};
 use super::*;
 use crate::maps::{BUILTIN, builtin};
 

@@ -24,8 +24,10 @@
 //! No I/O here; parallelism comes from the caller's rayon pool through `par_iter`.
 
 mod config;
+pub mod sim;
 
 pub use config::{ConfigError, GaConfig, MAX_EPOCHS_LIMIT, MAX_GENERATIONS, MAX_POPULATION};
+pub use sim::{Scratch, Simulator};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -33,33 +35,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::bounds::Bounds;
-use super::mission::Mission;
-use super::sim::{NoRecord, Recorder, Repair, Scratch, Simulator};
-use super::solution::Rules;
-
-/// Progress of a run, reported once per generation (and once for the initial population).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Progress {
-    /// Generations completed; 0 is the initial population.
-    pub generation: u32,
-    /// The generation limit.
-    pub generations: u32,
-    pub best_fitness: u32,
-    /// Simulations run so far.
-    pub evaluations: u64,
-}
-
-/// Why a run stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum StopReason {
-    /// The best plan reached the lower bound: it is optimal.
-    LowerBound,
-    /// The generation limit was reached.
-    Generations,
-    /// The caller asked the run to stop.
-    Cancelled,
-}
+use super::model::{Bounds, Mission, Progress, Rules, StopReason};
+use sim::{NoRecord, Recorder, Repair};
 
 /// The result of a run.
 #[derive(Clone, Debug)]
@@ -78,7 +55,7 @@ pub struct GaRun {
 struct Individual {
     genes: Vec<u8>,
     fitness: u32,
-    /// Tie-breaker of equal fitness (see [`crate::plan::sim::Outcome::latency`]).
+    /// Tie-breaker of equal fitness (see [`sim::Outcome::latency`]).
     latency: u32,
     /// Already hill-climbed: a local optimum of the memetic step.
     polished: bool,

@@ -4,84 +4,7 @@
 //! reusable [`Scratch`]) and resets nothing per evaluation either (visited marks are
 //! generation stamps). No I/O here.
 
-use super::grid::Cell;
-use super::mission::Mission;
-use super::solution::Rules;
-
-/// Marks a cell with no entry in the dense index (an obstacle).
-const NO_CELL: u32 = u32::MAX;
-
-/// The feasible moves of every free cell, precomputed once per mission.
-///
-/// Free cells are numbered densely (`0..n_free`, row-major); a gene is an index into the
-/// cell's list of moves, in the order up, down, left, right.
-#[derive(Clone, Debug)]
-pub struct MoveTable {
-    /// Dense index of each free cell's neighbours; only the first `n_moves[c]` are valid.
-    moves: Vec<[u32; 4]>,
-    n_moves: Vec<u8>,
-    /// Dense index to cell.
-    cells: Vec<Cell>,
-    /// Row-major grid index to dense index, or `NO_CELL`.
-    dense: Vec<u32>,
-}
-
-impl MoveTable {
-    pub fn new(mission: &Mission) -> MoveTable {
-        let grid = mission.grid();
-        let cells: Vec<Cell> = grid.free_cells().collect();
-        let mut dense = vec![NO_CELL; grid.height() * grid.width()];
-        for (idx, &cell) in cells.iter().enumerate() {
-            dense[grid.index(cell)] = idx as u32;
-        }
-        let mut moves = Vec::with_capacity(cells.len());
-        let mut n_moves = Vec::with_capacity(cells.len());
-        for &cell in &cells {
-            let mut row = [NO_CELL; 4];
-            let mut n = 0;
-            for next in grid.neighbours(cell) {
-                row[n] = dense[grid.index(next)];
-                n += 1;
-            }
-            moves.push(row);
-            n_moves.push(n as u8);
-        }
-        MoveTable {
-            moves,
-            n_moves,
-            cells,
-            dense,
-        }
-    }
-
-    pub fn n_free(&self) -> usize {
-        self.cells.len()
-    }
-
-    /// Number of feasible moves from a dense cell.
-    pub fn n_moves(&self, dense_cell: usize) -> u8 {
-        self.n_moves[dense_cell]
-    }
-
-    /// Target of move `gene` from a dense cell.
-    pub fn target(&self, dense_cell: usize, gene: u8) -> usize {
-        debug_assert!(gene < self.n_moves[dense_cell]);
-        self.moves[dense_cell][gene as usize] as usize
-    }
-
-    /// The cell of a dense index.
-    pub fn cell(&self, dense_cell: usize) -> Cell {
-        self.cells[dense_cell]
-    }
-
-    /// The dense index of a free cell, given its row-major grid index.
-    pub fn dense_of(&self, grid_index: usize) -> Option<usize> {
-        match self.dense[grid_index] {
-            NO_CELL => None,
-            idx => Some(idx as usize),
-        }
-    }
-}
+use crate::plan::model::{Cell, Mission, MoveTable, Rules};
 
 /// What one simulation ended with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -328,11 +251,11 @@ impl Simulator {
             return self.run_revisit(genes, scratch, recorder);
         }
         self.epochs(scratch, recorder, |uav, here, scratch| {
-            if self.table.n_moves[here] == 0 {
+            if self.table.n_moves(here) == 0 {
                 return None;
             }
             let gene_idx = uav * n_free + here;
-            let target = self.table.moves[here][genes.get(gene_idx) as usize] as usize;
+            let target = self.table.target(here, genes.get(gene_idx));
             if scratch.own[uav * n_free + target] != scratch.stamp {
                 return Some(target);
             }
@@ -348,7 +271,7 @@ impl Simulator {
                 genes.fresh_only(),
             )?;
             genes.set(gene_idx, gene);
-            Some(self.table.moves[here][gene as usize] as usize)
+            Some(self.table.target(here, gene))
         })
     }
 
@@ -439,13 +362,13 @@ impl Simulator {
         fresh_only: bool,
     ) -> Option<u8> {
         let mut best: Option<(u8, (bool, u8))> = None;
-        for gene in 0..self.table.n_moves[here] {
-            let target = self.table.moves[here][gene as usize] as usize;
+        for gene in 0..self.table.n_moves(here) {
+            let target = self.table.target(here, gene);
             if own_row[target] == stamp || (fresh_only && any[target] == stamp) {
                 continue;
             }
-            let onward = (0..self.table.n_moves[target])
-                .filter(|&j| any[self.table.moves[target][j as usize] as usize] != stamp)
+            let onward = (0..self.table.n_moves(target))
+                .filter(|&j| any[self.table.target(target, j)] != stamp)
                 .count() as u8;
             let score = (any[target] == stamp, onward);
             if best.is_none_or(|(_, best_score)| score < best_score) {
@@ -491,25 +414,25 @@ impl Simulator {
         genes: &G,
         scratch: &mut Scratch,
     ) -> Option<usize> {
-        let n_moves = self.table.n_moves[here];
+        let n_moves = self.table.n_moves(here);
         if n_moves == 0 {
             return None;
         }
         let stamp = scratch.stamp;
         let fresh = |cell: usize, scratch: &Scratch| scratch.any[cell] != stamp;
         let gene = genes.get(uav * self.table.n_free() + here);
-        let named = self.table.moves[here][gene as usize] as usize;
+        let named = self.table.target(here, gene);
         if fresh(named, scratch) && !scratch.occupied[named] {
             return Some(named);
         }
         let mut best: Option<(usize, u8)> = None;
         for slot in 0..n_moves {
-            let next = self.table.moves[here][slot as usize] as usize;
+            let next = self.table.target(here, slot);
             if !fresh(next, scratch) || scratch.occupied[next] {
                 continue;
             }
-            let onward = (0..self.table.n_moves[next])
-                .filter(|&j| fresh(self.table.moves[next][j as usize] as usize, scratch))
+            let onward = (0..self.table.n_moves(next))
+                .filter(|&j| fresh(self.table.target(next, j), scratch))
                 .count() as u8;
             if best.is_none_or(|(_, b)| onward < b) {
                 best = Some((next, onward));
@@ -532,8 +455,8 @@ impl Simulator {
         while head < scratch.queue.len() {
             let cell = scratch.queue[head] as usize;
             head += 1;
-            for slot in 0..self.table.n_moves[cell] {
-                let next = self.table.moves[cell][slot as usize] as usize;
+            for slot in 0..self.table.n_moves(cell) {
+                let next = self.table.target(cell, slot);
                 if scratch.seen[next] == seen_stamp {
                     continue;
                 }
@@ -591,7 +514,7 @@ impl Simulator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::grid::Grid;
+    use crate::plan::model::Grid;
 
     /// Builds genes from per-UAV arrows drawn on the map: `^ v < >` name the move from that
     /// cell, any other free-cell character means "first feasible move".
@@ -625,28 +548,12 @@ mod tests {
 
     fn check(map: &str, n_uavs: usize, arrows: &[&str], expected: (u32, u32), fitness: u32) {
         let mission = Mission::new(Grid::parse(map).unwrap(), n_uavs, &[]).unwrap();
-        let max_epochs = 2 * crate::plan::bounds::Bounds::new(&mission).count;
+        let max_epochs = 2 * crate::plan::model::Bounds::new(&mission).count;
         let sim = Simulator::new(&mission, max_epochs);
         let genes = genes_from_arrows(&sim, &mission, arrows);
         let outcome = sim.simulate(&genes, &mut Scratch::default(), &mut NoRecord);
         assert_eq!((outcome.epochs, outcome.unvisited), expected);
         assert_eq!(sim.fitness(&genes, &mut Scratch::default()), fitness);
-    }
-
-    #[test]
-    fn feasible_moves_skip_obstacles_and_borders() {
-        let mission = Mission::new(Grid::parse("..#\n...\n").unwrap(), 1, &[]).unwrap();
-        let table = MoveTable::new(&mission);
-        let moves = |dense: usize| -> Vec<Cell> {
-            (0..table.n_moves(dense))
-                .map(|g| table.cell(table.target(dense, g)))
-                .collect()
-        };
-        // Dense order is row-major over free cells: [0,0], [0,1], [1,0], [1,1], [1,2].
-        assert_eq!(moves(0), vec![Cell::new(1, 0), Cell::new(0, 1)]);
-        assert_eq!(moves(1), vec![Cell::new(1, 1), Cell::new(0, 0)]);
-        assert_eq!(moves(4), vec![Cell::new(1, 1)]);
-        assert_eq!(table.dense_of(2), None);
     }
 
     #[test]

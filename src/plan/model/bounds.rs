@@ -5,7 +5,7 @@
 //! No I/O here.
 
 use super::mission::Mission;
-use super::solution::PlanOptions;
+use super::options::PlanOptions;
 
 /// The reach bound is computed on missions of at most this many (free cell, UAV) pairs;
 /// above, it is the largest of the other bounds (each of its searches is linear in the
@@ -328,7 +328,7 @@ fn smallest(holds: impl Fn(u64) -> bool) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::grid::{Cell, Grid};
+    use crate::plan::model::{Cell, Grid};
 
     fn check_with(map: &str, n_uavs: usize, options: &PlanOptions, expected: (u32, u32, u32, u32)) {
         let mission = Mission::new(Grid::parse(map).unwrap(), n_uavs, &[]).unwrap();

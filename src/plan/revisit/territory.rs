@@ -13,7 +13,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 use super::route::Distances;
-use super::sim::MoveTable;
+use crate::plan::model::MoveTable;
 
 const NOBODY: u32 = u32::MAX;
 

@@ -18,6 +18,11 @@
 //! restart, so the result does not depend on the number of threads.
 //! No I/O here.
 
+pub mod deconflict;
+pub mod route;
+pub mod split;
+pub mod territory;
+
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rand::seq::SliceRandom;
@@ -25,15 +30,15 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::bounds::Bounds;
-use super::deconflict::{Flight, deconflict, shortest_path};
-use super::ga::{Engine, GaConfig, Progress, StopReason};
-use super::mission::Mission;
-use super::route::{Distances, first_visits, improve_route};
-use super::sim::MoveTable;
-use super::solution::{OptionsError, Plan, PlanOptions, PlanStats, Planner, Rules, Trajectory};
-use super::split::split_tour;
-use super::territory::{assign, distances_from, greedy_route, grow, two_opt};
+use crate::plan::ga::{Engine, GaConfig};
+use crate::plan::model::{
+    Bounds, Mission, MoveTable, OptionsError, Plan, PlanOptions, PlanStats, Planner, Progress,
+    Rules, StopReason, Trajectory,
+};
+use deconflict::{Flight, deconflict, shortest_path};
+use route::{Distances, first_visits, improve_route};
+use split::split_tour;
+use territory::{assign, distances_from, greedy_route, grow, two_opt};
 
 /// Parameters of the revisit planner.
 #[derive(Clone, Debug, PartialEq, Eq)]

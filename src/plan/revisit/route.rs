@@ -9,7 +9,7 @@
 //! grow with the number of jumps, not with the square of the territory.
 //! No I/O here.
 
-use super::sim::MoveTable;
+use crate::plan::model::MoveTable;
 
 const NONE: u32 = u32::MAX;
 
@@ -430,8 +430,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
-    use crate::plan::grid::Grid;
-    use crate::plan::mission::Mission;
+    use crate::plan::model::{Grid, Mission};
 
     /// A route through every free cell in a random order, walking shortest paths.
     fn shuffled_route(table: &MoveTable, seed: u64, d: &mut Distances) -> Vec<u32> {

@@ -14,7 +14,7 @@
 
 use std::collections::VecDeque;
 
-use super::sim::MoveTable;
+use crate::plan::model::MoveTable;
 
 /// Epochs a UAV waits before a blockage is resolved by stepping aside.
 const PATIENCE: u32 = 2;

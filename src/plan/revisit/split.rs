@@ -10,7 +10,7 @@
 //! No I/O here.
 
 use super::route::Distances;
-use super::sim::MoveTable;
+use crate::plan::model::MoveTable;
 
 /// The most cut points tried.
 const MAX_CUTS: usize = 32;
@@ -395,9 +395,8 @@ fn augment(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::grid::Grid;
-    use crate::plan::mission::Mission;
-    use crate::plan::territory::distances_from;
+    use crate::plan::model::{Grid, Mission};
+    use crate::plan::revisit::territory::distances_from;
 
     #[test]
     fn every_cell_gets_a_uav_and_every_route_flies_its_stretch() {

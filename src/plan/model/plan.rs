@@ -1,0 +1,95 @@
+//! A plan: each UAV's cell at every epoch, with its coverage, bounds and run statistics;
+//! and what every planner reports while it runs (`Progress`) and why it stopped
+//! (`StopReason`).
+//!
+//! Plain data that every planner returns and none owns. No I/O and no clock here; the
+//! caller measures elapsed time.
+
+use super::bounds::Bounds;
+use super::grid::Cell;
+use super::options::PlanOptions;
+use super::planner::Planner;
+
+/// Progress of a run, reported once per generation (and once for the initial population).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Progress {
+    /// Generations completed; 0 is the initial population.
+    pub generation: u32,
+    /// The generation limit.
+    pub generations: u32,
+    pub best_fitness: u32,
+    /// Simulations run so far.
+    pub evaluations: u64,
+}
+
+/// Why a run stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// The best plan reached the lower bound: it is optimal.
+    LowerBound,
+    /// The generation limit was reached.
+    Generations,
+    /// The caller asked the run to stop.
+    Cancelled,
+}
+
+/// One UAV's cells, one per epoch from 0 to the plan's epochs; `cells[0]` is its start.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Trajectory {
+    pub uav: usize,
+    pub cells: Vec<Cell>,
+}
+
+/// How the plan was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PlanStats {
+    pub generations: u32,
+    /// The generation in which the final best was first held.
+    pub best_generation: u32,
+    pub evaluations: u64,
+    pub seed: u64,
+    pub stop: StopReason,
+}
+
+/// A plan for a mission.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Plan {
+    pub planner: Planner,
+    /// Whether every free cell is visited.
+    pub covered: bool,
+    /// The makespan: every trajectory has `epochs + 1` cells.
+    pub epochs: u32,
+    pub bounds: Bounds,
+    /// Free cells no UAV visits, row-major.
+    pub unvisited: Vec<Cell>,
+    pub n_free: usize,
+    pub trajectories: Vec<Trajectory>,
+    /// The options the plan was made under.
+    pub options: PlanOptions,
+    pub stats: PlanStats,
+    /// Why the plan does not cover the map, when it does not.
+    pub note: Option<String>,
+}
+
+impl Plan {
+    /// Proven optimal: covered in the lower bound of epochs.
+    pub fn optimal(&self) -> bool {
+        self.covered && self.epochs == self.bounds.lower
+    }
+
+    /// Share of free cells visited, in [0, 1].
+    pub fn coverage(&self) -> f64 {
+        (self.n_free - self.unvisited.len()) as f64 / self.n_free as f64
+    }
+
+    /// Gap between epochs and the lower bound, in percent of the lower bound.
+    pub fn gap_percent(&self) -> Option<f64> {
+        match (self.covered, self.bounds.lower) {
+            (false, _) => None,
+            (true, 0) => Some(0.0),
+            (true, lower) => {
+                Some(100.0 * (f64::from(self.epochs) - f64::from(lower)) / f64::from(lower))
+            }
+        }
+    }
+}
