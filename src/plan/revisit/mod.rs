@@ -36,9 +36,9 @@ use crate::plan::model::{
     Rules, StopReason, Trajectory,
 };
 use deconflict::{Flight, deconflict, shortest_path};
-use route::{Distances, first_visits, improve_route};
+use route::{Distances, first_visits, greedy_route, improve_route, two_opt};
 use split::split_tour;
-use territory::{assign, distances_from, greedy_route, grow, two_opt};
+use territory::{assign, distances_from, grow};
 
 /// Parameters of the revisit planner.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -1,10 +1,8 @@
-//! Territories and coverage routes for the revisit and greedy planners.
+//! Territories for the revisit and greedy planners: a territory assigns every free cell
+//! to one UAV, either grown from the starts by a balanced breadth-first search or assigned
+//! to the nearest start under capacities.
 //!
-//! A territory assigns every free cell to one UAV; a UAV's route visits every cell of its
-//! territory from its start, flying over any free cell (revisits allowed). Routes are
-//! built greedily (nearest uncovered cell first, ties to the cell with the fewest
-//! uncovered neighbours, Warnsdorff's rule) and improved by 2-opt on small territories.
-//! No I/O here.
+//! Territories only: the routes over them are `route`'s. No I/O here.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -12,7 +10,6 @@ use std::collections::BinaryHeap;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-use super::route::Distances;
 use crate::plan::model::MoveTable;
 
 const NOBODY: u32 = u32::MAX;
@@ -135,161 +132,4 @@ pub fn assign(distances: &[Vec<u32>], periods: &[u32], capacities: &[usize]) -> 
         }
     }
     label
-}
-
-/// A greedy coverage route from `start` over the cells with `target[c]` set (cleared as
-/// they are covered): the path after the start, consecutive cells adjacent.
-pub fn greedy_route(
-    table: &MoveTable,
-    start: u32,
-    target: &mut [bool],
-    search: &mut Distances,
-    mut rng: Option<&mut ChaCha8Rng>,
-) -> Vec<u32> {
-    let n_free = table.n_free();
-    let mut remaining = target.iter().filter(|&&t| t).count();
-    if target[start as usize] {
-        target[start as usize] = false;
-        remaining -= 1;
-    }
-    let mut route = Vec::new();
-    let mut here = start;
-    while remaining > 0 {
-        // Level-by-level search; among the nearest targets pick the fewest onward targets.
-        let stamp = search.begin(n_free);
-        search.queue.push(here);
-        search.seen[here as usize] = stamp;
-        let mut level_start = 0;
-        let mut best: Option<(u32, (usize, u64))> = None;
-        while best.is_none() && level_start < search.queue.len() {
-            let level_end = search.queue.len();
-            for idx in level_start..level_end {
-                let cell = search.queue[idx];
-                for gene in 0..table.n_moves(cell as usize) {
-                    let next = table.target(cell as usize, gene) as u32;
-                    if search.seen[next as usize] == stamp {
-                        continue;
-                    }
-                    search.seen[next as usize] = stamp;
-                    search.parent[next as usize] = cell;
-                    search.queue.push(next);
-                    if target[next as usize] {
-                        let onward = (0..table.n_moves(next as usize))
-                            .filter(|&g| target[table.target(next as usize, g)])
-                            .count();
-                        let jitter = rng.as_deref_mut().map_or(0, |rng| rng.random::<u64>());
-                        let score = (onward, jitter);
-                        if best.is_none_or(|(_, s)| score < s) {
-                            best = Some((next, score));
-                        }
-                    }
-                }
-            }
-            level_start = level_end;
-        }
-        let Some((goal, _)) = best else { break };
-        let leg_start = route.len();
-        let mut at = goal;
-        while at != here {
-            route.push(at);
-            at = search.parent[at as usize];
-        }
-        route[leg_start..].reverse();
-        for &cell in &route[leg_start..] {
-            if std::mem::take(&mut target[cell as usize]) {
-                remaining -= 1;
-            }
-        }
-        here = goal;
-    }
-    route
-}
-
-/// The most targets a route's 2-opt improves (it keeps a distance matrix of their square).
-pub const MAX_TWO_OPT: usize = 700;
-
-/// Improves a route by 2-opt over the order in which it first reaches its cells, with
-/// shortest-path distances (and the flight back to `start` when `closed`). Returns the new
-/// route when it is shorter, walking shortest paths between consecutive cells.
-pub fn two_opt(table: &MoveTable, start: u32, route: &[u32], closed: bool) -> Option<Vec<u32>> {
-    let n_free = table.n_free();
-    let nodes = super::route::first_visits(n_free, start, route);
-    let n = nodes.len();
-    if !(4..=MAX_TWO_OPT + 1).contains(&n) {
-        return None;
-    }
-    let mut index_of = vec![u32::MAX; n_free];
-    for (idx, &cell) in nodes.iter().enumerate() {
-        index_of[cell as usize] = idx as u32;
-    }
-    // dist[a * n + b]: moves between node a and node b.
-    let mut dist = vec![u32::MAX; n * n];
-    let mut level = vec![u32::MAX; n_free];
-    let mut queue = Vec::with_capacity(n_free);
-    for (a, &from) in nodes.iter().enumerate() {
-        level.fill(u32::MAX);
-        level[from as usize] = 0;
-        queue.clear();
-        queue.push(from);
-        let mut head = 0;
-        while head < queue.len() {
-            let cell = queue[head];
-            head += 1;
-            let node = index_of[cell as usize];
-            if node != u32::MAX {
-                dist[a * n + node as usize] = level[cell as usize];
-            }
-            for gene in 0..table.n_moves(cell as usize) {
-                let next = table.target(cell as usize, gene);
-                if level[next] == u32::MAX {
-                    level[next] = level[cell as usize] + 1;
-                    queue.push(next as u32);
-                }
-            }
-        }
-    }
-    let d = |a: usize, b: usize| i64::from(dist[a * n + b]);
-    // order[k] is a node index; order[0] is the start and stays first.
-    let mut order: Vec<usize> = (0..n).collect();
-    let length = |order: &[usize]| -> i64 {
-        let open: i64 = order.windows(2).map(|w| d(w[0], w[1])).sum();
-        open + if closed { d(order[n - 1], order[0]) } else { 0 }
-    };
-    let before = length(&order);
-    let mut improved = true;
-    let mut passes = 0;
-    while improved && passes < 50 {
-        improved = false;
-        passes += 1;
-        for i in 1..n - 1 {
-            for j in i + 1..n {
-                let (a, b, c) = (order[i - 1], order[i], order[j]);
-                let after_c = if j + 1 < n {
-                    Some(order[j + 1])
-                } else if closed {
-                    Some(order[0])
-                } else {
-                    None
-                };
-                let delta = match after_c {
-                    Some(e) => d(a, c) + d(b, e) - d(a, b) - d(c, e),
-                    None => d(a, c) - d(a, b),
-                };
-                if delta < 0 {
-                    order[i..=j].reverse();
-                    improved = true;
-                }
-            }
-        }
-    }
-    if length(&order) >= before {
-        return None;
-    }
-    let mut walk = Vec::new();
-    for pair in order.windows(2) {
-        let leg =
-            super::deconflict::shortest_path(table, nodes[pair[0]], nodes[pair[1]], |_| true)?;
-        walk.extend(leg);
-    }
-    (walk.len() < route.len()).then_some(walk)
 }
