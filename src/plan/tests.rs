@@ -8,6 +8,7 @@ use proptest::prelude::*;
 
 use super::check::check_plan;
 use super::ga::sim::{NoRecord, Repair, Scratch, Simulator};
+use super::model::graph::{MoveTable, UNREACHABLE, distances};
 use super::*;
 use crate::maps::{BUILTIN, builtin};
 
@@ -34,11 +35,14 @@ fn random_mission(
     start_picks: &[usize],
 ) -> Option<Mission> {
     let mut free = mask.to_vec();
-    let first = free.iter().position(|&f| f)?;
     let grid = Grid::from_mask(height, width, free.clone()).ok()?;
-    let dist = grid.bfs_distances(&[grid.cell(first)]);
+    // The first free cell is dense cell 0.
+    let table = MoveTable::new(&grid);
+    let dist = distances(&table, &[0]);
     for (idx, slot) in free.iter_mut().enumerate() {
-        *slot = dist[idx].is_some();
+        *slot = table
+            .dense_of(idx)
+            .is_some_and(|cell| dist[cell] != UNREACHABLE);
     }
     let grid = Grid::from_mask(height, width, free).ok()?;
     let mut cells: Vec<Cell> = grid.free_cells().collect();

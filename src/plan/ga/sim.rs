@@ -4,6 +4,7 @@
 //! reusable [`Scratch`]) and resets nothing per evaluation either (visited marks are
 //! generation stamps). No I/O here.
 
+use crate::plan::model::graph::SearchBuffers;
 use crate::plan::model::{Cell, Mission, MoveTable, Rules};
 
 /// What one simulation ended with.
@@ -114,11 +115,8 @@ pub struct Scratch {
     occupied: Vec<bool>,
     /// Dense cell of each UAV.
     positions: Vec<u32>,
-    /// Revisit decoder: breadth-first-search marks, queue and parents.
-    seen: Vec<u32>,
-    seen_stamp: u32,
-    queue: Vec<u32>,
-    parent: Vec<u32>,
+    /// Revisit decoder: the search for the nearest unvisited cell.
+    search: SearchBuffers,
     /// Revisit decoder: the UAV heading for a cell (valid when `claim_stamp` is current).
     claim_owner: Vec<u32>,
     claim_stamp: Vec<u32>,
@@ -153,7 +151,7 @@ pub struct Simulator {
 
 impl Simulator {
     pub fn new(mission: &Mission, max_epochs: u32) -> Simulator {
-        let table = MoveTable::new(mission);
+        let table = MoveTable::new(mission.grid());
         let grid = mission.grid();
         let starts = mission
             .starts()
@@ -391,12 +389,9 @@ impl Simulator {
         recorder: &mut R,
     ) -> Outcome {
         let n_free = self.table.n_free();
-        if scratch.seen.len() != n_free {
-            scratch.seen = vec![0; n_free];
-            scratch.parent = vec![0; n_free];
+        if scratch.claim_stamp.len() != n_free {
             scratch.claim_owner = vec![0; n_free];
             scratch.claim_stamp = vec![0; n_free];
-            scratch.seen_stamp = 0;
         }
         if scratch.stamp == 1 {
             scratch.claim_stamp.fill(0);
@@ -442,41 +437,28 @@ impl Simulator {
             return Some(next);
         }
         // Nearest unvisited cell nobody else is heading for.
-        if scratch.seen_stamp == u32::MAX {
-            scratch.seen.fill(0);
-            scratch.seen_stamp = 0;
-        }
-        scratch.seen_stamp += 1;
-        let seen_stamp = scratch.seen_stamp;
-        scratch.queue.clear();
-        scratch.queue.push(here as u32);
-        scratch.seen[here] = seen_stamp;
-        let mut head = 0;
-        while head < scratch.queue.len() {
-            let cell = scratch.queue[head] as usize;
-            head += 1;
-            for slot in 0..self.table.n_moves(cell) {
-                let next = self.table.target(cell, slot);
-                if scratch.seen[next] == seen_stamp {
-                    continue;
-                }
-                scratch.seen[next] = seen_stamp;
-                scratch.parent[next] = cell as u32;
+        let Scratch {
+            any,
+            claim_owner,
+            claim_stamp,
+            search,
+            ..
+        } = scratch;
+        let here = here as u32;
+        let goal = search.nearest(
+            &self.table,
+            here,
+            |_| true,
+            |cell| {
+                let cell = cell as usize;
                 let claimed_by_other =
-                    scratch.claim_stamp[next] == stamp && scratch.claim_owner[next] != uav as u32;
-                if fresh(next, scratch) && !claimed_by_other {
-                    scratch.claim_stamp[next] = stamp;
-                    scratch.claim_owner[next] = uav as u32;
-                    let mut step = next;
-                    while scratch.parent[step] as usize != here {
-                        step = scratch.parent[step] as usize;
-                    }
-                    return Some(step);
-                }
-                scratch.queue.push(next as u32);
-            }
-        }
-        None
+                    claim_stamp[cell] == stamp && claim_owner[cell] != uav as u32;
+                any[cell] != stamp && !claimed_by_other
+            },
+        )?;
+        claim_stamp[goal as usize] = stamp;
+        claim_owner[goal as usize] = uav as u32;
+        Some(search.first_step(here, goal) as usize)
     }
 
     /// Simulates a genome and returns each UAV's cell at every epoch `0..=epochs`, with the

@@ -4,6 +4,7 @@
 //! Every plan reports them: a plan whose epochs equal the lower bound is provably optimal.
 //! No I/O here.
 
+use super::graph::{MoveTable, UNREACHABLE, distances};
 use super::mission::Mission;
 use super::options::PlanOptions;
 
@@ -54,18 +55,24 @@ impl Bounds {
 
         // Distance: the nearest start counts in time, so weigh each start by its period.
         let mut distance = 0u64;
-        let per_start: Vec<Vec<Option<u32>>> = mission
+        let table = MoveTable::new(grid);
+        let per_start: Vec<Vec<u32>> = mission
             .starts()
             .iter()
-            .map(|&start| grid.bfs_distances(&[start]))
+            .map(|&start| {
+                let start = table.dense_of(grid.index(start)).expect("starts are free");
+                distances(&table, &[start as u32])
+            })
             .collect();
-        for cell in grid.free_cells() {
-            let idx = grid.index(cell);
+        // The arrival time of UAV `uav` at dense cell `cell` (there and back with return).
+        let arrival = |uav: usize, cell: usize| -> Option<u64> {
+            let moves = per_start[uav][cell];
+            (moves != UNREACHABLE)
+                .then(|| u64::from(moves) * periods[uav] * if back { 2 } else { 1 })
+        };
+        for cell in 0..table.n_free() {
             let best = (0..n_uavs)
-                .filter_map(|uav| {
-                    per_start[uav][idx]
-                        .map(|d| u64::from(d) * periods[uav] * if back { 2 } else { 1 })
-                })
+                .filter_map(|uav| arrival(uav, cell))
                 .min()
                 .unwrap_or(0);
             distance = distance.max(best);
@@ -119,12 +126,8 @@ impl Bounds {
         };
         let reach_times: Vec<Vec<u64>> = (0..pairs)
             .map(|uav| {
-                grid.free_cells()
-                    .map(|cell| {
-                        per_start[uav][grid.index(cell)].map_or(u64::MAX, |d| {
-                            u64::from(d) * periods[uav] * if back { 2 } else { 1 }
-                        })
-                    })
+                (0..table.n_free())
+                    .map(|cell| arrival(uav, cell).unwrap_or(u64::MAX))
                     .collect()
             })
             .collect();

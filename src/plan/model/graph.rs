@@ -1,17 +1,25 @@
-//! The free-cell graph: free cells numbered densely, row-major, and each one's moves.
+//! The free-cell graph every planner walks: free cells numbered densely (`0..n_free`,
+//! row-major), each one's moves in the order up, down, left, right, and the one set of
+//! breadth-first searches over it.
 //!
-//! No I/O here.
+//! Every search here expands a cell's neighbours in that order and records a cell's parent
+//! when it first reaches it, so paths and ties come out the same whoever searches. Searches
+//! that run many times share stamped [`SearchBuffers`], so a search costs nothing to reset.
+//! No I/O here, and nothing of any planner.
 
-use super::grid::Cell;
-use super::mission::Mission;
+use super::grid::{Cell, Grid};
 
 /// Marks a cell with no entry in the dense index (an obstacle).
 const NO_CELL: u32 = u32::MAX;
 
-/// The feasible moves of every free cell, precomputed once per mission.
+/// The distance of a cell no source reaches.
+pub const UNREACHABLE: u32 = u32::MAX;
+
+/// The feasible moves of every free cell, precomputed once per grid.
 ///
-/// Free cells are numbered densely (`0..n_free`, row-major); a gene is an index into the
-/// cell's list of moves, in the order up, down, left, right.
+/// Free cells are numbered densely (`0..n_free`, row-major); a cell's moves form a list in
+/// the order up, down, left, right, and a move is named by its slot in that list (the GA's
+/// genes are such slots).
 #[derive(Clone, Debug)]
 pub struct MoveTable {
     /// Dense index of each free cell's neighbours; only the first `n_moves[c]` are valid.
@@ -24,8 +32,7 @@ pub struct MoveTable {
 }
 
 impl MoveTable {
-    pub fn new(mission: &Mission) -> MoveTable {
-        let grid = mission.grid();
+    pub fn new(grid: &Grid) -> MoveTable {
         let cells: Vec<Cell> = grid.free_cells().collect();
         let mut dense = vec![NO_CELL; grid.height() * grid.width()];
         for (idx, &cell) in cells.iter().enumerate() {
@@ -62,11 +69,23 @@ impl MoveTable {
         self.n_moves[dense_cell]
     }
 
-    /// Target of move `gene` from a dense cell.
+    /// Target of the move in slot `slot` of a dense cell's moves.
     #[inline]
-    pub fn target(&self, dense_cell: usize, gene: u8) -> usize {
-        debug_assert!(gene < self.n_moves[dense_cell]);
-        self.moves[dense_cell][gene as usize] as usize
+    pub fn target(&self, dense_cell: usize, slot: u8) -> usize {
+        debug_assert!(slot < self.n_moves[dense_cell]);
+        self.moves[dense_cell][slot as usize] as usize
+    }
+
+    /// The dense cells one move away, in slot order (up, down, left, right).
+    #[inline]
+    pub fn neighbours(&self, dense_cell: usize) -> &[u32] {
+        &self.moves[dense_cell][..self.n_moves[dense_cell] as usize]
+    }
+
+    /// Whether dense cells `a` and `b` are one move apart.
+    #[inline]
+    pub fn adjacent(&self, a: u32, b: u32) -> bool {
+        self.neighbours(a as usize).contains(&b)
     }
 
     /// The cell of a dense index.
@@ -85,15 +104,259 @@ impl MoveTable {
     }
 }
 
+/// Breadth-first distances (in moves) from the nearest of `sources` to every dense cell;
+/// [`UNREACHABLE`] where no source reaches.
+pub fn distances(table: &MoveTable, sources: &[u32]) -> Vec<u32> {
+    let mut dist = Vec::new();
+    distances_into(table, sources, &mut dist, &mut Vec::new());
+    dist
+}
+
+/// [`distances`] into reused buffers: `dist` gets one entry per dense cell; `queue` is
+/// scratch space.
+pub fn distances_into(
+    table: &MoveTable,
+    sources: &[u32],
+    dist: &mut Vec<u32>,
+    queue: &mut Vec<u32>,
+) {
+    dist.clear();
+    dist.resize(table.n_free(), UNREACHABLE);
+    queue.clear();
+    for &source in sources {
+        if dist[source as usize] == UNREACHABLE {
+            dist[source as usize] = 0;
+            queue.push(source);
+        }
+    }
+    let mut head = 0;
+    while head < queue.len() {
+        let cell = queue[head] as usize;
+        head += 1;
+        let next_dist = dist[cell] + 1;
+        for &next in table.neighbours(cell) {
+            if dist[next as usize] == UNREACHABLE {
+                dist[next as usize] = next_dist;
+                queue.push(next);
+            }
+        }
+    }
+}
+
+/// Reusable breadth-first-search buffers: visited marks as stamps (a search costs nothing
+/// to reset), parents, and the queue.
+///
+/// A search that finds a cell leaves its parents behind: [`SearchBuffers::trace_into`] and
+/// [`SearchBuffers::first_step`] read the path to it until the next search.
+#[derive(Clone, Debug, Default)]
+pub struct SearchBuffers {
+    /// Stamp of the current search; a mark equal to it was written by this search.
+    stamp: u32,
+    /// Per dense cell: the stamp of the last search that reached it.
+    seen: Vec<u32>,
+    /// Per dense cell: where the last search that reached it came from.
+    parent: Vec<u32>,
+    queue: Vec<u32>,
+}
+
+impl SearchBuffers {
+    /// Starts a search over `n_free` cells with an empty queue; returns its stamp.
+    fn begin(&mut self, n_free: usize) -> u32 {
+        if self.seen.len() != n_free || self.stamp == u32::MAX {
+            self.seen = vec![0; n_free];
+            self.parent = vec![NO_CELL; n_free];
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        self.queue.clear();
+        self.stamp
+    }
+
+    /// Moves from `from` to `to` if at most `limit`, else `None`. Cut off at `limit`, so a
+    /// short question costs a short search.
+    pub fn within(&mut self, table: &MoveTable, from: u32, to: u32, limit: u32) -> Option<u32> {
+        if from == to {
+            return Some(0);
+        }
+        if limit == 0 {
+            return None;
+        }
+        if table.adjacent(from, to) {
+            return Some(1);
+        }
+        if limit == 1 {
+            return None;
+        }
+        let stamp = self.begin(table.n_free());
+        self.queue.push(from);
+        self.seen[from as usize] = stamp;
+        let mut level_start = 0;
+        for depth in 1..=limit {
+            let level_end = self.queue.len();
+            if level_start == level_end {
+                return None;
+            }
+            for idx in level_start..level_end {
+                let cell = self.queue[idx] as usize;
+                for &next in table.neighbours(cell) {
+                    if self.seen[next as usize] == stamp {
+                        continue;
+                    }
+                    if next == to {
+                        return Some(depth);
+                    }
+                    self.seen[next as usize] = stamp;
+                    self.queue.push(next);
+                }
+            }
+            level_start = level_end;
+        }
+        None
+    }
+
+    /// Searches from `from` through cells allowed by `passable` for the nearest cell
+    /// (other than `from`) satisfying `goal`; of equally near ones, the first the search
+    /// reaches. Returns it; its path is then [`SearchBuffers::trace_into`]'s.
+    pub fn nearest(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        passable: impl Fn(u32) -> bool,
+        goal: impl Fn(u32) -> bool,
+    ) -> Option<u32> {
+        let stamp = self.begin(table.n_free());
+        self.queue.push(from);
+        self.seen[from as usize] = stamp;
+        let mut head = 0;
+        while head < self.queue.len() {
+            let cell = self.queue[head];
+            head += 1;
+            for &next in table.neighbours(cell as usize) {
+                if self.seen[next as usize] == stamp || !passable(next) {
+                    continue;
+                }
+                self.seen[next as usize] = stamp;
+                self.parent[next as usize] = cell;
+                if goal(next) {
+                    return Some(next);
+                }
+                self.queue.push(next);
+            }
+        }
+        None
+    }
+
+    /// Searches from `from` one distance level at a time: `visit` sees each cell as the
+    /// search first reaches it, and the search stops at the end of the first level in
+    /// which `visit` returned true (or when it has reached every cell). Every reached
+    /// cell's path is then [`SearchBuffers::trace_into`]'s.
+    pub fn scan_levels(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        mut visit: impl FnMut(u32) -> bool,
+    ) {
+        let stamp = self.begin(table.n_free());
+        self.queue.push(from);
+        self.seen[from as usize] = stamp;
+        let mut level_start = 0;
+        let mut found = false;
+        while !found && level_start < self.queue.len() {
+            let level_end = self.queue.len();
+            for idx in level_start..level_end {
+                let cell = self.queue[idx];
+                for &next in table.neighbours(cell as usize) {
+                    if self.seen[next as usize] == stamp {
+                        continue;
+                    }
+                    self.seen[next as usize] = stamp;
+                    self.parent[next as usize] = cell;
+                    self.queue.push(next);
+                    found |= visit(next);
+                }
+            }
+            level_start = level_end;
+        }
+    }
+
+    /// Appends the path the last search took from `from` to `to` (`from` excluded, `to`
+    /// included) to `walk`. `to` must be a cell that search reached.
+    pub fn trace_into(&self, from: u32, to: u32, walk: &mut Vec<u32>) {
+        let leg_start = walk.len();
+        let mut at = to;
+        while at != from {
+            walk.push(at);
+            at = self.parent[at as usize];
+        }
+        walk[leg_start..].reverse();
+    }
+
+    /// The first move of the path the last search took from `from` to `to` (a cell it
+    /// reached, other than `from`).
+    pub fn first_step(&self, from: u32, to: u32) -> u32 {
+        let mut step = to;
+        while self.parent[step as usize] != from {
+            step = self.parent[step as usize];
+        }
+        step
+    }
+
+    /// Appends a shortest path from `from` to `to` (`from` excluded) to `walk`.
+    ///
+    /// `to` must be reachable from `from`: the trace follows the parents the search
+    /// left, and an unreached `to` has none of its own.
+    pub fn path_into(&mut self, table: &MoveTable, from: u32, to: u32, walk: &mut Vec<u32>) {
+        if from == to {
+            return;
+        }
+        let found = self.nearest(table, from, |_| true, |cell| cell == to);
+        debug_assert!(found.is_some(), "{to} is unreachable from {from}");
+        self.trace_into(from, to, walk);
+    }
+
+    /// The path after `from` to the nearest cell satisfying `goal`, through cells allowed
+    /// by `passable` (see [`SearchBuffers::nearest`]).
+    pub fn path_to_nearest(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        passable: impl Fn(u32) -> bool,
+        goal: impl Fn(u32) -> bool,
+    ) -> Option<Vec<u32>> {
+        let found = self.nearest(table, from, passable, goal)?;
+        let mut path = Vec::new();
+        self.trace_into(from, found, &mut path);
+        Some(path)
+    }
+
+    /// A shortest path from `from` to `to` through passable cells, after `from`; empty
+    /// when they are the same, `None` when `to` cannot be reached.
+    pub fn shortest_path(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        to: u32,
+        passable: impl Fn(u32) -> bool,
+    ) -> Option<Vec<u32>> {
+        if from == to {
+            return Some(Vec::new());
+        }
+        self.path_to_nearest(table, from, passable, |cell| cell == to)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::plan::model::Grid;
 
+    fn table(map: &str) -> MoveTable {
+        MoveTable::new(&Grid::parse(map).unwrap())
+    }
+
     #[test]
     fn feasible_moves_skip_obstacles_and_borders() {
-        let mission = Mission::new(Grid::parse("..#\n...\n").unwrap(), 1, &[]).unwrap();
-        let table = MoveTable::new(&mission);
+        let table = table("..#\n...\n");
         let moves = |dense: usize| -> Vec<Cell> {
             (0..table.n_moves(dense))
                 .map(|g| table.cell(table.target(dense, g)))
@@ -104,5 +367,65 @@ mod tests {
         assert_eq!(moves(1), vec![Cell::new(1, 1), Cell::new(0, 0)]);
         assert_eq!(moves(4), vec![Cell::new(1, 1)]);
         assert_eq!(table.dense_of(2), None);
+        assert_eq!(table.neighbours(4), &[3]);
+        assert!(table.adjacent(0, 2) && !table.adjacent(0, 3));
+    }
+
+    #[test]
+    fn distances_take_the_nearest_source() {
+        // Dense cells: row 0 is 0..=3, [1, 2] is 4, row 2 is 5..=8.
+        let table = table("....\n##.#\n....\n");
+        assert_eq!(distances(&table, &[0])[5], 6);
+        assert_eq!(distances(&table, &[0, 8]), vec![0, 1, 2, 3, 2, 3, 2, 1, 0]);
+        let split = MoveTable::new(&Grid::parse("..#..\n").unwrap());
+        assert_eq!(
+            distances(&split, &[0]),
+            vec![0, 1, UNREACHABLE, UNREACHABLE]
+        );
+    }
+
+    #[test]
+    fn paths_go_up_down_left_right_first() {
+        // From the top-left corner of an open 3 x 3, the search goes down before right, so
+        // the path to the far corner runs down the left side.
+        let table = table("...\n...\n...\n");
+        let mut search = SearchBuffers::default();
+        let mut walk = Vec::new();
+        search.path_into(&table, 0, 8, &mut walk);
+        assert_eq!(walk, vec![3, 6, 7, 8]);
+        assert_eq!(search.within(&table, 0, 8, 4), Some(4));
+        assert_eq!(search.within(&table, 0, 8, 3), None);
+        assert_eq!(
+            search.shortest_path(&table, 4, 4, |_| true),
+            Some(Vec::new())
+        );
+        // Around a wall of impassable cells.
+        let around = search.shortest_path(&table, 0, 6, |cell| cell != 3);
+        assert_eq!(around, Some(vec![1, 4, 7, 6]));
+        assert_eq!(
+            search.shortest_path(&table, 0, 8, |cell| cell != 1 && cell != 3),
+            None
+        );
+        // The nearest goal of equally near ones is the first reached.
+        // From the centre, the corners are the nearest even cells; the search reaches
+        // the top-left one first, through the cell above the centre.
+        assert_eq!(
+            search.nearest(&table, 4, |_| true, |cell| cell % 2 == 0),
+            Some(0)
+        );
+        assert_eq!(search.first_step(4, 0), 1);
+    }
+
+    #[test]
+    fn level_scans_stop_after_the_first_level_with_a_find() {
+        let table = table("....\n");
+        let mut search = SearchBuffers::default();
+        let mut seen = Vec::new();
+        search.scan_levels(&table, 1, |cell| {
+            seen.push(cell);
+            cell == 0
+        });
+        // Level 1 holds 0 and 2; the scan finishes it and stops before 3.
+        assert_eq!(seen, vec![0, 2]);
     }
 }

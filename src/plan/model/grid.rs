@@ -281,30 +281,6 @@ impl Grid {
             .map(|row| row.iter().map(|&f| if f { '.' } else { '#' }).collect())
             .collect()
     }
-
-    /// Breadth-first distances (in moves) from the nearest of `sources` to every cell,
-    /// row-major; `None` for obstacles and cells no source reaches.
-    pub fn bfs_distances(&self, sources: &[Cell]) -> Vec<Option<u32>> {
-        let mut dist = vec![None; self.free.len()];
-        let mut queue = std::collections::VecDeque::new();
-        for &source in sources {
-            if self.is_free(source) && dist[self.index(source)].is_none() {
-                dist[self.index(source)] = Some(0);
-                queue.push_back(source);
-            }
-        }
-        while let Some(cell) = queue.pop_front() {
-            let next_dist = dist[self.index(cell)].map(|d| d + 1);
-            for next in self.neighbours(cell) {
-                let slot = &mut dist[self.index(next)];
-                if slot.is_none() {
-                    *slot = next_dist;
-                    queue.push_back(next);
-                }
-            }
-        }
-        dist
-    }
 }
 
 #[cfg(test)]
@@ -387,13 +363,5 @@ mod tests {
         assert_eq!(around(0, 1), vec![Cell::new(0, 0), Cell::new(0, 2)]);
         assert_eq!(around(0, 0), vec![Cell::new(1, 0), Cell::new(0, 1)]);
         assert_eq!(around(1, 0), vec![Cell::new(0, 0), Cell::new(2, 0)]);
-    }
-
-    #[test]
-    fn bfs_takes_the_nearest_source() {
-        let grid = Grid::parse("....\n##.#\n....\n").unwrap();
-        let dist = grid.bfs_distances(&[Cell::new(0, 0)]);
-        assert_eq!(dist[grid.index(Cell::new(2, 0))], Some(6));
-        assert_eq!(dist[grid.index(Cell::new(1, 0))], None);
     }
 }

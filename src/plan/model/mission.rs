@@ -3,6 +3,7 @@
 //! Building a [`Mission`] is where mission input is validated, once; everything
 //! downstream may assume its invariants. No I/O here.
 
+use super::graph::{MoveTable, UNREACHABLE, distances};
 use super::grid::{Cell, Grid};
 
 /// The largest accepted number of UAVs in one mission.
@@ -105,10 +106,16 @@ impl Mission {
         let mut all_starts = starts.to_vec();
         fill_default_starts(&grid, n_uavs, &mut all_starts)?;
 
-        let dist = grid.bfs_distances(&all_starts);
-        let unreachable: Vec<Cell> = grid
-            .free_cells()
-            .filter(|&cell| dist[grid.index(cell)].is_none())
+        let table = MoveTable::new(&grid);
+        let sources: Vec<u32> = all_starts
+            .iter()
+            .map(|&start| table.dense_of(grid.index(start)).expect("starts are free") as u32)
+            .collect();
+        let unreachable: Vec<Cell> = distances(&table, &sources)
+            .into_iter()
+            .enumerate()
+            .filter(|&(_, dist)| dist == UNREACHABLE)
+            .map(|(cell, _)| table.cell(cell))
             .collect();
         if !unreachable.is_empty() {
             return Err(MissionError::Unreachable {

@@ -15,6 +15,7 @@
 use std::collections::VecDeque;
 
 use crate::plan::model::MoveTable;
+use crate::plan::model::graph::SearchBuffers;
 
 /// Epochs a UAV waits before a blockage is resolved by stepping aside.
 const PATIENCE: u32 = 2;
@@ -61,6 +62,7 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
     let n_uavs = flight.starts.len();
     let mut occupant = vec![NOBODY; n_free];
     let mut must_visit = vec![false; n_free];
+    let mut search = SearchBuffers::default();
     let mut uavs: Vec<Uav> = (0..n_uavs)
         .map(|uav| {
             let start = flight.starts[uav];
@@ -71,7 +73,11 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
             }
             if flight.return_to_start {
                 let end = queue.back().copied().unwrap_or(start);
-                queue.extend(shortest_path(table, end, start, |_| true).unwrap_or_default());
+                queue.extend(
+                    search
+                        .shortest_path(table, end, start, |_| true)
+                        .unwrap_or_default(),
+                );
             }
             Uav {
                 position: start,
@@ -148,10 +154,11 @@ pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Ti
                 (yielder, keeper),
                 flight,
                 epoch,
+                &mut search,
             ) {
                 // Nowhere to step aside to (the keeper's way fills the space): the blocked
                 // UAV goes round the blocker instead, if there is a way.
-                reroute(table, &mut uavs[uav], &occupant);
+                reroute(table, &mut uavs[uav], &occupant, &mut search);
             }
         }
         // A UAV blocked by one that moved later in the epoch follows it into the cell it
@@ -215,16 +222,17 @@ fn step_aside(
     (yielder, keeper): (usize, usize),
     flight: &Flight<'_>,
     epoch: u32,
+    search: &mut SearchBuffers,
 ) -> bool {
     let keep_clear: Vec<u32> = std::iter::once(uavs[keeper].position)
         .chain(uavs[keeper].queue.iter().copied().take(KEEP_CLEAR))
         .collect();
     let from = uavs[yielder].position;
-    let Some(detour) = nearest(
+    let Some(detour) = search.path_to_nearest(
         table,
         from,
-        |cell| occupant[cell as usize] == NOBODY && !keep_clear.contains(&cell),
         |cell| cell == from || occupant[cell as usize] == NOBODY,
+        |cell| occupant[cell as usize] == NOBODY && !keep_clear.contains(&cell),
     ) else {
         return false;
     };
@@ -248,7 +256,7 @@ fn step_aside(
 
 /// Replaces the start of a blocked UAV's queue, up to the first cell after its blocked
 /// next one that is empty, by a shortest path through empty cells, when one exists.
-fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32]) {
+fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32], search: &mut SearchBuffers) {
     let Some(rejoin) = state
         .queue
         .iter()
@@ -259,58 +267,11 @@ fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32]) {
         return;
     };
     let target = state.queue[rejoin];
-    if let Some(path) = shortest_path(table, state.position, target, |cell| {
+    if let Some(path) = search.shortest_path(table, state.position, target, |cell| {
         occupant[cell as usize] == NOBODY
     }) {
         let rest: Vec<u32> = state.queue.iter().skip(rejoin + 1).copied().collect();
         state.queue = path.into_iter().chain(rest).collect();
         state.waited = 0;
     }
-}
-
-/// Breadth-first search from `from` through cells allowed by `passable` to the nearest
-/// cell satisfying `goal`; returns the path after `from`.
-fn nearest(
-    table: &MoveTable,
-    from: u32,
-    goal: impl Fn(u32) -> bool,
-    passable: impl Fn(u32) -> bool,
-) -> Option<Vec<u32>> {
-    let n_free = table.n_free();
-    let mut parent = vec![NOBODY; n_free];
-    let mut queue = VecDeque::from([from]);
-    parent[from as usize] = from;
-    while let Some(cell) = queue.pop_front() {
-        if cell != from && goal(cell) {
-            let mut path = vec![cell];
-            let mut at = cell;
-            while parent[at as usize] != from {
-                at = parent[at as usize];
-                path.push(at);
-            }
-            path.reverse();
-            return Some(path);
-        }
-        for gene in 0..table.n_moves(cell as usize) {
-            let next = table.target(cell as usize, gene) as u32;
-            if parent[next as usize] == NOBODY && passable(next) {
-                parent[next as usize] = cell;
-                queue.push_back(next);
-            }
-        }
-    }
-    None
-}
-
-/// The shortest path from `from` to `to` through passable cells, after `from`.
-pub fn shortest_path(
-    table: &MoveTable,
-    from: u32,
-    to: u32,
-    passable: impl Fn(u32) -> bool,
-) -> Option<Vec<u32>> {
-    if from == to {
-        return Some(Vec::new());
-    }
-    nearest(table, from, |cell| cell == to, passable)
 }

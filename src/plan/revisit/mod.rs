@@ -31,14 +31,15 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::plan::ga::{Engine, GaConfig};
+use crate::plan::model::graph::{SearchBuffers, distances};
 use crate::plan::model::{
     Bounds, Mission, MoveTable, OptionsError, Plan, PlanOptions, PlanStats, Planner, Progress,
     Rules, StopReason, Trajectory,
 };
-use deconflict::{Flight, deconflict, shortest_path};
-use route::{Distances, first_visits, greedy_route, improve_route, two_opt};
+use deconflict::{Flight, deconflict};
+use route::{first_visits, greedy_route, improve_route, two_opt};
 use split::split_tour;
-use territory::{assign, distances_from, grow};
+use territory::{assign, grow};
 
 /// Parameters of the revisit planner.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -127,7 +128,7 @@ struct Planning<'m> {
 impl Planning<'_> {
     /// The route of `uav` over its territory, and its cost in epochs without conflicts:
     /// greedy, then shortened on fields of up to `SHORTENED_SEARCH_CELLS` free cells.
-    fn route(&self, labels: &[u32], uav: usize, search: &mut Distances) -> (Vec<u32>, u64) {
+    fn route(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> (Vec<u32>, u64) {
         let mut target: Vec<bool> = labels.iter().map(|&l| l == uav as u32).collect();
         let mut route = greedy_route(&self.table, self.starts[uav], &mut target, search, None);
         if self.table.n_free() <= SHORTENED_SEARCH_CELLS
@@ -144,8 +145,9 @@ impl Planning<'_> {
         let mut moves = route.len() as u64;
         if self.options.return_to_start {
             let end = route.last().copied().unwrap_or(self.starts[uav]);
-            moves += shortest_path(&self.table, end, self.starts[uav], |_| true)
-                .map_or(0, |p| p.len() as u64);
+            moves += search
+                .within(&self.table, end, self.starts[uav], u32::MAX)
+                .map_or(0, u64::from);
         }
         (route, moves * u64::from(self.periods[uav]))
     }
@@ -160,7 +162,7 @@ impl Planning<'_> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(u64::from(restart));
         let n_uavs = self.starts.len();
-        let mut search = Distances::default();
+        let mut search = SearchBuffers::default();
         // Rebalance, keeping the best partition seen. Even restarts grow territories by a
         // balanced breadth-first search and scale each UAV's weight by its route cost over
         // the mean; odd restarts assign cells to the nearest start under capacities and
@@ -277,6 +279,7 @@ impl Planning<'_> {
                 self.starts[uav],
                 route,
                 self.options.return_to_start,
+                &mut search,
             ) {
                 *route = shorter;
             }
@@ -330,7 +333,7 @@ impl Planning<'_> {
     /// A partition from one covering tour of the whole map, cut among the UAVs
     /// (`split::split_tour`). The tour is a greedy route from one of the starts, jittered
     /// after the first such restart, improved as a closed tour.
-    fn split(&self, restart: u32, rng: &mut ChaCha8Rng, search: &mut Distances) -> Partition {
+    fn split(&self, restart: u32, rng: &mut ChaCha8Rng, search: &mut SearchBuffers) -> Partition {
         let n_uavs = self.starts.len();
         let from = self.starts[(restart / 3) as usize % n_uavs];
         let mut target = vec![true; self.table.n_free()];
@@ -388,7 +391,7 @@ pub fn plan_revisit(
     mut progress: impl FnMut(&Progress),
 ) -> Result<Plan, OptionsError> {
     options.validate(mission.n_uavs(), planner)?;
-    let table = MoveTable::new(mission);
+    let table = MoveTable::new(mission.grid());
     let grid = mission.grid();
     let starts: Vec<u32> = mission
         .starts()
@@ -401,7 +404,7 @@ pub fn plan_revisit(
     let max_period = u64::from(periods.iter().copied().max().unwrap_or(1));
     let max_epochs =
         u32::try_from((4 * table.n_free() as u64 + 16) * max_period).unwrap_or(u32::MAX);
-    let distances: Vec<Vec<u32>> = starts.iter().map(|&s| distances_from(&table, s)).collect();
+    let distances: Vec<Vec<u32>> = starts.iter().map(|&s| distances(&table, &[s])).collect();
     let planning = Planning {
         distances,
         table,

@@ -20,111 +20,12 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 use crate::plan::model::MoveTable;
+use crate::plan::model::graph::{SearchBuffers, UNREACHABLE, distances_into};
 
 const NONE: u32 = u32::MAX;
 
 /// Passes over the jumps; each pass tries every jump once.
 const MAX_PASSES: usize = 30;
-
-/// Reusable breadth-first-search buffers (stamped, so a search costs nothing to reset),
-/// shared by route building (`territory::greedy_route`) and route improvement.
-#[derive(Default)]
-pub struct Distances {
-    stamp: u32,
-    pub(super) seen: Vec<u32>,
-    pub(super) parent: Vec<u32>,
-    pub(super) queue: Vec<u32>,
-}
-
-impl Distances {
-    /// Starts a search over `n_free` cells with an empty queue; returns its stamp.
-    pub(super) fn begin(&mut self, n_free: usize) -> u32 {
-        if self.seen.len() != n_free || self.stamp == u32::MAX {
-            self.seen = vec![0; n_free];
-            self.parent = vec![NONE; n_free];
-            self.stamp = 0;
-        }
-        self.stamp += 1;
-        self.queue.clear();
-        self.stamp
-    }
-
-    /// Moves from `from` to `to` if at most `limit`, else `None`.
-    pub fn within(&mut self, table: &MoveTable, from: u32, to: u32, limit: u32) -> Option<u32> {
-        if from == to {
-            return Some(0);
-        }
-        if limit == 0 {
-            return None;
-        }
-        if adjacent(table, from, to) {
-            return Some(1);
-        }
-        if limit == 1 {
-            return None;
-        }
-        let stamp = self.begin(table.n_free());
-        self.queue.push(from);
-        self.seen[from as usize] = stamp;
-        let mut level_start = 0;
-        for depth in 1..=limit {
-            let level_end = self.queue.len();
-            if level_start == level_end {
-                return None;
-            }
-            for idx in level_start..level_end {
-                let cell = self.queue[idx] as usize;
-                for gene in 0..table.n_moves(cell) {
-                    let next = table.target(cell, gene) as u32;
-                    if self.seen[next as usize] == stamp {
-                        continue;
-                    }
-                    if next == to {
-                        return Some(depth);
-                    }
-                    self.seen[next as usize] = stamp;
-                    self.queue.push(next);
-                }
-            }
-            level_start = level_end;
-        }
-        None
-    }
-
-    /// A shortest path from `from` to `to`, `from` excluded; appended to `walk`.
-    pub fn path_into(&mut self, table: &MoveTable, from: u32, to: u32, walk: &mut Vec<u32>) {
-        if from == to {
-            return;
-        }
-        let stamp = self.begin(table.n_free());
-        self.queue.push(from);
-        self.seen[from as usize] = stamp;
-        let mut head = 0;
-        'search: while head < self.queue.len() {
-            let cell = self.queue[head] as usize;
-            head += 1;
-            for gene in 0..table.n_moves(cell) {
-                let next = table.target(cell, gene);
-                if self.seen[next] == stamp {
-                    continue;
-                }
-                self.seen[next] = stamp;
-                self.parent[next] = cell as u32;
-                if next as u32 == to {
-                    break 'search;
-                }
-                self.queue.push(next as u32);
-            }
-        }
-        let leg_start = walk.len();
-        let mut at = to;
-        while at != from {
-            walk.push(at);
-            at = self.parent[at as usize];
-        }
-        walk[leg_start..].reverse();
-    }
-}
 
 /// A greedy coverage route from `start` over the cells with `target[c]` set (cleared as
 /// they are covered): the path after the start, consecutive cells adjacent.
@@ -132,10 +33,9 @@ pub fn greedy_route(
     table: &MoveTable,
     start: u32,
     target: &mut [bool],
-    search: &mut Distances,
+    search: &mut SearchBuffers,
     mut rng: Option<&mut ChaCha8Rng>,
 ) -> Vec<u32> {
-    let n_free = table.n_free();
     let mut remaining = target.iter().filter(|&&t| t).count();
     if target[start as usize] {
         target[start as usize] = false;
@@ -144,46 +44,28 @@ pub fn greedy_route(
     let mut route = Vec::new();
     let mut here = start;
     while remaining > 0 {
-        // Level-by-level search; among the nearest targets pick the fewest onward targets.
-        let stamp = search.begin(n_free);
-        search.queue.push(here);
-        search.seen[here as usize] = stamp;
-        let mut level_start = 0;
+        // Among the nearest targets, the one with the fewest onward targets (the first
+        // reached of equals, or with `rng` a random one of them).
         let mut best: Option<(u32, (usize, u64))> = None;
-        while best.is_none() && level_start < search.queue.len() {
-            let level_end = search.queue.len();
-            for idx in level_start..level_end {
-                let cell = search.queue[idx];
-                for gene in 0..table.n_moves(cell as usize) {
-                    let next = table.target(cell as usize, gene) as u32;
-                    if search.seen[next as usize] == stamp {
-                        continue;
-                    }
-                    search.seen[next as usize] = stamp;
-                    search.parent[next as usize] = cell;
-                    search.queue.push(next);
-                    if target[next as usize] {
-                        let onward = (0..table.n_moves(next as usize))
-                            .filter(|&g| target[table.target(next as usize, g)])
-                            .count();
-                        let jitter = rng.as_deref_mut().map_or(0, |rng| rng.random::<u64>());
-                        let score = (onward, jitter);
-                        if best.is_none_or(|(_, s)| score < s) {
-                            best = Some((next, score));
-                        }
-                    }
-                }
+        search.scan_levels(table, here, |next| {
+            if !target[next as usize] {
+                return false;
             }
-            level_start = level_end;
-        }
+            let onward = table
+                .neighbours(next as usize)
+                .iter()
+                .filter(|&&onward| target[onward as usize])
+                .count();
+            let jitter = rng.as_deref_mut().map_or(0, |rng| rng.random::<u64>());
+            let score = (onward, jitter);
+            if best.is_none_or(|(_, s)| score < s) {
+                best = Some((next, score));
+            }
+            true
+        });
         let Some((goal, _)) = best else { break };
         let leg_start = route.len();
-        let mut at = goal;
-        while at != here {
-            route.push(at);
-            at = search.parent[at as usize];
-        }
-        route[leg_start..].reverse();
+        search.trace_into(here, goal, &mut route);
         for &cell in &route[leg_start..] {
             if std::mem::take(&mut target[cell as usize]) {
                 remaining -= 1;
@@ -200,41 +82,28 @@ pub const MAX_TWO_OPT: usize = 700;
 /// Improves a route by 2-opt over the order in which it first reaches its cells, with
 /// shortest-path distances (and the flight back to `start` when `closed`). Returns the new
 /// route when it is shorter, walking shortest paths between consecutive cells.
-pub fn two_opt(table: &MoveTable, start: u32, route: &[u32], closed: bool) -> Option<Vec<u32>> {
+pub fn two_opt(
+    table: &MoveTable,
+    start: u32,
+    route: &[u32],
+    closed: bool,
+    search: &mut SearchBuffers,
+) -> Option<Vec<u32>> {
     let n_free = table.n_free();
     let nodes = first_visits(n_free, start, route);
     let n = nodes.len();
     if !(4..=MAX_TWO_OPT + 1).contains(&n) {
         return None;
     }
-    let mut index_of = vec![u32::MAX; n_free];
-    for (idx, &cell) in nodes.iter().enumerate() {
-        index_of[cell as usize] = idx as u32;
-    }
-    // dist[a * n + b]: moves between node a and node b.
-    let mut dist = vec![u32::MAX; n * n];
-    let mut level = vec![u32::MAX; n_free];
+    // dist[a * n + b]: moves between node a and node b (UNREACHABLE never happens: the
+    // nodes lie on one walk).
+    let mut dist = vec![UNREACHABLE; n * n];
+    let mut level = Vec::with_capacity(n_free);
     let mut queue = Vec::with_capacity(n_free);
     for (a, &from) in nodes.iter().enumerate() {
-        level.fill(u32::MAX);
-        level[from as usize] = 0;
-        queue.clear();
-        queue.push(from);
-        let mut head = 0;
-        while head < queue.len() {
-            let cell = queue[head];
-            head += 1;
-            let node = index_of[cell as usize];
-            if node != u32::MAX {
-                dist[a * n + node as usize] = level[cell as usize];
-            }
-            for gene in 0..table.n_moves(cell as usize) {
-                let next = table.target(cell as usize, gene);
-                if level[next] == u32::MAX {
-                    level[next] = level[cell as usize] + 1;
-                    queue.push(next as u32);
-                }
-            }
+        distances_into(table, &[from], &mut level, &mut queue);
+        for (b, &to) in nodes.iter().enumerate() {
+            dist[a * n + b] = level[to as usize];
         }
     }
     let d = |a: usize, b: usize| i64::from(dist[a * n + b]);
@@ -276,8 +145,7 @@ pub fn two_opt(table: &MoveTable, start: u32, route: &[u32], closed: bool) -> Op
     }
     let mut walk = Vec::new();
     for pair in order.windows(2) {
-        let leg =
-            super::deconflict::shortest_path(table, nodes[pair[0]], nodes[pair[1]], |_| true)?;
+        let leg = search.shortest_path(table, nodes[pair[0]], nodes[pair[1]], |_| true)?;
         walk.extend(leg);
     }
     (walk.len() < route.len()).then_some(walk)
@@ -296,10 +164,6 @@ pub fn first_visits(n_free: usize, start: u32, route: &[u32]) -> Vec<u32> {
     order
 }
 
-fn adjacent(table: &MoveTable, a: u32, b: u32) -> bool {
-    (0..table.n_moves(a as usize)).any(|g| table.target(a as usize, g) as u32 == b)
-}
-
 /// A tour over first visits: `order[0]` is the start; when closed, the last entry is the
 /// start again. `legs[k]` is the distance from `order[k]` to `order[k + 1]`.
 struct Tour {
@@ -312,7 +176,13 @@ struct Tour {
 }
 
 impl Tour {
-    fn new(table: &MoveTable, start: u32, route: &[u32], closed: bool, d: &mut Distances) -> Tour {
+    fn new(
+        table: &MoveTable,
+        start: u32,
+        route: &[u32],
+        closed: bool,
+        d: &mut SearchBuffers,
+    ) -> Tour {
         let mut order = first_visits(table.n_free(), start, route);
         let mut pos = vec![NONE; table.n_free()];
         for (k, &cell) in order.iter().enumerate() {
@@ -351,7 +221,7 @@ impl Tour {
     }
 
     /// Recomputes `pos` and `legs` over `order[lo..=hi]` after a move changed it.
-    fn refresh(&mut self, table: &MoveTable, lo: usize, hi: usize, d: &mut Distances) {
+    fn refresh(&mut self, table: &MoveTable, lo: usize, hi: usize, d: &mut SearchBuffers) {
         let hi = hi.min(self.order.len() - 1);
         for k in lo..=hi {
             if k < self.end {
@@ -379,7 +249,7 @@ pub fn improve_route(
     start: u32,
     route: &[u32],
     closed: bool,
-    d: &mut Distances,
+    d: &mut SearchBuffers,
 ) -> Option<Vec<u32>> {
     let mut tour = Tour::new(table, start, route, closed, d);
     if tour.end < 4 {
@@ -425,7 +295,7 @@ pub fn improve_route(
 /// A move `(i, j)` reverses `order[i + 1..=j]`: legs `(i, i + 1)` and `(j, j + 1)` become
 /// `(i, j)` and `(i + 1, j + 1)`; on an open tour `j` may be the last node, and then the
 /// second leg is absent.
-fn two_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut Distances) -> bool {
+fn two_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut SearchBuffers) -> bool {
     let (u, v) = (tour.order[k], tour.order[k + 1]);
     for end in [u, v] {
         for gene in 0..table.n_moves(end as usize) {
@@ -454,7 +324,13 @@ fn two_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut Distances) -
     tour.end == tour.order.len() && k + 1 < last && try_two_opt(table, tour, k, last, d)
 }
 
-fn try_two_opt(table: &MoveTable, tour: &mut Tour, i: usize, j: usize, d: &mut Distances) -> bool {
+fn try_two_opt(
+    table: &MoveTable,
+    tour: &mut Tour,
+    i: usize,
+    j: usize,
+    d: &mut SearchBuffers,
+) -> bool {
     if i + 1 >= j || j >= tour.end {
         return false;
     }
@@ -487,7 +363,7 @@ fn try_two_opt(table: &MoveTable, tour: &mut Tour, i: usize, j: usize, d: &mut D
 /// Tries Or-opt moves: a segment of one to three nodes next to the jump
 /// `order[k] -> order[k + 1]` moves beside a grid neighbour of one of its ends elsewhere in
 /// the tour; applies the first that shortens the tour.
-fn or_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut Distances) -> bool {
+fn or_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut SearchBuffers) -> bool {
     let n = tour.order.len();
     for len in 1..=3usize {
         let mut segments = vec![(k + 1, k + len)];
@@ -573,7 +449,7 @@ fn move_segment(
     (from, to): (usize, usize),
     after: usize,
     flip: bool,
-    d: &mut Distances,
+    d: &mut SearchBuffers,
 ) {
     let mut segment: Vec<u32> = tour.order.drain(from..=to).collect();
     if flip {
@@ -600,7 +476,7 @@ mod tests {
     use crate::plan::model::{Grid, Mission};
 
     /// A route through every free cell in a random order, walking shortest paths.
-    fn shuffled_route(table: &MoveTable, seed: u64, d: &mut Distances) -> Vec<u32> {
+    fn shuffled_route(table: &MoveTable, seed: u64, d: &mut SearchBuffers) -> Vec<u32> {
         let mut cells: Vec<u32> = (1..table.n_free() as u32).collect();
         cells.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
         let mut walk = Vec::new();
@@ -617,7 +493,7 @@ mod tests {
         seen[0] = true;
         let mut here = 0;
         for &cell in route {
-            assert!(adjacent(table, here, cell), "{here} -> {cell} is no move");
+            assert!(table.adjacent(here, cell), "{here} -> {cell} is no move");
             seen[cell as usize] = true;
             here = cell;
         }
@@ -628,8 +504,8 @@ mod tests {
     fn improved_routes_are_shorter_covering_walks() {
         let map = "........\n..##....\n..#...#.\n......#.\n.####.#.\n........\n";
         let mission = Mission::new(Grid::parse(map).unwrap(), 1, &[]).unwrap();
-        let table = MoveTable::new(&mission);
-        let mut d = Distances::default();
+        let table = MoveTable::new(mission.grid());
+        let mut d = SearchBuffers::default();
         for seed in 0..20 {
             let route = shuffled_route(&table, seed, &mut d);
             for closed in [false, true] {

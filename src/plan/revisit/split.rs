@@ -9,8 +9,8 @@
 //! the tour passes the starts, from several cut points.
 //! No I/O here.
 
-use super::route::Distances;
 use crate::plan::model::MoveTable;
+use crate::plan::model::graph::SearchBuffers;
 
 /// The most cut points tried.
 const MAX_CUTS: usize = 32;
@@ -31,7 +31,7 @@ pub fn split_tour(
     distances: &[Vec<u32>],
     periods: &[u32],
     back: bool,
-    d: &mut Distances,
+    d: &mut SearchBuffers,
 ) -> (Vec<u32>, Vec<Share>) {
     let n = order.len();
     let n_uavs = distances.len();
@@ -395,8 +395,8 @@ fn augment(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::model::graph::distances;
     use crate::plan::model::{Grid, Mission};
-    use crate::plan::revisit::territory::distances_from;
 
     #[test]
     fn every_cell_gets_a_uav_and_every_route_flies_its_stretch() {
@@ -404,18 +404,18 @@ mod tests {
         let grid = Grid::parse(map).unwrap();
         for n_uavs in 1..=5 {
             let mission = Mission::new(grid.clone(), n_uavs, &[]).unwrap();
-            let table = MoveTable::new(&mission);
+            let table = MoveTable::new(mission.grid());
             let starts: Vec<u32> = mission
                 .starts()
                 .iter()
                 .map(|&s| table.dense_of(grid.index(s)).unwrap() as u32)
                 .collect();
             let distances: Vec<Vec<u32>> =
-                starts.iter().map(|&s| distances_from(&table, s)).collect();
+                starts.iter().map(|&s| distances(&table, &[s])).collect();
             let order: Vec<u32> = (0..table.n_free() as u32).collect();
             for back in [false, true] {
                 let periods = vec![1; n_uavs];
-                let mut d = Distances::default();
+                let mut d = SearchBuffers::default();
                 let (labels, shares) =
                     split_tour(&table, &order, &starts, &distances, &periods, back, &mut d);
                 for (uav, share) in shares.iter().enumerate() {

@@ -80,24 +80,6 @@ fn push_neighbours(
     }
 }
 
-/// Breadth-first distances from one dense cell to every dense cell (`u32::MAX` where
-/// unreachable).
-pub fn distances_from(table: &MoveTable, from: u32) -> Vec<u32> {
-    let mut dist = vec![u32::MAX; table.n_free()];
-    let mut queue = std::collections::VecDeque::from([from]);
-    dist[from as usize] = 0;
-    while let Some(cell) = queue.pop_front() {
-        for gene in 0..table.n_moves(cell as usize) {
-            let next = table.target(cell as usize, gene);
-            if dist[next] == u32::MAX {
-                dist[next] = dist[cell as usize] + 1;
-                queue.push_back(next as u32);
-            }
-        }
-    }
-    dist
-}
-
 /// Territories by capacitated nearest-start assignment: (UAV, cell) pairs are taken in
 /// order of travel time (distance x period) and a cell goes to the first UAV that still has
 /// room under its capacity. Unlike a plain nearest-start (Voronoi) partition this splits a
