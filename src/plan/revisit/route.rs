@@ -298,8 +298,7 @@ pub fn improve_route(
 fn two_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut SearchBuffers) -> bool {
     let (u, v) = (tour.order[k], tour.order[k + 1]);
     for end in [u, v] {
-        for gene in 0..table.n_moves(end as usize) {
-            let c = table.target(end as usize, gene) as u32;
+        for &c in table.neighbours(end as usize) {
             let m = tour.pos[c as usize];
             if m == NONE {
                 continue;
@@ -387,8 +386,7 @@ fn or_opt_at(table: &MoveTable, tour: &mut Tour, k: usize, d: &mut SearchBuffers
             let gain = removed - bridge;
             let (first, last) = (tour.order[from], tour.order[to]);
             for (end, other) in [(first, last), (last, first)] {
-                for gene in 0..table.n_moves(end as usize) {
-                    let c = table.target(end as usize, gene) as u32;
+                for &c in table.neighbours(end as usize) {
                     let q = tour.pos[c as usize];
                     if q == NONE || (from as u32..=to as u32).contains(&q) {
                         continue;

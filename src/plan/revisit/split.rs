@@ -422,9 +422,10 @@ mod tests {
                     let mut here = starts[uav];
                     let mut seen = vec![false; table.n_free()];
                     for &cell in &share.route {
-                        let step = (0..table.n_moves(here as usize))
-                            .any(|g| table.target(here as usize, g) as u32 == cell);
-                        assert!(step, "UAV {uav} jumps from {here} to {cell}");
+                        assert!(
+                            table.adjacent(here, cell),
+                            "UAV {uav} jumps from {here} to {cell}"
+                        );
                         seen[cell as usize] = true;
                         here = cell;
                     }

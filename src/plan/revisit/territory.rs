@@ -72,8 +72,7 @@ fn push_neighbours(
     label: &[u32],
     frontier: &mut std::collections::VecDeque<u32>,
 ) {
-    for gene in 0..table.n_moves(cell as usize) {
-        let next = table.target(cell as usize, gene) as u32;
+    for &next in table.neighbours(cell as usize) {
         if label[next as usize] == NOBODY {
             frontier.push_back(next);
         }

@@ -1,0 +1,368 @@
+//! One restart of the revisit planner: a starting partition of the map into territories,
+//! the local search that moves cells between them, and the routes over them, shortened and
+//! timed into a [`Candidate`] plan.
+//!
+//! The rounds of restarts and the choice among them are `mod.rs`'s; this module never sees
+//! another restart. No I/O here.
+
+use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::deconflict::{Flight, deconflict};
+use super::route::{first_visits, greedy_route, improve_route, two_opt};
+use super::split::split_tour;
+use super::territory::{assign, grow};
+use crate::plan::model::graph::SearchBuffers;
+use crate::plan::model::{MoveTable, PlanOptions};
+
+/// On fields up to this many free cells the local search weighs routes after their 2-opt
+/// and Or-opt, not only greedy ones: better balanced territories for about three times the
+/// time, which larger fields cannot afford.
+const SHORTENED_SEARCH_CELLS: usize = 4096;
+
+/// Cells of routes the balancing rounds may build per restart (fewer rounds on huge fields).
+const BALANCE_WORK: usize = 16_000_000;
+
+/// Route cells the local search may build per unit of its evaluation budget.
+const WORK_PER_EVALUATION: u64 = 1000;
+
+/// Rounds of the territory rebalancing.
+const BALANCE_ROUNDS: usize = 40;
+
+/// How a restart finds its starting partition: by restart number modulo 3, so that every
+/// round of restarts tries all three (none wins on every map).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Strategy {
+    /// Territories grown from the starts by a balanced breadth-first search
+    /// (`territory::grow`); each rebalancing round scales a UAV's weight by its route cost
+    /// over the mean.
+    Grow,
+    /// Cells assigned to the nearest start under capacities (`territory::assign`); each
+    /// rebalancing round scales a UAV's capacity by the mean cost over its cost.
+    Assign,
+    /// One covering tour of the whole map cut among the UAVs (`split::split_tour`), with no
+    /// rebalancing.
+    Split,
+}
+
+impl Strategy {
+    fn of(restart: u32) -> Strategy {
+        match restart % 3 {
+            0 => Strategy::Grow,
+            1 => Strategy::Assign,
+            _ => Strategy::Split,
+        }
+    }
+}
+
+/// A partition of the free cells into territories, with each UAV's route over its
+/// territory.
+struct Partition {
+    /// Per dense cell: the UAV whose territory it is.
+    labels: Vec<u32>,
+    /// Per UAV: its route after its start.
+    routes: Vec<Vec<u32>>,
+    /// Per UAV: its route's cost in epochs without conflicts.
+    costs: Vec<u64>,
+}
+
+impl Partition {
+    /// The largest route cost.
+    fn makespan(&self) -> u64 {
+        self.costs.iter().copied().max().unwrap_or(0)
+    }
+}
+
+/// One restart's plan: every UAV's timed trajectory and how it ranks.
+pub(super) struct Candidate {
+    pub(super) cells: Vec<Vec<u32>>,
+    /// The makespan the plan would report: coverage, or with return to start, the last
+    /// UAV home.
+    pub(super) epochs: u32,
+    pub(super) covered_at: Option<u32>,
+    pub(super) finished: bool,
+    pub(super) evaluations: u64,
+}
+
+impl Candidate {
+    /// Covers the map and every UAV finished its route (and, when asked, is back home).
+    pub(super) fn complete(&self) -> bool {
+        self.covered_at.is_some() && self.finished
+    }
+
+    /// Ranks strictly before `other`: complete first, then covering, then fewer epochs.
+    pub(super) fn beats(&self, other: &Candidate) -> bool {
+        self.key() < other.key()
+    }
+
+    fn key(&self) -> (bool, bool, u32) {
+        (!self.complete(), self.covered_at.is_none(), self.epochs)
+    }
+}
+
+pub(super) struct Planning<'m> {
+    pub(super) table: MoveTable,
+    /// Breadth-first distances from each UAV's start.
+    pub(super) distances: Vec<Vec<u32>>,
+    pub(super) starts: Vec<u32>,
+    pub(super) periods: Vec<u32>,
+    pub(super) options: &'m PlanOptions,
+    pub(super) max_epochs: u32,
+}
+
+impl Planning<'_> {
+    /// The route of `uav` over its territory, and its cost in epochs without conflicts:
+    /// greedy, then shortened on fields of up to `SHORTENED_SEARCH_CELLS` free cells.
+    fn route(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> (Vec<u32>, u64) {
+        let mut target: Vec<bool> = labels.iter().map(|&l| l == uav as u32).collect();
+        let mut route = greedy_route(&self.table, self.starts[uav], &mut target, search, None);
+        if self.table.n_free() <= SHORTENED_SEARCH_CELLS
+            && let Some(shorter) = improve_route(
+                &self.table,
+                self.starts[uav],
+                &route,
+                self.options.return_to_start,
+                search,
+            )
+        {
+            route = shorter;
+        }
+        let mut moves = route.len() as u64;
+        if self.options.return_to_start {
+            let end = route.last().copied().unwrap_or(self.starts[uav]);
+            moves += search
+                .within(&self.table, end, self.starts[uav], u32::MAX)
+                .map_or(0, u64::from);
+        }
+        (route, moves * u64::from(self.periods[uav]))
+    }
+
+    pub(super) fn search(
+        &self,
+        restart: u32,
+        budget: u64,
+        seed: u64,
+        local_search: bool,
+    ) -> Candidate {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(u64::from(restart));
+        let n_uavs = self.starts.len();
+        let mut search = SearchBuffers::default();
+        // Rebalance, keeping the best partition seen (see `Strategy`); restarts after the
+        // first three jitter the UAVs' shares, grow with random look-ahead and split
+        // jittered tours.
+        let strategy = Strategy::of(restart);
+        let total_speed: f64 = self.periods.iter().map(|&p| 1.0 / f64::from(p)).sum();
+        let n_free = self.table.n_free() as f64;
+        let mut shares: Vec<f64> = (0..n_uavs)
+            .map(|uav| {
+                let jitter = if restart > 2 {
+                    rng.random_range(0.85..1.15)
+                } else {
+                    1.0
+                };
+                jitter / f64::from(self.periods[uav]) / total_speed
+            })
+            .collect();
+        let mut weights = vec![1.0; n_uavs];
+        let mut best: Option<Partition> = None;
+        let mut evaluations = 0;
+        if strategy == Strategy::Split {
+            best = Some(self.split(restart, &mut rng, &mut search));
+            evaluations += n_uavs as u64;
+        }
+        // Huge fields get fewer rounds, so a plan stays within minutes.
+        let affordable = (BALANCE_WORK / self.table.n_free().max(1)).max(2);
+        let rounds = match strategy {
+            Strategy::Split => 0,
+            Strategy::Grow | Strategy::Assign if local_search => BALANCE_ROUNDS.min(affordable),
+            Strategy::Grow | Strategy::Assign => 1,
+        };
+        for _ in 0..rounds {
+            let labels = if strategy == Strategy::Assign {
+                let sum: f64 = shares.iter().sum();
+                let capacities: Vec<usize> = shares
+                    .iter()
+                    .map(|s| (s / sum * n_free).ceil() as usize)
+                    .collect();
+                assign(&self.distances, &self.periods, &capacities)
+            } else {
+                grow(
+                    &self.table,
+                    &self.starts,
+                    &self.periods,
+                    &weights,
+                    (restart > 2).then_some(&mut rng),
+                )
+            };
+            let (routes, costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
+                .map(|uav| self.route(&labels, uav, &mut search))
+                .unzip();
+            evaluations += n_uavs as u64;
+            let worst = costs.iter().copied().max().unwrap_or(0);
+            let mean = costs.iter().sum::<u64>() as f64 / n_uavs as f64;
+            for uav in 0..n_uavs {
+                let cost = (costs[uav] as f64).max(1.0);
+                if mean > 0.0 {
+                    shares[uav] *= (mean / cost).powf(0.5);
+                    weights[uav] *= (cost / mean).powf(0.7);
+                }
+            }
+            if best.as_ref().is_none_or(|best| worst < best.makespan()) {
+                best = Some(Partition {
+                    labels,
+                    routes,
+                    costs,
+                });
+            }
+        }
+        let Partition {
+            mut labels,
+            mut routes,
+            mut costs,
+        } = best.expect("at least one round");
+        if local_search && n_uavs > 1 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(u64::from(restart) | 1 << 32);
+            // The budget counts route evaluations, and also the cells they cover, so that
+            // routes over huge territories do not stretch it without end.
+            let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
+            let mut work = 0u64;
+            // From the costliest UAV down: a boundary cell moves to a neighbouring territory
+            // when that lowers the larger of the two routes. Moves between UAVs below the
+            // makespan make room for the costliest one next time round.
+            'improve: while evaluations < budget && work < work_budget {
+                let mut by_cost: Vec<usize> = (0..n_uavs).collect();
+                by_cost.sort_by_key(|&u| (std::cmp::Reverse(costs[u]), u));
+                for &from in &by_cost {
+                    let mut moves = self.boundary_moves(&labels, from);
+                    moves.shuffle(&mut rng);
+                    for &(cell, to) in &moves {
+                        labels[cell as usize] = to;
+                        let (route_from, cost_from) = self.route(&labels, from, &mut search);
+                        let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
+                        evaluations += 2;
+                        work += (route_from.len() + route_to.len()) as u64;
+                        if cost_from.max(cost_to) < costs[from] {
+                            routes[from] = route_from;
+                            costs[from] = cost_from;
+                            routes[to as usize] = route_to;
+                            costs[to as usize] = cost_to;
+                            continue 'improve;
+                        }
+                        labels[cell as usize] = from as u32;
+                        if evaluations >= budget || work >= work_budget {
+                            break 'improve;
+                        }
+                    }
+                }
+                break;
+            }
+        }
+        let mut shortened = routes.clone();
+        for (uav, route) in shortened.iter_mut().enumerate() {
+            if let Some(shorter) = two_opt(
+                &self.table,
+                self.starts[uav],
+                route,
+                self.options.return_to_start,
+                &mut search,
+            ) {
+                *route = shorter;
+            }
+            if let Some(shorter) = improve_route(
+                &self.table,
+                self.starts[uav],
+                route,
+                self.options.return_to_start,
+                &mut search,
+            ) {
+                *route = shorter;
+            }
+        }
+        let mut candidate = self.timed(&shortened, evaluations);
+        // Shorter routes can meet head-on where the longer ones did not; in crowded spaces
+        // deconfliction may then fail, so the unshortened routes get their chance.
+        if !candidate.complete() && shortened != routes {
+            let plain = self.timed(&routes, evaluations);
+            if plain.beats(&candidate) {
+                candidate = plain;
+            }
+        }
+        candidate
+    }
+
+    /// Times routes into epochs without conflicts.
+    fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Candidate {
+        let timed = deconflict(
+            &self.table,
+            &Flight {
+                starts: &self.starts,
+                routes,
+                periods: &self.periods,
+                return_to_start: self.options.return_to_start,
+            },
+            self.max_epochs,
+        );
+        let epochs = match timed.covered_at {
+            Some(at) if !self.options.return_to_start => at,
+            _ => timed.cells[0].len() as u32 - 1,
+        };
+        Candidate {
+            cells: timed.cells,
+            epochs,
+            covered_at: timed.covered_at,
+            finished: timed.finished,
+            evaluations,
+        }
+    }
+
+    /// A partition from one covering tour of the whole map, cut among the UAVs
+    /// (`split::split_tour`). The tour is a greedy route from one of the starts, jittered
+    /// after the first such restart, improved as a closed tour.
+    fn split(&self, restart: u32, rng: &mut ChaCha8Rng, search: &mut SearchBuffers) -> Partition {
+        let n_uavs = self.starts.len();
+        let from = self.starts[(restart / 3) as usize % n_uavs];
+        let mut target = vec![true; self.table.n_free()];
+        let jitter = (restart > 2).then_some(rng);
+        let mut tour = greedy_route(&self.table, from, &mut target, search, jitter);
+        if let Some(shorter) = improve_route(&self.table, from, &tour, true, search) {
+            tour = shorter;
+        }
+        let order = first_visits(self.table.n_free(), from, &tour);
+        let (labels, shares) = split_tour(
+            &self.table,
+            &order,
+            &self.starts,
+            &self.distances,
+            &self.periods,
+            self.options.return_to_start,
+            search,
+        );
+        let (routes, costs) = shares.into_iter().map(|s| (s.route, s.cost)).unzip();
+        Partition {
+            labels,
+            routes,
+            costs,
+        }
+    }
+
+    /// Cells of `uav`'s territory (its start excepted) next to another territory, with the
+    /// neighbouring UAV, in cell order.
+    fn boundary_moves(&self, labels: &[u32], uav: usize) -> Vec<(u32, u32)> {
+        let mut moves = Vec::new();
+        for cell in 0..self.table.n_free() {
+            if labels[cell] != uav as u32 || cell as u32 == self.starts[uav] {
+                continue;
+            }
+            for &next in self.table.neighbours(cell) {
+                let other = labels[next as usize];
+                if other != uav as u32 && !moves.contains(&(cell as u32, other)) {
+                    moves.push((cell as u32, other));
+                }
+            }
+        }
+        moves
+    }
+}
