@@ -55,7 +55,7 @@ pub struct GaRun {
 struct Individual {
     genes: Vec<u8>,
     fitness: u32,
-    /// Tie-breaker of equal fitness (see [`sim::Outcome::latency`]).
+    /// Tie-breaker of equal fitness (see [`sim::FlightOutcome::latency`]).
     latency: u32,
     /// Already hill-climbed: a local optimum of the memetic step.
     polished: bool,

@@ -9,7 +9,7 @@ use crate::plan::model::{Cell, Mission, MoveTable, Rules};
 
 /// What one simulation ended with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Outcome {
+pub struct FlightOutcome {
     /// The epoch at which every cell was visited, or else the last epoch in which some UAV
     /// moved (the plan is trimmed there).
     pub epochs: u32,
@@ -20,7 +20,7 @@ pub struct Outcome {
     pub latency: u32,
 }
 
-impl Outcome {
+impl FlightOutcome {
     pub fn covered(&self) -> bool {
         self.unvisited == 0
     }
@@ -214,7 +214,7 @@ impl Simulator {
         genes: &[u8],
         scratch: &mut Scratch,
         recorder: &mut R,
-    ) -> Outcome {
+    ) -> FlightOutcome {
         self.run(&mut Fixed(genes), scratch, recorder)
     }
 
@@ -232,7 +232,7 @@ impl Simulator {
         repair: Repair,
         scratch: &mut Scratch,
         recorder: &mut R,
-    ) -> Outcome {
+    ) -> FlightOutcome {
         self.run(&mut Repairing(genes, repair), scratch, recorder)
     }
 
@@ -241,7 +241,7 @@ impl Simulator {
         genes: &mut G,
         scratch: &mut Scratch,
         recorder: &mut R,
-    ) -> Outcome {
+    ) -> FlightOutcome {
         let n_free = self.table.n_free();
         debug_assert_eq!(genes.len(), self.starts.len() * n_free);
         scratch.begin(self.starts.len(), n_free);
@@ -282,7 +282,7 @@ impl Simulator {
         scratch: &mut Scratch,
         recorder: &mut R,
         mut choose: impl FnMut(usize, usize, &mut Scratch) -> Option<usize>,
-    ) -> Outcome {
+    ) -> FlightOutcome {
         let n_free = self.table.n_free();
         let n_uavs = self.starts.len();
         let stamp = scratch.stamp;
@@ -301,7 +301,7 @@ impl Simulator {
         }
         recorder.epoch(0, &scratch.positions);
 
-        let mut outcome = Outcome {
+        let mut outcome = FlightOutcome {
             epochs: 0,
             unvisited: (n_free - visited) as u32,
             latency: 0,
@@ -387,7 +387,7 @@ impl Simulator {
         genes: &mut G,
         scratch: &mut Scratch,
         recorder: &mut R,
-    ) -> Outcome {
+    ) -> FlightOutcome {
         let n_free = self.table.n_free();
         if scratch.claim_stamp.len() != n_free {
             scratch.claim_owner = vec![0; n_free];
@@ -463,7 +463,7 @@ impl Simulator {
 
     /// Simulates a genome and returns each UAV's cell at every epoch `0..=epochs`, with the
     /// outcome and the cells left unvisited.
-    pub fn trajectories(&self, genes: &[u8]) -> (Outcome, Vec<Vec<Cell>>, Vec<Cell>) {
+    pub fn trajectories(&self, genes: &[u8]) -> (FlightOutcome, Vec<Vec<Cell>>, Vec<Cell>) {
         struct Track<'t> {
             table: &'t MoveTable,
             cells: Vec<Vec<Cell>>,
@@ -567,7 +567,7 @@ mod tests {
         let (outcome, cells, unvisited) = sim.trajectories(&genes);
         assert_eq!(
             outcome,
-            Outcome {
+            FlightOutcome {
                 epochs: 2,
                 unvisited: 0,
                 latency: 3

@@ -359,7 +359,7 @@ mod tests {
         let table = table("..#\n...\n");
         let moves = |dense: usize| -> Vec<Cell> {
             (0..table.n_moves(dense))
-                .map(|g| table.cell(table.target(dense, g)))
+                .map(|slot| table.cell(table.target(dense, slot)))
                 .collect()
         };
         // Dense order is row-major over free cells: [0,0], [0,1], [1,0], [1,1], [1,2].
