@@ -86,26 +86,14 @@ pub struct Report {
     pub unvisited: Vec<Cell>,
 }
 
-/// Checks trajectories (one per UAV, one cell per epoch) against a mission and rules.
+/// Checks trajectories (one per UAV, one cell per epoch) against a mission, movement rules
+/// and plan options: a UAV of period `p` moves only in epochs divisible by `p`, and with
+/// return to start every UAV ends at its start.
 ///
 /// # Errors
 /// The first [`Violation`], in the order: counts and lengths, starts, then epoch by epoch
-/// each UAV's cell, step, and conflicts with the other UAVs.
-pub fn check_trajectories(
-    mission: &Mission,
-    rules: Rules,
-    trajectories: &[Vec<Cell>],
-) -> Result<Report, Violation> {
-    check_with_options(mission, rules, &PlanOptions::default(), trajectories)
-}
-
-/// Checks trajectories like [`check_trajectories`], under plan options: a UAV of period
-/// `p` moves only in epochs divisible by `p`, and with return to start every UAV ends at
-/// its start.
-///
-/// # Errors
-/// The first [`Violation`].
-pub fn check_with_options(
+/// each UAV's cell, step, and conflicts with the other UAVs, then the flight home.
+fn check_trajectories(
     mission: &Mission,
     rules: Rules,
     options: &PlanOptions,
@@ -229,7 +217,7 @@ pub fn check_plan(mission: &Mission, plan: &Plan) -> Result<Report, Violation> {
             ));
         }
     }
-    let report = check_with_options(mission, plan.planner.rules(), &plan.options, &cells)?;
+    let report = check_trajectories(mission, plan.planner.rules(), &plan.options, &cells)?;
     let length = plan.epochs as usize + 1;
     if cells[0].len() != length {
         return Err(claim(
@@ -288,7 +276,7 @@ mod tests {
     fn check(map: &str, rules: Rules, paths: &[&[(usize, usize)]]) -> Result<Report, Violation> {
         let m = mission(map, paths.len());
         let paths: Vec<Vec<Cell>> = paths.iter().map(|p| path(p)).collect();
-        check_trajectories(&m, rules, &paths)
+        check_trajectories(&m, rules, &PlanOptions::default(), &paths)
     }
 
     #[test]
@@ -344,7 +332,7 @@ mod tests {
         .unwrap();
         let swap = [path(&[(0, 0), (0, 1)]), path(&[(0, 1), (0, 0)])];
         assert!(matches!(
-            check_trajectories(&m, Rules::Revisit, &swap).unwrap_err(),
+            check_trajectories(&m, Rules::Revisit, &PlanOptions::default(), &swap).unwrap_err(),
             Violation::Swap {
                 uav: 0,
                 other: 1,
@@ -359,7 +347,7 @@ mod tests {
         .unwrap();
         let follow = [path(&[(0, 1), (0, 2)]), path(&[(0, 0), (0, 1)])];
         assert_eq!(
-            check_trajectories(&m, Rules::Paper, &follow)
+            check_trajectories(&m, Rules::Paper, &PlanOptions::default(), &follow)
                 .unwrap()
                 .covered_at,
             Some(1)

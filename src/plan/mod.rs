@@ -12,9 +12,9 @@ pub mod check;
 pub mod ga;
 pub mod generate;
 pub mod model;
-pub mod paper;
-pub mod revisit;
-pub mod solve;
+mod paper;
+mod revisit;
+mod solve;
 
 // Outside code names these two model modules by path (`plan::grid::MAX_SIDE`).
 pub use model::{grid, mission};
@@ -22,10 +22,10 @@ pub use model::{grid, mission};
 pub use ga::GaConfig;
 pub use model::{
     Bounds, Cell, Grid, MAX_PERIOD, Mission, MissionError, OptionsError, ParseError, Plan,
-    PlanOptions, PlanStats, Planner, Progress, Rules, StopReason, Trajectory,
+    PlanOptions, PlanStats, Planner, Progress, StopReason, Trajectory,
 };
 pub use paper::plan_paper;
-pub use revisit::{RevisitConfig, plan_revisit};
+pub use revisit::RevisitConfig;
 pub use solve::{Settings, SettingsError, solve};
 
 #[cfg(test)]

@@ -328,6 +328,31 @@ fn default_settings_reach_the_paper_rule_optima() {
 }
 
 #[test]
+fn a_plan_never_undercuts_a_binding_reach_bound() {
+    // The room of `bounds::tests::reach_binds_when_a_lone_uav_owns_a_room`: UAV 0 alone in
+    // a 4 x 4 room, three UAVs 11 to 13 cells away down a corridor.
+    let mut map = String::from(".................\n");
+    for _ in 0..3 {
+        map.push_str("....#############\n");
+    }
+    let starts = [(3, 0), (0, 16), (0, 15), (0, 14)].map(|(r, c)| Cell::new(r, c));
+    let mission = Mission::new(Grid::parse(&map).unwrap(), 4, &starts).unwrap();
+    let plan = solve(
+        &mission,
+        &Settings::default(),
+        &AtomicBool::new(false),
+        |_| {},
+    )
+    .unwrap();
+    assert!(plan.bounds.lower == plan.bounds.reach && plan.bounds.reach >= 12);
+    assert!(
+        plan.covered && plan.epochs >= plan.bounds.reach,
+        "{}",
+        plan.epochs
+    );
+}
+
+#[test]
 fn crowded_uavs_behind_a_corridor_still_get_a_complete_plan() {
     // Five UAVs of three speeds on 13 cells joined by a one-cell corridor, flying home: the
     // first restarts' routes block each other there, later ones do not.

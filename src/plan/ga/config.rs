@@ -52,7 +52,7 @@ impl Default for GaConfig {
 /// Limits on GA parameters.
 pub const MAX_POPULATION: usize = 100_000;
 pub const MAX_GENERATIONS: u32 = 1_000_000;
-pub const MAX_EPOCHS_LIMIT: u32 = 10_000_000;
+pub(crate) const MAX_EPOCHS_LIMIT: u32 = 10_000_000;
 
 /// Why a GA configuration is invalid; `field` names the parameter.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

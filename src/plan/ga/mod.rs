@@ -24,9 +24,9 @@
 //! No I/O here; parallelism comes from the caller's rayon pool through `par_iter`.
 
 mod config;
-pub mod sim;
+pub(crate) mod sim;
 
-pub use config::{ConfigError, GaConfig, MAX_EPOCHS_LIMIT, MAX_GENERATIONS, MAX_POPULATION};
+pub use config::{ConfigError, GaConfig, MAX_GENERATIONS, MAX_POPULATION};
 pub use sim::{Scratch, Simulator};
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -40,9 +40,8 @@ use sim::{NoRecord, Recorder, Repair};
 
 /// The result of a run.
 #[derive(Clone, Debug)]
-pub struct GaRun {
+pub(crate) struct GaRun {
     pub best_genes: Vec<u8>,
-    pub best_fitness: u32,
     /// Generations completed.
     pub generations: u32,
     /// The generation in which the final best fitness was first held.
@@ -69,7 +68,7 @@ impl Individual {
 }
 
 /// One GA run: [`Engine::step`] makes one generation, [`Engine::run`] drives it.
-pub struct Engine {
+pub(crate) struct Engine {
     sim: Simulator,
     config: GaConfig,
     bounds: Bounds,
@@ -455,7 +454,6 @@ impl Engine {
             .expect("population is not empty");
         GaRun {
             best_genes: best.genes.clone(),
-            best_fitness: best.fitness,
             generations: self.generation,
             best_generation: self.best_generation,
             evaluations: self.evaluations,

@@ -9,7 +9,7 @@ use crate::plan::model::{Cell, Mission, MoveTable, Rules};
 
 /// What one simulation ended with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct FlightOutcome {
+pub(crate) struct FlightOutcome {
     /// The epoch at which every cell was visited, or else the last epoch in which some UAV
     /// moved (the plan is trimmed there).
     pub epochs: u32,
@@ -82,7 +82,7 @@ impl Genes for Repairing<'_> {
 
 /// Which moves a repair may choose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Repair {
+pub(crate) enum Repair {
     /// Any cell the UAV has not visited itself: the UAV keeps flying while it can.
     Open,
     /// Only cells no UAV has visited: a UAV surrounded by covered cells stops (its gene
@@ -91,7 +91,7 @@ pub enum Repair {
 }
 
 /// Observes a simulation; the default methods do nothing, so the fitness loop pays nothing.
-pub trait Recorder {
+pub(crate) trait Recorder {
     /// UAV `uav` is in dense cell `cell` for the first time (its start or a move).
     fn visit(&mut self, _uav: usize, _cell: usize) {}
     /// All UAVs have made their move of `epoch` (0 is the start); `positions` are dense cells.
@@ -99,7 +99,7 @@ pub trait Recorder {
 }
 
 /// A recorder that keeps nothing.
-pub struct NoRecord;
+pub(crate) struct NoRecord;
 impl Recorder for NoRecord {}
 
 /// Reusable per-thread state of a simulation.
@@ -168,14 +168,14 @@ impl Simulator {
 
     /// A simulator under `rules`: the paper's Algorithm 1, or the revisit decoder (see
     /// [`Simulator::simulate`]).
-    pub fn with_rules(mission: &Mission, max_epochs: u32, rules: Rules) -> Simulator {
+    pub(crate) fn with_rules(mission: &Mission, max_epochs: u32, rules: Rules) -> Simulator {
         Simulator {
             rules,
             ..Simulator::new(mission, max_epochs)
         }
     }
 
-    pub fn rules(&self) -> Rules {
+    pub(crate) fn rules(&self) -> Rules {
         self.rules
     }
 
@@ -183,11 +183,11 @@ impl Simulator {
         &self.table
     }
 
-    pub fn n_uavs(&self) -> usize {
+    pub(crate) fn n_uavs(&self) -> usize {
         self.starts.len()
     }
 
-    pub fn max_epochs(&self) -> u32 {
+    pub(crate) fn max_epochs(&self) -> u32 {
         self.max_epochs
     }
 
@@ -209,7 +209,7 @@ impl Simulator {
     /// change, since movement maps are fixed), or after `max_epochs`.
     ///
     /// A mission whose starts already cover the map ends at epoch 0.
-    pub fn simulate<R: Recorder>(
+    pub(crate) fn simulate<R: Recorder>(
         &self,
         genes: &[u8],
         scratch: &mut Scratch,
@@ -226,7 +226,7 @@ impl Simulator {
     /// genome (`repair` says which cells the rewritten gene may point at): a UAV reads a
     /// cell's gene only while it stands there, and it never comes
     /// back to a cell, so no gene is read again after the UAV has moved on.
-    pub fn simulate_repairing<R: Recorder>(
+    pub(crate) fn simulate_repairing<R: Recorder>(
         &self,
         genes: &mut [u8],
         repair: Repair,
@@ -463,7 +463,7 @@ impl Simulator {
 
     /// Simulates a genome and returns each UAV's cell at every epoch `0..=epochs`, with the
     /// outcome and the cells left unvisited.
-    pub fn trajectories(&self, genes: &[u8]) -> (FlightOutcome, Vec<Vec<Cell>>, Vec<Cell>) {
+    pub(crate) fn trajectories(&self, genes: &[u8]) -> (FlightOutcome, Vec<Vec<Cell>>, Vec<Cell>) {
         struct Track<'t> {
             table: &'t MoveTable,
             cells: Vec<Vec<Cell>>,

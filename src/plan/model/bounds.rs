@@ -11,7 +11,7 @@ use super::options::PlanOptions;
 /// The reach bound is computed on missions of at most this many (free cell, UAV) pairs;
 /// above, it is the largest of the other bounds (each of its searches is linear in the
 /// pairs).
-pub const REACH_MAX_PAIRS: usize = 16 << 20;
+pub(crate) const REACH_MAX_PAIRS: usize = 16 << 20;
 
 /// The lower bounds of a mission, in epochs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -44,7 +44,7 @@ impl Bounds {
     }
 
     /// The bounds under plan options (return to start, UAV periods).
-    pub fn with_options(mission: &Mission, options: &PlanOptions) -> Bounds {
+    pub(crate) fn with_options(mission: &Mission, options: &PlanOptions) -> Bounds {
         let grid = mission.grid();
         let n_uavs = mission.n_uavs();
         let n_free = grid.n_free();
@@ -331,7 +331,7 @@ fn smallest(holds: impl Fn(u64) -> bool) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::model::{Cell, Grid};
+    use crate::plan::model::grid::{Cell, Grid};
 
     fn check_with(map: &str, n_uavs: usize, options: &PlanOptions, expected: (u32, u32, u32, u32)) {
         let mission = Mission::new(Grid::parse(map).unwrap(), n_uavs, &[]).unwrap();
@@ -363,7 +363,7 @@ mod tests {
     fn reach_binds_when_a_lone_uav_owns_a_room() {
         // A 4 x 4 room with UAV 0, and a corridor leading to three UAVs 11 to 13 cells away:
         // count and distance say 7 and 8, but within 8 epochs the others cannot reach the
-        // room, and UAV 0 alone cannot visit its 16 cells.
+        // room, and UAV 0 alone cannot visit its 16 cells. (`plan::tests` plans it.)
         let mut map = String::from(".................\n");
         for _ in 0..3 {
             map.push_str("....#############\n");
@@ -380,18 +380,6 @@ mod tests {
         assert_eq!((b.count, b.distance), (7, 8));
         assert!(b.reach >= 12, "{b:?}");
         assert_eq!(b.lower, b.reach);
-        let plan = crate::plan::solve(
-            &mission,
-            &crate::plan::Settings::default(),
-            &std::sync::atomic::AtomicBool::new(false),
-            |_| {},
-        )
-        .unwrap();
-        assert!(
-            plan.covered && plan.epochs >= b.reach,
-            "{} {b:?}",
-            plan.epochs
-        );
     }
 
     #[test]

@@ -13,7 +13,7 @@ use super::grid::{Cell, Grid};
 const NO_CELL: u32 = u32::MAX;
 
 /// The distance of a cell no source reaches.
-pub const UNREACHABLE: u32 = u32::MAX;
+pub(crate) const UNREACHABLE: u32 = u32::MAX;
 
 /// The feasible moves of every free cell, precomputed once per grid.
 ///
@@ -32,7 +32,7 @@ pub struct MoveTable {
 }
 
 impl MoveTable {
-    pub fn new(grid: &Grid) -> MoveTable {
+    pub(crate) fn new(grid: &Grid) -> MoveTable {
         let cells: Vec<Cell> = grid.free_cells().collect();
         let mut dense = vec![NO_CELL; grid.height() * grid.width()];
         for (idx, &cell) in cells.iter().enumerate() {
@@ -71,32 +71,32 @@ impl MoveTable {
 
     /// Target of the move in slot `slot` of a dense cell's moves.
     #[inline]
-    pub fn target(&self, dense_cell: usize, slot: u8) -> usize {
+    pub(crate) fn target(&self, dense_cell: usize, slot: u8) -> usize {
         debug_assert!(slot < self.n_moves[dense_cell]);
         self.moves[dense_cell][slot as usize] as usize
     }
 
     /// The dense cells one move away, in slot order (up, down, left, right).
     #[inline]
-    pub fn neighbours(&self, dense_cell: usize) -> &[u32] {
+    pub(crate) fn neighbours(&self, dense_cell: usize) -> &[u32] {
         &self.moves[dense_cell][..self.n_moves[dense_cell] as usize]
     }
 
     /// Whether dense cells `a` and `b` are one move apart.
     #[inline]
-    pub fn adjacent(&self, a: u32, b: u32) -> bool {
+    pub(crate) fn adjacent(&self, a: u32, b: u32) -> bool {
         self.neighbours(a as usize).contains(&b)
     }
 
     /// The cell of a dense index.
     #[inline]
-    pub fn cell(&self, dense_cell: usize) -> Cell {
+    pub(crate) fn cell(&self, dense_cell: usize) -> Cell {
         self.cells[dense_cell]
     }
 
     /// The dense index of a free cell, given its row-major grid index.
     #[inline]
-    pub fn dense_of(&self, grid_index: usize) -> Option<usize> {
+    pub(crate) fn dense_of(&self, grid_index: usize) -> Option<usize> {
         match self.dense[grid_index] {
             NO_CELL => None,
             idx => Some(idx as usize),
@@ -106,7 +106,7 @@ impl MoveTable {
 
 /// Breadth-first distances (in moves) from the nearest of `sources` to every dense cell;
 /// [`UNREACHABLE`] where no source reaches.
-pub fn distances(table: &MoveTable, sources: &[u32]) -> Vec<u32> {
+pub(crate) fn distances(table: &MoveTable, sources: &[u32]) -> Vec<u32> {
     let mut dist = Vec::new();
     distances_into(table, sources, &mut dist, &mut Vec::new());
     dist
@@ -114,7 +114,7 @@ pub fn distances(table: &MoveTable, sources: &[u32]) -> Vec<u32> {
 
 /// [`distances`] into reused buffers: `dist` gets one entry per dense cell; `queue` is
 /// scratch space.
-pub fn distances_into(
+pub(crate) fn distances_into(
     table: &MoveTable,
     sources: &[u32],
     dist: &mut Vec<u32>,
@@ -149,7 +149,7 @@ pub fn distances_into(
 /// A search that finds a cell leaves its parents behind: [`SearchBuffers::trace_into`] and
 /// [`SearchBuffers::first_step`] read the path to it until the next search.
 #[derive(Clone, Debug, Default)]
-pub struct SearchBuffers {
+pub(crate) struct SearchBuffers {
     /// Stamp of the current search; a mark equal to it was written by this search.
     stamp: u32,
     /// Per dense cell: the stamp of the last search that reached it.
@@ -348,7 +348,6 @@ impl SearchBuffers {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::model::Grid;
 
     fn table(map: &str) -> MoveTable {
         MoveTable::new(&Grid::parse(map).unwrap())

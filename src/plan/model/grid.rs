@@ -20,7 +20,7 @@ impl Cell {
     }
 
     /// Manhattan distance between two cells.
-    pub fn manhattan(self, other: Cell) -> usize {
+    pub(crate) fn manhattan(self, other: Cell) -> usize {
         self.row.abs_diff(other.row) + self.col.abs_diff(other.col)
     }
 
@@ -63,7 +63,7 @@ pub struct ParseError {
 }
 
 /// The four moves, in the order used everywhere: up, down, left, right.
-pub const DIRECTIONS: [(isize, isize); 4] = [(-1, 0), (1, 0), (0, -1), (0, 1)];
+const DIRECTIONS: [(isize, isize); 4] = [(-1, 0), (1, 0), (0, -1), (0, 1)];
 
 /// A rectangular grid of free cells and obstacles.
 ///
@@ -255,7 +255,7 @@ impl Grid {
     }
 
     /// Free neighbours of a cell in the order up, down, left, right.
-    pub fn neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> + '_ {
+    pub(crate) fn neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> + '_ {
         DIRECTIONS.iter().filter_map(move |&(d_row, d_col)| {
             let row = cell.row.checked_add_signed(d_row)?;
             let col = cell.col.checked_add_signed(d_col)?;

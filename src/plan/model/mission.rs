@@ -152,7 +152,7 @@ impl Mission {
 ///
 /// # Errors
 /// [`MissionError::DefaultStartOnObstacle`] for a corner or midpoint on an obstacle.
-pub fn default_starts(grid: &Grid, n_uavs: usize) -> Result<Vec<Cell>, MissionError> {
+pub(crate) fn default_starts(grid: &Grid, n_uavs: usize) -> Result<Vec<Cell>, MissionError> {
     let mut starts = Vec::with_capacity(n_uavs);
     fill_default_starts(grid, n_uavs, &mut starts)?;
     Ok(starts)

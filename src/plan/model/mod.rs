@@ -18,4 +18,5 @@ pub use grid::{Cell, Grid, ParseError, ParseErrorKind};
 pub use mission::{Mission, MissionError};
 pub use options::{MAX_PERIOD, OptionsError, PlanOptions};
 pub use plan::{Plan, PlanStats, Progress, StopReason, Trajectory};
-pub use planner::{Planner, Rules};
+pub use planner::Planner;
+pub(crate) use planner::Rules;

@@ -39,7 +39,7 @@ impl PlanOptions {
     }
 
     /// Whether the options are those of the paper (no return, all at speed 1).
-    pub fn is_paper(&self) -> bool {
+    pub(crate) fn is_paper(&self) -> bool {
         !self.return_to_start && self.periods.iter().all(|&p| p == 1)
     }
 

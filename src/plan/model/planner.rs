@@ -33,7 +33,7 @@ impl Planner {
     }
 
     /// The movement rules the planner's plans obey.
-    pub fn rules(self) -> Rules {
+    pub(crate) fn rules(self) -> Rules {
         match self {
             Planner::Paper => Rules::Paper,
             Planner::Revisit | Planner::Greedy => Rules::Revisit,
@@ -43,7 +43,7 @@ impl Planner {
 
 /// Movement rules a plan must obey.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Rules {
+pub(crate) enum Rules {
     /// No UAV re-enters a cell it visited before.
     Paper,
     /// UAVs may fly over cells they visited before.

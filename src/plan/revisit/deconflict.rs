@@ -26,24 +26,24 @@ const KEEP_CLEAR: usize = 12;
 const NOBODY: u32 = u32::MAX;
 
 /// What to time.
-pub struct Flight<'r> {
+pub(super) struct Flight<'r> {
     /// Dense start cell of each UAV.
-    pub starts: &'r [u32],
+    pub(super) starts: &'r [u32],
     /// Each UAV's route after its start: consecutive cells are neighbours (or equal).
-    pub routes: &'r [Vec<u32>],
+    pub(super) routes: &'r [Vec<u32>],
     /// A UAV of period `p` moves only in epochs divisible by `p` (speed `1/p`).
-    pub periods: &'r [u32],
+    pub(super) periods: &'r [u32],
     /// Fly back to the start after the route.
-    pub return_to_start: bool,
+    pub(super) return_to_start: bool,
 }
 
 /// Timed trajectories: `cells[u][t]` is UAV `u`'s dense cell at epoch `t`.
-pub struct Timed {
-    pub cells: Vec<Vec<u32>>,
+pub(super) struct Timed {
+    pub(super) cells: Vec<Vec<u32>>,
     /// The epoch at which every route cell had been visited, if that happened.
-    pub covered_at: Option<u32>,
+    pub(super) covered_at: Option<u32>,
     /// Whether every UAV finished its route (and, if asked, is back at its start).
-    pub finished: bool,
+    pub(super) finished: bool,
 }
 
 struct Uav {
@@ -57,7 +57,7 @@ struct Uav {
 }
 
 /// Times the routes, stopping after `max_epochs` at the latest.
-pub fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Timed {
+pub(super) fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Timed {
     let n_free = table.n_free();
     let n_uavs = flight.starts.len();
     let mut occupant = vec![NOBODY; n_free];

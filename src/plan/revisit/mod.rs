@@ -18,11 +18,11 @@
 //! restart, so the result does not depend on the number of threads.
 //! No I/O here.
 
-pub mod deconflict;
+mod deconflict;
 mod restart;
-pub mod route;
-pub mod split;
-pub mod territory;
+mod route;
+mod split;
+mod territory;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -81,7 +81,7 @@ const EXTRA_ROUNDS: u32 = 8;
 ///
 /// # Errors
 /// An [`OptionsError`] when the options do not fit the mission.
-pub fn plan_revisit(
+pub(crate) fn plan_revisit(
     mission: &Mission,
     planner: Planner,
     options: &PlanOptions,

@@ -29,7 +29,7 @@ const MAX_PASSES: usize = 30;
 
 /// A greedy coverage route from `start` over the cells with `target[c]` set (cleared as
 /// they are covered): the path after the start, consecutive cells adjacent.
-pub fn greedy_route(
+pub(super) fn greedy_route(
     table: &MoveTable,
     start: u32,
     target: &mut [bool],
@@ -77,12 +77,12 @@ pub fn greedy_route(
 }
 
 /// The most targets a route's 2-opt improves (it keeps a distance matrix of their square).
-pub const MAX_TWO_OPT: usize = 700;
+const MAX_TWO_OPT: usize = 700;
 
 /// Improves a route by 2-opt over the order in which it first reaches its cells, with
 /// shortest-path distances (and the flight back to `start` when `closed`). Returns the new
 /// route when it is shorter, walking shortest paths between consecutive cells.
-pub fn two_opt(
+pub(super) fn two_opt(
     table: &MoveTable,
     start: u32,
     route: &[u32],
@@ -152,7 +152,7 @@ pub fn two_opt(
 }
 
 /// The start, then each cell of `route` where the route first reaches it.
-pub fn first_visits(n_free: usize, start: u32, route: &[u32]) -> Vec<u32> {
+pub(super) fn first_visits(n_free: usize, start: u32, route: &[u32]) -> Vec<u32> {
     let mut seen = vec![false; n_free];
     seen[start as usize] = true;
     let mut order = vec![start];
@@ -244,7 +244,7 @@ impl Tour {
 /// Improves a coverage route from `start` by 2-opt and Or-opt moves around its jumps (and
 /// the flight back to `start` when `closed`). Returns the new route when it is shorter,
 /// walking shortest paths between consecutive first visits.
-pub fn improve_route(
+pub(super) fn improve_route(
     table: &MoveTable,
     start: u32,
     route: &[u32],

@@ -16,15 +16,15 @@ use crate::plan::model::graph::SearchBuffers;
 const MAX_CUTS: usize = 32;
 
 /// One UAV's share of the tour: its route from its start and the cost in epochs.
-pub struct Share {
-    pub route: Vec<u32>,
-    pub cost: u64,
+pub(super) struct Share {
+    pub(super) route: Vec<u32>,
+    pub(super) cost: u64,
 }
 
 /// Cuts the cyclic tour `order` (every free cell once, consecutive cells not necessarily
 /// adjacent) among the UAVs; `distances[uav][cell]` are BFS distances from `starts[uav]`.
 /// Returns each cell's UAV and each UAV's share (empty routes for UAVs without a stretch).
-pub fn split_tour(
+pub(super) fn split_tour(
     table: &MoveTable,
     order: &[u32],
     starts: &[u32],

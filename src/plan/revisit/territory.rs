@@ -18,7 +18,7 @@ const NOBODY: u32 = u32::MAX;
 /// least weighted work so far (cells times period times weight) claims the next cell of its
 /// frontier. With `rng`, each claim looks a random number of frontier cells ahead, for
 /// varied territories.
-pub fn grow(
+pub(super) fn grow(
     table: &MoveTable,
     starts: &[u32],
     periods: &[u32],
@@ -84,7 +84,7 @@ fn push_neighbours(
 /// room under its capacity. Unlike a plain nearest-start (Voronoi) partition this splits a
 /// region behind a bottleneck between UAVs; cells left over when capacities run out go to
 /// the nearest UAV.
-pub fn assign(distances: &[Vec<u32>], periods: &[u32], capacities: &[usize]) -> Vec<u32> {
+pub(super) fn assign(distances: &[Vec<u32>], periods: &[u32], capacities: &[usize]) -> Vec<u32> {
     let n_free = distances.first().map_or(0, Vec::len);
     let mut pairs: Vec<(u64, u32, u32)> = Vec::with_capacity(n_free * distances.len());
     for (uav, dist) in distances.iter().enumerate() {
