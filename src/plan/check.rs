@@ -1,6 +1,8 @@
 //! An independent plan checker: re-simulates trajectories cell by cell and reports the first
-//! rule they break. Written without reusing `sim`, so a bug there cannot hide here.
-//! No I/O here.
+//! rule they break.
+//!
+//! It uses `model` only and must not use the simulator (`ga::sim`) or any planner, so that a
+//! bug there cannot hide here. No I/O here.
 
 use std::collections::HashSet;
 

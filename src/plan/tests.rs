@@ -1,6 +1,6 @@
-//! Tests across the core: every plan the GA emits passes the independent checker, on the
-//! paper maps and on random maps; runs are deterministic across thread counts; and the
-//! default GA reaches the known optima with fixed seeds.
+//! Tests across the core: every plan the paper, revisit and greedy planners emit passes the
+//! independent checker, on the paper maps and on random maps; runs are deterministic across
+//! thread counts; and the default GA reaches the known optima with fixed seeds.
 
 use std::sync::atomic::AtomicBool;
 

@@ -1,4 +1,6 @@
 //! GA parameters, their defaults and their validation.
+//!
+//! Plain data: no I/O here, and nothing of how the engine uses them.
 
 /// Parameters of a GA run. Defaults live in [`GaConfig::default`] and are the documented
 /// CLI and API defaults.
@@ -18,7 +20,8 @@ pub struct GaConfig {
     pub elites: usize,
     /// Seed of every random choice of the run.
     pub seed: u64,
-    /// Epoch limit of the simulation; `None` means 2 x the count bound, as in the paper.
+    /// Epoch limit of the simulation; `None` means 2 x the count bound, as in the paper (2 x
+    /// the lower bound plus 8 for the revisit decoder).
     pub max_epochs: Option<u32>,
     /// Hill-climb each new best individual over the genes on its paths (a memetic step).
     pub local_search: bool,

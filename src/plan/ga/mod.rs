@@ -1,4 +1,6 @@
-//! The paper's genetic algorithm over movement-map genomes.
+//! The paper's genetic algorithm over movement-map genomes, and Algorithm 1 (`sim`), the
+//! simulation that scores them. The paper planner runs it under the paper's rules; the
+//! revisit planner runs the same engine under `Rules::Revisit` as its decoder GA.
 //!
 //! Genome: one byte per (UAV, free cell), UAV-major; the byte is the index of the move the
 //! UAV makes from that cell among the cell's feasible moves (the paper's gene value in
@@ -13,6 +15,8 @@
 //!   changes to another feasible move with probability `mutation_rate`; at least one does.
 //!   Genes off the paths do not change the fitness, so mutating them would be wasted;
 //! - elitism: the `elites` best individuals pass unchanged;
+//! - restart (`stagnation`): after that many generations without a better best, every
+//!   individual but the elites is drawn afresh;
 //! - memetic step (`local_search`): each new best individual is hill-climbed, trying every
 //!   other move of every gene on its paths and keeping the first change that lowers the
 //!   fitness, until none does.
@@ -21,7 +25,9 @@
 //! `(seed, g, i)`, so the run is the same on any number of threads. The only shared state
 //! between children is the previous generation, read-only.
 //!
-//! No I/O here; parallelism comes from the caller's rayon pool through `par_iter`.
+//! No I/O here; parallelism comes from the caller's rayon pool through `par_iter`. The
+//! engine knows missions, movement maps and bounds (`model`), never territories or routes.
+//! `step` makes one generation; only `run` checks the cancel flag and reports progress.
 
 mod config;
 pub(crate) mod sim;
@@ -93,8 +99,9 @@ impl Recorder for ReadGenes<'_> {
     }
 }
 
-/// The repair of individual `index`: half the population stops UAVs that have nothing new
-/// around them, the other half keeps them flying; crossover mixes the two.
+/// The repair of individual `index` (when `repair` is on), by index modulo 3: a third of the
+/// population stops UAVs that have nothing new around them (`Repair::Fresh`), a third keeps
+/// them flying (`Repair::Open`), and a third is not repaired; crossover mixes them.
 fn repair_of(index: usize) -> Option<Repair> {
     match index % 3 {
         0 => Some(Repair::Fresh),

@@ -1,13 +1,16 @@
-//! Epoch simulation of movement maps under the paper's rules, and the paper's fitness.
+//! Algorithm 1 of the paper: the epoch simulation of movement maps under the paper's
+//! rules, the paper's fitness, and the repair of genes that would trap a UAV; and the
+//! revisit decoder, the same epochs under `Rules::Revisit`, where a UAV may fly over cells
+//! visited before.
 //!
 //! This is the hot loop of the GA: it allocates nothing per evaluation (all state lives in a
 //! reusable [`Scratch`]) and resets nothing per evaluation either (visited marks are
-//! generation stamps). No I/O here.
+//! generation stamps). No I/O here, and nothing of territories or routes.
 
 use crate::plan::model::graph::SearchBuffers;
 use crate::plan::model::{Cell, Mission, MoveTable, Rules};
 
-/// What one simulation ended with.
+/// What one simulated flight of all UAVs ended with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct FlightOutcome {
     /// The epoch at which every cell was visited, or else the last epoch in which some UAV
@@ -139,7 +142,8 @@ impl Scratch {
     }
 }
 
-/// Simulates genomes of one mission under the paper's rules (Algorithm 1).
+/// Simulates genomes of one mission: Algorithm 1 under the paper's rules, or the revisit
+/// decoder under `Rules::Revisit`.
 #[derive(Clone, Debug)]
 pub struct Simulator {
     table: MoveTable,
@@ -208,7 +212,8 @@ impl Simulator {
     /// when every cell is visited, when no UAV moved in an epoch (the state can then never
     /// change, since movement maps are fixed), or after `max_epochs`.
     ///
-    /// A mission whose starts already cover the map ends at epoch 0.
+    /// A mission whose starts already cover the map ends at epoch 0. Under
+    /// `Rules::Revisit` the moves are the revisit decoder's instead (see `run_revisit`).
     pub(crate) fn simulate<R: Recorder>(
         &self,
         genes: &[u8],

@@ -10,15 +10,18 @@ use super::grid::Cell;
 use super::options::PlanOptions;
 use super::planner::Planner;
 
-/// Progress of a run, reported once per generation (and once for the initial population).
+/// Progress of a run. The paper planner reports it once per generation (and once for the
+/// initial population); the revisit and greedy planners once per round of restarts, then
+/// once per generation of the decoder GA, counting on from the rounds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Progress {
-    /// Generations completed; 0 is the initial population.
+    /// Generations (or rounds) completed; 0 is the initial population.
     pub generation: u32,
-    /// The generation limit.
+    /// The generation limit (or the rounds planned so far, plus the decoder's generations).
     pub generations: u32,
+    /// The best fitness so far: the paper's fitness, or the best plan's epochs.
     pub best_fitness: u32,
-    /// Simulations run so far.
+    /// Simulations (or route evaluations and simulations) run so far.
     pub evaluations: u64,
 }
 
@@ -27,7 +30,7 @@ pub struct Progress {
 pub enum StopReason {
     /// The best plan reached the lower bound: it is optimal.
     LowerBound,
-    /// The generation limit was reached.
+    /// The generation limit was reached (or the planned rounds of restarts ran out).
     Generations,
     /// The caller asked the run to stop.
     Cancelled,
@@ -43,9 +46,15 @@ pub struct Trajectory {
 /// How the plan was found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PlanStats {
+    /// Generations run; for the revisit and greedy planners, rounds of restarts plus the
+    /// decoder GA's generations.
     pub generations: u32,
-    /// The generation in which the final best was first held.
+    /// The paper planner: the generation in which the final best was first held. The
+    /// revisit and greedy planners do not track when their best was found and report
+    /// `generations` here.
     pub best_generation: u32,
+    /// Simulations run; for the revisit and greedy planners, route evaluations plus the
+    /// decoder GA's simulations.
     pub evaluations: u64,
     pub seed: u64,
     pub stop: StopReason,

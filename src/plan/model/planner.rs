@@ -10,7 +10,9 @@ pub enum Planner {
     /// Territories balanced by memetic local search, coverage routes that may revisit
     /// cells, and time deconfliction.
     Revisit,
-    /// The constructive baseline: balanced territories and greedy routes, no search.
+    /// The constructive baseline: territories grown once from the starts, greedy routes
+    /// shortened by 2-opt and Or-opt, and time deconfliction; no search over territories
+    /// (further restarts only while its plan is incomplete) and no GA.
     Greedy,
 }
 

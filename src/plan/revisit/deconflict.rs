@@ -5,12 +5,14 @@
 //! UAVs move in UAV order within an epoch, as in the paper's simulation, so a UAV may
 //! follow another into the cell it just left, and a swap cannot happen; a UAV blocked by
 //! one later in the order follows it too, once it has moved, so no UAV waits for the order
-//! alone (every move is into a cell empty at that moment, so no swap or cycle arises). A blocked UAV waits;
-//! when it has waited `PATIENCE` epochs behind a UAV that is parked or blocked itself, one
-//! of the two steps aside (the parked one, or else the higher-numbered one) to the nearest
-//! cell off the other's way, holds there until the other, however slow, can have passed,
-//! and comes back if it still has a route to fly.
-//! No I/O here.
+//! alone (every move is into a cell empty at that moment, so no swap or cycle arises). A
+//! blocked UAV waits; when it has waited `PATIENCE` epochs behind a UAV that is parked or
+//! blocked itself, one of the two steps aside (the parked one, or else the higher-numbered
+//! one) to the nearest cell off the other's way, holds there until the other, however
+//! slow, can have passed, and comes back if it still has a route to fly.
+//!
+//! It times the routes it is given and never chooses them: detours aside, every UAV flies
+//! its route's cells in order. No I/O here.
 
 use std::collections::VecDeque;
 

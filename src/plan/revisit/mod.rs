@@ -1,22 +1,29 @@
 //! The revisit and greedy planners: UAVs may fly over cells they visited before.
 //!
-//! A plan is built in three layers. Territories assign every free cell to a UAV, grown from
-//! the starts by a balanced breadth-first search (`territory::grow`). Each UAV's route
-//! covers its territory greedily (`territory::greedy_route`). Deconfliction times the
-//! routes into epochs without collisions (`deconflict`).
+//! A plan is built in three layers. Territories assign every free cell to a UAV
+//! (`territory`, or `split`, which cuts one covering tour of the whole map). Each UAV's
+//! route covers its territory greedily and is shortened by 2-opt and Or-opt (`route`).
+//! Deconfliction times the routes into epochs without collisions (`deconflict`). One
+//! restart builds one such plan (`restart`); this module runs the restarts and keeps the
+//! best.
 //!
-//! The greedy planner stops there. The revisit planner searches territories: a local
-//! search moves boundary cells of the UAV with the longest route to a neighbouring
-//! territory while that shortens the longest of the two routes (the territory-boundary
-//! local search of multi-robot coverage planning), from several starting partitions, by
-//! restart number modulo 3: grown by a balanced breadth-first search, assigned to the
-//! nearest start under capacities, or cut from one covering tour of the whole map
-//! (`split`); restarts 0 to 2 deterministically, later ones with random look-ahead or
-//! jittered tours. Final routes are shortened by 2-opt and Or-opt (`route`).
-//! Restarts run in parallel on the caller's rayon pool, in rounds of four; each draws from its own
-//! ChaCha8 stream `(seed, restart)`, and the best plan wins with ties to the lowest
-//! restart, so the result does not depend on the number of threads.
-//! No I/O here.
+//! The greedy planner builds one plan: territories grown once from the starts, with no
+//! search over them; only while that plan is incomplete (UAVs that block each other in
+//! crowded spaces) does it try further rounds of restarts. The revisit planner searches:
+//! each restart takes its starting partition by restart number modulo 3 (grown by a
+//! balanced breadth-first search, assigned to the nearest start under capacities, or cut
+//! from one tour), restarts 0 to 2 deterministically and later ones jittered; rebalances
+//! it over rounds; and runs a local search that moves boundary cells from the UAV with the
+//! longest route down to a neighbouring territory while the longer of the two new routes
+//! is shorter than the old one (the territory-boundary local search of multi-robot
+//! coverage planning). On small maps without options, when the restarts did not reach the
+//! lower bound, the revisit decoder GA (the `ga` engine under `Rules::Revisit`) runs too,
+//! and the better plan wins.
+//!
+//! Restarts run in parallel on the caller's rayon pool, in rounds of four; each draws from
+//! its own ChaCha8 streams (see `Planning::search`), and the best plan wins with ties to
+//! the lowest restart, so the result does not depend on the number of threads.
+//! No I/O here; the folder uses `model` and the `ga` engine, never the paper planner.
 
 mod deconflict;
 mod restart;
@@ -39,16 +46,19 @@ use restart::{Candidate, Planning};
 /// Parameters of the revisit planner.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RevisitConfig {
-    /// Starting partitions searched (at least 1); the greedy planner uses only the first.
-    /// Restarts run in rounds of four, at most `2^20 / free cells` rounds and at least one
-    /// (`ROUND_CELLS`): huge fields search fewer.
+    /// Starting partitions searched by the revisit planner (at least 1; the greedy planner
+    /// ignores it and starts from one). Restarts run in rounds of four, at most
+    /// `2^20 / free cells` rounds and at least one (`ROUND_CELLS`): huge fields search
+    /// fewer.
     pub restarts: u32,
     /// Route evaluations each restart's local search may spend.
     pub budget: u64,
     /// The revisit decoder GA (speed 1, no return) runs too on maps up to this many free
-    /// cells, and the better plan wins.
+    /// cells when the restarts did not reach the lower bound, and the better plan wins.
     pub decoder_max_cells: usize,
+    /// The decoder GA's population.
     pub decoder_population: usize,
+    /// The decoder GA's generation limit.
     pub decoder_generations: u32,
 }
 
@@ -76,8 +86,9 @@ const ROUND_CELLS: usize = 1 << 20;
 const EXTRA_ROUNDS: u32 = 8;
 
 /// Plans a mission with the revisit planner (or, with `Planner::Greedy`, the constructive
-/// baseline alone). `cancel` is checked between rounds of restarts; `progress` is called
-/// after each round, with rounds as generations and the best epochs as fitness.
+/// baseline). `cancel` is checked between rounds of restarts and between the decoder's
+/// generations; `progress` is called after each round, with rounds as generations and the
+/// best epochs as fitness, then after each decoder generation, counting on.
 ///
 /// # Errors
 /// An [`OptionsError`] when the options do not fit the mission.

@@ -76,12 +76,16 @@ impl Partition {
 
 /// One restart's plan: every UAV's timed trajectory and how it ranks.
 pub(super) struct Candidate {
+    /// Per UAV: its dense cell at every epoch.
     pub(super) cells: Vec<Vec<u32>>,
     /// The makespan the plan would report: coverage, or with return to start, the last
     /// UAV home.
     pub(super) epochs: u32,
+    /// The epoch at which every free cell had been visited, if that happened.
     pub(super) covered_at: Option<u32>,
+    /// Every UAV flew its whole route (and, when asked, got home).
     pub(super) finished: bool,
+    /// Route evaluations the restart spent.
     pub(super) evaluations: u64,
 }
 
@@ -101,13 +105,17 @@ impl Candidate {
     }
 }
 
+/// What every restart of one mission shares, read-only (restarts run in parallel).
 pub(super) struct Planning<'m> {
     pub(super) table: MoveTable,
     /// Breadth-first distances from each UAV's start.
     pub(super) distances: Vec<Vec<u32>>,
+    /// Dense start cell of each UAV.
     pub(super) starts: Vec<u32>,
+    /// Each UAV's period (it moves every `period`-th epoch).
     pub(super) periods: Vec<u32>,
     pub(super) options: &'m PlanOptions,
+    /// The epoch limit of deconfliction.
     pub(super) max_epochs: u32,
 }
 
@@ -138,6 +146,10 @@ impl Planning<'_> {
         (route, moves * u64::from(self.periods[uav]))
     }
 
+    /// Runs restart `restart`: its starting partition (see `Strategy`), rebalanced over
+    /// rounds; with `local_search`, the boundary local search within `budget` route
+    /// evaluations; then the routes shortened and timed. It draws from the ChaCha8 streams
+    /// `(seed, restart)` and, for the local search, `(seed, restart | 2^32)`.
     pub(super) fn search(
         &self,
         restart: u32,

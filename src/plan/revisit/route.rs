@@ -28,7 +28,9 @@ const NONE: u32 = u32::MAX;
 const MAX_PASSES: usize = 30;
 
 /// A greedy coverage route from `start` over the cells with `target[c]` set (cleared as
-/// they are covered): the path after the start, consecutive cells adjacent.
+/// they are covered): the path after the start, consecutive cells adjacent. Each leg goes
+/// to the nearest target with the fewest targets next to it; `rng` breaks ties between
+/// those at random (else the first the search reaches wins).
 pub(super) fn greedy_route(
     table: &MoveTable,
     start: u32,

@@ -7,7 +7,7 @@
 //! UAV flies to the nearer end of its stretch and along it; the cuts come from a binary
 //! search on the makespan, packing stretches greedily around the tour in the order in which
 //! the tour passes the starts, from several cut points.
-//! No I/O here.
+//! No I/O here; the stretches' routes are timed by `deconflict`, not here.
 
 use crate::plan::model::MoveTable;
 use crate::plan::model::graph::SearchBuffers;
