@@ -31,7 +31,7 @@ pub struct Bounds {
     /// for which the free cells can be shared out among the UAVs under both limits (a
     /// transportation problem, solved as a maximum flow). At least the three above, and
     /// far above them where starts crowd together or cells lie far from most starts.
-    /// (Above [`REACH_MAX_PAIRS`], the largest of the others.)
+    /// (Above `REACH_MAX_PAIRS` = 2^24 (free cell, UAV) pairs, the largest of the others.)
     pub reach: u32,
     /// The largest of the above.
     pub lower: u32,

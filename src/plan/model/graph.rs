@@ -4,7 +4,7 @@
 //!
 //! Every search here expands a cell's neighbours in that order and records a cell's parent
 //! when it first reaches it, so paths and ties come out the same whoever searches. Searches
-//! that run many times share stamped [`SearchBuffers`], so a search costs nothing to reset.
+//! that run many times share stamped `SearchBuffers`, so a search costs nothing to reset.
 //! No I/O here, and nothing of any planner.
 
 use super::grid::{Cell, Grid};

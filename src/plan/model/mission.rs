@@ -66,7 +66,9 @@ pub struct Mission {
 
 impl Mission {
     /// Validates a mission. `starts` gives the starts of the first UAVs (all of them, some or
-    /// none); the others take the default starts (see [`default_starts`]) not already taken.
+    /// none); the others take the default starts not already taken: the paper's corners,
+    /// then the edge midpoints, then free border cells, then inner cells (`default_starts`
+    /// has the details).
     ///
     /// # Errors
     /// A [`MissionError`] naming the UAV or cells at fault.
