@@ -1,7 +1,8 @@
 # Shared helpers for the curl walkthroughs; sourced, not run.
 #
-# Each script starts its own server on port 0 with a temporary data dir, reads the address the
-# server prints, talks to it with curl over loopback only, and cleans up on exit.
+# Each script starts its own server on port 0 with a temporary data dir (tests/lib/server.sh
+# reads the address the server prints), talks to it with curl over loopback only, and cleans
+# up on exit.
 
 set -euo pipefail
 
@@ -10,26 +11,15 @@ ROOT="$(cd "$HERE/../.." && pwd)"
 GASWARM_BIN="${GASWARM_BIN:-$ROOT/target/debug/gaswarm}"
 CURL=(curl --silent --show-error --max-time 10)
 
-WORK="$(mktemp -d)"
-DATA_DIR="$WORK/data"
-SERVER_PID=""
+# The server helper owns the temporary dir and the exit trap; the walkthroughs keep their
+# scratch files (bodies, headers, statuses) beside the server's.
+source "$ROOT/tests/lib/server.sh"
+WORK="$SERVER_TMP"
 BASE=""
-
-cleanup() {
-  if [[ -n "$SERVER_PID" ]] && kill -0 "$SERVER_PID" 2>/dev/null; then
-    kill -TERM "$SERVER_PID" 2>/dev/null || true
-    wait "$SERVER_PID" 2>/dev/null || true
-  fi
-  rm -rf "$WORK"
-}
-trap cleanup EXIT
 
 fail() {
   echo "FAIL: $*" >&2
-  if [[ -f "$WORK/server.log" ]]; then
-    echo "--- last server log lines ---" >&2
-    tail -n 20 "$WORK/server.log" >&2
-  fi
+  server_log_tail
   exit 1
 }
 
@@ -37,28 +27,15 @@ step() { echo "== $*"; }
 
 # start_server [extra flags...]: starts gaswarm serve on 127.0.0.1:0 and sets BASE.
 start_server() {
-  : > "$WORK/server.out"
-  "$GASWARM_BIN" serve --addr 127.0.0.1:0 --data-dir "$DATA_DIR" "$@" \
-    > "$WORK/server.out" 2>> "$WORK/server.log" &
-  SERVER_PID=$!
-  for _ in $(seq 1 200); do
-    if grep -q '^gaswarm listening on ' "$WORK/server.out"; then
-      BASE="$(sed -n 's/^gaswarm listening on //p' "$WORK/server.out" | head -n 1)"
-      echo "server at $BASE (pid $SERVER_PID)"
-      return 0
-    fi
-    kill -0 "$SERVER_PID" 2>/dev/null || fail "the server exited at start"
-    sleep 0.05
-  done
-  fail "the server printed no address"
+  server_start "$@" || { echo "FAIL: the server did not start" >&2; exit 1; }
+  BASE="$GASWARM_URL"
+  echo "server at $BASE (pid $SERVER_PID)"
 }
 
 # stop_server: SIGTERM and wait for a graceful exit (status 0).
 stop_server() {
-  kill -TERM "$SERVER_PID"
   local status=0
-  wait "$SERVER_PID" || status=$?
-  SERVER_PID=""
+  server_stop || status=$?
   [[ "$status" == 0 ]] || fail "the server exited with status $status on SIGTERM"
 }
 
