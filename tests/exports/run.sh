@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Exports map 6 with 4 UAVs and checks every file with the tools' own parsers
 # (pymavlink, the geojson package, shapely, a re-implementation of QGroundControl's
-# plan-loader rules, an XML parser); see scripts/check_exports.py.
+# plan-loader rules, an XML parser); see check_exports.py beside this file.
+# It needs no server: the exports come from `gaswarm plan --export` and `gaswarm export`.
 # Needs cargo and python3 with venv; PyPI packages go into a venv under the temp dir, reused
 # across runs. Prints "N passed, M failed" last and exits non-zero on any failure.
 set -euo pipefail
 
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(cd "$here/../.." && pwd)"
 tmp_root="${TMPDIR:-/tmp}"
 venv="${GASWARM_EXPORT_VENV:-$tmp_root/gaswarm-export-venv}"
 out="$(mktemp -d "$tmp_root/gaswarm-exports.XXXXXX")"
@@ -55,4 +57,4 @@ PY
     --rotation 15 --altitude 25 --speed 4 2>>"$out/stderr.txt" ||
     { cat "$out/stderr.txt" >&2; echo "0 passed, 1 failed"; exit 1; }
 
-"$venv/bin/python" scripts/check_exports.py "$uavs" "$cell_size" "$out/ga" "$out/waits:holds"
+"$venv/bin/python" "$here/check_exports.py" "$uavs" "$cell_size" "$out/ga" "$out/waits:holds"
