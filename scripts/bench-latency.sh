@@ -2,8 +2,10 @@
 # Latency of GET /v1/jobs/{id} while every worker is busy on a long job.
 #
 # Starts the server (release build unless $GASWARM_BIN is set) on 127.0.0.1:0 with 2 workers
-# and a temporary data dir, submits 2 jobs that run until cancelled, waits until both run,
-# then times $REQUESTS sequential GETs over one keep-alive connection and prints p50/p90/p99/max.
+# and a temporary data dir (tests/lib/server.sh), submits 2 paper-planner jobs that run until
+# cancelled, waits until both run, then times $REQUESTS (default 2000; the budget: 50 is a
+# quick smoke run) sequential GETs over one keep-alive connection and prints p50/p90/p99/max.
+# It asserts that the jobs run and the GETs succeed, nothing about time.
 # Loopback only; bounded in count; cleans up after itself.
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -12,28 +14,15 @@ if [[ -z "${GASWARM_BIN:-}" ]]; then
   (cd "$ROOT" && cargo build --release --locked --quiet --bin gaswarm)
   GASWARM_BIN="$ROOT/target/release/gaswarm"
 fi
-WORK="$(mktemp -d)"
-PID=""
-cleanup() {
-  [[ -n "$PID" ]] && kill -TERM "$PID" 2> /dev/null && wait "$PID" 2> /dev/null
-  rm -rf "$WORK"
-}
-trap cleanup EXIT
+source "$ROOT/tests/lib/server.sh"
+RUST_LOG=warn server_start --workers 2
 
-RUST_LOG=warn "$GASWARM_BIN" serve --addr 127.0.0.1:0 --workers 2 --data-dir "$WORK/data" > "$WORK/out" 2> "$WORK/log" &
-PID=$!
-for _ in $(seq 1 200); do
-  grep -q '^gaswarm listening on ' "$WORK/out" && break
-  sleep 0.05
-done
-ADDR="$(sed -n 's/^gaswarm listening on http:\/\///p' "$WORK/out")"
-[[ -n "$ADDR" ]] || { echo "the server did not start" >&2; exit 1; }
-
-python3 - "$ADDR" "$REQUESTS" <<'PY'
+python3 - "$GASWARM_URL" "$REQUESTS" <<'PY'
 import http.client, json, statistics, sys, time
 
-addr, requests = sys.argv[1], int(sys.argv[2])
-host, port = addr.rsplit(":", 1)
+url, requests = sys.argv[1], int(sys.argv[2])
+assert requests >= 1, "REQUESTS must be at least 1"
+host, port = url.removeprefix("http://").rsplit(":", 1)
 conn = http.client.HTTPConnection(host, int(port), timeout=10)
 
 def call(method, path, body=None):
@@ -42,7 +31,12 @@ def call(method, path, body=None):
     response = conn.getresponse()
     return response.status, json.loads(response.read() or b"null")
 
-long_job = {"map": {"name": "map6"}, "uavs": 1, "ga": {"population": 2000, "generations": 1000000, "local_search": False}}
+# The paper planner never re-enters a cell, so one UAV makes at most 59 moves on map 6's 60 free
+# cells, and the parity bound needs 63: it can never cover the map and never stops early at the
+# lower bound, so the job runs to its generation limit (1000 x 1,000,000 x 60 cells = 6e10
+# evaluations, under the server's 1e11 limit; many minutes) until the cancel below.
+long_job = {"map": {"name": "map6"}, "uavs": 1, "planner": "paper",
+            "ga": {"population": 1000, "generations": 1000000, "local_search": False}}
 ids = []
 for _ in range(2):
     status, job = call("POST", "/v1/jobs", long_job)
