@@ -1,18 +1,21 @@
-//! A bounded load test on loopback: starts the `gaswarm` binary on a fresh data dir, submits
-//! small missions from many concurrent clients while they also poll job status, waits for
-//! every accepted job, re-checks each plan with the independent checker, and prints the
-//! figures (accepted, rejected with 429/503, latencies, the server's peak memory).
+//! A bounded load test on loopback against a running `gaswarm serve`: submits small missions
+//! from many concurrent clients while they also poll job status, waits for every accepted
+//! job, re-checks each plan with the independent checker, and prints the figures (accepted,
+//! rejected with 429/503, latencies, the server's workers and queue capacity from `/metrics`,
+//! and its peak memory when given its pid).
+//!
+//! `tests/load/run.sh` starts the server on port 0 with a temporary data dir, runs this
+//! against it and stops it:
 //!
 //! ```sh
-//! scripts/load.sh                       # 2000 missions, 50 clients
-//! cargo run --profile test --example load -- --jobs 200 --clients 10
+//! tests/load/run.sh                          # 2000 missions, 50 clients, 2 workers, queue 64
+//! tests/load/run.sh --jobs 200 --clients 10  # --workers N --queue-capacity N go to the server
+//! cargo run --profile test --example load -- --url http://127.0.0.1:8080 --server-pid PID
 //! ```
 //!
-//! It stops by itself: every wait has a deadline, and the server is stopped at the end.
+//! It stops by itself: every wait has a deadline.
 //! Exits non-zero when a job is lost, fails, or returns a plan the checker refuses.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -23,33 +26,35 @@ use serde_json::{Value, json};
 use tokio::sync::Mutex;
 
 struct Args {
-    bin: String,
+    /// The server's base URL, `http://ADDR`.
+    url: String,
+    /// The server's process id, to read its peak memory; none: "unknown".
+    server_pid: Option<u32>,
     jobs: usize,
     clients: usize,
-    queue_capacity: usize,
-    workers: usize,
 }
 
 fn args() -> Args {
+    let mut url = None;
     let mut args = Args {
-        bin: std::env::var("GASWARM_BIN").unwrap_or_else(|_| "target/debug/gaswarm".to_owned()),
+        url: String::new(),
+        server_pid: None,
         jobs: 2000,
         clients: 50,
-        queue_capacity: 64,
-        workers: 2,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
         let value = it.next().unwrap_or_else(|| panic!("{flag} needs a value"));
         match flag.as_str() {
-            "--bin" => args.bin = value,
+            "--url" => url = Some(value.trim_end_matches('/').to_owned()),
+            "--server-pid" => args.server_pid = Some(value.parse().expect("--server-pid PID")),
             "--jobs" => args.jobs = value.parse().expect("--jobs N"),
             "--clients" => args.clients = value.parse().expect("--clients N"),
-            "--queue-capacity" => args.queue_capacity = value.parse().expect("--queue-capacity N"),
-            "--workers" => args.workers = value.parse().expect("--workers N"),
             other => panic!("unknown flag {other}"),
         }
     }
+    args.url =
+        url.expect("--url http://ADDR of a running gaswarm serve (tests/load/run.sh starts one)");
     args
 }
 
@@ -106,6 +111,13 @@ fn vm_hwm_kib(pid: u32) -> Option<u64> {
         .and_then(|rest| rest.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
+/// The value of an unlabelled Prometheus sample `name` in a `/metrics` body.
+fn metric(body: &str, name: &str) -> Option<f64> {
+    body.lines()
+        .find_map(|line| line.strip_prefix(name)?.strip_prefix(' '))
+        .and_then(|value| value.trim().parse().ok())
+}
+
 #[derive(Default)]
 struct Tally {
     post: Vec<Duration>,
@@ -120,32 +132,7 @@ struct Tally {
 async fn main() {
     let args = args();
     let deadline = Instant::now() + Duration::from_secs(600);
-    let data_dir = tempfile::tempdir().expect("a temp dir");
-    let mut child = Command::new(&args.bin)
-        .args(["serve", "--addr", "127.0.0.1:0"])
-        .args(["--workers", &args.workers.to_string()])
-        .args(["--queue-capacity", &args.queue_capacity.to_string()])
-        .arg("--data-dir")
-        .arg(data_dir.path())
-        // tower-http's trace layer logs every 5xx, the expected 503s of a full queue
-        // included, at ERROR; those lines are noise here (the refusals are counted below).
-        .env("RUST_LOG", "warn,tower_http::trace::on_failure=off")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .unwrap_or_else(|err| panic!("cannot start {}: {err}", args.bin));
-    let pid = child.id();
-    let mut stdout = BufReader::new(child.stdout.take().unwrap());
-    let mut line = String::new();
-    stdout
-        .read_line(&mut line)
-        .expect("the server prints its address");
-    let base = line
-        .trim()
-        .strip_prefix("gaswarm listening on ")
-        .expect("an address")
-        .to_owned();
+    let base = args.url.clone();
     let client = reqwest::Client::builder()
         .timeout(Duration::from_secs(30))
         .pool_max_idle_per_host(args.clients)
@@ -155,6 +142,17 @@ async fn main() {
         assert!(Instant::now() < deadline, "the server never got ready");
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
+    let metrics = match client.get(format!("{base}/metrics")).send().await {
+        Ok(r) => r.text().await.unwrap_or_default(),
+        Err(_) => String::new(),
+    };
+    let server = match (
+        metric(&metrics, "gaswarm_workers"),
+        metric(&metrics, "gaswarm_queue_capacity"),
+    ) {
+        (Some(workers), Some(capacity)) => format!("{workers} workers, queue capacity {capacity}"),
+        _ => "unknown (no /metrics)".to_owned(),
+    };
 
     let started = Instant::now();
     let next = Arc::new(AtomicUsize::new(0));
@@ -277,13 +275,7 @@ async fn main() {
         }
     }
     let total_time = started.elapsed();
-    let hwm = vm_hwm_kib(pid);
-    // SIGTERM: a graceful stop.
-    #[cfg(unix)]
-    unsafe {
-        libc::kill(pid as i32, libc::SIGTERM);
-    }
-    let _ = child.wait();
+    let hwm = args.server_pid.and_then(vm_hwm_kib);
 
     tally.post.sort();
     tally.get.sort();
@@ -291,10 +283,7 @@ async fn main() {
     println!("| figure | value |");
     println!("|---|---|");
     println!("| missions | {} from {} clients |", args.jobs, args.clients);
-    println!(
-        "| server | {} workers, queue capacity {} |",
-        args.workers, args.queue_capacity
-    );
+    println!("| server | {server} |");
     println!("| accepted (202) | {} |", tally.accepted.len());
     println!(
         "| refused, 429 / 503 (then retried) | {} / {} |",

@@ -11,7 +11,7 @@ cargo build --locked --release --bin gaswarm
 export GASWARM_BIN="$PWD/target/release/gaswarm"
 cargo test --locked
 
-for check in tests/curl/run.sh tests/browser/run.sh tests/exports/run.sh scripts/check-dockerfile.sh tests/contract/run.sh scripts/load.sh; do
+for check in tests/curl/run.sh tests/browser/run.sh tests/exports/run.sh scripts/check-dockerfile.sh tests/contract/run.sh tests/load/run.sh; do
   echo "== $check"
   bash "$check"
 done
