@@ -1,20 +1,15 @@
 //! gaswarm: full-coverage path planning for UAV swarms on cell grids.
 //!
 //! `plan` is the pure planning core; `wire` is the JSON contract; the other modules are the
-//! service and tools around them.
+//! service around them. The command line (`src/main.rs` and `src/cli/`) belongs to the binary.
 
-pub mod bench;
-pub mod cli;
 pub mod config;
-pub mod experiment;
 pub mod export;
 pub mod geo;
 pub mod http;
 pub mod jobs;
 pub mod maps;
 pub mod plan;
-pub mod render;
-pub mod scale;
 pub mod server;
 pub mod telemetry;
 pub mod wire;

@@ -6,7 +6,9 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 
-use gaswarm::cli::{Cli, Command, ExportCommandArgs, HealthcheckArgs, PlanArgs, ServeArgs};
+mod cli;
+
+use cli::{Cli, Command, ExportCommandArgs, HealthcheckArgs, PlanArgs, ServeArgs};
 use gaswarm::plan::{Grid, Mission, solve};
 use gaswarm::wire::PlanView;
 
@@ -15,9 +17,9 @@ fn main() -> Result<()> {
     match cli.command {
         Command::Plan(args) => plan(args),
         Command::Export(args) => export(args),
-        Command::Experiment(args) => gaswarm::experiment::run(&args),
-        Command::Bench(args) => gaswarm::bench::run(&args),
-        Command::Scale(args) => gaswarm::scale::run(&args),
+        Command::Experiment(args) => cli::experiment::run(&args),
+        Command::Bench(args) => cli::bench::run(&args),
+        Command::Scale(args) => cli::scale::run(&args),
         Command::Serve(args) => serve(&args),
         Command::Healthcheck(args) => healthcheck(&args),
     }
@@ -127,7 +129,7 @@ fn plan(args: PlanArgs) -> Result<()> {
         .context("invalid settings")?;
     let view = PlanView::new(&plan, started.elapsed().as_millis() as u64);
     if args.render {
-        eprint!("{}", gaswarm::render::render(mission.grid(), &plan));
+        eprint!("{}", cli::render::render(mission.grid(), &plan));
     }
     println!("{}", serde_json::to_string_pretty(&view)?);
     if let Some(dir) = &args.export.dir {

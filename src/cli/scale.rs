@@ -10,8 +10,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use crate::plan::generate::{random_field, spread_starts};
-use crate::plan::{Mission, Planner, Settings, check::check_plan, solve};
+use gaswarm::plan::generate::{random_field, spread_starts};
+use gaswarm::plan::{Mission, Planner, Settings, check::check_plan, solve};
 
 #[derive(Debug, Args)]
 pub struct ScaleArgs {

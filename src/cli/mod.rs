@@ -1,12 +1,17 @@
 //! Command-line arguments: clap definitions that parse and hand over to the library.
 
+pub mod bench;
+pub mod experiment;
+pub mod render;
+pub mod scale;
+
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::geo::{GeoError, GeoRef, LatLon};
-use crate::plan::{Cell, GaConfig, PlanOptions, Planner, RevisitConfig, Settings};
-use crate::wire::GeoView;
+use gaswarm::geo::{GeoError, GeoRef, LatLon};
+use gaswarm::plan::{Cell, GaConfig, PlanOptions, Planner, RevisitConfig, Settings};
+use gaswarm::wire::GeoView;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -26,9 +31,9 @@ pub enum Command {
     /// Export a plan JSON (as printed by `plan`) for ground stations and maps, without planning.
     Export(ExportCommandArgs),
     /// Run a grid of (map, UAVs, population, generations) experiments and write Markdown and CSV.
-    Experiment(crate::experiment::ExperimentArgs),
+    Experiment(experiment::ExperimentArgs),
     /// Plan random fields of growing size and UAV count; report gaps, time and memory.
-    Scale(crate::scale::ScaleArgs),
+    Scale(scale::ScaleArgs),
     /// Measure fitness evaluations per second and the paper's largest setting.
     Bench(BenchArgs),
     /// Run the planning service: the HTTP API, the job store and the worker pool.
@@ -40,7 +45,7 @@ pub enum Command {
 #[derive(Debug, Args)]
 pub struct ServeArgs {
     /// Address to listen on; port 0 picks a free port. The bound address is printed on stdout.
-    #[arg(long, env = "GASWARM_ADDR", default_value = crate::config::DEFAULT_ADDR)]
+    #[arg(long, env = "GASWARM_ADDR", default_value = gaswarm::config::DEFAULT_ADDR)]
     pub addr: String,
     /// Worker threads for the GA, all jobs together [default: one per core].
     #[arg(long, env = "GASWARM_WORKERS")]
@@ -49,7 +54,7 @@ pub struct ServeArgs {
     #[arg(long, env = "GASWARM_PARALLEL_JOBS")]
     pub parallel_jobs: Option<usize>,
     /// Jobs that may wait for a worker; beyond that, submissions get 503 with Retry-After.
-    #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = crate::config::DEFAULT_QUEUE_CAPACITY)]
+    #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = gaswarm::config::DEFAULT_QUEUE_CAPACITY)]
     pub queue_capacity: usize,
     /// Directory of the job store (SQLite, created if missing).
     #[arg(long, env = "GASWARM_DATA_DIR", default_value = "./data")]
@@ -63,16 +68,16 @@ pub struct ServeArgs {
     )]
     pub cors_origins: Vec<String>,
     /// Log format on stderr (the level comes from RUST_LOG, default info).
-    #[arg(long, env = "GASWARM_LOG_FORMAT", value_enum, default_value_t = crate::telemetry::LogFormat::Human)]
-    pub log_format: crate::telemetry::LogFormat,
+    #[arg(long, env = "GASWARM_LOG_FORMAT", value_enum, default_value_t = gaswarm::telemetry::LogFormat::Human)]
+    pub log_format: gaswarm::telemetry::LogFormat,
     /// Largest accepted request body, in bytes.
-    #[arg(long, env = "GASWARM_MAX_BODY_BYTES", default_value_t = crate::config::DEFAULT_BODY_LIMIT)]
+    #[arg(long, env = "GASWARM_MAX_BODY_BYTES", default_value_t = gaswarm::config::DEFAULT_BODY_LIMIT)]
     pub max_body_bytes: usize,
     /// Runs a job may start (restarts after crashes included) before it is failed.
-    #[arg(long, env = "GASWARM_MAX_ATTEMPTS", default_value_t = crate::config::DEFAULT_MAX_ATTEMPTS)]
+    #[arg(long, env = "GASWARM_MAX_ATTEMPTS", default_value_t = gaswarm::config::DEFAULT_MAX_ATTEMPTS)]
     pub max_attempts: u32,
     /// Seconds each shutdown step may wait (running jobs, open connections).
-    #[arg(long, env = "GASWARM_SHUTDOWN_GRACE_SECS", default_value_t = crate::config::DEFAULT_SHUTDOWN_GRACE_SECS)]
+    #[arg(long, env = "GASWARM_SHUTDOWN_GRACE_SECS", default_value_t = gaswarm::config::DEFAULT_SHUTDOWN_GRACE_SECS)]
     pub shutdown_grace_secs: u64,
     /// Wall time one run of a job may take (e.g. 90s, 30m, 2h); past it the job is failed
     /// with its best plan so far. 0 turns the limit off.
@@ -90,7 +95,7 @@ pub struct ServeArgs {
         value_delimiter = ',',
         hide_env_values = true
     )]
-    pub api_tokens: Vec<crate::config::ApiToken>,
+    pub api_tokens: Vec<gaswarm::config::ApiToken>,
     /// File of bearer tokens, one a line (blank lines and lines starting with # skipped).
     #[arg(long, env = "GASWARM_API_TOKEN_FILE")]
     pub api_token_file: Option<PathBuf>,
@@ -98,25 +103,25 @@ pub struct ServeArgs {
     #[arg(long, env = "GASWARM_METRICS_PUBLIC")]
     pub metrics_public: bool,
     /// Largest map height and width, in cells.
-    #[arg(long, env = "GASWARM_MAX_MAP_SIDE", default_value_t = crate::wire::Limits::default().max_side)]
+    #[arg(long, env = "GASWARM_MAX_MAP_SIDE", default_value_t = gaswarm::wire::Limits::default().max_side)]
     pub max_map_side: usize,
     /// Most free cells of a map.
-    #[arg(long, env = "GASWARM_MAX_FREE_CELLS", default_value_t = crate::wire::Limits::default().max_free_cells)]
+    #[arg(long, env = "GASWARM_MAX_FREE_CELLS", default_value_t = gaswarm::wire::Limits::default().max_free_cells)]
     pub max_free_cells: usize,
     /// Most UAVs of a mission.
-    #[arg(long, env = "GASWARM_MAX_UAVS", default_value_t = crate::wire::Limits::default().max_uavs)]
+    #[arg(long, env = "GASWARM_MAX_UAVS", default_value_t = gaswarm::wire::Limits::default().max_uavs)]
     pub max_uavs: usize,
     /// Largest GA population (paper planner).
-    #[arg(long, env = "GASWARM_MAX_POPULATION", default_value_t = crate::wire::Limits::default().max_population)]
+    #[arg(long, env = "GASWARM_MAX_POPULATION", default_value_t = gaswarm::wire::Limits::default().max_population)]
     pub max_population: usize,
     /// Most GA generations (paper planner).
-    #[arg(long, env = "GASWARM_MAX_GENERATIONS", default_value_t = crate::wire::Limits::default().max_generations)]
+    #[arg(long, env = "GASWARM_MAX_GENERATIONS", default_value_t = gaswarm::wire::Limits::default().max_generations)]
     pub max_generations: u32,
     /// Largest evaluation budget, population x generations x free cells (paper planner).
-    #[arg(long, env = "GASWARM_MAX_EVALUATIONS", default_value_t = crate::wire::Limits::default().max_evaluations)]
+    #[arg(long, env = "GASWARM_MAX_EVALUATIONS", default_value_t = gaswarm::wire::Limits::default().max_evaluations)]
     pub max_evaluations: u64,
     /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
-    #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = crate::config::DEFAULT_MAX_EVENT_STREAMS)]
+    #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
     pub max_event_streams: usize,
 }
 
@@ -125,12 +130,12 @@ impl ServeArgs {
     ///
     /// # Errors
     /// When `--api-token-file` cannot be read or holds a bad token.
-    pub fn settings(&self) -> Result<crate::config::Settings, String> {
+    pub fn settings(&self) -> Result<gaswarm::config::Settings, String> {
         let workers = self
             .workers
-            .unwrap_or_else(crate::config::default_workers)
+            .unwrap_or_else(gaswarm::config::default_workers)
             .max(1);
-        let mut settings = crate::config::Settings::new(self.data_dir.clone(), workers);
+        let mut settings = gaswarm::config::Settings::new(self.data_dir.clone(), workers);
         settings.jobs.queue_capacity = self.queue_capacity;
         settings.jobs.parallel_jobs = self.parallel_jobs;
         settings.jobs.max_attempts = self.max_attempts.max(1);
@@ -156,7 +161,7 @@ impl ServeArgs {
             }
         }
         settings.metrics_public = self.metrics_public;
-        settings.limits = crate::wire::Limits {
+        settings.limits = gaswarm::wire::Limits {
             max_side: self.max_map_side,
             max_free_cells: self.max_free_cells,
             max_uavs: self.max_uavs,
@@ -172,7 +177,7 @@ impl ServeArgs {
 #[derive(Debug, Args)]
 pub struct HealthcheckArgs {
     /// Address of the server; an unspecified host (0.0.0.0, [::]) means this machine.
-    #[arg(long, env = "GASWARM_ADDR", default_value = crate::config::DEFAULT_ADDR)]
+    #[arg(long, env = "GASWARM_ADDR", default_value = gaswarm::config::DEFAULT_ADDR)]
     pub addr: String,
     /// Seconds to wait for the answer.
     #[arg(long, default_value_t = 3)]
@@ -389,7 +394,7 @@ pub struct GaArgs {
 impl GaArgs {
     /// The configuration, through the same defaults as the API's `ga` object.
     pub fn config(&self) -> GaConfig {
-        crate::wire::GaParams {
+        gaswarm::wire::GaParams {
             population: self.population,
             generations: self.generations,
             crossover_rate: self.crossover_rate,
@@ -544,7 +549,7 @@ mod tests {
         assert!(matches!(args.geo(), Err(GeoArgsError::Read { .. })));
     }
 
-    fn serve_settings(args: &[&str]) -> Result<crate::config::Settings, String> {
+    fn serve_settings(args: &[&str]) -> Result<gaswarm::config::Settings, String> {
         let mut argv = vec!["gaswarm", "serve"];
         argv.extend_from_slice(args);
         match Cli::try_parse_from(argv)
@@ -597,13 +602,13 @@ mod tests {
         assert_eq!(
             defaults.jobs.job_timeout,
             Some(std::time::Duration::from_secs(
-                crate::config::DEFAULT_JOB_TIMEOUT_SECS
+                gaswarm::config::DEFAULT_JOB_TIMEOUT_SECS
             ))
         );
         assert_eq!(
             defaults.jobs.retention,
             Some(std::time::Duration::from_secs(
-                crate::config::DEFAULT_RETENTION_SECS
+                gaswarm::config::DEFAULT_RETENTION_SECS
             ))
         );
         assert!(defaults.api_tokens.is_empty() || std::env::var("GASWARM_API_TOKENS").is_ok());

@@ -1,6 +1,6 @@
 //! Text drawings of a plan, for people reading a terminal.
 
-use crate::plan::{Grid, Plan};
+use gaswarm::plan::{Grid, Plan};
 
 /// The symbol of UAV `uav`: 0-9, then a-z, then A-Z, then `*`.
 pub fn uav_symbol(uav: usize) -> char {
@@ -23,7 +23,7 @@ pub fn render(grid: &Grid, plan: &Plan) -> String {
     let mut text = String::new();
     for row in 0..grid.height() {
         for col in 0..grid.width() {
-            let cell = crate::plan::Cell::new(row, col);
+            let cell = gaswarm::plan::Cell::new(row, col);
             text.push(if !grid.is_free(cell) {
                 '#'
             } else {

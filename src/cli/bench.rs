@@ -10,9 +10,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::cli::BenchArgs;
-use crate::maps::builtin;
-use crate::plan::sim::{Scratch, Simulator};
-use crate::plan::{Bounds, GaConfig, Mission, plan_paper};
+use gaswarm::maps::builtin;
+use gaswarm::plan::sim::{Scratch, Simulator};
+use gaswarm::plan::{Bounds, GaConfig, Mission, plan_paper};
 
 pub fn run(args: &BenchArgs) -> Result<()> {
     let grid = builtin("map6").expect("map6 is built in").grid()?;

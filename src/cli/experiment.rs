@@ -12,8 +12,8 @@ use clap::Args;
 use rayon::prelude::*;
 
 use crate::cli::GaArgs;
-use crate::maps::{BUILTIN, BuiltinMap, builtin};
-use crate::plan::{GaConfig, Mission, Planner, Settings, solve};
+use gaswarm::maps::{BUILTIN, BuiltinMap, builtin};
+use gaswarm::plan::{GaConfig, Mission, Planner, Settings, solve};
 
 /// The paper's best share of successful runs over all GA settings, per map and 1..=4 UAVs.
 const PAPER_SUCCESS: [[u32; 4]; 6] = [
