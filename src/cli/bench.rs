@@ -5,14 +5,24 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use anyhow::Result;
+use clap::Args;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::cli::BenchArgs;
 use gaswarm::maps::builtin;
 use gaswarm::plan::sim::{Scratch, Simulator};
 use gaswarm::plan::{Bounds, GaConfig, Mission, plan_paper};
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Seconds to spend on each evaluations-per-second measurement.
+    #[arg(long, default_value_t = 3.0)]
+    pub seconds: f64,
+    /// Runs of the paper's largest setting to time.
+    #[arg(long, default_value_t = 3)]
+    pub runs: u64,
+}
 
 pub fn run(args: &BenchArgs) -> Result<()> {
     let grid = builtin("map6").expect("map6 is built in").grid()?;

@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use rayon::prelude::*;
 
-use crate::cli::GaArgs;
+use super::args::{GaArgs, parse_planner};
 use gaswarm::maps::{BUILTIN, BuiltinMap, builtin};
 use gaswarm::plan::{GaConfig, Mission, Planner, Settings, solve};
 
@@ -66,7 +66,7 @@ pub struct ExperimentArgs {
     pub paper_grid: bool,
     /// Planner: paper (the paper's experiment), revisit or greedy; the optimum column is
     /// the paper-rule optimum for paper and the revisit optimum for the others.
-    #[arg(long, default_value = "paper", value_parser = crate::cli::parse_planner)]
+    #[arg(long, default_value = "paper", value_parser = parse_planner)]
     pub planner: Planner,
     /// Other GA parameters (population and generations come from the grid above).
     #[command(flatten)]

@@ -13,6 +13,8 @@ use clap::Args;
 use gaswarm::plan::generate::{random_field, spread_starts};
 use gaswarm::plan::{Mission, Planner, Settings, check::check_plan, solve};
 
+use super::args::{RevisitArgs, parse_planner};
+
 #[derive(Debug, Args)]
 pub struct ScaleArgs {
     /// Field sides (square fields), comma-separated.
@@ -26,14 +28,10 @@ pub struct ScaleArgs {
     #[arg(long, default_value_t = 3)]
     pub fields: u64,
     /// Planner.
-    #[arg(long, default_value = "revisit", value_parser = crate::cli::parse_planner)]
+    #[arg(long, default_value = "revisit", value_parser = parse_planner)]
     pub planner: Planner,
-    /// Revisit planner restarts [default: 24].
-    #[arg(long)]
-    pub restarts: Option<u32>,
-    /// Revisit planner: route evaluations per restart's local search [default: 4000].
-    #[arg(long)]
-    pub budget: Option<u64>,
+    #[command(flatten)]
+    pub revisit: RevisitArgs,
     /// Output directory for scale.md, scale.csv and scale.svg.
     #[arg(long, default_value = "experiment-out")]
     pub out: PathBuf,
@@ -70,16 +68,11 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                         std::fs::write(format!("{dir}/field-{size}-{n_uavs}-{field}.txt"), text);
                 }
                 let mission = Mission::new(grid, n_uavs, &starts).context("random mission")?;
-                let mut settings = Settings {
+                let settings = Settings {
                     planner: args.planner,
+                    revisit: args.revisit.config(),
                     ..Settings::default()
                 };
-                if let Some(restarts) = args.restarts {
-                    settings.revisit.restarts = restarts;
-                }
-                if let Some(budget) = args.budget {
-                    settings.revisit.budget = budget;
-                }
                 reset_peak_memory();
                 let started = Instant::now();
                 let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {})?;

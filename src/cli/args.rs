@@ -1,0 +1,297 @@
+//! Argument pieces that several subcommands share: the planner name, the GA and revisit
+//! parameters, and where to write exports with their georeference.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use gaswarm::geo::{GeoError, GeoRef, LatLon};
+use gaswarm::plan::{GaConfig, Planner, RevisitConfig};
+use gaswarm::wire::GeoView;
+
+/// Parses a planner name (`paper`, `revisit`, `greedy`).
+pub fn parse_planner(name: &str) -> Result<Planner, String> {
+    Planner::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Planner::ALL.iter().map(|p| p.name()).collect();
+        format!(
+            "unknown planner {name:?}; choose one of {}",
+            names.join(", ")
+        )
+    })
+}
+
+/// GA parameters; every default is [`GaConfig::default`].
+#[derive(Debug, Args, Clone)]
+pub struct GaArgs {
+    /// Seed of every random choice.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Individuals per generation [default: 1000].
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// Generation limit [default: 500].
+    #[arg(long)]
+    pub generations: Option<u32>,
+    /// Probability of crossover per child [default: 0.9].
+    #[arg(long)]
+    pub crossover_rate: Option<f64>,
+    /// Probability of mutation per gene on a flown path [default: 0.02].
+    #[arg(long)]
+    pub mutation_rate: Option<f64>,
+    /// Tournament size [default: 3].
+    #[arg(long)]
+    pub tournament_size: Option<usize>,
+    /// Elites kept per generation [default: 2].
+    #[arg(long)]
+    pub elites: Option<usize>,
+    /// Simulation epoch limit [default: 2 x the count bound].
+    #[arg(long)]
+    pub max_epochs: Option<u32>,
+    /// Turn off the memetic hill-climbing of each new best individual.
+    #[arg(long)]
+    pub no_local_search: bool,
+    /// Generations without improvement before a restart (0: never) [default: 50].
+    #[arg(long)]
+    pub stagnation: Option<u32>,
+    /// Turn off the repair of genes that would trap a UAV on its own trail.
+    #[arg(long)]
+    pub no_repair: bool,
+}
+
+impl GaArgs {
+    /// The configuration, through the same defaults as the API's `ga` object.
+    pub fn config(&self) -> GaConfig {
+        gaswarm::wire::GaParams {
+            population: self.population,
+            generations: self.generations,
+            crossover_rate: self.crossover_rate,
+            mutation_rate: self.mutation_rate,
+            tournament_size: self.tournament_size,
+            elites: self.elites,
+            seed: self.seed,
+            max_epochs: self.max_epochs,
+            local_search: self.no_local_search.then_some(false),
+            repair: self.no_repair.then_some(false),
+            stagnation: self.stagnation,
+        }
+        .config()
+    }
+}
+
+/// Revisit planner parameters; every default is [`RevisitConfig::default`].
+#[derive(Debug, Args, Clone)]
+pub struct RevisitArgs {
+    /// Revisit planner: starting partitions searched [default: 24].
+    #[arg(long)]
+    pub restarts: Option<u32>,
+    /// Revisit planner: route evaluations per restart's local search [default: 4000].
+    #[arg(long)]
+    pub budget: Option<u64>,
+}
+
+impl RevisitArgs {
+    /// The configuration, over [`RevisitConfig::default`].
+    pub fn config(&self) -> RevisitConfig {
+        let defaults = RevisitConfig::default();
+        RevisitConfig {
+            restarts: self.restarts.unwrap_or(defaults.restarts),
+            budget: self.budget.unwrap_or(defaults.budget),
+            ..defaults
+        }
+    }
+}
+
+/// Where to write the exports, and the georeference the geographic ones need.
+#[derive(Debug, Args, Default)]
+pub struct ExportArgs {
+    /// Write the exports into DIR: plan.svg always; with a georeference (--geo or
+    /// --geo-lat/--geo-lon/--cell-size) also plan.geojson, uav-N.plan and uav-N.waypoints.
+    #[arg(long = "export", value_name = "DIR")]
+    pub dir: Option<PathBuf>,
+    /// Georeference as a JSON file holding the mission's "geo" object:
+    /// {"origin": {"lat", "lon"}, "cell_size_m", "rotation_deg", "altitude_m", "speed_m_s"}.
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "dir",
+        conflicts_with = "geo_lat"
+    )]
+    pub geo: Option<PathBuf>,
+    /// Latitude of the outer north-west corner of cell [0, 0], WGS 84 degrees.
+    #[arg(long, requires_all = ["dir", "geo_lon", "cell_size"], allow_negative_numbers = true)]
+    pub geo_lat: Option<f64>,
+    /// Longitude of the outer north-west corner of cell [0, 0], WGS 84 degrees.
+    #[arg(long, requires = "geo_lat", allow_negative_numbers = true)]
+    pub geo_lon: Option<f64>,
+    /// Side of a cell, in metres.
+    #[arg(long, requires = "geo_lat")]
+    pub cell_size: Option<f64>,
+    /// Azimuth of the grid's "up" (decreasing rows), clockwise from true north, in degrees
+    /// [default: 0].
+    #[arg(long, requires = "geo_lat", allow_negative_numbers = true)]
+    pub rotation: Option<f64>,
+    /// Flight altitude above home, in metres [default: 30].
+    #[arg(long, requires = "geo_lat")]
+    pub altitude: Option<f64>,
+    /// Ground speed, in metres per second; an epoch lasts cell size / speed [default: 5].
+    #[arg(long, requires = "geo_lat")]
+    pub speed: Option<f64>,
+}
+
+/// Why the command line's georeference is unusable.
+#[derive(Debug, thiserror::Error)]
+pub enum GeoArgsError {
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{} is not a \"geo\" object: {source}", path.display())]
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+    #[error(transparent)]
+    Invalid(#[from] GeoError),
+}
+
+impl ExportArgs {
+    /// The georeference given by `--geo FILE` or by the `--geo-*` flags, if any, validated.
+    ///
+    /// # Errors
+    /// A [`GeoArgsError`] when the file cannot be read or parsed, or a value is out of range.
+    pub fn geo(&self) -> Result<Option<GeoRef>, GeoArgsError> {
+        if let Some(path) = &self.geo {
+            let text = std::fs::read_to_string(path).map_err(|source| GeoArgsError::Read {
+                path: path.clone(),
+                source,
+            })?;
+            let view: GeoView =
+                serde_json::from_str(&text).map_err(|source| GeoArgsError::Json {
+                    path: path.clone(),
+                    source,
+                })?;
+            return Ok(Some(GeoRef::try_from(&view)?));
+        }
+        let (Some(lat), Some(lon), Some(cell_size_m)) =
+            (self.geo_lat, self.geo_lon, self.cell_size)
+        else {
+            return Ok(None);
+        };
+        Ok(Some(GeoRef::new(
+            LatLon { lat, lon },
+            cell_size_m,
+            self.rotation.unwrap_or(0.0),
+            self.altitude.unwrap_or(GeoView::DEFAULT_ALTITUDE_M),
+            self.speed.unwrap_or(GeoView::DEFAULT_SPEED_M_S),
+        )?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+    use crate::cli::{Cli, Command};
+
+    fn export_args(args: &[&str]) -> Result<ExportArgs, clap::Error> {
+        let mut argv = vec!["gaswarm", "plan", "map.txt", "--uavs", "2"];
+        argv.extend_from_slice(args);
+        match Cli::try_parse_from(argv)?.command {
+            Command::Plan(plan) => Ok(plan.export),
+            other => panic!("parsed {other:?}"),
+        }
+    }
+
+    #[test]
+    fn geo_flags() {
+        let args = export_args(&[
+            "--export",
+            "out",
+            "--geo-lat",
+            "-33.9",
+            "--geo-lon",
+            "-70.6",
+            "--cell-size",
+            "10",
+            "--rotation",
+            "-90",
+            "--speed",
+            "2",
+        ])
+        .unwrap();
+        let geo = args.geo().unwrap().unwrap();
+        assert_eq!(
+            geo.origin(),
+            LatLon {
+                lat: -33.9,
+                lon: -70.6
+            }
+        );
+        assert_eq!(geo.rotation_deg(), 270.0);
+        assert_eq!(geo.altitude_m(), GeoView::DEFAULT_ALTITUDE_M);
+        assert_eq!(geo.epoch_s(), 5.0);
+        // No georeference: only the SVG.
+        assert!(
+            export_args(&["--export", "out"])
+                .unwrap()
+                .geo()
+                .unwrap()
+                .is_none()
+        );
+        assert!(export_args(&[]).unwrap().dir.is_none());
+    }
+
+    #[test]
+    fn geo_flags_need_each_other_and_an_export_folder() {
+        assert!(export_args(&["--export", "out", "--geo-lat", "1", "--geo-lon", "2"]).is_err());
+        assert!(export_args(&["--geo-lat", "1", "--geo-lon", "2", "--cell-size", "3"]).is_err());
+        assert!(export_args(&["--export", "out", "--speed", "3"]).is_err());
+        assert!(
+            export_args(&[
+                "--export",
+                "o",
+                "--geo",
+                "g.json",
+                "--geo-lat",
+                "1",
+                "--geo-lon",
+                "2",
+                "--cell-size",
+                "3"
+            ])
+            .is_err()
+        );
+        let bad = export_args(&[
+            "--export",
+            "out",
+            "--geo-lat",
+            "1",
+            "--geo-lon",
+            "2",
+            "--cell-size",
+            "3",
+            "--altitude",
+            "900",
+        ])
+        .unwrap();
+        assert!(matches!(bad.geo(), Err(GeoArgsError::Invalid(_))));
+    }
+
+    #[test]
+    fn geo_file() {
+        let path = std::env::temp_dir().join(format!("gaswarm-geo-{}.json", std::process::id()));
+        std::fs::write(
+            &path,
+            r#"{"origin": {"lat": 47.4, "lon": 8.5}, "cell_size_m": 20}"#,
+        )
+        .unwrap();
+        let args = export_args(&["--export", "out", "--geo", path.to_str().unwrap()]).unwrap();
+        assert_eq!(args.geo().unwrap().unwrap().cell_size_m(), 20.0);
+        std::fs::write(&path, r#"{"origin": {"lat": 47.4}, "cell_size_m": 20}"#).unwrap();
+        assert!(matches!(args.geo(), Err(GeoArgsError::Json { .. })));
+        std::fs::remove_file(&path).unwrap();
+        assert!(matches!(args.geo(), Err(GeoArgsError::Read { .. })));
+    }
+}

@@ -1,0 +1,155 @@
+//! `gaswarm plan` and `gaswarm export`: plan a mission on a map file, and export a plan for
+//! ground stations and maps.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use gaswarm::plan::{Cell, Grid, Mission, PlanOptions, Planner, Settings, solve};
+use gaswarm::wire::PlanView;
+
+use super::args::{ExportArgs, GaArgs, RevisitArgs, parse_planner};
+
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Map file: one row per line, `.` free, `#` obstacle, `;` comment lines.
+    pub map: PathBuf,
+    /// Number of UAVs.
+    #[arg(long, short = 'k')]
+    pub uavs: usize,
+    /// Planner.
+    #[arg(long, default_value = "revisit", value_parser = parse_planner)]
+    pub planner: Planner,
+    /// Start cell `row,col` of the next UAV; repeat once per UAV, in UAV order. UAVs without
+    /// one take the default starts.
+    #[arg(long = "start", value_parser = parse_cell)]
+    pub starts: Vec<Cell>,
+    #[command(flatten)]
+    pub ga: GaArgs,
+    /// Every UAV flies back to its start; the makespan includes the flight back.
+    #[arg(long)]
+    pub return_to_start: bool,
+    /// Speed of the next UAV as `1/p` (it moves every p-th epoch) or `1`; repeat in UAV
+    /// order; UAVs without one fly at speed 1.
+    #[arg(long = "uav-speed", value_parser = parse_speed)]
+    pub speeds: Vec<u32>,
+    #[command(flatten)]
+    pub revisit: RevisitArgs,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Also draw the map and paths as text on stderr.
+    #[arg(long)]
+    pub render: bool,
+    #[command(flatten)]
+    pub export: ExportArgs,
+}
+
+impl PlanArgs {
+    /// The planner settings these arguments ask for.
+    pub fn settings(&self) -> Settings {
+        Settings {
+            planner: self.planner,
+            options: PlanOptions {
+                return_to_start: self.return_to_start,
+                periods: self.speeds.clone(),
+            },
+            ga: self.ga.config(),
+            revisit: self.revisit.config(),
+        }
+    }
+}
+
+/// Parses a speed `1/p` or `1` into the period `p`.
+pub fn parse_speed(text: &str) -> Result<u32, String> {
+    let period = match text.trim().split_once('/') {
+        None if text.trim() == "1" => Some(1),
+        Some((one, period)) if one.trim() == "1" => period.trim().parse::<u32>().ok(),
+        _ => None,
+    };
+    period
+        .filter(|&p| p >= 1)
+        .ok_or_else(|| format!("{text:?} is not a speed: write 1 or 1/p with a whole p >= 1"))
+}
+
+/// Parses a cell `row,col`.
+pub fn parse_cell(text: &str) -> Result<Cell, String> {
+    let (row, col) = text
+        .split_once(',')
+        .ok_or_else(|| format!("{text:?} is not a cell: write row,col"))?;
+    let number = |part: &str| {
+        part.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{text:?} is not a cell: row and col are whole numbers"))
+    };
+    Ok(Cell::new(number(row)?, number(col)?))
+}
+
+#[derive(Debug, Args)]
+pub struct ExportCommandArgs {
+    /// Plan JSON file, as printed by `gaswarm plan`.
+    pub plan: PathBuf,
+    /// The map file the plan was made on.
+    #[arg(long)]
+    pub map: PathBuf,
+    #[command(flatten)]
+    pub export: ExportArgs,
+}
+
+/// `gaswarm plan`: plans the mission, prints the plan JSON and writes the exports.
+pub fn plan(args: &PlanArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&args.map)
+        .with_context(|| format!("cannot read map file {}", args.map.display()))?;
+    let grid = Grid::parse(&text).with_context(|| format!("invalid map {}", args.map.display()))?;
+    let mission = Mission::new(grid, args.uavs, &args.starts).context("invalid mission")?;
+    // Checked before planning, so a typo does not cost a GA run.
+    let geo = args.export.geo().context("invalid georeference")?;
+    let settings = args.settings();
+    settings.validate(&mission).context("invalid settings")?;
+    let pool = gaswarm::pool(args.threads)?;
+    let started = Instant::now();
+    let cancel = AtomicBool::new(false);
+    let plan = pool
+        .install(|| solve(&mission, &settings, &cancel, |_| {}))
+        .context("invalid settings")?;
+    let view = PlanView::new(&plan, started.elapsed().as_millis() as u64);
+    if args.render {
+        eprint!("{}", super::render::render(mission.grid(), &plan));
+    }
+    println!("{}", serde_json::to_string_pretty(&view)?);
+    if let Some(dir) = &args.export.dir {
+        if geo.is_none() {
+            eprintln!(
+                "no georeference (--geo, or --geo-lat, --geo-lon and --cell-size): only the SVG"
+            );
+        }
+        for path in gaswarm::export::write::write_all(dir, &view, mission.grid(), geo.as_ref())? {
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    Ok(())
+}
+
+/// `gaswarm export`: writes the exports of a saved plan JSON.
+pub fn export(args: &ExportCommandArgs) -> Result<()> {
+    let dir = args
+        .export
+        .dir
+        .as_ref()
+        .context("--export DIR is required")?;
+    let geo = args.export.geo().context("invalid georeference")?;
+    let text = std::fs::read_to_string(&args.map)
+        .with_context(|| format!("cannot read map file {}", args.map.display()))?;
+    let grid = Grid::parse(&text).with_context(|| format!("invalid map {}", args.map.display()))?;
+    let plan = std::fs::read_to_string(&args.plan)
+        .with_context(|| format!("cannot read plan file {}", args.plan.display()))?;
+    let view: PlanView = serde_json::from_str(&plan)
+        .with_context(|| format!("{} is not a plan JSON", args.plan.display()))?;
+    for path in gaswarm::export::write::write_all(dir, &view, &grid, geo.as_ref())? {
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,312 @@
+//! `gaswarm serve` and `gaswarm healthcheck`: run the planning service, and ask a running
+//! one whether it is healthy.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Address to listen on; port 0 picks a free port. The bound address is printed on stdout.
+    #[arg(long, env = "GASWARM_ADDR", default_value = gaswarm::config::DEFAULT_ADDR)]
+    pub addr: String,
+    /// Worker threads for the GA, all jobs together [default: one per core].
+    #[arg(long, env = "GASWARM_WORKERS")]
+    pub workers: Option<usize>,
+    /// Jobs planned at once; the workers are split evenly between them [default: one per worker].
+    #[arg(long, env = "GASWARM_PARALLEL_JOBS")]
+    pub parallel_jobs: Option<usize>,
+    /// Jobs that may wait for a worker; beyond that, submissions get 503 with Retry-After.
+    #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = gaswarm::config::DEFAULT_QUEUE_CAPACITY)]
+    pub queue_capacity: usize,
+    /// Directory of the job store (SQLite, created if missing).
+    #[arg(long, env = "GASWARM_DATA_DIR", default_value = "./data")]
+    pub data_dir: PathBuf,
+    /// Origin allowed to call the API from a browser (CORS); repeat, or separate with commas.
+    /// CORS is off without one.
+    #[arg(
+        long = "cors-origin",
+        env = "GASWARM_CORS_ORIGIN",
+        value_delimiter = ','
+    )]
+    pub cors_origins: Vec<String>,
+    /// Log format on stderr (the level comes from RUST_LOG, default info).
+    #[arg(long, env = "GASWARM_LOG_FORMAT", value_enum, default_value_t = gaswarm::telemetry::LogFormat::Human)]
+    pub log_format: gaswarm::telemetry::LogFormat,
+    /// Largest accepted request body, in bytes.
+    #[arg(long, env = "GASWARM_MAX_BODY_BYTES", default_value_t = gaswarm::config::DEFAULT_BODY_LIMIT)]
+    pub max_body_bytes: usize,
+    /// Runs a job may start (restarts after crashes included) before it is failed.
+    #[arg(long, env = "GASWARM_MAX_ATTEMPTS", default_value_t = gaswarm::config::DEFAULT_MAX_ATTEMPTS)]
+    pub max_attempts: u32,
+    /// Seconds each shutdown step may wait (running jobs, open connections).
+    #[arg(long, env = "GASWARM_SHUTDOWN_GRACE_SECS", default_value_t = gaswarm::config::DEFAULT_SHUTDOWN_GRACE_SECS)]
+    pub shutdown_grace_secs: u64,
+    /// Wall time one run of a job may take (e.g. 90s, 30m, 2h); past it the job is failed
+    /// with its best plan so far. 0 turns the limit off.
+    #[arg(long, env = "GASWARM_JOB_TIMEOUT", default_value = "1h", value_parser = humantime::parse_duration)]
+    pub job_timeout: std::time::Duration,
+    /// Finished jobs older than this are deleted with their idempotency keys (e.g. 7d, 24h).
+    /// 0 keeps them forever.
+    #[arg(long, env = "GASWARM_RETENTION", default_value = "7d", value_parser = humantime::parse_duration)]
+    pub retention: std::time::Duration,
+    /// Bearer token that opens /v1 (and /metrics unless --metrics-public); repeat for
+    /// several (rotation). Without any token the API is open.
+    #[arg(
+        long = "api-token",
+        env = "GASWARM_API_TOKENS",
+        value_delimiter = ',',
+        hide_env_values = true
+    )]
+    pub api_tokens: Vec<gaswarm::config::ApiToken>,
+    /// File of bearer tokens, one a line (blank lines and lines starting with # skipped).
+    #[arg(long, env = "GASWARM_API_TOKEN_FILE")]
+    pub api_token_file: Option<PathBuf>,
+    /// Serve /metrics without a token even when tokens are set.
+    #[arg(long, env = "GASWARM_METRICS_PUBLIC")]
+    pub metrics_public: bool,
+    /// Largest map height and width, in cells.
+    #[arg(long, env = "GASWARM_MAX_MAP_SIDE", default_value_t = gaswarm::wire::Limits::default().max_side)]
+    pub max_map_side: usize,
+    /// Most free cells of a map.
+    #[arg(long, env = "GASWARM_MAX_FREE_CELLS", default_value_t = gaswarm::wire::Limits::default().max_free_cells)]
+    pub max_free_cells: usize,
+    /// Most UAVs of a mission.
+    #[arg(long, env = "GASWARM_MAX_UAVS", default_value_t = gaswarm::wire::Limits::default().max_uavs)]
+    pub max_uavs: usize,
+    /// Largest GA population (paper planner).
+    #[arg(long, env = "GASWARM_MAX_POPULATION", default_value_t = gaswarm::wire::Limits::default().max_population)]
+    pub max_population: usize,
+    /// Most GA generations (paper planner).
+    #[arg(long, env = "GASWARM_MAX_GENERATIONS", default_value_t = gaswarm::wire::Limits::default().max_generations)]
+    pub max_generations: u32,
+    /// Largest evaluation budget, population x generations x free cells (paper planner).
+    #[arg(long, env = "GASWARM_MAX_EVALUATIONS", default_value_t = gaswarm::wire::Limits::default().max_evaluations)]
+    pub max_evaluations: u64,
+    /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
+    #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
+    pub max_event_streams: usize,
+}
+
+impl ServeArgs {
+    /// The settings these arguments ask for.
+    ///
+    /// # Errors
+    /// When `--api-token-file` cannot be read or holds a bad token.
+    pub fn settings(&self) -> Result<gaswarm::config::Settings> {
+        let workers = self
+            .workers
+            .unwrap_or_else(gaswarm::config::default_workers)
+            .max(1);
+        let mut settings = gaswarm::config::Settings::new(self.data_dir.clone(), workers);
+        settings.jobs.queue_capacity = self.queue_capacity;
+        settings.jobs.parallel_jobs = self.parallel_jobs;
+        settings.jobs.max_attempts = self.max_attempts.max(1);
+        settings.cors_origins = self.cors_origins.clone();
+        settings.body_limit = self.max_body_bytes;
+        settings.shutdown_grace = std::time::Duration::from_secs(self.shutdown_grace_secs);
+        let zero_is_off = |d: std::time::Duration| (!d.is_zero()).then_some(d);
+        settings.jobs.job_timeout = zero_is_off(self.job_timeout);
+        settings.jobs.retention = zero_is_off(self.retention);
+        settings.api_tokens = self.api_tokens.clone();
+        if let Some(path) = &self.api_token_file {
+            let text = std::fs::read_to_string(path)
+                .map_err(|err| anyhow!("cannot read --api-token-file {}: {err}", path.display()))?;
+            for (idx, line) in text.lines().enumerate() {
+                let line = line.trim();
+                if line.is_empty() || line.starts_with('#') {
+                    continue;
+                }
+                let token = line
+                    .parse()
+                    .map_err(|err| anyhow!("{}, line {}: {err}", path.display(), idx + 1))?;
+                settings.api_tokens.push(token);
+            }
+        }
+        settings.metrics_public = self.metrics_public;
+        settings.limits = gaswarm::wire::Limits {
+            max_side: self.max_map_side,
+            max_free_cells: self.max_free_cells,
+            max_uavs: self.max_uavs,
+            max_population: self.max_population,
+            max_generations: self.max_generations,
+            max_evaluations: self.max_evaluations,
+        };
+        settings.max_event_streams = self.max_event_streams;
+        Ok(settings)
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct HealthcheckArgs {
+    /// Address of the server; an unspecified host (0.0.0.0, [::]) means this machine.
+    #[arg(long, env = "GASWARM_ADDR", default_value = gaswarm::config::DEFAULT_ADDR)]
+    pub addr: String,
+    /// Seconds to wait for the answer.
+    #[arg(long, default_value_t = 3)]
+    pub timeout_secs: u64,
+}
+
+/// `gaswarm serve`: binds the address, prints it, and serves until SIGINT or SIGTERM.
+pub fn serve(args: &ServeArgs) -> Result<()> {
+    gaswarm::telemetry::init(args.log_format);
+    let settings = args.settings()?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_name("gaswarm-io")
+        .build()
+        .context("cannot start the async runtime")?;
+    runtime.block_on(async {
+        let listener = tokio::net::TcpListener::bind(&args.addr)
+            .await
+            .with_context(|| format!("cannot listen on {}", args.addr))?;
+        let addr = listener.local_addr()?;
+        // Tests and scripts that bind port 0 read the address from this line.
+        println!("gaswarm listening on http://{addr}");
+        std::io::Write::flush(&mut std::io::stdout())?;
+        gaswarm::server::serve(listener, settings, shutdown_signal())
+            .await
+            .context("the server failed")
+    })
+}
+
+/// Completes on SIGINT (Ctrl-C) or SIGTERM (what container runtimes send).
+async fn shutdown_signal() {
+    let interrupt = async {
+        if tokio::signal::ctrl_c().await.is_err() {
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut signal) => {
+                signal.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        () = interrupt => {}
+        () = terminate => {}
+    }
+}
+
+/// GETs /healthz with a plain HTTP/1.1 request, so the container image needs no curl.
+pub fn healthcheck(args: &HealthcheckArgs) -> Result<()> {
+    use std::io::{Read, Write};
+    use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
+    use std::time::Duration;
+
+    let mut addr: SocketAddr = args
+        .addr
+        .to_socket_addrs()
+        .with_context(|| format!("invalid address {}", args.addr))?
+        .next()
+        .with_context(|| format!("{} resolves to nothing", args.addr))?;
+    if addr.ip().is_unspecified() {
+        addr.set_ip(match addr {
+            SocketAddr::V4(_) => std::net::Ipv4Addr::LOCALHOST.into(),
+            SocketAddr::V6(_) => std::net::Ipv6Addr::LOCALHOST.into(),
+        });
+    }
+    let timeout = Duration::from_secs(args.timeout_secs.max(1));
+    let mut stream = TcpStream::connect_timeout(&addr, timeout)
+        .with_context(|| format!("cannot connect to {addr}"))?;
+    stream.set_read_timeout(Some(timeout))?;
+    stream.set_write_timeout(Some(timeout))?;
+    write!(
+        stream,
+        "GET /healthz HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )?;
+    let mut head = [0u8; 64];
+    let read = stream.read(&mut head)?;
+    let status_line = String::from_utf8_lossy(&head[..read]);
+    if status_line.starts_with("HTTP/1.1 200") || status_line.starts_with("HTTP/1.0 200") {
+        println!("healthy: {addr}");
+        Ok(())
+    } else {
+        bail!(
+            "unhealthy: {addr} answered {:?}",
+            status_line.lines().next().unwrap_or("")
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use crate::cli::{Cli, Command};
+
+    fn serve_settings(args: &[&str]) -> Result<gaswarm::config::Settings, String> {
+        let mut argv = vec!["gaswarm", "serve"];
+        argv.extend_from_slice(args);
+        match Cli::try_parse_from(argv)
+            .map_err(|err| err.to_string())?
+            .command
+        {
+            Command::Serve(serve) => serve.settings().map_err(|err| err.to_string()),
+            other => panic!("parsed {other:?}"),
+        }
+    }
+
+    #[test]
+    fn serve_hardening_flags() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("tokens");
+        std::fs::write(&file, "# rotation\nfile-one\n\n  file-two  \n").unwrap();
+        let settings = serve_settings(&[
+            "--api-token",
+            "cli-token",
+            "--api-token-file",
+            file.to_str().unwrap(),
+            "--job-timeout",
+            "90s",
+            "--retention",
+            "0",
+            "--max-uavs",
+            "8",
+            "--max-evaluations",
+            "1000",
+            "--metrics-public",
+        ])
+        .unwrap();
+        let tokens: Vec<&str> = settings.api_tokens.iter().map(|t| t.0.as_str()).collect();
+        assert_eq!(tokens, ["cli-token", "file-one", "file-two"]);
+        assert_eq!(
+            settings.jobs.job_timeout,
+            Some(std::time::Duration::from_secs(90))
+        );
+        assert_eq!(settings.jobs.retention, None);
+        assert_eq!(settings.limits.max_uavs, 8);
+        assert_eq!(settings.limits.max_evaluations, 1000);
+        assert!(settings.metrics_public);
+        // Tokens never show in a settings dump.
+        let dump = format!("{settings:?}");
+        for token in tokens {
+            assert!(!dump.contains(token), "{dump}");
+        }
+
+        let defaults = serve_settings(&[]).unwrap();
+        assert_eq!(
+            defaults.jobs.job_timeout,
+            Some(std::time::Duration::from_secs(
+                gaswarm::config::DEFAULT_JOB_TIMEOUT_SECS
+            ))
+        );
+        assert_eq!(
+            defaults.jobs.retention,
+            Some(std::time::Duration::from_secs(
+                gaswarm::config::DEFAULT_RETENTION_SECS
+            ))
+        );
+        assert!(defaults.api_tokens.is_empty() || std::env::var("GASWARM_API_TOKENS").is_ok());
+        std::fs::write(&file, "bad token\n").unwrap();
+        let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
+        assert!(err.contains("line 1"), "{err}");
+    }
+}
