@@ -54,6 +54,8 @@ impl std::str::FromStr for ApiToken {
 }
 
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
+/// Relative to the working directory; the container image sets `/data`, its volume.
+pub const DEFAULT_DATA_DIR: &str = "./data";
 pub const DEFAULT_QUEUE_CAPACITY: usize = 64;
 pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
 pub const DEFAULT_BODY_LIMIT: usize = 1024 * 1024;

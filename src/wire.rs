@@ -154,8 +154,8 @@ pub struct GeoView {
     /// The side of a cell, in metres.
     pub cell_size_m: f64,
     /// The azimuth of the grid's "up" (decreasing rows), clockwise from true north, in degrees.
-    /// Default 0: rows run south and columns east.
-    #[serde(default)]
+    /// Default [`GeoView::DEFAULT_ROTATION_DEG`].
+    #[serde(default = "GeoView::default_rotation_deg")]
     pub rotation_deg: f64,
     /// Flight altitude above home, in metres. Default [`GeoView::DEFAULT_ALTITUDE_M`].
     #[serde(default = "GeoView::default_altitude_m")]
@@ -175,11 +175,17 @@ pub struct LatLonView {
 }
 
 impl GeoView {
+    /// The default rotation: 0, so rows run south and columns east.
+    pub const DEFAULT_ROTATION_DEG: f64 = 0.0;
     /// The default flight altitude: 30 m above home, clear of trees and buildings of a few
     /// storeys and far below the usual 120 m ceiling.
     pub const DEFAULT_ALTITUDE_M: f64 = 30.0;
     /// The default ground speed: 5 m/s, a gentle survey speed for small multirotors.
     pub const DEFAULT_SPEED_M_S: f64 = 5.0;
+
+    fn default_rotation_deg() -> f64 {
+        Self::DEFAULT_ROTATION_DEG
+    }
 
     fn default_altitude_m() -> f64 {
         Self::DEFAULT_ALTITUDE_M

@@ -1,5 +1,9 @@
 //! Argument pieces that several subcommands share: the planner name, the GA and revisit
-//! parameters, and where to write exports with their georeference.
+//! parameters, where to write exports with their georeference, and the output folder of
+//! the experiments.
+//!
+//! Every default comes from the library's constant or `Default` impl, so `--help` and the
+//! API cannot drift apart.
 
 use std::path::PathBuf;
 
@@ -8,6 +12,9 @@ use clap::Args;
 use gaswarm::geo::{GeoError, GeoRef, LatLon};
 use gaswarm::plan::{GaConfig, Planner, RevisitConfig};
 use gaswarm::wire::GeoView;
+
+/// Where `experiment` and `scale` write their reports unless told otherwise.
+pub const DEFAULT_OUT_DIR: &str = "experiment-out";
 
 /// Parses a planner name (`paper`, `revisit`, `greedy`).
 pub fn parse_planner(name: &str) -> Result<Planner, String> {
@@ -26,83 +33,82 @@ pub struct GaArgs {
     /// Seed of every random choice.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Individuals per generation [default: 1000].
-    #[arg(long)]
-    pub population: Option<usize>,
-    /// Generation limit [default: 500].
-    #[arg(long)]
-    pub generations: Option<u32>,
-    /// Probability of crossover per child [default: 0.9].
-    #[arg(long)]
-    pub crossover_rate: Option<f64>,
-    /// Probability of mutation per gene on a flown path [default: 0.02].
-    #[arg(long)]
-    pub mutation_rate: Option<f64>,
-    /// Tournament size [default: 3].
-    #[arg(long)]
-    pub tournament_size: Option<usize>,
-    /// Elites kept per generation [default: 2].
-    #[arg(long)]
-    pub elites: Option<usize>,
+    /// Individuals per generation.
+    #[arg(long, default_value_t = GaConfig::default().population)]
+    pub population: usize,
+    /// Generation limit.
+    #[arg(long, default_value_t = GaConfig::default().generations)]
+    pub generations: u32,
+    /// Probability of crossover per child.
+    #[arg(long, default_value_t = GaConfig::default().crossover_rate)]
+    pub crossover_rate: f64,
+    /// Probability of mutation per gene on a flown path.
+    #[arg(long, default_value_t = GaConfig::default().mutation_rate)]
+    pub mutation_rate: f64,
+    /// Tournament size.
+    #[arg(long, default_value_t = GaConfig::default().tournament_size)]
+    pub tournament_size: usize,
+    /// Elites kept per generation.
+    #[arg(long, default_value_t = GaConfig::default().elites)]
+    pub elites: usize,
     /// Simulation epoch limit [default: 2 x the count bound].
     #[arg(long)]
     pub max_epochs: Option<u32>,
     /// Turn off the memetic hill-climbing of each new best individual.
     #[arg(long)]
     pub no_local_search: bool,
-    /// Generations without improvement before a restart (0: never) [default: 50].
-    #[arg(long)]
-    pub stagnation: Option<u32>,
+    /// Generations without improvement before a restart (0: never).
+    #[arg(long, default_value_t = GaConfig::default().stagnation)]
+    pub stagnation: u32,
     /// Turn off the repair of genes that would trap a UAV on its own trail.
     #[arg(long)]
     pub no_repair: bool,
 }
 
 impl GaArgs {
-    /// The configuration, through the same defaults as the API's `ga` object.
+    /// The configuration: the given parameters over [`GaConfig::default`].
     pub fn config(&self) -> GaConfig {
-        gaswarm::wire::GaParams {
+        let defaults = GaConfig::default();
+        GaConfig {
             population: self.population,
             generations: self.generations,
             crossover_rate: self.crossover_rate,
             mutation_rate: self.mutation_rate,
             tournament_size: self.tournament_size,
             elites: self.elites,
-            seed: self.seed,
-            max_epochs: self.max_epochs,
-            local_search: self.no_local_search.then_some(false),
-            repair: self.no_repair.then_some(false),
+            seed: self.seed.unwrap_or(defaults.seed),
+            max_epochs: self.max_epochs.or(defaults.max_epochs),
+            local_search: defaults.local_search && !self.no_local_search,
+            repair: defaults.repair && !self.no_repair,
             stagnation: self.stagnation,
         }
-        .config()
     }
 }
 
 /// Revisit planner parameters; every default is [`RevisitConfig::default`].
 #[derive(Debug, Args, Clone)]
 pub struct RevisitArgs {
-    /// Revisit planner: starting partitions searched [default: 24].
-    #[arg(long)]
-    pub restarts: Option<u32>,
-    /// Revisit planner: route evaluations per restart's local search [default: 4000].
-    #[arg(long)]
-    pub budget: Option<u64>,
+    /// Revisit planner: starting partitions searched.
+    #[arg(long, default_value_t = RevisitConfig::default().restarts)]
+    pub restarts: u32,
+    /// Revisit planner: route evaluations per restart's local search.
+    #[arg(long, default_value_t = RevisitConfig::default().budget)]
+    pub budget: u64,
 }
 
 impl RevisitArgs {
-    /// The configuration, over [`RevisitConfig::default`].
+    /// The configuration: the given parameters over [`RevisitConfig::default`].
     pub fn config(&self) -> RevisitConfig {
-        let defaults = RevisitConfig::default();
         RevisitConfig {
-            restarts: self.restarts.unwrap_or(defaults.restarts),
-            budget: self.budget.unwrap_or(defaults.budget),
-            ..defaults
+            restarts: self.restarts,
+            budget: self.budget,
+            ..RevisitConfig::default()
         }
     }
 }
 
 /// Where to write the exports, and the georeference the geographic ones need.
-#[derive(Debug, Args, Default)]
+#[derive(Debug, Args)]
 pub struct ExportArgs {
     /// Write the exports into DIR: plan.svg always; with a georeference (--geo or
     /// --geo-lat/--geo-lon/--cell-size) also plan.geojson, uav-N.plan and uav-N.waypoints.
@@ -126,16 +132,20 @@ pub struct ExportArgs {
     /// Side of a cell, in metres.
     #[arg(long, requires = "geo_lat")]
     pub cell_size: Option<f64>,
-    /// Azimuth of the grid's "up" (decreasing rows), clockwise from true north, in degrees
-    /// [default: 0].
-    #[arg(long, requires = "geo_lat", allow_negative_numbers = true)]
-    pub rotation: Option<f64>,
-    /// Flight altitude above home, in metres [default: 30].
-    #[arg(long, requires = "geo_lat")]
-    pub altitude: Option<f64>,
-    /// Ground speed, in metres per second; an epoch lasts cell size / speed [default: 5].
-    #[arg(long, requires = "geo_lat")]
-    pub speed: Option<f64>,
+    /// Azimuth of the grid's "up" (decreasing rows), clockwise from true north, in degrees.
+    #[arg(
+        long,
+        requires = "geo_lat",
+        allow_negative_numbers = true,
+        default_value_t = GeoView::DEFAULT_ROTATION_DEG
+    )]
+    pub rotation: f64,
+    /// Flight altitude above home, in metres.
+    #[arg(long, requires = "geo_lat", default_value_t = GeoView::DEFAULT_ALTITUDE_M)]
+    pub altitude: f64,
+    /// Ground speed, in metres per second; an epoch lasts cell size / speed.
+    #[arg(long, requires = "geo_lat", default_value_t = GeoView::DEFAULT_SPEED_M_S)]
+    pub speed: f64,
 }
 
 /// Why the command line's georeference is unusable.
@@ -181,9 +191,9 @@ impl ExportArgs {
         Ok(Some(GeoRef::new(
             LatLon { lat, lon },
             cell_size_m,
-            self.rotation.unwrap_or(0.0),
-            self.altitude.unwrap_or(GeoView::DEFAULT_ALTITUDE_M),
-            self.speed.unwrap_or(GeoView::DEFAULT_SPEED_M_S),
+            self.rotation,
+            self.altitude,
+            self.speed,
         )?))
     }
 }

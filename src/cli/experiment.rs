@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use rayon::prelude::*;
 
-use super::args::{GaArgs, parse_planner};
+use super::args::{DEFAULT_OUT_DIR, GaArgs, parse_planner};
 use gaswarm::maps::{BUILTIN, BuiltinMap, builtin};
 use gaswarm::plan::{GaConfig, Mission, Planner, Settings, solve};
 
@@ -48,13 +48,13 @@ pub struct ExperimentArgs {
     #[arg(long, value_delimiter = ',', default_value = "1,2,3,4")]
     pub uavs: Vec<usize>,
     /// Population sizes, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "1000")]
+    #[arg(long, value_delimiter = ',', default_values_t = [GaConfig::default().population])]
     pub populations: Vec<usize>,
     /// Generation limits, comma-separated.
     #[arg(
         long = "generation-limits",
         value_delimiter = ',',
-        default_value = "500"
+        default_values_t = [GaConfig::default().generations]
     )]
     pub generation_limits: Vec<u32>,
     /// Independent runs per configuration; run r uses seed `seed + r`.
@@ -66,13 +66,13 @@ pub struct ExperimentArgs {
     pub paper_grid: bool,
     /// Planner: paper (the paper's experiment), revisit or greedy; the optimum column is
     /// the paper-rule optimum for paper and the revisit optimum for the others.
-    #[arg(long, default_value = "paper", value_parser = parse_planner)]
+    #[arg(long, default_value = Planner::Paper.name(), value_parser = parse_planner)]
     pub planner: Planner,
     /// Other GA parameters (population and generations come from the grid above).
     #[command(flatten)]
     pub ga: GaArgs,
     /// Output directory for experiment.md and experiment.csv.
-    #[arg(long, default_value = "experiment-out")]
+    #[arg(long, default_value = DEFAULT_OUT_DIR)]
     pub out: PathBuf,
 }
 

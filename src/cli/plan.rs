@@ -21,7 +21,7 @@ pub struct PlanArgs {
     #[arg(long, short = 'k')]
     pub uavs: usize,
     /// Planner.
-    #[arg(long, default_value = "revisit", value_parser = parse_planner)]
+    #[arg(long, default_value = gaswarm::wire::DEFAULT_PLANNER.name(), value_parser = parse_planner)]
     pub planner: Planner,
     /// Start cell `row,col` of the next UAV; repeat once per UAV, in UAV order. UAVs without
     /// one take the default starts.
@@ -152,4 +152,81 @@ pub fn export(args: &ExportCommandArgs) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use gaswarm::plan::{GaConfig, RevisitConfig};
+
+    use super::*;
+    use crate::cli::{Cli, Command};
+
+    fn settings(args: &[&str]) -> Settings {
+        let mut argv = vec!["gaswarm", "plan", "map.txt", "--uavs", "2"];
+        argv.extend_from_slice(args);
+        match Cli::try_parse_from(argv).unwrap().command {
+            Command::Plan(plan) => plan.settings(),
+            other => panic!("parsed {other:?}"),
+        }
+    }
+
+    #[test]
+    fn defaults_are_the_library_defaults() {
+        let expected = Settings {
+            planner: gaswarm::wire::DEFAULT_PLANNER,
+            options: PlanOptions::default(),
+            ga: GaConfig::default(),
+            revisit: RevisitConfig::default(),
+        };
+        assert_eq!(settings(&[]), expected);
+    }
+
+    #[test]
+    fn flags_set_the_settings() {
+        let got = settings(&[
+            "--planner",
+            "paper",
+            "--seed",
+            "7",
+            "--population",
+            "30",
+            "--mutation-rate",
+            "0.5",
+            "--no-local-search",
+            "--no-repair",
+            "--max-epochs",
+            "40",
+            "--restarts",
+            "3",
+            "--budget",
+            "10",
+            "--uav-speed",
+            "1/2",
+            "--return-to-start",
+        ]);
+        let expected = Settings {
+            planner: Planner::Paper,
+            options: PlanOptions {
+                return_to_start: true,
+                periods: vec![2],
+            },
+            ga: GaConfig {
+                seed: 7,
+                population: 30,
+                mutation_rate: 0.5,
+                local_search: false,
+                repair: false,
+                max_epochs: Some(40),
+                ..GaConfig::default()
+            },
+            revisit: RevisitConfig {
+                restarts: 3,
+                budget: 10,
+                ..RevisitConfig::default()
+            },
+        };
+        assert_eq!(got, expected);
+    }
 }

@@ -13,7 +13,7 @@ use clap::Args;
 use gaswarm::plan::generate::{random_field, spread_starts};
 use gaswarm::plan::{Mission, Planner, Settings, check::check_plan, solve};
 
-use super::args::{RevisitArgs, parse_planner};
+use super::args::{DEFAULT_OUT_DIR, RevisitArgs, parse_planner};
 
 #[derive(Debug, Args)]
 pub struct ScaleArgs {
@@ -28,12 +28,12 @@ pub struct ScaleArgs {
     #[arg(long, default_value_t = 3)]
     pub fields: u64,
     /// Planner.
-    #[arg(long, default_value = "revisit", value_parser = parse_planner)]
+    #[arg(long, default_value = gaswarm::wire::DEFAULT_PLANNER.name(), value_parser = parse_planner)]
     pub planner: Planner,
     #[command(flatten)]
     pub revisit: RevisitArgs,
     /// Output directory for scale.md, scale.csv and scale.svg.
-    #[arg(long, default_value = "experiment-out")]
+    #[arg(long, default_value = DEFAULT_OUT_DIR)]
     pub out: PathBuf,
 }
 

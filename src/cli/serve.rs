@@ -21,7 +21,7 @@ pub struct ServeArgs {
     #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = gaswarm::config::DEFAULT_QUEUE_CAPACITY)]
     pub queue_capacity: usize,
     /// Directory of the job store (SQLite, created if missing).
-    #[arg(long, env = "GASWARM_DATA_DIR", default_value = "./data")]
+    #[arg(long, env = "GASWARM_DATA_DIR", default_value = gaswarm::config::DEFAULT_DATA_DIR)]
     pub data_dir: PathBuf,
     /// Origin allowed to call the API from a browser (CORS); repeat, or separate with commas.
     /// CORS is off without one.
@@ -45,12 +45,12 @@ pub struct ServeArgs {
     pub shutdown_grace_secs: u64,
     /// Wall time one run of a job may take (e.g. 90s, 30m, 2h); past it the job is failed
     /// with its best plan so far. 0 turns the limit off.
-    #[arg(long, env = "GASWARM_JOB_TIMEOUT", default_value = "1h", value_parser = humantime::parse_duration)]
-    pub job_timeout: std::time::Duration,
+    #[arg(long, env = "GASWARM_JOB_TIMEOUT", default_value_t = seconds(gaswarm::config::DEFAULT_JOB_TIMEOUT_SECS))]
+    pub job_timeout: humantime::Duration,
     /// Finished jobs older than this are deleted with their idempotency keys (e.g. 7d, 24h).
     /// 0 keeps them forever.
-    #[arg(long, env = "GASWARM_RETENTION", default_value = "7d", value_parser = humantime::parse_duration)]
-    pub retention: std::time::Duration,
+    #[arg(long, env = "GASWARM_RETENTION", default_value_t = seconds(gaswarm::config::DEFAULT_RETENTION_SECS))]
+    pub retention: humantime::Duration,
     /// Bearer token that opens /v1 (and /metrics unless --metrics-public); repeat for
     /// several (rotation). Without any token the API is open.
     #[arg(
@@ -107,8 +107,8 @@ impl ServeArgs {
         settings.body_limit = self.max_body_bytes;
         settings.shutdown_grace = std::time::Duration::from_secs(self.shutdown_grace_secs);
         let zero_is_off = |d: std::time::Duration| (!d.is_zero()).then_some(d);
-        settings.jobs.job_timeout = zero_is_off(self.job_timeout);
-        settings.jobs.retention = zero_is_off(self.retention);
+        settings.jobs.job_timeout = zero_is_off(*self.job_timeout);
+        settings.jobs.retention = zero_is_off(*self.retention);
         settings.api_tokens = self.api_tokens.clone();
         if let Some(path) = &self.api_token_file {
             let text = std::fs::read_to_string(path)
@@ -136,6 +136,11 @@ impl ServeArgs {
         settings.max_event_streams = self.max_event_streams;
         Ok(settings)
     }
+}
+
+/// A whole number of seconds as a duration that parses and prints like `90s`, `1h`, `7days`.
+fn seconds(secs: u64) -> humantime::Duration {
+    std::time::Duration::from_secs(secs).into()
 }
 
 #[derive(Debug, Args)]
@@ -308,5 +313,18 @@ mod tests {
         std::fs::write(&file, "bad token\n").unwrap();
         let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
         assert!(err.contains("line 1"), "{err}");
+    }
+
+    #[test]
+    fn serve_defaults_are_the_library_defaults() {
+        let defaults = gaswarm::config::Settings::new(
+            gaswarm::config::DEFAULT_DATA_DIR.into(),
+            gaswarm::config::default_workers(),
+        );
+        // Settings has no PartialEq (its tokens are secret); the dump shows every field.
+        assert_eq!(
+            format!("{:?}", serve_settings(&[]).unwrap()),
+            format!("{defaults:?}")
+        );
     }
 }
