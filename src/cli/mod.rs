@@ -1,0 +1,45 @@
+//! The command line: the clap definitions of every subcommand and the code that runs each one
+//! with the library. It belongs to the binary, not the library, and reports errors with
+//! `anyhow`.
+//!
+//! Each subcommand has its file, with its arguments and its `run`-like function; argument
+//! pieces that several share live in `args`, and no subcommand imports from another.
+
+pub mod args;
+pub mod bench;
+pub mod experiment;
+pub mod plan;
+pub mod render;
+pub mod scale;
+pub mod serve;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "gaswarm",
+    version,
+    about = "Full-coverage path planning for UAV swarms"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Plan a mission on a map file and print the plan JSON on stdout.
+    Plan(plan::PlanArgs),
+    /// Export a plan JSON (as printed by `plan`) for ground stations and maps, without planning.
+    Export(plan::ExportCommandArgs),
+    /// Run a grid of (map, UAVs, population, generations) experiments and write Markdown and CSV.
+    Experiment(experiment::ExperimentArgs),
+    /// Plan random fields of growing size and UAV count; report gaps, time and memory.
+    Scale(scale::ScaleArgs),
+    /// Measure fitness evaluations per second and the paper's largest setting.
+    Bench(bench::BenchArgs),
+    /// Run the planning service: the HTTP API, the job store and the worker pool.
+    Serve(serve::ServeArgs),
+    /// Ask a running server's /healthz; exit 0 when it answers 200 (for container health checks).
+    Healthcheck(serve::HealthcheckArgs),
+}
