@@ -1,0 +1,160 @@
+//! The mission's `"geo"` object: [`GeoView`], converted to and from a validated [`GeoRef`].
+
+use serde::{Deserialize, Serialize};
+
+use super::request::InputError;
+use crate::geo::{GeoError, GeoRef, LatLon};
+
+/// The mission's `"geo"` object: where the grid lies on Earth and how it is flown.
+///
+/// See [`crate::geo`] for the meaning of each field and the accepted ranges; the values are
+/// checked when converting into a [`GeoRef`] with `TryFrom`, and a problem names the field.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeoView {
+    /// The outer north-west corner of cell `[0, 0]` (before rotation), WGS 84 degrees.
+    pub origin: LatLonView,
+    /// The side of a cell, in metres.
+    pub cell_size_m: f64,
+    /// The azimuth of the grid's "up" (decreasing rows), clockwise from true north, in degrees.
+    /// Default 0: rows run south and columns east.
+    #[serde(default)]
+    pub rotation_deg: f64,
+    /// Flight altitude above home, in metres. Default [`GeoView::DEFAULT_ALTITUDE_M`].
+    #[serde(default = "GeoView::default_altitude_m")]
+    pub altitude_m: f64,
+    /// Ground speed, in metres per second; an epoch lasts `cell_size_m / speed_m_s` seconds.
+    /// Default [`GeoView::DEFAULT_SPEED_M_S`].
+    #[serde(default = "GeoView::default_speed_m_s")]
+    pub speed_m_s: f64,
+}
+
+/// A WGS 84 position in degrees.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatLonView {
+    pub lat: f64,
+    pub lon: f64,
+}
+
+impl GeoView {
+    /// The default flight altitude: 30 m above home, clear of trees and buildings of a few
+    /// storeys and far below the usual 120 m ceiling.
+    pub const DEFAULT_ALTITUDE_M: f64 = 30.0;
+    /// The default ground speed: 5 m/s, a gentle survey speed for small multirotors.
+    pub const DEFAULT_SPEED_M_S: f64 = 5.0;
+
+    fn default_altitude_m() -> f64 {
+        Self::DEFAULT_ALTITUDE_M
+    }
+
+    fn default_speed_m_s() -> f64 {
+        Self::DEFAULT_SPEED_M_S
+    }
+}
+
+impl TryFrom<&GeoView> for GeoRef {
+    type Error = GeoError;
+
+    fn try_from(view: &GeoView) -> Result<GeoRef, GeoError> {
+        GeoRef::new(
+            LatLon {
+                lat: view.origin.lat,
+                lon: view.origin.lon,
+            },
+            view.cell_size_m,
+            view.rotation_deg,
+            view.altitude_m,
+            view.speed_m_s,
+        )
+    }
+}
+
+impl TryFrom<GeoView> for GeoRef {
+    type Error = GeoError;
+
+    fn try_from(view: GeoView) -> Result<GeoRef, GeoError> {
+        GeoRef::try_from(&view)
+    }
+}
+
+impl From<&GeoRef> for GeoView {
+    /// The normalised form: `rotation_deg` in [0, 360).
+    fn from(geo: &GeoRef) -> GeoView {
+        GeoView {
+            origin: LatLonView {
+                lat: geo.origin().lat,
+                lon: geo.origin().lon,
+            },
+            cell_size_m: geo.cell_size_m(),
+            rotation_deg: geo.rotation_deg(),
+            altitude_m: geo.altitude_m(),
+            speed_m_s: geo.speed_m_s(),
+        }
+    }
+}
+
+/// The georeference of a request's `"geo"`, with a problem naming the field (`geo.origin.lat`,
+/// pointer `/geo/origin/lat`).
+pub(super) fn geo_ref(view: &GeoView) -> Result<GeoRef, InputError> {
+    GeoRef::try_from(view).map_err(|err| {
+        let field = err.field();
+        InputError::new(field.to_string(), field.pointer(), err.to_string())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geo::GeoField;
+
+    /// Parses a `"geo"` object and converts it; `Err` carries the field at fault, or `None`
+    /// for JSON that does not deserialize.
+    fn check(json: &str) -> Result<GeoRef, Option<GeoField>> {
+        let view: GeoView = serde_json::from_str(json).map_err(|_| None)?;
+        GeoRef::try_from(&view).map_err(|err| Some(err.field()))
+    }
+
+    #[test]
+    fn geo_view_defaults_and_round_trip() {
+        let geo = check(r#"{"origin": {"lat": 47.39, "lon": 8.54}, "cell_size_m": 10}"#).unwrap();
+        assert_eq!(geo.rotation_deg(), 0.0);
+        assert_eq!(geo.altitude_m(), GeoView::DEFAULT_ALTITUDE_M);
+        assert_eq!(geo.speed_m_s(), GeoView::DEFAULT_SPEED_M_S);
+        let view = GeoView::from(&geo);
+        let json = serde_json::to_string(&view).unwrap();
+        assert_eq!(
+            json,
+            r#"{"origin":{"lat":47.39,"lon":8.54},"cell_size_m":10.0,"rotation_deg":0.0,"altitude_m":30.0,"speed_m_s":5.0}"#
+        );
+        assert_eq!(GeoRef::try_from(view).unwrap(), geo);
+    }
+
+    #[test]
+    fn geo_view_rejects_unknown_fields_and_bad_values() {
+        assert_eq!(
+            check(r#"{"origin": {"lat": 1, "lon": 2}, "cell_size_m": 10, "alt": 3}"#).err(),
+            Some(None)
+        );
+        assert_eq!(
+            check(r#"{"origin": {"lat": 1, "lon": 2, "h": 0}, "cell_size_m": 10}"#).err(),
+            Some(None)
+        );
+        assert_eq!(
+            check(r#"{"origin": {"lat": 1, "lon": 2}}"#).err(),
+            Some(None)
+        );
+        assert_eq!(
+            check(r#"{"origin": {"lat": 100, "lon": 2}, "cell_size_m": 10}"#).err(),
+            Some(Some(GeoField::OriginLat))
+        );
+        assert_eq!(
+            check(r#"{"origin": {"lat": 1, "lon": 2}, "cell_size_m": 10, "speed_m_s": -1}"#).err(),
+            Some(Some(GeoField::Speed))
+        );
+        let rotated =
+            check(r#"{"origin": {"lat": 1, "lon": 2}, "cell_size_m": 10, "rotation_deg": -45}"#)
+                .unwrap();
+        assert_eq!(rotated.rotation_deg(), 315.0);
+    }
+}

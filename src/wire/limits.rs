@@ -1,0 +1,123 @@
+//! The service's work limits, checked on a valid request before it is queued.
+
+use super::request::{InputError, PlanInput};
+use crate::plan::Planner;
+
+/// The service's work limits, checked on a valid request before it is queued (the CLI
+/// does not use them). Each refusal names the field and the `gaswarm serve` flag that sets
+/// the limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Largest map height and width, in cells (`--max-map-side`).
+    pub max_side: usize,
+    /// Most free cells of a map (`--max-free-cells`).
+    pub max_free_cells: usize,
+    /// Most UAVs (`--max-uavs`).
+    pub max_uavs: usize,
+    /// Largest GA population (`--max-population`), paper planner.
+    pub max_population: usize,
+    /// Most GA generations (`--max-generations`), paper planner.
+    pub max_generations: u32,
+    /// Largest population x generations x free cells (`--max-evaluations`), paper planner.
+    pub max_evaluations: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits {
+            max_side: crate::plan::grid::MAX_SIDE,
+            max_free_cells: 250_000,
+            max_uavs: crate::plan::mission::MAX_UAVS,
+            max_population: 10_000,
+            max_generations: 1_000_000,
+            max_evaluations: 100_000_000_000,
+        }
+    }
+}
+
+impl Limits {
+    /// Checks a validated request against the limits.
+    ///
+    /// # Errors
+    /// An [`InputError`] naming the field and the limit's flag.
+    pub fn check(&self, input: &PlanInput) -> Result<(), InputError> {
+        let grid = input.mission.grid();
+        let map_field = "map";
+        if grid.height() > self.max_side || grid.width() > self.max_side {
+            return Err(InputError::new(
+                map_field,
+                "/map",
+                format!(
+                    "map: the map is {} x {} cells; this server takes at most {} x {} \
+                     (--max-map-side)",
+                    grid.height(),
+                    grid.width(),
+                    self.max_side,
+                    self.max_side
+                ),
+            ));
+        }
+        if grid.n_free() > self.max_free_cells {
+            return Err(InputError::new(
+                map_field,
+                "/map",
+                format!(
+                    "map: the map has {} free cells; this server takes at most {} \
+                     (--max-free-cells)",
+                    grid.n_free(),
+                    self.max_free_cells
+                ),
+            ));
+        }
+        if input.mission.n_uavs() > self.max_uavs {
+            return Err(InputError::new(
+                "uavs",
+                "/uavs",
+                format!(
+                    "uavs: {} UAVs; this server takes at most {} (--max-uavs)",
+                    input.mission.n_uavs(),
+                    self.max_uavs
+                ),
+            ));
+        }
+        if input.settings.planner != Planner::Paper {
+            return Ok(());
+        }
+        let ga = &input.settings.ga;
+        if ga.population > self.max_population {
+            return Err(InputError::new(
+                "ga.population",
+                "/ga/population",
+                format!(
+                    "ga.population: {}; this server takes at most {} (--max-population)",
+                    ga.population, self.max_population
+                ),
+            ));
+        }
+        if ga.generations > self.max_generations {
+            return Err(InputError::new(
+                "ga.generations",
+                "/ga/generations",
+                format!(
+                    "ga.generations: {}; this server takes at most {} (--max-generations)",
+                    ga.generations, self.max_generations
+                ),
+            ));
+        }
+        let evaluations = (ga.population as u64)
+            .saturating_mul(u64::from(ga.generations))
+            .saturating_mul(grid.n_free() as u64);
+        if evaluations > self.max_evaluations {
+            return Err(InputError::new(
+                "ga.generations",
+                "/ga/generations",
+                format!(
+                    "ga.generations: population x generations x free cells is {evaluations}; \
+                     this server takes at most {} (--max-evaluations)",
+                    self.max_evaluations
+                ),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,190 @@
+//! The plan JSON: [`PlanView`] and its parts, made from a core [`Plan`] and read back into one.
+//! The CLI, the store and HTTP all emit the same plan JSON through [`PlanView`].
+
+use serde::{Deserialize, Serialize};
+
+use crate::plan::{Cell, Plan, PlanOptions, Planner, StopReason};
+
+/// A cell as `[row, col]`.
+pub type CellView = [usize; 2];
+
+pub fn cell_view(cell: Cell) -> CellView {
+    [cell.row, cell.col]
+}
+
+pub fn cell_from_view(view: CellView) -> Cell {
+    Cell::new(view[0], view[1])
+}
+
+/// The plan JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanView {
+    pub planner: String,
+    pub uavs: usize,
+    pub covered: bool,
+    /// The makespan: every path has `epochs + 1` cells.
+    pub epochs: u32,
+    /// The largest of the bounds below: no plan can cover the map in fewer epochs.
+    pub lower_bound: u32,
+    pub bounds: BoundsView,
+    /// Covered in `lower_bound` epochs, hence provably optimal.
+    pub optimal: bool,
+    /// Share of free cells visited, in [0, 1].
+    pub coverage: f64,
+    /// `100 * (epochs - lower_bound) / lower_bound` for a covering plan, else null.
+    pub gap_percent: Option<f64>,
+    pub unvisited: Vec<CellView>,
+    pub paths: Vec<UavPathView>,
+    /// Every UAV ends back at its start.
+    #[serde(default)]
+    pub return_to_start: bool,
+    /// Each UAV's period: it moves only in epochs divisible by it (speed 1/period).
+    #[serde(default)]
+    pub periods: Vec<u32>,
+    pub stats: StatsView,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundsView {
+    pub count: u32,
+    pub distance: u32,
+    pub parity: u32,
+    /// Absent from plans stored before the reach bound existed.
+    #[serde(default)]
+    pub reach: u32,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UavPathView {
+    pub uav: usize,
+    pub start: CellView,
+    /// `cells[t]` is the UAV's cell at epoch `t`; a wait repeats the cell.
+    pub cells: Vec<CellView>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StatsView {
+    pub generations: u32,
+    pub best_generation: u32,
+    pub evaluations: u64,
+    pub elapsed_ms: u64,
+    pub seed: u64,
+    pub stop_reason: StopReasonView,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReasonView {
+    LowerBound,
+    Generations,
+    Cancelled,
+}
+
+impl From<StopReason> for StopReasonView {
+    fn from(stop: StopReason) -> Self {
+        match stop {
+            StopReason::LowerBound => StopReasonView::LowerBound,
+            StopReason::Generations => StopReasonView::Generations,
+            StopReason::Cancelled => StopReasonView::Cancelled,
+        }
+    }
+}
+
+impl PlanView {
+    /// The JSON view of a plan; `elapsed_ms` is measured by the caller (the core has no clock).
+    pub fn new(plan: &Plan, elapsed_ms: u64) -> PlanView {
+        PlanView {
+            planner: plan.planner.name().to_owned(),
+            uavs: plan.trajectories.len(),
+            covered: plan.covered,
+            epochs: plan.epochs,
+            lower_bound: plan.bounds.lower,
+            bounds: BoundsView {
+                count: plan.bounds.count,
+                distance: plan.bounds.distance,
+                parity: plan.bounds.parity,
+                reach: plan.bounds.reach,
+            },
+            optimal: plan.optimal(),
+            coverage: plan.coverage(),
+            gap_percent: plan.gap_percent().map(|gap| (gap * 100.0).round() / 100.0),
+            unvisited: plan.unvisited.iter().copied().map(cell_view).collect(),
+            paths: plan
+                .trajectories
+                .iter()
+                .map(|t| UavPathView {
+                    uav: t.uav,
+                    start: cell_view(t.cells[0]),
+                    cells: t.cells.iter().copied().map(cell_view).collect(),
+                })
+                .collect(),
+            return_to_start: plan.options.return_to_start,
+            periods: (0..plan.trajectories.len())
+                .map(|uav| plan.options.period(uav))
+                .collect(),
+            stats: StatsView {
+                generations: plan.stats.generations,
+                best_generation: plan.stats.best_generation,
+                evaluations: plan.stats.evaluations,
+                elapsed_ms,
+                seed: plan.stats.seed,
+                stop_reason: plan.stats.stop.into(),
+            },
+            note: plan.note.clone(),
+        }
+    }
+}
+
+/// Rebuilds a core [`Plan`] from its JSON view, e.g. to re-check a served plan with
+/// [`check_plan`](crate::plan::check::check_plan). `n_free` comes from the mission.
+///
+/// # Errors
+/// When the planner name is unknown.
+pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
+    let planner = Planner::from_name(&view.planner)
+        .ok_or_else(|| format!("unknown planner {:?}", view.planner))?;
+    Ok(Plan {
+        planner,
+        covered: view.covered,
+        epochs: view.epochs,
+        bounds: crate::plan::Bounds {
+            count: view.bounds.count,
+            distance: view.bounds.distance,
+            parity: view.bounds.parity,
+            reach: view.bounds.reach,
+            lower: view.lower_bound,
+        },
+        unvisited: view.unvisited.iter().copied().map(cell_from_view).collect(),
+        n_free,
+        trajectories: view
+            .paths
+            .iter()
+            .map(|path| crate::plan::Trajectory {
+                uav: path.uav,
+                cells: path.cells.iter().copied().map(cell_from_view).collect(),
+            })
+            .collect(),
+        options: PlanOptions {
+            return_to_start: view.return_to_start,
+            periods: view.periods.clone(),
+        },
+        stats: crate::plan::PlanStats {
+            generations: view.stats.generations,
+            best_generation: view.stats.best_generation,
+            evaluations: view.stats.evaluations,
+            seed: view.stats.seed,
+            stop: match view.stats.stop_reason {
+                StopReasonView::LowerBound => StopReason::LowerBound,
+                StopReasonView::Generations => StopReason::Generations,
+                StopReasonView::Cancelled => StopReason::Cancelled,
+            },
+        },
+        note: view.note.clone(),
+    })
+}

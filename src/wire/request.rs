@@ -1,0 +1,582 @@
+//! `POST /v1/jobs`: the mission request ([`CreateJobRequest`]) and its validation into what a
+//! planner needs ([`PlanInput`]), with an [`InputError`] naming the field at fault.
+
+use serde::{Deserialize, Serialize};
+
+use super::geo::{GeoView, geo_ref};
+use super::plan::{CellView, cell_from_view};
+use crate::geo::GeoRef;
+use crate::plan::grid::ParseErrorKind;
+use crate::plan::solution::MAX_PERIOD;
+use crate::plan::{
+    Cell, GaConfig, Grid, Mission, MissionError, OptionsError, PlanOptions, Planner, RevisitConfig,
+    Settings,
+};
+
+/// The longest accepted `label`, in characters.
+pub const MAX_LABEL_CHARS: usize = 200;
+
+/// The largest accepted `population x uavs x free cells`: the bytes of one generation's
+/// genomes (the GA holds two generations). Without it one request could exhaust the
+/// server's memory; the configurable limits (`Limits`) come on top of it.
+pub const MAX_GENOME_BYTES: u64 = 256 * 1024 * 1024;
+
+/// Bytes the revisit planner holds per (UAV, free cell): a distance and an assignment pair.
+const REVISIT_BYTES_PER_PAIR: u64 = 24;
+
+/// `POST /v1/jobs`: a mission to plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CreateJobRequest {
+    #[serde(deserialize_with = "object")]
+    pub map: MapSpec,
+    pub uavs: usize,
+    /// Starts of the first UAVs, `[row, col]`; the others take the default starts.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub starts: Vec<CellView>,
+    #[serde(default = "default_planner")]
+    pub planner: String,
+    #[serde(default, deserialize_with = "object")]
+    pub ga: GaParams,
+    /// The revisit planner's parameters.
+    #[serde(
+        default,
+        deserialize_with = "object",
+        skip_serializing_if = "is_default"
+    )]
+    pub revisit: RevisitParams,
+    /// Every UAV flies back to its start; the makespan includes the flight back.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub return_to_start: Option<bool>,
+    /// Speed of each of the first UAVs, `1/p` (it moves every p-th epoch); others fly at 1.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub speeds: Option<Vec<f64>>,
+    /// Free text echoed back with the job.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub label: Option<String>,
+    /// Where the grid lies on Earth and how it is flown; needed by the geographic exports.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub geo: Option<GeoView>,
+}
+
+/// A struct field that must be a JSON object: serde's derive also reads structs from arrays
+/// (`[20, 2]` as a population and generations), which `openapi.yaml` does not allow.
+fn object<'de, D, T>(deserializer: D) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    struct ObjectOnly<T>(std::marker::PhantomData<T>);
+    impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for ObjectOnly<T> {
+        type Value = T;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("an object")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+            T::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+        }
+    }
+    deserializer.deserialize_map(ObjectOnly(std::marker::PhantomData))
+}
+
+/// An optional field that, when present, must not be null (`openapi.yaml` has no nullable
+/// request fields): absent gives `None` through `#[serde(default)]`, `null` is an error.
+fn present<'de, D, T>(deserializer: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    T::deserialize(deserializer).map(Some)
+}
+
+fn default_planner() -> String {
+    DEFAULT_PLANNER.name().to_owned()
+}
+
+/// The planner of a mission that names none: the revisit planner, which covers every
+/// connected map and matches or beats the paper planner's epochs on all the paper's maps.
+pub const DEFAULT_PLANNER: Planner = Planner::Revisit;
+
+fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
+}
+
+/// The map of a mission: inline `rows` or a built-in map's `name`, exactly one of them.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSpec {
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub rows: Option<Vec<String>>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub name: Option<String>,
+}
+
+/// GA parameters of a request; each missing one takes its [`GaConfig::default`] value.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaParams {
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub population: Option<usize>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub generations: Option<u32>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub crossover_rate: Option<f64>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub mutation_rate: Option<f64>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub tournament_size: Option<usize>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub elites: Option<usize>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub seed: Option<u64>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub max_epochs: Option<u32>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub local_search: Option<bool>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub repair: Option<bool>,
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub stagnation: Option<u32>,
+}
+
+/// Parameters of the revisit planner; each missing one takes its default.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RevisitParams {
+    /// Starting partitions of the territory search.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub restarts: Option<u32>,
+    /// Route evaluations per restart's local search.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub budget: Option<u64>,
+    /// Population of the decoder GA (small maps).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub population: Option<usize>,
+    /// Generations of the decoder GA (small maps).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub generations: Option<u32>,
+}
+
+/// The largest accepted revisit restarts.
+pub const MAX_RESTARTS: u32 = 1024;
+
+impl RevisitParams {
+    /// The full configuration over the defaults.
+    ///
+    /// # Errors
+    /// An [`InputError`] naming a parameter out of range.
+    pub fn config(&self) -> Result<RevisitConfig, InputError> {
+        let defaults = RevisitConfig::default();
+        let config = RevisitConfig {
+            restarts: self.restarts.unwrap_or(defaults.restarts),
+            budget: self.budget.unwrap_or(defaults.budget),
+            decoder_population: self.population.unwrap_or(defaults.decoder_population),
+            decoder_generations: self.generations.unwrap_or(defaults.decoder_generations),
+            ..defaults
+        };
+        if !(1..=MAX_RESTARTS).contains(&config.restarts) {
+            return Err(InputError::new(
+                "revisit.restarts",
+                "/revisit/restarts",
+                format!(
+                    "revisit.restarts: must be between 1 and {MAX_RESTARTS}, got {}",
+                    config.restarts
+                ),
+            ));
+        }
+        if config.budget > 10_000_000 {
+            return Err(InputError::new(
+                "revisit.budget",
+                "/revisit/budget",
+                format!(
+                    "revisit.budget: must be at most 10000000, got {}",
+                    config.budget
+                ),
+            ));
+        }
+        if !(2..=crate::plan::ga::MAX_POPULATION).contains(&config.decoder_population) {
+            return Err(InputError::new(
+                "revisit.population",
+                "/revisit/population",
+                format!(
+                    "revisit.population: must be between 2 and {}, got {}",
+                    crate::plan::ga::MAX_POPULATION,
+                    config.decoder_population
+                ),
+            ));
+        }
+        if config.decoder_generations > crate::plan::ga::MAX_GENERATIONS {
+            return Err(InputError::new(
+                "revisit.generations",
+                "/revisit/generations",
+                format!(
+                    "revisit.generations: must be at most {}, got {}",
+                    crate::plan::ga::MAX_GENERATIONS,
+                    config.decoder_generations
+                ),
+            ));
+        }
+        Ok(config)
+    }
+}
+
+/// Periods from speeds: a speed must be `1/p` for a whole `p` in `1..=MAX_PERIOD`.
+fn periods_of(speeds: &[f64]) -> Result<Vec<u32>, InputError> {
+    speeds
+        .iter()
+        .enumerate()
+        .map(|(uav, &speed)| {
+            let period = if speed.is_finite() && speed > 0.0 { (1.0 / speed).round() } else { 0.0 };
+            let exact = period >= 1.0 && (1.0 / period - speed).abs() < 1e-9;
+            if exact && period <= f64::from(MAX_PERIOD) {
+                Ok(period as u32)
+            } else {
+                Err(InputError::new(
+                    format!("speeds[{uav}]"),
+                    format!("/speeds/{uav}"),
+                    format!(
+                        "speeds[{uav}]: {speed} is not a speed 1/p for a whole p from 1 to {MAX_PERIOD} (e.g. 1, 0.5, 0.25)"
+                    ),
+                ))
+            }
+        })
+        .collect()
+}
+
+impl GaParams {
+    /// The full configuration: the given parameters over the defaults.
+    pub fn config(&self) -> GaConfig {
+        let defaults = GaConfig::default();
+        GaConfig {
+            population: self.population.unwrap_or(defaults.population),
+            generations: self.generations.unwrap_or(defaults.generations),
+            crossover_rate: self.crossover_rate.unwrap_or(defaults.crossover_rate),
+            mutation_rate: self.mutation_rate.unwrap_or(defaults.mutation_rate),
+            tournament_size: self.tournament_size.unwrap_or(defaults.tournament_size),
+            elites: self.elites.unwrap_or(defaults.elites),
+            seed: self.seed.unwrap_or(defaults.seed),
+            max_epochs: self.max_epochs.or(defaults.max_epochs),
+            local_search: self.local_search.unwrap_or(defaults.local_search),
+            repair: self.repair.unwrap_or(defaults.repair),
+            stagnation: self.stagnation.unwrap_or(defaults.stagnation),
+        }
+    }
+}
+
+/// A validated request: what a planner needs.
+#[derive(Clone, Debug)]
+pub struct PlanInput {
+    pub mission: Mission,
+    pub settings: Settings,
+    /// The mission's georeference, if it has one.
+    pub geo: Option<GeoRef>,
+}
+
+/// Why a request is not a valid mission: the field at fault (`ga.population`, `starts[1]`),
+/// its JSON Pointer into the request (`/ga/population`, `/starts/1`) and what is wrong.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{detail}")]
+pub struct InputError {
+    pub field: String,
+    pub pointer: String,
+    pub detail: String,
+}
+
+impl InputError {
+    pub(super) fn new(
+        field: impl Into<String>,
+        pointer: impl Into<String>,
+        detail: impl Into<String>,
+    ) -> Self {
+        InputError {
+            field: field.into(),
+            pointer: pointer.into(),
+            detail: detail.into(),
+        }
+    }
+}
+
+impl CreateJobRequest {
+    /// Validates the request into a mission, a GA configuration and a planner.
+    ///
+    /// # Errors
+    /// An [`InputError`] naming the first field at fault (for a map, the row and column).
+    pub fn to_input(&self) -> Result<PlanInput, InputError> {
+        let planner = Planner::from_name(&self.planner).ok_or_else(|| {
+            let names: Vec<&str> = Planner::ALL.iter().map(|p| p.name()).collect();
+            InputError::new(
+                "planner",
+                "/planner",
+                format!(
+                    "planner: unknown planner {:?}; choose one of {}",
+                    self.planner,
+                    names.join(", ")
+                ),
+            )
+        })?;
+        if let Some(label) = &self.label
+            && label.chars().count() > MAX_LABEL_CHARS
+        {
+            return Err(InputError::new(
+                "label",
+                "/label",
+                format!("label: at most {MAX_LABEL_CHARS} characters are accepted"),
+            ));
+        }
+        let grid = self.map.grid()?;
+        let starts: Vec<Cell> = self.starts.iter().copied().map(cell_from_view).collect();
+        let mission = Mission::new(grid, self.uavs, &starts).map_err(mission_error)?;
+        let config = self.ga.config();
+        config.validate().map_err(|err| {
+            InputError::new(
+                format!("ga.{}", err.field),
+                format!("/ga/{}", err.field),
+                format!("ga.{}: {}", err.field, err.problem),
+            )
+        })?;
+        let n_uavs = mission.n_uavs() as u64;
+        let n_free = mission.grid().n_free() as u64;
+        let genome_bytes = (config.population as u64)
+            .saturating_mul(n_uavs)
+            .saturating_mul(n_free);
+        if planner == Planner::Paper && genome_bytes > MAX_GENOME_BYTES {
+            return Err(InputError::new(
+                "ga.population",
+                "/ga/population",
+                format!(
+                    "ga.population: population x uavs x free cells is {genome_bytes}; at most \
+                     {MAX_GENOME_BYTES} is accepted (use a smaller population, fewer UAVs or a \
+                     smaller map)"
+                ),
+            ));
+        }
+        let periods = periods_of(self.speeds.as_deref().unwrap_or(&[]))?;
+        let options = PlanOptions {
+            return_to_start: self.return_to_start.unwrap_or(false),
+            periods,
+        };
+        options.validate(mission.n_uavs(), planner).map_err(|err| {
+            let (field, pointer) = match err {
+                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => {
+                    ("speeds", "/speeds")
+                }
+                OptionsError::Unsupported { .. } if options.return_to_start => {
+                    ("return_to_start", "/return_to_start")
+                }
+                OptionsError::Unsupported { .. } => ("speeds", "/speeds"),
+            };
+            InputError::new(field, pointer, format!("{field}: {err}"))
+        })?;
+        let revisit = self.revisit.config()?;
+        if planner != Planner::Paper {
+            // The territory search keeps a distance map and an assignment pair per (UAV,
+            // free cell); the decoder GA, on small maps, a genome per individual.
+            let pair_bytes = REVISIT_BYTES_PER_PAIR
+                .saturating_mul(n_uavs)
+                .saturating_mul(n_free);
+            if pair_bytes > MAX_GENOME_BYTES {
+                return Err(InputError::new(
+                    "uavs",
+                    "/uavs",
+                    format!(
+                        "uavs: uavs x free cells is {}; at most {} is accepted for this planner \
+                         (use fewer UAVs or a smaller map)",
+                        n_uavs * n_free,
+                        MAX_GENOME_BYTES / REVISIT_BYTES_PER_PAIR
+                    ),
+                ));
+            }
+            let decoder_bytes = (revisit.decoder_population as u64)
+                .saturating_mul(n_uavs)
+                .saturating_mul(n_free.min(revisit.decoder_max_cells as u64));
+            if decoder_bytes > MAX_GENOME_BYTES {
+                return Err(InputError::new(
+                    "revisit.population",
+                    "/revisit/population",
+                    format!(
+                        "revisit.population: population x uavs x free cells is {decoder_bytes}; \
+                         at most {MAX_GENOME_BYTES} is accepted"
+                    ),
+                ));
+            }
+        }
+        let geo = self.geo.as_ref().map(geo_ref).transpose()?;
+        Ok(PlanInput {
+            mission,
+            settings: Settings {
+                planner,
+                options,
+                ga: config,
+                revisit,
+            },
+            geo,
+        })
+    }
+}
+
+impl MapSpec {
+    /// The grid of this map.
+    ///
+    /// # Errors
+    /// An [`InputError`] for a map that is neither or both forms, an unknown built-in name, or
+    /// rows that do not parse (naming the row and column).
+    pub fn grid(&self) -> Result<Grid, InputError> {
+        match (&self.rows, &self.name) {
+            (Some(rows), None) => Grid::from_rows(rows).map_err(|err| {
+                let whole = matches!(
+                    err.kind,
+                    ParseErrorKind::Empty
+                        | ParseErrorKind::NoFreeCell
+                        | ParseErrorKind::TooLarge { .. }
+                );
+                if whole {
+                    InputError::new("map.rows", "/map/rows", format!("map.rows: {}", err.kind))
+                } else {
+                    let row = err.line - 1;
+                    InputError::new(
+                        format!("map.rows[{row}]"),
+                        format!("/map/rows/{row}"),
+                        format!("map.rows[{row}], column {}: {}", err.column, err.kind),
+                    )
+                }
+            }),
+            (None, Some(name)) => {
+                let map = crate::maps::builtin(name).ok_or_else(|| {
+                    let names: Vec<&str> = crate::maps::BUILTIN.iter().map(|m| m.name).collect();
+                    InputError::new(
+                        "map.name",
+                        "/map/name",
+                        format!(
+                            "map.name: no built-in map {name:?}; choose one of {}",
+                            names.join(", ")
+                        ),
+                    )
+                })?;
+                map.grid().map_err(|err| {
+                    InputError::new("map.name", "/map/name", format!("map.name: {err}"))
+                })
+            }
+            (Some(_), Some(_)) => Err(InputError::new(
+                "map",
+                "/map",
+                "map: give either rows or name, not both",
+            )),
+            (None, None) => Err(InputError::new(
+                "map",
+                "/map",
+                "map: give rows (an array of strings of '.' and '#') or the name of a built-in map",
+            )),
+        }
+    }
+}
+
+fn mission_error(err: MissionError) -> InputError {
+    let detail = err.to_string();
+    let (field, pointer) = match &err {
+        MissionError::NoUavs
+        | MissionError::TooManyUavs { .. }
+        | MissionError::MoreUavsThanCells { .. } => ("uavs".to_owned(), "/uavs".to_owned()),
+        MissionError::TooManyStarts { .. } | MissionError::DefaultStartOnObstacle { .. } => {
+            ("starts".to_owned(), "/starts".to_owned())
+        }
+        MissionError::StartOutOfBounds { uav, .. }
+        | MissionError::StartOnObstacle { uav, .. }
+        | MissionError::SharedStart { uav, .. } => {
+            (format!("starts[{uav}]"), format!("/starts/{uav}"))
+        }
+        MissionError::Unreachable { .. } => ("map".to_owned(), "/map".to_owned()),
+    };
+    let detail = format!("{field}: {detail}");
+    InputError {
+        field,
+        pointer,
+        detail,
+    }
+}
+
+#[cfg(test)]
+mod tests;
