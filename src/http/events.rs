@@ -18,7 +18,8 @@ use tokio_util::sync::CancellationToken;
 use super::error::{ApiError, ApiPath};
 use super::jobs::job_id;
 use super::state::AppState;
-use crate::jobs::{JobId, Jobs, LiveState, job_view};
+use super::views::job_view;
+use crate::jobs::{JobId, Jobs, LiveState};
 use crate::wire::ProgressView;
 
 struct Follow {

@@ -12,7 +12,8 @@ use sha2::{Digest, Sha256};
 use super::auth::Client;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery};
 use super::state::AppState;
-use crate::jobs::{CancelOutcome, IdempotencyKey, JobId, JobStatus, job_summary_view, job_view};
+use super::views::{job_summary_view, job_view};
+use crate::jobs::{CancelOutcome, IdempotencyKey, JobId, JobStatus};
 use crate::wire::{CreateJobRequest, JobListView};
 
 /// The default and largest page size of `GET /v1/jobs`.

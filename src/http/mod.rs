@@ -1,6 +1,6 @@
 //! The HTTP API: [`app`] builds the router; one file per resource; `error` holds the one
-//! error-to-HTTP mapping. Handlers validate, call [`Jobs`](crate::jobs::Jobs), and answer
-//! JSON through `wire`; they never plan.
+//! error-to-HTTP mapping; `views` turns stored jobs into their JSON. Handlers validate, call
+//! [`Jobs`](crate::jobs::Jobs), and answer JSON through `wire`; they never plan.
 
 pub mod auth;
 pub mod error;
@@ -11,6 +11,7 @@ pub mod jobs;
 pub mod maps;
 pub mod metrics;
 pub mod state;
+pub mod views;
 pub mod web;
 
 use std::time::Duration;

@@ -3,134 +3,36 @@
 //!
 //! A job's life: `submit` reserves a queue slot, commits a `queued` row, registers the job's
 //! [`Live`] state and queues its id. The dispatcher takes ids oldest first whenever a worker
-//! is free, claims the row (`running`), and hands the mission to the pool; the outcome is
-//! written back with a conditional update, then the live state turns terminal and is dropped.
-//! The store is the truth; the live state only carries what changes every generation
+//! is free, claims the row (`running`), and hands the mission to the pool (`run`); the outcome
+//! is written back with a conditional update, then the live state turns terminal and is
+//! dropped. The store is the truth; the live state only carries what changes every generation
 //! (progress) and the cancel flag the planner polls.
 
+mod job;
 pub mod queue;
+mod run;
 pub mod store;
 pub mod worker;
 
 use std::collections::HashMap;
-use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use serde_json::value::RawValue;
 use tokio::sync::{Semaphore, watch};
 use tokio::task::JoinHandle;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
-use tracing::{Instrument, error, info, info_span, warn};
+use tracing::{error, info, warn};
 use uuid::Uuid;
 
-use crate::plan::SettingsError;
-use crate::plan::{Progress, StopReason};
-use crate::wire::{
-    CreateJobRequest, JobStatusView, JobSummaryView, JobView, PlanView, ProblemView, ProgressView,
-    problem_types,
-};
+use crate::plan::Progress;
+use crate::wire::CreateJobRequest;
 
+pub use job::{JobId, JobStatus};
 pub use queue::{Queue, QueueError};
 pub use store::{Finish, IdempotencyKey, Inserted, JobRecord, Store, StoreError};
 pub use worker::{Outcome, WorkerPool, run_planner};
-
-/// A job id: a UUID v7, so ids sort by creation time (the list's keyset order).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct JobId(Uuid);
-
-impl JobId {
-    /// A fresh id; ids made by one process are strictly increasing.
-    #[allow(clippy::new_without_default)]
-    pub fn new() -> JobId {
-        JobId(Uuid::now_v7())
-    }
-
-    /// Parses the hyphenated form; `None` for anything else.
-    pub fn parse(text: &str) -> Option<JobId> {
-        if text.len() != 36 {
-            return None;
-        }
-        Uuid::try_parse(text).ok().map(JobId)
-    }
-
-    /// The opaque pagination cursor that lists jobs older than this one.
-    pub fn cursor(self) -> String {
-        format!("j{}", self.0.simple())
-    }
-
-    /// Reads a cursor made by [`JobId::cursor`]; `None` for anything else.
-    pub fn from_cursor(cursor: &str) -> Option<JobId> {
-        let hex = cursor.strip_prefix('j')?;
-        if hex.len() != 32 {
-            return None;
-        }
-        Uuid::try_parse(hex).ok().map(JobId)
-    }
-}
-
-impl fmt::Display for JobId {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.0.hyphenated())
-    }
-}
-
-/// The state of a job. `queued` → `running` → one of the three terminal states; a queued
-/// job can also be cancelled directly, and a running one goes back to `queued` when a
-/// shutdown or crash interrupts it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum JobStatus {
-    Queued,
-    Running,
-    Succeeded,
-    Failed,
-    Cancelled,
-}
-
-impl JobStatus {
-    pub const ALL: [JobStatus; 5] = [
-        JobStatus::Queued,
-        JobStatus::Running,
-        JobStatus::Succeeded,
-        JobStatus::Failed,
-        JobStatus::Cancelled,
-    ];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            JobStatus::Queued => "queued",
-            JobStatus::Running => "running",
-            JobStatus::Succeeded => "succeeded",
-            JobStatus::Failed => "failed",
-            JobStatus::Cancelled => "cancelled",
-        }
-    }
-
-    pub fn parse(text: &str) -> Option<JobStatus> {
-        JobStatus::ALL
-            .into_iter()
-            .find(|status| status.as_str() == text)
-    }
-
-    pub fn is_terminal(self) -> bool {
-        matches!(
-            self,
-            JobStatus::Succeeded | JobStatus::Failed | JobStatus::Cancelled
-        )
-    }
-
-    pub fn view(self) -> JobStatusView {
-        match self {
-            JobStatus::Queued => JobStatusView::Queued,
-            JobStatus::Running => JobStatusView::Running,
-            JobStatus::Succeeded => JobStatusView::Succeeded,
-            JobStatus::Failed => JobStatusView::Failed,
-            JobStatus::Cancelled => JobStatusView::Cancelled,
-        }
-    }
-}
 
 /// What changes while a job waits and runs, for `GET` and the event stream.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -280,17 +182,7 @@ impl Jobs {
         store: Store,
         config: JobsConfig,
     ) -> Result<(Arc<Jobs>, JoinHandle<()>), StartError> {
-        let give_up = problem_json(&ProblemView {
-            problem_type: problem_types::ATTEMPTS_EXHAUSTED.to_owned(),
-            title: "Attempts exhausted".to_owned(),
-            status: 500,
-            detail: format!(
-                "the job was interrupted {} times (crashes or restarts) and is not tried again",
-                config.max_attempts
-            ),
-            field: None,
-            pointer: None,
-        });
+        let give_up = run::problem_json(&run::attempts_exhausted_problem(config.max_attempts));
         let recovery = store
             .recover(now_ms(), config.max_attempts, give_up)
             .await?;
@@ -618,202 +510,6 @@ impl Jobs {
         }
     }
 
-    /// Runs a claimed job on the pool and records its outcome.
-    fn run_claimed(
-        self: &Arc<Self>,
-        record: JobRecord,
-        live: Arc<Live>,
-        permit: tokio::sync::OwnedSemaphorePermit,
-    ) {
-        let id = record.id;
-        let span = info_span!("job", job_id = %id, request_id = %live.request_id);
-        let jobs = Arc::clone(self);
-        self.busy.fetch_add(1, Ordering::Relaxed);
-        let timer = self.config.job_timeout.map(|limit| {
-            let live = Arc::clone(&live);
-            tokio::spawn(async move {
-                tokio::time::sleep(limit).await;
-                live.timed_out.store(true, Ordering::SeqCst);
-                live.cancel.store(true, Ordering::SeqCst);
-            })
-        });
-        let task = async move {
-            let _busy = Busy(&jobs.busy);
-            let _timer = timer.map(AbortOnDrop);
-            info!(attempt = record.attempts, "job started");
-            live.state
-                .send_modify(|state| state.status = JobStatus::Running);
-            let request: Result<CreateJobRequest, _> = serde_json::from_str(&record.request);
-            let input = match request.as_ref().map(CreateJobRequest::to_input) {
-                Ok(Ok(input)) => input,
-                Ok(Err(err)) => {
-                    let problem = invalid_mission_problem(err.detail, err.field, err.pointer);
-                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
-                        .await;
-                    return;
-                }
-                Err(err) => {
-                    let problem =
-                        internal_problem(format!("the stored request cannot be read: {err}"));
-                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
-                        .await;
-                    return;
-                }
-            };
-            let progress = {
-                let live = Arc::clone(&live);
-                let jobs = Arc::clone(&jobs);
-                let mut last_evaluations = 0;
-                move |progress: &Progress| {
-                    let delta = progress.evaluations.saturating_sub(last_evaluations);
-                    last_evaluations = progress.evaluations;
-                    jobs.counters
-                        .evaluations
-                        .fetch_add(delta, Ordering::Relaxed);
-                    live.state
-                        .send_modify(|state| state.progress = Some(*progress));
-                }
-            };
-            let outcome = jobs
-                .pool
-                .spawn(
-                    input,
-                    Arc::clone(&live.cancel),
-                    tracing::Span::current(),
-                    progress,
-                )
-                .await;
-            match outcome {
-                Ok(Outcome::Planned { plan, elapsed_ms }) => {
-                    let view = PlanView::new(&plan, elapsed_ms);
-                    let result = serde_json::to_string(&view).expect("a plan serialises");
-                    let status = match plan.stats.stop {
-                        StopReason::Cancelled if live.timed_out.load(Ordering::SeqCst) => {
-                            let limit = jobs.config.job_timeout.unwrap_or_default();
-                            warn!(elapsed_ms, "job ran past its wall-time limit; failed");
-                            let problem = ProblemView {
-                                problem_type: problem_types::JOB_TIMEOUT.to_owned(),
-                                title: "Job timed out".to_owned(),
-                                status: 500,
-                                detail: format!(
-                                    "the job ran past its wall-time limit of {} (--job-timeout); \
-                                     the result is the best plan found by then",
-                                    humantime::format_duration(limit)
-                                ),
-                                field: None,
-                                pointer: None,
-                            };
-                            jobs.end(id, &live, JobStatus::Failed, Some(result), Some(problem))
-                                .await;
-                            drop(permit);
-                            return;
-                        }
-                        StopReason::Cancelled if !live.user_cancel.load(Ordering::SeqCst) => {
-                            // A shutdown stopped it: back to the queue for the next start.
-                            match jobs.store.requeue(id, jobs.owner.clone()).await {
-                                Ok(_) => info!("job interrupted by shutdown, queued again"),
-                                Err(err) => {
-                                    error!(error = %err, "cannot requeue an interrupted job")
-                                }
-                            }
-                            jobs.live_map().remove(&id);
-                            live.state
-                                .send_modify(|state| state.status = JobStatus::Queued);
-                            drop(permit);
-                            return;
-                        }
-                        StopReason::Cancelled => JobStatus::Cancelled,
-                        StopReason::LowerBound | StopReason::Generations => JobStatus::Succeeded,
-                    };
-                    info!(
-                        status = status.as_str(),
-                        epochs = plan.epochs,
-                        covered = plan.covered,
-                        generations = plan.stats.generations,
-                        elapsed_ms,
-                        "job finished"
-                    );
-                    jobs.end(id, &live, status, Some(result), None).await;
-                }
-                Ok(Outcome::Refused(err)) => {
-                    let (field, pointer) = match &err {
-                        SettingsError::Ga(err) => {
-                            (format!("ga.{}", err.field), format!("/ga/{}", err.field))
-                        }
-                        SettingsError::Options(_) => ("speeds".to_owned(), "/speeds".to_owned()),
-                    };
-                    let problem =
-                        invalid_mission_problem(format!("{field}: {err}"), field, pointer);
-                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
-                        .await;
-                }
-                Ok(Outcome::Panicked(message)) => {
-                    error!(panic = %message, "the planner panicked; the job failed");
-                    let problem = ProblemView {
-                        problem_type: problem_types::PLANNER_FAILED.to_owned(),
-                        title: "Planner failed".to_owned(),
-                        status: 500,
-                        detail: "the planner failed unexpectedly; this is a bug, please report it"
-                            .to_owned(),
-                        field: None,
-                        pointer: None,
-                    };
-                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
-                        .await;
-                }
-                Err(_) => {
-                    let problem = internal_problem("the worker went away".to_owned());
-                    jobs.end(id, &live, JobStatus::Failed, None, Some(problem))
-                        .await;
-                }
-            }
-            drop(permit);
-        };
-        self.tracker.spawn(task.instrument(span));
-    }
-
-    /// Records a job's end, then tells its followers and forgets its live state.
-    async fn end(
-        &self,
-        id: JobId,
-        live: &Live,
-        status: JobStatus,
-        result: Option<String>,
-        error: Option<ProblemView>,
-    ) {
-        let progress =
-            live.state.borrow().progress.map(|p| {
-                serde_json::to_string(&ProgressView::from(&p)).expect("progress serialises")
-            });
-        let finish = Finish {
-            status,
-            progress,
-            result,
-            error: error.as_ref().map(problem_json),
-        };
-        // Counted before the row turns terminal, so whoever sees the job finished also sees
-        // it in the metrics.
-        let slot = match status {
-            JobStatus::Succeeded => 0,
-            JobStatus::Failed => 1,
-            _ => 2,
-        };
-        self.counters.finished[slot].fetch_add(1, Ordering::Relaxed);
-        match self
-            .store
-            .finish(id, self.owner.clone(), now_ms(), finish)
-            .await
-        {
-            Ok(true) => {}
-            Ok(false) => warn!("the job was not ours to finish any more"),
-            Err(err) => {
-                error!(error = %err, "cannot record the job's end; it is requeued at the next start")
-            }
-        }
-        self.live_map().remove(&id);
-        live.state.send_modify(|state| state.status = status);
-    }
-
     /// Stops the machinery: refuses new jobs, stops the dispatcher, tells running jobs to stop
     /// at their next generation and waits up to `grace` for them to be requeued. Jobs still
     /// running after that stay `running` in the store and are requeued at the next start.
@@ -839,24 +535,6 @@ impl Jobs {
     }
 }
 
-/// Aborts a task when dropped (the job's wall-time timer once the job has ended).
-struct AbortOnDrop(JoinHandle<()>);
-
-impl Drop for AbortOnDrop {
-    fn drop(&mut self) {
-        self.0.abort();
-    }
-}
-
-/// Counts a job as busy while alive.
-struct Busy<'a>(&'a AtomicUsize);
-
-impl Drop for Busy<'_> {
-    fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::Relaxed);
-    }
-}
-
 /// Why [`Jobs::start`] failed.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
@@ -864,108 +542,4 @@ pub enum StartError {
     Store(#[from] StoreError),
     #[error("cannot start the worker pool: {0}")]
     Pool(#[from] rayon::ThreadPoolBuildError),
-}
-
-fn problem_json(problem: &ProblemView) -> String {
-    serde_json::to_string(problem).expect("a problem serialises")
-}
-
-fn invalid_mission_problem(detail: String, field: String, pointer: String) -> ProblemView {
-    ProblemView {
-        problem_type: problem_types::INVALID_MISSION.to_owned(),
-        title: "Invalid mission".to_owned(),
-        status: 422,
-        detail,
-        field: Some(field),
-        pointer: Some(pointer),
-    }
-}
-
-fn internal_problem(detail: String) -> ProblemView {
-    ProblemView {
-        problem_type: problem_types::INTERNAL.to_owned(),
-        title: "Internal error".to_owned(),
-        status: 500,
-        detail,
-        field: None,
-        pointer: None,
-    }
-}
-
-fn raw(json: &str, id: JobId, column: &str) -> Result<Box<RawValue>, StoreError> {
-    RawValue::from_string(json.to_owned()).map_err(|err| StoreError::Corrupt {
-        id: id.to_string(),
-        problem: format!("{column} is not JSON: {err}"),
-    })
-}
-
-fn progress_view(
-    record: &JobRecord,
-    live: Option<Progress>,
-) -> Result<Option<ProgressView>, StoreError> {
-    if let Some(progress) = live {
-        return Ok(Some(ProgressView::from(&progress)));
-    }
-    record
-        .progress
-        .as_deref()
-        .map(|json| {
-            serde_json::from_str(json).map_err(|err| StoreError::Corrupt {
-                id: record.id.to_string(),
-                problem: format!("progress is not JSON: {err}"),
-            })
-        })
-        .transpose()
-}
-
-/// The JSON view of a job.
-///
-/// # Errors
-/// [`StoreError::Corrupt`] when a stored JSON column does not parse.
-pub fn job_view(record: JobRecord, live: Option<Progress>) -> Result<JobView, StoreError> {
-    let progress = progress_view(&record, live)?;
-    Ok(JobView {
-        id: record.id.to_string(),
-        status: record.status.view(),
-        created_at: format_time(record.created_at),
-        started_at: record.started_at.map(format_time),
-        finished_at: record.finished_at.map(format_time),
-        attempts: record.attempts,
-        cancel_requested: record.cancel_requested,
-        label: record.label.clone(),
-        progress,
-        request: raw(&record.request, record.id, "request")?,
-        result: record
-            .result
-            .as_deref()
-            .map(|json| raw(json, record.id, "result"))
-            .transpose()?,
-        error: record
-            .error
-            .as_deref()
-            .map(|json| raw(json, record.id, "error"))
-            .transpose()?,
-    })
-}
-
-/// The JSON view of a job in a list.
-///
-/// # Errors
-/// [`StoreError::Corrupt`] when the stored progress does not parse.
-pub fn job_summary_view(
-    record: JobRecord,
-    live: Option<Progress>,
-) -> Result<JobSummaryView, StoreError> {
-    let progress = progress_view(&record, live)?;
-    Ok(JobSummaryView {
-        id: record.id.to_string(),
-        status: record.status.view(),
-        created_at: format_time(record.created_at),
-        started_at: record.started_at.map(format_time),
-        finished_at: record.finished_at.map(format_time),
-        attempts: record.attempts,
-        cancel_requested: record.cancel_requested,
-        label: record.label,
-        progress,
-    })
 }

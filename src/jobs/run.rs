@@ -1,0 +1,358 @@
+//! A job's run, from its claim to its end: [`Jobs::run_claimed`] hands the claimed job to the
+//! pool and records what came back; [`Jobs::end`] writes a terminal state.
+//!
+//! What a run's end means is decided by pure functions, testable without tokio: [`prepare`]
+//! reads the stored request back into a mission (or the problem that fails the job), and
+//! [`decide`] turns the worker's outcome and the job's flags (a user's cancel, the wall-time
+//! limit) into an [`Ending`]: a terminal state with its problem, or back to the queue.
+//! The methods around them only do the effects: the store, the live state, the logs.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+use tokio::sync::oneshot::error::RecvError;
+use tokio::task::JoinHandle;
+use tracing::{Instrument, error, info, info_span, warn};
+
+use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome, now_ms};
+use crate::plan::{Progress, SettingsError, StopReason};
+use crate::wire::{
+    CreateJobRequest, PlanInput, PlanView, ProblemView, ProgressView, problem_types,
+};
+
+/// What the worker gave back, reduced to what decides the job's end.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Worked<'a> {
+    /// A plan: complete, or the best so far when the run was stopped (`Cancelled`).
+    Planned(StopReason),
+    /// The planner refused its settings.
+    Refused(&'a SettingsError),
+    /// The planner panicked.
+    Panicked,
+    /// The worker dropped the job without an answer.
+    Lost,
+}
+
+impl<'a> Worked<'a> {
+    fn of(outcome: &'a Result<Outcome, RecvError>) -> Worked<'a> {
+        match outcome {
+            Ok(Outcome::Planned { plan, .. }) => Worked::Planned(plan.stats.stop),
+            Ok(Outcome::Refused(err)) => Worked::Refused(err),
+            Ok(Outcome::Panicked(_)) => Worked::Panicked,
+            Err(_) => Worked::Lost,
+        }
+    }
+}
+
+/// The job's flags once its run is over.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Flags {
+    /// A user asked to cancel the job.
+    pub user_cancel: bool,
+    /// The job ran past its wall-time limit.
+    pub timed_out: bool,
+}
+
+/// How a run ends.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) enum Ending {
+    /// The job turns `status` (terminal), keeping the plan as its result when there is one,
+    /// and `problem` as its error.
+    Finish {
+        status: JobStatus,
+        problem: Option<ProblemView>,
+    },
+    /// A shutdown stopped the run: the job goes back to the queue for the next start.
+    Requeue,
+}
+
+/// Decides how a run ends. A stopped run was stopped by the wall-time limit (it fails, keeping
+/// its best plan), a user's cancel (it is cancelled, keeping its best plan), or else a
+/// shutdown, the only other source of the stop flag (it is queued again). A run that
+/// completed succeeds, even if its time ran out meanwhile.
+///
+/// `job_timeout` is the wall-time limit, for the problem's detail.
+pub(super) fn decide(worked: Worked<'_>, flags: Flags, job_timeout: Option<Duration>) -> Ending {
+    let failed = |problem| Ending::Finish {
+        status: JobStatus::Failed,
+        problem: Some(problem),
+    };
+    match worked {
+        Worked::Planned(StopReason::Cancelled) if flags.timed_out => {
+            failed(timeout_problem(job_timeout.unwrap_or_default()))
+        }
+        Worked::Planned(StopReason::Cancelled) if !flags.user_cancel => Ending::Requeue,
+        Worked::Planned(StopReason::Cancelled) => Ending::Finish {
+            status: JobStatus::Cancelled,
+            problem: None,
+        },
+        Worked::Planned(StopReason::LowerBound | StopReason::Generations) => Ending::Finish {
+            status: JobStatus::Succeeded,
+            problem: None,
+        },
+        Worked::Refused(err) => failed(refused_problem(err)),
+        Worked::Panicked => failed(ProblemView {
+            problem_type: problem_types::PLANNER_FAILED.to_owned(),
+            title: "Planner failed".to_owned(),
+            status: 500,
+            detail: "the planner failed unexpectedly; this is a bug, please report it".to_owned(),
+            field: None,
+            pointer: None,
+        }),
+        Worked::Lost => failed(internal_problem("the worker went away".to_owned())),
+    }
+}
+
+/// Reads a claimed job's stored request back and validates it again.
+///
+/// # Errors
+/// The problem that fails the job: the request no longer reads, or is no longer a valid
+/// mission (a stricter server since it was accepted).
+pub(super) fn prepare(request: &str) -> Result<PlanInput, Box<ProblemView>> {
+    let request: CreateJobRequest = serde_json::from_str(request)
+        .map_err(|err| internal_problem(format!("the stored request cannot be read: {err}")))?;
+    request
+        .to_input()
+        .map_err(|err| Box::new(invalid_mission_problem(err.detail, err.field, err.pointer)))
+}
+
+/// The problem stored on a job given up after `max_attempts` interrupted runs.
+pub(super) fn attempts_exhausted_problem(max_attempts: u32) -> ProblemView {
+    ProblemView {
+        problem_type: problem_types::ATTEMPTS_EXHAUSTED.to_owned(),
+        title: "Attempts exhausted".to_owned(),
+        status: 500,
+        detail: format!(
+            "the job was interrupted {max_attempts} times (crashes or restarts) and is not tried \
+             again"
+        ),
+        field: None,
+        pointer: None,
+    }
+}
+
+fn timeout_problem(limit: Duration) -> ProblemView {
+    ProblemView {
+        problem_type: problem_types::JOB_TIMEOUT.to_owned(),
+        title: "Job timed out".to_owned(),
+        status: 500,
+        detail: format!(
+            "the job ran past its wall-time limit of {} (--job-timeout); the result is the best \
+             plan found by then",
+            humantime::format_duration(limit)
+        ),
+        field: None,
+        pointer: None,
+    }
+}
+
+/// The planner refused settings that passed validation when the job was accepted.
+fn refused_problem(err: &SettingsError) -> ProblemView {
+    let (field, pointer) = match err {
+        SettingsError::Ga(err) => (format!("ga.{}", err.field), format!("/ga/{}", err.field)),
+        SettingsError::Options(_) => ("speeds".to_owned(), "/speeds".to_owned()),
+    };
+    invalid_mission_problem(format!("{field}: {err}"), field, pointer)
+}
+
+fn invalid_mission_problem(detail: String, field: String, pointer: String) -> ProblemView {
+    ProblemView {
+        problem_type: problem_types::INVALID_MISSION.to_owned(),
+        title: "Invalid mission".to_owned(),
+        status: 422,
+        detail,
+        field: Some(field),
+        pointer: Some(pointer),
+    }
+}
+
+fn internal_problem(detail: String) -> ProblemView {
+    ProblemView {
+        problem_type: problem_types::INTERNAL.to_owned(),
+        title: "Internal error".to_owned(),
+        status: 500,
+        detail,
+        field: None,
+        pointer: None,
+    }
+}
+
+pub(super) fn problem_json(problem: &ProblemView) -> String {
+    serde_json::to_string(problem).expect("a problem serialises")
+}
+
+impl Jobs {
+    /// Runs a claimed job on the pool and records its outcome.
+    pub(super) fn run_claimed(
+        self: &Arc<Self>,
+        record: JobRecord,
+        live: Arc<Live>,
+        permit: tokio::sync::OwnedSemaphorePermit,
+    ) {
+        let id = record.id;
+        let span = info_span!("job", job_id = %id, request_id = %live.request_id);
+        let jobs = Arc::clone(self);
+        self.busy.fetch_add(1, Ordering::Relaxed);
+        let timer = self.config.job_timeout.map(|limit| {
+            let live = Arc::clone(&live);
+            tokio::spawn(async move {
+                tokio::time::sleep(limit).await;
+                live.timed_out.store(true, Ordering::SeqCst);
+                live.cancel.store(true, Ordering::SeqCst);
+            })
+        });
+        let task = async move {
+            let _busy = Busy(&jobs.busy);
+            let _timer = timer.map(AbortOnDrop);
+            // The worker slot is free again once the job's end is recorded.
+            let _permit = permit;
+            info!(attempt = record.attempts, "job started");
+            live.state
+                .send_modify(|state| state.status = JobStatus::Running);
+            let input = match prepare(&record.request) {
+                Ok(input) => input,
+                Err(problem) => {
+                    jobs.end(id, &live, JobStatus::Failed, None, Some(*problem))
+                        .await;
+                    return;
+                }
+            };
+            let progress = {
+                let live = Arc::clone(&live);
+                let jobs = Arc::clone(&jobs);
+                let mut last_evaluations = 0;
+                move |progress: &Progress| {
+                    let delta = progress.evaluations.saturating_sub(last_evaluations);
+                    last_evaluations = progress.evaluations;
+                    jobs.counters
+                        .evaluations
+                        .fetch_add(delta, Ordering::Relaxed);
+                    live.state
+                        .send_modify(|state| state.progress = Some(*progress));
+                }
+            };
+            let outcome = jobs
+                .pool
+                .spawn(
+                    input,
+                    Arc::clone(&live.cancel),
+                    tracing::Span::current(),
+                    progress,
+                )
+                .await;
+            let flags = Flags {
+                user_cancel: live.user_cancel.load(Ordering::SeqCst),
+                timed_out: live.timed_out.load(Ordering::SeqCst),
+            };
+            let (status, problem) =
+                match decide(Worked::of(&outcome), flags, jobs.config.job_timeout) {
+                    Ending::Requeue => {
+                        jobs.requeue(id, &live).await;
+                        return;
+                    }
+                    Ending::Finish { status, problem } => (status, problem),
+                };
+            let mut result = None;
+            match &outcome {
+                Ok(Outcome::Planned { plan, elapsed_ms }) => {
+                    // A plan that failed its job is the best one found by the wall-time limit.
+                    if status == JobStatus::Failed {
+                        warn!(elapsed_ms, "job ran past its wall-time limit; failed");
+                    } else {
+                        info!(
+                            status = status.as_str(),
+                            epochs = plan.epochs,
+                            covered = plan.covered,
+                            generations = plan.stats.generations,
+                            elapsed_ms,
+                            "job finished"
+                        );
+                    }
+                    let view = PlanView::new(plan, *elapsed_ms);
+                    result = Some(serde_json::to_string(&view).expect("a plan serialises"));
+                }
+                Ok(Outcome::Panicked(message)) => {
+                    error!(panic = %message, "the planner panicked; the job failed");
+                }
+                Ok(Outcome::Refused(_)) | Err(_) => {}
+            }
+            jobs.end(id, &live, status, result, problem).await;
+        };
+        self.tracker.spawn(task.instrument(span));
+    }
+
+    /// Puts a job a shutdown interrupted back in the queue, for the next start.
+    async fn requeue(&self, id: JobId, live: &Live) {
+        match self.store.requeue(id, self.owner.clone()).await {
+            Ok(_) => info!("job interrupted by shutdown, queued again"),
+            Err(err) => error!(error = %err, "cannot requeue an interrupted job"),
+        }
+        self.live_map().remove(&id);
+        live.state
+            .send_modify(|state| state.status = JobStatus::Queued);
+    }
+
+    /// Records a job's end, then tells its followers and forgets its live state.
+    async fn end(
+        &self,
+        id: JobId,
+        live: &Live,
+        status: JobStatus,
+        result: Option<String>,
+        error: Option<ProblemView>,
+    ) {
+        let progress =
+            live.state.borrow().progress.map(|p| {
+                serde_json::to_string(&ProgressView::from(&p)).expect("progress serialises")
+            });
+        let finish = Finish {
+            status,
+            progress,
+            result,
+            error: error.as_ref().map(problem_json),
+        };
+        // Counted before the row turns terminal, so whoever sees the job finished also sees
+        // it in the metrics.
+        let slot = match status {
+            JobStatus::Succeeded => 0,
+            JobStatus::Failed => 1,
+            _ => 2,
+        };
+        self.counters.finished[slot].fetch_add(1, Ordering::Relaxed);
+        match self
+            .store
+            .finish(id, self.owner.clone(), now_ms(), finish)
+            .await
+        {
+            Ok(true) => {}
+            Ok(false) => warn!("the job was not ours to finish any more"),
+            Err(err) => {
+                error!(error = %err, "cannot record the job's end; it is requeued at the next start")
+            }
+        }
+        self.live_map().remove(&id);
+        live.state.send_modify(|state| state.status = status);
+    }
+}
+
+/// Aborts a task when dropped (the job's wall-time timer once the job has ended).
+struct AbortOnDrop(JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
+    }
+}
+
+/// Counts a job as busy while alive.
+struct Busy<'a>(&'a AtomicUsize);
+
+impl Drop for Busy<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+#[cfg(test)]
+mod tests;

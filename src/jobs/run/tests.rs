@@ -1,0 +1,169 @@
+//! The decisions of a run's end, without tokio: one line per case.
+
+use std::time::Duration;
+
+use super::*;
+use crate::plan::{GaConfig, OptionsError};
+
+const RUNNING: Flags = Flags {
+    user_cancel: false,
+    timed_out: false,
+};
+const USER_CANCEL: Flags = Flags {
+    user_cancel: true,
+    timed_out: false,
+};
+const TIMED_OUT: Flags = Flags {
+    user_cancel: false,
+    timed_out: true,
+};
+const BOTH: Flags = Flags {
+    user_cancel: true,
+    timed_out: true,
+};
+
+/// The status an ending records (`None` for a requeue), and its problem's type and field.
+fn check(
+    worked: Worked<'_>,
+    flags: Flags,
+) -> (Option<JobStatus>, Option<(String, Option<String>)>) {
+    match decide(worked, flags, Some(Duration::from_secs(90))) {
+        Ending::Requeue => (None, None),
+        Ending::Finish { status, problem } => (
+            Some(status),
+            problem.map(|problem| (problem.problem_type, problem.field)),
+        ),
+    }
+}
+
+fn problem(problem_type: &str, field: Option<&str>) -> Option<(String, Option<String>)> {
+    Some((problem_type.to_owned(), field.map(str::to_owned)))
+}
+
+#[test]
+fn a_completed_run_succeeds_whatever_its_flags() {
+    for flags in [RUNNING, USER_CANCEL, TIMED_OUT, BOTH] {
+        for stop in [StopReason::LowerBound, StopReason::Generations] {
+            let ending = check(Worked::Planned(stop), flags);
+            assert_eq!(
+                ending,
+                (Some(JobStatus::Succeeded), None),
+                "{stop:?} {flags:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_stopped_run_ends_by_who_stopped_it() {
+    let stopped = Worked::Planned(StopReason::Cancelled);
+    let timeout = problem(problem_types::JOB_TIMEOUT, None);
+    assert_eq!(
+        check(stopped, USER_CANCEL),
+        (Some(JobStatus::Cancelled), None)
+    );
+    assert_eq!(
+        check(stopped, TIMED_OUT),
+        (Some(JobStatus::Failed), timeout.clone())
+    );
+    assert_eq!(check(stopped, BOTH), (Some(JobStatus::Failed), timeout));
+    // Neither a user nor the limit: a shutdown, and the job is queued again.
+    assert_eq!(check(stopped, RUNNING), (None, None));
+}
+
+#[test]
+fn the_timeout_problem_names_the_limit() {
+    let ending = decide(
+        Worked::Planned(StopReason::Cancelled),
+        TIMED_OUT,
+        Some(Duration::from_secs(90)),
+    );
+    let Ending::Finish {
+        problem: Some(problem),
+        ..
+    } = ending
+    else {
+        panic!("a timeout fails the job: {ending:?}");
+    };
+    assert_eq!(
+        (problem.title.as_str(), problem.status),
+        ("Job timed out", 500)
+    );
+    assert!(
+        problem.detail.contains("1m 30s (--job-timeout)"),
+        "{}",
+        problem.detail
+    );
+}
+
+#[test]
+fn a_refused_panicked_or_lost_run_fails() {
+    let ga = SettingsError::from(
+        GaConfig {
+            population: 1,
+            ..GaConfig::default()
+        }
+        .validate()
+        .unwrap_err(),
+    );
+    let options = SettingsError::from(OptionsError::TooManyPeriods {
+        n_periods: 3,
+        n_uavs: 2,
+    });
+    let invalid = problem_types::INVALID_MISSION;
+    for flags in [RUNNING, USER_CANCEL, TIMED_OUT] {
+        let cases = [
+            (
+                Worked::Refused(&ga),
+                problem(invalid, Some("ga.population")),
+            ),
+            (Worked::Refused(&options), problem(invalid, Some("speeds"))),
+            (
+                Worked::Panicked,
+                problem(problem_types::PLANNER_FAILED, None),
+            ),
+            (Worked::Lost, problem(problem_types::INTERNAL, None)),
+        ];
+        for (worked, expected) in cases {
+            assert_eq!(
+                check(worked, flags),
+                (Some(JobStatus::Failed), expected),
+                "{worked:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_stored_request_is_read_back_or_fails_the_job() {
+    let fields = |request: &str| {
+        prepare(request)
+            .map(|input| input.mission.n_uavs())
+            .map_err(|problem| (problem.problem_type, problem.field, problem.pointer))
+    };
+    assert_eq!(fields(r#"{"map": {"name": "map1"}, "uavs": 2}"#), Ok(2));
+    assert_eq!(
+        fields(r#"{"map": {"name": "map1"}, "uavs": 0}"#),
+        Err((
+            problem_types::INVALID_MISSION.to_owned(),
+            Some("uavs".to_owned()),
+            Some("/uavs".to_owned())
+        ))
+    );
+    assert_eq!(
+        fields("{"),
+        Err((problem_types::INTERNAL.to_owned(), None, None))
+    );
+}
+
+#[test]
+fn a_job_given_up_says_how_often_it_was_interrupted() {
+    let problem = attempts_exhausted_problem(3);
+    assert_eq!(problem.problem_type, problem_types::ATTEMPTS_EXHAUSTED);
+    assert_eq!(problem.status, 500);
+    assert!(
+        problem.detail.contains("interrupted 3 times"),
+        "{}",
+        problem.detail
+    );
+}
