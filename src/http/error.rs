@@ -13,7 +13,7 @@ use tracing::{debug, error};
 use crate::export::ExportError;
 use crate::jobs::QueueError;
 use crate::jobs::{StoreError, SubmitError};
-use crate::wire::{InputError, ProblemView, problem_types};
+use crate::wire::{InputError, ProblemKind, ProblemView};
 
 /// Every error a handler can answer.
 #[derive(Debug, thiserror::Error)]
@@ -70,59 +70,40 @@ pub enum ApiError {
 }
 
 impl ApiError {
-    pub fn status(&self) -> StatusCode {
+    /// The kind of problem this error answers: its `type`, title and status.
+    pub fn kind(&self) -> ProblemKind {
         match self {
-            ApiError::InvalidJson { .. } | ApiError::InvalidRequest { .. } => {
-                StatusCode::BAD_REQUEST
-            }
-            ApiError::InvalidMission(_) | ApiError::IdempotencyConflict { .. } => {
-                StatusCode::UNPROCESSABLE_ENTITY
-            }
-            ApiError::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
-            ApiError::TooManyStreams { .. } => StatusCode::TOO_MANY_REQUESTS,
-            ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            ApiError::BodyTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
-            ApiError::NotFound { .. } | ApiError::NoRoute { .. } => StatusCode::NOT_FOUND,
-            ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            ApiError::JobFinished { .. }
-            | ApiError::NoPlan { .. }
-            | ApiError::GeoMissing { .. } => StatusCode::CONFLICT,
-            ApiError::QueueFull { .. } | ApiError::ShuttingDown | ApiError::NotReady { .. } => {
-                StatusCode::SERVICE_UNAVAILABLE
-            }
-            ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+            ApiError::InvalidJson { .. } => ProblemKind::InvalidJson,
+            ApiError::InvalidRequest { .. } => ProblemKind::InvalidRequest,
+            ApiError::InvalidMission(_) => ProblemKind::InvalidMission,
+            ApiError::UnsupportedMediaType { .. } => ProblemKind::UnsupportedMediaType,
+            ApiError::BodyTooLarge => ProblemKind::BodyTooLarge,
+            ApiError::NotFound { .. } => ProblemKind::NotFound,
+            ApiError::NoRoute { .. } => ProblemKind::NoRoute,
+            ApiError::MethodNotAllowed => ProblemKind::MethodNotAllowed,
+            ApiError::JobFinished { .. } => ProblemKind::JobFinished,
+            ApiError::NoPlan { .. } => ProblemKind::NoPlan,
+            ApiError::GeoMissing { .. } => ProblemKind::GeoMissing,
+            ApiError::QueueFull { .. } => ProblemKind::QueueFull,
+            ApiError::ShuttingDown => ProblemKind::ShuttingDown,
+            ApiError::NotReady { .. } => ProblemKind::NotReady,
+            ApiError::Unauthorized { .. } => ProblemKind::Unauthorized,
+            ApiError::IdempotencyConflict { .. } => ProblemKind::IdempotencyConflict,
+            ApiError::TooManyStreams { .. } => ProblemKind::TooManyStreams,
+            ApiError::Internal(_) => ProblemKind::Internal,
         }
+    }
+
+    pub fn status(&self) -> StatusCode {
+        // Every status in the table is a valid one (a test says so).
+        StatusCode::from_u16(self.kind().status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR)
     }
 
     /// The problem body.
     pub fn problem(&self) -> ProblemView {
-        let (problem_type, title) = match self {
-            ApiError::InvalidJson { .. } => (problem_types::INVALID_JSON, "Invalid JSON"),
-            ApiError::InvalidRequest { .. } => (problem_types::INVALID_REQUEST, "Invalid request"),
-            ApiError::InvalidMission(_) => (problem_types::INVALID_MISSION, "Invalid mission"),
-            ApiError::UnsupportedMediaType { .. } => (
-                problem_types::UNSUPPORTED_MEDIA_TYPE,
-                "Unsupported media type",
-            ),
-            ApiError::BodyTooLarge => (problem_types::BODY_TOO_LARGE, "Request body too large"),
-            ApiError::NotFound { .. } => (problem_types::NOT_FOUND, "Not found"),
-            ApiError::NoRoute { .. } => (problem_types::NO_ROUTE, "No such route"),
-            ApiError::MethodNotAllowed => (problem_types::METHOD_NOT_ALLOWED, "Method not allowed"),
-            ApiError::JobFinished { .. } => (problem_types::JOB_FINISHED, "Job already finished"),
-            ApiError::NoPlan { .. } => (problem_types::NO_PLAN, "No plan yet"),
-            ApiError::GeoMissing { .. } => (problem_types::GEO_MISSING, "Georeference needed"),
-            ApiError::QueueFull { .. } => (problem_types::QUEUE_FULL, "Queue full"),
-            ApiError::ShuttingDown => (problem_types::SHUTTING_DOWN, "Shutting down"),
-            ApiError::NotReady { .. } => (problem_types::NOT_READY, "Not ready"),
-            ApiError::Unauthorized { .. } => (problem_types::UNAUTHORIZED, "Unauthorized"),
-            ApiError::IdempotencyConflict { .. } => (
-                problem_types::IDEMPOTENCY_CONFLICT,
-                "Idempotency key conflict",
-            ),
-            ApiError::TooManyStreams { .. } => {
-                (problem_types::TOO_MANY_STREAMS, "Too many event streams")
-            }
-            ApiError::Internal(_) => (problem_types::INTERNAL, "Internal error"),
+        let detail = match self {
+            ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
+            other => other.to_string(),
         };
         let (field, pointer) = match self {
             ApiError::InvalidMission(err) => (Some(err.field.clone()), Some(err.pointer.clone())),
@@ -131,17 +112,10 @@ impl ApiError {
             ApiError::IdempotencyConflict { .. } => (Some("Idempotency-Key".to_owned()), None),
             _ => (None, None),
         };
-        let detail = match self {
-            ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
-            other => other.to_string(),
-        };
         ProblemView {
-            problem_type: problem_type.to_owned(),
-            title: title.to_owned(),
-            status: self.status().as_u16(),
-            detail,
             field,
             pointer,
+            ..self.kind().problem(detail)
         }
     }
 }
@@ -403,5 +377,111 @@ where
                 detail: rejection.body_text(),
                 field: None,
             })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The status and `type` of an error's answer.
+    fn check(err: ApiError) -> (u16, String) {
+        let problem = err.problem();
+        assert_eq!(problem.status, err.status().as_u16(), "{err:?}");
+        (problem.status, problem.problem_type)
+    }
+
+    #[test]
+    fn every_problem_kind_has_a_valid_http_status() {
+        for kind in ProblemKind::ALL {
+            let status = StatusCode::from_u16(kind.status()).unwrap();
+            assert!(
+                status.is_client_error() || status.is_server_error(),
+                "{kind:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn each_error_answers_its_status_and_type() {
+        let detail = || "x".to_owned();
+        let cases = [
+            (
+                ApiError::InvalidJson { detail: detail() },
+                400,
+                "invalid-json",
+            ),
+            (
+                ApiError::InvalidRequest {
+                    detail: detail(),
+                    field: None,
+                },
+                400,
+                "invalid-request",
+            ),
+            (
+                ApiError::UnsupportedMediaType { detail: detail() },
+                415,
+                "unsupported-media-type",
+            ),
+            (ApiError::BodyTooLarge, 413, "body-too-large"),
+            (ApiError::NotFound { detail: detail() }, 404, "not-found"),
+            (ApiError::NoRoute { path: detail() }, 404, "no-route"),
+            (ApiError::MethodNotAllowed, 405, "method-not-allowed"),
+            (
+                ApiError::JobFinished { detail: detail() },
+                409,
+                "job-finished",
+            ),
+            (ApiError::NoPlan { detail: detail() }, 409, "no-plan"),
+            (
+                ApiError::GeoMissing { detail: detail() },
+                409,
+                "geo-missing",
+            ),
+            (
+                ApiError::QueueFull {
+                    capacity: 1,
+                    retry_after: 1,
+                },
+                503,
+                "queue-full",
+            ),
+            (ApiError::ShuttingDown, 503, "shutting-down"),
+            (ApiError::NotReady { detail: detail() }, 503, "not-ready"),
+            (
+                ApiError::Unauthorized { detail: detail() },
+                401,
+                "unauthorized",
+            ),
+            (
+                ApiError::IdempotencyConflict { detail: detail() },
+                422,
+                "idempotency-conflict",
+            ),
+            (
+                ApiError::TooManyStreams {
+                    limit: 1,
+                    retry_after: 1,
+                },
+                429,
+                "too-many-streams",
+            ),
+            (ApiError::Internal(detail()), 500, "internal"),
+        ];
+        for (err, status, name) in cases {
+            let expected = (status, format!("urn:gaswarm:problem:{name}"));
+            assert_eq!(check(err), expected);
+        }
+    }
+
+    #[test]
+    fn an_internal_error_keeps_its_cause_out_of_the_answer() {
+        let problem = ApiError::Internal("store: disk on fire".to_owned()).problem();
+        assert_eq!(
+            problem.detail,
+            "an internal error occurred; it has been logged"
+        );
+        assert_eq!(problem.title, "Internal error");
     }
 }

@@ -17,9 +17,7 @@ use tracing::{Instrument, error, info, info_span, warn};
 
 use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome, now_ms};
 use crate::plan::{Progress, SettingsError, StopReason};
-use crate::wire::{
-    CreateJobRequest, PlanInput, PlanView, ProblemView, ProgressView, problem_types,
-};
+use crate::wire::{CreateJobRequest, PlanInput, PlanView, ProblemKind, ProblemView, ProgressView};
 
 /// What the worker gave back, reduced to what decides the job's end.
 #[derive(Clone, Copy, Debug)]
@@ -92,15 +90,11 @@ pub(super) fn decide(worked: Worked<'_>, flags: Flags, job_timeout: Option<Durat
             problem: None,
         },
         Worked::Refused(err) => failed(refused_problem(err)),
-        Worked::Panicked => failed(ProblemView {
-            problem_type: problem_types::PLANNER_FAILED.to_owned(),
-            title: "Planner failed".to_owned(),
-            status: 500,
-            detail: "the planner failed unexpectedly; this is a bug, please report it".to_owned(),
-            field: None,
-            pointer: None,
-        }),
-        Worked::Lost => failed(internal_problem("the worker went away".to_owned())),
+        Worked::Panicked => failed(
+            ProblemKind::PlannerFailed
+                .problem("the planner failed unexpectedly; this is a bug, please report it"),
+        ),
+        Worked::Lost => failed(ProblemKind::Internal.problem("the worker went away")),
     }
 }
 
@@ -110,8 +104,9 @@ pub(super) fn decide(worked: Worked<'_>, flags: Flags, job_timeout: Option<Durat
 /// The problem that fails the job: the request no longer reads, or is no longer a valid
 /// mission (a stricter server since it was accepted).
 pub(super) fn prepare(request: &str) -> Result<PlanInput, Box<ProblemView>> {
-    let request: CreateJobRequest = serde_json::from_str(request)
-        .map_err(|err| internal_problem(format!("the stored request cannot be read: {err}")))?;
+    let request: CreateJobRequest = serde_json::from_str(request).map_err(|err| {
+        ProblemKind::Internal.problem(format!("the stored request cannot be read: {err}"))
+    })?;
     request
         .to_input()
         .map_err(|err| Box::new(invalid_mission_problem(err.detail, err.field, err.pointer)))
@@ -119,32 +114,17 @@ pub(super) fn prepare(request: &str) -> Result<PlanInput, Box<ProblemView>> {
 
 /// The problem stored on a job given up after `max_attempts` interrupted runs.
 pub(super) fn attempts_exhausted_problem(max_attempts: u32) -> ProblemView {
-    ProblemView {
-        problem_type: problem_types::ATTEMPTS_EXHAUSTED.to_owned(),
-        title: "Attempts exhausted".to_owned(),
-        status: 500,
-        detail: format!(
-            "the job was interrupted {max_attempts} times (crashes or restarts) and is not tried \
-             again"
-        ),
-        field: None,
-        pointer: None,
-    }
+    ProblemKind::AttemptsExhausted.problem(format!(
+        "the job was interrupted {max_attempts} times (crashes or restarts) and is not tried again"
+    ))
 }
 
 fn timeout_problem(limit: Duration) -> ProblemView {
-    ProblemView {
-        problem_type: problem_types::JOB_TIMEOUT.to_owned(),
-        title: "Job timed out".to_owned(),
-        status: 500,
-        detail: format!(
-            "the job ran past its wall-time limit of {} (--job-timeout); the result is the best \
-             plan found by then",
-            humantime::format_duration(limit)
-        ),
-        field: None,
-        pointer: None,
-    }
+    ProblemKind::JobTimeout.problem(format!(
+        "the job ran past its wall-time limit of {} (--job-timeout); the result is the best plan \
+         found by then",
+        humantime::format_duration(limit)
+    ))
 }
 
 /// The planner refused settings that passed validation when the job was accepted.
@@ -158,23 +138,9 @@ fn refused_problem(err: &SettingsError) -> ProblemView {
 
 fn invalid_mission_problem(detail: String, field: String, pointer: String) -> ProblemView {
     ProblemView {
-        problem_type: problem_types::INVALID_MISSION.to_owned(),
-        title: "Invalid mission".to_owned(),
-        status: 422,
-        detail,
         field: Some(field),
         pointer: Some(pointer),
-    }
-}
-
-fn internal_problem(detail: String) -> ProblemView {
-    ProblemView {
-        problem_type: problem_types::INTERNAL.to_owned(),
-        title: "Internal error".to_owned(),
-        status: 500,
-        detail,
-        field: None,
-        pointer: None,
+        ..ProblemKind::InvalidMission.problem(detail)
     }
 }
 

@@ -21,7 +21,7 @@ pub use plan::{
     BoundsView, CellView, PlanView, StatsView, StopReasonView, UavPathView, cell_from_view,
     cell_view, plan_from_view,
 };
-pub use problem::{ProblemView, problem_types};
+pub use problem::{ProblemKind, ProblemView};
 pub use request::{
     CreateJobRequest, DEFAULT_PLANNER, GaParams, InputError, MAX_GENOME_BYTES, MAX_LABEL_CHARS,
     MAX_RESTARTS, MapSpec, PlanInput, RevisitParams,

@@ -57,7 +57,7 @@ fn a_completed_run_succeeds_whatever_its_flags() {
 #[test]
 fn a_stopped_run_ends_by_who_stopped_it() {
     let stopped = Worked::Planned(StopReason::Cancelled);
-    let timeout = problem(problem_types::JOB_TIMEOUT, None);
+    let timeout = problem(ProblemKind::JobTimeout.type_uri(), None);
     assert_eq!(
         check(stopped, USER_CANCEL),
         (Some(JobStatus::Cancelled), None)
@@ -110,7 +110,7 @@ fn a_refused_panicked_or_lost_run_fails() {
         n_periods: 3,
         n_uavs: 2,
     });
-    let invalid = problem_types::INVALID_MISSION;
+    let invalid = ProblemKind::InvalidMission.type_uri();
     for flags in [RUNNING, USER_CANCEL, TIMED_OUT] {
         let cases = [
             (
@@ -120,9 +120,12 @@ fn a_refused_panicked_or_lost_run_fails() {
             (Worked::Refused(&options), problem(invalid, Some("speeds"))),
             (
                 Worked::Panicked,
-                problem(problem_types::PLANNER_FAILED, None),
+                problem(ProblemKind::PlannerFailed.type_uri(), None),
             ),
-            (Worked::Lost, problem(problem_types::INTERNAL, None)),
+            (
+                Worked::Lost,
+                problem(ProblemKind::Internal.type_uri(), None),
+            ),
         ];
         for (worked, expected) in cases {
             assert_eq!(
@@ -145,21 +148,24 @@ fn a_stored_request_is_read_back_or_fails_the_job() {
     assert_eq!(
         fields(r#"{"map": {"name": "map1"}, "uavs": 0}"#),
         Err((
-            problem_types::INVALID_MISSION.to_owned(),
+            ProblemKind::InvalidMission.type_uri().to_owned(),
             Some("uavs".to_owned()),
             Some("/uavs".to_owned())
         ))
     );
     assert_eq!(
         fields("{"),
-        Err((problem_types::INTERNAL.to_owned(), None, None))
+        Err((ProblemKind::Internal.type_uri().to_owned(), None, None))
     );
 }
 
 #[test]
 fn a_job_given_up_says_how_often_it_was_interrupted() {
     let problem = attempts_exhausted_problem(3);
-    assert_eq!(problem.problem_type, problem_types::ATTEMPTS_EXHAUSTED);
+    assert_eq!(
+        problem.problem_type,
+        ProblemKind::AttemptsExhausted.type_uri()
+    );
     assert_eq!(problem.status, 500);
     assert!(
         problem.detail.contains("interrupted 3 times"),
