@@ -13,7 +13,7 @@ use tracing::{debug, error};
 use crate::export::ExportError;
 use crate::jobs::QueueError;
 use crate::jobs::{StoreError, SubmitError};
-use crate::wire::{InputError, ProblemKind, ProblemView};
+use crate::wire::{FieldPath, InputError, ProblemKind, ProblemView};
 
 /// Every error a handler can answer.
 #[derive(Debug, thiserror::Error)]
@@ -105,10 +105,12 @@ impl ApiError {
             ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
             other => other.to_string(),
         };
+        let at = |path: FieldPath| (Some(path.to_string()), Some(path.pointer()));
         let (field, pointer) = match self {
-            ApiError::InvalidMission(err) => (Some(err.field.clone()), Some(err.pointer.clone())),
+            ApiError::InvalidMission(err) => at(err.path.clone()),
+            ApiError::GeoMissing { .. } => at(FieldPath::new("geo")),
+            // Parameters and headers are no place in the body: a field without a pointer.
             ApiError::InvalidRequest { field, .. } => (field.clone(), None),
-            ApiError::GeoMissing { .. } => (Some("geo".to_owned()), Some("/geo".to_owned())),
             ApiError::IdempotencyConflict { .. } => (Some("Idempotency-Key".to_owned()), None),
             _ => (None, None),
         };
@@ -281,61 +283,37 @@ pub fn decode_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
                 detail: format!("the body is not valid JSON: {message}"),
             },
             false => {
-                let mut segments: Vec<String> = err
-                    .path()
-                    .iter()
-                    .filter_map(|segment| match segment {
-                        serde_path_to_error::Segment::Seq { index } => Some(index.to_string()),
-                        serde_path_to_error::Segment::Map { key } => Some(key.clone()),
-                        serde_path_to_error::Segment::Enum { variant } => Some(variant.clone()),
-                        serde_path_to_error::Segment::Unknown => None,
-                    })
-                    .collect();
+                let mut path =
+                    err.path()
+                        .iter()
+                        .fold(FieldPath::root(), |path, segment| match segment {
+                            serde_path_to_error::Segment::Seq { index } => path.index(*index),
+                            serde_path_to_error::Segment::Map { key } => path.key(key.clone()),
+                            serde_path_to_error::Segment::Enum { variant } => {
+                                path.key(variant.clone())
+                            }
+                            serde_path_to_error::Segment::Unknown => path,
+                        });
                 // A missing field is reported on its parent: name the field.
                 if let Some(rest) = message.strip_prefix("missing field `")
                     && let Some(name) = rest.split('`').next()
                 {
-                    segments.push(name.to_owned());
+                    path = path.key(name.to_owned());
                 }
-                let field = dotted(&segments);
-                let pointer = segments
-                    .iter()
-                    .map(|s| format!("/{}", s.replace('~', "~0").replace('/', "~1")))
-                    .collect::<String>();
-                let message = message
-                    .split(" at line ")
-                    .next()
-                    .unwrap_or(&message)
-                    .to_owned();
-                let field_name = if field.is_empty() {
+                let message = message.split(" at line ").next().unwrap_or(&message);
+                // The body as a whole is named `body`; its pointer stays the root's, empty.
+                let field_name = if path.is_root() {
                     "body".to_owned()
                 } else {
-                    field
+                    path.to_string()
                 };
-                ApiError::InvalidMission(InputError {
-                    detail: format!("{field_name}: {message}"),
-                    field: field_name,
-                    pointer,
-                })
+                ApiError::InvalidMission(InputError::with_detail(
+                    path,
+                    format!("{field_name}: {message}"),
+                ))
             }
         }
     })
-}
-
-/// `ga.population`, `starts[1]`, `map.rows[0]`.
-fn dotted(segments: &[String]) -> String {
-    let mut out = String::new();
-    for segment in segments {
-        if segment.parse::<usize>().is_ok() {
-            out.push_str(&format!("[{segment}]"));
-        } else {
-            if !out.is_empty() {
-                out.push('.');
-            }
-            out.push_str(segment);
-        }
-    }
-    out
 }
 
 /// Path parameters, with a bad one answered as a problem.

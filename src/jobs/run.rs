@@ -17,7 +17,10 @@ use tracing::{Instrument, error, info, info_span, warn};
 
 use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome, now_ms};
 use crate::plan::{Progress, SettingsError, StopReason};
-use crate::wire::{CreateJobRequest, PlanInput, PlanView, ProblemKind, ProblemView, ProgressView};
+use crate::wire::{
+    CreateJobRequest, FieldPath, InputError, PlanInput, PlanView, ProblemKind, ProblemView,
+    ProgressView,
+};
 
 /// What the worker gave back, reduced to what decides the job's end.
 #[derive(Clone, Copy, Debug)]
@@ -107,9 +110,7 @@ pub(super) fn prepare(request: &str) -> Result<PlanInput, Box<ProblemView>> {
     let request: CreateJobRequest = serde_json::from_str(request).map_err(|err| {
         ProblemKind::Internal.problem(format!("the stored request cannot be read: {err}"))
     })?;
-    request
-        .to_input()
-        .map_err(|err| Box::new(invalid_mission_problem(err.detail, err.field, err.pointer)))
+    request.to_input().map_err(|err| Box::new(err.problem()))
 }
 
 /// The problem stored on a job given up after `max_attempts` interrupted runs.
@@ -129,19 +130,11 @@ fn timeout_problem(limit: Duration) -> ProblemView {
 
 /// The planner refused settings that passed validation when the job was accepted.
 fn refused_problem(err: &SettingsError) -> ProblemView {
-    let (field, pointer) = match err {
-        SettingsError::Ga(err) => (format!("ga.{}", err.field), format!("/ga/{}", err.field)),
-        SettingsError::Options(_) => ("speeds".to_owned(), "/speeds".to_owned()),
+    let path = match err {
+        SettingsError::Ga(err) => FieldPath::new("ga").key(err.field),
+        SettingsError::Options(_) => FieldPath::new("speeds"),
     };
-    invalid_mission_problem(format!("{field}: {err}"), field, pointer)
-}
-
-fn invalid_mission_problem(detail: String, field: String, pointer: String) -> ProblemView {
-    ProblemView {
-        field: Some(field),
-        pointer: Some(pointer),
-        ..ProblemKind::InvalidMission.problem(detail)
-    }
+    InputError::at(path, err).problem()
 }
 
 pub(super) fn problem_json(problem: &ProblemView) -> String {

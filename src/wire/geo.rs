@@ -2,8 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::request::InputError;
-use crate::geo::{GeoError, GeoRef, LatLon};
+use super::field::{FieldPath, InputError};
+use crate::geo::{GeoError, GeoField, GeoRef, LatLon};
 
 /// The mission's `"geo"` object: where the grid lies on Earth and how it is flown.
 ///
@@ -97,16 +97,44 @@ impl From<&GeoRef> for GeoView {
 /// The georeference of a request's `"geo"`, with a problem naming the field (`geo.origin.lat`,
 /// pointer `/geo/origin/lat`).
 pub(super) fn geo_ref(view: &GeoView) -> Result<GeoRef, InputError> {
-    GeoRef::try_from(view).map_err(|err| {
-        let field = err.field();
-        InputError::new(field.to_string(), field.pointer(), err.to_string())
-    })
+    // The message of a `GeoError` already names its field (`geo.origin.lat is 91; ...`).
+    GeoRef::try_from(view)
+        .map_err(|err| InputError::with_detail(geo_field_path(err.field()), err.to_string()))
+}
+
+/// Where a georeference field sits in a mission request.
+fn geo_field_path(field: GeoField) -> FieldPath {
+    let geo = FieldPath::new("geo");
+    match field {
+        GeoField::OriginLat => geo.key("origin").key("lat"),
+        GeoField::OriginLon => geo.key("origin").key("lon"),
+        GeoField::CellSize => geo.key("cell_size_m"),
+        GeoField::Rotation => geo.key("rotation_deg"),
+        GeoField::Altitude => geo.key("altitude_m"),
+        GeoField::Speed => geo.key("speed_m_s"),
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geo::GeoField;
+
+    #[test]
+    fn a_geo_field_sits_where_geo_names_it() {
+        let fields = [
+            GeoField::OriginLat,
+            GeoField::OriginLon,
+            GeoField::CellSize,
+            GeoField::Rotation,
+            GeoField::Altitude,
+            GeoField::Speed,
+        ];
+        for field in fields {
+            let path = geo_field_path(field);
+            assert_eq!(path.pointer(), field.pointer());
+            assert_eq!(path.to_string(), field.to_string());
+        }
+    }
 
     /// Parses a `"geo"` object and converts it; `Err` carries the field at fault, or `None`
     /// for JSON that does not deserialize.

@@ -1,6 +1,7 @@
 //! The service's work limits, checked on a valid request before it is queued.
 
-use super::request::{InputError, PlanInput};
+use super::field::{FieldPath, InputError};
+use super::request::PlanInput;
 use crate::plan::Planner;
 
 /// The service's work limits, checked on a valid request before it is queued (the CLI
@@ -42,13 +43,11 @@ impl Limits {
     /// An [`InputError`] naming the field and the limit's flag.
     pub fn check(&self, input: &PlanInput) -> Result<(), InputError> {
         let grid = input.mission.grid();
-        let map_field = "map";
         if grid.height() > self.max_side || grid.width() > self.max_side {
-            return Err(InputError::new(
-                map_field,
-                "/map",
+            return Err(InputError::at(
+                FieldPath::new("map"),
                 format!(
-                    "map: the map is {} x {} cells; this server takes at most {} x {} \
+                    "the map is {} x {} cells; this server takes at most {} x {} \
                      (--max-map-side)",
                     grid.height(),
                     grid.width(),
@@ -58,11 +57,10 @@ impl Limits {
             ));
         }
         if grid.n_free() > self.max_free_cells {
-            return Err(InputError::new(
-                map_field,
-                "/map",
+            return Err(InputError::at(
+                FieldPath::new("map"),
                 format!(
-                    "map: the map has {} free cells; this server takes at most {} \
+                    "the map has {} free cells; this server takes at most {} \
                      (--max-free-cells)",
                     grid.n_free(),
                     self.max_free_cells
@@ -70,11 +68,10 @@ impl Limits {
             ));
         }
         if input.mission.n_uavs() > self.max_uavs {
-            return Err(InputError::new(
-                "uavs",
-                "/uavs",
+            return Err(InputError::at(
+                FieldPath::new("uavs"),
                 format!(
-                    "uavs: {} UAVs; this server takes at most {} (--max-uavs)",
+                    "{} UAVs; this server takes at most {} (--max-uavs)",
                     input.mission.n_uavs(),
                     self.max_uavs
                 ),
@@ -85,21 +82,19 @@ impl Limits {
         }
         let ga = &input.settings.ga;
         if ga.population > self.max_population {
-            return Err(InputError::new(
-                "ga.population",
-                "/ga/population",
+            return Err(InputError::at(
+                FieldPath::new("ga").key("population"),
                 format!(
-                    "ga.population: {}; this server takes at most {} (--max-population)",
+                    "{}; this server takes at most {} (--max-population)",
                     ga.population, self.max_population
                 ),
             ));
         }
         if ga.generations > self.max_generations {
-            return Err(InputError::new(
-                "ga.generations",
-                "/ga/generations",
+            return Err(InputError::at(
+                FieldPath::new("ga").key("generations"),
                 format!(
-                    "ga.generations: {}; this server takes at most {} (--max-generations)",
+                    "{}; this server takes at most {} (--max-generations)",
                     ga.generations, self.max_generations
                 ),
             ));
@@ -108,11 +103,10 @@ impl Limits {
             .saturating_mul(u64::from(ga.generations))
             .saturating_mul(grid.n_free() as u64);
         if evaluations > self.max_evaluations {
-            return Err(InputError::new(
-                "ga.generations",
-                "/ga/generations",
+            return Err(InputError::at(
+                FieldPath::new("ga").key("generations"),
                 format!(
-                    "ga.generations: population x generations x free cells is {evaluations}; \
+                    "population x generations x free cells is {evaluations}; \
                      this server takes at most {} (--max-evaluations)",
                     self.max_evaluations
                 ),

@@ -1,10 +1,11 @@
 //! The JSON contract, mirroring `openapi.yaml`: the only place with serde derives for domain
 //! data. One file per seam: the plan, the mission's georeference, the mission request and its
-//! validation, the service's work limits, jobs, problems and the built-in maps. Everything is
-//! re-exported here, so callers write `crate::wire::PlanView`.
+//! validation, the field paths its errors name, the service's work limits, jobs, problems and
+//! the built-in maps. Everything is re-exported here, so callers write `crate::wire::PlanView`.
 //!
 //! No I/O here: the views convert to and from `plan` and `geo` types, nothing more.
 
+mod field;
 mod geo;
 mod job;
 mod limits;
@@ -13,6 +14,7 @@ mod plan;
 mod problem;
 mod request;
 
+pub use field::{FieldPath, InputError};
 pub use geo::{GeoView, LatLonView};
 pub use job::{JobListView, JobStatusView, JobSummaryView, JobView, ProgressView};
 pub use limits::Limits;
@@ -23,6 +25,6 @@ pub use plan::{
 };
 pub use problem::{ProblemKind, ProblemView};
 pub use request::{
-    CreateJobRequest, DEFAULT_PLANNER, GaParams, InputError, MAX_GENOME_BYTES, MAX_LABEL_CHARS,
-    MAX_RESTARTS, MapSpec, PlanInput, RevisitParams,
+    CreateJobRequest, DEFAULT_PLANNER, GaParams, MAX_GENOME_BYTES, MAX_LABEL_CHARS, MAX_RESTARTS,
+    MapSpec, PlanInput, RevisitParams,
 };

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::field::{FieldPath, InputError};
 use super::geo::{GeoView, geo_ref};
 use super::plan::{CellView, cell_from_view};
 use crate::geo::GeoRef;
@@ -259,42 +260,35 @@ impl RevisitParams {
             ..defaults
         };
         if !(1..=MAX_RESTARTS).contains(&config.restarts) {
-            return Err(InputError::new(
-                "revisit.restarts",
-                "/revisit/restarts",
+            return Err(InputError::at(
+                FieldPath::new("revisit").key("restarts"),
                 format!(
-                    "revisit.restarts: must be between 1 and {MAX_RESTARTS}, got {}",
+                    "must be between 1 and {MAX_RESTARTS}, got {}",
                     config.restarts
                 ),
             ));
         }
         if config.budget > 10_000_000 {
-            return Err(InputError::new(
-                "revisit.budget",
-                "/revisit/budget",
-                format!(
-                    "revisit.budget: must be at most 10000000, got {}",
-                    config.budget
-                ),
+            return Err(InputError::at(
+                FieldPath::new("revisit").key("budget"),
+                format!("must be at most 10000000, got {}", config.budget),
             ));
         }
         if !(2..=crate::plan::ga::MAX_POPULATION).contains(&config.decoder_population) {
-            return Err(InputError::new(
-                "revisit.population",
-                "/revisit/population",
+            return Err(InputError::at(
+                FieldPath::new("revisit").key("population"),
                 format!(
-                    "revisit.population: must be between 2 and {}, got {}",
+                    "must be between 2 and {}, got {}",
                     crate::plan::ga::MAX_POPULATION,
                     config.decoder_population
                 ),
             ));
         }
         if config.decoder_generations > crate::plan::ga::MAX_GENERATIONS {
-            return Err(InputError::new(
-                "revisit.generations",
-                "/revisit/generations",
+            return Err(InputError::at(
+                FieldPath::new("revisit").key("generations"),
                 format!(
-                    "revisit.generations: must be at most {}, got {}",
+                    "must be at most {}, got {}",
                     crate::plan::ga::MAX_GENERATIONS,
                     config.decoder_generations
                 ),
@@ -315,11 +309,10 @@ fn periods_of(speeds: &[f64]) -> Result<Vec<u32>, InputError> {
             if exact && period <= f64::from(MAX_PERIOD) {
                 Ok(period as u32)
             } else {
-                Err(InputError::new(
-                    format!("speeds[{uav}]"),
-                    format!("/speeds/{uav}"),
+                Err(InputError::at(
+                    FieldPath::new("speeds").index(uav),
                     format!(
-                        "speeds[{uav}]: {speed} is not a speed 1/p for a whole p from 1 to {MAX_PERIOD} (e.g. 1, 0.5, 0.25)"
+                        "{speed} is not a speed 1/p for a whole p from 1 to {MAX_PERIOD} (e.g. 1, 0.5, 0.25)"
                     ),
                 ))
             }
@@ -356,30 +349,6 @@ pub struct PlanInput {
     pub geo: Option<GeoRef>,
 }
 
-/// Why a request is not a valid mission: the field at fault (`ga.population`, `starts[1]`),
-/// its JSON Pointer into the request (`/ga/population`, `/starts/1`) and what is wrong.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{detail}")]
-pub struct InputError {
-    pub field: String,
-    pub pointer: String,
-    pub detail: String,
-}
-
-impl InputError {
-    pub(super) fn new(
-        field: impl Into<String>,
-        pointer: impl Into<String>,
-        detail: impl Into<String>,
-    ) -> Self {
-        InputError {
-            field: field.into(),
-            pointer: pointer.into(),
-            detail: detail.into(),
-        }
-    }
-}
-
 impl CreateJobRequest {
     /// Validates the request into a mission, a GA configuration and a planner.
     ///
@@ -388,11 +357,10 @@ impl CreateJobRequest {
     pub fn to_input(&self) -> Result<PlanInput, InputError> {
         let planner = Planner::from_name(&self.planner).ok_or_else(|| {
             let names: Vec<&str> = Planner::ALL.iter().map(|p| p.name()).collect();
-            InputError::new(
-                "planner",
-                "/planner",
+            InputError::at(
+                FieldPath::new("planner"),
                 format!(
-                    "planner: unknown planner {:?}; choose one of {}",
+                    "unknown planner {:?}; choose one of {}",
                     self.planner,
                     names.join(", ")
                 ),
@@ -401,34 +369,28 @@ impl CreateJobRequest {
         if let Some(label) = &self.label
             && label.chars().count() > MAX_LABEL_CHARS
         {
-            return Err(InputError::new(
-                "label",
-                "/label",
-                format!("label: at most {MAX_LABEL_CHARS} characters are accepted"),
+            return Err(InputError::at(
+                FieldPath::new("label"),
+                format!("at most {MAX_LABEL_CHARS} characters are accepted"),
             ));
         }
         let grid = self.map.grid()?;
         let starts: Vec<Cell> = self.starts.iter().copied().map(cell_from_view).collect();
         let mission = Mission::new(grid, self.uavs, &starts).map_err(mission_error)?;
         let config = self.ga.config();
-        config.validate().map_err(|err| {
-            InputError::new(
-                format!("ga.{}", err.field),
-                format!("/ga/{}", err.field),
-                format!("ga.{}: {}", err.field, err.problem),
-            )
-        })?;
+        config
+            .validate()
+            .map_err(|err| InputError::at(FieldPath::new("ga").key(err.field), err.problem))?;
         let n_uavs = mission.n_uavs() as u64;
         let n_free = mission.grid().n_free() as u64;
         let genome_bytes = (config.population as u64)
             .saturating_mul(n_uavs)
             .saturating_mul(n_free);
         if planner == Planner::Paper && genome_bytes > MAX_GENOME_BYTES {
-            return Err(InputError::new(
-                "ga.population",
-                "/ga/population",
+            return Err(InputError::at(
+                FieldPath::new("ga").key("population"),
                 format!(
-                    "ga.population: population x uavs x free cells is {genome_bytes}; at most \
+                    "population x uavs x free cells is {genome_bytes}; at most \
                      {MAX_GENOME_BYTES} is accepted (use a smaller population, fewer UAVs or a \
                      smaller map)"
                 ),
@@ -440,16 +402,12 @@ impl CreateJobRequest {
             periods,
         };
         options.validate(mission.n_uavs(), planner).map_err(|err| {
-            let (field, pointer) = match err {
-                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => {
-                    ("speeds", "/speeds")
-                }
-                OptionsError::Unsupported { .. } if options.return_to_start => {
-                    ("return_to_start", "/return_to_start")
-                }
-                OptionsError::Unsupported { .. } => ("speeds", "/speeds"),
+            let field = match err {
+                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => "speeds",
+                OptionsError::Unsupported { .. } if options.return_to_start => "return_to_start",
+                OptionsError::Unsupported { .. } => "speeds",
             };
-            InputError::new(field, pointer, format!("{field}: {err}"))
+            InputError::at(FieldPath::new(field), err)
         })?;
         let revisit = self.revisit.config()?;
         if planner != Planner::Paper {
@@ -459,11 +417,10 @@ impl CreateJobRequest {
                 .saturating_mul(n_uavs)
                 .saturating_mul(n_free);
             if pair_bytes > MAX_GENOME_BYTES {
-                return Err(InputError::new(
-                    "uavs",
-                    "/uavs",
+                return Err(InputError::at(
+                    FieldPath::new("uavs"),
                     format!(
-                        "uavs: uavs x free cells is {}; at most {} is accepted for this planner \
+                        "uavs x free cells is {}; at most {} is accepted for this planner \
                          (use fewer UAVs or a smaller map)",
                         n_uavs * n_free,
                         MAX_GENOME_BYTES / REVISIT_BYTES_PER_PAIR
@@ -474,12 +431,11 @@ impl CreateJobRequest {
                 .saturating_mul(n_uavs)
                 .saturating_mul(n_free.min(revisit.decoder_max_cells as u64));
             if decoder_bytes > MAX_GENOME_BYTES {
-                return Err(InputError::new(
-                    "revisit.population",
-                    "/revisit/population",
+                return Err(InputError::at(
+                    FieldPath::new("revisit").key("population"),
                     format!(
-                        "revisit.population: population x uavs x free cells is {decoder_bytes}; \
-                         at most {MAX_GENOME_BYTES} is accepted"
+                        "population x uavs x free cells is {decoder_bytes}; at most \
+                         {MAX_GENOME_BYTES} is accepted"
                     ),
                 ));
             }
@@ -513,69 +469,55 @@ impl MapSpec {
                         | ParseErrorKind::NoFreeCell
                         | ParseErrorKind::TooLarge { .. }
                 );
+                let rows = FieldPath::new("map").key("rows");
                 if whole {
-                    InputError::new("map.rows", "/map/rows", format!("map.rows: {}", err.kind))
+                    InputError::at(rows, err.kind)
                 } else {
-                    let row = err.line - 1;
-                    InputError::new(
-                        format!("map.rows[{row}]"),
-                        format!("/map/rows/{row}"),
-                        format!("map.rows[{row}], column {}: {}", err.column, err.kind),
-                    )
+                    let row = rows.index(err.line - 1);
+                    let detail = format!("{row}, column {}: {}", err.column, err.kind);
+                    InputError::with_detail(row, detail)
                 }
             }),
             (None, Some(name)) => {
                 let map = crate::maps::builtin(name).ok_or_else(|| {
                     let names: Vec<&str> = crate::maps::BUILTIN.iter().map(|m| m.name).collect();
-                    InputError::new(
-                        "map.name",
-                        "/map/name",
+                    InputError::at(
+                        FieldPath::new("map").key("name"),
                         format!(
-                            "map.name: no built-in map {name:?}; choose one of {}",
+                            "no built-in map {name:?}; choose one of {}",
                             names.join(", ")
                         ),
                     )
                 })?;
-                map.grid().map_err(|err| {
-                    InputError::new("map.name", "/map/name", format!("map.name: {err}"))
-                })
+                map.grid()
+                    .map_err(|err| InputError::at(FieldPath::new("map").key("name"), err))
             }
-            (Some(_), Some(_)) => Err(InputError::new(
-                "map",
-                "/map",
-                "map: give either rows or name, not both",
+            (Some(_), Some(_)) => Err(InputError::at(
+                FieldPath::new("map"),
+                "give either rows or name, not both",
             )),
-            (None, None) => Err(InputError::new(
-                "map",
-                "/map",
-                "map: give rows (an array of strings of '.' and '#') or the name of a built-in map",
+            (None, None) => Err(InputError::at(
+                FieldPath::new("map"),
+                "give rows (an array of strings of '.' and '#') or the name of a built-in map",
             )),
         }
     }
 }
 
 fn mission_error(err: MissionError) -> InputError {
-    let detail = err.to_string();
-    let (field, pointer) = match &err {
+    let path = match &err {
         MissionError::NoUavs
         | MissionError::TooManyUavs { .. }
-        | MissionError::MoreUavsThanCells { .. } => ("uavs".to_owned(), "/uavs".to_owned()),
+        | MissionError::MoreUavsThanCells { .. } => FieldPath::new("uavs"),
         MissionError::TooManyStarts { .. } | MissionError::DefaultStartOnObstacle { .. } => {
-            ("starts".to_owned(), "/starts".to_owned())
+            FieldPath::new("starts")
         }
         MissionError::StartOutOfBounds { uav, .. }
         | MissionError::StartOnObstacle { uav, .. }
-        | MissionError::SharedStart { uav, .. } => {
-            (format!("starts[{uav}]"), format!("/starts/{uav}"))
-        }
-        MissionError::Unreachable { .. } => ("map".to_owned(), "/map".to_owned()),
+        | MissionError::SharedStart { uav, .. } => FieldPath::new("starts").index(*uav),
+        MissionError::Unreachable { .. } => FieldPath::new("map"),
     };
-    let detail = format!("{field}: {detail}");
-    InputError {
-        field,
-        pointer,
-        detail,
-    }
+    InputError::at(path, err)
 }
 
 #[cfg(test)]

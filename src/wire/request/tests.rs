@@ -1,4 +1,5 @@
 use super::*;
+use crate::wire::Limits;
 
 /// Validates a request with the given `"geo"` on map 6; `Err` is the field and pointer.
 fn check_request_geo(geo: &str) -> Result<Option<GeoRef>, (String, String)> {
@@ -8,7 +9,7 @@ fn check_request_geo(geo: &str) -> Result<Option<GeoRef>, (String, String)> {
     request
         .to_input()
         .map(|input| input.geo)
-        .map_err(|err| (err.field, err.pointer))
+        .map_err(|err| (err.field(), err.pointer()))
 }
 
 #[test]
@@ -41,4 +42,163 @@ fn a_request_carries_its_geo_and_a_bad_one_names_the_field() {
     assert!(request.to_input().unwrap().geo.is_none());
     assert!(!serde_json::to_string(&request).unwrap().contains("geo"));
     assert!(check_request_geo("null").is_err());
+}
+
+/// Validates a request; `Err` is the field, the pointer and the detail of its error.
+fn check(json: &str) -> Result<PlanInput, (String, String, String)> {
+    let request: CreateJobRequest = serde_json::from_str(json).expect("the request parses");
+    request
+        .to_input()
+        .map_err(|err| (err.field(), err.pointer(), err.detail))
+}
+
+fn fault(field: &str, pointer: &str, detail: &str) -> Result<(), (String, String, String)> {
+    Err((field.to_owned(), pointer.to_owned(), detail.to_owned()))
+}
+
+#[test]
+fn each_fault_names_its_field_pointer_and_detail() {
+    let err = |json: &str| check(json).map(|_| ());
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 1, "planner": "annealing"}"#),
+        fault(
+            "planner",
+            "/planner",
+            r#"planner: unknown planner "annealing"; choose one of paper, revisit, greedy"#
+        )
+    );
+    assert_eq!(
+        err(&format!(
+            r#"{{"map": {{"rows": ["...."]}}, "uavs": 1, "label": "{}"}}"#,
+            "x".repeat(MAX_LABEL_CHARS + 1)
+        )),
+        fault(
+            "label",
+            "/label",
+            "label: at most 200 characters are accepted"
+        )
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["....", "..x."]}, "uavs": 1}"#),
+        fault(
+            "map.rows[1]",
+            "/map/rows/1",
+            "map.rows[1], column 3: unknown character 'x' (use '.' for free and '#' for obstacle)"
+        )
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": []}, "uavs": 1}"#).unwrap_err().0,
+        "map.rows"
+    );
+    assert_eq!(
+        err(r#"{"map": {"name": "map9"}, "uavs": 1}"#),
+        fault(
+            "map.name",
+            "/map/name",
+            "map.name: no built-in map \"map9\"; choose one of map1, map2, map3, map4, map5, map6"
+        )
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."], "name": "map1"}, "uavs": 1}"#),
+        fault("map", "/map", "map: give either rows or name, not both")
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 0}"#),
+        fault("uavs", "/uavs", "uavs: uavs must be at least 1")
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 2, "starts": [[0, 1], [0, 1]]}"#),
+        fault(
+            "starts[1]",
+            "/starts/1",
+            "starts[1]: UAV 1 and UAV 0 share the start [0, 1]"
+        )
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 1, "ga": {"mutation_rate": 1.5}}"#),
+        fault(
+            "ga.mutation_rate",
+            "/ga/mutation_rate",
+            "ga.mutation_rate: must be a number in [0, 1], got 1.5"
+        )
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 2, "speeds": [1, 0.3]}"#),
+        fault(
+            "speeds[1]",
+            "/speeds/1",
+            "speeds[1]: 0.3 is not a speed 1/p for a whole p from 1 to 16 (e.g. 1, 0.5, 0.25)"
+        )
+    );
+    assert_eq!(
+        err(
+            r#"{"map": {"rows": ["...."]}, "uavs": 1, "planner": "paper", "return_to_start": true}"#
+        )
+        .unwrap_err()
+        .0,
+        "return_to_start"
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 1, "revisit": {"restarts": 0}}"#),
+        fault(
+            "revisit.restarts",
+            "/revisit/restarts",
+            "revisit.restarts: must be between 1 and 1024, got 0"
+        )
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 1, "revisit": {"budget": 20000000}}"#),
+        fault(
+            "revisit.budget",
+            "/revisit/budget",
+            "revisit.budget: must be at most 10000000, got 20000000"
+        )
+    );
+}
+
+#[test]
+fn the_limits_name_the_field_and_the_flag() {
+    let input = check(
+        r#"{"map": {"rows": ["....", "...."]}, "uavs": 2, "planner": "paper", "ga": {"population": 30}}"#,
+    )
+    .unwrap();
+    let refuse = |limits: Limits| {
+        limits
+            .check(&input)
+            .map_err(|err| (err.field(), err.pointer(), err.detail))
+    };
+    assert_eq!(refuse(Limits::default()), Ok(()));
+    assert_eq!(
+        refuse(Limits {
+            max_side: 3,
+            ..Limits::default()
+        }),
+        fault(
+            "map",
+            "/map",
+            "map: the map is 2 x 4 cells; this server takes at most 3 x 3 (--max-map-side)"
+        )
+    );
+    assert_eq!(
+        refuse(Limits {
+            max_uavs: 1,
+            ..Limits::default()
+        }),
+        fault(
+            "uavs",
+            "/uavs",
+            "uavs: 2 UAVs; this server takes at most 1 (--max-uavs)"
+        )
+    );
+    assert_eq!(
+        refuse(Limits {
+            max_population: 20,
+            ..Limits::default()
+        }),
+        fault(
+            "ga.population",
+            "/ga/population",
+            "ga.population: 30; this server takes at most 20 (--max-population)"
+        )
+    );
 }
