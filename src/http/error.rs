@@ -105,10 +105,12 @@ impl ApiError {
             ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
             other => other.to_string(),
         };
-        let at = |path: FieldPath| (Some(path.to_string()), Some(path.pointer()));
         let (field, pointer) = match self {
-            ApiError::InvalidMission(err) => at(err.path.clone()),
-            ApiError::GeoMissing { .. } => at(FieldPath::new("geo")),
+            ApiError::InvalidMission(err) => (Some(err.field()), Some(err.pointer())),
+            ApiError::GeoMissing { .. } => {
+                let geo = FieldPath::new("geo");
+                (Some(geo.to_string()), Some(geo.pointer()))
+            }
             // Parameters and headers are no place in the body: a field without a pointer.
             ApiError::InvalidRequest { field, .. } => (field.clone(), None),
             ApiError::IdempotencyConflict { .. } => (Some("Idempotency-Key".to_owned()), None),
@@ -301,16 +303,7 @@ pub fn decode_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
                     path = path.key(name.to_owned());
                 }
                 let message = message.split(" at line ").next().unwrap_or(&message);
-                // The body as a whole is named `body`; its pointer stays the root's, empty.
-                let field_name = if path.is_root() {
-                    "body".to_owned()
-                } else {
-                    path.to_string()
-                };
-                ApiError::InvalidMission(InputError::with_detail(
-                    path,
-                    format!("{field_name}: {message}"),
-                ))
+                ApiError::InvalidMission(InputError::at(path, message))
             }
         }
     })
@@ -451,6 +444,47 @@ mod tests {
             let expected = (status, format!("urn:gaswarm:problem:{name}"));
             assert_eq!(check(err), expected);
         }
+    }
+
+    /// The field, pointer and detail of the problem a body gets from the JSON decoder.
+    fn decode(body: &str) -> (Option<String>, Option<String>, String) {
+        let err = decode_json::<crate::wire::CreateJobRequest>(body.as_bytes()).unwrap_err();
+        let problem = err.problem();
+        (problem.field, problem.pointer, problem.detail)
+    }
+
+    #[test]
+    fn a_body_of_the_wrong_shape_names_the_field() {
+        let named = |field: &str, pointer: &str| (Some(field.to_owned()), Some(pointer.to_owned()));
+        let fault = |body| {
+            let (field, pointer, _) = decode(body);
+            (field, pointer)
+        };
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}, "uavs": 1, "ga": {"population": "x"}}"#),
+            named("ga.population", "/ga/population")
+        );
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}, "uavs": 1, "starts": [[0, 0], [0]]}"#),
+            named("starts[1]", "/starts/1")
+        );
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}}"#),
+            named("uavs", "/uavs")
+        );
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}, "uavs": 1, "a/b": 1}"#),
+            named("a/b", "/a~1b")
+        );
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}, "uavs": 1, "0": 1}"#),
+            named("0", "/0")
+        );
+        assert_eq!(fault("[]"), (Some("body".to_owned()), Some(String::new())));
+        let (_, _, detail) = decode(r#"{"map": {"name": "map1"}, "uavs": "2"}"#);
+        assert_eq!(detail, "uavs: invalid type: string \"2\", expected usize");
+        let syntax = decode_json::<crate::wire::CreateJobRequest>(b"{").unwrap_err();
+        assert_eq!(syntax.kind(), ProblemKind::InvalidJson);
     }
 
     #[test]

@@ -89,10 +89,10 @@ pub struct InputError {
 }
 
 impl InputError {
-    /// `problem` at `path`; the detail is `path: problem`.
+    /// `problem` at `path`; the detail is `field: problem`.
     pub fn at(path: FieldPath, problem: impl fmt::Display) -> InputError {
         InputError {
-            detail: format!("{path}: {problem}"),
+            detail: format!("{}: {problem}", field_name(&path)),
             path,
         }
     }
@@ -105,9 +105,9 @@ impl InputError {
         }
     }
 
-    /// The dotted field, e.g. `ga.population`.
+    /// The dotted field, e.g. `ga.population`; `body` for the request as a whole.
     pub fn field(&self) -> String {
-        self.path.to_string()
+        field_name(&self.path)
     }
 
     /// The JSON Pointer into the request, e.g. `/ga/population`.
@@ -122,6 +122,14 @@ impl InputError {
             pointer: Some(self.pointer()),
             ..ProblemKind::InvalidMission.problem(self.detail.clone())
         }
+    }
+}
+
+fn field_name(path: &FieldPath) -> String {
+    if path.is_root() {
+        "body".to_owned()
+    } else {
+        path.to_string()
     }
 }
 
@@ -177,5 +185,8 @@ mod tests {
         assert_eq!(problem.detail, err.detail);
         assert_eq!(problem.field.as_deref(), Some("speeds[1]"));
         assert_eq!(problem.pointer.as_deref(), Some("/speeds/1"));
+        let whole = InputError::at(FieldPath::root(), "expected an object");
+        assert_eq!(whole.detail, "body: expected an object");
+        assert_eq!((whole.field(), whole.pointer()), expect("body", ""));
     }
 }
