@@ -483,6 +483,13 @@ mod tests {
         assert_eq!(fault("[]"), (Some("body".to_owned()), Some(String::new())));
         let (_, _, detail) = decode(r#"{"map": {"name": "map1"}, "uavs": "2"}"#);
         assert_eq!(detail, "uavs: invalid type: string \"2\", expected usize");
+        let (field, pointer, detail) =
+            decode(r#"{"map": {"name": "map1"}, "uavs": 1, "planner": "annealing"}"#);
+        assert_eq!((field, pointer), named("planner", "/planner"));
+        assert_eq!(
+            detail,
+            "planner: unknown variant `annealing`, expected one of `paper`, `revisit`, `greedy`"
+        );
         let syntax = decode_json::<crate::wire::CreateJobRequest>(b"{").unwrap_err();
         assert_eq!(syntax.kind(), ProblemKind::InvalidJson);
     }

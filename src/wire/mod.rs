@@ -26,5 +26,5 @@ pub use plan::{
 pub use problem::{ProblemKind, ProblemView};
 pub use request::{
     CreateJobRequest, DEFAULT_PLANNER, GaParams, MAX_GENOME_BYTES, MAX_LABEL_CHARS, MAX_RESTARTS,
-    MapSpec, PlanInput, RevisitParams,
+    MapSpec, PlanInput, PlannerView, RevisitParams,
 };

@@ -35,8 +35,8 @@ pub struct CreateJobRequest {
     /// Starts of the first UAVs, `[row, col]`; the others take the default starts.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub starts: Vec<CellView>,
-    #[serde(default = "default_planner")]
-    pub planner: String,
+    #[serde(default)]
+    pub planner: PlannerView,
     #[serde(default, deserialize_with = "object")]
     pub ga: GaParams,
     /// The revisit planner's parameters.
@@ -106,13 +106,45 @@ where
     T::deserialize(deserializer).map(Some)
 }
 
-fn default_planner() -> String {
-    DEFAULT_PLANNER.name().to_owned()
-}
-
 /// The planner of a mission that names none: the revisit planner, which covers every
 /// connected map and matches or beats the paper planner's epochs on all the paper's maps.
 pub const DEFAULT_PLANNER: Planner = Planner::Revisit;
+
+/// A request's `planner`, by the names of [`Planner::name`] (a test keeps them in step).
+/// An unknown name is refused when the request is read, naming the field and the choices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlannerView {
+    Paper,
+    Revisit,
+    Greedy,
+}
+
+impl Default for PlannerView {
+    fn default() -> PlannerView {
+        DEFAULT_PLANNER.into()
+    }
+}
+
+impl From<PlannerView> for Planner {
+    fn from(view: PlannerView) -> Planner {
+        match view {
+            PlannerView::Paper => Planner::Paper,
+            PlannerView::Revisit => Planner::Revisit,
+            PlannerView::Greedy => Planner::Greedy,
+        }
+    }
+}
+
+impl From<Planner> for PlannerView {
+    fn from(planner: Planner) -> PlannerView {
+        match planner {
+            Planner::Paper => PlannerView::Paper,
+            Planner::Revisit => PlannerView::Revisit,
+            Planner::Greedy => PlannerView::Greedy,
+        }
+    }
+}
 
 fn is_default<T: Default + PartialEq>(value: &T) -> bool {
     *value == T::default()
@@ -355,17 +387,7 @@ impl CreateJobRequest {
     /// # Errors
     /// An [`InputError`] naming the first field at fault (for a map, the row and column).
     pub fn to_input(&self) -> Result<PlanInput, InputError> {
-        let planner = Planner::from_name(&self.planner).ok_or_else(|| {
-            let names: Vec<&str> = Planner::ALL.iter().map(|p| p.name()).collect();
-            InputError::at(
-                FieldPath::new("planner"),
-                format!(
-                    "unknown planner {:?}; choose one of {}",
-                    self.planner,
-                    names.join(", ")
-                ),
-            )
-        })?;
+        let planner = Planner::from(self.planner);
         if let Some(label) = &self.label
             && label.chars().count() > MAX_LABEL_CHARS
         {

@@ -60,14 +60,6 @@ fn fault(field: &str, pointer: &str, detail: &str) -> Result<(), (String, String
 fn each_fault_names_its_field_pointer_and_detail() {
     let err = |json: &str| check(json).map(|_| ());
     assert_eq!(
-        err(r#"{"map": {"rows": ["...."]}, "uavs": 1, "planner": "annealing"}"#),
-        fault(
-            "planner",
-            "/planner",
-            r#"planner: unknown planner "annealing"; choose one of paper, revisit, greedy"#
-        )
-    );
-    assert_eq!(
         err(&format!(
             r#"{{"map": {{"rows": ["...."]}}, "uavs": 1, "label": "{}"}}"#,
             "x".repeat(MAX_LABEL_CHARS + 1)
@@ -201,4 +193,39 @@ fn the_limits_name_the_field_and_the_flag() {
             "ga.population: 30; this server takes at most 20 (--max-population)"
         )
     );
+}
+
+#[test]
+fn a_planner_is_named_as_the_core_names_it_and_round_trips() {
+    for planner in Planner::ALL {
+        let view = PlannerView::from(planner);
+        assert_eq!(Planner::from(view), planner);
+        assert_eq!(
+            serde_json::to_string(&view).unwrap(),
+            format!("\"{}\"", planner.name())
+        );
+    }
+    let request: CreateJobRequest =
+        serde_json::from_str(r#"{"map": {"name": "map1"}, "uavs": 1}"#).unwrap();
+    assert_eq!(Planner::from(request.planner), DEFAULT_PLANNER);
+    // The stored form names the planner, and reads back as it was.
+    let stored = serde_json::to_string(&request).unwrap();
+    assert!(stored.contains(r#""planner":"revisit""#), "{stored}");
+    assert_eq!(
+        serde_json::from_str::<CreateJobRequest>(&stored).unwrap(),
+        request
+    );
+}
+
+#[test]
+fn an_unknown_planner_is_refused_naming_every_choice() {
+    let err = serde_json::from_str::<CreateJobRequest>(
+        r#"{"map": {"name": "map1"}, "uavs": 1, "planner": "annealing"}"#,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("annealing"), "{err}");
+    for planner in Planner::ALL {
+        assert!(err.contains(planner.name()), "{err}");
+    }
 }
