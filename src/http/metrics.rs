@@ -163,11 +163,12 @@ pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError
         "# HELP gaswarm_jobs_finished_total Jobs finished since start, by status.\n\
          # TYPE gaswarm_jobs_finished_total counter\n",
     );
-    for (idx, status) in ["succeeded", "failed", "cancelled"].iter().enumerate() {
-        let count = jobs.counters.finished[idx].load(Ordering::Relaxed);
+    for status in JobStatus::ALL.into_iter().filter(|s| s.is_terminal()) {
         let _ = writeln!(
             out,
-            "gaswarm_jobs_finished_total{{status=\"{status}\"}} {count}"
+            "gaswarm_jobs_finished_total{{status=\"{}\"}} {}",
+            status.as_str(),
+            jobs.counters.finished(status)
         );
     }
     let routes = state

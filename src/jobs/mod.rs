@@ -95,8 +95,21 @@ pub struct JobsConfig {
 pub struct JobCounters {
     /// Fitness evaluations (simulations) of every job.
     pub evaluations: AtomicU64,
-    /// Jobs finished since start, by terminal status (succeeded, failed, cancelled).
-    pub finished: [AtomicU64; 3],
+    /// Jobs finished since start, one counter per status (indexed by its discriminant); only
+    /// the terminal ones ever count.
+    finished: [AtomicU64; JobStatus::ALL.len()],
+}
+
+impl JobCounters {
+    /// Counts a job that ended `status`.
+    fn count_finished(&self, status: JobStatus) {
+        self.finished[status as usize].fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Jobs that ended `status` since start.
+    pub fn finished(&self, status: JobStatus) -> u64 {
+        self.finished[status as usize].load(Ordering::Relaxed)
+    }
 }
 
 /// Why a submission was not accepted.
@@ -542,4 +555,31 @@ pub enum StartError {
     Store(#[from] StoreError),
     #[error("cannot start the worker pool: {0}")]
     Pool(#[from] rayon::ThreadPoolBuildError),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finished_jobs_are_counted_by_their_status() {
+        let counters = JobCounters::default();
+        for status in [JobStatus::Failed, JobStatus::Succeeded, JobStatus::Failed] {
+            counters.count_finished(status);
+        }
+        let counts: Vec<(JobStatus, u64)> = JobStatus::ALL
+            .into_iter()
+            .map(|status| (status, counters.finished(status)))
+            .collect();
+        assert_eq!(
+            counts,
+            [
+                (JobStatus::Queued, 0),
+                (JobStatus::Running, 0),
+                (JobStatus::Succeeded, 1),
+                (JobStatus::Failed, 2),
+                (JobStatus::Cancelled, 0),
+            ]
+        );
+    }
 }

@@ -273,12 +273,7 @@ impl Jobs {
         };
         // Counted before the row turns terminal, so whoever sees the job finished also sees
         // it in the metrics.
-        let slot = match status {
-            JobStatus::Succeeded => 0,
-            JobStatus::Failed => 1,
-            _ => 2,
-        };
-        self.counters.finished[slot].fetch_add(1, Ordering::Relaxed);
+        self.counters.count_finished(status);
         match self
             .store
             .finish(id, self.owner.clone(), now_ms(), finish)
