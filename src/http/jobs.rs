@@ -124,7 +124,7 @@ pub async fn create_job(
         .to_owned();
     let submitted = state
         .jobs
-        .submit_idempotent(&request, request_id, key)
+        .submit(&request, request_id, key)
         .await
         .map_err(|err| ApiError::from_submit(err, state.retry_after_secs))?;
     let record = submitted.record;

@@ -32,7 +32,7 @@ use crate::wire::CreateJobRequest;
 pub use job::{JobId, JobStatus};
 pub use queue::{Queue, QueueError};
 pub use store::{Finish, IdempotencyKey, Inserted, JobRecord, Store, StoreError};
-pub use worker::{Outcome, WorkerPool, run_planner};
+pub use worker::{Outcome, WorkerPool};
 
 /// What changes while a job waits and runs, for `GET` and the event stream.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -303,27 +303,14 @@ impl Jobs {
     }
 
     /// Accepts a job: commits its row, then queues it. Runs in its own task so a client that
-    /// hangs up mid-way cannot leave a stored job unqueued.
+    /// hangs up mid-way cannot leave a stored job unqueued. With an idempotency key seen
+    /// before, the same body gives the earlier job back (nothing new is stored or queued), and
+    /// another body [`SubmitError::KeyConflict`].
     ///
     /// # Errors
-    /// [`QueueError::Full`] or [`QueueError::Closed`] before anything is stored, or a store failure.
+    /// [`QueueError::Full`] or [`QueueError::Closed`] before anything is stored, a store
+    /// failure, or [`SubmitError::KeyConflict`].
     pub async fn submit(
-        self: &Arc<Self>,
-        request: &CreateJobRequest,
-        request_id: String,
-    ) -> Result<JobRecord, SubmitError> {
-        self.submit_idempotent(request, request_id, None)
-            .await
-            .map(|submitted| submitted.record)
-    }
-
-    /// [`Jobs::submit`] with an optional idempotency key: a key seen before with the same
-    /// body gives the earlier job back (nothing new is stored or queued), with another body
-    /// [`SubmitError::KeyConflict`].
-    ///
-    /// # Errors
-    /// As [`Jobs::submit`], and [`SubmitError::KeyConflict`].
-    pub async fn submit_idempotent(
         self: &Arc<Self>,
         request: &CreateJobRequest,
         request_id: String,
@@ -355,7 +342,7 @@ impl Jobs {
                 return jobs.replay(id, digest == key.body_sha256).await;
             }
             let slot = jobs.queue.reserve()?;
-            match jobs.store.insert_idempotent(record.clone(), key).await? {
+            match jobs.store.insert(record.clone(), key).await? {
                 Inserted::New => {}
                 Inserted::Existing { id, same_body } => {
                     drop(slot);

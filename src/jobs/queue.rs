@@ -60,10 +60,6 @@ impl Queue {
             .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
-    pub fn capacity(&self) -> usize {
-        self.capacity
-    }
-
     /// Jobs waiting (reserved slots included).
     pub fn len(&self) -> usize {
         let inner = self.lock();

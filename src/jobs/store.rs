@@ -116,7 +116,7 @@ pub struct IdempotencyKey {
     pub body_sha256: String,
 }
 
-/// What [`Store::insert_idempotent`] did.
+/// What [`Store::insert`] did.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Inserted {
     /// The job is stored (with its key, if any).
@@ -181,37 +181,13 @@ impl Store {
         .await
     }
 
-    /// Inserts a queued job; the row is committed (and, with `synchronous=FULL`, on disk)
-    /// when this returns.
-    ///
-    /// # Errors
-    /// When the database fails.
-    pub async fn insert(&self, job: JobRecord) -> Result<(), StoreError> {
-        self.with(move |conn| {
-            conn.execute(
-                "INSERT INTO jobs (id, status, created_at, attempts, label, request) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-                params![
-                    job.id.to_string(),
-                    job.status.as_str(),
-                    job.created_at,
-                    job.attempts,
-                    job.label,
-                    job.request
-                ],
-            )?;
-            Ok(())
-        })
-        .await
-    }
-
     /// Inserts a queued job and, when given, its idempotency key, in one transaction; with a
     /// key already used, inserts nothing and says which job has it. The row is committed
     /// (and fsync'd) when this returns.
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn insert_idempotent(
+    pub async fn insert(
         &self,
         job: JobRecord,
         key: Option<IdempotencyKey>,
@@ -669,7 +645,7 @@ mod tests {
             let dir = tempfile::tempdir().unwrap();
             let store = Store::open(dir.path()).await.unwrap();
             let id = JobId::new();
-            store.insert(record(id)).await.unwrap();
+            store.insert(record(id), None).await.unwrap();
             let claimed = store.claim(id, "me".into(), 5, 10).await.unwrap().unwrap();
             assert_eq!((claimed.status, claimed.attempts), (JobStatus::Running, 1));
             assert!(
@@ -710,7 +686,7 @@ mod tests {
             let store = Store::open(dir.path()).await.unwrap();
             let (a, b, c) = (JobId::new(), JobId::new(), JobId::new());
             for id in [a, b, c] {
-                store.insert(record(id)).await.unwrap();
+                store.insert(record(id), None).await.unwrap();
             }
             store.claim(a, "me".into(), 1, 2).await.unwrap();
             store.claim(b, "me".into(), 1, 2).await.unwrap();
@@ -739,9 +715,9 @@ mod tests {
                 body_sha256: digest.to_owned(),
             };
             let (a, b) = (JobId::new(), JobId::new());
-            let first = store.insert_idempotent(record(a), Some(key("d1"))).await;
+            let first = store.insert(record(a), Some(key("d1"))).await;
             assert_eq!(first.unwrap(), Inserted::New);
-            let again = store.insert_idempotent(record(b), Some(key("d1"))).await;
+            let again = store.insert(record(b), Some(key("d1"))).await;
             assert_eq!(
                 again.unwrap(),
                 Inserted::Existing {
@@ -749,7 +725,7 @@ mod tests {
                     same_body: true
                 }
             );
-            let other = store.insert_idempotent(record(b), Some(key("d2"))).await;
+            let other = store.insert(record(b), Some(key("d2"))).await;
             assert_eq!(
                 other.unwrap(),
                 Inserted::Existing {
@@ -765,7 +741,7 @@ mod tests {
             assert_eq!(store.purge_finished(50).await.unwrap(), 0);
             assert_eq!(store.purge_finished(51).await.unwrap(), 1);
             assert!(store.get(a).await.unwrap().is_none());
-            let fresh = store.insert_idempotent(record(b), Some(key("d2"))).await;
+            let fresh = store.insert(record(b), Some(key("d2"))).await;
             assert_eq!(fresh.unwrap(), Inserted::New);
         });
     }
@@ -777,7 +753,7 @@ mod tests {
             let store = Store::open(dir.path()).await.unwrap();
             let ids: Vec<JobId> = (0..5).map(|_| JobId::new()).collect();
             for &id in &ids {
-                store.insert(record(id)).await.unwrap();
+                store.insert(record(id), None).await.unwrap();
             }
             store.cancel_queued(ids[1], 9).await.unwrap();
             let page: Vec<JobId> = store

@@ -28,7 +28,7 @@ use crate::wire::PlanInput;
 /// # Errors
 /// A [`SettingsError`] for parameters out of range (validated before queueing, so only a
 /// changed default could cause it).
-pub fn run_planner(
+fn run_planner(
     input: &PlanInput,
     cancel: &AtomicBool,
     progress: impl FnMut(&Progress),
@@ -53,7 +53,6 @@ pub struct WorkerPool {
     pools: Arc<Vec<rayon::ThreadPool>>,
     /// Slots not running a job. A `std` mutex: a push or a pop, never across an `.await`.
     free: Arc<Mutex<Vec<usize>>>,
-    threads: usize,
 }
 
 impl WorkerPool {
@@ -78,13 +77,7 @@ impl WorkerPool {
         Ok(WorkerPool {
             pools: Arc::new(pools),
             free: Arc::new(Mutex::new((0..slots).rev().collect())),
-            threads,
         })
-    }
-
-    /// GA threads, all slots together.
-    pub fn threads(&self) -> usize {
-        self.threads
     }
 
     /// Jobs that can run at once.
