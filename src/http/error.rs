@@ -71,7 +71,7 @@ pub enum ApiError {
 
 impl ApiError {
     /// The kind of problem this error answers: its `type`, title and status.
-    pub fn kind(&self) -> ProblemKind {
+    pub(crate) fn kind(&self) -> ProblemKind {
         match self {
             ApiError::InvalidJson { .. } => ProblemKind::InvalidJson,
             ApiError::InvalidRequest { .. } => ProblemKind::InvalidRequest,
@@ -94,13 +94,13 @@ impl ApiError {
         }
     }
 
-    pub fn status(&self) -> StatusCode {
+    pub(crate) fn status(&self) -> StatusCode {
         // Every status in the table is a valid one (a test says so).
         StatusCode::from_u16(self.kind().status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR)
     }
 
     /// The problem body.
-    pub fn problem(&self) -> ProblemView {
+    pub(crate) fn problem(&self) -> ProblemView {
         let detail = match self {
             ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
             other => other.to_string(),
@@ -192,7 +192,7 @@ impl From<ExportError> for ApiError {
 
 impl ApiError {
     /// The error of a failed submission; `retry_after` is the full queue's `Retry-After`.
-    pub fn from_submit(err: SubmitError, retry_after: u64) -> ApiError {
+    pub(crate) fn from_submit(err: SubmitError, retry_after: u64) -> ApiError {
         match err {
             SubmitError::Queue(QueueError::Full { capacity }) => ApiError::QueueFull {
                 capacity,
@@ -212,7 +212,7 @@ impl ApiError {
 }
 
 /// A JSON body: `application/json` (or `+json`), parsed with the path of a bad field kept.
-pub struct ApiJson<T>(pub T);
+pub(crate) struct ApiJson<T>(pub T);
 
 impl<S, T> FromRequest<S> for ApiJson<T>
 where
@@ -310,7 +310,7 @@ pub fn decode_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
 }
 
 /// Path parameters, with a bad one answered as a problem.
-pub struct ApiPath<T>(pub T);
+pub(crate) struct ApiPath<T>(pub T);
 
 impl<S, T> FromRequestParts<S> for ApiPath<T>
 where
@@ -331,7 +331,7 @@ where
 }
 
 /// A query string, with a bad one answered as a problem.
-pub struct ApiQuery<T>(pub T);
+pub(crate) struct ApiQuery<T>(pub T);
 
 impl<S, T> FromRequestParts<S> for ApiQuery<T>
 where

@@ -2,17 +2,18 @@
 //! error-to-HTTP mapping; `views` turns stored jobs into their JSON. Handlers validate, call
 //! [`Jobs`](crate::jobs::Jobs), and answer JSON through `wire`; they never plan.
 
-pub mod auth;
+// Outside the crate, only the route table and the JSON decoder (with its error) are seen.
+pub(crate) mod auth;
 pub mod error;
-pub mod events;
-pub mod exports;
-pub mod health;
-pub mod jobs;
-pub mod maps;
-pub mod metrics;
-pub mod state;
-pub mod views;
-pub mod web;
+pub(crate) mod events;
+pub(crate) mod exports;
+pub(crate) mod health;
+pub(crate) mod jobs;
+pub(crate) mod maps;
+pub(crate) mod metrics;
+pub(crate) mod state;
+pub(crate) mod views;
+pub(crate) mod web;
 
 use std::time::Duration;
 
@@ -31,7 +32,7 @@ use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::{Level, Span, info_span};
 
 pub use error::ApiError;
-pub use state::AppState;
+pub(crate) use state::AppState;
 
 /// Every route as (method, path template), as `openapi.yaml` must list them; a test checks
 /// both ways.
@@ -58,7 +59,7 @@ pub const ROUTES: [(&str, &str); 17] = [
 /// The router with its middleware: request ids (kept from `x-request-id` or made), a
 /// tracing span per request carrying that id, panics answered as 500 problems, request
 /// timing, the body limit, and CORS when origins are configured.
-pub fn app(state: AppState) -> Router {
+pub(crate) fn app(state: AppState) -> Router {
     let mut router = Router::new()
         .route("/v1/jobs", post(jobs::create_job).get(jobs::list_jobs))
         .route("/v1/jobs/{id}", get(jobs::get_job))

@@ -9,10 +9,10 @@
 //! (progress) and the cancel flag the planner polls.
 
 mod job;
-pub mod queue;
+mod queue;
 mod run;
-pub mod store;
-pub mod worker;
+mod store;
+mod worker;
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -29,21 +29,24 @@ use uuid::Uuid;
 use crate::plan::Progress;
 use crate::wire::CreateJobRequest;
 
-pub use job::{JobId, JobStatus};
-pub use queue::{Queue, QueueError};
-pub use store::{Finish, IdempotencyKey, Inserted, JobRecord, Store, StoreError};
-pub use worker::{Outcome, WorkerPool};
+// Outside the crate, only the configuration and the errors of `server::serve` are seen.
+pub use store::StoreError;
+
+pub(crate) use job::{JobId, JobStatus};
+pub(crate) use queue::{Queue, QueueError};
+pub(crate) use store::{Finish, IdempotencyKey, Inserted, JobRecord, Store};
+pub(crate) use worker::{Outcome, WorkerPool};
 
 /// What changes while a job waits and runs, for `GET` and the event stream.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct LiveState {
+pub(crate) struct LiveState {
     pub status: JobStatus,
     pub progress: Option<Progress>,
 }
 
 /// The in-memory side of a job that has not finished.
 #[derive(Debug)]
-pub struct Live {
+pub(crate) struct Live {
     /// Polled by the planner once per generation: a user's cancel or a shutdown.
     cancel: Arc<AtomicBool>,
     /// Set by a user's cancel only, so a shutdown's stop is told apart (it requeues).
@@ -92,7 +95,7 @@ pub struct JobsConfig {
 
 /// Counters for `/metrics`.
 #[derive(Debug, Default)]
-pub struct JobCounters {
+pub(crate) struct JobCounters {
     /// Fitness evaluations (simulations) of every job.
     pub evaluations: AtomicU64,
     /// Jobs finished since start, one counter per status (indexed by its discriminant); only
@@ -114,7 +117,7 @@ impl JobCounters {
 
 /// Why a submission was not accepted.
 #[derive(Debug, thiserror::Error)]
-pub enum SubmitError {
+pub(crate) enum SubmitError {
     #[error(transparent)]
     Queue(#[from] QueueError),
     #[error(transparent)]
@@ -128,7 +131,7 @@ pub enum SubmitError {
 
 /// An accepted submission.
 #[derive(Debug)]
-pub struct Submitted {
+pub(crate) struct Submitted {
     pub record: JobRecord,
     /// True when the `Idempotency-Key` was seen before: `record` is the earlier job.
     pub replayed: bool,
@@ -136,7 +139,7 @@ pub struct Submitted {
 
 /// What a cancel did.
 #[derive(Debug)]
-pub enum CancelOutcome {
+pub(crate) enum CancelOutcome {
     /// The job is `cancelled` now (it was queued, or was cancelled before).
     Cancelled(JobRecord),
     /// The job runs and stops at its next generation.
@@ -151,7 +154,7 @@ pub enum CancelOutcome {
 const LEASE_MS: i64 = 60_000;
 
 /// The job service. Shared as `Arc<Jobs>`.
-pub struct Jobs {
+pub(crate) struct Jobs {
     store: Store,
     queue: Queue,
     pool: WorkerPool,
@@ -171,7 +174,7 @@ pub struct Jobs {
 }
 
 /// Milliseconds since the Unix epoch.
-pub fn now_ms() -> i64 {
+pub(crate) fn now_ms() -> i64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |since| {
@@ -180,7 +183,7 @@ pub fn now_ms() -> i64 {
 }
 
 /// An RFC 3339 timestamp with milliseconds, in UTC.
-pub fn format_time(ms: i64) -> String {
+pub(crate) fn format_time(ms: i64) -> String {
     let time = UNIX_EPOCH + Duration::from_millis(u64::try_from(ms).unwrap_or(0));
     humantime::format_rfc3339_millis(time).to_string()
 }

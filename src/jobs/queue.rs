@@ -66,10 +66,6 @@ impl Queue {
         inner.items.len() + inner.reserved
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
     /// Takes a slot for a job about to be stored.
     ///
     /// # Errors

@@ -23,30 +23,30 @@ enum Segment {
 
 impl FieldPath {
     /// The whole document.
-    pub fn root() -> FieldPath {
+    pub(crate) fn root() -> FieldPath {
         FieldPath::default()
     }
 
     /// The top-level member `key`.
-    pub fn new(key: impl Into<Cow<'static, str>>) -> FieldPath {
+    pub(crate) fn new(key: impl Into<Cow<'static, str>>) -> FieldPath {
         FieldPath::root().key(key)
     }
 
     /// The member `key` of the object here.
     #[must_use]
-    pub fn key(mut self, key: impl Into<Cow<'static, str>>) -> FieldPath {
+    pub(crate) fn key(mut self, key: impl Into<Cow<'static, str>>) -> FieldPath {
         self.segments.push(Segment::Key(key.into()));
         self
     }
 
     /// The element `index` of the array here.
     #[must_use]
-    pub fn index(mut self, index: usize) -> FieldPath {
+    pub(crate) fn index(mut self, index: usize) -> FieldPath {
         self.segments.push(Segment::Index(index));
         self
     }
 
-    pub fn is_root(&self) -> bool {
+    pub(crate) fn is_root(&self) -> bool {
         self.segments.is_empty()
     }
 
@@ -90,7 +90,7 @@ pub struct InputError {
 
 impl InputError {
     /// `problem` at `path`; the detail is `field: problem`.
-    pub fn at(path: FieldPath, problem: impl fmt::Display) -> InputError {
+    pub(crate) fn at(path: FieldPath, problem: impl fmt::Display) -> InputError {
         InputError {
             detail: format!("{}: {problem}", field_name(&path)),
             path,
@@ -98,7 +98,7 @@ impl InputError {
     }
 
     /// An error at `path` with a detail of its own, which should name the field.
-    pub fn with_detail(path: FieldPath, detail: impl Into<String>) -> InputError {
+    pub(crate) fn with_detail(path: FieldPath, detail: impl Into<String>) -> InputError {
         InputError {
             path,
             detail: detail.into(),
@@ -116,7 +116,7 @@ impl InputError {
     }
 
     /// The `invalid-mission` problem, with `field` and `pointer`.
-    pub fn problem(&self) -> ProblemView {
+    pub(crate) fn problem(&self) -> ProblemView {
         ProblemView {
             field: Some(self.field()),
             pointer: Some(self.pointer()),

@@ -14,17 +14,18 @@ mod plan;
 mod problem;
 mod request;
 
+// The mission request with its validation, the limits and the plan JSON are used outside the
+// crate (by the CLI, the integration tests, the load example and the fuzz targets); the views
+// of jobs, problems and maps only by the HTTP layer.
 pub use field::{FieldPath, InputError};
 pub use geo::{GeoView, LatLonView};
-pub use job::{JobListView, JobStatusView, JobSummaryView, JobView, ProgressView};
 pub use limits::Limits;
-pub use maps::{MapListView, MapSummaryView, MapView};
 pub use plan::{
-    BoundsView, CellView, PlanView, StatsView, StopReasonView, UavPathView, cell_from_view,
-    cell_view, plan_from_view,
+    BoundsView, CellView, PlanView, StatsView, StopReasonView, UavPathView, plan_from_view,
 };
-pub use problem::{ProblemKind, ProblemView};
-pub use request::{
-    CreateJobRequest, DEFAULT_PLANNER, GaParams, MAX_GENOME_BYTES, MAX_LABEL_CHARS, MAX_RESTARTS,
-    MapSpec, PlanInput, PlannerView, RevisitParams,
-};
+pub use request::{CreateJobRequest, GaParams, MapSpec, PlanInput, PlannerView, RevisitParams};
+
+pub(crate) use job::{JobListView, JobStatusView, JobSummaryView, JobView, ProgressView};
+pub(crate) use maps::{MapListView, MapView};
+pub(crate) use plan::{cell_from_view, cell_view};
+pub(crate) use problem::{ProblemKind, ProblemView};

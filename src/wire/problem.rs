@@ -58,7 +58,9 @@ pub enum ProblemKind {
 }
 
 impl ProblemKind {
-    pub const ALL: [ProblemKind; 21] = [
+    /// Every kind, for the tests that check the table.
+    #[cfg(test)]
+    pub(crate) const ALL: [ProblemKind; 21] = [
         ProblemKind::InvalidJson,
         ProblemKind::InvalidRequest,
         ProblemKind::InvalidMission,

@@ -282,7 +282,7 @@ impl RevisitParams {
     ///
     /// # Errors
     /// An [`InputError`] naming a parameter out of range.
-    pub fn config(&self) -> Result<RevisitConfig, InputError> {
+    pub(crate) fn config(&self) -> Result<RevisitConfig, InputError> {
         let defaults = RevisitConfig::default();
         let config = RevisitConfig {
             restarts: self.restarts.unwrap_or(defaults.restarts),
@@ -482,7 +482,7 @@ impl MapSpec {
     /// # Errors
     /// An [`InputError`] for a map that is neither or both forms, an unknown built-in name, or
     /// rows that do not parse (naming the row and column).
-    pub fn grid(&self) -> Result<Grid, InputError> {
+    pub(crate) fn grid(&self) -> Result<Grid, InputError> {
         match (&self.rows, &self.name) {
             (Some(rows), None) => Grid::from_rows(rows).map_err(|err| {
                 let whole = matches!(
