@@ -1,6 +1,6 @@
-//! The HTTP API: [`app`] builds the router; one file per resource; `error` holds the one
+//! The HTTP API: `app` builds the router; one file per resource; `error` holds the one
 //! error-to-HTTP mapping; `views` turns stored jobs into their JSON. Handlers validate, call
-//! [`Jobs`](crate::jobs::Jobs), and answer JSON through `wire`; they never plan.
+//! `jobs::Jobs`, and answer JSON through `wire`; they never plan.
 
 // Outside the crate, only the route table and the JSON decoder (with its error) are seen.
 pub(crate) mod auth;

@@ -1,8 +1,8 @@
-//! Jobs: ids and states, the store, the queue, the worker pool, and [`Jobs`], which ties them
+//! Jobs: ids and states, the store, the queue, the worker pool, and `Jobs`, which ties them
 //! together: submit, look up, cancel, list, run, and shut down.
 //!
 //! A job's life: `submit` reserves a queue slot, commits a `queued` row, registers the job's
-//! [`Live`] state and queues its id. The dispatcher takes ids oldest first whenever a worker
+//! `Live` state and queues its id. The dispatcher takes ids oldest first whenever a worker
 //! is free, claims the row (`running`), and hands the mission to the pool (`run`); the outcome
 //! is written back with a conditional update, then the live state turns terminal and is
 //! dropped. The store is the truth; the live state only carries what changes every generation
@@ -538,7 +538,7 @@ impl Jobs {
     }
 }
 
-/// Why [`Jobs::start`] failed.
+/// Why `Jobs::start` failed.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
     #[error(transparent)]

@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 
 use rusqlite::{Connection, OptionalExtension, params};
 
-use super::{JobId, JobStatus};
+use super::job::{JobId, JobStatus};
 
 /// The schema, one entry per version; `PRAGMA user_version` records how many were applied.
 const MIGRATIONS: [&str; 2] = [

@@ -1,3 +1,6 @@
+//! The request's validation: each fault names its field, pointer and detail; the planner
+//! round-trips; the limits name their flag.
+
 use super::*;
 use crate::wire::Limits;
 
