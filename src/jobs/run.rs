@@ -47,7 +47,7 @@ impl<'a> Worked<'a> {
 }
 
 /// The job's flags once its run is over.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub(super) struct Flags {
     /// A user asked to cancel the job.
     pub user_cancel: bool,
@@ -105,7 +105,7 @@ pub(super) fn decide(worked: Worked<'_>, flags: Flags, job_timeout: Option<Durat
 ///
 /// # Errors
 /// The problem that fails the job: the request no longer reads, or is no longer a valid
-/// mission (a stricter server since it was accepted).
+/// mission (a later version of gaswarm validates more strictly than the one that accepted it).
 pub(super) fn prepare(request: &str) -> Result<PlanInput, Box<ProblemView>> {
     let request: CreateJobRequest = serde_json::from_str(request).map_err(|err| {
         ProblemKind::Internal.problem(format!("the stored request cannot be read: {err}"))
