@@ -13,7 +13,7 @@ use tracing::{debug, error};
 use crate::export::ExportError;
 use crate::jobs::QueueError;
 use crate::jobs::{StoreError, SubmitError};
-use crate::wire::{InputError, ProblemView, problem_types};
+use crate::wire::{FieldPath, InputError, ProblemKind, ProblemView};
 
 /// Every error a handler can answer.
 #[derive(Debug, thiserror::Error)]
@@ -70,78 +70,56 @@ pub enum ApiError {
 }
 
 impl ApiError {
-    pub fn status(&self) -> StatusCode {
+    /// The kind of problem this error answers: its `type`, title and status.
+    pub(crate) fn kind(&self) -> ProblemKind {
         match self {
-            ApiError::InvalidJson { .. } | ApiError::InvalidRequest { .. } => {
-                StatusCode::BAD_REQUEST
-            }
-            ApiError::InvalidMission(_) | ApiError::IdempotencyConflict { .. } => {
-                StatusCode::UNPROCESSABLE_ENTITY
-            }
-            ApiError::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
-            ApiError::TooManyStreams { .. } => StatusCode::TOO_MANY_REQUESTS,
-            ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            ApiError::BodyTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
-            ApiError::NotFound { .. } | ApiError::NoRoute { .. } => StatusCode::NOT_FOUND,
-            ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            ApiError::JobFinished { .. }
-            | ApiError::NoPlan { .. }
-            | ApiError::GeoMissing { .. } => StatusCode::CONFLICT,
-            ApiError::QueueFull { .. } | ApiError::ShuttingDown | ApiError::NotReady { .. } => {
-                StatusCode::SERVICE_UNAVAILABLE
-            }
-            ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+            ApiError::InvalidJson { .. } => ProblemKind::InvalidJson,
+            ApiError::InvalidRequest { .. } => ProblemKind::InvalidRequest,
+            ApiError::InvalidMission(_) => ProblemKind::InvalidMission,
+            ApiError::UnsupportedMediaType { .. } => ProblemKind::UnsupportedMediaType,
+            ApiError::BodyTooLarge => ProblemKind::BodyTooLarge,
+            ApiError::NotFound { .. } => ProblemKind::NotFound,
+            ApiError::NoRoute { .. } => ProblemKind::NoRoute,
+            ApiError::MethodNotAllowed => ProblemKind::MethodNotAllowed,
+            ApiError::JobFinished { .. } => ProblemKind::JobFinished,
+            ApiError::NoPlan { .. } => ProblemKind::NoPlan,
+            ApiError::GeoMissing { .. } => ProblemKind::GeoMissing,
+            ApiError::QueueFull { .. } => ProblemKind::QueueFull,
+            ApiError::ShuttingDown => ProblemKind::ShuttingDown,
+            ApiError::NotReady { .. } => ProblemKind::NotReady,
+            ApiError::Unauthorized { .. } => ProblemKind::Unauthorized,
+            ApiError::IdempotencyConflict { .. } => ProblemKind::IdempotencyConflict,
+            ApiError::TooManyStreams { .. } => ProblemKind::TooManyStreams,
+            ApiError::Internal(_) => ProblemKind::Internal,
         }
     }
 
+    pub(crate) fn status(&self) -> StatusCode {
+        // Every status in the table is a valid one (a test says so).
+        StatusCode::from_u16(self.kind().status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR)
+    }
+
     /// The problem body.
-    pub fn problem(&self) -> ProblemView {
-        let (problem_type, title) = match self {
-            ApiError::InvalidJson { .. } => (problem_types::INVALID_JSON, "Invalid JSON"),
-            ApiError::InvalidRequest { .. } => (problem_types::INVALID_REQUEST, "Invalid request"),
-            ApiError::InvalidMission(_) => (problem_types::INVALID_MISSION, "Invalid mission"),
-            ApiError::UnsupportedMediaType { .. } => (
-                problem_types::UNSUPPORTED_MEDIA_TYPE,
-                "Unsupported media type",
-            ),
-            ApiError::BodyTooLarge => (problem_types::BODY_TOO_LARGE, "Request body too large"),
-            ApiError::NotFound { .. } => (problem_types::NOT_FOUND, "Not found"),
-            ApiError::NoRoute { .. } => (problem_types::NO_ROUTE, "No such route"),
-            ApiError::MethodNotAllowed => (problem_types::METHOD_NOT_ALLOWED, "Method not allowed"),
-            ApiError::JobFinished { .. } => (problem_types::JOB_FINISHED, "Job already finished"),
-            ApiError::NoPlan { .. } => (problem_types::NO_PLAN, "No plan yet"),
-            ApiError::GeoMissing { .. } => (problem_types::GEO_MISSING, "Georeference needed"),
-            ApiError::QueueFull { .. } => (problem_types::QUEUE_FULL, "Queue full"),
-            ApiError::ShuttingDown => (problem_types::SHUTTING_DOWN, "Shutting down"),
-            ApiError::NotReady { .. } => (problem_types::NOT_READY, "Not ready"),
-            ApiError::Unauthorized { .. } => (problem_types::UNAUTHORIZED, "Unauthorized"),
-            ApiError::IdempotencyConflict { .. } => (
-                problem_types::IDEMPOTENCY_CONFLICT,
-                "Idempotency key conflict",
-            ),
-            ApiError::TooManyStreams { .. } => {
-                (problem_types::TOO_MANY_STREAMS, "Too many event streams")
-            }
-            ApiError::Internal(_) => (problem_types::INTERNAL, "Internal error"),
-        };
-        let (field, pointer) = match self {
-            ApiError::InvalidMission(err) => (Some(err.field.clone()), Some(err.pointer.clone())),
-            ApiError::InvalidRequest { field, .. } => (field.clone(), None),
-            ApiError::GeoMissing { .. } => (Some("geo".to_owned()), Some("/geo".to_owned())),
-            ApiError::IdempotencyConflict { .. } => (Some("Idempotency-Key".to_owned()), None),
-            _ => (None, None),
-        };
+    pub(crate) fn problem(&self) -> ProblemView {
         let detail = match self {
             ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
             other => other.to_string(),
         };
+        let (field, pointer) = match self {
+            ApiError::InvalidMission(err) => (Some(err.field()), Some(err.pointer())),
+            ApiError::GeoMissing { .. } => {
+                let geo = FieldPath::new("geo");
+                (Some(geo.to_string()), Some(geo.pointer()))
+            }
+            // Parameters and headers are no place in the body: a field without a pointer.
+            ApiError::InvalidRequest { field, .. } => (field.clone(), None),
+            ApiError::IdempotencyConflict { .. } => (Some("Idempotency-Key".to_owned()), None),
+            _ => (None, None),
+        };
         ProblemView {
-            problem_type: problem_type.to_owned(),
-            title: title.to_owned(),
-            status: self.status().as_u16(),
-            detail,
             field,
             pointer,
+            ..self.kind().problem(detail)
         }
     }
 }
@@ -214,7 +192,7 @@ impl From<ExportError> for ApiError {
 
 impl ApiError {
     /// The error of a failed submission; `retry_after` is the full queue's `Retry-After`.
-    pub fn from_submit(err: SubmitError, retry_after: u64) -> ApiError {
+    pub(crate) fn from_submit(err: SubmitError, retry_after: u64) -> ApiError {
         match err {
             SubmitError::Queue(QueueError::Full { capacity }) => ApiError::QueueFull {
                 capacity,
@@ -234,7 +212,7 @@ impl ApiError {
 }
 
 /// A JSON body: `application/json` (or `+json`), parsed with the path of a bad field kept.
-pub struct ApiJson<T>(pub T);
+pub(crate) struct ApiJson<T>(pub T);
 
 impl<S, T> FromRequest<S> for ApiJson<T>
 where
@@ -307,65 +285,32 @@ pub fn decode_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
                 detail: format!("the body is not valid JSON: {message}"),
             },
             false => {
-                let mut segments: Vec<String> = err
-                    .path()
-                    .iter()
-                    .filter_map(|segment| match segment {
-                        serde_path_to_error::Segment::Seq { index } => Some(index.to_string()),
-                        serde_path_to_error::Segment::Map { key } => Some(key.clone()),
-                        serde_path_to_error::Segment::Enum { variant } => Some(variant.clone()),
-                        serde_path_to_error::Segment::Unknown => None,
-                    })
-                    .collect();
+                let mut path =
+                    err.path()
+                        .iter()
+                        .fold(FieldPath::root(), |path, segment| match segment {
+                            serde_path_to_error::Segment::Seq { index } => path.index(*index),
+                            serde_path_to_error::Segment::Map { key } => path.key(key.clone()),
+                            serde_path_to_error::Segment::Enum { variant } => {
+                                path.key(variant.clone())
+                            }
+                            serde_path_to_error::Segment::Unknown => path,
+                        });
                 // A missing field is reported on its parent: name the field.
                 if let Some(rest) = message.strip_prefix("missing field `")
                     && let Some(name) = rest.split('`').next()
                 {
-                    segments.push(name.to_owned());
+                    path = path.key(name.to_owned());
                 }
-                let field = dotted(&segments);
-                let pointer = segments
-                    .iter()
-                    .map(|s| format!("/{}", s.replace('~', "~0").replace('/', "~1")))
-                    .collect::<String>();
-                let message = message
-                    .split(" at line ")
-                    .next()
-                    .unwrap_or(&message)
-                    .to_owned();
-                let field_name = if field.is_empty() {
-                    "body".to_owned()
-                } else {
-                    field
-                };
-                ApiError::InvalidMission(InputError {
-                    detail: format!("{field_name}: {message}"),
-                    field: field_name,
-                    pointer,
-                })
+                let message = message.split(" at line ").next().unwrap_or(&message);
+                ApiError::InvalidMission(InputError::at(path, message))
             }
         }
     })
 }
 
-/// `ga.population`, `starts[1]`, `map.rows[0]`.
-fn dotted(segments: &[String]) -> String {
-    let mut out = String::new();
-    for segment in segments {
-        if segment.parse::<usize>().is_ok() {
-            out.push_str(&format!("[{segment}]"));
-        } else {
-            if !out.is_empty() {
-                out.push('.');
-            }
-            out.push_str(segment);
-        }
-    }
-    out
-}
-
 /// Path parameters, with a bad one answered as a problem.
-pub struct ApiPath<T>(pub T);
+pub(crate) struct ApiPath<T>(pub T);
 
 impl<S, T> FromRequestParts<S> for ApiPath<T>
 where
@@ -386,7 +331,7 @@ where
 }
 
 /// A query string, with a bad one answered as a problem.
-pub struct ApiQuery<T>(pub T);
+pub(crate) struct ApiQuery<T>(pub T);
 
 impl<S, T> FromRequestParts<S> for ApiQuery<T>
 where
@@ -403,5 +348,159 @@ where
                 detail: rejection.body_text(),
                 field: None,
             })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The status and `type` of an error's answer.
+    fn check(err: ApiError) -> (u16, String) {
+        let problem = err.problem();
+        assert_eq!(problem.status, err.status().as_u16(), "{err:?}");
+        (problem.status, problem.problem_type)
+    }
+
+    #[test]
+    fn every_problem_kind_has_a_valid_http_status() {
+        for kind in ProblemKind::ALL {
+            let status = StatusCode::from_u16(kind.status()).unwrap();
+            assert!(
+                status.is_client_error() || status.is_server_error(),
+                "{kind:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn each_error_answers_its_status_and_type() {
+        let detail = || "x".to_owned();
+        let cases = [
+            (
+                ApiError::InvalidJson { detail: detail() },
+                400,
+                "invalid-json",
+            ),
+            (
+                ApiError::InvalidRequest {
+                    detail: detail(),
+                    field: None,
+                },
+                400,
+                "invalid-request",
+            ),
+            (
+                ApiError::UnsupportedMediaType { detail: detail() },
+                415,
+                "unsupported-media-type",
+            ),
+            (ApiError::BodyTooLarge, 413, "body-too-large"),
+            (ApiError::NotFound { detail: detail() }, 404, "not-found"),
+            (ApiError::NoRoute { path: detail() }, 404, "no-route"),
+            (ApiError::MethodNotAllowed, 405, "method-not-allowed"),
+            (
+                ApiError::JobFinished { detail: detail() },
+                409,
+                "job-finished",
+            ),
+            (ApiError::NoPlan { detail: detail() }, 409, "no-plan"),
+            (
+                ApiError::GeoMissing { detail: detail() },
+                409,
+                "geo-missing",
+            ),
+            (
+                ApiError::QueueFull {
+                    capacity: 1,
+                    retry_after: 1,
+                },
+                503,
+                "queue-full",
+            ),
+            (ApiError::ShuttingDown, 503, "shutting-down"),
+            (ApiError::NotReady { detail: detail() }, 503, "not-ready"),
+            (
+                ApiError::Unauthorized { detail: detail() },
+                401,
+                "unauthorized",
+            ),
+            (
+                ApiError::IdempotencyConflict { detail: detail() },
+                422,
+                "idempotency-conflict",
+            ),
+            (
+                ApiError::TooManyStreams {
+                    limit: 1,
+                    retry_after: 1,
+                },
+                429,
+                "too-many-streams",
+            ),
+            (ApiError::Internal(detail()), 500, "internal"),
+        ];
+        for (err, status, name) in cases {
+            let expected = (status, format!("urn:gaswarm:problem:{name}"));
+            assert_eq!(check(err), expected);
+        }
+    }
+
+    /// The field, pointer and detail of the problem a body gets from the JSON decoder.
+    fn decode(body: &str) -> (Option<String>, Option<String>, String) {
+        let err = decode_json::<crate::wire::CreateJobRequest>(body.as_bytes()).unwrap_err();
+        let problem = err.problem();
+        (problem.field, problem.pointer, problem.detail)
+    }
+
+    #[test]
+    fn a_body_of_the_wrong_shape_names_the_field() {
+        let named = |field: &str, pointer: &str| (Some(field.to_owned()), Some(pointer.to_owned()));
+        let fault = |body| {
+            let (field, pointer, _) = decode(body);
+            (field, pointer)
+        };
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}, "uavs": 1, "ga": {"population": "x"}}"#),
+            named("ga.population", "/ga/population")
+        );
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}, "uavs": 1, "starts": [[0, 0], [0]]}"#),
+            named("starts[1]", "/starts/1")
+        );
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}}"#),
+            named("uavs", "/uavs")
+        );
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}, "uavs": 1, "a/b": 1}"#),
+            named("a/b", "/a~1b")
+        );
+        assert_eq!(
+            fault(r#"{"map": {"name": "map1"}, "uavs": 1, "0": 1}"#),
+            named("0", "/0")
+        );
+        assert_eq!(fault("[]"), (Some("body".to_owned()), Some(String::new())));
+        let (_, _, detail) = decode(r#"{"map": {"name": "map1"}, "uavs": "2"}"#);
+        assert_eq!(detail, "uavs: invalid type: string \"2\", expected usize");
+        let (field, pointer, detail) =
+            decode(r#"{"map": {"name": "map1"}, "uavs": 1, "planner": "annealing"}"#);
+        assert_eq!((field, pointer), named("planner", "/planner"));
+        assert_eq!(
+            detail,
+            "planner: unknown variant `annealing`, expected one of `paper`, `revisit`, `greedy`"
+        );
+        let syntax = decode_json::<crate::wire::CreateJobRequest>(b"{").unwrap_err();
+        assert_eq!(syntax.kind(), ProblemKind::InvalidJson);
+    }
+
+    #[test]
+    fn an_internal_error_keeps_its_cause_out_of_the_answer() {
+        let problem = ApiError::Internal("store: disk on fire".to_owned()).problem();
+        assert_eq!(
+            problem.detail,
+            "an internal error occurred; it has been logged"
+        );
+        assert_eq!(problem.title, "Internal error");
     }
 }
