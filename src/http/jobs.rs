@@ -12,7 +12,8 @@ use sha2::{Digest, Sha256};
 use super::auth::Client;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery};
 use super::state::AppState;
-use crate::jobs::{CancelOutcome, IdempotencyKey, JobId, JobStatus, job_summary_view, job_view};
+use super::views::{job_summary_view, job_view};
+use crate::jobs::{CancelOutcome, IdempotencyKey, JobId, JobStatus};
 use crate::wire::{CreateJobRequest, JobListView};
 
 /// The default and largest page size of `GET /v1/jobs`.
@@ -123,7 +124,7 @@ pub async fn create_job(
         .to_owned();
     let submitted = state
         .jobs
-        .submit_idempotent(&request, request_id, key)
+        .submit(&request, request_id, key)
         .await
         .map_err(|err| ApiError::from_submit(err, state.retry_after_secs))?;
     let record = submitted.record;

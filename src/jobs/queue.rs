@@ -10,7 +10,7 @@ use std::sync::Mutex;
 
 use tokio::sync::Notify;
 
-use super::JobId;
+use super::job::JobId;
 
 /// Why a job cannot be queued.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
@@ -60,18 +60,10 @@ impl Queue {
             .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
-    pub fn capacity(&self) -> usize {
-        self.capacity
-    }
-
     /// Jobs waiting (reserved slots included).
     pub fn len(&self) -> usize {
         let inner = self.lock();
         inner.items.len() + inner.reserved
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
     }
 
     /// Takes a slot for a job about to be stored.
