@@ -9,8 +9,12 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use anyhow::{Result, anyhow};
 use gaswarm::geo::{GeoError, GeoRef, LatLon};
-use gaswarm::plan::{GaConfig, Planner, RevisitConfig};
+
+use gaswarm::plan::{
+    ConfigError, GaConfig, GaParameters, Planner, RevisitConfig, RevisitParameters,
+};
 use gaswarm::wire::GeoView;
 
 /// Where `experiment` and `scale` write their reports unless told otherwise.
@@ -27,29 +31,29 @@ pub fn parse_planner(name: &str) -> Result<Planner, String> {
     })
 }
 
-/// GA parameters; every default is [`GaConfig::default`].
+/// GA parameters; every default is [`GaParameters::default`].
 #[derive(Debug, Args, Clone)]
 pub struct GaArgs {
     /// Seed of every random choice.
     #[arg(long)]
     pub seed: Option<u64>,
     /// Individuals per generation.
-    #[arg(long, default_value_t = GaConfig::default().population)]
+    #[arg(long, default_value_t = GaParameters::default().population)]
     pub population: usize,
     /// Generation limit.
-    #[arg(long, default_value_t = GaConfig::default().generations)]
+    #[arg(long, default_value_t = GaParameters::default().generations)]
     pub generations: u32,
     /// Probability of crossover per child.
-    #[arg(long, default_value_t = GaConfig::default().crossover_rate)]
+    #[arg(long, default_value_t = GaParameters::default().crossover_rate)]
     pub crossover_rate: f64,
     /// Probability of mutation per gene on a flown path.
-    #[arg(long, default_value_t = GaConfig::default().mutation_rate)]
+    #[arg(long, default_value_t = GaParameters::default().mutation_rate)]
     pub mutation_rate: f64,
     /// Tournament size.
-    #[arg(long, default_value_t = GaConfig::default().tournament_size)]
+    #[arg(long, default_value_t = GaParameters::default().tournament_size)]
     pub tournament_size: usize,
     /// Elites kept per generation.
-    #[arg(long, default_value_t = GaConfig::default().elites)]
+    #[arg(long, default_value_t = GaParameters::default().elites)]
     pub elites: usize,
     /// Simulation epoch limit [default: 2 x the count bound].
     #[arg(long)]
@@ -58,18 +62,23 @@ pub struct GaArgs {
     #[arg(long)]
     pub no_local_search: bool,
     /// Generations without improvement before a restart (0: never).
-    #[arg(long, default_value_t = GaConfig::default().stagnation)]
+    #[arg(long, default_value_t = GaParameters::default().stagnation)]
     pub stagnation: u32,
     /// Turn off the repair of genes that would trap a UAV on its own trail.
     #[arg(long)]
     pub no_repair: bool,
 }
 
+/// A parameter out of range, named by its flag (`--tournament-size`).
+fn flag_error(err: &ConfigError) -> anyhow::Error {
+    anyhow!("--{}: {}", err.field.replace('_', "-"), err.problem)
+}
+
 impl GaArgs {
-    /// The configuration: the given parameters over [`GaConfig::default`].
-    pub fn config(&self) -> GaConfig {
-        let defaults = GaConfig::default();
-        GaConfig {
+    /// The parameters given, over [`GaParameters::default`], not yet validated.
+    pub fn parameters(&self) -> GaParameters {
+        let defaults = GaParameters::default();
+        GaParameters {
             population: self.population,
             generations: self.generations,
             crossover_rate: self.crossover_rate,
@@ -83,27 +92,40 @@ impl GaArgs {
             stagnation: self.stagnation,
         }
     }
+
+    /// The validated configuration.
+    ///
+    /// # Errors
+    /// A parameter out of range, named by its flag.
+    pub fn config(&self) -> Result<GaConfig> {
+        GaConfig::new(self.parameters()).map_err(|err| flag_error(&err))
+    }
 }
 
-/// Revisit planner parameters; every default is [`RevisitConfig::default`].
+/// Revisit planner parameters; every default is [`RevisitParameters::default`].
 #[derive(Debug, Args, Clone)]
 pub struct RevisitArgs {
     /// Revisit planner: starting partitions searched.
-    #[arg(long, default_value_t = RevisitConfig::default().restarts)]
+    #[arg(long, default_value_t = RevisitParameters::default().restarts)]
     pub restarts: u32,
     /// Revisit planner: route evaluations per restart's local search.
-    #[arg(long, default_value_t = RevisitConfig::default().budget)]
+    #[arg(long, default_value_t = RevisitParameters::default().budget)]
     pub budget: u64,
 }
 
 impl RevisitArgs {
-    /// The configuration: the given parameters over [`RevisitConfig::default`].
-    pub fn config(&self) -> RevisitConfig {
-        RevisitConfig {
+    /// The validated configuration: the given parameters over
+    /// [`RevisitParameters::default`].
+    ///
+    /// # Errors
+    /// A parameter out of range, named by its flag.
+    pub fn config(&self) -> Result<RevisitConfig> {
+        RevisitConfig::new(RevisitParameters {
             restarts: self.restarts,
             budget: self.budget,
-            ..RevisitConfig::default()
-        }
+            ..RevisitParameters::default()
+        })
+        .map_err(|err| flag_error(&err))
     }
 }
 

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use gaswarm::maps::builtin;
 use gaswarm::plan::ga::{Scratch, Simulator};
-use gaswarm::plan::{Bounds, GaConfig, Mission, plan_paper};
+use gaswarm::plan::{Bounds, GaConfig, GaParameters, Mission, plan_paper};
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -75,11 +75,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     );
 
     let cancel = AtomicBool::new(false);
-    let plain = GaConfig {
+    let plain = GaParameters {
         repair: false,
         local_search: false,
         stagnation: 0,
-        ..GaConfig::default()
+        ..GaParameters::default()
     };
     // The default operators usually stop early at the optimum; plain operators (no repair,
     // no local search, no restarts) run all 500 generations, which times the whole setting.
@@ -87,26 +87,26 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .map(|run| {
             (
                 "default operators",
-                GaConfig {
+                GaParameters {
                     seed: 1 + run,
-                    ..GaConfig::default()
+                    ..GaParameters::default()
                 },
             )
         })
         .chain(std::iter::once(("plain operators", plain)));
     for (label, config) in settings {
-        let config = GaConfig {
+        let config = GaConfig::new(GaParameters {
             population: 5000,
             generations: 500,
             ..config
-        };
+        })?;
         let started = Instant::now();
-        let plan = plan_paper(&mission, &config, &cancel, |_| {})?;
+        let plan = plan_paper(&mission, &config, &cancel, |_| {});
         let seconds = started.elapsed().as_secs_f64();
         println!(
             "population 5000 x 500 generations, {label}, seed {}: {seconds:.2} s, \
              {} generations, {} evaluations ({:.0}/s), epochs {} (covered {}), stop {:?}",
-            config.seed,
+            config.seed(),
             plan.stats.generations,
             plan.stats.evaluations,
             plan.stats.evaluations as f64 / seconds,

@@ -13,7 +13,9 @@ use rayon::prelude::*;
 
 use super::args::{DEFAULT_OUT_DIR, GaArgs, parse_planner};
 use gaswarm::maps::{BUILTIN, BuiltinMap, builtin};
-use gaswarm::plan::{GaConfig, Mission, Planner, Settings, solve};
+use gaswarm::plan::{
+    GaConfig, GaParameters, Mission, PlanOptions, Planner, RevisitConfig, Settings, solve,
+};
 
 /// The paper's best share of successful runs over all GA settings, per map and 1..=4 UAVs.
 const PAPER_SUCCESS: [[u32; 4]; 6] = [
@@ -48,13 +50,13 @@ pub struct ExperimentArgs {
     #[arg(long, value_delimiter = ',', default_value = "1,2,3,4")]
     pub uavs: Vec<usize>,
     /// Population sizes, comma-separated.
-    #[arg(long, value_delimiter = ',', default_values_t = [GaConfig::default().population])]
+    #[arg(long, value_delimiter = ',', default_values_t = [GaParameters::default().population])]
     pub populations: Vec<usize>,
     /// Generation limits, comma-separated.
     #[arg(
         long = "generation-limits",
         value_delimiter = ',',
-        default_values_t = [GaConfig::default().generations]
+        default_values_t = [GaParameters::default().generations]
     )]
     pub generation_limits: Vec<u32>,
     /// Independent runs per configuration; run r uses seed `seed + r`.
@@ -93,6 +95,8 @@ struct Configuration {
     n_uavs: usize,
     population: usize,
     generations: u32,
+    /// The GA run with this population and generation limit, validated once.
+    ga: GaConfig,
 }
 
 pub fn run(args: &ExperimentArgs) -> Result<()> {
@@ -104,6 +108,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     } else {
         (args.populations.clone(), args.generation_limits.clone())
     };
+    let base = args.ga.parameters();
     let mut configurations = Vec::new();
     for name in &args.maps {
         let Some(map) = builtin(name) else {
@@ -116,19 +121,24 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             }
             for &population in &populations {
                 for &generations in &generation_limits {
+                    let ga = GaConfig::new(GaParameters {
+                        population,
+                        generations,
+                        ..base.clone()
+                    })
+                    .context("invalid GA parameters")?;
                     configurations.push(Configuration {
                         map,
                         map_idx,
                         n_uavs,
                         population,
                         generations,
+                        ga,
                     });
                 }
             }
         }
     }
-    let base = args.ga.config();
-    base.validate().context("invalid GA parameters")?;
     let jobs: Vec<(usize, u64)> = (0..configurations.len())
         .flat_map(|config_idx| (0..args.runs).map(move |run| (config_idx, run)))
         .collect();
@@ -146,12 +156,10 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         .par_iter()
         .map(|&(config_idx, run)| {
             let configuration = &configurations[config_idx];
-            let config = GaConfig {
-                population: configuration.population,
-                generations: configuration.generations,
-                seed: base.seed.wrapping_add(run),
-                ..base.clone()
-            };
+            let config = configuration
+                .ga
+                .clone()
+                .with_seed(base.seed.wrapping_add(run));
             let record = run_one(configuration, args.planner, &config);
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
             let mut last = last_report.lock().expect("progress lock");
@@ -198,18 +206,20 @@ fn run_one(configuration: &Configuration, planner: Planner, config: &GaConfig) -
     let mut best_seen = u32::MAX;
     let mut seconds_to_best = 0.0;
     let cancel = AtomicBool::new(false);
-    let settings = Settings {
+    let settings = Settings::new(
+        &mission,
         planner,
-        ga: config.clone(),
-        ..Settings::default()
-    };
+        PlanOptions::default(),
+        config.clone(),
+        RevisitConfig::default(),
+    )
+    .expect("the default options fit every planner");
     let plan = solve(&mission, &settings, &cancel, |progress| {
         if progress.best_fitness < best_seen {
             best_seen = progress.best_fitness;
             seconds_to_best = started.elapsed().as_secs_f64();
         }
-    })
-    .expect("validated configuration");
+    });
     let seconds = started.elapsed().as_secs_f64();
     let optimum = optimum_of(configuration, planner);
     RunRecord {
@@ -273,7 +283,7 @@ fn markdown(
     seconds: f64,
 ) -> String {
     let mut text = String::new();
-    let base = args.ga.config();
+    let base = args.ga.parameters();
     let _ = writeln!(
         text,
         "{} planner, {} runs per configuration, {} threads, {:.0} s in all. \

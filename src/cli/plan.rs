@@ -49,17 +49,21 @@ pub struct PlanArgs {
 }
 
 impl PlanArgs {
-    /// The planner settings these arguments ask for.
-    pub fn settings(&self) -> Settings {
-        Settings {
-            planner: self.planner,
-            options: PlanOptions {
-                return_to_start: self.return_to_start,
-                periods: self.speeds.clone(),
-            },
-            ga: self.ga.config(),
-            revisit: self.revisit.config(),
-        }
+    /// The planner settings these arguments ask for, for `mission`.
+    ///
+    /// # Errors
+    /// A parameter out of range, or options the mission or planner cannot take.
+    pub fn settings(&self, mission: &Mission) -> Result<Settings> {
+        let options =
+            PlanOptions::new(self.return_to_start, self.speeds.clone()).context("--uav-speed")?;
+        let settings = Settings::new(
+            mission,
+            self.planner,
+            options,
+            self.ga.config()?,
+            self.revisit.config()?,
+        )?;
+        Ok(settings)
     }
 }
 
@@ -107,14 +111,11 @@ pub fn plan(args: &PlanArgs) -> Result<()> {
     let mission = Mission::new(grid, args.uavs, &args.starts).context("invalid mission")?;
     // Checked before planning, so a typo does not cost a GA run.
     let geo = args.export.geo().context("invalid georeference")?;
-    let settings = args.settings();
-    settings.validate(&mission).context("invalid settings")?;
+    let settings = args.settings(&mission).context("invalid settings")?;
     let pool = gaswarm::pool(args.threads)?;
     let started = Instant::now();
     let cancel = AtomicBool::new(false);
-    let plan = pool
-        .install(|| solve(&mission, &settings, &cancel, |_| {}))
-        .context("invalid settings")?;
+    let plan = pool.install(|| solve(&mission, &settings, &cancel, |_| {}));
     let view = PlanView::new(&plan, started.elapsed().as_millis() as u64);
     if args.render {
         eprint!("{}", super::render::render(mission.grid(), &plan));
@@ -158,36 +159,52 @@ pub fn export(args: &ExportCommandArgs) -> Result<()> {
 mod tests {
     use clap::Parser;
 
-    use gaswarm::plan::{GaConfig, RevisitConfig};
+    use gaswarm::plan::{GaConfig, GaParameters, RevisitConfig, RevisitParameters};
 
     use super::*;
     use crate::cli::{Cli, Command};
 
-    fn settings(args: &[&str]) -> Settings {
+    fn mission() -> Mission {
+        Mission::new(Grid::parse("....\n....\n").unwrap(), 2, &[]).unwrap()
+    }
+
+    fn settings(args: &[&str]) -> Result<Settings> {
         let mut argv = vec!["gaswarm", "plan", "map.txt", "--uavs", "2"];
         argv.extend_from_slice(args);
         match Cli::try_parse_from(argv).unwrap().command {
-            Command::Plan(plan) => plan.settings(),
+            Command::Plan(plan) => plan.settings(&mission()),
             other => panic!("parsed {other:?}"),
         }
     }
 
     #[test]
     fn defaults_are_the_library_defaults() {
-        let expected = Settings {
-            planner: gaswarm::wire::DEFAULT_PLANNER,
-            options: PlanOptions::default(),
-            ga: GaConfig::default(),
-            revisit: RevisitConfig::default(),
-        };
-        assert_eq!(settings(&[]), expected);
+        let expected = Settings::new(
+            &mission(),
+            gaswarm::wire::DEFAULT_PLANNER,
+            PlanOptions::default(),
+            GaConfig::default(),
+            RevisitConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(settings(&[]).unwrap(), expected);
+    }
+
+    #[test]
+    fn out_of_range_flags_are_named() {
+        let err = settings(&["--tournament-size", "0"]).unwrap_err();
+        assert!(format!("{err:#}").contains("--tournament-size"), "{err:#}");
+        let err = settings(&["--restarts", "0"]).unwrap_err();
+        assert!(format!("{err:#}").contains("--restarts"), "{err:#}");
+        let err = settings(&["--planner", "paper", "--return-to-start"]).unwrap_err();
+        assert!(format!("{err:#}").contains("return to start"), "{err:#}");
     }
 
     #[test]
     fn flags_set_the_settings() {
         let got = settings(&[
             "--planner",
-            "paper",
+            "revisit",
             "--seed",
             "7",
             "--population",
@@ -205,28 +222,30 @@ mod tests {
             "--uav-speed",
             "1/2",
             "--return-to-start",
-        ]);
-        let expected = Settings {
-            planner: Planner::Paper,
-            options: PlanOptions {
-                return_to_start: true,
-                periods: vec![2],
-            },
-            ga: GaConfig {
+        ])
+        .unwrap();
+        let expected = Settings::new(
+            &mission(),
+            Planner::Revisit,
+            PlanOptions::new(true, vec![2]).unwrap(),
+            GaConfig::new(GaParameters {
                 seed: 7,
                 population: 30,
                 mutation_rate: 0.5,
                 local_search: false,
                 repair: false,
                 max_epochs: Some(40),
-                ..GaConfig::default()
-            },
-            revisit: RevisitConfig {
+                ..GaParameters::default()
+            })
+            .unwrap(),
+            RevisitConfig::new(RevisitParameters {
                 restarts: 3,
                 budget: 10,
-                ..RevisitConfig::default()
-            },
-        };
+                ..RevisitParameters::default()
+            })
+            .unwrap(),
+        )
+        .unwrap();
         assert_eq!(got, expected);
     }
 }

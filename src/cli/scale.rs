@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use gaswarm::plan::generate::{random_field, spread_starts};
-use gaswarm::plan::{Mission, Planner, Settings, check::check_plan, solve};
+use gaswarm::plan::{GaConfig, Mission, PlanOptions, Planner, Settings, check::check_plan, solve};
 
 use super::args::{DEFAULT_OUT_DIR, RevisitArgs, parse_planner};
 
@@ -68,14 +68,16 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                         std::fs::write(format!("{dir}/field-{size}-{n_uavs}-{field}.txt"), text);
                 }
                 let mission = Mission::new(grid, n_uavs, &starts).context("random mission")?;
-                let settings = Settings {
-                    planner: args.planner,
-                    revisit: args.revisit.config(),
-                    ..Settings::default()
-                };
+                let settings = Settings::new(
+                    &mission,
+                    args.planner,
+                    PlanOptions::default(),
+                    GaConfig::default(),
+                    args.revisit.config()?,
+                )?;
                 reset_peak_memory();
                 let started = Instant::now();
-                let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {})?;
+                let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
                 let seconds = started.elapsed().as_secs_f64();
                 check_plan(&mission, &plan).context("the plan breaks the rules")?;
                 let row = Row {

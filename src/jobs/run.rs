@@ -16,30 +16,24 @@ use tokio::task::JoinHandle;
 use tracing::{Instrument, error, info, info_span, warn};
 
 use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome, now_ms};
-use crate::plan::{Progress, SettingsError, StopReason};
-use crate::wire::{
-    CreateJobRequest, FieldPath, InputError, PlanInput, PlanView, ProblemKind, ProblemView,
-    ProgressView,
-};
+use crate::plan::{Progress, StopReason};
+use crate::wire::{CreateJobRequest, PlanInput, PlanView, ProblemKind, ProblemView, ProgressView};
 
 /// What the worker gave back, reduced to what decides the job's end.
 #[derive(Clone, Copy, Debug)]
-pub(super) enum Worked<'a> {
+pub(super) enum Worked {
     /// A plan: complete, or the best so far when the run was stopped (`Cancelled`).
     Planned(StopReason),
-    /// The planner refused its settings.
-    Refused(&'a SettingsError),
     /// The planner panicked.
     Panicked,
     /// The worker dropped the job without an answer.
     Lost,
 }
 
-impl<'a> Worked<'a> {
-    fn of(outcome: &'a Result<Outcome, RecvError>) -> Worked<'a> {
+impl Worked {
+    fn of(outcome: &Result<Outcome, RecvError>) -> Worked {
         match outcome {
             Ok(Outcome::Planned { plan, .. }) => Worked::Planned(plan.stats.stop),
-            Ok(Outcome::Refused(err)) => Worked::Refused(err),
             Ok(Outcome::Panicked(_)) => Worked::Panicked,
             Err(_) => Worked::Lost,
         }
@@ -74,7 +68,7 @@ pub(super) enum Ending {
 /// completed succeeds, even if its time ran out meanwhile.
 ///
 /// `job_timeout` is the wall-time limit, for the problem's detail.
-pub(super) fn decide(worked: Worked<'_>, flags: Flags, job_timeout: Option<Duration>) -> Ending {
+pub(super) fn decide(worked: Worked, flags: Flags, job_timeout: Option<Duration>) -> Ending {
     let failed = |problem| Ending::Finish {
         status: JobStatus::Failed,
         problem: Some(problem),
@@ -92,7 +86,6 @@ pub(super) fn decide(worked: Worked<'_>, flags: Flags, job_timeout: Option<Durat
             status: JobStatus::Succeeded,
             problem: None,
         },
-        Worked::Refused(err) => failed(refused_problem(err)),
         Worked::Panicked => failed(
             ProblemKind::PlannerFailed
                 .problem("the planner failed unexpectedly; this is a bug, please report it"),
@@ -126,15 +119,6 @@ fn timeout_problem(limit: Duration) -> ProblemView {
          found by then",
         humantime::format_duration(limit)
     ))
-}
-
-/// The planner refused settings that passed validation when the job was accepted.
-fn refused_problem(err: &SettingsError) -> ProblemView {
-    let path = match err {
-        SettingsError::Ga(err) => FieldPath::new("ga").key(err.field),
-        SettingsError::Options(_) => FieldPath::new("speeds"),
-    };
-    InputError::at(path, err).problem()
 }
 
 pub(super) fn problem_json(problem: &ProblemView) -> String {
@@ -234,7 +218,7 @@ impl Jobs {
                 Ok(Outcome::Panicked(message)) => {
                     error!(panic = %message, "the planner panicked; the job failed");
                 }
-                Ok(Outcome::Refused(_)) | Err(_) => {}
+                Err(_) => {}
             }
             jobs.end(id, &live, status, result, problem).await;
         };

@@ -19,20 +19,12 @@ use std::time::Instant;
 use tokio::sync::oneshot;
 use tracing::Span;
 
-use crate::plan::{Plan, Progress, SettingsError, solve};
+use crate::plan::{Plan, Progress, solve};
 use crate::wire::PlanInput;
 
-/// Plans a validated mission with the planner it names. Every job goes through here, so a
-/// new planner is one more arm.
-///
-/// # Errors
-/// A [`SettingsError`] for parameters out of range (validated before queueing, so only a
-/// changed default could cause it).
-fn run_planner(
-    input: &PlanInput,
-    cancel: &AtomicBool,
-    progress: impl FnMut(&Progress),
-) -> Result<Plan, SettingsError> {
+/// Plans a validated mission with the planner it names. Every job goes through here; the
+/// settings were proven valid when the request was parsed, so planning cannot refuse them.
+fn run_planner(input: &PlanInput, cancel: &AtomicBool, progress: impl FnMut(&Progress)) -> Plan {
     solve(&input.mission, &input.settings, cancel, progress)
 }
 
@@ -41,8 +33,6 @@ fn run_planner(
 pub enum Outcome {
     /// A plan: complete, or the best so far when the run was cancelled.
     Planned { plan: Box<Plan>, elapsed_ms: u64 },
-    /// The planner refused its parameters.
-    Refused(SettingsError),
     /// The planner panicked; the message of the panic.
     Panicked(String),
 }
@@ -113,11 +103,10 @@ impl WorkerPool {
                 run_planner(&input, &cancel, |p| progress(p))
             }));
             let outcome = match result {
-                Ok(Ok(plan)) => Outcome::Planned {
+                Ok(plan) => Outcome::Planned {
                     plan: Box::new(plan),
                     elapsed_ms: u64::try_from(started.elapsed().as_millis()).unwrap_or(u64::MAX),
                 },
-                Ok(Err(err)) => Outcome::Refused(err),
                 Err(panic) => Outcome::Panicked(panic_message(panic.as_ref())),
             };
             free.lock()

@@ -185,7 +185,7 @@ fn check_trajectories(
             covered_at = Some(epoch);
         }
     }
-    if options.return_to_start {
+    if options.return_to_start() {
         for (uav, cells) in trajectories.iter().enumerate() {
             let found = cells[length - 1];
             if found != starts[uav] {
@@ -236,7 +236,7 @@ pub fn check_plan(mission: &Mission, plan: &Plan) -> Result<Report, Violation> {
     // With return to start the flight back comes after coverage.
     if let Some(at) = report.covered_at
         && (at > plan.epochs as usize
-            || (at != plan.epochs as usize && !plan.options.return_to_start))
+            || (at != plan.epochs as usize && !plan.options.return_to_start()))
     {
         return Err(claim(
             format!("coverage at epoch {}", plan.epochs),

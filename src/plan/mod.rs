@@ -19,14 +19,14 @@ mod solve;
 // Outside code names these two model modules by path (`plan::grid::MAX_SIDE`).
 pub use model::{grid, mission};
 
-pub use ga::GaConfig;
+pub use ga::{ConfigError, GaConfig, GaParameters};
 pub use model::{
     Bounds, Cell, Grid, MAX_PERIOD, Mission, MissionError, OptionsError, ParseError, Plan,
     PlanOptions, PlanStats, Planner, Progress, StopReason, Trajectory,
 };
 pub use paper::plan_paper;
-pub use revisit::RevisitConfig;
-pub use solve::{Settings, SettingsError, solve};
+pub use revisit::{MAX_BUDGET, MAX_RESTARTS, RevisitConfig, RevisitParameters};
+pub use solve::{Settings, solve};
 
 #[cfg(test)]
 mod tests;

@@ -5,23 +5,20 @@
 
 use std::sync::atomic::AtomicBool;
 
-use super::ga::{ConfigError, Engine, GaConfig};
+use super::ga::{Engine, GaConfig};
 use super::model::{Mission, Plan, PlanOptions, PlanStats, Planner, Progress, Trajectory};
 
 /// Plans a mission with the paper's GA.
 ///
 /// `cancel` stops the run at the next generation (the plan is then the best so far);
 /// `progress` is called once per generation.
-///
-/// # Errors
-/// A [`ConfigError`] for a GA parameter out of range.
 pub fn plan_paper(
     mission: &Mission,
     config: &GaConfig,
     cancel: &AtomicBool,
     progress: impl FnMut(&Progress),
-) -> Result<Plan, ConfigError> {
-    let engine = Engine::new(mission, config.clone())?;
+) -> Plan {
+    let engine = Engine::new(mission, config);
     let bounds = engine.bounds();
     let sim = engine.simulator().clone();
     let run = engine.run(cancel, progress);
@@ -35,7 +32,7 @@ pub fn plan_paper(
             unvisited.len()
         )
     });
-    Ok(Plan {
+    Plan {
         planner: Planner::Paper,
         covered,
         epochs: outcome.epochs,
@@ -52,9 +49,9 @@ pub fn plan_paper(
             generations: run.generations,
             best_generation: run.best_generation,
             evaluations: run.evaluations,
-            seed: config.seed,
+            seed: config.seed(),
             stop: run.stop,
         },
         note,
-    })
+    }
 }

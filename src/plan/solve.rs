@@ -1,26 +1,30 @@
 //! The one entry point of the core: [`Settings`] (which planner, its options and
-//! parameters) and [`solve`], which validates them and dispatches to the planner.
+//! parameters, checked against the mission once) and [`solve`], which dispatches to the
+//! planner and cannot fail.
 //!
 //! It sits on top: it may use every planner, and no planner uses it. No I/O here.
 
 use std::sync::atomic::AtomicBool;
 
-use super::ga::{ConfigError, GaConfig};
+use super::ga::GaConfig;
 use super::model::{Mission, OptionsError, Plan, PlanOptions, Planner, Progress};
 use super::paper::plan_paper;
 use super::revisit::{RevisitConfig, plan_revisit};
 
-/// Everything a planner needs besides the mission.
+/// Everything a planner needs besides the mission, valid by construction: each part is a
+/// validated value, and [`Settings::new`] checked that the options fit the mission and the
+/// planner.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
-    pub planner: Planner,
-    pub options: PlanOptions,
-    /// The paper planner's parameters; its `seed` seeds every planner.
-    pub ga: GaConfig,
-    pub revisit: RevisitConfig,
+    planner: Planner,
+    options: PlanOptions,
+    /// The paper planner's parameters; its seed seeds every planner.
+    ga: GaConfig,
+    revisit: RevisitConfig,
 }
 
 impl Default for Settings {
+    /// The paper planner with its defaults, which fit every mission.
     fn default() -> Self {
         Settings {
             planner: Planner::Paper,
@@ -31,48 +35,70 @@ impl Default for Settings {
     }
 }
 
-/// Why settings are invalid.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum SettingsError {
-    #[error(transparent)]
-    Ga(#[from] ConfigError),
-    #[error(transparent)]
-    Options(#[from] OptionsError),
-}
-
 impl Settings {
-    /// Checks the settings against a mission without planning.
+    /// Settings for `mission`: the options must fit its UAVs (no more speeds than UAVs) and
+    /// the planner (the paper planner flies neither home nor at other speeds).
     ///
     /// # Errors
-    /// The first parameter or option out of range.
-    pub fn validate(&self, mission: &Mission) -> Result<(), SettingsError> {
-        self.options.validate(mission.n_uavs(), self.planner)?;
-        self.ga.validate()?;
-        Ok(())
+    /// An [`OptionsError`] naming the option at fault.
+    pub fn new(
+        mission: &Mission,
+        planner: Planner,
+        options: PlanOptions,
+        ga: GaConfig,
+        revisit: RevisitConfig,
+    ) -> Result<Settings, OptionsError> {
+        options.fit(mission.n_uavs(), planner)?;
+        Ok(Settings {
+            planner,
+            options,
+            ga,
+            revisit,
+        })
+    }
+
+    pub fn planner(&self) -> Planner {
+        self.planner
+    }
+
+    pub fn options(&self) -> &PlanOptions {
+        &self.options
+    }
+
+    pub fn ga(&self) -> &GaConfig {
+        &self.ga
+    }
+
+    pub fn revisit(&self) -> &RevisitConfig {
+        &self.revisit
+    }
+
+    /// The seed of every planner's random choices.
+    pub fn seed(&self) -> u64 {
+        self.ga.seed()
     }
 }
 
 /// Plans a mission with the planner the settings name: the one entry point of the core.
 ///
-/// # Errors
-/// A [`SettingsError`] for invalid settings.
+/// `cancel` stops the run early (the plan is then the best so far); `progress` is called
+/// as the run goes.
 pub fn solve(
     mission: &Mission,
     settings: &Settings,
     cancel: &AtomicBool,
     progress: impl FnMut(&Progress),
-) -> Result<Plan, SettingsError> {
-    settings.validate(mission)?;
-    Ok(match settings.planner {
-        Planner::Paper => plan_paper(mission, &settings.ga, cancel, progress)?,
+) -> Plan {
+    match settings.planner {
+        Planner::Paper => plan_paper(mission, &settings.ga, cancel, progress),
         planner => plan_revisit(
             mission,
             planner,
             &settings.options,
             &settings.revisit,
-            settings.ga.seed,
+            settings.seed(),
             cancel,
             progress,
-        )?,
-    })
+        ),
+    }
 }

@@ -12,17 +12,48 @@ use super::model::graph::{MoveTable, UNREACHABLE, distances};
 use super::*;
 use crate::maps::{BUILTIN, builtin};
 
-fn small_config(seed: u64) -> GaConfig {
-    GaConfig {
+fn small_config(seed: u64) -> GaParameters {
+    GaParameters {
         population: 40,
         generations: 15,
         seed,
-        ..GaConfig::default()
+        ..GaParameters::default()
     }
 }
 
-fn run(mission: &Mission, config: &GaConfig) -> Plan {
-    plan_paper(mission, config, &AtomicBool::new(false), |_| {}).unwrap()
+fn ga(parameters: GaParameters) -> GaConfig {
+    GaConfig::new(parameters).unwrap()
+}
+
+fn revisit(parameters: RevisitParameters) -> RevisitConfig {
+    RevisitConfig::new(parameters).unwrap()
+}
+
+fn settings(
+    mission: &Mission,
+    planner: Planner,
+    (return_to_start, periods): (bool, Vec<u32>),
+    ga_parameters: GaParameters,
+    revisit_parameters: RevisitParameters,
+) -> Settings {
+    let options = PlanOptions::new(return_to_start, periods).unwrap();
+    Settings::new(
+        mission,
+        planner,
+        options,
+        ga(ga_parameters),
+        revisit(revisit_parameters),
+    )
+    .unwrap()
+}
+
+fn run(mission: &Mission, config: &GaParameters) -> Plan {
+    plan_paper(
+        mission,
+        &ga(config.clone()),
+        &AtomicBool::new(false),
+        |_| {},
+    )
 }
 
 /// A random connected map: obstacles drawn with `density`, then every cell outside the
@@ -72,7 +103,7 @@ proptest! {
     ) {
         let mask = &mask[..height * width];
         if let Some(mission) = random_mission(height, width, mask, n_uavs, &picks) {
-            let config = GaConfig { local_search, repair, ..small_config(seed) };
+            let config = GaParameters { local_search, repair, ..small_config(seed) };
             let plan = run(&mission, &config);
             let report = check_plan(&mission, &plan);
             prop_assert!(report.is_ok(), "{:?}\n{}", report, mission.grid().to_text());
@@ -96,16 +127,14 @@ proptest! {
     ) {
         let mask = &mask[..height * width];
         if let Some(mission) = random_mission(height, width, mask, n_uavs, &picks) {
-            let settings = Settings {
-                planner: if greedy { Planner::Greedy } else { Planner::Revisit },
-                options: PlanOptions {
-                    return_to_start,
-                    periods: periods.into_iter().take(mission.n_uavs()).collect(),
-                },
-                ga: GaConfig { seed, ..GaConfig::default() },
-                revisit: RevisitConfig { restarts: 3, budget: 200, decoder_population: 20, decoder_generations: 5, ..RevisitConfig::default() },
-            };
-            let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap();
+            let settings = settings(
+                &mission,
+                if greedy { Planner::Greedy } else { Planner::Revisit },
+                (return_to_start, periods.into_iter().take(mission.n_uavs()).collect()),
+                GaParameters { seed, ..GaParameters::default() },
+                RevisitParameters { restarts: 3, budget: 200, decoder_population: 20, decoder_generations: 5, ..RevisitParameters::default() },
+            );
+            let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
             let report = check_plan(&mission, &plan);
             prop_assert!(report.is_ok(), "{:?}\n{}", report, mission.grid().to_text());
             prop_assert!(
@@ -157,11 +186,11 @@ fn plans_on_every_paper_map_pass_the_checker() {
 #[test]
 fn the_same_seed_gives_the_same_plan_on_any_number_of_threads() {
     let mission = Mission::new(builtin("map4").unwrap().grid().unwrap(), 3, &[]).unwrap();
-    let config = GaConfig {
+    let config = GaParameters {
         population: 200,
         generations: 30,
         seed: 11,
-        ..GaConfig::default()
+        ..GaParameters::default()
     };
     let on = |threads| {
         crate::pool(Some(threads))
@@ -171,7 +200,7 @@ fn the_same_seed_gives_the_same_plan_on_any_number_of_threads() {
     let one = on(1);
     assert_eq!(one, on(2));
     assert_eq!(one, on(4));
-    let other_seed = GaConfig {
+    let other_seed = GaParameters {
         seed: 12,
         ..config.clone()
     };
@@ -188,22 +217,23 @@ fn the_same_seed_gives_the_same_plan_on_any_number_of_threads() {
 #[test]
 fn the_revisit_planner_is_the_same_on_any_number_of_threads() {
     let mission = Mission::new(builtin("map5").unwrap().grid().unwrap(), 3, &[]).unwrap();
-    let settings = Settings {
-        planner: Planner::Revisit,
-        ga: GaConfig {
+    let settings = settings(
+        &mission,
+        Planner::Revisit,
+        (false, Vec::new()),
+        GaParameters {
             seed: 5,
-            ..GaConfig::default()
+            ..GaParameters::default()
         },
-        revisit: RevisitConfig {
+        RevisitParameters {
             decoder_generations: 20,
-            ..RevisitConfig::default()
+            ..RevisitParameters::default()
         },
-        ..Settings::default()
-    };
+    );
     let on = |threads| {
         crate::pool(Some(threads))
             .unwrap()
-            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap())
+            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}))
     };
     let one = on(1);
     assert_eq!(one, on(2));
@@ -217,18 +247,17 @@ fn a_swarm_that_cannot_all_get_home_gets_a_truthful_plan_without_the_flight_back
     let grid = Grid::parse("...\n.#.\n...\n.##\n...\n").unwrap();
     let starts = [Cell::new(0, 0), Cell::new(0, 1), Cell::new(4, 0)];
     let mission = Mission::new(grid, 3, &starts).unwrap();
-    let settings = Settings {
-        planner: Planner::Revisit,
-        options: PlanOptions {
-            return_to_start: true,
-            periods: vec![2],
-        },
-        ..Settings::default()
-    };
-    let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap();
+    let settings = settings(
+        &mission,
+        Planner::Revisit,
+        (true, vec![2]),
+        GaParameters::default(),
+        RevisitParameters::default(),
+    );
+    let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
     check_plan(&mission, &plan).unwrap();
     assert!(plan.covered);
-    if !plan.options.return_to_start {
+    if !plan.options.return_to_start() {
         assert!(plan.note.as_deref().is_some_and(|n| n.contains("get back")));
     }
 }
@@ -241,8 +270,7 @@ fn cancelling_stops_at_once_with_the_best_so_far() {
         &GaConfig::default(),
         &AtomicBool::new(true),
         |_| {},
-    )
-    .unwrap();
+    );
     assert_eq!(plan.stats.stop, StopReason::Cancelled);
     assert_eq!(plan.stats.generations, 0);
     check_plan(&mission, &plan).unwrap();
@@ -252,14 +280,13 @@ fn cancelling_stops_at_once_with_the_best_so_far() {
 fn progress_is_reported_every_generation() {
     let mission = Mission::new(builtin("map2").unwrap().grid().unwrap(), 2, &[]).unwrap();
     let mut seen = Vec::new();
-    let config = GaConfig {
+    let config = ga(GaParameters {
         generations: 12,
         ..small_config(5)
-    };
+    });
     let plan = plan_paper(&mission, &config, &AtomicBool::new(false), |p| {
         seen.push(*p)
-    })
-    .unwrap();
+    });
     let generations: Vec<u32> = seen.iter().map(|p| p.generation).collect();
     assert_eq!(
         generations,
@@ -278,14 +305,14 @@ fn reaching_the_lower_bound_stops_early() {
     let mission = Mission::new(builtin("map1").unwrap().grid().unwrap(), 4, &[]).unwrap();
     let plan = run(
         &mission,
-        &GaConfig {
+        &GaParameters {
             seed: 2,
-            ..GaConfig::default()
+            ..GaParameters::default()
         },
     );
     assert!(plan.optimal());
     assert_eq!(plan.stats.stop, StopReason::LowerBound);
-    assert!(plan.stats.generations < GaConfig::default().generations);
+    assert!(plan.stats.generations < GaParameters::default().generations);
 }
 
 /// With default settings (but 150 generations, to keep the test quick) and a fixed seed the
@@ -300,10 +327,10 @@ fn default_settings_reach_the_paper_rule_optima() {
                 continue;
             };
             let mission = Mission::new(map.grid().unwrap(), n_uavs, &[]).unwrap();
-            let config = GaConfig {
+            let config = GaParameters {
                 generations: 150,
                 seed: 1,
-                ..GaConfig::default()
+                ..GaParameters::default()
             };
             let plan = run(&mission, &config);
             assert!(plan.covered, "{} k={n_uavs} not covered", map.name);
@@ -342,8 +369,7 @@ fn a_plan_never_undercuts_a_binding_reach_bound() {
         &Settings::default(),
         &AtomicBool::new(false),
         |_| {},
-    )
-    .unwrap();
+    );
     assert!(plan.bounds.lower == plan.bounds.reach && plan.bounds.reach >= 12);
     assert!(
         plan.covered && plan.epochs >= plan.bounds.reach,
@@ -360,28 +386,47 @@ fn crowded_uavs_behind_a_corridor_still_get_a_complete_plan() {
     let starts = [(1, 1), (0, 2), (1, 0), (3, 2), (3, 1)].map(|(r, c)| Cell::new(r, c));
     let mission = Mission::new(grid, 5, &starts).unwrap();
     for planner in [Planner::Revisit, Planner::Greedy] {
-        let settings = Settings {
+        let settings = settings(
+            &mission,
             planner,
-            options: PlanOptions {
-                return_to_start: true,
-                periods: vec![1, 2, 3, 2],
-            },
-            ga: GaConfig {
+            (true, vec![1, 2, 3, 2]),
+            GaParameters {
                 seed: 0,
-                ..GaConfig::default()
+                ..GaParameters::default()
             },
-            revisit: RevisitConfig {
+            RevisitParameters {
                 restarts: 3,
                 budget: 200,
-                ..RevisitConfig::default()
+                ..RevisitParameters::default()
             },
-        };
-        let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {}).unwrap();
+        );
+        let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
         assert!(
-            plan.covered && plan.options.return_to_start,
+            plan.covered && plan.options.return_to_start(),
             "{:?}",
             plan.note
         );
         check_plan(&mission, &plan).unwrap();
+    }
+}
+
+#[test]
+fn two_regions_with_their_own_starts_are_both_covered() {
+    // A wall splits the field; each region has a UAV. No single tour covers both, so the
+    // split restarts grow territories instead.
+    let grid = Grid::parse("....#....\n....#....\n....#....\n").unwrap();
+    let starts = [Cell::new(0, 0), Cell::new(0, 8)];
+    let mission = Mission::new(grid, 2, &starts).unwrap();
+    for planner in [Planner::Revisit, Planner::Greedy] {
+        let settings = settings(
+            &mission,
+            planner,
+            (false, Vec::new()),
+            GaParameters::default(),
+            RevisitParameters::default(),
+        );
+        let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
+        check_plan(&mission, &plan).unwrap();
+        assert!(plan.covered, "{:?}", plan.note);
     }
 }

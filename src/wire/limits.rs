@@ -77,10 +77,10 @@ impl Limits {
                 ),
             ));
         }
-        if input.settings.planner != Planner::Paper {
+        if input.settings.planner() != Planner::Paper {
             return Ok(());
         }
-        let ga = &input.settings.ga;
+        let ga = input.settings.ga().parameters();
         if ga.population > self.max_population {
             return Err(InputError::at(
                 FieldPath::new("ga").key("population"),

@@ -124,7 +124,7 @@ impl PlanView {
                     cells: t.cells.iter().copied().map(cell_view).collect(),
                 })
                 .collect(),
-            return_to_start: plan.options.return_to_start,
+            return_to_start: plan.options.return_to_start(),
             periods: (0..plan.trajectories.len())
                 .map(|uav| plan.options.period(uav))
                 .collect(),
@@ -145,10 +145,12 @@ impl PlanView {
 /// [`check_plan`](crate::plan::check::check_plan). `n_free` comes from the mission.
 ///
 /// # Errors
-/// When the planner name is unknown.
+/// When the planner name is unknown or a period is out of range.
 pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
     let planner = Planner::from_name(&view.planner)
         .ok_or_else(|| format!("unknown planner {:?}", view.planner))?;
+    let options = PlanOptions::new(view.return_to_start, view.periods.clone())
+        .map_err(|err| err.to_string())?;
     Ok(Plan {
         planner,
         covered: view.covered,
@@ -170,10 +172,7 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
                 cells: path.cells.iter().copied().map(cell_from_view).collect(),
             })
             .collect(),
-        options: PlanOptions {
-            return_to_start: view.return_to_start,
-            periods: view.periods.clone(),
-        },
+        options,
         stats: crate::plan::PlanStats {
             generations: view.stats.generations,
             best_generation: view.stats.best_generation,

@@ -10,8 +10,8 @@ use crate::geo::GeoRef;
 use crate::plan::MAX_PERIOD;
 use crate::plan::grid::ParseErrorKind;
 use crate::plan::{
-    Cell, GaConfig, Grid, Mission, MissionError, OptionsError, PlanOptions, Planner, RevisitConfig,
-    Settings,
+    Cell, GaConfig, GaParameters, Grid, Mission, MissionError, OptionsError, PlanOptions, Planner,
+    RevisitConfig, RevisitParameters, Settings,
 };
 
 /// The longest accepted `label`, in characters.
@@ -274,59 +274,21 @@ pub struct RevisitParams {
     pub generations: Option<u32>,
 }
 
-/// The largest accepted revisit restarts.
-pub const MAX_RESTARTS: u32 = 1024;
-
 impl RevisitParams {
-    /// The full configuration over the defaults.
+    /// The full configuration: the given parameters over the defaults, validated.
     ///
     /// # Errors
     /// An [`InputError`] naming a parameter out of range.
     pub(crate) fn config(&self) -> Result<RevisitConfig, InputError> {
-        let defaults = RevisitConfig::default();
-        let config = RevisitConfig {
+        let defaults = RevisitParameters::default();
+        RevisitConfig::new(RevisitParameters {
             restarts: self.restarts.unwrap_or(defaults.restarts),
             budget: self.budget.unwrap_or(defaults.budget),
             decoder_population: self.population.unwrap_or(defaults.decoder_population),
             decoder_generations: self.generations.unwrap_or(defaults.decoder_generations),
             ..defaults
-        };
-        if !(1..=MAX_RESTARTS).contains(&config.restarts) {
-            return Err(InputError::at(
-                FieldPath::new("revisit").key("restarts"),
-                format!(
-                    "must be between 1 and {MAX_RESTARTS}, got {}",
-                    config.restarts
-                ),
-            ));
-        }
-        if config.budget > 10_000_000 {
-            return Err(InputError::at(
-                FieldPath::new("revisit").key("budget"),
-                format!("must be at most 10000000, got {}", config.budget),
-            ));
-        }
-        if !(2..=crate::plan::ga::MAX_POPULATION).contains(&config.decoder_population) {
-            return Err(InputError::at(
-                FieldPath::new("revisit").key("population"),
-                format!(
-                    "must be between 2 and {}, got {}",
-                    crate::plan::ga::MAX_POPULATION,
-                    config.decoder_population
-                ),
-            ));
-        }
-        if config.decoder_generations > crate::plan::ga::MAX_GENERATIONS {
-            return Err(InputError::at(
-                FieldPath::new("revisit").key("generations"),
-                format!(
-                    "must be at most {}, got {}",
-                    crate::plan::ga::MAX_GENERATIONS,
-                    config.decoder_generations
-                ),
-            ));
-        }
-        Ok(config)
+        })
+        .map_err(|err| InputError::at(FieldPath::new("revisit").key(err.field), err.problem))
     }
 }
 
@@ -353,10 +315,13 @@ fn periods_of(speeds: &[f64]) -> Result<Vec<u32>, InputError> {
 }
 
 impl GaParams {
-    /// The full configuration: the given parameters over the defaults.
-    pub fn config(&self) -> GaConfig {
-        let defaults = GaConfig::default();
-        GaConfig {
+    /// The full configuration: the given parameters over the defaults, validated.
+    ///
+    /// # Errors
+    /// An [`InputError`] naming a parameter out of range.
+    pub fn config(&self) -> Result<GaConfig, InputError> {
+        let defaults = GaParameters::default();
+        GaConfig::new(GaParameters {
             population: self.population.unwrap_or(defaults.population),
             generations: self.generations.unwrap_or(defaults.generations),
             crossover_rate: self.crossover_rate.unwrap_or(defaults.crossover_rate),
@@ -368,7 +333,8 @@ impl GaParams {
             local_search: self.local_search.unwrap_or(defaults.local_search),
             repair: self.repair.unwrap_or(defaults.repair),
             stagnation: self.stagnation.unwrap_or(defaults.stagnation),
-        }
+        })
+        .map_err(|err| InputError::at(FieldPath::new("ga").key(err.field), err.problem))
     }
 }
 
@@ -399,13 +365,10 @@ impl CreateJobRequest {
         let grid = self.map.grid()?;
         let starts: Vec<Cell> = self.starts.iter().copied().map(cell_from_view).collect();
         let mission = Mission::new(grid, self.uavs, &starts).map_err(mission_error)?;
-        let config = self.ga.config();
-        config
-            .validate()
-            .map_err(|err| InputError::at(FieldPath::new("ga").key(err.field), err.problem))?;
+        let config = self.ga.config()?;
         let n_uavs = mission.n_uavs() as u64;
         let n_free = mission.grid().n_free() as u64;
-        let genome_bytes = (config.population as u64)
+        let genome_bytes = (config.parameters().population as u64)
             .saturating_mul(n_uavs)
             .saturating_mul(n_free);
         if planner == Planner::Paper && genome_bytes > MAX_GENOME_BYTES {
@@ -419,19 +382,19 @@ impl CreateJobRequest {
             ));
         }
         let periods = periods_of(self.speeds.as_deref().unwrap_or(&[]))?;
-        let options = PlanOptions {
-            return_to_start: self.return_to_start.unwrap_or(false),
-            periods,
-        };
-        options.validate(mission.n_uavs(), planner).map_err(|err| {
-            let field = match err {
-                OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => "speeds",
-                OptionsError::Unsupported { .. } if options.return_to_start => "return_to_start",
-                OptionsError::Unsupported { .. } => "speeds",
-            };
-            InputError::at(FieldPath::new(field), err)
-        })?;
+        let return_to_start = self.return_to_start.unwrap_or(false);
+        let options = PlanOptions::new(return_to_start, periods)
+            .map_err(|err| InputError::at(FieldPath::new("speeds"), err))?;
         let revisit = self.revisit.config()?;
+        let settings =
+            Settings::new(&mission, planner, options, config, revisit).map_err(|err| {
+                let field = match err {
+                    OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => "speeds",
+                    OptionsError::Unsupported { .. } if return_to_start => "return_to_start",
+                    OptionsError::Unsupported { .. } => "speeds",
+                };
+                InputError::at(FieldPath::new(field), err)
+            })?;
         if planner != Planner::Paper {
             // The territory search keeps a distance map and an assignment pair per (UAV,
             // free cell); the decoder GA, on small maps, a genome per individual.
@@ -449,6 +412,7 @@ impl CreateJobRequest {
                     ),
                 ));
             }
+            let revisit = settings.revisit().parameters();
             let decoder_bytes = (revisit.decoder_population as u64)
                 .saturating_mul(n_uavs)
                 .saturating_mul(n_free.min(revisit.decoder_max_cells as u64));
@@ -465,12 +429,7 @@ impl CreateJobRequest {
         let geo = self.geo.as_ref().map(geo_ref).transpose()?;
         Ok(PlanInput {
             mission,
-            settings: Settings {
-                planner,
-                options,
-                ga: config,
-                revisit,
-            },
+            settings,
             geo,
         })
     }

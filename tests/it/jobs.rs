@@ -301,3 +301,21 @@ async fn two_long_jobs_on_two_workers_both_make_progress() {
     }
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_smallest_accepted_settings_plan() {
+    let app = spawn_app().await;
+    // The decoder GA of the revisit planner takes its tournament and elites from the
+    // population it is given, so the smallest accepted population plans too.
+    for mission in [
+        json!({ "map": { "name": "map5" }, "uavs": 2, "revisit": { "population": 2, "restarts": 1 } }),
+        json!({ "map": { "name": "map1" }, "uavs": 1, "revisit": { "population": 3, "restarts": 1, "budget": 0, "generations": 0 } }),
+        json!({ "map": { "name": "map3" }, "uavs": 3, "planner": "paper", "ga": { "population": 2, "generations": 1, "tournament_size": 2, "elites": 1 } }),
+    ] {
+        let job = app.submit(&mission).await;
+        let job = app.wait_finished(job["id"].as_str().unwrap()).await;
+        assert_eq!(job["status"], "succeeded", "{mission}: {job}");
+        check_result(&job);
+    }
+    app.stop().await;
+}

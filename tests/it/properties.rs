@@ -1,9 +1,13 @@
 //! A bounded property pass of what the fuzz targets (`fuzz/`) feed: random text into the
 //! map parser, random JSON-ish mission bodies into the decoder and its validation. Nothing
-//! may panic; what is accepted is consistent.
+//! may panic; what is accepted is consistent; and every combination of settings the API
+//! accepts plans.
+
+use std::sync::atomic::AtomicBool;
 
 use gaswarm::http::error::decode_json;
-use gaswarm::plan::Grid;
+use gaswarm::plan::check::check_plan;
+use gaswarm::plan::{Grid, solve};
 use gaswarm::wire::{CreateJobRequest, Limits};
 use proptest::prelude::*;
 use serde_json::{Value, json};
@@ -118,5 +122,100 @@ proptest! {
     #[test]
     fn the_mission_decoder_takes_any_mission_shaped_json(mission in mission_json()) {
         decode_mission(mission.to_string().as_bytes());
+    }
+}
+
+/// Settings anywhere in the ranges the API accepts, on small maps.
+fn accepted_mission() -> impl Strategy<Value = Value> {
+    let map = prop_oneof![
+        (1usize..=6).prop_map(|n| json!({ "name": format!("map{n}") })),
+        prop::collection::vec("[.#]{4}", 1..5).prop_map(
+            |rows| json!({ "rows": rows.iter().map(|r| format!(".{r}")).collect::<Vec<_>>() })
+        ),
+    ];
+    let ga = (
+        2usize..=12,
+        0u32..=3,
+        (0.0f64..=1.0, 0.0f64..=1.0),
+        (any::<prop::sample::Index>(), any::<prop::sample::Index>()),
+        prop::option::of(1u32..=40),
+        (any::<bool>(), any::<bool>(), 0u32..=4, any::<u64>()),
+    )
+        .prop_map(
+            |(
+                population,
+                generations,
+                (crossover, mutation),
+                (tournament, elites),
+                max_epochs,
+                (local_search, repair, stagnation, seed),
+            )| {
+                let mut ga = json!({
+                    "population": population,
+                    "generations": generations,
+                    "crossover_rate": crossover,
+                    "mutation_rate": mutation,
+                    "tournament_size": 1 + tournament.index(population),
+                    "elites": elites.index(population),
+                    "local_search": local_search,
+                    "repair": repair,
+                    "stagnation": stagnation,
+                    "seed": seed,
+                });
+                if let Some(max_epochs) = max_epochs {
+                    ga["max_epochs"] = json!(max_epochs);
+                }
+                ga
+            },
+        );
+    let revisit = (1u32..=3, 0u64..=60, 2usize..=8, 0u32..=3).prop_map(
+        |(restarts, budget, population, generations)| {
+            json!({ "restarts": restarts, "budget": budget, "population": population, "generations": generations })
+        },
+    );
+    (
+        map,
+        1usize..=4,
+        prop_oneof![Just("paper"), Just("revisit"), Just("greedy")],
+        ga,
+        revisit,
+        prop::collection::vec(prop_oneof![Just(1.0), Just(0.5), Just(0.25)], 0..=4),
+        any::<bool>(),
+    )
+        .prop_map(
+            |(map, uavs, planner, ga, revisit, speeds, return_to_start)| {
+                let mut mission = json!({
+                    "map": map, "uavs": uavs, "planner": planner, "ga": ga, "revisit": revisit
+                });
+                if planner != "paper" {
+                    let speeds: Vec<f64> = speeds.into_iter().take(uavs).collect();
+                    mission["speeds"] = json!(speeds);
+                    mission["return_to_start"] = json!(return_to_start);
+                }
+                mission
+            },
+        )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    /// Whatever the API accepts plans: settings are valid by construction, so no accepted
+    /// combination can make a planner refuse or panic, and every plan passes the checker.
+    #[test]
+    fn every_accepted_combination_of_settings_plans(mission in accepted_mission()) {
+        let request: CreateJobRequest = decode_json(mission.to_string().as_bytes()).unwrap();
+        let Ok(input) = request.to_input() else {
+            // Some random maps are refused (a default start on an obstacle, cells no start
+            // reaches): that is a 422, not a plan.
+            return Ok(());
+        };
+        prop_assume!(Limits::default().check(&input).is_ok());
+        let pool = gaswarm::pool(Some(1)).unwrap();
+        let plan = pool.install(|| {
+            solve(&input.mission, &input.settings, &AtomicBool::new(false), |_| {})
+        });
+        let report = check_plan(&input.mission, &plan);
+        prop_assert!(report.is_ok(), "{mission}: {report:?}");
     }
 }

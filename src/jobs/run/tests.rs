@@ -3,7 +3,6 @@
 use std::time::Duration;
 
 use super::*;
-use crate::plan::{GaConfig, OptionsError};
 
 const RUNNING: Flags = Flags {
     user_cancel: false,
@@ -23,10 +22,7 @@ const BOTH: Flags = Flags {
 };
 
 /// The status an ending records (`None` for a requeue), and its problem's type and field.
-fn check(
-    worked: Worked<'_>,
-    flags: Flags,
-) -> (Option<JobStatus>, Option<(String, Option<String>)>) {
+fn check(worked: Worked, flags: Flags) -> (Option<JobStatus>, Option<(String, Option<String>)>) {
     match decide(worked, flags, Some(Duration::from_secs(90))) {
         Ending::Requeue => (None, None),
         Ending::Finish { status, problem } => (
@@ -97,27 +93,9 @@ fn the_timeout_problem_names_the_limit() {
 }
 
 #[test]
-fn a_refused_panicked_or_lost_run_fails() {
-    let ga = SettingsError::from(
-        GaConfig {
-            population: 1,
-            ..GaConfig::default()
-        }
-        .validate()
-        .unwrap_err(),
-    );
-    let options = SettingsError::from(OptionsError::TooManyPeriods {
-        n_periods: 3,
-        n_uavs: 2,
-    });
-    let invalid = ProblemKind::InvalidMission.type_uri();
+fn a_panicked_or_lost_run_fails() {
     for flags in [RUNNING, USER_CANCEL, TIMED_OUT] {
         let cases = [
-            (
-                Worked::Refused(&ga),
-                problem(invalid, Some("ga.population")),
-            ),
-            (Worked::Refused(&options), problem(invalid, Some("speeds"))),
             (
                 Worked::Panicked,
                 problem(ProblemKind::PlannerFailed.type_uri(), None),

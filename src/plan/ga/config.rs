@@ -1,11 +1,14 @@
 //! GA parameters, their defaults and their validation.
 //!
+//! [`GaParameters`] are plain numbers as a caller writes them; [`GaConfig`] is a set that
+//! passed validation. A `GaConfig` can only be made by [`GaConfig::new`] (or its valid
+//! default), so code that receives one never checks it again.
 //! Plain data: no I/O here, and nothing of how the engine uses them.
 
-/// Parameters of a GA run. Defaults live in [`GaConfig::default`] and are the documented
-/// CLI and API defaults.
+/// Parameters of a GA run, not yet validated. Defaults live in [`GaParameters::default`] and
+/// are the documented CLI and API defaults.
 #[derive(Clone, Debug, PartialEq)]
-pub struct GaConfig {
+pub struct GaParameters {
     /// Individuals per generation.
     pub population: usize,
     /// Generations after the initial population (the run may stop earlier).
@@ -34,9 +37,9 @@ pub struct GaConfig {
     pub stagnation: u32,
 }
 
-impl Default for GaConfig {
+impl Default for GaParameters {
     fn default() -> Self {
-        GaConfig {
+        GaParameters {
             population: 1000,
             generations: 500,
             crossover_rate: 0.9,
@@ -65,12 +68,57 @@ pub struct ConfigError {
     pub problem: String,
 }
 
+/// A validated set of GA parameters: every value is in its range, so an engine built from it
+/// cannot fail.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaConfig {
+    parameters: GaParameters,
+}
+
+impl Default for GaConfig {
+    /// The documented defaults, which are valid.
+    fn default() -> Self {
+        GaConfig {
+            parameters: GaParameters::default(),
+        }
+    }
+}
+
 impl GaConfig {
-    /// Checks every parameter's range.
+    /// Validates the parameters.
+    ///
+    /// Accepted ranges: population 2 to [`MAX_POPULATION`]; generations at most
+    /// [`MAX_GENERATIONS`]; crossover and mutation rates in [0, 1]; tournament size 1 to the
+    /// population; elites below the population; an epoch limit, when given, 1 to
+    /// 10,000,000.
     ///
     /// # Errors
     /// A [`ConfigError`] naming the first parameter out of range.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn new(parameters: GaParameters) -> Result<GaConfig, ConfigError> {
+        parameters.check()?;
+        Ok(GaConfig { parameters })
+    }
+
+    /// The parameters, all in range.
+    pub fn parameters(&self) -> &GaParameters {
+        &self.parameters
+    }
+
+    /// The seed of every random choice of the run.
+    pub fn seed(&self) -> u64 {
+        self.parameters.seed
+    }
+
+    /// The same parameters with another seed (every seed is valid).
+    #[must_use]
+    pub fn with_seed(mut self, seed: u64) -> GaConfig {
+        self.parameters.seed = seed;
+        self
+    }
+}
+
+impl GaParameters {
+    fn check(&self) -> Result<(), ConfigError> {
         let fail = |field, problem: String| Err(ConfigError { field, problem });
         if !(2..=MAX_POPULATION).contains(&self.population) {
             return fail(
@@ -132,55 +180,56 @@ impl GaConfig {
 mod tests {
     use super::*;
 
-    fn field_of(config: GaConfig) -> &'static str {
-        config.validate().unwrap_err().field
+    fn field_of(parameters: GaParameters) -> &'static str {
+        GaConfig::new(parameters).unwrap_err().field
     }
 
     #[test]
     fn defaults_are_valid() {
-        GaConfig::default().validate().unwrap();
+        let config = GaConfig::new(GaParameters::default()).unwrap();
+        assert_eq!(config, GaConfig::default());
     }
 
     #[test]
     fn out_of_range_parameters_are_named() {
-        let base = GaConfig::default();
+        let base = GaParameters::default();
         assert_eq!(
-            field_of(GaConfig {
+            field_of(GaParameters {
                 population: 1,
                 ..base.clone()
             }),
             "population"
         );
         assert_eq!(
-            field_of(GaConfig {
+            field_of(GaParameters {
                 mutation_rate: f64::NAN,
                 ..base.clone()
             }),
             "mutation_rate"
         );
         assert_eq!(
-            field_of(GaConfig {
+            field_of(GaParameters {
                 crossover_rate: -0.1,
                 ..base.clone()
             }),
             "crossover_rate"
         );
         assert_eq!(
-            field_of(GaConfig {
+            field_of(GaParameters {
                 tournament_size: 0,
                 ..base.clone()
             }),
             "tournament_size"
         );
         assert_eq!(
-            field_of(GaConfig {
+            field_of(GaParameters {
                 elites: 1000,
                 ..base.clone()
             }),
             "elites"
         );
         assert_eq!(
-            field_of(GaConfig {
+            field_of(GaParameters {
                 max_epochs: Some(0),
                 ..base
             }),

@@ -32,7 +32,7 @@
 mod config;
 pub(crate) mod sim;
 
-pub use config::{ConfigError, GaConfig, MAX_GENERATIONS, MAX_POPULATION};
+pub use config::{ConfigError, GaConfig, GaParameters, MAX_GENERATIONS, MAX_POPULATION};
 pub use sim::{Scratch, Simulator};
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -76,7 +76,8 @@ impl Individual {
 /// One GA run: [`Engine::step`] makes one generation, [`Engine::run`] drives it.
 pub(crate) struct Engine {
     sim: Simulator,
-    config: GaConfig,
+    /// The parameters of a validated [`GaConfig`].
+    config: GaParameters,
     bounds: Bounds,
     population: Vec<Individual>,
     generation: u32,
@@ -119,10 +120,7 @@ fn stream(seed: u64, generation: u32, index: usize) -> ChaCha8Rng {
 
 impl Engine {
     /// Builds and evaluates the initial population.
-    ///
-    /// # Errors
-    /// A [`ConfigError`] for a parameter out of range.
-    pub fn new(mission: &Mission, config: GaConfig) -> Result<Engine, ConfigError> {
+    pub fn new(mission: &Mission, config: &GaConfig) -> Engine {
         Engine::with_rules(mission, config, Rules::Paper)
     }
 
@@ -130,15 +128,8 @@ impl Engine {
     /// paper's Algorithm 1, or the revisit decoder (where repair does not apply: its
     /// decoder never traps a UAV). The revisit default epoch limit is 2 x the lower bound
     /// plus 8.
-    ///
-    /// # Errors
-    /// A [`ConfigError`] for a parameter out of range.
-    pub fn with_rules(
-        mission: &Mission,
-        config: GaConfig,
-        rules: Rules,
-    ) -> Result<Engine, ConfigError> {
-        config.validate()?;
+    pub fn with_rules(mission: &Mission, config: &GaConfig, rules: Rules) -> Engine {
+        let config = config.parameters().clone();
         let bounds = Bounds::new(mission);
         let default_epochs = match rules {
             Rules::Paper => 2 * bounds.count,
@@ -166,7 +157,7 @@ impl Engine {
             .collect();
         engine.evaluations = engine.config.population as u64;
         engine.after_generation();
-        Ok(engine)
+        engine
     }
 
     pub fn simulator(&self) -> &Simulator {

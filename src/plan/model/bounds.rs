@@ -51,7 +51,7 @@ impl Bounds {
         let periods: Vec<u64> = (0..n_uavs)
             .map(|uav| u64::from(options.period(uav)))
             .collect();
-        let back = options.return_to_start;
+        let back = options.return_to_start();
 
         // Distance: the nearest start counts in time, so weigh each start by its period.
         let mut distance = 0u64;
@@ -406,18 +406,12 @@ mod tests {
 
     #[test]
     fn options_raise_the_bounds() {
-        let back = PlanOptions {
-            return_to_start: true,
-            ..PlanOptions::default()
-        };
+        let back = PlanOptions::new(true, Vec::new()).unwrap();
         // A 1 x 5 corridor there and back: 8 moves; a closed walk of 8 moves visits 4 + 4
         // cells, but the corridor has 3 of the start's colour: parity needs 6, count 5.
         check_with(".....\n", 1, &back, (5, 8, 6, 8));
         // Half speed doubles the time of the corridor.
-        let slow = PlanOptions {
-            periods: vec![2],
-            ..PlanOptions::default()
-        };
+        let slow = PlanOptions::new(false, vec![2]).unwrap();
         check_with(".....\n", 1, &slow, (8, 8, 8, 8));
     }
 }

@@ -1,18 +1,19 @@
-//! Plan options beyond the paper's setting (return to start, UAV speeds) and their
-//! validation against a mission and planner.
+//! Plan options beyond the paper's setting (return to start, UAV speeds), valid by
+//! construction, and the check of their fit to a mission and planner.
 //!
 //! No I/O here; the options' defaults are the paper's setting.
 
 use super::planner::Planner;
 
-/// Options beyond the paper's setting.
+/// Options beyond the paper's setting, valid by construction: every period is in range.
+/// Whether they fit a mission and planner is checked by `Settings::new`.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct PlanOptions {
     /// Every UAV flies back to its start; the makespan includes the flight back.
-    pub return_to_start: bool,
+    return_to_start: bool,
     /// Per UAV, its period: a UAV of period `p` (speed `1/p`) moves only in epochs divisible
-    /// by `p`. Missing entries are 1.
-    pub periods: Vec<u32>,
+    /// by `p`. Missing entries are 1. Each is in `1..=MAX_PERIOD`.
+    periods: Vec<u32>,
 }
 
 /// The largest accepted UAV period (slowest speed 1/16).
@@ -33,6 +34,42 @@ pub enum OptionsError {
 }
 
 impl PlanOptions {
+    /// Options with the given return rule and per-UAV periods (speed `1/period`).
+    ///
+    /// # Errors
+    /// [`OptionsError::Period`] naming the first UAV whose period is outside
+    /// `1..=MAX_PERIOD`.
+    pub fn new(return_to_start: bool, periods: Vec<u32>) -> Result<PlanOptions, OptionsError> {
+        if let Some((uav, &period)) = periods
+            .iter()
+            .enumerate()
+            .find(|&(_, &p)| !(1..=MAX_PERIOD).contains(&p))
+        {
+            return Err(OptionsError::Period { uav, period });
+        }
+        Ok(PlanOptions {
+            return_to_start,
+            periods,
+        })
+    }
+
+    /// Whether every UAV flies back to its start.
+    pub fn return_to_start(&self) -> bool {
+        self.return_to_start
+    }
+
+    /// The periods given, one per UAV from UAV 0 (UAVs past the end have period 1).
+    pub fn periods(&self) -> &[u32] {
+        &self.periods
+    }
+
+    /// The same options without the flight back (always valid).
+    #[must_use]
+    pub(crate) fn without_return(mut self) -> PlanOptions {
+        self.return_to_start = false;
+        self
+    }
+
     /// The period of UAV `uav`.
     pub fn period(&self, uav: usize) -> u32 {
         self.periods.get(uav).copied().unwrap_or(1)
@@ -43,24 +80,16 @@ impl PlanOptions {
         !self.return_to_start && self.periods.iter().all(|&p| p == 1)
     }
 
-    /// Checks the options against a mission and planner.
+    /// Checks that the options fit a mission of `n_uavs` UAVs and the planner.
     ///
     /// # Errors
-    /// An [`OptionsError`] naming the UAV or option at fault.
-    pub fn validate(&self, n_uavs: usize, planner: Planner) -> Result<(), OptionsError> {
+    /// An [`OptionsError`] naming the option at fault.
+    pub(crate) fn fit(&self, n_uavs: usize, planner: Planner) -> Result<(), OptionsError> {
         if self.periods.len() > n_uavs {
             return Err(OptionsError::TooManyPeriods {
                 n_periods: self.periods.len(),
                 n_uavs,
             });
-        }
-        if let Some((uav, &period)) = self
-            .periods
-            .iter()
-            .enumerate()
-            .find(|&(_, &p)| !(1..=MAX_PERIOD).contains(&p))
-        {
-            return Err(OptionsError::Period { uav, period });
         }
         if planner == Planner::Paper {
             if self.return_to_start {

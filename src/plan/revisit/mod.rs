@@ -35,42 +35,138 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
-use crate::plan::ga::{Engine, GaConfig};
-use crate::plan::model::graph::distances;
+use crate::plan::ga::{
+    ConfigError, Engine, GaConfig, GaParameters, MAX_GENERATIONS, MAX_POPULATION,
+};
+use crate::plan::model::graph::{UNREACHABLE, distances};
 use crate::plan::model::{
-    Bounds, Mission, MoveTable, OptionsError, Plan, PlanOptions, PlanStats, Planner, Progress,
-    Rules, StopReason, Trajectory,
+    Bounds, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules, StopReason,
+    Trajectory,
 };
 use restart::{Candidate, Planning};
 
-/// Parameters of the revisit planner.
+/// Parameters of the revisit planner, not yet validated. Defaults live in
+/// [`RevisitParameters::default`] and are the documented CLI and API defaults.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RevisitConfig {
-    /// Starting partitions searched by the revisit planner (at least 1; the greedy planner
-    /// ignores it and starts from one). Restarts run in rounds of four, at most
-    /// `2^20 / free cells` rounds and at least one (`ROUND_CELLS`): huge fields search
+pub struct RevisitParameters {
+    /// Starting partitions searched by the revisit planner (1 to [`MAX_RESTARTS`]; the
+    /// greedy planner ignores it and starts from one). Restarts run in rounds of four, at
+    /// most `2^20 / free cells` rounds and at least one (`ROUND_CELLS`): huge fields search
     /// fewer.
     pub restarts: u32,
-    /// Route evaluations each restart's local search may spend.
+    /// Route evaluations each restart's local search may spend (at most [`MAX_BUDGET`]).
     pub budget: u64,
     /// The revisit decoder GA (speed 1, no return) runs too on maps up to this many free
     /// cells when the restarts did not reach the lower bound, and the better plan wins.
     pub decoder_max_cells: usize,
-    /// The decoder GA's population.
+    /// The decoder GA's population (2 to [`MAX_POPULATION`]).
     pub decoder_population: usize,
-    /// The decoder GA's generation limit.
+    /// The decoder GA's generation limit (at most [`MAX_GENERATIONS`]).
     pub decoder_generations: u32,
 }
 
-impl Default for RevisitConfig {
+impl Default for RevisitParameters {
     fn default() -> Self {
-        RevisitConfig {
+        RevisitParameters {
             restarts: 24,
             budget: 4000,
             decoder_max_cells: 400,
             decoder_population: 300,
             decoder_generations: 200,
         }
+    }
+}
+
+/// The most restarts accepted.
+pub const MAX_RESTARTS: u32 = 1024;
+
+/// The largest local-search budget accepted, in route evaluations per restart.
+pub const MAX_BUDGET: u64 = 10_000_000;
+
+/// The decoder GA's tournament size and elites, where its population allows them.
+const DECODER_TOURNAMENT: usize = 3;
+const DECODER_ELITES: usize = 2;
+
+/// Validated parameters of the revisit planner, with the decoder GA's configuration built
+/// from them, so planning cannot fail on settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RevisitConfig {
+    parameters: RevisitParameters,
+    /// The decoder GA, seeded at planning time with the mission's seed.
+    decoder: GaConfig,
+}
+
+impl Default for RevisitConfig {
+    /// The documented defaults, which are valid.
+    fn default() -> Self {
+        RevisitConfig::new(RevisitParameters::default()).expect("the defaults are in range")
+    }
+}
+
+impl RevisitConfig {
+    /// Validates the parameters and builds the decoder GA's configuration: the GA defaults
+    /// with the given population and generations, and a tournament size and elites that
+    /// the population can hold (3 and 2, fewer for populations below 4).
+    ///
+    /// # Errors
+    /// A [`ConfigError`] whose `field` is the API name of the parameter out of range
+    /// (`restarts`, `budget`, `population`, `generations`).
+    pub fn new(parameters: RevisitParameters) -> Result<RevisitConfig, ConfigError> {
+        let fail = |field, problem: String| Err(ConfigError { field, problem });
+        if !(1..=MAX_RESTARTS).contains(&parameters.restarts) {
+            return fail(
+                "restarts",
+                format!(
+                    "must be between 1 and {MAX_RESTARTS}, got {}",
+                    parameters.restarts
+                ),
+            );
+        }
+        if parameters.budget > MAX_BUDGET {
+            return fail(
+                "budget",
+                format!("must be at most {MAX_BUDGET}, got {}", parameters.budget),
+            );
+        }
+        if !(2..=MAX_POPULATION).contains(&parameters.decoder_population) {
+            return fail(
+                "population",
+                format!(
+                    "must be between 2 and {MAX_POPULATION}, got {}",
+                    parameters.decoder_population
+                ),
+            );
+        }
+        if parameters.decoder_generations > MAX_GENERATIONS {
+            return fail(
+                "generations",
+                format!(
+                    "must be at most {MAX_GENERATIONS}, got {}",
+                    parameters.decoder_generations
+                ),
+            );
+        }
+        let population = parameters.decoder_population;
+        let decoder = GaConfig::new(GaParameters {
+            population,
+            generations: parameters.decoder_generations,
+            tournament_size: DECODER_TOURNAMENT.min(population),
+            elites: DECODER_ELITES.min(population - 1),
+            ..GaParameters::default()
+        })
+        .map_err(|err| ConfigError {
+            field: "population",
+            problem: err.to_string(),
+        })?;
+        Ok(RevisitConfig {
+            parameters,
+            decoder,
+        })
+    }
+
+    /// The parameters, all in range.
+    pub fn parameters(&self) -> &RevisitParameters {
+        &self.parameters
     }
 }
 
@@ -89,9 +185,6 @@ const EXTRA_ROUNDS: u32 = 8;
 /// baseline). `cancel` is checked between rounds of restarts and between the decoder's
 /// generations; `progress` is called after each round, with rounds as generations and the
 /// best epochs as fitness, then after each decoder generation, counting on.
-///
-/// # Errors
-/// An [`OptionsError`] when the options do not fit the mission.
 pub(crate) fn plan_revisit(
     mission: &Mission,
     planner: Planner,
@@ -100,8 +193,7 @@ pub(crate) fn plan_revisit(
     seed: u64,
     cancel: &AtomicBool,
     mut progress: impl FnMut(&Progress),
-) -> Result<Plan, OptionsError> {
-    options.validate(mission.n_uavs(), planner)?;
+) -> Plan {
     let table = MoveTable::new(mission.grid());
     let grid = mission.grid();
     let starts: Vec<u32> = mission
@@ -116,6 +208,9 @@ pub(crate) fn plan_revisit(
     let max_epochs =
         u32::try_from((4 * table.n_free() as u64 + 16) * max_period).unwrap_or(u32::MAX);
     let distances: Vec<Vec<u32>> = starts.iter().map(|&s| distances(&table, &[s])).collect();
+    // Every cell is reachable from some start (the mission says so), but the starts may
+    // lie in separate regions.
+    let connected = distances[0].iter().all(|&d| d != UNREACHABLE);
     let planning = Planning {
         distances,
         table,
@@ -123,10 +218,11 @@ pub(crate) fn plan_revisit(
         periods,
         options,
         max_epochs,
+        connected,
     };
     let (restarts, local_search) = match planner {
         Planner::Greedy => (1, false),
-        _ => (config.restarts.max(1), true),
+        _ => (config.parameters.restarts, true),
     };
     // A fixed round size keeps the work done, and so every statistic, the same on any
     // number of threads.
@@ -166,7 +262,7 @@ pub(crate) fn plan_revisit(
         round += 1;
         let candidates: Vec<Candidate> = (first..last)
             .into_par_iter()
-            .map(|restart| planning.search(restart, config.budget, seed, local_search))
+            .map(|restart| planning.search(restart, config.parameters.budget, seed, local_search))
             .collect();
         for candidate in candidates {
             evaluations += candidate.evaluations;
@@ -193,21 +289,16 @@ pub(crate) fn plan_revisit(
     let mut best = match best {
         Some(best) => best,
         // Cancelled before the first round: the greedy plan, so there is always a plan.
-        None => planning.search(0, config.budget, seed, false),
+        None => planning.search(0, config.parameters.budget, seed, false),
     };
     if planner == Planner::Revisit
         && options.is_paper()
-        && planning.table.n_free() <= config.decoder_max_cells
+        && planning.table.n_free() <= config.parameters.decoder_max_cells
         && stop != StopReason::Cancelled
         && best.epochs > bounds.lower
     {
-        let ga = GaConfig {
-            population: config.decoder_population,
-            generations: config.decoder_generations,
-            seed,
-            ..GaConfig::default()
-        };
-        let engine = Engine::with_rules(mission, ga, Rules::Revisit).expect("valid GA settings");
+        let decoder = config.decoder.clone().with_seed(seed);
+        let engine = Engine::with_rules(mission, &decoder, Rules::Revisit);
         let sim = engine.simulator().clone();
         let run = engine.run(cancel, |p| {
             progress(&Progress {
@@ -266,15 +357,18 @@ pub(crate) fn plan_revisit(
     let complete = covered && best.finished;
     // A plan that covers the map but could not bring every UAV home is served truthfully as
     // a plan without the flight back, ending at coverage.
-    let returned = options.return_to_start && complete;
+    let returned = options.return_to_start() && complete;
     let epochs = if covered && !returned {
         best.covered_at.unwrap_or(0)
     } else {
         best.cells[0].len() as u32 - 1
     };
-    let mut plan_options = options.clone();
-    plan_options.return_to_start = returned;
-    let bounds = if returned == options.return_to_start {
+    let plan_options = if returned {
+        options.clone()
+    } else {
+        options.clone().without_return()
+    };
+    let bounds = if returned == options.return_to_start() {
         bounds
     } else {
         Bounds::with_options(mission, &plan_options)
@@ -300,7 +394,7 @@ pub(crate) fn plan_revisit(
             )
         }
     });
-    Ok(Plan {
+    Plan {
         planner,
         covered,
         epochs,
@@ -317,5 +411,5 @@ pub(crate) fn plan_revisit(
             stop,
         },
         note,
-    })
+    }
 }

@@ -47,11 +47,15 @@ enum Strategy {
 }
 
 impl Strategy {
-    fn of(restart: u32) -> Strategy {
+    /// The strategy of restart `restart`. One covering tour needs one connected region of
+    /// free cells: on a map of several regions (each with its own starts) the split's
+    /// restarts grow territories instead.
+    fn of(restart: u32, connected: bool) -> Strategy {
         match restart % 3 {
             0 => Strategy::Grow,
             1 => Strategy::Assign,
-            _ => Strategy::Split,
+            _ if connected => Strategy::Split,
+            _ => Strategy::Grow,
         }
     }
 }
@@ -117,6 +121,8 @@ pub(super) struct Planning<'m> {
     pub(super) options: &'m PlanOptions,
     /// The epoch limit of deconfliction.
     pub(super) max_epochs: u32,
+    /// Whether the free cells form one connected region.
+    pub(super) connected: bool,
 }
 
 impl Planning<'_> {
@@ -130,14 +136,14 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 &route,
-                self.options.return_to_start,
+                self.options.return_to_start(),
                 search,
             )
         {
             route = shorter;
         }
         let mut moves = route.len() as u64;
-        if self.options.return_to_start {
+        if self.options.return_to_start() {
             let end = route.last().copied().unwrap_or(self.starts[uav]);
             moves += search
                 .within(&self.table, end, self.starts[uav], u32::MAX)
@@ -164,7 +170,7 @@ impl Planning<'_> {
         // Rebalance, keeping the best partition seen (see `Strategy`); restarts after the
         // first three jitter the UAVs' shares, grow with random look-ahead and split
         // jittered tours.
-        let strategy = Strategy::of(restart);
+        let strategy = Strategy::of(restart, self.connected);
         let total_speed: f64 = self.periods.iter().map(|&p| 1.0 / f64::from(p)).sum();
         let n_free = self.table.n_free() as f64;
         let mut shares: Vec<f64> = (0..n_uavs)
@@ -278,7 +284,7 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 route,
-                self.options.return_to_start,
+                self.options.return_to_start(),
                 &mut search,
             ) {
                 *route = shorter;
@@ -287,7 +293,7 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 route,
-                self.options.return_to_start,
+                self.options.return_to_start(),
                 &mut search,
             ) {
                 *route = shorter;
@@ -313,12 +319,12 @@ impl Planning<'_> {
                 starts: &self.starts,
                 routes,
                 periods: &self.periods,
-                return_to_start: self.options.return_to_start,
+                return_to_start: self.options.return_to_start(),
             },
             self.max_epochs,
         );
         let epochs = match timed.covered_at {
-            Some(at) if !self.options.return_to_start => at,
+            Some(at) if !self.options.return_to_start() => at,
             _ => timed.cells[0].len() as u32 - 1,
         };
         Candidate {
@@ -349,7 +355,7 @@ impl Planning<'_> {
             &self.starts,
             &self.distances,
             &self.periods,
-            self.options.return_to_start,
+            self.options.return_to_start(),
             search,
         );
         let (routes, costs) = shares.into_iter().map(|s| (s.route, s.cost)).unzip();
