@@ -18,10 +18,10 @@ use gaswarm::plan::{
 use gaswarm::wire::GeoView;
 
 /// Where `experiment` and `scale` write their reports unless told otherwise.
-pub const DEFAULT_OUT_DIR: &str = "experiment-out";
+pub(crate) const DEFAULT_OUT_DIR: &str = "experiment-out";
 
 /// Parses a planner name (`paper`, `revisit`, `greedy`).
-pub fn parse_planner(name: &str) -> Result<Planner, String> {
+pub(crate) fn parse_planner(name: &str) -> Result<Planner, String> {
     Planner::from_name(name).ok_or_else(|| {
         let names: Vec<&str> = Planner::ALL.iter().map(|p| p.name()).collect();
         format!(
@@ -33,7 +33,7 @@ pub fn parse_planner(name: &str) -> Result<Planner, String> {
 
 /// GA parameters; every default is [`GaParameters::default`].
 #[derive(Debug, Args, Clone)]
-pub struct GaArgs {
+pub(crate) struct GaArgs {
     /// Seed of every random choice.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -76,7 +76,7 @@ fn flag_error(err: &ConfigError) -> anyhow::Error {
 
 impl GaArgs {
     /// The parameters given, over [`GaParameters::default`], not yet validated.
-    pub fn parameters(&self) -> GaParameters {
+    pub(crate) fn parameters(&self) -> GaParameters {
         let defaults = GaParameters::default();
         GaParameters {
             population: self.population,
@@ -97,14 +97,14 @@ impl GaArgs {
     ///
     /// # Errors
     /// A parameter out of range, named by its flag.
-    pub fn config(&self) -> Result<GaConfig> {
+    pub(crate) fn config(&self) -> Result<GaConfig> {
         GaConfig::new(self.parameters()).map_err(|err| flag_error(&err))
     }
 }
 
 /// Revisit planner parameters; every default is [`RevisitParameters::default`].
 #[derive(Debug, Args, Clone)]
-pub struct RevisitArgs {
+pub(crate) struct RevisitArgs {
     /// Revisit planner: starting partitions searched.
     #[arg(long, default_value_t = RevisitParameters::default().restarts)]
     pub restarts: u32,
@@ -119,7 +119,7 @@ impl RevisitArgs {
     ///
     /// # Errors
     /// A parameter out of range, named by its flag.
-    pub fn config(&self) -> Result<RevisitConfig> {
+    pub(crate) fn config(&self) -> Result<RevisitConfig> {
         RevisitConfig::new(RevisitParameters {
             restarts: self.restarts,
             budget: self.budget,
@@ -131,7 +131,7 @@ impl RevisitArgs {
 
 /// Where to write the exports, and the georeference the geographic ones need.
 #[derive(Debug, Args)]
-pub struct ExportArgs {
+pub(crate) struct ExportArgs {
     /// Write the exports into DIR: plan.svg always; with a georeference (--geo or
     /// --geo-lat/--geo-lon/--cell-size) also plan.geojson, uav-N.plan and uav-N.waypoints.
     #[arg(long = "export", value_name = "DIR")]
@@ -172,7 +172,7 @@ pub struct ExportArgs {
 
 /// Why the command line's georeference is unusable.
 #[derive(Debug, thiserror::Error)]
-pub enum GeoArgsError {
+pub(crate) enum GeoArgsError {
     #[error("cannot read {}: {source}", path.display())]
     Read {
         path: PathBuf,
@@ -192,7 +192,7 @@ impl ExportArgs {
     ///
     /// # Errors
     /// A [`GeoArgsError`] when the file cannot be read or parsed, or a value is out of range.
-    pub fn geo(&self) -> Result<Option<GeoRef>, GeoArgsError> {
+    pub(crate) fn geo(&self) -> Result<Option<GeoRef>, GeoArgsError> {
         if let Some(path) = &self.geo {
             let text = std::fs::read_to_string(path).map_err(|source| GeoArgsError::Read {
                 path: path.clone(),

@@ -15,7 +15,7 @@ use gaswarm::plan::ga::{Scratch, Simulator};
 use gaswarm::plan::{Bounds, GaConfig, GaParameters, Mission, plan_paper};
 
 #[derive(Debug, Args)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     /// Seconds to spend on each evaluations-per-second measurement.
     #[arg(long, default_value_t = 3.0)]
     pub seconds: f64,
@@ -24,7 +24,7 @@ pub struct BenchArgs {
     pub runs: u64,
 }
 
-pub fn run(args: &BenchArgs) -> Result<()> {
+pub(crate) fn run(args: &BenchArgs) -> Result<()> {
     let grid = builtin("map6").expect("map6 is built in").grid()?;
     let mission = Mission::new(grid, 4, &[])?;
     let sim = Simulator::new(&mission, 2 * Bounds::new(&mission).count);

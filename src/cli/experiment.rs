@@ -38,7 +38,7 @@ const PAPER_FEWEST: [[Option<u32>; 4]; 6] = [
 ];
 
 #[derive(Debug, Args)]
-pub struct ExperimentArgs {
+pub(crate) struct ExperimentArgs {
     /// Built-in maps to run, comma-separated.
     #[arg(
         long,
@@ -99,7 +99,7 @@ struct Configuration {
     ga: GaConfig,
 }
 
-pub fn run(args: &ExperimentArgs) -> Result<()> {
+pub(crate) fn run(args: &ExperimentArgs) -> Result<()> {
     let (populations, generation_limits) = if args.paper_grid {
         (
             vec![1000, 2000, 3000, 4000, 5000],

@@ -5,13 +5,13 @@
 //! Each subcommand has its file, with its arguments and its `run`-like function; argument
 //! pieces that several share live in `args`, and no subcommand imports from another.
 
-pub mod args;
-pub mod bench;
-pub mod experiment;
-pub mod plan;
-pub mod render;
-pub mod scale;
-pub mod serve;
+pub(crate) mod args;
+pub(crate) mod bench;
+pub(crate) mod experiment;
+pub(crate) mod plan;
+pub(crate) mod render;
+pub(crate) mod scale;
+pub(crate) mod serve;
 
 use clap::{Parser, Subcommand};
 
@@ -21,13 +21,13 @@ use clap::{Parser, Subcommand};
     version,
     about = "Full-coverage path planning for UAV swarms"
 )]
-pub struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     pub command: Command,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub(crate) enum Command {
     /// Plan a mission on a map file and print the plan JSON on stdout.
     Plan(plan::PlanArgs),
     /// Export a plan JSON (as printed by `plan`) for ground stations and maps, without planning.

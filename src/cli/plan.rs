@@ -14,7 +14,7 @@ use gaswarm::wire::PlanView;
 use super::args::{ExportArgs, GaArgs, RevisitArgs, parse_planner};
 
 #[derive(Debug, Args)]
-pub struct PlanArgs {
+pub(crate) struct PlanArgs {
     /// Map file: one row per line, `.` free, `#` obstacle, `;` comment lines.
     pub map: PathBuf,
     /// Number of UAVs.
@@ -53,7 +53,7 @@ impl PlanArgs {
     ///
     /// # Errors
     /// A parameter out of range, or options the mission or planner cannot take.
-    pub fn settings(&self, mission: &Mission) -> Result<Settings> {
+    pub(crate) fn settings(&self, mission: &Mission) -> Result<Settings> {
         let options =
             PlanOptions::new(self.return_to_start, self.speeds.clone()).context("--uav-speed")?;
         let settings = Settings::new(
@@ -68,7 +68,7 @@ impl PlanArgs {
 }
 
 /// Parses a speed `1/p` or `1` into the period `p`.
-pub fn parse_speed(text: &str) -> Result<u32, String> {
+pub(crate) fn parse_speed(text: &str) -> Result<u32, String> {
     let period = match text.trim().split_once('/') {
         None if text.trim() == "1" => Some(1),
         Some((one, period)) if one.trim() == "1" => period.trim().parse::<u32>().ok(),
@@ -80,7 +80,7 @@ pub fn parse_speed(text: &str) -> Result<u32, String> {
 }
 
 /// Parses a cell `row,col`.
-pub fn parse_cell(text: &str) -> Result<Cell, String> {
+pub(crate) fn parse_cell(text: &str) -> Result<Cell, String> {
     let (row, col) = text
         .split_once(',')
         .ok_or_else(|| format!("{text:?} is not a cell: write row,col"))?;
@@ -93,7 +93,7 @@ pub fn parse_cell(text: &str) -> Result<Cell, String> {
 }
 
 #[derive(Debug, Args)]
-pub struct ExportCommandArgs {
+pub(crate) struct ExportCommandArgs {
     /// Plan JSON file, as printed by `gaswarm plan`.
     pub plan: PathBuf,
     /// The map file the plan was made on.
@@ -104,7 +104,7 @@ pub struct ExportCommandArgs {
 }
 
 /// `gaswarm plan`: plans the mission, prints the plan JSON and writes the exports.
-pub fn plan(args: &PlanArgs) -> Result<()> {
+pub(crate) fn plan(args: &PlanArgs) -> Result<()> {
     let text = std::fs::read_to_string(&args.map)
         .with_context(|| format!("cannot read map file {}", args.map.display()))?;
     let grid = Grid::parse(&text).with_context(|| format!("invalid map {}", args.map.display()))?;
@@ -135,7 +135,7 @@ pub fn plan(args: &PlanArgs) -> Result<()> {
 }
 
 /// `gaswarm export`: writes the exports of a saved plan JSON.
-pub fn export(args: &ExportCommandArgs) -> Result<()> {
+pub(crate) fn export(args: &ExportCommandArgs) -> Result<()> {
     let dir = args
         .export
         .dir

@@ -3,14 +3,14 @@
 use gaswarm::plan::{Grid, Plan};
 
 /// The symbol of UAV `uav`: 0-9, then a-z, then A-Z, then `*`.
-pub fn uav_symbol(uav: usize) -> char {
+pub(crate) fn uav_symbol(uav: usize) -> char {
     const SYMBOLS: &[u8] = b"0123456789abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ";
     SYMBOLS.get(uav).map_or('*', |&b| b as char)
 }
 
 /// Draws the map with each cell marked by the first UAV that visits it: `#` obstacle,
 /// `.` never visited, a UAV symbol otherwise; starts are listed below.
-pub fn render(grid: &Grid, plan: &Plan) -> String {
+pub(crate) fn render(grid: &Grid, plan: &Plan) -> String {
     let mut owner: Vec<Option<(usize, usize)>> = vec![None; grid.height() * grid.width()];
     for trajectory in &plan.trajectories {
         for (epoch, &cell) in trajectory.cells.iter().enumerate() {

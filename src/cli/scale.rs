@@ -16,7 +16,7 @@ use gaswarm::plan::{GaConfig, Mission, PlanOptions, Planner, Settings, check::ch
 use super::args::{DEFAULT_OUT_DIR, RevisitArgs, parse_planner};
 
 #[derive(Debug, Args)]
-pub struct ScaleArgs {
+pub(crate) struct ScaleArgs {
     /// Field sides (square fields), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "32,64,128")]
     pub sizes: Vec<usize>,
@@ -49,7 +49,7 @@ struct Row {
     peak_mib: Option<f64>,
 }
 
-pub fn run(args: &ScaleArgs) -> Result<()> {
+pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
     let mut rows = Vec::new();
     for &size in &args.sizes {
         for &n_uavs in &args.uavs {

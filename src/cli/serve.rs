@@ -7,7 +7,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 
 #[derive(Debug, Args)]
-pub struct ServeArgs {
+pub(crate) struct ServeArgs {
     /// Address to listen on; port 0 picks a free port. The bound address is printed on stdout.
     #[arg(long, env = "GASWARM_ADDR", default_value = gaswarm::config::DEFAULT_ADDR)]
     pub addr: String,
@@ -94,7 +94,7 @@ impl ServeArgs {
     ///
     /// # Errors
     /// When `--api-token-file` cannot be read or holds a bad token.
-    pub fn settings(&self) -> Result<gaswarm::config::Settings> {
+    pub(crate) fn settings(&self) -> Result<gaswarm::config::Settings> {
         let workers = self
             .workers
             .unwrap_or_else(gaswarm::config::default_workers)
@@ -144,7 +144,7 @@ fn seconds(secs: u64) -> humantime::Duration {
 }
 
 #[derive(Debug, Args)]
-pub struct HealthcheckArgs {
+pub(crate) struct HealthcheckArgs {
     /// Address of the server; an unspecified host (0.0.0.0, [::]) means this machine.
     #[arg(long, env = "GASWARM_ADDR", default_value = gaswarm::config::DEFAULT_ADDR)]
     pub addr: String,
@@ -154,7 +154,7 @@ pub struct HealthcheckArgs {
 }
 
 /// `gaswarm serve`: binds the address, prints it, and serves until SIGINT or SIGTERM.
-pub fn serve(args: &ServeArgs) -> Result<()> {
+pub(crate) fn serve(args: &ServeArgs) -> Result<()> {
     gaswarm::telemetry::init(args.log_format);
     let settings = args.settings()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -201,7 +201,7 @@ async fn shutdown_signal() {
 }
 
 /// GETs /healthz with a plain HTTP/1.1 request, so the container image needs no curl.
-pub fn healthcheck(args: &HealthcheckArgs) -> Result<()> {
+pub(crate) fn healthcheck(args: &HealthcheckArgs) -> Result<()> {
     use std::io::{Read, Write};
     use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
     use std::time::Duration;

@@ -18,7 +18,7 @@ use super::state::AppState;
 
 /// The configured tokens, as digests. Empty: access is open.
 #[derive(Clone, Default)]
-pub struct ApiTokens {
+pub(crate) struct ApiTokens {
     digests: Vec<[u8; 32]>,
 }
 
@@ -31,7 +31,7 @@ impl std::fmt::Debug for ApiTokens {
 /// Who a request comes from: a short digest of its token (scopes idempotency keys), or
 /// empty when access is open.
 #[derive(Clone, Debug, Default)]
-pub struct Client(pub String);
+pub(crate) struct Client(pub String);
 
 fn digest(token: &[u8]) -> [u8; 32] {
     Sha256::digest(token).into()
@@ -39,7 +39,7 @@ fn digest(token: &[u8]) -> [u8; 32] {
 
 impl ApiTokens {
     /// Keeps the digests of `tokens`; empty tokens are skipped.
-    pub fn new<'a>(tokens: impl IntoIterator<Item = &'a str>) -> ApiTokens {
+    pub(crate) fn new<'a>(tokens: impl IntoIterator<Item = &'a str>) -> ApiTokens {
         ApiTokens {
             digests: tokens
                 .into_iter()
@@ -50,16 +50,16 @@ impl ApiTokens {
         }
     }
 
-    pub fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.digests.is_empty()
     }
 
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.digests.len()
     }
 
     /// Whether `token` is one of the configured tokens; every digest is compared.
-    pub fn accepts(&self, token: &[u8]) -> bool {
+    pub(crate) fn accepts(&self, token: &[u8]) -> bool {
         let presented = digest(token);
         let mut matched = Choice::from(0);
         for known in &self.digests {
@@ -87,7 +87,7 @@ fn guarded(path: &str, metrics_public: bool) -> bool {
 
 /// The middleware: answers 401 with `WWW-Authenticate: Bearer` and a problem when a guarded
 /// route lacks a valid token; otherwise records the [`Client`] for the handlers.
-pub async fn require_token(
+pub(crate) async fn require_token(
     State(state): State<AppState>,
     mut request: Request,
     next: Next,

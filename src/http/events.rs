@@ -34,7 +34,7 @@ struct Follow {
     _slot: tokio::sync::OwnedSemaphorePermit,
 }
 
-pub async fn job_events(
+pub(crate) async fn job_events(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {

@@ -102,7 +102,7 @@ fn file_name(id: JobId, name: &str) -> String {
     format!("gaswarm-{id}-{name}")
 }
 
-pub async fn plan_geojson(
+pub(crate) async fn plan_geojson(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
@@ -118,7 +118,7 @@ pub async fn plan_geojson(
     .await
 }
 
-pub async fn mission_plan(
+pub(crate) async fn mission_plan(
     State(state): State<AppState>,
     ApiPath((id, uav)): ApiPath<(String, String)>,
 ) -> Result<Response, ApiError> {
@@ -135,7 +135,7 @@ pub async fn mission_plan(
     .await
 }
 
-pub async fn mission_waypoints(
+pub(crate) async fn mission_waypoints(
     State(state): State<AppState>,
     ApiPath((id, uav)): ApiPath<(String, String)>,
 ) -> Result<Response, ApiError> {
@@ -152,7 +152,7 @@ pub async fn mission_waypoints(
     .await
 }
 
-pub async fn plan_svg(
+pub(crate) async fn plan_svg(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {

@@ -8,11 +8,11 @@ use serde_json::{Value, json};
 use super::error::ApiError;
 use super::state::AppState;
 
-pub async fn healthz() -> Json<Value> {
+pub(crate) async fn healthz() -> Json<Value> {
     Json(json!({ "status": "ok" }))
 }
 
-pub async fn readyz(State(state): State<AppState>) -> Result<Json<Value>, ApiError> {
+pub(crate) async fn readyz(State(state): State<AppState>) -> Result<Json<Value>, ApiError> {
     if !state.jobs.accepting() || state.shutdown.is_cancelled() {
         return Err(ApiError::NotReady {
             detail: "the server is shutting down".to_owned(),

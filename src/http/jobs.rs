@@ -17,14 +17,14 @@ use crate::jobs::{CancelOutcome, IdempotencyKey, JobId, JobStatus};
 use crate::wire::{CreateJobRequest, JobListView};
 
 /// The default and largest page size of `GET /v1/jobs`.
-pub const DEFAULT_LIMIT: u32 = 20;
-pub const MAX_LIMIT: u32 = 100;
+pub(crate) const DEFAULT_LIMIT: u32 = 20;
+pub(crate) const MAX_LIMIT: u32 = 100;
 
 /// Parses a job id path parameter.
 ///
 /// # Errors
 /// [`ApiError::InvalidRequest`] naming `id`.
-pub fn job_id(text: &str) -> Result<JobId, ApiError> {
+pub(crate) fn job_id(text: &str) -> Result<JobId, ApiError> {
     JobId::parse(text).ok_or_else(|| ApiError::InvalidRequest {
         detail: format!(
             "id: {text:?} is not a job id (a UUID like 0190b6d2-9c4e-7a11-8f00-3c1d2e4f5a6b)"
@@ -40,14 +40,14 @@ fn not_found(id: JobId) -> ApiError {
 }
 
 /// The longest accepted `Idempotency-Key` (Stripe's limit).
-pub const MAX_IDEMPOTENCY_KEY_CHARS: usize = 255;
+pub(crate) const MAX_IDEMPOTENCY_KEY_CHARS: usize = 255;
 
 /// Reads `Idempotency-Key`: a Structured-Field string (`"abc"`, as the draft says) or a
 /// bare token (`abc`, as many clients send); 1 to 255 visible ASCII characters.
 ///
 /// # Errors
 /// [`ApiError::InvalidRequest`] naming `Idempotency-Key`.
-pub fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
+pub(crate) fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
     let bad = |detail: &str| ApiError::InvalidRequest {
         detail: format!("Idempotency-Key: {detail}"),
         field: Some("Idempotency-Key".to_owned()),
@@ -95,7 +95,7 @@ pub fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> 
     Ok(Some(key))
 }
 
-pub async fn create_job(
+pub(crate) async fn create_job(
     State(state): State<AppState>,
     headers: HeaderMap,
     client: Option<axum::Extension<Client>>,
@@ -157,7 +157,7 @@ pub async fn create_job(
         .into_response())
 }
 
-pub async fn get_job(
+pub(crate) async fn get_job(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
@@ -166,7 +166,7 @@ pub async fn get_job(
     Ok(Json(job_view(record, progress)?).into_response())
 }
 
-pub async fn cancel_job(
+pub(crate) async fn cancel_job(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
@@ -190,7 +190,7 @@ pub async fn cancel_job(
 /// The query of `GET /v1/jobs`; parsed by hand so each fault names its parameter.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ListParams {
+pub(crate) struct ListParams {
     status: Option<String>,
     limit: Option<String>,
     cursor: Option<String>,
@@ -203,7 +203,7 @@ fn bad_param(field: &str, detail: String) -> ApiError {
     }
 }
 
-pub async fn list_jobs(
+pub(crate) async fn list_jobs(
     State(state): State<AppState>,
     ApiQuery(params): ApiQuery<ListParams>,
 ) -> Result<Json<JobListView>, ApiError> {

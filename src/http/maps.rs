@@ -6,7 +6,7 @@ use super::error::{ApiError, ApiPath};
 use crate::maps::{BUILTIN, builtin};
 use crate::wire::{MapListView, MapView};
 
-pub async fn list_maps() -> Result<Json<MapListView>, ApiError> {
+pub(crate) async fn list_maps() -> Result<Json<MapListView>, ApiError> {
     let items = BUILTIN
         .iter()
         .map(|map| MapView::new(map).map(MapView::summary))
@@ -15,7 +15,7 @@ pub async fn list_maps() -> Result<Json<MapListView>, ApiError> {
     Ok(Json(MapListView { items }))
 }
 
-pub async fn get_map(ApiPath(name): ApiPath<String>) -> Result<Json<MapView>, ApiError> {
+pub(crate) async fn get_map(ApiPath(name): ApiPath<String>) -> Result<Json<MapView>, ApiError> {
     let map = builtin(&name).ok_or_else(|| ApiError::NotFound {
         detail: format!(
             "no built-in map {name:?}; choose one of {}",

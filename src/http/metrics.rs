@@ -40,7 +40,7 @@ struct Rate {
 
 /// Request figures of one server.
 #[derive(Debug)]
-pub struct HttpMetrics {
+pub(crate) struct HttpMetrics {
     /// Keyed by (method, route template). A `std` mutex: short updates, never across an `.await`.
     routes: Mutex<BTreeMap<(String, String), RouteStats>>,
     rate: Mutex<Rate>,
@@ -89,7 +89,7 @@ impl HttpMetrics {
 
 /// Times every request, labelled by its route template (not its raw path, which would make
 /// one series per job id).
-pub async fn track(State(state): State<AppState>, request: Request, next: Next) -> Response {
+pub(crate) async fn track(State(state): State<AppState>, request: Request, next: Next) -> Response {
     let route = request
         .extensions()
         .get::<MatchedPath>()
@@ -103,7 +103,7 @@ pub async fn track(State(state): State<AppState>, request: Request, next: Next) 
     response
 }
 
-pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError> {
+pub(crate) async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError> {
     let counts = state.jobs.store().counts().await?;
     let jobs = &state.jobs;
     let mut out = String::new();

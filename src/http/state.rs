@@ -9,7 +9,7 @@ use super::metrics::HttpMetrics;
 use crate::jobs::Jobs;
 
 #[derive(Clone)]
-pub struct AppState {
+pub(crate) struct AppState {
     pub jobs: Arc<Jobs>,
     pub metrics: Arc<HttpMetrics>,
     /// Cancelled when the server begins to shut down; event streams end on it.

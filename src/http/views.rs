@@ -25,7 +25,7 @@ impl From<JobStatus> for JobStatusView {
 ///
 /// # Errors
 /// [`StoreError::Corrupt`] when a stored JSON column does not parse.
-pub fn job_view(record: JobRecord, live: Option<Progress>) -> Result<JobView, StoreError> {
+pub(crate) fn job_view(record: JobRecord, live: Option<Progress>) -> Result<JobView, StoreError> {
     let progress = progress_view(&record, live)?;
     Ok(JobView {
         id: record.id.to_string(),
@@ -55,7 +55,7 @@ pub fn job_view(record: JobRecord, live: Option<Progress>) -> Result<JobView, St
 ///
 /// # Errors
 /// [`StoreError::Corrupt`] when the stored progress does not parse.
-pub fn job_summary_view(
+pub(crate) fn job_summary_view(
     record: JobRecord,
     live: Option<Progress>,
 ) -> Result<JobSummaryView, StoreError> {

@@ -8,17 +8,17 @@ use uuid::Uuid;
 
 /// A job id: a UUID v7, so ids sort by creation time (the list's keyset order).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct JobId(Uuid);
+pub(crate) struct JobId(Uuid);
 
 impl JobId {
     /// A fresh id; ids made by one process are strictly increasing.
     #[allow(clippy::new_without_default)]
-    pub fn new() -> JobId {
+    pub(crate) fn new() -> JobId {
         JobId(Uuid::now_v7())
     }
 
     /// Parses the hyphenated form; `None` for anything else.
-    pub fn parse(text: &str) -> Option<JobId> {
+    pub(crate) fn parse(text: &str) -> Option<JobId> {
         if text.len() != 36 {
             return None;
         }
@@ -26,12 +26,12 @@ impl JobId {
     }
 
     /// The opaque pagination cursor that lists jobs older than this one.
-    pub fn cursor(self) -> String {
+    pub(crate) fn cursor(self) -> String {
         format!("j{}", self.0.simple())
     }
 
     /// Reads a cursor made by [`JobId::cursor`]; `None` for anything else.
-    pub fn from_cursor(cursor: &str) -> Option<JobId> {
+    pub(crate) fn from_cursor(cursor: &str) -> Option<JobId> {
         let hex = cursor.strip_prefix('j')?;
         if hex.len() != 32 {
             return None;
@@ -50,7 +50,7 @@ impl fmt::Display for JobId {
 /// job can also be cancelled directly, and a running one goes back to `queued` when a
 /// shutdown or crash interrupts it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum JobStatus {
+pub(crate) enum JobStatus {
     Queued,
     Running,
     Succeeded,
@@ -59,7 +59,7 @@ pub enum JobStatus {
 }
 
 impl JobStatus {
-    pub const ALL: [JobStatus; 5] = [
+    pub(crate) const ALL: [JobStatus; 5] = [
         JobStatus::Queued,
         JobStatus::Running,
         JobStatus::Succeeded,
@@ -67,7 +67,7 @@ impl JobStatus {
         JobStatus::Cancelled,
     ];
 
-    pub fn as_str(self) -> &'static str {
+    pub(crate) fn as_str(self) -> &'static str {
         match self {
             JobStatus::Queued => "queued",
             JobStatus::Running => "running",
@@ -77,13 +77,13 @@ impl JobStatus {
         }
     }
 
-    pub fn parse(text: &str) -> Option<JobStatus> {
+    pub(crate) fn parse(text: &str) -> Option<JobStatus> {
         JobStatus::ALL
             .into_iter()
             .find(|status| status.as_str() == text)
     }
 
-    pub fn is_terminal(self) -> bool {
+    pub(crate) fn is_terminal(self) -> bool {
         matches!(
             self,
             JobStatus::Succeeded | JobStatus::Failed | JobStatus::Cancelled

@@ -110,7 +110,7 @@ impl JobCounters {
     }
 
     /// Jobs that ended `status` since start.
-    pub fn finished(&self, status: JobStatus) -> u64 {
+    pub(crate) fn finished(&self, status: JobStatus) -> u64 {
         self.finished[status as usize].load(Ordering::Relaxed)
     }
 }
@@ -194,7 +194,7 @@ impl Jobs {
     ///
     /// # Errors
     /// When the store cannot be read or the pool cannot be built.
-    pub async fn start(
+    pub(crate) async fn start(
         store: Store,
         config: JobsConfig,
     ) -> Result<(Arc<Jobs>, JoinHandle<()>), StartError> {
@@ -253,31 +253,31 @@ impl Jobs {
         self.live_map().get(&id).cloned()
     }
 
-    pub fn store(&self) -> &Store {
+    pub(crate) fn store(&self) -> &Store {
         &self.store
     }
 
-    pub fn config(&self) -> &JobsConfig {
+    pub(crate) fn config(&self) -> &JobsConfig {
         &self.config
     }
 
     /// Jobs planned at once.
-    pub fn parallel_jobs(&self) -> usize {
+    pub(crate) fn parallel_jobs(&self) -> usize {
         self.pool.slots()
     }
 
     /// Jobs waiting for a worker.
-    pub fn queue_depth(&self) -> usize {
+    pub(crate) fn queue_depth(&self) -> usize {
         self.queue.len()
     }
 
     /// Jobs on the pool now.
-    pub fn running(&self) -> usize {
+    pub(crate) fn running(&self) -> usize {
         self.busy.load(Ordering::Relaxed)
     }
 
     /// Whether new jobs are taken (false once shutdown began).
-    pub fn accepting(&self) -> bool {
+    pub(crate) fn accepting(&self) -> bool {
         !self.stopping.is_cancelled()
     }
 
@@ -313,7 +313,7 @@ impl Jobs {
     /// # Errors
     /// [`QueueError::Full`] or [`QueueError::Closed`] before anything is stored, a store
     /// failure, or [`SubmitError::KeyConflict`].
-    pub async fn submit(
+    pub(crate) async fn submit(
         self: &Arc<Self>,
         request: &CreateJobRequest,
         request_id: String,
@@ -385,7 +385,7 @@ impl Jobs {
     ///
     /// # Errors
     /// When the store fails.
-    pub async fn get(
+    pub(crate) async fn get(
         &self,
         id: JobId,
     ) -> Result<Option<(JobRecord, Option<Progress>)>, StoreError> {
@@ -409,7 +409,7 @@ impl Jobs {
     ///
     /// # Errors
     /// When the store fails.
-    pub async fn list(
+    pub(crate) async fn list(
         &self,
         status: Option<JobStatus>,
         before: Option<JobId>,
@@ -426,7 +426,7 @@ impl Jobs {
     }
 
     /// Follows a job that has not finished; `None` once it has.
-    pub fn subscribe(&self, id: JobId) -> Option<watch::Receiver<LiveState>> {
+    pub(crate) fn subscribe(&self, id: JobId) -> Option<watch::Receiver<LiveState>> {
         self.live_entry(id).map(|live| live.state.subscribe())
     }
 
@@ -436,7 +436,7 @@ impl Jobs {
     ///
     /// # Errors
     /// When the store fails.
-    pub async fn cancel(&self, id: JobId) -> Result<CancelOutcome, StoreError> {
+    pub(crate) async fn cancel(&self, id: JobId) -> Result<CancelOutcome, StoreError> {
         let Some(record) = self.store.get(id).await? else {
             return Ok(CancelOutcome::NotFound);
         };
@@ -516,7 +516,7 @@ impl Jobs {
     /// Stops the machinery: refuses new jobs, stops the dispatcher, tells running jobs to stop
     /// at their next generation and waits up to `grace` for them to be requeued. Jobs still
     /// running after that stay `running` in the store and are requeued at the next start.
-    pub async fn shutdown(&self, dispatcher: JoinHandle<()>, grace: Duration) {
+    pub(crate) async fn shutdown(&self, dispatcher: JoinHandle<()>, grace: Duration) {
         self.stopping.cancel();
         self.queue.close();
         if tokio::time::timeout(grace, dispatcher).await.is_err() {

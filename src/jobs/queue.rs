@@ -14,7 +14,7 @@ use super::job::JobId;
 
 /// Why a job cannot be queued.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-pub enum QueueError {
+pub(crate) enum QueueError {
     #[error("the queue is full ({capacity} jobs wait)")]
     Full { capacity: usize },
     #[error("the queue is closed: the server is shutting down")]
@@ -31,7 +31,7 @@ struct Inner {
 
 /// A bounded FIFO of job ids with one consumer (the dispatcher).
 #[derive(Debug)]
-pub struct Queue {
+pub(crate) struct Queue {
     capacity: usize,
     /// A `std` mutex: every critical section is a few pointer moves, never across an `.await`.
     inner: Mutex<Inner>,
@@ -40,13 +40,13 @@ pub struct Queue {
 
 /// A reserved slot; [`Slot::fill`] queues the id, dropping it frees the slot.
 #[derive(Debug)]
-pub struct Slot<'a> {
+pub(crate) struct Slot<'a> {
     queue: &'a Queue,
     filled: bool,
 }
 
 impl Queue {
-    pub fn new(capacity: usize) -> Queue {
+    pub(crate) fn new(capacity: usize) -> Queue {
         Queue {
             capacity,
             inner: Mutex::new(Inner::default()),
@@ -61,7 +61,7 @@ impl Queue {
     }
 
     /// Jobs waiting (reserved slots included).
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         let inner = self.lock();
         inner.items.len() + inner.reserved
     }
@@ -70,7 +70,7 @@ impl Queue {
     ///
     /// # Errors
     /// [`QueueError::Full`] when `capacity` jobs wait, [`QueueError::Closed`] after [`Queue::close`].
-    pub fn reserve(&self) -> Result<Slot<'_>, QueueError> {
+    pub(crate) fn reserve(&self) -> Result<Slot<'_>, QueueError> {
         let mut inner = self.lock();
         if inner.closed {
             return Err(QueueError::Closed);
@@ -89,13 +89,13 @@ impl Queue {
 
     /// Queues a job recovered from the store on start, whatever the capacity (it was
     /// accepted before).
-    pub fn push_recovered(&self, id: JobId) {
+    pub(crate) fn push_recovered(&self, id: JobId) {
         self.lock().items.push_back(id);
         self.notify.notify_one();
     }
 
     /// Removes a waiting job (a cancel); `false` if it is not waiting.
-    pub fn remove(&self, id: JobId) -> bool {
+    pub(crate) fn remove(&self, id: JobId) -> bool {
         let mut inner = self.lock();
         let before = inner.items.len();
         inner.items.retain(|&queued| queued != id);
@@ -103,7 +103,7 @@ impl Queue {
     }
 
     /// The next job, oldest first; `None` once the queue is closed.
-    pub async fn pop(&self) -> Option<JobId> {
+    pub(crate) async fn pop(&self) -> Option<JobId> {
         loop {
             {
                 let mut inner = self.lock();
@@ -122,14 +122,14 @@ impl Queue {
 
     /// Refuses new jobs and ends [`Queue::pop`]; the ids still waiting stay `queued` in the
     /// store and are picked up again on the next start.
-    pub fn close(&self) {
+    pub(crate) fn close(&self) {
         self.lock().closed = true;
         self.notify.notify_one();
     }
 }
 
 impl Slot<'_> {
-    pub fn fill(mut self, id: JobId) {
+    pub(crate) fn fill(mut self, id: JobId) {
         self.filled = true;
         let mut inner = self.queue.lock();
         inner.reserved -= 1;

@@ -70,7 +70,7 @@ pub enum StoreError {
 
 /// One job row.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct JobRecord {
+pub(crate) struct JobRecord {
     pub id: JobId,
     pub status: JobStatus,
     pub created_at: i64,
@@ -88,7 +88,7 @@ pub struct JobRecord {
 
 /// How a worker ends a job it owns.
 #[derive(Clone, Debug)]
-pub struct Finish {
+pub(crate) struct Finish {
     pub status: JobStatus,
     pub progress: Option<String>,
     pub result: Option<String>,
@@ -97,7 +97,7 @@ pub struct Finish {
 
 /// What [`Store::recover`] did on start.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Recovery {
+pub(crate) struct Recovery {
     /// Jobs found `running` (a crash or a shutdown past its grace) and queued again.
     pub requeued: Vec<JobId>,
     /// Jobs found `running` that had used up their attempts, now `failed`.
@@ -108,7 +108,7 @@ pub struct Recovery {
 
 /// An `Idempotency-Key` of a submission, scoped by client.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct IdempotencyKey {
+pub(crate) struct IdempotencyKey {
     /// Who sent it: a digest of the bearer token, or empty without auth.
     pub client: String,
     pub key: String,
@@ -118,7 +118,7 @@ pub struct IdempotencyKey {
 
 /// What [`Store::insert`] did.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Inserted {
+pub(crate) enum Inserted {
     /// The job is stored (with its key, if any).
     New,
     /// The key was used before, by job `id`; `same_body` tells whether the bodies match.
@@ -127,7 +127,7 @@ pub enum Inserted {
 
 /// The SQLite job store. Cloning shares the connection.
 #[derive(Clone)]
-pub struct Store {
+pub(crate) struct Store {
     /// `None` once closed. A `std` mutex: it is only held inside blocking tasks, never across
     /// an `.await`.
     conn: Arc<Mutex<Option<Connection>>>,
@@ -144,7 +144,7 @@ impl Store {
     ///
     /// # Errors
     /// When the directory or the database cannot be created or migrated.
-    pub async fn open(data_dir: &Path) -> Result<Store, StoreError> {
+    pub(crate) async fn open(data_dir: &Path) -> Result<Store, StoreError> {
         let data_dir = data_dir.to_owned();
         let conn = tokio::task::spawn_blocking(move || open_blocking(&data_dir)).await??;
         Ok(Store {
@@ -173,7 +173,7 @@ impl Store {
     ///
     /// # Errors
     /// When it is closed or the database fails.
-    pub async fn ping(&self) -> Result<(), StoreError> {
+    pub(crate) async fn ping(&self) -> Result<(), StoreError> {
         self.with(|conn| {
             conn.query_row("SELECT 1", [], |_| Ok(()))?;
             Ok(())
@@ -187,7 +187,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn insert(
+    pub(crate) async fn insert(
         &self,
         job: JobRecord,
         key: Option<IdempotencyKey>,
@@ -237,7 +237,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn find_key(
+    pub(crate) async fn find_key(
         &self,
         client: String,
         key: String,
@@ -250,7 +250,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn purge_finished(&self, before: i64) -> Result<usize, StoreError> {
+    pub(crate) async fn purge_finished(&self, before: i64) -> Result<usize, StoreError> {
         self.with(move |conn| {
             let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
             tx.execute(
@@ -274,7 +274,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn get(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
+    pub(crate) async fn get(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
         self.with(move |conn| {
             let sql = format!("SELECT {COLUMNS} FROM jobs WHERE id = ?1");
             let row = conn
@@ -290,7 +290,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn list(
+    pub(crate) async fn list(
         &self,
         status: Option<JobStatus>,
         before: Option<JobId>,
@@ -325,7 +325,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn claim(
+    pub(crate) async fn claim(
         &self,
         id: JobId,
         owner: String,
@@ -355,7 +355,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn finish(
+    pub(crate) async fn finish(
         &self,
         id: JobId,
         owner: String,
@@ -388,7 +388,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn requeue(&self, id: JobId, owner: String) -> Result<bool, StoreError> {
+    pub(crate) async fn requeue(&self, id: JobId, owner: String) -> Result<bool, StoreError> {
         self.with(move |conn| {
             let changed = conn.execute(
                 "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
@@ -405,7 +405,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn cancel_queued(&self, id: JobId, now: i64) -> Result<bool, StoreError> {
+    pub(crate) async fn cancel_queued(&self, id: JobId, now: i64) -> Result<bool, StoreError> {
         self.with(move |conn| {
             let changed = conn.execute(
                 "UPDATE jobs SET status = 'cancelled', finished_at = ?2, cancel_requested = 1 \
@@ -421,7 +421,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn request_cancel(&self, id: JobId) -> Result<bool, StoreError> {
+    pub(crate) async fn request_cancel(&self, id: JobId) -> Result<bool, StoreError> {
         self.with(move |conn| {
             let changed = conn.execute(
                 "UPDATE jobs SET cancel_requested = 1 WHERE id = ?1 AND status = 'running'",
@@ -440,7 +440,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn recover(
+    pub(crate) async fn recover(
         &self,
         now: i64,
         max_attempts: u32,
@@ -498,7 +498,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
-    pub async fn counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
+    pub(crate) async fn counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
         self.with(|conn| {
             let mut statement =
                 conn.prepare_cached("SELECT status, COUNT(*) FROM jobs GROUP BY status")?;
@@ -524,7 +524,7 @@ impl Store {
     ///
     /// # Errors
     /// When the checkpoint or the close fails.
-    pub async fn close(&self) -> Result<(), StoreError> {
+    pub(crate) async fn close(&self) -> Result<(), StoreError> {
         let conn = Arc::clone(&self.conn);
         tokio::task::spawn_blocking(move || {
             let taken = conn

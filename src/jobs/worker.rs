@@ -30,7 +30,7 @@ fn run_planner(input: &PlanInput, cancel: &AtomicBool, progress: impl FnMut(&Pro
 
 /// How a run on the pool ended.
 #[derive(Debug)]
-pub enum Outcome {
+pub(crate) enum Outcome {
     /// A plan: complete, or the best so far when the run was cancelled.
     Planned { plan: Box<Plan>, elapsed_ms: u64 },
     /// The planner panicked; the message of the panic.
@@ -39,7 +39,7 @@ pub enum Outcome {
 
 /// The rayon pools that run every planner: one per job slot.
 #[derive(Clone)]
-pub struct WorkerPool {
+pub(crate) struct WorkerPool {
     pools: Arc<Vec<rayon::ThreadPool>>,
     /// Slots not running a job. A `std` mutex: a push or a pop, never across an `.await`.
     free: Arc<Mutex<Vec<usize>>>,
@@ -50,7 +50,10 @@ impl WorkerPool {
     ///
     /// # Errors
     /// When the operating system refuses the threads.
-    pub fn new(threads: usize, slots: usize) -> Result<WorkerPool, rayon::ThreadPoolBuildError> {
+    pub(crate) fn new(
+        threads: usize,
+        slots: usize,
+    ) -> Result<WorkerPool, rayon::ThreadPoolBuildError> {
         let slots = slots.clamp(1, threads.max(1));
         let threads = threads.max(slots);
         let pools = (0..slots)
@@ -71,7 +74,7 @@ impl WorkerPool {
     }
 
     /// Jobs that can run at once.
-    pub fn slots(&self) -> usize {
+    pub(crate) fn slots(&self) -> usize {
         self.pools.len()
     }
 
@@ -81,7 +84,7 @@ impl WorkerPool {
     ///
     /// # Panics
     /// When no slot is free: callers hold one of [`WorkerPool::slots`] permits per job.
-    pub fn spawn(
+    pub(crate) fn spawn(
         &self,
         input: PlanInput,
         cancel: Arc<AtomicBool>,
@@ -123,6 +126,9 @@ impl WorkerPool {
 /// Lowers the calling worker thread's scheduling priority (nice 10), so the HTTP threads win
 /// the CPU whenever they have work: the API stays responsive while every worker is busy.
 /// Best effort: a refusal leaves the priority as it was.
+// The crate denies unsafe code; this is its one use: a libc call with no safe wrapper in the
+// dependencies, with no memory-safety preconditions.
+#[allow(unsafe_code)]
 fn lower_priority() {
     #[cfg(target_os = "linux")]
     // SAFETY: setpriority has no memory-safety preconditions; on Linux, PRIO_PROCESS with

@@ -6,7 +6,7 @@ use serde_json::value::RawValue;
 /// The state of a job.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum JobStatusView {
+pub(crate) enum JobStatusView {
     Queued,
     Running,
     Succeeded,
@@ -17,7 +17,7 @@ pub enum JobStatusView {
 /// Progress of a running or finished job.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ProgressView {
+pub(crate) struct ProgressView {
     pub generation: u32,
     pub generations: u32,
     pub best_fitness: u32,
@@ -38,7 +38,7 @@ impl From<&crate::plan::Progress> for ProgressView {
 /// `GET /v1/jobs/{id}`: a job. `request`, `result` and `error` are stored JSON, served as
 /// stored (byte for byte).
 #[derive(Debug, Serialize, Deserialize)]
-pub struct JobView {
+pub(crate) struct JobView {
     pub id: String,
     pub status: JobStatusView,
     pub created_at: String,
@@ -60,7 +60,7 @@ pub struct JobView {
 
 /// One job in a list: the job without its request, result and error.
 #[derive(Debug, Serialize, Deserialize)]
-pub struct JobSummaryView {
+pub(crate) struct JobSummaryView {
     pub id: String,
     pub status: JobStatusView,
     pub created_at: String,
@@ -75,7 +75,7 @@ pub struct JobSummaryView {
 
 /// `GET /v1/jobs`: a page of jobs, newest first; `next_cursor` fetches the next page.
 #[derive(Debug, Serialize, Deserialize)]
-pub struct JobListView {
+pub(crate) struct JobListView {
     pub items: Vec<JobSummaryView>,
     pub next_cursor: Option<String>,
 }

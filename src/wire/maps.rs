@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 /// `GET /v1/maps`: one built-in map.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct MapSummaryView {
+pub(crate) struct MapSummaryView {
     pub name: String,
     pub height: usize,
     pub width: usize,
@@ -14,7 +14,7 @@ pub struct MapSummaryView {
 
 /// `GET /v1/maps/{name}`: a built-in map with its rows.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct MapView {
+pub(crate) struct MapView {
     pub name: String,
     pub height: usize,
     pub width: usize,
@@ -24,7 +24,7 @@ pub struct MapView {
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct MapListView {
+pub(crate) struct MapListView {
     pub items: Vec<MapSummaryView>,
 }
 
@@ -33,7 +33,7 @@ impl MapView {
     ///
     /// # Errors
     /// Never for the shipped maps (a test parses them all).
-    pub fn new(map: &crate::maps::BuiltinMap) -> Result<MapView, crate::plan::ParseError> {
+    pub(crate) fn new(map: &crate::maps::BuiltinMap) -> Result<MapView, crate::plan::ParseError> {
         let grid = map.grid()?;
         Ok(MapView {
             name: map.name.to_owned(),
@@ -45,7 +45,7 @@ impl MapView {
         })
     }
 
-    pub fn summary(self) -> MapSummaryView {
+    pub(crate) fn summary(self) -> MapSummaryView {
         MapSummaryView {
             name: self.name,
             height: self.height,

@@ -8,11 +8,11 @@ use crate::plan::{Cell, Plan, PlanOptions, Planner, StopReason};
 /// A cell as `[row, col]`.
 pub type CellView = [usize; 2];
 
-pub fn cell_view(cell: Cell) -> CellView {
+pub(crate) fn cell_view(cell: Cell) -> CellView {
     [cell.row, cell.col]
 }
 
-pub fn cell_from_view(view: CellView) -> Cell {
+pub(crate) fn cell_from_view(view: CellView) -> Cell {
     Cell::new(view[0], view[1])
 }
 

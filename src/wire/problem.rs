@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 /// An RFC 9457 problem: `type`, `title`, `status`, `detail`, and for input faults the
 /// `field` and its JSON `pointer` into the request.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ProblemView {
+pub(crate) struct ProblemView {
     #[serde(rename = "type")]
     pub problem_type: String,
     pub title: String,
@@ -22,7 +22,7 @@ pub struct ProblemView {
 /// Every kind of problem gaswarm answers or stores. `openapi.yaml` documents each `type`;
 /// a `type` URI, once published, never changes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ProblemKind {
+pub(crate) enum ProblemKind {
     /// The body is not JSON.
     InvalidJson,
     /// A bad path parameter, query string or header.
@@ -156,21 +156,21 @@ impl ProblemKind {
     }
 
     /// The `type` URI, e.g. `urn:gaswarm:problem:invalid-mission`.
-    pub const fn type_uri(self) -> &'static str {
+    pub(crate) const fn type_uri(self) -> &'static str {
         self.entry().0
     }
 
-    pub const fn title(self) -> &'static str {
+    pub(crate) const fn title(self) -> &'static str {
         self.entry().1
     }
 
     /// The HTTP status, also the `status` member of a stored problem.
-    pub const fn status(self) -> u16 {
+    pub(crate) const fn status(self) -> u16 {
         self.entry().2
     }
 
     /// A problem of this kind, with no `field` or `pointer`.
-    pub fn problem(self, detail: impl Into<String>) -> ProblemView {
+    pub(crate) fn problem(self, detail: impl Into<String>) -> ProblemView {
         ProblemView {
             problem_type: self.type_uri().to_owned(),
             title: self.title().to_owned(),

@@ -15,12 +15,12 @@ use crate::plan::{
 };
 
 /// The longest accepted `label`, in characters.
-pub const MAX_LABEL_CHARS: usize = 200;
+pub(super) const MAX_LABEL_CHARS: usize = 200;
 
 /// The largest accepted `population x uavs x free cells`: the bytes of one generation's
 /// genomes (the GA holds two generations). Without it one request could exhaust the
 /// server's memory; the configurable limits (`Limits`) come on top of it.
-pub const MAX_GENOME_BYTES: u64 = 256 * 1024 * 1024;
+pub(super) const MAX_GENOME_BYTES: u64 = 256 * 1024 * 1024;
 
 /// Bytes the revisit planner holds per (UAV, free cell): a distance and an assignment pair.
 const REVISIT_BYTES_PER_PAIR: u64 = 24;

@@ -16,10 +16,10 @@ use tokio::sync::oneshot;
 use tokio::task::JoinHandle;
 
 /// How long any wait for a job may take before the test fails.
-pub const DEADLINE: Duration = Duration::from_secs(120);
+pub(crate) const DEADLINE: Duration = Duration::from_secs(120);
 
 /// A running server.
-pub struct TestApp {
+pub(crate) struct TestApp {
     /// `http://127.0.0.1:PORT`
     pub base: String,
     pub client: reqwest::Client,
@@ -31,12 +31,12 @@ pub struct TestApp {
 }
 
 /// A server with 2 workers on a fresh data dir.
-pub async fn spawn_app() -> TestApp {
+pub(crate) async fn spawn_app() -> TestApp {
     spawn_app_with(|_| {}).await
 }
 
 /// A server on a fresh data dir, with settings adjusted by `adjust`.
-pub async fn spawn_app_with(adjust: impl FnOnce(&mut Settings)) -> TestApp {
+pub(crate) async fn spawn_app_with(adjust: impl FnOnce(&mut Settings)) -> TestApp {
     let dir = Arc::new(tempfile::tempdir().expect("a temp dir"));
     let mut app = spawn_app_in(dir.path(), adjust).await;
     app._dir = Some(dir);
@@ -44,7 +44,7 @@ pub async fn spawn_app_with(adjust: impl FnOnce(&mut Settings)) -> TestApp {
 }
 
 /// A server on `data_dir` (e.g. a restart on an earlier app's dir).
-pub async fn spawn_app_in(data_dir: &Path, adjust: impl FnOnce(&mut Settings)) -> TestApp {
+pub(crate) async fn spawn_app_in(data_dir: &Path, adjust: impl FnOnce(&mut Settings)) -> TestApp {
     let mut settings = Settings::new(data_dir.to_owned(), 2);
     settings.shutdown_grace = Duration::from_secs(20);
     adjust(&mut settings);
@@ -82,7 +82,7 @@ pub async fn spawn_app_in(data_dir: &Path, adjust: impl FnOnce(&mut Settings)) -
 impl TestApp {
     /// A handle on a server this test did not start in-process (e.g. the real binary);
     /// it cannot be stopped through the handle.
-    pub fn attach(base: String, data_dir: PathBuf) -> TestApp {
+    pub(crate) fn attach(base: String, data_dir: PathBuf) -> TestApp {
         TestApp {
             base,
             client: reqwest::Client::builder()
@@ -97,7 +97,7 @@ impl TestApp {
     }
 
     /// Sends `Authorization: Bearer <token>` with every later request of `self.client`.
-    pub fn use_token(&mut self, token: &str) {
+    pub(crate) fn use_token(&mut self, token: &str) {
         let mut headers = reqwest::header::HeaderMap::new();
         headers.insert(
             reqwest::header::AUTHORIZATION,
@@ -110,13 +110,13 @@ impl TestApp {
             .unwrap();
     }
 
-    pub fn url(&self, path: &str) -> String {
+    pub(crate) fn url(&self, path: &str) -> String {
         format!("{}{path}", self.base)
     }
 
     /// Shuts the server down (gracefully) and waits for it; returns the temp dir so a
     /// restart can use it.
-    pub async fn stop(mut self) -> Option<Arc<tempfile::TempDir>> {
+    pub(crate) async fn stop(mut self) -> Option<Arc<tempfile::TempDir>> {
         let _ = self.shutdown.take().unwrap().send(());
         let result = tokio::time::timeout(DEADLINE, self.handle.take().unwrap())
             .await
@@ -127,7 +127,7 @@ impl TestApp {
     }
 
     /// Polls `check` until it holds, failing after [`DEADLINE`].
-    pub async fn wait_until<F, Fut>(&self, mut check: F)
+    pub(crate) async fn wait_until<F, Fut>(&self, mut check: F)
     where
         F: FnMut() -> Fut,
         Fut: std::future::Future<Output = bool>,
@@ -145,7 +145,7 @@ impl TestApp {
         }
     }
 
-    pub async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
+    pub(crate) async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
         self.client
             .post(self.url(path))
             .json(body)
@@ -155,14 +155,14 @@ impl TestApp {
     }
 
     /// GETs `path`, asserts the status, and returns the JSON body.
-    pub async fn get_json(&self, path: &str, status: StatusCode) -> Value {
+    pub(crate) async fn get_json(&self, path: &str, status: StatusCode) -> Value {
         let response = self.client.get(self.url(path)).send().await.expect("sent");
         assert_eq!(response.status(), status, "GET {path}");
         response.json().await.expect("a JSON body")
     }
 
     /// Submits a mission, asserts 202 + Location + a valid Job, and returns the job.
-    pub async fn submit(&self, mission: &Value) -> Value {
+    pub(crate) async fn submit(&self, mission: &Value) -> Value {
         let response = self.post_json("/v1/jobs", mission).await;
         let status = response.status();
         let location = response
@@ -178,7 +178,7 @@ impl TestApp {
     }
 
     /// The job, validated against the contract.
-    pub async fn job(&self, id: &str) -> Value {
+    pub(crate) async fn job(&self, id: &str) -> Value {
         let job = self
             .get_json(&format!("/v1/jobs/{id}"), StatusCode::OK)
             .await;
@@ -187,7 +187,7 @@ impl TestApp {
     }
 
     /// Polls the job until `done` holds for it; returns it.
-    pub async fn wait_for_job(&self, id: &str, done: impl Fn(&Value) -> bool) -> Value {
+    pub(crate) async fn wait_for_job(&self, id: &str, done: impl Fn(&Value) -> bool) -> Value {
         let deadline = tokio::time::Instant::now() + DEADLINE;
         loop {
             let job = self.job(id).await;
@@ -203,7 +203,7 @@ impl TestApp {
     }
 
     /// Polls until the job is finished (succeeded, failed or cancelled).
-    pub async fn wait_finished(&self, id: &str) -> Value {
+    pub(crate) async fn wait_finished(&self, id: &str) -> Value {
         self.wait_for_job(id, |job| {
             matches!(
                 job["status"].as_str(),
@@ -214,7 +214,7 @@ impl TestApp {
     }
 
     /// Polls until the job runs and has completed at least one generation.
-    pub async fn wait_running(&self, id: &str) -> Value {
+    pub(crate) async fn wait_running(&self, id: &str) -> Value {
         self.wait_for_job(id, |job| {
             job["status"] == "running"
                 && job["progress"]["generation"]
@@ -224,7 +224,7 @@ impl TestApp {
         .await
     }
 
-    pub async fn cancel(&self, id: &str) -> reqwest::Response {
+    pub(crate) async fn cancel(&self, id: &str) -> reqwest::Response {
         self.client
             .post(self.url(&format!("/v1/jobs/{id}/cancel")))
             .send()
@@ -234,7 +234,7 @@ impl TestApp {
 }
 
 /// A small mission: a 4 x 5 map with one obstacle, 2 UAVs, a small GA.
-pub fn small_mission(seed: u64) -> Value {
+pub(crate) fn small_mission(seed: u64) -> Value {
     json!({
         "map": { "rows": [".....", "..#..", ".....", "....."] },
         "uavs": 2,
@@ -246,7 +246,7 @@ pub fn small_mission(seed: u64) -> Value {
 
 /// A mission that runs until cancelled: one UAV cannot cover map6 under the paper's rules,
 /// so the GA never reaches the lower bound and has a million generations to go.
-pub fn endless_mission() -> Value {
+pub(crate) fn endless_mission() -> Value {
     json!({
         "map": { "name": "map6" },
         "uavs": 1,
@@ -257,7 +257,7 @@ pub fn endless_mission() -> Value {
 }
 
 /// Re-simulates a served plan with the independent checker, against the job's own request.
-pub fn check_result(job: &Value) -> PlanView {
+pub(crate) fn check_result(job: &Value) -> PlanView {
     let request: CreateJobRequest = serde_json::from_value(job["request"].clone()).unwrap();
     let input = request.to_input().expect("the stored request is valid");
     let view: PlanView = serde_json::from_value(job["result"].clone()).expect("a plan");
@@ -269,7 +269,7 @@ pub fn check_result(job: &Value) -> PlanView {
 }
 
 /// The contract as JSON.
-pub fn contract() -> &'static Value {
+pub(crate) fn contract() -> &'static Value {
     static CONTRACT: OnceLock<Value> = OnceLock::new();
     CONTRACT.get_or_init(|| {
         let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml"))
@@ -279,7 +279,7 @@ pub fn contract() -> &'static Value {
 }
 
 /// Asserts that `instance` validates against `#/components/schemas/{name}` of `openapi.yaml`.
-pub fn assert_schema(name: &str, instance: &Value) {
+pub(crate) fn assert_schema(name: &str, instance: &Value) {
     static VALIDATORS: OnceLock<Mutex<HashMap<String, Arc<jsonschema::Validator>>>> =
         OnceLock::new();
     let validators = VALIDATORS.get_or_init(|| Mutex::new(HashMap::new()));
@@ -308,7 +308,7 @@ pub fn assert_schema(name: &str, instance: &Value) {
 
 /// Asserts a problem answer: the status, `application/problem+json`, a valid Problem, and
 /// (if given) the field it names. Returns the problem.
-pub async fn assert_problem(
+pub(crate) async fn assert_problem(
     response: reqwest::Response,
     status: u16,
     field: Option<&str>,

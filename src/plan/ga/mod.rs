@@ -120,7 +120,7 @@ fn stream(seed: u64, generation: u32, index: usize) -> ChaCha8Rng {
 
 impl Engine {
     /// Builds and evaluates the initial population.
-    pub fn new(mission: &Mission, config: &GaConfig) -> Engine {
+    pub(crate) fn new(mission: &Mission, config: &GaConfig) -> Engine {
         Engine::with_rules(mission, config, Rules::Paper)
     }
 
@@ -128,7 +128,7 @@ impl Engine {
     /// paper's Algorithm 1, or the revisit decoder (where repair does not apply: its
     /// decoder never traps a UAV). The revisit default epoch limit is 2 x the lower bound
     /// plus 8.
-    pub fn with_rules(mission: &Mission, config: &GaConfig, rules: Rules) -> Engine {
+    pub(crate) fn with_rules(mission: &Mission, config: &GaConfig, rules: Rules) -> Engine {
         let config = config.parameters().clone();
         let bounds = Bounds::new(mission);
         let default_epochs = match rules {
@@ -160,15 +160,15 @@ impl Engine {
         engine
     }
 
-    pub fn simulator(&self) -> &Simulator {
+    pub(crate) fn simulator(&self) -> &Simulator {
         &self.sim
     }
 
-    pub fn bounds(&self) -> Bounds {
+    pub(crate) fn bounds(&self) -> Bounds {
         self.bounds
     }
 
-    pub fn progress(&self) -> Progress {
+    pub(crate) fn progress(&self) -> Progress {
         Progress {
             generation: self.generation,
             generations: self.config.generations,
@@ -178,7 +178,7 @@ impl Engine {
     }
 
     /// Whether the best individual covers the map in the lower bound of epochs.
-    pub fn reached_lower_bound(&self) -> bool {
+    pub(crate) fn reached_lower_bound(&self) -> bool {
         self.best_fitness <= self.sim.max_epochs() && self.best_fitness <= self.bounds.lower
     }
 
@@ -210,7 +210,7 @@ impl Engine {
     }
 
     /// Makes one generation: elites, then children bred in parallel, then the memetic step.
-    pub fn step(&mut self) {
+    pub(crate) fn step(&mut self) {
         let population_size = self.config.population;
         let mut order: Vec<usize> = (0..population_size).collect();
         order.sort_by_key(|&idx| (self.population[idx].key(), idx));
@@ -423,7 +423,7 @@ impl Engine {
     /// Runs generations until the lower bound, the generation limit or `cancel`, calling
     /// `progress` after the initial population and after every generation. `cancel` is
     /// checked before every generation.
-    pub fn run(mut self, cancel: &AtomicBool, mut progress: impl FnMut(&Progress)) -> GaRun {
+    pub(crate) fn run(mut self, cancel: &AtomicBool, mut progress: impl FnMut(&Progress)) -> GaRun {
         progress(&self.progress());
         let stop = loop {
             if self.reached_lower_bound() {
@@ -442,7 +442,7 @@ impl Engine {
     }
 
     /// The best individual so far, as a result.
-    pub fn finish(self, stop: StopReason) -> GaRun {
+    pub(crate) fn finish(self, stop: StopReason) -> GaRun {
         let best = self
             .population
             .iter()

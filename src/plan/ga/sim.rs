@@ -24,13 +24,13 @@ pub(crate) struct FlightOutcome {
 }
 
 impl FlightOutcome {
-    pub fn covered(&self) -> bool {
+    pub(crate) fn covered(&self) -> bool {
         self.unvisited == 0
     }
 
     /// The paper's fitness (minimised): the epochs when covered, else
     /// `max_epochs + unvisited`.
-    pub fn fitness(&self, max_epochs: u32) -> u32 {
+    pub(crate) fn fitness(&self, max_epochs: u32) -> u32 {
         if self.covered() {
             self.epochs
         } else {

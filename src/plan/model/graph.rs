@@ -174,7 +174,13 @@ impl SearchBuffers {
 
     /// Moves from `from` to `to` if at most `limit`, else `None`. Cut off at `limit`, so a
     /// short question costs a short search.
-    pub fn within(&mut self, table: &MoveTable, from: u32, to: u32, limit: u32) -> Option<u32> {
+    pub(crate) fn within(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        to: u32,
+        limit: u32,
+    ) -> Option<u32> {
         if from == to {
             return Some(0);
         }
@@ -217,7 +223,7 @@ impl SearchBuffers {
     /// Searches from `from` through cells allowed by `passable` for the nearest cell
     /// (other than `from`) satisfying `goal`; of equally near ones, the first the search
     /// reaches. Returns it; its path is then [`SearchBuffers::trace_into`]'s.
-    pub fn nearest(
+    pub(crate) fn nearest(
         &mut self,
         table: &MoveTable,
         from: u32,
@@ -250,7 +256,7 @@ impl SearchBuffers {
     /// search first reaches it, and the search stops at the end of the first level in
     /// which `visit` returned true (or when it has reached every cell). Every reached
     /// cell's path is then [`SearchBuffers::trace_into`]'s.
-    pub fn scan_levels(
+    pub(crate) fn scan_levels(
         &mut self,
         table: &MoveTable,
         from: u32,
@@ -281,7 +287,7 @@ impl SearchBuffers {
 
     /// Appends the path the last search took from `from` to `to` (`from` excluded, `to`
     /// included) to `walk`. `to` must be a cell that search reached.
-    pub fn trace_into(&self, from: u32, to: u32, walk: &mut Vec<u32>) {
+    pub(crate) fn trace_into(&self, from: u32, to: u32, walk: &mut Vec<u32>) {
         let leg_start = walk.len();
         let mut at = to;
         while at != from {
@@ -293,7 +299,7 @@ impl SearchBuffers {
 
     /// The first move of the path the last search took from `from` to `to` (a cell it
     /// reached, other than `from`).
-    pub fn first_step(&self, from: u32, to: u32) -> u32 {
+    pub(crate) fn first_step(&self, from: u32, to: u32) -> u32 {
         let mut step = to;
         while self.parent[step as usize] != from {
             step = self.parent[step as usize];
@@ -305,7 +311,7 @@ impl SearchBuffers {
     ///
     /// `to` must be reachable from `from`: the trace follows the parents the search
     /// left, and an unreached `to` has none of its own.
-    pub fn path_into(&mut self, table: &MoveTable, from: u32, to: u32, walk: &mut Vec<u32>) {
+    pub(crate) fn path_into(&mut self, table: &MoveTable, from: u32, to: u32, walk: &mut Vec<u32>) {
         if from == to {
             return;
         }
@@ -316,7 +322,7 @@ impl SearchBuffers {
 
     /// The path after `from` to the nearest cell satisfying `goal`, through cells allowed
     /// by `passable` (see [`SearchBuffers::nearest`]).
-    pub fn path_to_nearest(
+    pub(crate) fn path_to_nearest(
         &mut self,
         table: &MoveTable,
         from: u32,
@@ -331,7 +337,7 @@ impl SearchBuffers {
 
     /// A shortest path from `from` to `to` through passable cells, after `from`; empty
     /// when they are the same, `None` when `to` cannot be reached.
-    pub fn shortest_path(
+    pub(crate) fn shortest_path(
         &mut self,
         table: &MoveTable,
         from: u32,
