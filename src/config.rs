@@ -29,6 +29,49 @@ pub struct Settings {
     pub limits: crate::wire::Limits,
     /// Event streams open at once; more get 429 with `Retry-After`.
     pub max_event_streams: usize,
+    /// Bounds on connections: timeouts, counts and the header size.
+    pub connections: ConnectionLimits,
+}
+
+/// What one client connection may hold, and for how long.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ConnectionLimits {
+    /// Time to send a whole request head; it also bounds how long a kept-alive connection
+    /// may sit idle between requests. A connection past it is closed.
+    pub header_timeout: Duration,
+    /// Time to send a whole request body, from the end of its head; past it the request fails.
+    pub body_timeout: Duration,
+    /// Connections open at once, all peers together; beyond it a new connection gets 503 and is
+    /// closed. Keep it below the process's file-descriptor limit.
+    pub max_connections: usize,
+    /// Connections open at once from one IP address.
+    pub max_connections_per_peer: usize,
+    /// Largest request head (request line and headers), in bytes; at least 8 KiB.
+    pub max_header_bytes: usize,
+}
+
+/// Ten seconds: a request head is one packet for every real client.
+pub const DEFAULT_HEADER_TIMEOUT_SECS: u64 = 10;
+/// One minute for the 1 MiB body limit: over 17 KB/s.
+pub const DEFAULT_BODY_TIMEOUT_SECS: u64 = 60;
+/// Half of the usual 1,024 file descriptors of a container, leaving room for the store.
+pub const DEFAULT_MAX_CONNECTIONS: usize = 512;
+pub const DEFAULT_MAX_CONNECTIONS_PER_PEER: usize = 64;
+/// Twice what the API needs (a token, an idempotency key and the usual headers).
+pub const DEFAULT_MAX_HEADER_BYTES: usize = 16 * 1024;
+/// Hyper's smallest read buffer: a head limit below it is raised to it.
+pub const MIN_MAX_HEADER_BYTES: usize = 8 * 1024;
+
+impl Default for ConnectionLimits {
+    fn default() -> Self {
+        ConnectionLimits {
+            header_timeout: Duration::from_secs(DEFAULT_HEADER_TIMEOUT_SECS),
+            body_timeout: Duration::from_secs(DEFAULT_BODY_TIMEOUT_SECS),
+            max_connections: DEFAULT_MAX_CONNECTIONS,
+            max_connections_per_peer: DEFAULT_MAX_CONNECTIONS_PER_PEER,
+            max_header_bytes: DEFAULT_MAX_HEADER_BYTES,
+        }
+    }
 }
 
 /// A bearer token, with a `Debug` that does not show it.
@@ -89,6 +132,7 @@ impl Settings {
             metrics_public: false,
             limits: crate::wire::Limits::default(),
             max_event_streams: DEFAULT_MAX_EVENT_STREAMS,
+            connections: ConnectionLimits::default(),
         }
     }
 }

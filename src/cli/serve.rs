@@ -87,6 +87,24 @@ pub struct ServeArgs {
     /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
     #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
     pub max_event_streams: usize,
+    /// Time a client has to send a whole request head (e.g. 10s); a kept-alive connection
+    /// idle this long is closed too.
+    #[arg(long, env = "GASWARM_HEADER_TIMEOUT", default_value_t = seconds(gaswarm::config::DEFAULT_HEADER_TIMEOUT_SECS))]
+    pub header_timeout: humantime::Duration,
+    /// Time a client has to send a whole request body, once its head has arrived.
+    #[arg(long, env = "GASWARM_BODY_TIMEOUT", default_value_t = seconds(gaswarm::config::DEFAULT_BODY_TIMEOUT_SECS))]
+    pub body_timeout: humantime::Duration,
+    /// Connections open at once; more get 503 and are closed. Keep it below the file-descriptor
+    /// limit (ulimit -n).
+    #[arg(long, env = "GASWARM_MAX_CONNECTIONS", default_value_t = gaswarm::config::DEFAULT_MAX_CONNECTIONS)]
+    pub max_connections: usize,
+    /// Connections open at once from one IP address (a reverse proxy is one address).
+    #[arg(long, env = "GASWARM_MAX_CONNECTIONS_PER_PEER", default_value_t = gaswarm::config::DEFAULT_MAX_CONNECTIONS_PER_PEER)]
+    pub max_connections_per_peer: usize,
+    /// Largest request head (request line and headers) in bytes, at least 8192; a larger one
+    /// gets 431.
+    #[arg(long, env = "GASWARM_MAX_HEADER_BYTES", default_value_t = gaswarm::config::DEFAULT_MAX_HEADER_BYTES)]
+    pub max_header_bytes: usize,
 }
 
 impl ServeArgs {
@@ -134,6 +152,16 @@ impl ServeArgs {
             max_evaluations: self.max_evaluations,
         };
         settings.max_event_streams = self.max_event_streams;
+        let positive = |d: std::time::Duration| d.max(std::time::Duration::from_millis(1));
+        settings.connections = gaswarm::config::ConnectionLimits {
+            header_timeout: positive(*self.header_timeout),
+            body_timeout: positive(*self.body_timeout),
+            max_connections: self.max_connections.max(1),
+            max_connections_per_peer: self.max_connections_per_peer.max(1),
+            max_header_bytes: self
+                .max_header_bytes
+                .max(gaswarm::config::MIN_MAX_HEADER_BYTES),
+        };
         Ok(settings)
     }
 }

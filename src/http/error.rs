@@ -246,6 +246,13 @@ where
         let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
             if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
                 ApiError::BodyTooLarge
+            } else if timed_out(&rejection) {
+                ApiError::InvalidRequest {
+                    detail: "the request body did not arrive within the server's body \
+                             timeout (--body-timeout)"
+                        .to_owned(),
+                    field: None,
+                }
             } else {
                 ApiError::InvalidJson {
                     detail: format!("cannot read the body: {}", rejection.body_text()),
@@ -254,6 +261,12 @@ where
         })?;
         decode_json(&bytes).map(ApiJson)
     }
+}
+
+/// Whether reading the body failed because its deadline passed.
+fn timed_out(rejection: &(dyn std::error::Error + 'static)) -> bool {
+    std::iter::successors(Some(rejection), |err| err.source())
+        .any(|err| err.is::<tower_http::timeout::TimeoutError>())
 }
 
 /// Parses JSON, naming the field at fault: syntax errors are 400, wrong shapes 422.

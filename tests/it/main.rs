@@ -1,6 +1,7 @@
 //! Integration tests: the real server on 127.0.0.1:0 with a temporary data dir, driven over
 //! HTTP, every JSON answer validated against `openapi.yaml`.
 
+mod connections;
 mod contract;
 mod crash;
 mod errors;
