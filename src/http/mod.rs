@@ -56,7 +56,7 @@ pub const ROUTES: [(&str, &str); 17] = [
     ("GET", "/style.css"),
 ];
 
-/// The router with its middleware: request ids (kept from `x-request-id` or made), a
+/// The router with its middleware: request ids (kept from a safe `x-request-id` or made), a
 /// tracing span per request carrying that id, panics answered as 500 problems, request
 /// timing, the body limit, and CORS when origins are configured.
 pub(crate) fn app(state: AppState) -> Router {
@@ -121,6 +121,7 @@ pub(crate) fn app(state: AppState) -> Router {
                 .layer(SetSensitiveRequestHeadersLayer::new([
                     header::AUTHORIZATION,
                 ]))
+                .map_request(drop_unsafe_request_id)
                 .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
                 .layer(
                     TraceLayer::new_for_http()
@@ -134,6 +135,32 @@ pub(crate) fn app(state: AppState) -> Router {
                 .layer(CatchPanicLayer::custom(panic_response)),
         )
         .with_state(state)
+}
+
+/// The longest `x-request-id` kept as sent.
+const MAX_REQUEST_ID_LEN: usize = 64;
+
+/// Whether a client's request id is kept: 1 to 64 of `A-Z a-z 0-9 . _ -`, so that it can
+/// neither bloat every log line of its request nor forge a log field.
+fn is_safe_request_id(id: &[u8]) -> bool {
+    (1..=MAX_REQUEST_ID_LEN).contains(&id.len())
+        && id
+            .iter()
+            .all(|&b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'))
+}
+
+/// Removes an `x-request-id` that is not safe (or sent twice), so a fresh one is made.
+fn drop_unsafe_request_id(mut request: Request<Body>) -> Request<Body> {
+    let headers = request.headers_mut();
+    let mut ids = headers.get_all("x-request-id").iter();
+    let keep = match (ids.next(), ids.next()) {
+        (Some(id), None) => is_safe_request_id(id.as_bytes()),
+        _ => false,
+    };
+    if !keep {
+        headers.remove("x-request-id");
+    }
+    request
 }
 
 fn request_span(request: &Request<Body>) -> Span {
@@ -162,4 +189,20 @@ async fn no_route(uri: Uri) -> ApiError {
 
 async fn method_not_allowed() -> ApiError {
     ApiError::MethodNotAllowed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_safe_request_id;
+
+    #[test]
+    fn only_short_plain_request_ids_are_kept() {
+        for kept in ["a", "ground-station-42", "0198.abc_DEF-9", &"x".repeat(64)] {
+            assert!(is_safe_request_id(kept.as_bytes()), "{kept:?}");
+        }
+        let long = "x".repeat(65);
+        for made in ["", &long, "a b", "id\"x", "a=b", "a\nb", "é", "a/b", "a:b"] {
+            assert!(!is_safe_request_id(made.as_bytes()), "{made:?}");
+        }
+    }
 }

@@ -78,6 +78,93 @@ async fn request_ids_are_kept_or_made() {
         .await
         .unwrap();
     assert_eq!(response.headers()["x-request-id"].len(), 36);
+    // A huge id is refused with the rest of the oversized head.
+    let response = app
+        .client
+        .get(app.url("/healthz"))
+        .header("x-request-id", "a".repeat(400 * 1024))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(
+        response.status(),
+        StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE
+    );
+    // Long, odd or repeated ids are replaced by a made one, never echoed.
+    let forged = "x\" level=ERROR msg=\"forged";
+    for sent in [forged, "a b", &"b".repeat(65), &"c".repeat(8000)] {
+        let response = app
+            .client
+            .get(app.url("/healthz"))
+            .header("x-request-id", sent)
+            .send()
+            .await
+            .unwrap();
+        let made = response.headers()["x-request-id"].to_str().unwrap();
+        assert_eq!(made.len(), 36, "{made}");
+        assert_ne!(made, sent);
+    }
+    let response = app
+        .client
+        .get(app.url("/healthz"))
+        .header("x-request-id", "one")
+        .header("x-request-id", "two")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.headers()["x-request-id"].len(), 36);
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn invented_methods_and_paths_do_not_grow_metrics() {
+    let app = spawn_app().await;
+    let scrape = || async {
+        app.client
+            .get(app.url("/metrics"))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap()
+    };
+    let series = |text: &str| text.lines().filter(|l| !l.starts_with('#')).count();
+    // One request of each kind first, so that every series they can make exists.
+    let send = |method: String, path: String| {
+        let request = app.client.request(
+            reqwest::Method::from_bytes(method.as_bytes()).unwrap(),
+            app.url(&path),
+        );
+        async move { request.send().await.unwrap().status() }
+    };
+    assert_eq!(
+        send("INVENTED".into(), "/healthz".into()).await,
+        StatusCode::METHOD_NOT_ALLOWED
+    );
+    assert_eq!(
+        send("INVENTED".into(), "/nowhere".into()).await,
+        StatusCode::NOT_FOUND
+    );
+    let before = scrape().await;
+    for idx in 0..100 {
+        send(format!("INVENTED{idx}"), "/healthz".into()).await;
+        send(format!("X-{idx}"), format!("/nowhere/{idx}")).await;
+    }
+    let after = scrape().await;
+    assert!(!after.contains("INVENTED"), "{after}");
+    assert!(
+        after.contains("method=\"other\",route=\"unmatched\""),
+        "{after}"
+    );
+    // The only new series is the one /metrics itself adds by being scraped.
+    let scrape_series = 2 + 15;
+    assert!(
+        series(&after) <= series(&before) + scrape_series,
+        "{} series before, {} after",
+        series(&before),
+        series(&after)
+    );
     app.stop().await;
 }
 
