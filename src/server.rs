@@ -52,6 +52,20 @@ pub async fn serve(
     settings: Settings,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> Result<(), ServeError> {
+    serve_then(listener, settings, shutdown, || {}).await
+}
+
+/// Like [`serve`], and calls `on_serving` once the store is open and the jobs run, just
+/// before the first connection is accepted: the moment to tell the world the server serves.
+///
+/// # Errors
+/// As [`serve`]; `on_serving` is not called when the store cannot be opened.
+pub async fn serve_then(
+    listener: TcpListener,
+    settings: Settings,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+    on_serving: impl FnOnce(),
+) -> Result<(), ServeError> {
     let cors_origins = settings
         .cors_origins
         .iter()
@@ -82,6 +96,7 @@ pub async fn serve(
         api_tokens = state.tokens.len(),
         "gaswarm serving"
     );
+    on_serving();
     let server = accept(
         listener,
         http::app(state),

@@ -131,6 +131,7 @@ impl ServeArgs {
         if let Some(path) = &self.api_token_file {
             let text = std::fs::read_to_string(path)
                 .map_err(|err| anyhow!("cannot read --api-token-file {}: {err}", path.display()))?;
+            let before = settings.api_tokens.len();
             for (idx, line) in text.lines().enumerate() {
                 let line = line.trim();
                 if line.is_empty() || line.starts_with('#') {
@@ -140,6 +141,15 @@ impl ServeArgs {
                     .parse()
                     .map_err(|err| anyhow!("{}, line {}: {err}", path.display(), idx + 1))?;
                 settings.api_tokens.push(token);
+            }
+            // An operator who names a token file means to close the API: a file without a
+            // token (empty, or comments only) must not leave it open.
+            if settings.api_tokens.len() == before {
+                bail!(
+                    "--api-token-file {} holds no token (it is empty or only comments); \
+                     refusing to start with the API open",
+                    path.display()
+                );
             }
         }
         settings.metrics_public = self.metrics_public;
@@ -195,36 +205,52 @@ pub fn serve(args: &ServeArgs) -> Result<()> {
             .await
             .with_context(|| format!("cannot listen on {}", args.addr))?;
         let addr = listener.local_addr()?;
-        // Tests and scripts that bind port 0 read the address from this line.
-        println!("gaswarm listening on http://{addr}");
-        std::io::Write::flush(&mut std::io::stdout())?;
-        gaswarm::server::serve(listener, settings, shutdown_signal())
-            .await
-            .context("the server failed")
+        if settings.api_tokens.is_empty() && !addr.ip().is_loopback() {
+            tracing::warn!(
+                %addr,
+                "THE API IS OPEN: no bearer token is set and the server listens beyond this \
+                 machine, so anyone who reaches {addr} can submit, read and cancel jobs; set \
+                 --api-token or --api-token-file"
+            );
+        }
+        // Signals are caught from here on, so a stop sent once the address is out is graceful.
+        let shutdown = shutdown_signal()?;
+        gaswarm::server::serve_then(listener, settings, shutdown, || {
+            // Tests and scripts that bind port 0 read the address from this line; it comes
+            // once the store is open and the server answers.
+            println!("gaswarm listening on http://{addr}");
+            let _ = std::io::Write::flush(&mut std::io::stdout());
+        })
+        .await
+        .context("the server failed")
     })
 }
 
-/// Completes on SIGINT (Ctrl-C) or SIGTERM (what container runtimes send).
-async fn shutdown_signal() {
-    let interrupt = async {
-        if tokio::signal::ctrl_c().await.is_err() {
-            std::future::pending::<()>().await;
-        }
-    };
+/// Completes on SIGINT (Ctrl-C) or SIGTERM (what container runtimes send). The handlers are
+/// installed now, not when the future is first polled.
+///
+/// # Errors
+/// When a signal handler cannot be installed.
+fn shutdown_signal() -> Result<impl std::future::Future<Output = ()> + Send + 'static> {
     #[cfg(unix)]
-    let terminate = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut signal) => {
-                signal.recv().await;
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        let mut interrupt = signal(SignalKind::interrupt()).context("cannot catch SIGINT")?;
+        let mut terminate = signal(SignalKind::terminate()).context("cannot catch SIGTERM")?;
+        Ok(async move {
+            tokio::select! {
+                _ = interrupt.recv() => {}
+                _ = terminate.recv() => {}
             }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
+        })
+    }
     #[cfg(not(unix))]
-    let terminate = std::future::pending::<()>();
-    tokio::select! {
-        () = interrupt => {}
-        () = terminate => {}
+    {
+        Ok(async {
+            if tokio::signal::ctrl_c().await.is_err() {
+                std::future::pending::<()>().await;
+            }
+        })
     }
 }
 
@@ -338,6 +364,11 @@ mod tests {
             ))
         );
         assert!(defaults.api_tokens.is_empty() || std::env::var("GASWARM_API_TOKENS").is_ok());
+        for empty in ["", "# only a comment\n\n   \n"] {
+            std::fs::write(&file, empty).unwrap();
+            let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
+            assert!(err.contains("holds no token"), "{err}");
+        }
         std::fs::write(&file, "bad token\n").unwrap();
         let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
         assert!(err.contains("line 1"), "{err}");

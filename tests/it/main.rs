@@ -13,4 +13,5 @@ mod jobs;
 mod operations;
 mod properties;
 mod restart;
+mod startup;
 mod web;
