@@ -66,6 +66,21 @@ pub enum StoreError {
     Task(#[from] tokio::task::JoinError),
     #[error("corrupt row for job {id}: {problem}")]
     Corrupt { id: String, problem: String },
+    #[error(
+        "the data dir {path} is in use by another gaswarm server (it holds the lock on \
+         {path}/gaswarm.lock); run one server per data dir"
+    )]
+    Locked { path: PathBuf },
+    #[error("cannot lock the data dir {path}: {source}")]
+    Lock {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(
+        "the store's schema version is {found}, newer than this gaswarm knows ({known}); \
+         run the gaswarm that wrote it, or a newer one"
+    )]
+    NewerSchema { found: i64, known: usize },
 }
 
 /// One job row.
@@ -131,6 +146,9 @@ pub struct Store {
     /// `None` once closed. A `std` mutex: it is only held inside blocking tasks, never across
     /// an `.await`.
     conn: Arc<Mutex<Option<Connection>>>,
+    /// The exclusive lock on the data dir, held from open to close: one server per store,
+    /// since a second would run the same jobs and ignore the first's cancels.
+    lock: Arc<Mutex<Option<std::fs::File>>>,
 }
 
 const COLUMNS: &str = "id, status, created_at, started_at, finished_at, attempts, \
@@ -146,9 +164,10 @@ impl Store {
     /// When the directory or the database cannot be created or migrated.
     pub async fn open(data_dir: &Path) -> Result<Store, StoreError> {
         let data_dir = data_dir.to_owned();
-        let conn = tokio::task::spawn_blocking(move || open_blocking(&data_dir)).await??;
+        let (conn, lock) = tokio::task::spawn_blocking(move || open_blocking(&data_dir)).await??;
         Ok(Store {
             conn: Arc::new(Mutex::new(Some(conn))),
+            lock: Arc::new(Mutex::new(Some(lock))),
         })
     }
 
@@ -526,6 +545,7 @@ impl Store {
     /// When the checkpoint or the close fails.
     pub async fn close(&self) -> Result<(), StoreError> {
         let conn = Arc::clone(&self.conn);
+        let lock = Arc::clone(&self.lock);
         tokio::task::spawn_blocking(move || {
             let taken = conn
                 .lock()
@@ -535,31 +555,91 @@ impl Store {
                 conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()))?;
                 conn.close().map_err(|(_, err)| err)?;
             }
+            // Closing the file releases the lock: a server may now open the dir.
+            lock.lock().unwrap_or_else(|p| p.into_inner()).take();
             Ok(())
         })
         .await?
     }
 }
 
-fn open_blocking(data_dir: &Path) -> Result<Connection, StoreError> {
+fn open_blocking(data_dir: &Path) -> Result<(Connection, std::fs::File), StoreError> {
     std::fs::create_dir_all(data_dir).map_err(|source| StoreError::DataDir {
         path: data_dir.to_owned(),
         source,
     })?;
-    let mut conn = Connection::open(data_dir.join("gaswarm.db"))?;
+    // The lock file outlives the servers: its presence says a store was kept here.
+    let served_before = data_dir.join("gaswarm.lock").exists();
+    let lock = lock_data_dir(data_dir)?;
+    let db_path = data_dir.join("gaswarm.db");
+    match std::fs::metadata(&db_path) {
+        Ok(meta) if meta.len() == 0 => tracing::warn!(
+            path = %db_path.display(),
+            "the job store is an empty (zero-byte) file: starting with no jobs; if it held \
+             jobs, stop the server and restore it from a backup"
+        ),
+        Err(_) if served_before => tracing::warn!(
+            path = %db_path.display(),
+            "the job store is missing from a data dir a server used before: starting with \
+             no jobs; if it held jobs, stop the server and restore it from a backup"
+        ),
+        _ => {}
+    }
+    let mut conn = Connection::open(&db_path)?;
     // WAL lets readers run beside the writer; synchronous=FULL fsyncs each commit, so a job
     // whose 202 has left survives a power cut, not only a crash.
     conn.query_row("PRAGMA journal_mode = WAL", [], |_| Ok(()))?;
     conn.execute_batch("PRAGMA synchronous = FULL; PRAGMA busy_timeout = 5000;")?;
-    let version: i64 = conn.query_row("PRAGMA user_version", [], |row| row.get(0))?;
-    let version = usize::try_from(version).unwrap_or(0);
+    let found: i64 = conn.query_row("PRAGMA user_version", [], |row| row.get(0))?;
+    // A newer server's store may hold rows or meanings this code would misread.
+    if found > MIGRATIONS.len() as i64 {
+        return Err(StoreError::NewerSchema {
+            found,
+            known: MIGRATIONS.len(),
+        });
+    }
+    let version = usize::try_from(found).unwrap_or(0);
     let tx = conn.transaction()?;
     for (idx, migration) in MIGRATIONS.iter().enumerate().skip(version) {
         tx.execute_batch(migration)?;
         tx.execute_batch(&format!("PRAGMA user_version = {}", idx + 1))?;
     }
     tx.commit()?;
-    Ok(conn)
+    Ok((conn, lock))
+}
+
+/// Takes the exclusive lock on `data_dir` (`flock` on `gaswarm.lock`), without waiting.
+fn lock_data_dir(data_dir: &Path) -> Result<std::fs::File, StoreError> {
+    let path = data_dir.join("gaswarm.lock");
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|source| StoreError::Lock {
+            path: data_dir.to_owned(),
+            source,
+        })?;
+    #[cfg(unix)]
+    {
+        use std::os::fd::AsRawFd;
+        // SAFETY: `flock` only reads the descriptor, which `file` keeps open.
+        let locked = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+        if locked != 0 {
+            let err = std::io::Error::last_os_error();
+            return Err(if err.kind() == std::io::ErrorKind::WouldBlock {
+                StoreError::Locked {
+                    path: data_dir.to_owned(),
+                }
+            } else {
+                StoreError::Lock {
+                    path: data_dir.to_owned(),
+                    source: err,
+                }
+            });
+        }
+    }
+    Ok(file)
 }
 
 fn lookup_key(

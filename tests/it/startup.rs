@@ -177,3 +177,54 @@ fn a_store_that_cannot_open_is_reported_before_any_address() {
     assert!(!status.success(), "{status}: {stderr}");
     assert!(stderr.contains("data dir"), "{stderr}");
 }
+
+#[test]
+fn a_second_server_on_the_same_data_dir_refuses_to_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = start(dir.path(), &["--addr", "127.0.0.1:0"]);
+    let (status, stderr) = refused_start(dir.path(), &["--addr", "127.0.0.1:0"]);
+    assert!(!status.success(), "{status}: {stderr}");
+    assert!(
+        stderr.contains("in use by another gaswarm server"),
+        "{stderr}"
+    );
+    // The first is unharmed, and once it stops the dir is free again.
+    assert_eq!(first.status_line("/readyz"), "HTTP/1.1 200 OK");
+    let (status, stderr) = first.stop();
+    assert!(status.success(), "{status}: {stderr}");
+    let (status, stderr) = start(dir.path(), &["--addr", "127.0.0.1:0"]).stop();
+    assert!(status.success(), "{status}: {stderr}");
+}
+
+#[test]
+fn a_store_with_a_newer_schema_refuses_to_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let conn = rusqlite::Connection::open(dir.path().join("gaswarm.db")).unwrap();
+    conn.execute_batch("PRAGMA user_version = 99").unwrap();
+    drop(conn);
+    let (status, stderr) = refused_start(dir.path(), &["--addr", "127.0.0.1:0"]);
+    assert!(!status.success(), "{status}: {stderr}");
+    assert!(stderr.contains("schema version is 99"), "{stderr}");
+}
+
+#[test]
+fn a_store_that_starts_empty_after_holding_jobs_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    // A first run leaves a store (and its lock file) behind.
+    let (status, stderr) = start(dir.path(), &["--addr", "127.0.0.1:0"]).stop();
+    assert!(status.success(), "{status}: {stderr}");
+    assert!(!stderr.contains("starting with no jobs"), "{stderr}");
+    let db = dir.path().join("gaswarm.db");
+    for damage in ["truncated", "deleted"] {
+        match damage {
+            "truncated" => std::fs::write(&db, "").unwrap(),
+            _ => std::fs::remove_file(&db).unwrap(),
+        }
+        let (status, stderr) = start(dir.path(), &["--addr", "127.0.0.1:0"]).stop();
+        assert!(status.success(), "{status}: {stderr}");
+        assert!(
+            stderr.contains("starting with no jobs"),
+            "{damage}: {stderr}"
+        );
+    }
+}
