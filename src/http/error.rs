@@ -263,6 +263,13 @@ where
     }
 }
 
+/// Whether `value`, if it reads as a whole number, is written the one plain way.
+fn plain_if_number(value: &str) -> bool {
+    let digits = value.trim_start_matches(['+', '-']);
+    let number = !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit());
+    !number || (digits.len() == value.len() && (digits == "0" || !digits.starts_with('0')))
+}
+
 /// Whether reading the body failed because its deadline passed.
 fn timed_out(rejection: &(dyn std::error::Error + 'static)) -> bool {
     std::iter::successors(Some(rejection), |err| err.source())
@@ -333,6 +340,23 @@ where
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
+        let raw = axum::extract::RawPathParams::from_request_parts(parts, state)
+            .await
+            .map_err(|rejection| ApiError::InvalidRequest {
+                detail: rejection.body_text(),
+                field: None,
+            })?;
+        // A number has one spelling in a path (`1`, not `+1` or `01`), so that two paths
+        // never name one resource.
+        if let Some((name, value)) = raw.iter().find(|(_, value)| !plain_if_number(value)) {
+            return Err(ApiError::InvalidRequest {
+                detail: format!(
+                    "{name}: {value:?} is not a number as the API writes it (no sign, no \
+                     leading zero)"
+                ),
+                field: Some(name.to_owned()),
+            });
+        }
         axum::extract::Path::<T>::from_request_parts(parts, state)
             .await
             .map(|axum::extract::Path(value)| ApiPath(value))

@@ -396,6 +396,15 @@ impl CreateJobRequest {
                 format!("at most {MAX_LABEL_CHARS} characters are accepted"),
             ));
         }
+        // A label is shown in lists, logs and file names: no line breaks, escapes or tabs.
+        if let Some(label) = &self.label
+            && let Some(control) = label.chars().find(|c| c.is_control())
+        {
+            return Err(InputError::at(
+                FieldPath::new("label"),
+                format!("control characters are not accepted (found {control:?})"),
+            ));
+        }
         let grid = self.map.grid()?;
         let starts: Vec<Cell> = self.starts.iter().copied().map(cell_from_view).collect();
         let mission = Mission::new(grid, self.uavs, &starts).map_err(mission_error)?;

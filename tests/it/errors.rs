@@ -2,7 +2,7 @@
 
 use serde_json::{Value, json};
 
-use crate::helpers::{assert_problem, spawn_app};
+use crate::helpers::{assert_problem, small_mission, spawn_app};
 
 fn mission(patch: impl FnOnce(&mut Value)) -> Value {
     let mut mission = json!({
@@ -452,5 +452,30 @@ async fn bad_bodies_paths_and_queries_get_problems() {
 
     // Still serving.
     app.get_json("/healthz", reqwest::StatusCode::OK).await;
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn numbers_in_paths_have_one_spelling_and_labels_no_control_characters() {
+    let app = spawn_app().await;
+    let id = "0198f0a0-0000-7000-8000-000000000000";
+    for uav in ["+1", "01", "-0", "00"] {
+        let path = format!("/v1/jobs/{id}/uavs/{uav}/mission.plan");
+        let response = app.client.get(app.url(&path)).send().await.unwrap();
+        assert_problem(response, 400, Some("uav")).await;
+    }
+    // The plain spelling reaches the lookup: no such job.
+    let path = format!("/v1/jobs/{id}/uavs/0/mission.plan");
+    let response = app.client.get(app.url(&path)).send().await.unwrap();
+    assert_problem(response, 404, None).await;
+
+    for label in ["red \u{1b}[31malert", "two\nlines", "tab\there", "nul\u{0}"] {
+        let mut mission = small_mission(1);
+        mission["label"] = json!(label);
+        let response = app.post_json("/v1/jobs", &mission).await;
+        assert_problem(response, 422, Some("label")).await;
+    }
+    let listed = app.get_json("/v1/jobs", reqwest::StatusCode::OK).await;
+    assert_eq!(listed["items"].as_array().unwrap().len(), 0, "{listed}");
     app.stop().await;
 }
