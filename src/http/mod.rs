@@ -93,6 +93,10 @@ pub(crate) fn app(state: AppState) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             auth::require_token,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            refuse_declared_large_body,
         ));
     if !state.cors_origins.is_empty() {
         router = router.layer(
@@ -135,6 +139,39 @@ pub(crate) fn app(state: AppState) -> Router {
                 .layer(CatchPanicLayer::custom(panic_response)),
         )
         .with_state(state)
+}
+
+/// The most bytes of a refused body read (and dropped) so the client sees the 413.
+const DRAIN_BYTES: u64 = 4 * 1024 * 1024;
+
+/// Answers 413 from the head alone when `Content-Length` is past the limit: before any
+/// `100 Continue`, so a client that asked first sends nothing. A client that sends the whole
+/// body before it reads (as many do) would meet a closed socket and never see the answer, so
+/// up to [`DRAIN_BYTES`] of the body are read and dropped beside the answer, within the body
+/// deadline, as a server's lingering close does.
+async fn refuse_declared_large_body(
+    axum::extract::State(state): axum::extract::State<AppState>,
+    request: Request<Body>,
+    next: axum::middleware::Next,
+) -> Response {
+    let declared = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|value| value.to_str().ok())
+        .and_then(|value| value.parse::<u64>().ok());
+    let limit = state.body_limit as u64;
+    let Some(declared) = declared.filter(|&declared| declared > limit) else {
+        return next.run(request).await;
+    };
+    let asked_first = request.headers().contains_key(header::EXPECT);
+    if !asked_first && declared <= limit.saturating_add(DRAIN_BYTES) {
+        let mut body = request.into_body().into_data_stream();
+        tokio::spawn(async move {
+            use futures_util::StreamExt as _;
+            while let Some(Ok(_)) = body.next().await {}
+        });
+    }
+    ApiError::BodyTooLarge.into_response()
 }
 
 /// The longest `x-request-id` kept as sent.

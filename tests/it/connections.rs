@@ -166,3 +166,38 @@ async fn a_large_head_gets_431_and_a_slow_body_a_problem() {
     assert_eq!(health.status(), 200);
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_too_large_body_gets_its_413_whether_sent_first_or_asked_about() {
+    let app = spawn_app_with(|settings| settings.body_limit = 1024).await;
+    // A client that writes the whole body before it reads still sees the answer.
+    let body = format!("{{\"label\":\"{}\"}}", "x".repeat(200_000));
+    let mut stream = connect_from([127, 0, 0, 1], addr(&app)).await;
+    let head = format!(
+        "POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+         Content-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    stream.write_all(head.as_bytes()).await.unwrap();
+    stream.write_all(body.as_bytes()).await.unwrap();
+    let answered = read_until_closed(&mut stream).await;
+    assert!(answered.starts_with("HTTP/1.1 413"), "{answered}");
+    assert!(answered.contains("application/problem+json"), "{answered}");
+    assert!(answered.contains("--max-body-bytes"), "{answered}");
+
+    // A client that asks first gets the 413 from the head, never a 100 Continue.
+    let mut stream = connect_from([127, 0, 0, 1], addr(&app)).await;
+    stream
+        .write_all(
+            b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+              Content-Length: 10000000\r\nExpect: 100-continue\r\n\r\n",
+        )
+        .await
+        .unwrap();
+    let answered = read_until_closed(&mut stream).await;
+    assert!(answered.starts_with("HTTP/1.1 413"), "{answered}");
+    assert!(!answered.contains("100 Continue"), "{answered}");
+    let health = app.client.get(app.url("/healthz")).send().await.unwrap();
+    assert_eq!(health.status(), 200);
+    app.stop().await;
+}
