@@ -87,6 +87,24 @@ pub(crate) struct ServeArgs {
     /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
     #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
     pub max_event_streams: usize,
+    /// Time a client has to send a whole request head (e.g. 10s); a kept-alive connection
+    /// idle this long is closed too.
+    #[arg(long, env = "GASWARM_HEADER_TIMEOUT", default_value_t = seconds(gaswarm::config::DEFAULT_HEADER_TIMEOUT_SECS))]
+    pub header_timeout: humantime::Duration,
+    /// Time a client has to send a whole request body, once its head has arrived.
+    #[arg(long, env = "GASWARM_BODY_TIMEOUT", default_value_t = seconds(gaswarm::config::DEFAULT_BODY_TIMEOUT_SECS))]
+    pub body_timeout: humantime::Duration,
+    /// Connections open at once; more get 503 and are closed. Keep it below the file-descriptor
+    /// limit (ulimit -n).
+    #[arg(long, env = "GASWARM_MAX_CONNECTIONS", default_value_t = gaswarm::config::DEFAULT_MAX_CONNECTIONS)]
+    pub max_connections: usize,
+    /// Connections open at once from one IP address (a reverse proxy is one address).
+    #[arg(long, env = "GASWARM_MAX_CONNECTIONS_PER_PEER", default_value_t = gaswarm::config::DEFAULT_MAX_CONNECTIONS_PER_PEER)]
+    pub max_connections_per_peer: usize,
+    /// Largest request head (request line and headers) in bytes, at least 8192; a larger one
+    /// gets 431.
+    #[arg(long, env = "GASWARM_MAX_HEADER_BYTES", default_value_t = gaswarm::config::DEFAULT_MAX_HEADER_BYTES)]
+    pub max_header_bytes: usize,
 }
 
 impl ServeArgs {
@@ -113,6 +131,7 @@ impl ServeArgs {
         if let Some(path) = &self.api_token_file {
             let text = std::fs::read_to_string(path)
                 .map_err(|err| anyhow!("cannot read --api-token-file {}: {err}", path.display()))?;
+            let before = settings.api_tokens.len();
             for (idx, line) in text.lines().enumerate() {
                 let line = line.trim();
                 if line.is_empty() || line.starts_with('#') {
@@ -122,6 +141,15 @@ impl ServeArgs {
                     .parse()
                     .map_err(|err| anyhow!("{}, line {}: {err}", path.display(), idx + 1))?;
                 settings.api_tokens.push(token);
+            }
+            // An operator who names a token file means to close the API: a file without a
+            // token (empty, or comments only) must not leave it open.
+            if settings.api_tokens.len() == before {
+                bail!(
+                    "--api-token-file {} holds no token (it is empty or only comments); \
+                     refusing to start with the API open",
+                    path.display()
+                );
             }
         }
         settings.metrics_public = self.metrics_public;
@@ -134,6 +162,16 @@ impl ServeArgs {
             max_evaluations: self.max_evaluations,
         };
         settings.max_event_streams = self.max_event_streams;
+        let positive = |d: std::time::Duration| d.max(std::time::Duration::from_millis(1));
+        settings.connections = gaswarm::config::ConnectionLimits {
+            header_timeout: positive(*self.header_timeout),
+            body_timeout: positive(*self.body_timeout),
+            max_connections: self.max_connections.max(1),
+            max_connections_per_peer: self.max_connections_per_peer.max(1),
+            max_header_bytes: self
+                .max_header_bytes
+                .max(gaswarm::config::MIN_MAX_HEADER_BYTES),
+        };
         Ok(settings)
     }
 }
@@ -167,36 +205,52 @@ pub(crate) fn serve(args: &ServeArgs) -> Result<()> {
             .await
             .with_context(|| format!("cannot listen on {}", args.addr))?;
         let addr = listener.local_addr()?;
-        // Tests and scripts that bind port 0 read the address from this line.
-        println!("gaswarm listening on http://{addr}");
-        std::io::Write::flush(&mut std::io::stdout())?;
-        gaswarm::server::serve(listener, settings, shutdown_signal())
-            .await
-            .context("the server failed")
+        if settings.api_tokens.is_empty() && !addr.ip().is_loopback() {
+            tracing::warn!(
+                %addr,
+                "THE API IS OPEN: no bearer token is set and the server listens beyond this \
+                 machine, so anyone who reaches {addr} can submit, read and cancel jobs; set \
+                 --api-token or --api-token-file"
+            );
+        }
+        // Signals are caught from here on, so a stop sent once the address is out is graceful.
+        let shutdown = shutdown_signal()?;
+        gaswarm::server::serve_then(listener, settings, shutdown, || {
+            // Tests and scripts that bind port 0 read the address from this line; it comes
+            // once the store is open and the server answers.
+            println!("gaswarm listening on http://{addr}");
+            let _ = std::io::Write::flush(&mut std::io::stdout());
+        })
+        .await
+        .context("the server failed")
     })
 }
 
-/// Completes on SIGINT (Ctrl-C) or SIGTERM (what container runtimes send).
-async fn shutdown_signal() {
-    let interrupt = async {
-        if tokio::signal::ctrl_c().await.is_err() {
-            std::future::pending::<()>().await;
-        }
-    };
+/// Completes on SIGINT (Ctrl-C) or SIGTERM (what container runtimes send). The handlers are
+/// installed now, not when the future is first polled.
+///
+/// # Errors
+/// When a signal handler cannot be installed.
+fn shutdown_signal() -> Result<impl std::future::Future<Output = ()> + Send + 'static> {
     #[cfg(unix)]
-    let terminate = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut signal) => {
-                signal.recv().await;
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        let mut interrupt = signal(SignalKind::interrupt()).context("cannot catch SIGINT")?;
+        let mut terminate = signal(SignalKind::terminate()).context("cannot catch SIGTERM")?;
+        Ok(async move {
+            tokio::select! {
+                _ = interrupt.recv() => {}
+                _ = terminate.recv() => {}
             }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
+        })
+    }
     #[cfg(not(unix))]
-    let terminate = std::future::pending::<()>();
-    tokio::select! {
-        () = interrupt => {}
-        () = terminate => {}
+    {
+        Ok(async {
+            if tokio::signal::ctrl_c().await.is_err() {
+                std::future::pending::<()>().await;
+            }
+        })
     }
 }
 
@@ -310,6 +364,11 @@ mod tests {
             ))
         );
         assert!(defaults.api_tokens.is_empty() || std::env::var("GASWARM_API_TOKENS").is_ok());
+        for empty in ["", "# only a comment\n\n   \n"] {
+            std::fs::write(&file, empty).unwrap();
+            let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
+            assert!(err.contains("holds no token"), "{err}");
+        }
         std::fs::write(&file, "bad token\n").unwrap();
         let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
         assert!(err.contains("line 1"), "{err}");

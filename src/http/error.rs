@@ -246,6 +246,13 @@ where
         let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
             if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
                 ApiError::BodyTooLarge
+            } else if timed_out(&rejection) {
+                ApiError::InvalidRequest {
+                    detail: "the request body did not arrive within the server's body \
+                             timeout (--body-timeout)"
+                        .to_owned(),
+                    field: None,
+                }
             } else {
                 ApiError::InvalidJson {
                     detail: format!("cannot read the body: {}", rejection.body_text()),
@@ -254,6 +261,19 @@ where
         })?;
         decode_json(&bytes).map(ApiJson)
     }
+}
+
+/// Whether `value`, if it reads as a whole number, is written the one plain way.
+fn plain_if_number(value: &str) -> bool {
+    let digits = value.trim_start_matches(['+', '-']);
+    let number = !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit());
+    !number || (digits.len() == value.len() && (digits == "0" || !digits.starts_with('0')))
+}
+
+/// Whether reading the body failed because its deadline passed.
+fn timed_out(rejection: &(dyn std::error::Error + 'static)) -> bool {
+    std::iter::successors(Some(rejection), |err| err.source())
+        .any(|err| err.is::<tower_http::timeout::TimeoutError>())
 }
 
 /// Parses JSON, naming the field at fault: syntax errors are 400, wrong shapes 422.
@@ -320,6 +340,23 @@ where
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
+        let raw = axum::extract::RawPathParams::from_request_parts(parts, state)
+            .await
+            .map_err(|rejection| ApiError::InvalidRequest {
+                detail: rejection.body_text(),
+                field: None,
+            })?;
+        // A number has one spelling in a path (`1`, not `+1` or `01`), so that two paths
+        // never name one resource.
+        if let Some((name, value)) = raw.iter().find(|(_, value)| !plain_if_number(value)) {
+            return Err(ApiError::InvalidRequest {
+                detail: format!(
+                    "{name}: {value:?} is not a number as the API writes it (no sign, no \
+                     leading zero)"
+                ),
+                field: Some(name.to_owned()),
+            });
+        }
         axum::extract::Path::<T>::from_request_parts(parts, state)
             .await
             .map(|axum::extract::Path(value)| ApiPath(value))

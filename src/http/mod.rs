@@ -56,7 +56,7 @@ pub const ROUTES: [(&str, &str); 17] = [
     ("GET", "/style.css"),
 ];
 
-/// The router with its middleware: request ids (kept from `x-request-id` or made), a
+/// The router with its middleware: request ids (kept from a safe `x-request-id` or made), a
 /// tracing span per request carrying that id, panics answered as 500 problems, request
 /// timing, the body limit, and CORS when origins are configured.
 pub(crate) fn app(state: AppState) -> Router {
@@ -93,6 +93,10 @@ pub(crate) fn app(state: AppState) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             auth::require_token,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            refuse_declared_large_body,
         ));
     if !state.cors_origins.is_empty() {
         router = router.layer(
@@ -121,6 +125,7 @@ pub(crate) fn app(state: AppState) -> Router {
                 .layer(SetSensitiveRequestHeadersLayer::new([
                     header::AUTHORIZATION,
                 ]))
+                .map_request(drop_unsafe_request_id)
                 .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
                 .layer(
                     TraceLayer::new_for_http()
@@ -134,6 +139,65 @@ pub(crate) fn app(state: AppState) -> Router {
                 .layer(CatchPanicLayer::custom(panic_response)),
         )
         .with_state(state)
+}
+
+/// The most bytes of a refused body read (and dropped) so the client sees the 413.
+const DRAIN_BYTES: u64 = 4 * 1024 * 1024;
+
+/// Answers 413 from the head alone when `Content-Length` is past the limit: before any
+/// `100 Continue`, so a client that asked first sends nothing. A client that sends the whole
+/// body before it reads (as many do) would meet a closed socket and never see the answer, so
+/// up to [`DRAIN_BYTES`] of the body are read and dropped beside the answer, within the body
+/// deadline, as a server's lingering close does.
+async fn refuse_declared_large_body(
+    axum::extract::State(state): axum::extract::State<AppState>,
+    request: Request<Body>,
+    next: axum::middleware::Next,
+) -> Response {
+    let declared = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|value| value.to_str().ok())
+        .and_then(|value| value.parse::<u64>().ok());
+    let limit = state.body_limit as u64;
+    let Some(declared) = declared.filter(|&declared| declared > limit) else {
+        return next.run(request).await;
+    };
+    let asked_first = request.headers().contains_key(header::EXPECT);
+    if !asked_first && declared <= limit.saturating_add(DRAIN_BYTES) {
+        let mut body = request.into_body().into_data_stream();
+        tokio::spawn(async move {
+            use futures_util::StreamExt as _;
+            while let Some(Ok(_)) = body.next().await {}
+        });
+    }
+    ApiError::BodyTooLarge.into_response()
+}
+
+/// The longest `x-request-id` kept as sent.
+const MAX_REQUEST_ID_LEN: usize = 64;
+
+/// Whether a client's request id is kept: 1 to 64 of `A-Z a-z 0-9 . _ -`, so that it can
+/// neither bloat every log line of its request nor forge a log field.
+fn is_safe_request_id(id: &[u8]) -> bool {
+    (1..=MAX_REQUEST_ID_LEN).contains(&id.len())
+        && id
+            .iter()
+            .all(|&b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'))
+}
+
+/// Removes an `x-request-id` that is not safe (or sent twice), so a fresh one is made.
+fn drop_unsafe_request_id(mut request: Request<Body>) -> Request<Body> {
+    let headers = request.headers_mut();
+    let mut ids = headers.get_all("x-request-id").iter();
+    let keep = match (ids.next(), ids.next()) {
+        (Some(id), None) => is_safe_request_id(id.as_bytes()),
+        _ => false,
+    };
+    if !keep {
+        headers.remove("x-request-id");
+    }
+    request
 }
 
 fn request_span(request: &Request<Body>) -> Span {
@@ -162,4 +226,20 @@ async fn no_route(uri: Uri) -> ApiError {
 
 async fn method_not_allowed() -> ApiError {
     ApiError::MethodNotAllowed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_safe_request_id;
+
+    #[test]
+    fn only_short_plain_request_ids_are_kept() {
+        for kept in ["a", "ground-station-42", "0198.abc_DEF-9", &"x".repeat(64)] {
+            assert!(is_safe_request_id(kept.as_bytes()), "{kept:?}");
+        }
+        let long = "x".repeat(65);
+        for made in ["", &long, "a b", "id\"x", "a=b", "a\nb", "é", "a/b", "a:b"] {
+            assert!(!is_safe_request_id(made.as_bytes()), "{made:?}");
+        }
+    }
 }
