@@ -44,12 +44,77 @@
 //! The tests in this module check these figures against GeographicLib.
 //! [`GeoRef::error_estimate_m`] gives the estimate for a distance.
 //!
+//! # The geodesic frame
+//!
+//! A grid derived from a field ([`crate::field`]) is placed with [`GeoRef::with_centre`]
+//! instead: its local metres are the plane of an azimuthal equidistant projection about the
+//! field's centre, computed on the WGS 84 ellipsoid with GeographicLib's geodesics
+//! ([`LocalFrame`]).
+//! Distances and azimuths from the centre are exact there, and every other distance in the
+//! plane differs from the ground by about a relative `s²/(6R²)` at `s` from the centre
+//! (under 1 mm per km within 20 km).
+//! Measured against GeographicLib's inverse problem at 60° N over a 28 km square (40 km
+//! corner to corner), the worst distance between two points differs by 2.3 cm, far below the
+//! smallest cell (10 cm); the field tests assert under 5 cm.
+//!
 //! Longitudes are normalised into [-180, 180); a grid that straddles the antimeridian is not
 //! split (RFC 7946 §3.1.9 would ask for that), which does not matter at field scale except there.
 
 use std::fmt;
+use std::sync::LazyLock;
+
+use geographiclib_rs::{DirectGeodesic, Geodesic, InverseGeodesic};
 
 use crate::plan::Cell;
+
+/// The WGS 84 ellipsoid's geodesics, set up once.
+static WGS84: LazyLock<Geodesic> = LazyLock::new(Geodesic::wgs84);
+
+/// A local metric plane about a centre: the azimuthal equidistant projection on the WGS 84
+/// ellipsoid, exact along every geodesic from the centre (see the module documentation for
+/// the error elsewhere).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalFrame {
+    centre: LatLon,
+}
+
+impl LocalFrame {
+    /// The plane about `centre` (a valid latitude and longitude).
+    pub fn new(centre: LatLon) -> LocalFrame {
+        LocalFrame { centre }
+    }
+
+    pub fn centre(&self) -> LatLon {
+        self.centre
+    }
+
+    /// The east and north metres of `position` in the plane.
+    pub fn forward(&self, position: LatLon) -> (f64, f64) {
+        let (distance, azimuth, _, _): (f64, f64, f64, f64) =
+            WGS84.inverse(self.centre.lat, self.centre.lon, position.lat, position.lon);
+        let (sin, cos) = azimuth.to_radians().sin_cos();
+        (distance * sin, distance * cos)
+    }
+
+    /// The position of the point `east`, `north` metres from the centre in the plane.
+    pub fn inverse(&self, east: f64, north: f64) -> LatLon {
+        let distance = east.hypot(north);
+        if distance == 0.0 {
+            return self.centre;
+        }
+        let azimuth = east.atan2(north).to_degrees();
+        let (lat, lon) = WGS84.direct(self.centre.lat, self.centre.lon, azimuth, distance);
+        LatLon {
+            lat,
+            lon: normalise_lon(lon),
+        }
+    }
+}
+
+/// The geodesic distance between two positions, in metres.
+pub fn distance_m(from: LatLon, to: LatLon) -> f64 {
+    WGS84.inverse(from.lat, from.lon, to.lat, to.lon)
+}
 
 /// WGS 84 semi-major axis, in metres.
 pub const WGS84_A: f64 = 6_378_137.0;
@@ -163,6 +228,9 @@ pub struct GeoRef {
     /// sin and cos of the rotation, computed once.
     rotation_sin: f64,
     rotation_cos: f64,
+    /// The geodesic frame, when the grid is placed with [`GeoRef::with_centre`], and the
+    /// origin's east and north metres in it.
+    frame: Option<(LocalFrame, f64, f64)>,
 }
 
 impl GeoRef {
@@ -260,7 +328,50 @@ impl GeoRef {
             parallel_radius_m,
             rotation_sin,
             rotation_cos,
+            frame: None,
         })
+    }
+
+    /// The same grid placed in the geodesic frame about `centre` (see the module
+    /// documentation) rather than the tangent plane at the origin.
+    ///
+    /// # Errors
+    /// [`GeoError::OutOfRange`] for a centre that is not a latitude in [-90, 90] and a
+    /// longitude in [-180, 180] (named as the origin's fields), or [`GeoError::NotFinite`].
+    pub fn with_centre(mut self, centre: LatLon) -> Result<GeoRef, GeoError> {
+        if !centre.lat.is_finite() {
+            return Err(GeoError::NotFinite {
+                field: GeoField::OriginLat,
+            });
+        }
+        if !centre.lon.is_finite() {
+            return Err(GeoError::NotFinite {
+                field: GeoField::OriginLon,
+            });
+        }
+        if !(-90.0..=90.0).contains(&centre.lat) {
+            return Err(GeoError::OutOfRange {
+                field: GeoField::OriginLat,
+                value: centre.lat,
+                expected: "a centre latitude in [-90, 90]",
+            });
+        }
+        if !(-180.0..=180.0).contains(&centre.lon) {
+            return Err(GeoError::OutOfRange {
+                field: GeoField::OriginLon,
+                value: centre.lon,
+                expected: "a centre longitude in [-180, 180]",
+            });
+        }
+        let frame = LocalFrame::new(centre);
+        let (east, north) = frame.forward(self.origin);
+        self.frame = Some((frame, east, north));
+        Ok(self)
+    }
+
+    /// The centre of the geodesic frame, when the grid is placed in one.
+    pub fn centre(&self) -> Option<LatLon> {
+        self.frame.map(|(frame, _, _)| frame.centre())
     }
 
     pub fn origin(&self) -> LatLon {
@@ -306,6 +417,9 @@ impl GeoRef {
     /// (see the module documentation for the formula).
     pub fn point(&self, row: f64, col: f64) -> LatLon {
         let (north, east) = self.local_m(row, col);
+        if let Some((frame, origin_east, origin_north)) = &self.frame {
+            return frame.inverse(origin_east + east, origin_north + north);
+        }
         let lat = self.origin.lat + (north / self.meridian_radius_m).to_degrees();
         let lon = self.origin.lon + (east / self.parallel_radius_m).to_degrees();
         LatLon {
@@ -328,9 +442,16 @@ impl GeoRef {
     /// The inverse of [`GeoRef::point`]: the grid point `(row, col)`, in cells from the origin
     /// corner, of a position. Exact up to rounding (it inverts the same linear map).
     pub fn grid_point(&self, position: LatLon) -> (f64, f64) {
-        let north = (position.lat - self.origin.lat).to_radians() * self.meridian_radius_m;
-        let east =
-            normalise_lon(position.lon - self.origin.lon).to_radians() * self.parallel_radius_m;
+        let (north, east) = match &self.frame {
+            Some((frame, origin_east, origin_north)) => {
+                let (east, north) = frame.forward(position);
+                (north - origin_north, east - origin_east)
+            }
+            None => (
+                (position.lat - self.origin.lat).to_radians() * self.meridian_radius_m,
+                normalise_lon(position.lon - self.origin.lon).to_radians() * self.parallel_radius_m,
+            ),
+        };
         // The rotation is orthonormal: its inverse is its transpose.
         let v = north * self.rotation_cos + east * self.rotation_sin;
         let u = -north * self.rotation_sin + east * self.rotation_cos;
@@ -354,7 +475,7 @@ impl GeoRef {
 }
 
 /// Brings a longitude into [-180, 180).
-fn normalise_lon(lon: f64) -> f64 {
+pub fn normalise_lon(lon: f64) -> f64 {
     if (-180.0..180.0).contains(&lon) {
         lon
     } else {

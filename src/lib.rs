@@ -5,6 +5,7 @@
 
 pub mod config;
 pub mod export;
+pub mod field;
 pub mod geo;
 pub mod http;
 pub mod jobs;
