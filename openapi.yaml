@@ -20,6 +20,7 @@ tags:
   - name: jobs
   - name: exports
   - name: maps
+  - name: fields
   - name: operations
   - name: web
 paths:
@@ -61,6 +62,9 @@ paths:
               inline:
                 summary: An inline map, with the first UAV's start
                 value: { map: { rows: ["..#..", ".....", "....."] }, uavs: 2, starts: [[0, 0]], planner: paper }
+              field:
+                summary: A field on the Earth with a pond, 10 m cells, two UAVs launched from one pad
+                value: { field: { boundary: { type: Polygon, coordinates: [[[8.540, 47.390], [8.544, 47.390], [8.544, 47.392], [8.540, 47.392], [8.540, 47.390]], [[8.541, 47.3905], [8.5415, 47.3905], [8.5415, 47.391], [8.541, 47.391], [8.541, 47.3905]]] }, cell_size_m: 10, rotation_deg: auto, margin_m: 2 }, launch: [{ lat: 47.3915, lon: 8.543 }], uavs: 2 }
       responses:
         '401': { $ref: '#/components/responses/Unauthorized' }
         '202':
@@ -288,6 +292,32 @@ paths:
         '404': { $ref: '#/components/responses/NotFound' }
         '401': { $ref: '#/components/responses/Unauthorized' }
         '409': { $ref: '#/components/responses/ExportConflict' }
+  /v1/fields/preview:
+    post:
+      tags: [fields]
+      operationId: previewField
+      summary: Lay the grid over a field without planning
+      description: |
+        Rasterises a field (see `Field` for the rule) and answers the grid rows, the georeference, the start cells, the rotation (given or chosen by `auto`), the cell counts and the cells dropped because no launch point reaches them.
+        The service's limits (`--max-map-side`, `--max-free-cells`) apply, and a grid over them is refused with 422 naming the cell count and a cell size that would fit.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: '#/components/schemas/FieldPreviewRequest' }
+      responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '200':
+          description: The field on its grid.
+          headers:
+            x-request-id: { $ref: '#/components/headers/RequestId' }
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/FieldPreview' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '413': { $ref: '#/components/responses/TooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/InvalidMission' }
   /v1/maps:
     get:
       tags: [maps]
@@ -494,11 +524,23 @@ components:
       maxItems: 2
       examples: [[0, 0]]
     CreateJobRequest:
+      description: |
+        A mission: `map` (with optional `geo`), or `field` with `launch` points.
+        An accepted mission with a field is stored with what the field became: `map.rows`, `geo` (with `projection_centre`), `starts` (every UAV's cell) and `derived`; sent back like that it is accepted again only if they still agree with the field.
       type: object
       additionalProperties: false
-      required: [map, uavs]
+      required: [uavs]
+      anyOf:
+        - required: [map]
+        - required: [field]
       properties:
         map: { $ref: '#/components/schemas/MapSpec' }
+        field: { $ref: '#/components/schemas/Field' }
+        launch:
+          description: 'Launch points of the first UAVs (with a field), one per UAV or fewer; each snaps to the nearest free cell and the other UAVs start on the free cells nearest the last one. A point outside the field, or in a no-go zone, answers 422 naming it (`launch[1]`) and how far it is.'
+          type: array
+          items: { $ref: '#/components/schemas/LatLon' }
+        derived: { $ref: '#/components/schemas/FieldReport' }
         uavs: { type: integer, minimum: 1, maximum: 256, description: Number of UAVs. }
         starts:
           description: Starts of the first UAVs, in UAV order; the others take the default starts (corners, then edge midpoints, ...).
@@ -539,6 +581,87 @@ components:
         rotation_deg: { type: number, default: 0, description: 'Azimuth of the grid''s up (decreasing rows), clockwise from true north, in degrees.' }
         altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: Flight altitude above home in metres. }
         speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second; an epoch lasts cell_size_m / speed_m_s seconds.' }
+        projection_centre:
+          description: 'With it, the grid''s metres are the plane of an azimuthal equidistant projection about this point on the WGS 84 ellipsoid (geodesics, under 1 mm per km within 20 km of it) instead of the tangent plane at the origin; a grid derived from a field has one.'
+          $ref: '#/components/schemas/LatLon'
+    LatLon:
+      type: object
+      additionalProperties: false
+      required: [lat, lon]
+      properties:
+        lat: { type: number, minimum: -90, maximum: 90, description: WGS 84 latitude in degrees. }
+        lon: { type: number, minimum: -180, maximum: 180, description: WGS 84 longitude in degrees. }
+    Field:
+      description: |
+        A survey area on the Earth, planned on a grid laid over it.
+        Rasterising rule: a cell is free when its centre lies inside the field, outside every no-go zone (holes of the boundary are no-go zones too) and at least `margin_m` from every edge of the field and of the no-go zones.
+        With `rule: cell_clear`, a cell that any no-go edge crosses is blocked too, so no part of a free cell lies in a no-go zone.
+        Edges are straight in longitude and latitude (RFC 7946). Free cells that no launch point reaches are dropped and reported (`derived.dropped`).
+        The grid's metres come from an azimuthal equidistant projection about the field's centre on the WGS 84 ellipsoid (distances within 2.3 cm over a 28 km square).
+        Faults answer 422 naming the part: `field.boundary` (unclosed or self-intersecting rings, positions out of range or in the wrong order, with the polygon, ring and position), `field.no_go[i]`, `field.kml` (not KML, no Polygon), `field.cell_size_m` (a field smaller than one cell, or a grid over the limits, with the cell count and a cell size that would fit), `field` (no free cell left, more than 10000 positions, wider than 100 km).
+      type: object
+      additionalProperties: false
+      required: [cell_size_m]
+      properties:
+        boundary:
+          description: 'A GeoJSON Polygon or MultiPolygon: a bare geometry, a Feature, or a FeatureCollection of them; positions are [longitude, latitude]; interior rings are no-go zones. Give this or `kml`.'
+          type: object
+        kml: { type: string, description: 'The field as a KML document (Polygon or MultiGeometry, in Placemarks, Folders or a Document; innerBoundaryIs rings are no-go zones), in place of `boundary`.' }
+        no_go:
+          description: More GeoJSON polygons (each a geometry, Feature or FeatureCollection) to keep out of.
+          type: array
+          items: { type: object }
+        margin_m: { type: number, minimum: 0, maximum: 1000, default: 0, description: Keep-out distance from every edge of the field and of the no-go zones, in metres. }
+        cell_size_m: { type: number, minimum: 0.1, maximum: 1000, description: 'The side of a cell (the sensor footprint), in metres.' }
+        rotation_deg:
+          description: 'The azimuth of the grid''s up, clockwise from north, in degrees; or auto, the angle of the field''s minimum-area bounding rectangle (the chosen angle is reported in derived.rotation_deg). Default 0.'
+          oneOf:
+            - { type: number }
+            - { type: string, enum: [auto] }
+        rule: { type: string, enum: [centre, cell_clear], default: centre, description: 'centre: a free cell''s centre is inside the field and outside the no-go zones; cell_clear: also no part of a free cell lies in a no-go zone.' }
+        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: Flight altitude above home in metres. }
+        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: Ground speed in metres per second. }
+    FieldReport:
+      description: What a field became on its grid (written by the server; not to be sent).
+      readOnly: true
+      type: object
+      additionalProperties: false
+      required: [rotation_deg, height, width, free_cells, dropped]
+      properties:
+        rotation_deg: { type: number, minimum: 0, exclusiveMaximum: 360, description: 'The grid''s rotation, given or chosen.' }
+        height: { type: integer, minimum: 1 }
+        width: { type: integer, minimum: 1 }
+        free_cells: { type: integer, minimum: 0 }
+        dropped:
+          description: Free cells that no launch point reaches, dropped from the grid; the count, and the first 20 cells with their centres.
+          type: object
+          additionalProperties: false
+          required: [count, cells, positions]
+          properties:
+            count: { type: integer, minimum: 0 }
+            cells: { type: array, items: { $ref: '#/components/schemas/Cell' } }
+            positions: { type: array, items: { $ref: '#/components/schemas/LatLon' } }
+    FieldPreviewRequest:
+      type: object
+      additionalProperties: false
+      required: [field]
+      properties:
+        field: { $ref: '#/components/schemas/Field' }
+        launch: { type: array, items: { $ref: '#/components/schemas/LatLon' } }
+        uavs: { type: integer, minimum: 1, maximum: 256, description: 'UAVs that need a start (default: one per launch point).' }
+    FieldPreview:
+      type: object
+      additionalProperties: false
+      required: [rows, geo, starts, rotation_deg, height, width, free_cells, dropped]
+      properties:
+        rows: { type: array, items: { type: string, pattern: '^[.#]*$' } }
+        geo: { $ref: '#/components/schemas/Geo' }
+        starts: { type: array, items: { $ref: '#/components/schemas/Cell' } }
+        rotation_deg: { type: number }
+        height: { type: integer, minimum: 1 }
+        width: { type: integer, minimum: 1 }
+        free_cells: { type: integer, minimum: 0 }
+        dropped: { $ref: '#/components/schemas/FieldReport/properties/dropped' }
     MapSpec:
       description: Exactly one of `rows` (inline; `.` free, `#` obstacle) and `name` (a built-in map).
       type: object

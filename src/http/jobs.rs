@@ -122,9 +122,11 @@ pub async fn create_job(
         .and_then(|value| value.to_str().ok())
         .unwrap_or("")
         .to_owned();
+    // A mission with a field is stored with its derived grid, georeference and starts.
+    let stored = request.with_derived(&input);
     let submitted = state
         .jobs
-        .submit(&request, request_id, key)
+        .submit(&stored, request_id, key)
         .await
         .map_err(|err| ApiError::from_submit(err, state.retry_after_secs))?;
     let record = submitted.record;

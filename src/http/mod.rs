@@ -7,6 +7,7 @@ pub(crate) mod auth;
 pub mod error;
 pub(crate) mod events;
 pub(crate) mod exports;
+pub(crate) mod fields;
 pub(crate) mod health;
 pub(crate) mod jobs;
 pub(crate) mod maps;
@@ -36,7 +37,7 @@ pub(crate) use state::AppState;
 
 /// Every route as (method, path template), as `openapi.yaml` must list them; a test checks
 /// both ways.
-pub const ROUTES: [(&str, &str); 17] = [
+pub const ROUTES: [(&str, &str); 18] = [
     ("POST", "/v1/jobs"),
     ("GET", "/v1/jobs"),
     ("GET", "/v1/jobs/{id}"),
@@ -51,6 +52,7 @@ pub const ROUTES: [(&str, &str); 17] = [
     ("GET", "/v1/jobs/{id}/uavs/{uav}/mission.plan"),
     ("GET", "/v1/jobs/{id}/uavs/{uav}/mission.waypoints"),
     ("GET", "/v1/jobs/{id}/plan.svg"),
+    ("POST", "/v1/fields/preview"),
     ("GET", "/"),
     ("GET", "/app.js"),
     ("GET", "/style.css"),
@@ -80,6 +82,7 @@ pub(crate) fn app(state: AppState) -> Router {
             get(exports::mission_waypoints),
         )
         .route("/v1/jobs/{id}/plan.svg", get(exports::plan_svg))
+        .route("/v1/fields/preview", post(fields::preview))
         .route("/", get(web::index))
         .route("/app.js", get(web::app_js))
         .route("/style.css", get(web::style_css))

@@ -27,6 +27,14 @@ pub struct GeoView {
     /// Default [`GeoView::DEFAULT_SPEED_M_S`].
     #[serde(default = "GeoView::default_speed_m_s")]
     pub speed_m_s: f64,
+    /// The centre of the geodesic frame the grid is placed in (a grid derived from a field
+    /// has one); without it, the tangent plane at the origin.
+    #[serde(
+        default,
+        deserialize_with = "super::request::present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub projection_centre: Option<LatLonView>,
 }
 
 /// A WGS 84 position in degrees.
@@ -63,7 +71,7 @@ impl TryFrom<&GeoView> for GeoRef {
     type Error = GeoError;
 
     fn try_from(view: &GeoView) -> Result<GeoRef, GeoError> {
-        GeoRef::new(
+        let geo = GeoRef::new(
             LatLon {
                 lat: view.origin.lat,
                 lon: view.origin.lon,
@@ -72,7 +80,14 @@ impl TryFrom<&GeoView> for GeoRef {
             view.rotation_deg,
             view.altitude_m,
             view.speed_m_s,
-        )
+        )?;
+        match view.projection_centre {
+            Some(centre) => geo.with_centre(LatLon {
+                lat: centre.lat,
+                lon: centre.lon,
+            }),
+            None => Ok(geo),
+        }
     }
 }
 
@@ -96,6 +111,10 @@ impl From<&GeoRef> for GeoView {
             rotation_deg: geo.rotation_deg(),
             altitude_m: geo.altitude_m(),
             speed_m_s: geo.speed_m_s(),
+            projection_centre: geo.centre().map(|centre| LatLonView {
+                lat: centre.lat,
+                lon: centre.lon,
+            }),
         }
     }
 }

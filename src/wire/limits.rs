@@ -2,7 +2,8 @@
 
 use super::field::{FieldPath, InputError};
 use super::request::PlanInput;
-use crate::plan::Planner;
+use crate::field::suggested_cell_size;
+use crate::plan::{Grid, Planner};
 
 /// The service's work limits, checked on a valid request before it is queued (the CLI
 /// does not use them). Each refusal names the field and the `gaswarm serve` flag that sets
@@ -37,36 +38,73 @@ impl Default for Limits {
 }
 
 impl Limits {
+    /// Checks a grid's size; `cell_size_m` is the cell size of a grid derived from a field,
+    /// for which a refusal names the cell size that would fit.
+    ///
+    /// # Errors
+    /// An [`InputError`] at `map` (or `field.cell_size_m`) naming the limit's flag.
+    pub fn check_grid(&self, grid: &Grid, cell_size_m: Option<f64>) -> Result<(), InputError> {
+        let (path, what) = match cell_size_m {
+            Some(_) => (
+                FieldPath::new("field").key("cell_size_m"),
+                "the field's grid",
+            ),
+            None => (FieldPath::new("map"), "the map"),
+        };
+        let suggestion = |factor: f64| match cell_size_m {
+            Some(size) => format!(
+                "; a field.cell_size_m of {} or more would fit",
+                suggested_cell_size(size, factor)
+            ),
+            None => String::new(),
+        };
+        if grid.height() > self.max_side || grid.width() > self.max_side {
+            let longest = grid.height().max(grid.width()) as f64;
+            return Err(InputError::at(
+                path,
+                format!(
+                    "{what} is {} x {} cells{}; this server takes at most {} x {} \
+                     (--max-map-side){}",
+                    grid.height(),
+                    grid.width(),
+                    match cell_size_m {
+                        Some(_) => format!(" ({} cells)", grid.height() * grid.width()),
+                        None => String::new(),
+                    },
+                    self.max_side,
+                    self.max_side,
+                    suggestion(longest / self.max_side as f64 * 1.01)
+                ),
+            ));
+        }
+        if grid.n_free() > self.max_free_cells {
+            let factor = (grid.n_free() as f64 / self.max_free_cells as f64).sqrt() * 1.02;
+            return Err(InputError::at(
+                path,
+                format!(
+                    "{what} has {} free cells; this server takes at most {} \
+                     (--max-free-cells){}",
+                    grid.n_free(),
+                    self.max_free_cells,
+                    suggestion(factor)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Checks a validated request against the limits.
     ///
     /// # Errors
     /// An [`InputError`] naming the field and the limit's flag.
     pub fn check(&self, input: &PlanInput) -> Result<(), InputError> {
         let grid = input.mission.grid();
-        if grid.height() > self.max_side || grid.width() > self.max_side {
-            return Err(InputError::at(
-                FieldPath::new("map"),
-                format!(
-                    "the map is {} x {} cells; this server takes at most {} x {} \
-                     (--max-map-side)",
-                    grid.height(),
-                    grid.width(),
-                    self.max_side,
-                    self.max_side
-                ),
-            ));
-        }
-        if grid.n_free() > self.max_free_cells {
-            return Err(InputError::at(
-                FieldPath::new("map"),
-                format!(
-                    "the map has {} free cells; this server takes at most {} \
-                     (--max-free-cells)",
-                    grid.n_free(),
-                    self.max_free_cells
-                ),
-            ));
-        }
+        let cell_size_m = input
+            .field
+            .as_ref()
+            .and(input.geo.as_ref())
+            .map(|geo| geo.cell_size_m());
+        self.check_grid(grid, cell_size_m)?;
         if input.mission.n_uavs() > self.max_uavs {
             return Err(InputError::at(
                 FieldPath::new("uavs"),

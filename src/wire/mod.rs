@@ -1,10 +1,11 @@
 //! The JSON contract, mirroring `openapi.yaml`: the only place with serde derives for domain
-//! data. One file per seam: the plan, the mission's georeference, the mission request and its
+//! data. One file per seam: the plan, the mission's georeference, the mission's field on the Earth, the mission request and its
 //! validation, the field paths its errors name, the service's work limits, jobs, problems and
 //! the built-in maps. Everything is re-exported here, so callers write `crate::wire::PlanView`.
 //!
 //! No I/O here: the views convert to and from `plan` and `geo` types, nothing more.
 
+mod area;
 mod field;
 mod geo;
 mod job;
@@ -17,6 +18,10 @@ mod request;
 // The mission request with its validation, the limits and the plan JSON are used outside the
 // crate (by the CLI, the integration tests, the load example and the fuzz targets); the views
 // of jobs, problems and maps only by the HTTP layer.
+pub use area::{
+    DroppedView, FieldPreviewRequest, FieldPreviewView, FieldReportView, FieldSpec, RotationView,
+    RuleView,
+};
 pub use field::{FieldPath, InputError};
 pub use geo::{GeoView, LatLonView};
 pub use limits::Limits;

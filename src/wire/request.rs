@@ -3,14 +3,15 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::area::{FieldReportView, FieldSpec};
 use super::field::{FieldPath, InputError};
-use super::geo::{GeoView, geo_ref};
-use super::plan::{CellView, cell_from_view};
+use super::geo::{GeoView, LatLonView};
+use super::plan::CellView;
 use crate::geo::GeoRef;
 use crate::plan::MAX_PERIOD;
 use crate::plan::grid::ParseErrorKind;
 use crate::plan::{
-    Cell, GaConfig, Grid, Mission, MissionError, OptionsError, PlanOptions, Planner, RevisitConfig,
+    GaConfig, Grid, Mission, MissionError, OptionsError, PlanOptions, Planner, RevisitConfig,
     Settings,
 };
 
@@ -29,7 +30,12 @@ const REVISIT_BYTES_PER_PAIR: u64 = 24;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CreateJobRequest {
-    #[serde(deserialize_with = "object")]
+    /// The grid: inline rows or a built-in map; absent when the mission has a `field`.
+    #[serde(
+        default,
+        deserialize_with = "object",
+        skip_serializing_if = "MapSpec::is_empty"
+    )]
     pub map: MapSpec,
     pub uavs: usize,
     /// Starts of the first UAVs, `[row, col]`; the others take the default starts.
@@ -74,6 +80,23 @@ pub struct CreateJobRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub geo: Option<GeoView>,
+    /// The survey area on the Earth, in place of `map` and `geo`.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub field: Option<FieldSpec>,
+    /// Launch points of the first UAVs (with a field).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub launch: Vec<LatLonView>,
+    /// What the field became; written by the server when it accepts the job.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub derived: Option<FieldReportView>,
 }
 
 /// A struct field that must be a JSON object: serde's derive also reads structs from arrays
@@ -98,7 +121,7 @@ where
 
 /// An optional field that, when present, must not be null (`openapi.yaml` has no nullable
 /// request fields): absent gives `None` through `#[serde(default)]`, `null` is an error.
-fn present<'de, D, T>(deserializer: D) -> Result<Option<T>, D::Error>
+pub(super) fn present<'de, D, T>(deserializer: D) -> Result<Option<T>, D::Error>
 where
     D: serde::Deserializer<'de>,
     T: Deserialize<'de>,
@@ -151,7 +174,7 @@ fn is_default<T: Default + PartialEq>(value: &T) -> bool {
 }
 
 /// The map of a mission: inline `rows` or a built-in map's `name`, exactly one of them.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MapSpec {
     #[serde(
@@ -379,6 +402,8 @@ pub struct PlanInput {
     pub settings: Settings,
     /// The mission's georeference, if it has one.
     pub geo: Option<GeoRef>,
+    /// What the mission's field became, if it has one.
+    pub field: Option<FieldReportView>,
 }
 
 impl CreateJobRequest {
@@ -396,9 +421,9 @@ impl CreateJobRequest {
                 format!("at most {MAX_LABEL_CHARS} characters are accepted"),
             ));
         }
-        let grid = self.map.grid()?;
-        let starts: Vec<Cell> = self.starts.iter().copied().map(cell_from_view).collect();
-        let mission = Mission::new(grid, self.uavs, &starts).map_err(mission_error)?;
+        let placed = self.placed()?;
+        let mission =
+            Mission::new(placed.grid, self.uavs, &placed.starts).map_err(mission_error)?;
         let config = self.ga.config();
         config
             .validate()
@@ -462,7 +487,7 @@ impl CreateJobRequest {
                 ));
             }
         }
-        let geo = self.geo.as_ref().map(geo_ref).transpose()?;
+        let geo = placed.geo;
         Ok(PlanInput {
             mission,
             settings: Settings {
@@ -472,11 +497,17 @@ impl CreateJobRequest {
                 revisit,
             },
             geo,
+            field: placed.field,
         })
     }
 }
 
 impl MapSpec {
+    /// Neither rows nor a name: the map of a mission with a field.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_none() && self.name.is_none()
+    }
+
     /// The grid of this map.
     ///
     /// # Errors
@@ -520,7 +551,7 @@ impl MapSpec {
             )),
             (None, None) => Err(InputError::at(
                 FieldPath::new("map"),
-                "give rows (an array of strings of '.' and '#') or the name of a built-in map",
+                "give rows (an array of strings of '.' and '#') or the name of a built-in map, or a field instead",
             )),
         }
     }

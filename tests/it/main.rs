@@ -6,6 +6,7 @@ mod crash;
 mod errors;
 mod events;
 mod exports;
+mod fields;
 mod hardening;
 mod helpers;
 mod jobs;
