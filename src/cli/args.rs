@@ -129,8 +129,8 @@ pub struct ExportArgs {
     /// Longitude of the outer north-west corner of cell [0, 0], WGS 84 degrees.
     #[arg(long, requires = "geo_lat", allow_negative_numbers = true)]
     pub geo_lon: Option<f64>,
-    /// Side of a cell, in metres.
-    #[arg(long, requires = "geo_lat")]
+    /// Side of a cell, in metres (with --geo-lat, or with `plan --field`).
+    #[arg(long)]
     pub cell_size: Option<f64>,
     /// Azimuth of the grid's "up" (decreasing rows), clockwise from true north, in degrees.
     #[arg(
@@ -163,6 +163,8 @@ pub enum GeoArgsError {
     },
     #[error(transparent)]
     Invalid(#[from] GeoError),
+    #[error("--cell-size needs --geo-lat and --geo-lon (or, for `plan`, --field)")]
+    CellSizeAlone,
 }
 
 impl ExportArgs {
@@ -182,6 +184,9 @@ impl ExportArgs {
                     source,
                 })?;
             return Ok(Some(GeoRef::try_from(&view)?));
+        }
+        if self.geo_lat.is_none() && self.cell_size.is_some() {
+            return Err(GeoArgsError::CellSizeAlone);
         }
         let (Some(lat), Some(lon), Some(cell_size_m)) =
             (self.geo_lat, self.geo_lon, self.cell_size)

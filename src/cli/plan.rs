@@ -8,15 +8,38 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 
+use gaswarm::geo::GeoRef;
 use gaswarm::plan::{Cell, Grid, Mission, PlanOptions, Planner, Settings, solve};
-use gaswarm::wire::PlanView;
+use gaswarm::wire::{FieldSpec, LatLonView, PlanView, RotationView, RuleView};
 
 use super::args::{ExportArgs, GaArgs, RevisitArgs, parse_planner};
 
 #[derive(Debug, Args)]
 pub struct PlanArgs {
     /// Map file: one row per line, `.` free, `#` obstacle, `;` comment lines.
-    pub map: PathBuf,
+    #[arg(required_unless_present = "field")]
+    pub map: Option<PathBuf>,
+    /// A field on the Earth instead of a map: a GeoJSON Polygon or MultiPolygon (bare, a
+    /// Feature or a FeatureCollection; holes are no-go zones) or a KML document; needs
+    /// --cell-size and --launch. The grid, starts and georeference come from it.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["map", "starts", "geo", "geo_lat"], requires_all = ["cell_size", "launch"])]
+    pub field: Option<PathBuf>,
+    /// Launch point `LAT,LON` of the next UAV (with --field); UAVs beyond the last one start
+    /// on the free cells nearest it.
+    #[arg(long = "launch", value_parser = parse_lat_lon, allow_negative_numbers = true, requires = "field")]
+    pub launch: Vec<LatLonView>,
+    /// A GeoJSON no-go zone to keep out of (with --field); repeat for more.
+    #[arg(long = "no-go", value_name = "FILE", requires = "field")]
+    pub no_go: Vec<PathBuf>,
+    /// Keep-out distance from every edge of the field and its no-go zones, in metres.
+    #[arg(long, requires = "field")]
+    pub margin: Option<f64>,
+    /// The field grid's rotation in degrees clockwise from north, or `auto`.
+    #[arg(long, requires = "field", value_parser = parse_rotation)]
+    pub field_rotation: Option<RotationView>,
+    /// Keep every part of a free cell out of the no-go zones, not only its centre.
+    #[arg(long, requires = "field")]
+    pub cell_clear: bool,
     /// Number of UAVs.
     #[arg(long, short = 'k')]
     pub uavs: usize,
@@ -75,6 +98,91 @@ pub fn parse_speed(text: &str) -> Result<u32, String> {
         .ok_or_else(|| format!("{text:?} is not a speed: write 1 or 1/p with a whole p >= 1"))
 }
 
+/// Parses a position `LAT,LON`.
+pub fn parse_lat_lon(text: &str) -> Result<LatLonView, String> {
+    let (lat, lon) = text
+        .split_once(',')
+        .ok_or_else(|| format!("{text:?} is not a position: write LAT,LON"))?;
+    let number = |part: &str| {
+        part.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("{text:?} is not a position: LAT and LON are numbers"))
+    };
+    Ok(LatLonView {
+        lat: number(lat)?,
+        lon: number(lon)?,
+    })
+}
+
+/// Parses a rotation: degrees or `auto`.
+pub fn parse_rotation(text: &str) -> Result<RotationView, String> {
+    if text.trim() == "auto" {
+        return serde_json::from_str("\"auto\"").map_err(|err| err.to_string());
+    }
+    text.trim()
+        .parse::<f64>()
+        .map(RotationView::Degrees)
+        .map_err(|_| format!("{text:?} is not a rotation: write degrees or auto"))
+}
+
+/// The grid, starts and georeference of `plan --field`.
+fn field_mission(args: &PlanArgs, path: &PathBuf) -> Result<(Grid, Vec<Cell>, GeoRef)> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read field file {}", path.display()))?;
+    let (boundary, kml) = if text.trim_start().starts_with('<') {
+        (None, Some(text))
+    } else {
+        let value = serde_json::from_str(&text)
+            .with_context(|| format!("{} is neither GeoJSON nor KML", path.display()))?;
+        (Some(value), None)
+    };
+    let no_go = args
+        .no_go
+        .iter()
+        .map(|path| {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read no-go file {}", path.display()))?;
+            serde_json::from_str(&text)
+                .with_context(|| format!("{} is not GeoJSON", path.display()))
+        })
+        .collect::<Result<Vec<serde_json::Value>>>()?;
+    let spec = FieldSpec {
+        boundary,
+        kml,
+        no_go,
+        margin_m: args.margin,
+        cell_size_m: args.export.cell_size.context("--field needs --cell-size")?,
+        rotation_deg: args.field_rotation,
+        rule: args.cell_clear.then_some(RuleView::CellClear),
+        altitude_m: Some(args.export.altitude),
+        speed_m_s: Some(args.export.speed),
+    };
+    let raster = spec
+        .rasterise(&args.launch, Some(args.uavs))
+        .map_err(|err| anyhow::anyhow!("invalid field {}: {err}", path.display()))?;
+    eprintln!(
+        "field: {} x {} grid, {} free cells, rotation {} degrees",
+        raster.grid.height(),
+        raster.grid.width(),
+        raster.grid.n_free(),
+        raster.rotation_deg
+    );
+    if !raster.dropped.is_empty() {
+        let sample: Vec<String> = raster
+            .dropped
+            .iter()
+            .take(10)
+            .map(Cell::to_string)
+            .collect();
+        eprintln!(
+            "field: {} cells no launch point reaches were dropped (first: {})",
+            raster.dropped.len(),
+            sample.join(", ")
+        );
+    }
+    Ok((raster.grid, raster.starts, raster.geo))
+}
+
 /// Parses a cell `row,col`.
 pub fn parse_cell(text: &str) -> Result<Cell, String> {
     let (row, col) = text
@@ -101,12 +209,24 @@ pub struct ExportCommandArgs {
 
 /// `gaswarm plan`: plans the mission, prints the plan JSON and writes the exports.
 pub fn plan(args: &PlanArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&args.map)
-        .with_context(|| format!("cannot read map file {}", args.map.display()))?;
-    let grid = Grid::parse(&text).with_context(|| format!("invalid map {}", args.map.display()))?;
-    let mission = Mission::new(grid, args.uavs, &args.starts).context("invalid mission")?;
-    // Checked before planning, so a typo does not cost a GA run.
-    let geo = args.export.geo().context("invalid georeference")?;
+    let (mission, geo) = match (&args.field, &args.map) {
+        (Some(field), _) => {
+            let (grid, starts, geo) = field_mission(args, field)?;
+            let mission = Mission::new(grid, args.uavs, &starts).context("invalid mission")?;
+            (mission, Some(geo))
+        }
+        (None, Some(map)) => {
+            let text = std::fs::read_to_string(map)
+                .with_context(|| format!("cannot read map file {}", map.display()))?;
+            let grid =
+                Grid::parse(&text).with_context(|| format!("invalid map {}", map.display()))?;
+            let mission = Mission::new(grid, args.uavs, &args.starts).context("invalid mission")?;
+            // Checked before planning, so a typo does not cost a GA run.
+            let geo = args.export.geo().context("invalid georeference")?;
+            (mission, geo)
+        }
+        (None, None) => anyhow::bail!("give a map file or --field"),
+    };
     let settings = args.settings();
     settings.validate(&mission).context("invalid settings")?;
     let pool = gaswarm::pool(args.threads)?;
@@ -228,5 +348,67 @@ mod tests {
             },
         };
         assert_eq!(got, expected);
+    }
+
+    #[test]
+    fn a_field_takes_launch_points_and_excludes_a_map() {
+        let parse = |args: &[&str]| {
+            let mut argv = vec!["gaswarm", "plan"];
+            argv.extend_from_slice(args);
+            Cli::try_parse_from(argv).map(|cli| match cli.command {
+                Command::Plan(plan) => plan,
+                other => panic!("parsed {other:?}"),
+            })
+        };
+        let args = parse(&[
+            "--field",
+            "f.geojson",
+            "--cell-size",
+            "10",
+            "--uavs",
+            "2",
+            "--launch",
+            "47.39,-8.54",
+            "--launch",
+            "47.4, 8.5",
+            "--field-rotation",
+            "auto",
+        ])
+        .unwrap();
+        assert_eq!(args.map, None);
+        assert_eq!(args.export.cell_size, Some(10.0));
+        assert_eq!(
+            args.launch,
+            [
+                LatLonView {
+                    lat: 47.39,
+                    lon: -8.54
+                },
+                LatLonView {
+                    lat: 47.4,
+                    lon: 8.5
+                }
+            ]
+        );
+        assert!(matches!(args.field_rotation, Some(RotationView::Auto(_))));
+        // A map and a field, a field without launch points, launch points without a field.
+        assert!(
+            parse(&[
+                "m.txt",
+                "--field",
+                "f",
+                "--cell-size",
+                "10",
+                "--launch",
+                "1,2",
+                "--uavs",
+                "1"
+            ])
+            .is_err()
+        );
+        assert!(parse(&["--field", "f", "--cell-size", "10", "--uavs", "1"]).is_err());
+        assert!(parse(&["m.txt", "--launch", "1,2", "--uavs", "1"]).is_err());
+        assert!(parse_lat_lon("47.39").is_err());
+        assert_eq!(parse_rotation("12.5"), Ok(RotationView::Degrees(12.5)));
     }
 }
