@@ -485,3 +485,109 @@ impl CreateJobRequest {
         request
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use serde_json::json;
+
+    use super::*;
+
+    fn square(lon: f64, lat: f64, side_deg: f64) -> serde_json::Value {
+        json!({ "type": "Polygon", "coordinates": [[
+            [lon, lat], [lon + side_deg, lat], [lon + side_deg, lat + side_deg],
+            [lon, lat + side_deg], [lon, lat]
+        ]] })
+    }
+
+    fn mission() -> serde_json::Value {
+        json!({
+            "field": { "boundary": square(8.54, 47.39, 0.002), "cell_size_m": 10,
+                       "no_go": [square(8.5405, 47.3905, 0.0003)] },
+            "launch": [{ "lat": 47.3915, "lon": 8.5415 }],
+            "uavs": 2
+        })
+    }
+
+    /// The field and pointer of the error of `json` as a mission.
+    fn fault(json: serde_json::Value) -> (String, String) {
+        let request: CreateJobRequest = serde_json::from_value(json).unwrap();
+        let err = request.to_input().unwrap_err();
+        (err.field(), err.pointer())
+    }
+
+    #[test]
+    fn a_stored_field_mission_is_accepted_again_only_as_derived() {
+        let request: CreateJobRequest = serde_json::from_value(mission()).unwrap();
+        let input = request.to_input().unwrap();
+        let stored = request.with_derived(&input);
+        assert!(stored.map.rows.is_some() && stored.geo.is_some());
+        assert_eq!(stored.starts.len(), 2);
+        let text = serde_json::to_string(&stored).unwrap();
+        let again: CreateJobRequest = serde_json::from_str(&text).unwrap();
+        let input_again = again.to_input().unwrap();
+        assert_eq!(input_again.mission, input.mission);
+        assert_eq!(input_again.geo, input.geo);
+
+        let mut tampered: serde_json::Value = serde_json::from_str(&text).unwrap();
+        tampered["map"]["rows"][0] = json!("#");
+        assert_eq!(fault(tampered).0, "map");
+        let mut tampered: serde_json::Value = serde_json::from_str(&text).unwrap();
+        tampered["starts"][0] = json!([0, 0]);
+        assert_eq!(fault(tampered).0, "starts");
+        let mut tampered: serde_json::Value = serde_json::from_str(&text).unwrap();
+        tampered["geo"]["origin"]["lat"] = json!(47.0);
+        assert_eq!(fault(tampered).0, "geo");
+        // A map mission keeps its own members.
+        let map_mission =
+            json!({ "map": { "rows": ["..."] }, "uavs": 1, "launch": [{ "lat": 1, "lon": 2 }] });
+        assert_eq!(fault(map_mission).0, "launch");
+        let derived = json!({ "map": { "rows": ["..."] }, "uavs": 1,
+                              "derived": stored.derived.clone().unwrap() });
+        let derived = serde_json::to_value(derived).unwrap();
+        assert_eq!(fault(derived).0, "derived");
+    }
+
+    #[test]
+    fn field_faults_point_into_the_request() {
+        let with = |edit: &dyn Fn(&mut serde_json::Value)| {
+            let mut mission = mission();
+            edit(&mut mission);
+            fault(mission)
+        };
+        let expect = |field: &str, pointer: &str| (field.to_owned(), pointer.to_owned());
+        assert_eq!(
+            with(
+                &|m| m["field"]["no_go"] = json!([square(8.5405, 47.3905, 0.0003), { "type": "Polygon", "coordinates": [[[8.5, 47.3], [8.6, 47.3], [8.6, 47.4]]] }])
+            ),
+            expect("field.no_go[1]", "/field/no_go/1")
+        );
+        assert_eq!(
+            with(&|m| m["field"]["boundary"] =
+                json!({ "type": "LineString", "coordinates": [[8.5, 47.3], [8.6, 47.3]] })),
+            expect("field.boundary", "/field/boundary")
+        );
+        assert_eq!(
+            with(&|m| m["field"]["kml"] = json!("<kml/>")),
+            expect("field", "/field")
+        );
+        assert_eq!(
+            with(&|m| m["field"]["margin_m"] = json!(-1)),
+            expect("field.margin_m", "/field/margin_m")
+        );
+        assert_eq!(
+            with(&|m| m["launch"] =
+                json!([{ "lat": 47.3915, "lon": 8.5415 }, { "lat": 95, "lon": 8.5 }])),
+            expect("launch[1]", "/launch/1")
+        );
+        let rotation: Result<FieldSpec, _> = serde_json::from_value(
+            json!({ "boundary": square(8.54, 47.39, 0.002), "cell_size_m": 10, "rotation_deg": "north" }),
+        );
+        assert!(rotation.is_err());
+        let rotation: FieldSpec =
+            serde_json::from_value(json!({ "boundary": square(8.54, 47.39, 0.002), "cell_size_m": 10, "rotation_deg": "auto" })).unwrap();
+        assert_eq!(
+            rotation.rotation_deg,
+            Some(RotationView::Auto(AutoView::Auto))
+        );
+    }
+}
