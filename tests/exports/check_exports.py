@@ -1,8 +1,11 @@
 """Checks gaswarm's exports with the tools' own parsers.
 
-Usage: python check_exports.py UAVS CELL_SIZE_M DIR[:holds]...
+Usage: python check_exports.py UAVS CELL_SIZE_M DIR[:holds]... [--field FIELD NO_GO DIR]
 Each DIR holds what `gaswarm plan|export ... --export DIR` wrote, plus the plan JSON as
 plan.json; `:holds` says the plan has waits, so some waypoint must carry a hold time.
+`--field` checks the exports of `gaswarm plan --field FIELD --no-go NO_GO` in DIR: with
+shapely, every waypoint of every file lies inside the field and outside its holes and the
+no-go zone.
 
 - uav-N.waypoints: pymavlink's MAVWPLoader reads it (and QGC's stricter rule holds:
   exactly 12 tab-separated fields per line);
@@ -25,6 +28,7 @@ from pathlib import Path
 
 import geojson
 import shapely.geometry
+import shapely.ops
 import shapely.validation
 from pymavlink import mavutil, mavwp
 
@@ -225,10 +229,63 @@ def check_dir(DIR, expect_holds):
             require(any(h > 0 for h in holds) and any(h > 0 for h in rows), "no hold time anywhere")
 
 
-for arg in sys.argv[3:]:
+def shape_of(path):
+    """The union of the polygons of a GeoJSON file (a geometry, Feature or FeatureCollection)."""
+    data = json.loads(Path(path).read_text())
+    features = data["features"] if data["type"] == "FeatureCollection" else [data]
+    geometries = [f["geometry"] if f["type"] == "Feature" else f for f in features]
+    return shapely.ops.unary_union([shapely.geometry.shape(g) for g in geometries])
+
+
+def check_field(field_path, no_go_path, DIR):
+    """Every waypoint of every export in DIR lies inside the field and outside every no-go zone."""
+    field = shape_of(field_path)
+    no_go = shape_of(no_go_path)
+    points = {}
+
+    @check("the field's exports load")
+    def _():
+        for feature in json.loads((DIR / "plan.geojson").read_text())["features"]:
+            geometry = feature["geometry"]
+            if geometry["type"] == "Point":
+                points.setdefault("plan.geojson", []).append(tuple(geometry["coordinates"][:2]))
+            elif geometry["type"] == "LineString":
+                points.setdefault("plan.geojson", []).extend(tuple(p[:2]) for p in geometry["coordinates"])
+        for path in sorted(DIR.glob("uav-*.plan")):
+            plan = json.loads(path.read_text())
+            for item in plan["mission"]["items"]:
+                lat, lon = item["params"][4], item["params"][5]
+                if lat or lon:
+                    points.setdefault(path.name, []).append((lon, lat))
+        for path in sorted(DIR.glob("uav-*.waypoints")):
+            loader = mavwp.MAVWPLoader()
+            for seq in range(loader.load(str(path))):
+                wp = loader.wp(seq)
+                points.setdefault(path.name, []).append((wp.y, wp.x))
+        require(len(points) >= 3, f"exports found: {sorted(points)}")
+
+    @check("every waypoint lies inside the field and outside its holes and the no-go zone")
+    def _():
+        for name, coords in points.items():
+            for lon, lat in coords:
+                point = shapely.geometry.Point(lon, lat)
+                require(field.contains(point), f"{name}: [{lon}, {lat}] is outside the field")
+                require(not no_go.intersects(point), f"{name}: [{lon}, {lat}] is in the no-go zone")
+
+
+args = sys.argv[3:]
+fields = []
+while "--field" in args:
+    at = args.index("--field")
+    fields.append(args[at + 1 : at + 4])
+    del args[at : at + 4]
+for arg in args:
     folder, _, flag = arg.partition(":")
     label = Path(folder).name
     check_dir(Path(folder), flag == "holds")
+for field_path, no_go_path, folder in fields:
+    label = Path(folder).name
+    check_field(field_path, no_go_path, Path(folder))
 
 passed = sum(results)
 failed = len(results) - passed

@@ -2,7 +2,8 @@
 # Exports map 6 with 4 UAVs and checks every file with the tools' own parsers
 # (pymavlink, the geojson package, shapely, a re-implementation of QGroundControl's
 # plan-loader rules, an XML parser); see check_exports.py beside this file.
-# It needs no server: the exports come from `gaswarm plan --export` and `gaswarm export`.
+# It needs no server: the exports come from `gaswarm plan --export` and `gaswarm export`,
+# and from `gaswarm plan --field` for a field with a hole and a no-go zone.
 # Needs cargo and python3 with venv; PyPI packages go into a venv under the temp dir, reused
 # across runs. Prints "N passed, M failed" last and exits non-zero on any failure.
 set -euo pipefail
@@ -57,4 +58,11 @@ PY
     --rotation 15 --altitude 25 --speed 4 2>>"$out/stderr.txt" ||
     { cat "$out/stderr.txt" >&2; echo "0 passed, 1 failed"; exit 1; }
 
-"$venv/bin/python" "$here/check_exports.py" "$uavs" "$cell_size" "$out/ga" "$out/waits:holds"
+# A field with a pond (a hole) and a house (a no-go zone), three UAVs from one pad.
+"$bin" plan --field "$here/field.geojson" --no-go "$here/house.geojson" --margin 1 \
+    --cell-size "$cell_size" --field-rotation auto --launch 47.3915,8.5410 --uavs 3 \
+    --export "$out/field" >"$out/field-plan.json" 2>>"$out/stderr.txt" ||
+    { cat "$out/stderr.txt" >&2; echo "0 passed, 1 failed"; exit 1; }
+
+"$venv/bin/python" "$here/check_exports.py" "$uavs" "$cell_size" "$out/ga" "$out/waits:holds" \
+    --field "$here/field.geojson" "$here/house.geojson" "$out/field"
