@@ -620,22 +620,18 @@ fn lock_data_dir(data_dir: &Path) -> Result<std::fs::File, StoreError> {
             path: data_dir.to_owned(),
             source,
         })?;
-    #[cfg(unix)]
-    {
-        use std::os::fd::AsRawFd;
-        // SAFETY: `flock` only reads the descriptor, which `file` keeps open.
-        let locked = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
-        if locked != 0 {
-            let err = std::io::Error::last_os_error();
-            return Err(if err.kind() == std::io::ErrorKind::WouldBlock {
-                StoreError::Locked {
-                    path: data_dir.to_owned(),
-                }
-            } else {
-                StoreError::Lock {
-                    path: data_dir.to_owned(),
-                    source: err,
-                }
+    // `File::try_lock` is `flock(LOCK_EX | LOCK_NB)` on Unix: held until the file closes.
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(StoreError::Locked {
+                path: data_dir.to_owned(),
+            });
+        }
+        Err(std::fs::TryLockError::Error(source)) => {
+            return Err(StoreError::Lock {
+                path: data_dir.to_owned(),
+                source,
             });
         }
     }

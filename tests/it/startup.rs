@@ -43,7 +43,7 @@ fn wait_exit(child: &mut Child) -> ExitStatus {
 }
 
 /// Runs a server that is expected to refuse to start: its exit status and its stderr.
-pub fn refused_start(data_dir: &Path, args: &[&str]) -> (ExitStatus, String) {
+pub(crate) fn refused_start(data_dir: &Path, args: &[&str]) -> (ExitStatus, String) {
     let mut child = spawn_serve(data_dir, args);
     let status = wait_exit(&mut child);
     let mut stderr = String::new();
@@ -68,13 +68,13 @@ pub fn refused_start(data_dir: &Path, args: &[&str]) -> (ExitStatus, String) {
 }
 
 /// A server that started: the child and the base URL it printed.
-pub struct Running {
+pub(crate) struct Running {
     pub child: Child,
     pub base: String,
 }
 
 /// Starts a server and reads the address it prints once it serves.
-pub fn start(data_dir: &Path, args: &[&str]) -> Running {
+pub(crate) fn start(data_dir: &Path, args: &[&str]) -> Running {
     let mut child = spawn_serve(data_dir, args);
     let mut stdout = BufReader::new(child.stdout.take().unwrap());
     let mut line = String::new();
@@ -89,7 +89,7 @@ pub fn start(data_dir: &Path, args: &[&str]) -> Running {
 
 impl Running {
     /// The status line of a `GET path`, asked once, with no retry.
-    pub fn status_line(&self, path: &str) -> String {
+    pub(crate) fn status_line(&self, path: &str) -> String {
         use std::io::Write;
         let addr = self
             .base
@@ -108,10 +108,14 @@ impl Running {
     }
 
     /// Stops the server with SIGTERM; its exit status and everything it logged.
-    pub fn stop(mut self) -> (ExitStatus, String) {
-        let pid = libc::pid_t::try_from(self.child.id()).unwrap();
-        // SAFETY: `kill` has no memory effects; the pid is our own child, not yet reaped.
-        unsafe { libc::kill(pid, libc::SIGTERM) };
+    pub(crate) fn stop(mut self) -> (ExitStatus, String) {
+        // The crate denies unsafe code, so the signal goes through kill(1): the pid is our
+        // own child, not yet reaped.
+        let sent = std::process::Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success(), "kill -TERM failed");
         let status = wait_exit(&mut self.child);
         let mut stderr = String::new();
         self.child
