@@ -34,7 +34,7 @@ expect_status 422
 expect_json 'j["field"]' 'launch[0]'
 
 step "plan the field with 3 UAVs"
-ID="$(submit "{\"field\": $FIELD, \"launch\": $LAUNCH, \"uavs\": 3, \"label\": \"L field\"}")"
+ID="$(submit "{\"field\": $FIELD, \"launch\": $LAUNCH, \"uavs\": 3, \"revisit\": {\"restarts\": 2, \"generations\": 10}, \"label\": \"L field\"}")"
 echo "job $ID"
 expect_json 'len(j["request"]["map"]["rows"]) > 0' True
 expect_json 'len(j["request"]["starts"])' 3

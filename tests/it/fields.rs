@@ -50,7 +50,7 @@ fn field_mission() -> Value {
         },
         "launch": [{ "lat": 47.3915, "lon": 8.5410 }],
         "uavs": 3,
-        "revisit": { "restarts": 2 },
+        "revisit": { "restarts": 2, "generations": 20 },
         "label": "L field"
     })
 }
