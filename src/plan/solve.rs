@@ -23,18 +23,6 @@ pub struct Settings {
     revisit: RevisitConfig,
 }
 
-impl Default for Settings {
-    /// The paper planner with its defaults, which fit every mission.
-    fn default() -> Self {
-        Settings {
-            planner: Planner::Paper,
-            options: PlanOptions::default(),
-            ga: GaConfig::default(),
-            revisit: RevisitConfig::default(),
-        }
-    }
-}
-
 impl Settings {
     /// Settings for `mission`: the options must fit its UAVs (no more speeds than UAVs) and
     /// the planner (the paper planner flies neither home nor at other speeds).

@@ -366,7 +366,13 @@ fn a_plan_never_undercuts_a_binding_reach_bound() {
     let mission = Mission::new(Grid::parse(&map).unwrap(), 4, &starts).unwrap();
     let plan = solve(
         &mission,
-        &Settings::default(),
+        &settings(
+            &mission,
+            Planner::Paper,
+            (false, Vec::new()),
+            GaParameters::default(),
+            RevisitParameters::default(),
+        ),
         &AtomicBool::new(false),
         |_| {},
     );

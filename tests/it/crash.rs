@@ -3,13 +3,13 @@
 //! a terminal state: queued ones run, interrupted ones run again until `--max-attempts`
 //! and then fail with a problem, finished ones read back byte for byte.
 
-use std::io::{BufRead, BufReader};
+use std::io::BufReader;
 use std::path::Path;
 use std::process::{Child, ChildStdout, Command, Stdio};
 
 use serde_json::Value;
 
-use crate::helpers::{TestApp, check_result, endless_mission, small_mission};
+use crate::helpers::{TestApp, check_result, endless_mission, listening_base, small_mission};
 
 /// The server binary as a child process, killed (SIGKILL) when dropped.
 struct Server {
@@ -35,13 +35,7 @@ impl Server {
             .expect("the gaswarm binary starts");
         let mut stdout = BufReader::new(child.stdout.take().unwrap());
         // The server prints its bound address once it listens.
-        let mut line = String::new();
-        stdout.read_line(&mut line).expect("the server prints");
-        let base = line
-            .trim()
-            .strip_prefix("gaswarm listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_owned();
+        let base = listening_base(&mut stdout);
         let app = TestApp::attach(base, data_dir.to_owned());
         app.wait_until(|| async {
             app.client

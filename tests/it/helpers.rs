@@ -335,3 +335,17 @@ pub(crate) async fn assert_problem(
     }
     problem
 }
+
+/// Reads the first line a `gaswarm serve` child prints, `gaswarm listening on http://ADDR`,
+/// and returns its base URL.
+///
+/// # Panics
+/// When the child prints anything else first, or nothing.
+pub(crate) fn listening_base(stdout: &mut impl std::io::BufRead) -> String {
+    let mut line = String::new();
+    stdout.read_line(&mut line).expect("the server prints");
+    line.trim()
+        .strip_prefix("gaswarm listening on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_owned()
+}

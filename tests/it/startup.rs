@@ -1,12 +1,12 @@
 //! Starting the real binary: it refuses settings and data dirs it cannot serve safely, with
 //! a message that says why, and warns about the risky ones it serves.
 
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufReader, Read};
 use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::Duration;
 
-use crate::helpers::DEADLINE;
+use crate::helpers::{DEADLINE, listening_base};
 
 /// `gaswarm serve` on 127.0.0.1:0 with `data_dir` and the extra `args`, stdout and stderr
 /// piped (so stderr is no terminal).
@@ -77,13 +77,7 @@ pub(crate) struct Running {
 pub(crate) fn start(data_dir: &Path, args: &[&str]) -> Running {
     let mut child = spawn_serve(data_dir, args);
     let mut stdout = BufReader::new(child.stdout.take().unwrap());
-    let mut line = String::new();
-    stdout.read_line(&mut line).expect("the server prints");
-    let base = line
-        .trim()
-        .strip_prefix("gaswarm listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_owned();
+    let base = listening_base(&mut stdout);
     Running { child, base }
 }
 

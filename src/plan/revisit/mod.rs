@@ -35,9 +35,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
-use crate::plan::ga::{
-    ConfigError, Engine, GaConfig, GaParameters, MAX_GENERATIONS, MAX_POPULATION,
-};
+use crate::plan::ga::{ConfigError, Engine, GaConfig, GaParameters};
 use crate::plan::model::graph::{UNREACHABLE, distances};
 use crate::plan::model::{
     Bounds, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules, StopReason,
@@ -59,9 +57,9 @@ pub struct RevisitParameters {
     /// The revisit decoder GA (speed 1, no return) runs too on maps up to this many free
     /// cells when the restarts did not reach the lower bound, and the better plan wins.
     pub decoder_max_cells: usize,
-    /// The decoder GA's population (2 to [`MAX_POPULATION`]).
+    /// The decoder GA's population (2 to [`crate::plan::ga::MAX_POPULATION`]).
     pub decoder_population: usize,
-    /// The decoder GA's generation limit (at most [`MAX_GENERATIONS`]).
+    /// The decoder GA's generation limit (at most [`crate::plan::ga::MAX_GENERATIONS`]).
     pub decoder_generations: u32,
 }
 
@@ -106,7 +104,8 @@ impl Default for RevisitConfig {
 impl RevisitConfig {
     /// Validates the parameters and builds the decoder GA's configuration: the GA defaults
     /// with the given population and generations, and a tournament size and elites that
-    /// the population can hold (3 and 2, fewer for populations below 4).
+    /// the population can hold (3 and 2, fewer for populations below 4). The population
+    /// and generations are checked by [`GaConfig::new`], in the GA's ranges.
     ///
     /// # Errors
     /// A [`ConfigError`] whose `field` is the API name of the parameter out of range
@@ -128,35 +127,15 @@ impl RevisitConfig {
                 format!("must be at most {MAX_BUDGET}, got {}", parameters.budget),
             );
         }
-        if !(2..=MAX_POPULATION).contains(&parameters.decoder_population) {
-            return fail(
-                "population",
-                format!(
-                    "must be between 2 and {MAX_POPULATION}, got {}",
-                    parameters.decoder_population
-                ),
-            );
-        }
-        if parameters.decoder_generations > MAX_GENERATIONS {
-            return fail(
-                "generations",
-                format!(
-                    "must be at most {MAX_GENERATIONS}, got {}",
-                    parameters.decoder_generations
-                ),
-            );
-        }
+        // The tournament and elites follow the population, so only the population and the
+        // generations can be out of range; the GA names them as the API does.
         let population = parameters.decoder_population;
         let decoder = GaConfig::new(GaParameters {
             population,
             generations: parameters.decoder_generations,
             tournament_size: DECODER_TOURNAMENT.min(population),
-            elites: DECODER_ELITES.min(population - 1),
+            elites: DECODER_ELITES.min(population.saturating_sub(1)),
             ..GaParameters::default()
-        })
-        .map_err(|err| ConfigError {
-            field: "population",
-            problem: err.to_string(),
         })?;
         Ok(RevisitConfig {
             parameters,

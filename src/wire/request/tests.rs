@@ -149,6 +149,22 @@ fn each_fault_names_its_field_pointer_and_detail() {
             "revisit.budget: must be at most 10000000, got 20000000"
         )
     );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 1, "revisit": {"population": 1}}"#),
+        fault(
+            "revisit.population",
+            "/revisit/population",
+            "revisit.population: must be between 2 and 100000, got 1"
+        )
+    );
+    assert_eq!(
+        err(r#"{"map": {"rows": ["...."]}, "uavs": 1, "revisit": {"generations": 1000001}}"#),
+        fault(
+            "revisit.generations",
+            "/revisit/generations",
+            "revisit.generations: must be at most 1000000, got 1000001"
+        )
+    );
 }
 
 #[test]
