@@ -647,7 +647,7 @@ components:
       required: [field]
       properties:
         field: { $ref: '#/components/schemas/Field' }
-        launch: { type: array, items: { $ref: '#/components/schemas/LatLon' } }
+        launch: { type: array, items: { $ref: '#/components/schemas/LatLon' }, description: 'Launch points; without them the grid is laid over the whole field, with no starts and nothing dropped.' }
         uavs: { type: integer, minimum: 1, maximum: 256, description: 'UAVs that need a start (default: one per launch point).' }
     FieldPreview:
       type: object

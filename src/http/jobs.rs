@@ -102,12 +102,16 @@ pub(crate) async fn create_job(
     ApiJson(request): ApiJson<CreateJobRequest>,
 ) -> Result<Response, ApiError> {
     let key = idempotency_key(&headers)?;
-    // Validate now, so a bad mission is answered here and never queued.
-    let input = request.to_input().map_err(ApiError::InvalidMission)?;
-    state
-        .limits
-        .check(&input)
-        .map_err(ApiError::InvalidMission)?;
+    // Validate now, so a bad mission is answered here and never queued. Parsing a large map
+    // or rasterising a field takes milliseconds to a second: off the async threads.
+    let limits = state.limits;
+    let (request, input) = tokio::task::spawn_blocking(move || {
+        let input = request.to_input().map_err(ApiError::InvalidMission)?;
+        limits.check(&input).map_err(ApiError::InvalidMission)?;
+        Ok::<_, ApiError>((request, input))
+    })
+    .await
+    .map_err(|err| ApiError::Internal(format!("mission validation task: {err}")))??;
     // The fingerprint is of the request as parsed, so spacing and key order do not matter.
     let key = key.map(|key| IdempotencyKey {
         client: client.map(|c| c.0.0).unwrap_or_default(),

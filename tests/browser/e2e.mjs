@@ -14,7 +14,8 @@ import { createInterface } from 'node:readline';
 import { createServer, request as httpRequest } from 'node:http';
 import { chromium } from 'playwright-core';
 
-const ROOT = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
+const HERE = dirname(fileURLToPath(import.meta.url));
+const ROOT = resolve(HERE, '../..');
 const BIN = process.env.GASWARM_BIN || join(ROOT, 'target/release/gaswarm');
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 const ARTEFACTS = resolve(process.env.GASWARM_BROWSER_ARTEFACTS || join(ROOT, 'target/browser'));
@@ -177,6 +178,69 @@ test('a pasted map with a fault shows the problem naming the row', async () => {
   await page.locator('#error:not([hidden])').waitFor({ timeout: DEADLINE_MS });
   const text = await page.textContent('#error');
   check(text.includes('map.rows[1]'), `error shows ${JSON.stringify(text)}`);
+  await page.close();
+});
+
+test('a GeoJSON field with a pond and a no-go file: previewed on its grid, planned, with its downloads', async () => {
+  const { page, errors } = await openPage(context, base);
+  await page.selectOption('#source', 'field');
+  check(await page.locator('#map-part').isHidden(), 'the map choice is hidden for a field');
+  await page.fill('#uavs', '3');
+  await page.fill('#field-cell', '20');
+  await page.fill('#field-launch', '47.3901, 8.5401');
+  await page.setInputFiles('#no-go-file', join(ROOT, 'tests/exports/house.geojson'));
+  await page.setInputFiles('#field-file', join(ROOT, 'tests/exports/field.geojson'));
+  // Loading the field previews it: the grid over the outline, and its figures.
+  await page.locator('#plan svg.preview path.outline').waitFor({ timeout: DEADLINE_MS });
+  const facts = await page.textContent('#preview-facts');
+  const match = /^(\d+) x (\d+) cells, (\d+) free/.exec(facts);
+  check(match, `preview facts ${JSON.stringify(facts)}`);
+  const free = Number(match[3]);
+  check(free > 0 && free < Number(match[1]) * Number(match[2]), `free cells ${free} of ${match[1]} x ${match[2]}`);
+  check((await page.locator('#plan svg.preview circle.launch').count()) === 3, 'three launch cells');
+  await page.screenshot({ path: join(ARTEFACTS, 'field-preview.png'), fullPage: true });
+  // Three rings: the field, its pond and the house.
+  const outline = await page.getAttribute('#plan svg.preview path.outline', 'd');
+  check((outline.match(/M/g) || []).length === 3, `outline rings: ${outline}`);
+  // A click on the preview adds a launch point and previews again.
+  await page.locator('#plan svg.preview circle.launch').first().click();
+  await page.waitForFunction(() => document.getElementById('field-launch').value.trim().split('\n').length === 2, null, { timeout: DEADLINE_MS });
+  await page.fill('#field-launch', '47.3901, 8.5401');
+  await page.click('#submit');
+  await waitStatus(page, 'succeeded');
+  await page.locator('#plan svg polyline.path').nth(2).waitFor({ timeout: DEADLINE_MS });
+  // A field carries its own georeference: GeoJSON and ground-station files for every UAV.
+  check((await page.locator('#download-list a').count()) === 8, 'eight downloads');
+  await page.screenshot({ path: join(ARTEFACTS, 'field.png'), fullPage: true });
+  check(errors.length === 0, `page errors: ${errors}`);
+  await page.close();
+});
+
+test('a KML field dropped on the page is previewed; a bad launch point names its line', async () => {
+  const { page, errors } = await openPage(context, base);
+  await page.selectOption('#source', 'field');
+  await page.fill('#field-cell', '25');
+  const kml = readFileSync(join(HERE, 'field.kml'), 'utf8');
+  const transfer = await page.evaluateHandle((text) => {
+    const data = new DataTransfer();
+    data.items.add(new File([text], 'field.kml', { type: 'application/vnd.google-earth.kml+xml' }));
+    return data;
+  }, kml);
+  await page.dispatchEvent('#field-drop', 'drop', { dataTransfer: transfer });
+  await page.locator('#plan svg.preview path.free').waitFor({ timeout: DEADLINE_MS });
+  check((await page.textContent('#field-name')).includes('field.kml'), 'the dropped file is named');
+  // A launch point in the hole is refused by the server, which says which one.
+  await page.fill('#field-launch', '47.39075, 8.54125');
+  await page.click('#preview');
+  await page.locator('#error:not([hidden])').waitFor({ timeout: DEADLINE_MS });
+  const text = await page.textContent('#error');
+  check(text.includes('launch[0]'), `error shows ${JSON.stringify(text)}`);
+  await page.fill('#field-launch', 'north pad');
+  await page.click('#submit');
+  check((await page.textContent('#error')).includes('line 1'), 'a malformed launch line is named');
+  // The refused preview is the one failed request the browser logs.
+  const others = errors.filter((error) => !/status of 422/.test(error));
+  check(others.length === errors.length - 1, `page errors: ${errors}`);
   await page.close();
 });
 

@@ -1,4 +1,5 @@
-// gaswarm's mission page: submit a mission, follow it live, draw the plan, download exports.
+// gaswarm's mission page: submit a mission (a cell map, or a field file with launch points,
+// previewed on its grid first), follow it live, draw the plan, download exports.
 //
 // Every call goes through api(), which adds `Authorization: Bearer` once a token is known and
 // asks for one when the server answers 401. The event stream is read with fetch() rather than
@@ -74,26 +75,299 @@ function numberIn(id) {
   return text === '' ? undefined : Number(text);
 }
 
+/** The field the page holds: what was read from the files, as the API takes it. */
+const field = { boundary: null, kml: null, noGo: [], name: '' };
+
+/** The `field` object of a request, from the loaded files and the field inputs. */
+function fieldFromForm() {
+  if (!field.boundary && !field.kml) throw new Error('Load a field file (GeoJSON or KML) first.');
+  const spec = { cell_size_m: numberIn('field-cell') };
+  if (field.boundary) spec.boundary = field.boundary;
+  else spec.kml = field.kml;
+  if (field.noGo.length) spec.no_go = field.noGo;
+  const rotation = $('field-rotation').value.trim();
+  if (rotation !== '') spec.rotation_deg = rotation.toLowerCase() === 'auto' ? 'auto' : Number(rotation);
+  const margin = numberIn('field-margin');
+  if (margin !== undefined) spec.margin_m = margin;
+  spec.rule = $('field-rule').value;
+  return spec;
+}
+
+/** The launch points typed one `lat, lon` per line. */
+function launchFromForm() {
+  const points = [];
+  $('field-launch').value.split(/\r?\n/).forEach((line, index) => {
+    const text = line.trim();
+    if (text === '') return;
+    const parts = text.split(/[\s,;]+/).filter((part) => part !== '');
+    const [lat, lon] = parts.map(Number);
+    if (parts.length !== 2 || !Number.isFinite(lat) || !Number.isFinite(lon)) {
+      throw new Error(`Launch point on line ${index + 1}: write "lat, lon" in degrees, not ${JSON.stringify(text)}.`);
+    }
+    points.push({ lat, lon });
+  });
+  return points;
+}
+
+/** The altitude and speed inputs, as far as they are filled in. */
+function flightFromForm() {
+  const flight = {};
+  const optional = { altitude_m: 'geo-alt', speed_m_s: 'geo-speed' };
+  for (const [name, id] of Object.entries(optional)) {
+    const value = numberIn(id);
+    if (value !== undefined) flight[name] = value;
+  }
+  return flight;
+}
+
 /** The CreateJobRequest the form describes. */
 function missionFromForm() {
+  const uavs = Number($('uavs').value);
+  const planner = $('planner').value;
+  if ($('source').value === 'field') {
+    const mission = { field: { ...fieldFromForm(), ...flightFromForm() }, uavs, planner };
+    const launch = launchFromForm();
+    if (launch.length) mission.launch = launch;
+    return mission;
+  }
   const name = $('map-name').value;
   const map = name
     ? { name }
     : { rows: $('map-rows').value.split(/\r?\n/).map((row) => row.trim()).filter((row) => row !== '') };
-  const mission = { map, uavs: Number($('uavs').value), planner: $('planner').value };
+  const mission = { map, uavs, planner };
   const lat = numberIn('geo-lat');
   const lon = numberIn('geo-lon');
   const cellSize = numberIn('geo-cell');
   if (lat !== undefined || lon !== undefined || cellSize !== undefined) {
-    const geo = { origin: { lat, lon }, cell_size_m: cellSize };
-    const optional = { rotation_deg: 'geo-rotation', altitude_m: 'geo-alt', speed_m_s: 'geo-speed' };
-    for (const [field, id] of Object.entries(optional)) {
-      const value = numberIn(id);
-      if (value !== undefined) geo[field] = value;
-    }
+    const geo = { origin: { lat, lon }, cell_size_m: cellSize, ...flightFromForm() };
+    const rotation = numberIn('geo-rotation');
+    if (rotation !== undefined) geo.rotation_deg = rotation;
     mission.geo = geo;
   }
   return mission;
+}
+
+function onSourceChoice() {
+  const isField = $('source').value === 'field';
+  $('map-part').hidden = isField;
+  $('geo-part').hidden = isField;
+  $('field-part').hidden = !isField;
+}
+
+/** The rings (lists of [lon, lat]) of every polygon in a GeoJSON value. */
+function geojsonRings(value) {
+  if (!value || typeof value !== 'object') return [];
+  switch (value.type) {
+    case 'FeatureCollection': return (value.features || []).flatMap(geojsonRings);
+    case 'Feature': return geojsonRings(value.geometry);
+    case 'GeometryCollection': return (value.geometries || []).flatMap(geojsonRings);
+    case 'Polygon': return value.coordinates || [];
+    case 'MultiPolygon': return (value.coordinates || []).flat();
+    default: return [];
+  }
+}
+
+/** The rings of every polygon in a KML document, read with the browser's XML parser. */
+function kmlRings(text) {
+  const doc = new DOMParser().parseFromString(text, 'application/xml');
+  if (doc.getElementsByTagName('parsererror').length) throw new Error('The KML file is not well-formed XML.');
+  const rings = [];
+  for (const polygon of doc.getElementsByTagNameNS('*', 'Polygon')) {
+    for (const coordinates of polygon.getElementsByTagNameNS('*', 'coordinates')) {
+      const ring = coordinates.textContent.trim().split(/\s+/).map((tuple) => tuple.split(',').slice(0, 2).map(Number));
+      if (ring.length) rings.push(ring);
+    }
+  }
+  return rings;
+}
+
+/** Reads a field file: KML when it looks like XML, else GeoJSON. */
+async function loadFieldFile(file) {
+  showError('');
+  if (!file) return;
+  try {
+    const text = await file.text();
+    if (/^\s*</.test(text)) {
+      if (!kmlRings(text).length) throw new Error('The KML file has no polygon.');
+      Object.assign(field, { boundary: null, kml: text });
+    } else {
+      let value;
+      try {
+        value = JSON.parse(text);
+      } catch (err) {
+        throw new Error(`The file is neither KML nor JSON: ${err.message}`);
+      }
+      if (!geojsonRings(value).length) throw new Error('The GeoJSON file has no Polygon or MultiPolygon.');
+      Object.assign(field, { boundary: value, kml: null });
+    }
+    field.name = file.name;
+    $('field-name').textContent = `Field: ${file.name}`;
+    await preview();
+  } catch (err) {
+    showError(err.message);
+  }
+}
+
+async function loadNoGoFile(file) {
+  showError('');
+  field.noGo = [];
+  if (!file) return;
+  try {
+    const value = JSON.parse(await file.text());
+    if (!geojsonRings(value).length) throw new Error('The no-go file has no Polygon or MultiPolygon.');
+    // The API takes a list of geometries, Features or FeatureCollections.
+    field.noGo = [value];
+    if (field.boundary || field.kml) await preview();
+  } catch (err) {
+    showError(`No-go zones: ${err.message}`);
+  }
+}
+
+/** Every ring the page knows of the field, in lon/lat, and the KML or GeoJSON's kind. */
+function outlineRings() {
+  const rings = field.boundary ? geojsonRings(field.boundary) : field.kml ? kmlRings(field.kml) : [];
+  return rings.concat(field.noGo.flatMap(geojsonRings));
+}
+
+// The grid on the Earth (see src/geo.rs): the origin is the north-west corner of cell [0, 0],
+// "up" points at azimuth rotation_deg, and north/east metres become degrees with the WGS 84
+// radii at the origin. The drawing uses this tangent plane: exact enough to see the grid
+// over the outline (the server's own projection is geodesic).
+const WGS84_A = 6378137;
+const WGS84_E2 = (1 / 298.257223563) * (2 - 1 / 298.257223563);
+function radii(latDeg) {
+  const sin = Math.sin((latDeg * Math.PI) / 180);
+  const w = 1 - WGS84_E2 * sin * sin;
+  return { meridian: (WGS84_A * (1 - WGS84_E2)) / w ** 1.5, prime: WGS84_A / Math.sqrt(w) };
+}
+
+/** [col, row] in cells of a [lon, lat] point, for a grid with georeference `geo`. */
+function toGrid(geo, [lon, lat]) {
+  const { meridian, prime } = radii(geo.origin.lat);
+  const rad = Math.PI / 180;
+  const north = (lat - geo.origin.lat) * rad * meridian;
+  const east = (lon - geo.origin.lon) * rad * prime * Math.cos(geo.origin.lat * rad);
+  const theta = geo.rotation_deg * rad;
+  const v = north * Math.cos(theta) + east * Math.sin(theta);
+  const u = -north * Math.sin(theta) + east * Math.cos(theta);
+  return [u / geo.cell_size_m, -v / geo.cell_size_m];
+}
+
+/** {lat, lon} of a point [col, row] in cells. */
+function toEarth(geo, [col, row]) {
+  const { meridian, prime } = radii(geo.origin.lat);
+  const rad = Math.PI / 180;
+  const u = col * geo.cell_size_m;
+  const v = -row * geo.cell_size_m;
+  const theta = geo.rotation_deg * rad;
+  const north = v * Math.cos(theta) - u * Math.sin(theta);
+  const east = v * Math.sin(theta) + u * Math.cos(theta);
+  return {
+    lat: geo.origin.lat + north / meridian / rad,
+    lon: geo.origin.lon + east / (prime * Math.cos(geo.origin.lat * rad)) / rad,
+  };
+}
+
+const SVG_NS = 'http://www.w3.org/2000/svg';
+function svgElement(name, attributes) {
+  const element = document.createElementNS(SVG_NS, name);
+  for (const [key, value] of Object.entries(attributes)) element.setAttribute(key, value);
+  return element;
+}
+
+/** One path of unit squares, a run of cells per rectangle, for the cells `keep` accepts. */
+function cellRuns(rows, keep) {
+  const parts = [];
+  rows.forEach((row, r) => {
+    let start = -1;
+    for (let c = 0; c <= row.length; c++) {
+      const inside = c < row.length && keep(r, c, row[c]);
+      if (inside && start < 0) start = c;
+      if (!inside && start >= 0) {
+        parts.push(`M${start} ${r}h${c - start}v1h${start - c}z`);
+        start = -1;
+      }
+    }
+  });
+  return parts.join('');
+}
+
+/** The preview's grid drawn over the field's outline; a click adds a launch point there. */
+function drawPreview(view) {
+  const { geo, rows, starts, dropped } = view;
+  const rings = outlineRings().map((ring) => ring.map((point) => toGrid(geo, point)));
+  let [minX, minY, maxX, maxY] = [0, 0, view.width, view.height];
+  for (const [x, y] of rings.flat()) {
+    minX = Math.min(minX, x); minY = Math.min(minY, y);
+    maxX = Math.max(maxX, x); maxY = Math.max(maxY, y);
+  }
+  const pad = Math.max(1, 0.03 * Math.max(maxX - minX, maxY - minY));
+  const svg = svgElement('svg', {
+    viewBox: `${minX - pad} ${minY - pad} ${maxX - minX + 2 * pad} ${maxY - minY + 2 * pad}`,
+    class: 'preview',
+    role: 'img',
+    'aria-label': `grid preview: ${view.free_cells} free cells`,
+  });
+  const droppedCells = new Set(dropped.cells.map(([r, c]) => `${r},${c}`));
+  svg.append(svgElement('path', { class: 'free', d: cellRuns(rows, (r, c, ch) => ch !== '#' && !droppedCells.has(`${r},${c}`)) }));
+  svg.append(svgElement('path', { class: 'dropped', d: cellRuns(rows, (r, c) => droppedCells.has(`${r},${c}`)) }));
+  svg.append(svgElement('path', {
+    class: 'outline',
+    d: rings.map((ring) => `M${ring.map(([x, y]) => `${x} ${y}`).join('L')}z`).join(''),
+    'vector-effect': 'non-scaling-stroke',
+  }));
+  starts.forEach(([r, c], uav) => {
+    const marker = svgElement('circle', { class: 'launch', cx: c + 0.5, cy: r + 0.5, r: 0.4 });
+    marker.append(svgElement('title', {}));
+    marker.firstChild.textContent = `UAV ${uav} starts at cell [${r}, ${c}]`;
+    svg.append(marker);
+  });
+  svg.addEventListener('click', (event) => {
+    const matrix = svg.getScreenCTM();
+    if (!matrix) return;
+    const point = new DOMPoint(event.clientX, event.clientY).matrixTransform(matrix.inverse());
+    const { lat, lon } = toEarth(geo, [point.x, point.y]);
+    const launch = $('field-launch');
+    launch.value = `${launch.value.trimEnd()}${launch.value.trim() ? '\n' : ''}${lat.toFixed(7)}, ${lon.toFixed(7)}`;
+    preview();
+  });
+  const title = Object.assign(document.createElement('p'), {
+    className: 'hint',
+    textContent: view.starts.length
+      ? 'Grid preview: free cells in blue, dropped cells (no launch point reaches them) in red, start cells as dots. Click to add a launch point.'
+      : 'Grid preview: free cells in blue. Click in the field to add a launch point.',
+  });
+  $('plan').replaceChildren(title, svg);
+}
+
+/** Asks the server to lay the grid over the field, and draws and reports what it made. */
+async function preview() {
+  showError('');
+  let body;
+  try {
+    // Without launch points the preview lays the grid only: no starts, nothing dropped yet.
+    body = { field: fieldFromForm() };
+    const launch = launchFromForm();
+    if (launch.length) Object.assign(body, { launch, uavs: Number($('uavs').value) });
+  } catch (err) {
+    showError(err.message);
+    return;
+  }
+  const response = await api('/v1/fields/preview', {
+    method: 'POST',
+    headers: { 'Content-Type': 'application/json' },
+    body: JSON.stringify(body),
+  });
+  if (!response.ok) {
+    showError(await problemText(response));
+    return;
+  }
+  const view = await response.json();
+  const droppedText = view.dropped.count ? `, ${view.dropped.count} dropped (unreachable)` : '';
+  $('preview-facts').textContent =
+    `${view.height} x ${view.width} cells, ${view.free_cells} free${droppedText}, rotation ${view.rotation_deg.toFixed(1)}°`;
+  $('preview-facts').hidden = false;
+  drawPreview(view);
 }
 
 function setStatus(status) {
@@ -263,11 +537,18 @@ async function download(href) {
 async function submit(event) {
   event.preventDefault();
   showError('');
+  let mission;
+  try {
+    mission = missionFromForm();
+  } catch (err) {
+    showError(err.message);
+    return;
+  }
   current?.controller.abort();
   const response = await api('/v1/jobs', {
     method: 'POST',
     headers: { 'Content-Type': 'application/json' },
-    body: JSON.stringify(missionFromForm()),
+    body: JSON.stringify(mission),
   });
   if (!response.ok) {
     showError(await problemText(response));
@@ -289,7 +570,26 @@ async function cancel() {
   // The event stream brings the end.
 }
 
+/** A file dropped on the drop zone is read as the field. */
+function onDrop(event) {
+  event.preventDefault();
+  $('field-drop').classList.remove('over');
+  const [file] = event.dataTransfer?.files || [];
+  if (file) loadFieldFile(file);
+}
+
 $('mission').addEventListener('submit', submit);
 $('cancel').addEventListener('click', cancel);
 $('map-name').addEventListener('change', onMapChoice);
+$('source').addEventListener('change', onSourceChoice);
+$('field-file').addEventListener('change', (event) => loadFieldFile(event.target.files[0]));
+$('no-go-file').addEventListener('change', (event) => loadNoGoFile(event.target.files[0]));
+$('preview').addEventListener('click', preview);
+$('field-drop').addEventListener('dragover', (event) => {
+  event.preventDefault();
+  $('field-drop').classList.add('over');
+});
+$('field-drop').addEventListener('dragleave', () => $('field-drop').classList.remove('over'));
+$('field-drop').addEventListener('drop', onDrop);
+onSourceChoice();
 loadMaps().then(onMapChoice);
