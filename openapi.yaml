@@ -95,6 +95,7 @@ paths:
         '413': { $ref: '#/components/responses/TooLarge' }
         '415': { $ref: '#/components/responses/UnsupportedMediaType' }
         '422': { $ref: '#/components/responses/InvalidMission' }
+        '429': { $ref: '#/components/responses/QuotaExceeded' }
         '503': { $ref: '#/components/responses/Unavailable' }
     get:
       tags: [jobs]
@@ -451,7 +452,7 @@ components:
     bearerAuth:
       type: http
       scheme: bearer
-      description: Only when the server has tokens (`--api-token`, `--api-token-file`, `GASWARM_API_TOKENS`); every `/v1` route then needs one, and `/metrics` unless `--metrics-public`.
+      description: Only when the server has tokens (`--api-token`, `--api-token-file`, `GASWARM_API_TOKENS`); every `/v1` route then needs one, and `/metrics` unless `--metrics-public`. Each token is a client, and a client lists, reads, exports, follows and cancels its own jobs only (another client's job answers 404); a token marked `admin` in the token file sees every client's.
   responses:
     Unauthorized:
       description: "Tokens are configured and the request has no valid `Authorization: Bearer` token."
@@ -462,8 +463,17 @@ components:
         application/problem+json:
           schema: { $ref: '#/components/schemas/Problem' }
           example: { type: 'urn:gaswarm:problem:unauthorized', title: Unauthorized, status: 401, detail: 'this route needs an Authorization: Bearer <token> header' }
+    QuotaExceeded:
+      description: 'This client has its share of the queue (`--max-queued-per-client` jobs waiting) or of the event streams (`--max-event-streams-per-client`); retry after `Retry-After` seconds.'
+      headers:
+        Retry-After:
+          schema: { type: integer, minimum: 0 }
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:quota-exceeded', title: Client quota exceeded, status: 429, detail: 'this client has 32 jobs waiting, the most one client may queue (--max-queued-per-client); wait for some to start' }
     TooManyStreams:
-      description: '`--max-event-streams` streams are open; retry after `Retry-After` seconds.'
+      description: '`--max-event-streams` streams are open, or this client holds `--max-event-streams-per-client` (then the type is `quota-exceeded`); retry after `Retry-After` seconds.'
       headers:
         Retry-After:
           schema: { type: integer, minimum: 0 }

@@ -29,6 +29,8 @@ pub struct Settings {
     pub limits: crate::wire::Limits,
     /// Event streams open at once; more get 429 with `Retry-After`.
     pub max_event_streams: usize,
+    /// Event streams one client may hold open at once.
+    pub max_event_streams_per_client: usize,
     /// Bounds on connections: timeouts, counts and the header size.
     pub connections: ConnectionLimits,
 }
@@ -74,25 +76,109 @@ impl Default for ConnectionLimits {
     }
 }
 
-/// A bearer token, with a `Debug` that does not show it.
+/// A bearer token, with a `Debug` that does not show it, and the client it names.
 #[derive(Clone, PartialEq, Eq)]
-pub struct ApiToken(pub String);
+pub struct ApiToken {
+    /// The secret.
+    pub token: String,
+    /// The client's name (its jobs are its own); `None`: the client is known by a digest of
+    /// the token.
+    pub client: Option<String>,
+    /// An operator: sees and cancels every client's jobs.
+    pub admin: bool,
+}
 
 impl std::fmt::Debug for ApiToken {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("ApiToken(<redacted>)")
+        f.debug_struct("ApiToken")
+            .field("token", &"<redacted>")
+            .field("client", &self.client)
+            .field("admin", &self.admin)
+            .finish()
     }
 }
 
+/// The longest client name in a token file.
+pub const MAX_CLIENT_NAME_CHARS: usize = 64;
+
+impl ApiToken {
+    fn secret(text: &str) -> Result<String, String> {
+        if text.is_empty() || !text.bytes().all(|b| b.is_ascii_graphic()) {
+            return Err("a token is one or more visible ASCII characters".to_owned());
+        }
+        Ok(text.to_owned())
+    }
+
+    /// One line of a token file: `TOKEN`, `NAME TOKEN` or `NAME TOKEN admin`, fields
+    /// separated by blanks. A name is 1 to 64 letters, digits, `.`, `_` or `-`, starting
+    /// with a letter.
+    ///
+    /// # Errors
+    /// Naming the field at fault.
+    pub fn from_line(line: &str) -> Result<ApiToken, String> {
+        let fields: Vec<&str> = line.split_ascii_whitespace().collect();
+        let (name, token, admin) = match fields.as_slice() {
+            [token] => (None, *token, false),
+            [name, token] => (Some(*name), *token, false),
+            [name, token, "admin"] => (Some(*name), *token, true),
+            [_, _, role] => {
+                return Err(format!(
+                    "the third field is {role:?}; the only role is \"admin\""
+                ));
+            }
+            _ => {
+                return Err(
+                    "write TOKEN, NAME TOKEN or NAME TOKEN admin, separated by blanks".to_owned(),
+                );
+            }
+        };
+        if let Some(name) = name {
+            let valid = name.len() <= MAX_CLIENT_NAME_CHARS
+                && name.starts_with(|c: char| c.is_ascii_alphabetic())
+                && name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'));
+            // 16 hex digits are the id of an unnamed token's client.
+            let like_unnamed = name.len() == 16 && name.bytes().all(|b| b.is_ascii_hexdigit());
+            if !valid || like_unnamed {
+                return Err(format!(
+                    "the client name {name:?} is not 1 to {MAX_CLIENT_NAME_CHARS} letters, digits, \
+                     '.', '_' or '-' starting with a letter (and not 16 hex digits)"
+                ));
+            }
+        }
+        Ok(ApiToken {
+            token: ApiToken::secret(token)?,
+            client: name.map(str::to_owned),
+            admin,
+        })
+    }
+}
+
+/// The first token given twice with different clients or roles, if any: the same secret
+/// cannot be two clients.
+pub fn conflicting_token(tokens: &[ApiToken]) -> Option<&ApiToken> {
+    tokens.iter().enumerate().find_map(|(idx, token)| {
+        tokens[..idx]
+            .iter()
+            .any(|earlier| {
+                earlier.token == token.token
+                    && (earlier.client != token.client || earlier.admin != token.admin)
+            })
+            .then_some(token)
+    })
+}
+
+/// `--api-token` and `GASWARM_API_TOKENS`: bare tokens, each its own unnamed client.
 impl std::str::FromStr for ApiToken {
     type Err = String;
 
     fn from_str(text: &str) -> Result<ApiToken, String> {
-        let token = text.trim();
-        if token.is_empty() || !token.bytes().all(|b| b.is_ascii_graphic()) {
-            return Err("a token is one or more visible ASCII characters".to_owned());
-        }
-        Ok(ApiToken(token.to_owned()))
+        Ok(ApiToken {
+            token: ApiToken::secret(text.trim())?,
+            client: None,
+            admin: false,
+        })
     }
 }
 
@@ -100,6 +186,10 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
 /// Relative to the working directory; the container image sets `/data`, its volume.
 pub const DEFAULT_DATA_DIR: &str = "./data";
 pub const DEFAULT_QUEUE_CAPACITY: usize = 64;
+/// Half the queue: one client alone can never fill it.
+pub const DEFAULT_MAX_QUEUED_PER_CLIENT: usize = DEFAULT_QUEUE_CAPACITY / 2;
+/// An eighth of the streams: one client alone can never take them all.
+pub const DEFAULT_MAX_EVENT_STREAMS_PER_CLIENT: usize = DEFAULT_MAX_EVENT_STREAMS / 8;
 pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
 pub const DEFAULT_BODY_LIMIT: usize = 1024 * 1024;
 /// One hour: a run of the paper's largest setting takes minutes on a few cores.
@@ -118,6 +208,8 @@ impl Settings {
                 workers,
                 parallel_jobs: None,
                 queue_capacity: DEFAULT_QUEUE_CAPACITY,
+                max_queued_per_client: DEFAULT_MAX_QUEUED_PER_CLIENT,
+                max_running_per_client: usize::MAX,
                 max_attempts: DEFAULT_MAX_ATTEMPTS,
                 job_timeout: Some(Duration::from_secs(DEFAULT_JOB_TIMEOUT_SECS)),
                 retention: Some(Duration::from_secs(DEFAULT_RETENTION_SECS)),
@@ -132,6 +224,7 @@ impl Settings {
             metrics_public: false,
             limits: crate::wire::Limits::default(),
             max_event_streams: DEFAULT_MAX_EVENT_STREAMS,
+            max_event_streams_per_client: DEFAULT_MAX_EVENT_STREAMS_PER_CLIENT,
             connections: ConnectionLimits::default(),
         }
     }

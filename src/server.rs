@@ -83,11 +83,14 @@ pub async fn serve_then(
         cors_origins,
         body_limit: settings.body_limit,
         retry_after_secs: settings.retry_after_secs,
-        tokens: http::auth::ApiTokens::new(settings.api_tokens.iter().map(|t| t.0.as_str())),
+        tokens: http::auth::ApiTokens::new(&settings.api_tokens),
         metrics_public: settings.metrics_public,
         limits: settings.limits,
         event_streams: Arc::new(tokio::sync::Semaphore::new(settings.max_event_streams)),
         max_event_streams: settings.max_event_streams,
+        client_streams: Arc::new(http::events::ClientStreams::new(
+            settings.max_event_streams_per_client,
+        )),
     };
     info!(
         data_dir = %settings.data_dir.display(),

@@ -20,6 +20,13 @@ pub(crate) struct ServeArgs {
     /// Jobs that may wait for a worker; beyond that, submissions get 503 with Retry-After.
     #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = gaswarm::config::DEFAULT_QUEUE_CAPACITY)]
     pub queue_capacity: usize,
+    /// Jobs one client (one token's name, or one unnamed token) may have waiting; beyond that
+    /// its submissions get 429 with Retry-After. Clients' jobs are started in turn.
+    #[arg(long, env = "GASWARM_MAX_QUEUED_PER_CLIENT", default_value_t = gaswarm::config::DEFAULT_MAX_QUEUED_PER_CLIENT)]
+    pub max_queued_per_client: usize,
+    /// Jobs of one client planned at once; 0: no cap (clients' jobs still start in turn).
+    #[arg(long, env = "GASWARM_MAX_RUNNING_PER_CLIENT", default_value_t = 0)]
+    pub max_running_per_client: usize,
     /// Directory of the job store (SQLite, created if missing).
     #[arg(long, env = "GASWARM_DATA_DIR", default_value = gaswarm::config::DEFAULT_DATA_DIR)]
     pub data_dir: PathBuf,
@@ -60,7 +67,9 @@ pub(crate) struct ServeArgs {
         hide_env_values = true
     )]
     pub api_tokens: Vec<gaswarm::config::ApiToken>,
-    /// File of bearer tokens, one a line (blank lines and lines starting with # skipped).
+    /// File of bearer tokens, one a line: TOKEN, NAME TOKEN, or NAME TOKEN admin (blank lines
+    /// and lines starting with # skipped). A named client's jobs are its own; an admin sees
+    /// every client's.
     #[arg(long, env = "GASWARM_API_TOKEN_FILE")]
     pub api_token_file: Option<PathBuf>,
     /// Serve /metrics without a token even when tokens are set.
@@ -87,6 +96,9 @@ pub(crate) struct ServeArgs {
     /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
     #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
     pub max_event_streams: usize,
+    /// Event streams one client may hold open at once; more get 429 with Retry-After.
+    #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS_PER_CLIENT", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS_PER_CLIENT)]
+    pub max_event_streams_per_client: usize,
     /// Time a client has to send a whole request head (e.g. 10s); a kept-alive connection
     /// idle this long is closed too.
     #[arg(long, env = "GASWARM_HEADER_TIMEOUT", default_value_t = seconds(gaswarm::config::DEFAULT_HEADER_TIMEOUT_SECS))]
@@ -119,6 +131,11 @@ impl ServeArgs {
             .max(1);
         let mut settings = gaswarm::config::Settings::new(self.data_dir.clone(), workers);
         settings.jobs.queue_capacity = self.queue_capacity;
+        settings.jobs.max_queued_per_client = self.max_queued_per_client;
+        settings.jobs.max_running_per_client = match self.max_running_per_client {
+            0 => usize::MAX,
+            cap => cap,
+        };
         settings.jobs.parallel_jobs = self.parallel_jobs;
         settings.jobs.max_attempts = self.max_attempts.max(1);
         settings.cors_origins = self.cors_origins.clone();
@@ -137,8 +154,7 @@ impl ServeArgs {
                 if line.is_empty() || line.starts_with('#') {
                     continue;
                 }
-                let token = line
-                    .parse()
+                let token = gaswarm::config::ApiToken::from_line(line)
                     .map_err(|err| anyhow!("{}, line {}: {err}", path.display(), idx + 1))?;
                 settings.api_tokens.push(token);
             }
@@ -152,6 +168,13 @@ impl ServeArgs {
                 );
             }
         }
+        if let Some(token) = gaswarm::config::conflicting_token(&settings.api_tokens) {
+            bail!(
+                "a token is given twice for different clients or roles (the second time for {}); \
+                 give each client its own token",
+                token.client.as_deref().unwrap_or("an unnamed client")
+            );
+        }
         settings.metrics_public = self.metrics_public;
         settings.limits = gaswarm::wire::Limits {
             max_side: self.max_map_side,
@@ -162,6 +185,7 @@ impl ServeArgs {
             max_evaluations: self.max_evaluations,
         };
         settings.max_event_streams = self.max_event_streams;
+        settings.max_event_streams_per_client = self.max_event_streams_per_client;
         let positive = |d: std::time::Duration| d.max(std::time::Duration::from_millis(1));
         settings.connections = gaswarm::config::ConnectionLimits {
             header_timeout: positive(*self.header_timeout),
@@ -334,7 +358,11 @@ mod tests {
             "--metrics-public",
         ])
         .unwrap();
-        let tokens: Vec<&str> = settings.api_tokens.iter().map(|t| t.0.as_str()).collect();
+        let tokens: Vec<&str> = settings
+            .api_tokens
+            .iter()
+            .map(|t| t.token.as_str())
+            .collect();
         assert_eq!(tokens, ["cli-token", "file-one", "file-two"]);
         assert_eq!(
             settings.jobs.job_timeout,
@@ -369,9 +397,27 @@ mod tests {
             let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
             assert!(err.contains("holds no token"), "{err}");
         }
-        std::fs::write(&file, "bad token\n").unwrap();
+        std::fs::write(&file, "# clients\nbad token root\n").unwrap();
         let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
-        assert!(err.contains("line 1"), "{err}");
+        assert!(err.contains("line 2") && err.contains("admin"), "{err}");
+        std::fs::write(&file, "alpha t-1\nalpha t-2\nops t-3 admin\n").unwrap();
+        let named = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap();
+        let clients: Vec<(Option<&str>, bool)> = named
+            .api_tokens
+            .iter()
+            .map(|t| (t.client.as_deref(), t.admin))
+            .collect();
+        assert_eq!(
+            clients,
+            [
+                (Some("alpha"), false),
+                (Some("alpha"), false),
+                (Some("ops"), true)
+            ]
+        );
+        std::fs::write(&file, "alpha t-1\nbeta t-1\n").unwrap();
+        let err = serve_settings(&["--api-token-file", file.to_str().unwrap()]).unwrap_err();
+        assert!(err.contains("twice") && err.contains("beta"), "{err}");
     }
 
     #[test]

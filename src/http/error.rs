@@ -64,6 +64,10 @@ pub enum ApiError {
     /// Every event-stream slot is taken — 429 with `Retry-After`.
     #[error("{limit} event streams are open, the most this server keeps (--max-event-streams)")]
     TooManyStreams { limit: usize, retry_after: u64 },
+    /// One client's share of the queue or of the event streams is taken — 429 with
+    /// `Retry-After`.
+    #[error("{detail}")]
+    QuotaExceeded { detail: String, retry_after: u64 },
     /// A server fault; the cause is logged, the client gets a generic detail — 500.
     #[error("{0}")]
     Internal(String),
@@ -90,6 +94,7 @@ impl ApiError {
             ApiError::Unauthorized { .. } => ProblemKind::Unauthorized,
             ApiError::IdempotencyConflict { .. } => ProblemKind::IdempotencyConflict,
             ApiError::TooManyStreams { .. } => ProblemKind::TooManyStreams,
+            ApiError::QuotaExceeded { .. } => ProblemKind::QuotaExceeded,
             ApiError::Internal(_) => ProblemKind::Internal,
         }
     }
@@ -143,7 +148,8 @@ impl IntoResponse for ApiError {
             HeaderValue::from_static("application/problem+json"),
         );
         if let ApiError::QueueFull { retry_after, .. }
-        | ApiError::TooManyStreams { retry_after, .. } = self
+        | ApiError::TooManyStreams { retry_after, .. }
+        | ApiError::QuotaExceeded { retry_after, .. } = self
         {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
         }
@@ -196,6 +202,10 @@ impl ApiError {
         match err {
             SubmitError::Queue(QueueError::Full { capacity }) => ApiError::QueueFull {
                 capacity,
+                retry_after,
+            },
+            SubmitError::Queue(err @ QueueError::ClientFull { .. }) => ApiError::QuotaExceeded {
+                detail: err.to_string(),
                 retry_after,
             },
             SubmitError::Queue(QueueError::Closed) => ApiError::ShuttingDown,

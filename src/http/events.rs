@@ -5,8 +5,9 @@
 //! (data: the job JSON, as `GET /v1/jobs/{id}` gives it) when the job is finished, and the
 //! stream closes. A finished job gives `done` at once. Comments keep the connection alive.
 
+use std::collections::HashMap;
 use std::convert::Infallible;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use axum::extract::State;
@@ -15,12 +16,68 @@ use futures_util::stream::{self, Stream};
 use tokio::sync::watch;
 use tokio_util::sync::CancellationToken;
 
+use super::auth::Client;
 use super::error::{ApiError, ApiPath};
 use super::jobs::job_id;
 use super::state::AppState;
 use super::views::job_view;
-use crate::jobs::{JobId, Jobs, LiveState};
+use crate::jobs::{JobId, Jobs, LiveState, Scope};
 use crate::wire::ProgressView;
+
+/// The event streams each client holds open, bounded per client.
+#[derive(Debug)]
+pub(crate) struct ClientStreams {
+    limit: usize,
+    /// A `std` mutex: a lookup and an add, never across an `.await`.
+    open: Mutex<HashMap<String, usize>>,
+}
+
+/// One client's open stream, given back when dropped.
+struct ClientStream {
+    streams: Arc<ClientStreams>,
+    client: String,
+}
+
+impl ClientStreams {
+    pub(crate) fn new(limit: usize) -> ClientStreams {
+        ClientStreams {
+            limit,
+            open: Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<String, usize>> {
+        self.open
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// A stream for `client`, unless it holds its most already.
+    fn open(self: &Arc<Self>, client: &str) -> Option<ClientStream> {
+        let mut open = self.lock();
+        let count = open.entry(client.to_owned()).or_default();
+        if *count >= self.limit {
+            return None;
+        }
+        *count += 1;
+        Some(ClientStream {
+            streams: Arc::clone(self),
+            client: client.to_owned(),
+        })
+    }
+}
+
+impl Drop for ClientStream {
+    fn drop(&mut self) {
+        let mut open = self.streams.lock();
+        if let Some(count) = open.get_mut(&self.client) {
+            *count -= 1;
+            if *count == 0 {
+                open.remove(&self.client);
+            }
+        }
+    }
+}
 
 struct Follow {
     jobs: Arc<Jobs>,
@@ -32,10 +89,13 @@ struct Follow {
     done: bool,
     /// This stream's slot of `--max-event-streams`, given back when the stream is dropped.
     _slot: tokio::sync::OwnedSemaphorePermit,
+    /// And of `--max-event-streams-per-client`.
+    _client_slot: ClientStream,
 }
 
 pub(crate) async fn job_events(
     State(state): State<AppState>,
+    client: Client,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
     let id = job_id(&id)?;
@@ -45,9 +105,21 @@ pub(crate) async fn job_events(
             limit: state.max_event_streams,
             retry_after: state.retry_after_secs,
         })?;
+    let client_slot =
+        state
+            .client_streams
+            .open(&client.id)
+            .ok_or_else(|| ApiError::QuotaExceeded {
+                detail: format!(
+                    "this client holds {} event streams open, the most one client may \
+                 (--max-event-streams-per-client); close one first",
+                    state.client_streams.limit
+                ),
+                retry_after: state.retry_after_secs,
+            })?;
     // Subscribe before reading the row, so an end between the two is not missed.
     let mut live = state.jobs.subscribe(id);
-    let Some((record, _)) = state.jobs.get(id).await? else {
+    let Some((record, _)) = state.jobs.get(id, &client.scope()).await? else {
         return Err(ApiError::NotFound {
             detail: format!("no job {id}"),
         });
@@ -65,6 +137,7 @@ pub(crate) async fn job_events(
         shutdown: state.shutdown.clone(),
         done: false,
         _slot: slot,
+        _client_slot: client_slot,
     };
     let events = stream::unfold(follow, |mut follow| async move {
         let event = follow.next_event().await?;
@@ -109,7 +182,8 @@ impl Follow {
             }
         }
         self.done = true;
-        let (record, progress) = self.jobs.get(self.id).await.ok()??;
+        // The stream was opened for a job this client sees: the end needs no second check.
+        let (record, progress) = self.jobs.get(self.id, &Scope::All).await.ok()??;
         if !record.status.is_terminal() {
             // Requeued by a shutdown: nothing final to tell.
             return None;

@@ -10,6 +10,7 @@ use axum::extract::State;
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 
+use super::auth::Client;
 use super::error::{ApiError, ApiPath};
 use super::jobs::job_id;
 use super::state::AppState;
@@ -27,15 +28,16 @@ struct Stored {
     geo: Option<GeoRef>,
 }
 
-async fn stored(state: &AppState, id: &str) -> Result<Stored, ApiError> {
+async fn stored(state: &AppState, client: &Client, id: &str) -> Result<Stored, ApiError> {
     let id = job_id(id)?;
-    let (record, _) = state
-        .jobs
-        .get(id)
-        .await?
-        .ok_or_else(|| ApiError::NotFound {
-            detail: format!("no job {id}"),
-        })?;
+    let (record, _) =
+        state
+            .jobs
+            .get(id, &client.scope())
+            .await?
+            .ok_or_else(|| ApiError::NotFound {
+                detail: format!("no job {id}"),
+            })?;
     let Some(result) = record.result.as_deref() else {
         return Err(ApiError::NoPlan {
             detail: format!(
@@ -104,9 +106,10 @@ fn file_name(id: JobId, name: &str) -> String {
 
 pub(crate) async fn plan_geojson(
     State(state): State<AppState>,
+    client: Client,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
-    let stored = stored(&state, &id).await?;
+    let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, export::write::GEOJSON_FILE);
     document(
         stored,
@@ -120,10 +123,11 @@ pub(crate) async fn plan_geojson(
 
 pub(crate) async fn mission_plan(
     State(state): State<AppState>,
+    client: Client,
     ApiPath((id, uav)): ApiPath<(String, String)>,
 ) -> Result<Response, ApiError> {
     let uav = uav_param(&uav)?;
-    let stored = stored(&state, &id).await?;
+    let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, &export::write::plan_file(uav));
     document(
         stored,
@@ -137,10 +141,11 @@ pub(crate) async fn mission_plan(
 
 pub(crate) async fn mission_waypoints(
     State(state): State<AppState>,
+    client: Client,
     ApiPath((id, uav)): ApiPath<(String, String)>,
 ) -> Result<Response, ApiError> {
     let uav = uav_param(&uav)?;
-    let stored = stored(&state, &id).await?;
+    let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, &export::write::waypoints_file(uav));
     document(
         stored,
@@ -154,9 +159,10 @@ pub(crate) async fn mission_waypoints(
 
 pub(crate) async fn plan_svg(
     State(state): State<AppState>,
+    client: Client,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
-    let stored = stored(&state, &id).await?;
+    let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, export::write::SVG_FILE);
     // Inline: a browser shows the picture rather than saving it.
     document(stored, export::SVG_CONTENT_TYPE, "inline", name, |s| {

@@ -98,7 +98,7 @@ pub(crate) fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, Api
 pub(crate) async fn create_job(
     State(state): State<AppState>,
     headers: HeaderMap,
-    client: Option<axum::Extension<Client>>,
+    client: Client,
     ApiJson(request): ApiJson<CreateJobRequest>,
 ) -> Result<Response, ApiError> {
     let key = idempotency_key(&headers)?;
@@ -114,7 +114,7 @@ pub(crate) async fn create_job(
     .map_err(|err| ApiError::Internal(format!("mission validation task: {err}")))??;
     // The fingerprint is of the request as parsed, so spacing and key order do not matter.
     let key = key.map(|key| IdempotencyKey {
-        client: client.map(|c| c.0.0).unwrap_or_default(),
+        client: client.id.clone(),
         key,
         body_sha256: Sha256::digest(serde_json::to_vec(&request).expect("a request serialises"))
             .iter()
@@ -130,7 +130,7 @@ pub(crate) async fn create_job(
     let stored = request.with_derived(&input);
     let submitted = state
         .jobs
-        .submit(&stored, request_id, key)
+        .submit(&stored, client.id.clone(), request_id, key)
         .await
         .map_err(|err| ApiError::from_submit(err, state.retry_after_secs))?;
     let record = submitted.record;
@@ -138,7 +138,11 @@ pub(crate) async fn create_job(
     if submitted.replayed {
         // The same key and body again: the earlier job, as it is now; nothing new queued.
         info!(job_id = %record.id, "idempotent retry: the existing job");
-        let progress = state.jobs.get(record.id).await?.and_then(|(_, p)| p);
+        let progress = state
+            .jobs
+            .get(record.id, &client.scope())
+            .await?
+            .and_then(|(_, p)| p);
         let view = job_view(record, progress)?;
         return Ok((
             StatusCode::OK,
@@ -165,23 +169,34 @@ pub(crate) async fn create_job(
 
 pub(crate) async fn get_job(
     State(state): State<AppState>,
+    client: Client,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
     let id = job_id(&id)?;
-    let (record, progress) = state.jobs.get(id).await?.ok_or_else(|| not_found(id))?;
+    let (record, progress) = state
+        .jobs
+        .get(id, &client.scope())
+        .await?
+        .ok_or_else(|| not_found(id))?;
     Ok(Json(job_view(record, progress)?).into_response())
 }
 
 pub(crate) async fn cancel_job(
     State(state): State<AppState>,
+    client: Client,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
     let id = job_id(&id)?;
-    match state.jobs.cancel(id).await? {
+    let scope = client.scope();
+    match state.jobs.cancel(id, &scope).await? {
         CancelOutcome::NotFound => Err(not_found(id)),
         CancelOutcome::Cancelled(record) => Ok(Json(job_view(record, None)?).into_response()),
         CancelOutcome::Stopping(record) => {
-            let progress = state.jobs.get(id).await?.and_then(|(_, progress)| progress);
+            let progress = state
+                .jobs
+                .get(id, &scope)
+                .await?
+                .and_then(|(_, progress)| progress);
             Ok((StatusCode::ACCEPTED, Json(job_view(record, progress)?)).into_response())
         }
         CancelOutcome::Finished(record) => Err(ApiError::JobFinished {
@@ -211,6 +226,7 @@ fn bad_param(field: &str, detail: String) -> ApiError {
 
 pub(crate) async fn list_jobs(
     State(state): State<AppState>,
+    client: Client,
     ApiQuery(params): ApiQuery<ListParams>,
 ) -> Result<Json<JobListView>, ApiError> {
     let status = params
@@ -251,7 +267,10 @@ pub(crate) async fn list_jobs(
         })
         .transpose()?;
     // One more than asked tells whether a next page exists.
-    let mut jobs = state.jobs.list(status, before, limit + 1).await?;
+    let mut jobs = state
+        .jobs
+        .list(&client.scope(), status, before, limit + 1)
+        .await?;
     let next_cursor = if jobs.len() > limit as usize {
         jobs.truncate(limit as usize);
         jobs.last().map(|(record, _)| record.id.cursor())

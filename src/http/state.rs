@@ -29,4 +29,6 @@ pub(crate) struct AppState {
     pub event_streams: Arc<tokio::sync::Semaphore>,
     /// The most event streams open at once (the semaphore's size).
     pub max_event_streams: usize,
+    /// The event streams each client holds open.
+    pub client_streams: Arc<super::events::ClientStreams>,
 }

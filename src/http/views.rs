@@ -114,6 +114,7 @@ mod tests {
             attempts: 1,
             cancel_requested: false,
             label: Some("yard".to_owned()),
+            client: String::new(),
             request: r#"{"map":{"name":"map1"},"uavs":2}"#.to_owned(),
             progress: Some(
                 r#"{"generation":3,"generations":10,"best_fitness":5,"evaluations":60}"#.to_owned(),

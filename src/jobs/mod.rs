@@ -33,7 +33,7 @@ use crate::wire::CreateJobRequest;
 pub use store::StoreError;
 
 pub(crate) use job::{JobId, JobStatus};
-pub(crate) use queue::{Queue, QueueError};
+pub(crate) use queue::{Queue, QueueError, QueueLimits};
 pub(crate) use store::{Finish, IdempotencyKey, Inserted, JobRecord, Store};
 pub(crate) use worker::{Outcome, WorkerPool};
 
@@ -82,6 +82,10 @@ pub struct JobsConfig {
     pub parallel_jobs: Option<usize>,
     /// Jobs that may wait for a worker; more are refused.
     pub queue_capacity: usize,
+    /// Jobs one client may have waiting; more of its jobs are refused (429).
+    pub max_queued_per_client: usize,
+    /// Jobs of one client planned at once; its others wait while other clients' jobs run.
+    pub max_running_per_client: usize,
     /// Runs a job may start (restarts after crashes included) before it is `failed`.
     pub max_attempts: u32,
     /// Wall time one run of a job may take; past it the job is `failed` with its best plan
@@ -173,6 +177,50 @@ pub(crate) struct Jobs {
     pub counters: JobCounters,
 }
 
+/// Whose jobs a request may see: every client's (an operator, or an open API), or one
+/// client's own. A job of another client is answered as if it did not exist.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Scope {
+    All,
+    Client(String),
+}
+
+impl Scope {
+    /// Whether this scope sees a job of `client`.
+    pub(crate) fn sees(&self, client: &str) -> bool {
+        match self {
+            Scope::All => true,
+            Scope::Client(own) => own == client,
+        }
+    }
+
+    fn client_filter(&self) -> Option<String> {
+        match self {
+            Scope::All => None,
+            Scope::Client(own) => Some(own.clone()),
+        }
+    }
+}
+
+/// A worker slot taken by the dispatcher for one job: the pool's permit and the job's turn
+/// in its client's running share, both given back when the job's end is recorded.
+pub(crate) struct WorkerSlot {
+    _permit: tokio::sync::OwnedSemaphorePermit,
+    _turn: Turn,
+}
+
+/// A job counted as running for its client in the queue until dropped.
+struct Turn {
+    jobs: Arc<Jobs>,
+    client: String,
+}
+
+impl Drop for Turn {
+    fn drop(&mut self) {
+        self.jobs.queue.done(&self.client);
+    }
+}
+
 /// Milliseconds since the Unix epoch.
 pub(crate) fn now_ms() -> i64 {
     SystemTime::now()
@@ -216,7 +264,11 @@ impl Jobs {
         let jobs = Arc::new(Jobs {
             permits: Arc::new(Semaphore::new(pool.slots())),
             store,
-            queue: Queue::new(config.queue_capacity),
+            queue: Queue::new(QueueLimits {
+                capacity: config.queue_capacity,
+                per_client: config.max_queued_per_client,
+                running_per_client: config.max_running_per_client,
+            }),
             pool,
             live: Mutex::new(HashMap::new()),
             owner: Uuid::now_v7().to_string(),
@@ -226,9 +278,9 @@ impl Jobs {
             counters: JobCounters::default(),
             config,
         });
-        for &id in &recovery.queued {
-            jobs.live_map().insert(id, Live::new(String::new()));
-            jobs.queue.push_recovered(id);
+        for (id, client) in &recovery.queued {
+            jobs.live_map().insert(*id, Live::new(String::new()));
+            jobs.queue.push_recovered(*id, client);
         }
         if !recovery.queued.is_empty() {
             info!(
@@ -316,6 +368,7 @@ impl Jobs {
     pub(crate) async fn submit(
         self: &Arc<Self>,
         request: &CreateJobRequest,
+        client: String,
         request_id: String,
         key: Option<IdempotencyKey>,
     ) -> Result<Submitted, SubmitError> {
@@ -329,6 +382,7 @@ impl Jobs {
             attempts: 0,
             cancel_requested: false,
             label: request.label.clone(),
+            client,
             request: serde_json::to_string(request).expect("a request serialises"),
             progress: None,
             result: None,
@@ -344,7 +398,7 @@ impl Jobs {
             {
                 return jobs.replay(id, digest == key.body_sha256).await;
             }
-            let slot = jobs.queue.reserve()?;
+            let slot = jobs.queue.reserve(&record.client)?;
             match jobs.store.insert(record.clone(), key).await? {
                 Inserted::New => {}
                 Inserted::Existing { id, same_body } => {
@@ -381,17 +435,22 @@ impl Jobs {
         })
     }
 
-    /// A job's row, and its live progress while it runs.
+    /// A job's row, and its live progress while it runs; `None` when there is no such job
+    /// in `scope`.
     ///
     /// # Errors
     /// When the store fails.
     pub(crate) async fn get(
         &self,
         id: JobId,
+        scope: &Scope,
     ) -> Result<Option<(JobRecord, Option<Progress>)>, StoreError> {
         let Some(record) = self.store.get(id).await? else {
             return Ok(None);
         };
+        if !scope.sees(&record.client) {
+            return Ok(None);
+        }
         let progress = self.live_progress(&record);
         Ok(Some((record, progress)))
     }
@@ -411,11 +470,15 @@ impl Jobs {
     /// When the store fails.
     pub(crate) async fn list(
         &self,
+        scope: &Scope,
         status: Option<JobStatus>,
         before: Option<JobId>,
         limit: u32,
     ) -> Result<Vec<(JobRecord, Option<Progress>)>, StoreError> {
-        let records = self.store.list(status, before, limit).await?;
+        let records = self
+            .store
+            .list(scope.client_filter(), status, before, limit)
+            .await?;
         Ok(records
             .into_iter()
             .map(|record| {
@@ -430,14 +493,23 @@ impl Jobs {
         self.live_entry(id).map(|live| live.state.subscribe())
     }
 
-    /// Cancels a job. Idempotent: a queued job becomes `cancelled` at once; a running one is
+    /// Cancels a job of `scope`. Idempotent: a queued job becomes `cancelled` at once; a running one is
     /// told to stop at its next generation and keeps its best plan so far; a cancelled one
     /// stays so.
     ///
     /// # Errors
     /// When the store fails.
-    pub(crate) async fn cancel(&self, id: JobId) -> Result<CancelOutcome, StoreError> {
-        let Some(record) = self.store.get(id).await? else {
+    pub(crate) async fn cancel(
+        &self,
+        id: JobId,
+        scope: &Scope,
+    ) -> Result<CancelOutcome, StoreError> {
+        let Some(record) = self
+            .store
+            .get(id)
+            .await?
+            .filter(|record| scope.sees(&record.client))
+        else {
             return Ok(CancelOutcome::NotFound);
         };
         match record.status {
@@ -472,7 +544,8 @@ impl Jobs {
         })
     }
 
-    /// The dispatcher: whenever a worker is free, the oldest queued job goes to the pool.
+    /// The dispatcher: whenever a worker is free, the next queued job in the clients' turns
+    /// goes to the pool.
     async fn dispatch(self: Arc<Self>) {
         loop {
             let permit = tokio::select! {
@@ -482,12 +555,19 @@ impl Jobs {
                 },
                 () = self.stopping.cancelled() => return,
             };
-            let id = tokio::select! {
-                id = self.queue.pop() => match id {
-                    Some(id) => id,
+            let (id, client) = tokio::select! {
+                next = self.queue.pop() => match next {
+                    Some(next) => next,
                     None => return,
                 },
                 () = self.stopping.cancelled() => return,
+            };
+            let slot = WorkerSlot {
+                _permit: permit,
+                _turn: Turn {
+                    jobs: Arc::clone(&self),
+                    client,
+                },
             };
             let Some(live) = self.live_entry(id) else {
                 continue;
@@ -501,7 +581,7 @@ impl Jobs {
                 .claim(id, self.owner.clone(), now, now + LEASE_MS)
                 .await
             {
-                Ok(Some(record)) => self.run_claimed(record, live, permit),
+                Ok(Some(record)) => self.run_claimed(record, live, slot),
                 Ok(None) => {
                     self.live_map().remove(&id);
                 }

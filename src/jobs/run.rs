@@ -131,7 +131,7 @@ impl Jobs {
         self: &Arc<Self>,
         record: JobRecord,
         live: Arc<Live>,
-        permit: tokio::sync::OwnedSemaphorePermit,
+        slot: super::WorkerSlot,
     ) {
         let id = record.id;
         let span = info_span!("job", job_id = %id, request_id = %live.request_id);
@@ -149,7 +149,7 @@ impl Jobs {
             let _busy = Busy(&jobs.busy);
             let _timer = timer.map(AbortOnDrop);
             // The worker slot is free again once the job's end is recorded.
-            let _permit = permit;
+            let _slot = slot;
             info!(attempt = record.attempts, "job started");
             live.state
                 .send_modify(|state| state.status = JobStatus::Running);

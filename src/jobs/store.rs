@@ -14,7 +14,7 @@ use rusqlite::{Connection, OptionalExtension, params};
 use super::job::{JobId, JobStatus};
 
 /// The schema, one entry per version; `PRAGMA user_version` records how many were applied.
-const MIGRATIONS: [&str; 2] = [
+const MIGRATIONS: [&str; 3] = [
     r#"
 CREATE TABLE jobs (
     id               TEXT PRIMARY KEY,          -- UUID v7, hyphenated lower case: sorts by creation
@@ -47,6 +47,12 @@ CREATE TABLE idempotency_keys (
 );
 CREATE INDEX idempotency_keys_job ON idempotency_keys (job_id);
 CREATE INDEX jobs_finished_at ON jobs (finished_at) WHERE finished_at IS NOT NULL;
+"#,
+    // The client that submitted a job (a token's name, or a digest of an unnamed token; ''
+    // when the API is open): jobs are listed, read and cancelled by their own client only.
+    r#"
+ALTER TABLE jobs ADD COLUMN client TEXT NOT NULL DEFAULT '';
+CREATE INDEX jobs_client_id ON jobs (client, id);
 "#,
 ];
 
@@ -94,6 +100,8 @@ pub(crate) struct JobRecord {
     pub attempts: u32,
     pub cancel_requested: bool,
     pub label: Option<String>,
+    /// Who submitted it: see [`super::Scope`].
+    pub client: String,
     /// Empty in list rows, which skip the large columns.
     pub request: String,
     pub progress: Option<String>,
@@ -117,8 +125,8 @@ pub(crate) struct Recovery {
     pub requeued: Vec<JobId>,
     /// Jobs found `running` that had used up their attempts, now `failed`.
     pub given_up: Vec<JobId>,
-    /// Every queued job, oldest first: the queue to rebuild.
-    pub queued: Vec<JobId>,
+    /// Every queued job and its client, oldest first: the queue to rebuild.
+    pub queued: Vec<(JobId, String)>,
 }
 
 /// An `Idempotency-Key` of a submission, scoped by client.
@@ -152,10 +160,10 @@ pub(crate) struct Store {
 }
 
 const COLUMNS: &str = "id, status, created_at, started_at, finished_at, attempts, \
-                       cancel_requested, label, request, progress, result, error";
+                       cancel_requested, label, request, progress, result, error, client";
 const SUMMARY_COLUMNS: &str = "id, status, created_at, started_at, finished_at, attempts, \
                                cancel_requested, label, '' AS request, progress, NULL AS result, \
-                               NULL AS error";
+                               NULL AS error, client";
 
 impl Store {
     /// Opens (creating if needed) `gaswarm.db` under `data_dir` and brings its schema up to date.
@@ -222,15 +230,16 @@ impl Store {
                 });
             }
             tx.execute(
-                "INSERT INTO jobs (id, status, created_at, attempts, label, request) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                "INSERT INTO jobs (id, status, created_at, attempts, label, request, client) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
                 params![
                     job.id.to_string(),
                     job.status.as_str(),
                     job.created_at,
                     job.attempts,
                     job.label,
-                    job.request
+                    job.request,
+                    job.client
                 ],
             )?;
             if let Some(key) = &key {
@@ -305,12 +314,14 @@ impl Store {
     }
 
     /// Up to `limit` jobs older than `before` (all if `None`), newest first, optionally of
-    /// one status. List rows leave out the request, result and error.
+    /// one status and of one client (`None`: every client's). List rows leave out the
+    /// request, result and error.
     ///
     /// # Errors
     /// When the database fails.
     pub(crate) async fn list(
         &self,
+        client: Option<String>,
         status: Option<JobStatus>,
         before: Option<JobId>,
         limit: u32,
@@ -319,6 +330,7 @@ impl Store {
             let sql = format!(
                 "SELECT {SUMMARY_COLUMNS} FROM jobs \
                  WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR id < ?2) \
+                 AND (?4 IS NULL OR client = ?4) \
                  ORDER BY id DESC LIMIT ?3"
             );
             let mut statement = conn.prepare_cached(&sql)?;
@@ -326,7 +338,8 @@ impl Store {
                 params![
                     status.map(JobStatus::as_str),
                     before.map(|id| id.to_string()),
-                    limit
+                    limit,
+                    client
                 ],
                 read_row,
             )?;
@@ -501,10 +514,13 @@ impl Store {
             }
             {
                 let mut statement =
-                    tx.prepare("SELECT id FROM jobs WHERE status = 'queued' ORDER BY id")?;
-                let rows = statement.query_map([], |row| row.get::<_, String>(0))?;
+                    tx.prepare("SELECT id, client FROM jobs WHERE status = 'queued' ORDER BY id")?;
+                let rows = statement.query_map([], |row| {
+                    Ok((row.get::<_, String>(0)?, row.get::<_, String>(1)?))
+                })?;
                 for row in rows {
-                    recovery.queued.push(parse_id(&row?)?);
+                    let (id, client) = row?;
+                    recovery.queued.push((parse_id(&id)?, client));
                 }
             }
             tx.commit()?;
@@ -682,6 +698,7 @@ fn read_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<Result<JobRecord, Store
             progress: row.get(9)?,
             result: row.get(10)?,
             error: row.get(11)?,
+            client: row.get(12)?,
         })
     })();
     Ok(record)
@@ -701,6 +718,7 @@ mod tests {
             attempts: 0,
             cancel_requested: false,
             label: Some("north".to_owned()),
+            client: String::new(),
             request: "{}".to_owned(),
             progress: None,
             result: None,
@@ -768,12 +786,12 @@ mod tests {
             store.claim(b, "me".into(), 1, 2).await.unwrap();
             let recovery = store.recover(3, 1, "{}".into()).await.unwrap();
             assert_eq!(recovery.given_up, vec![a, b]);
-            assert_eq!(recovery.queued, vec![c]);
+            assert_eq!(recovery.queued, vec![(c, String::new())]);
             let recovery = store.recover(3, 3, "{}".into()).await.unwrap();
             assert_eq!(
                 recovery,
                 Recovery {
-                    queued: vec![c],
+                    queued: vec![(c, String::new())],
                     ..Recovery::default()
                 }
             );
@@ -833,7 +851,7 @@ mod tests {
             }
             store.cancel_queued(ids[1], 9).await.unwrap();
             let page: Vec<JobId> = store
-                .list(None, None, 2)
+                .list(None, None, None, 2)
                 .await
                 .unwrap()
                 .iter()
@@ -841,7 +859,7 @@ mod tests {
                 .collect();
             assert_eq!(page, vec![ids[4], ids[3]]);
             let page: Vec<JobId> = store
-                .list(None, Some(ids[3]), 10)
+                .list(None, None, Some(ids[3]), 10)
                 .await
                 .unwrap()
                 .iter()
@@ -849,12 +867,41 @@ mod tests {
                 .collect();
             assert_eq!(page, vec![ids[2], ids[1], ids[0]]);
             let cancelled = store
-                .list(Some(JobStatus::Cancelled), None, 10)
+                .list(None, Some(JobStatus::Cancelled), None, 10)
                 .await
                 .unwrap();
             assert_eq!(cancelled.len(), 1);
             assert_eq!(cancelled[0].id, ids[1]);
             assert!(cancelled[0].cancel_requested);
+        });
+    }
+
+    #[test]
+    fn a_client_lists_only_its_own_jobs() {
+        runtime().block_on(async {
+            let dir = tempfile::tempdir().unwrap();
+            let store = Store::open(dir.path()).await.unwrap();
+            let mut ids = Vec::new();
+            for client in ["alpha", "beta", "alpha"] {
+                let id = JobId::new();
+                let mut job = record(id);
+                job.client = client.to_owned();
+                store.insert(job, None).await.unwrap();
+                ids.push(id);
+            }
+            let alpha = store
+                .list(Some("alpha".to_owned()), None, None, 10)
+                .await
+                .unwrap();
+            assert_eq!(
+                alpha.iter().map(|j| j.id).collect::<Vec<_>>(),
+                vec![ids[2], ids[0]]
+            );
+            assert!(alpha.iter().all(|j| j.client == "alpha"));
+            assert_eq!(store.get(ids[1]).await.unwrap().unwrap().client, "beta");
+            assert_eq!(store.list(None, None, None, 10).await.unwrap().len(), 3);
+            let recovery = store.recover(5, 3, String::new()).await.unwrap();
+            assert_eq!(recovery.queued[1], (ids[1], "beta".to_owned()));
         });
     }
 }

@@ -47,6 +47,8 @@ pub(crate) enum ProblemKind {
     /// An `Idempotency-Key` reused with another body.
     IdempotencyConflict,
     TooManyStreams,
+    /// One client's share of the queue or of the event streams is taken.
+    QuotaExceeded,
     /// A server fault.
     Internal,
     /// Stored on a job whose planner panicked.
@@ -60,7 +62,7 @@ pub(crate) enum ProblemKind {
 impl ProblemKind {
     /// Every kind, for the tests that check the table.
     #[cfg(test)]
-    pub(crate) const ALL: [ProblemKind; 21] = [
+    pub(crate) const ALL: [ProblemKind; 22] = [
         ProblemKind::InvalidJson,
         ProblemKind::InvalidRequest,
         ProblemKind::InvalidMission,
@@ -78,6 +80,7 @@ impl ProblemKind {
         ProblemKind::Unauthorized,
         ProblemKind::IdempotencyConflict,
         ProblemKind::TooManyStreams,
+        ProblemKind::QuotaExceeded,
         ProblemKind::Internal,
         ProblemKind::PlannerFailed,
         ProblemKind::AttemptsExhausted,
@@ -140,6 +143,11 @@ impl ProblemKind {
             ProblemKind::TooManyStreams => (
                 "urn:gaswarm:problem:too-many-streams",
                 "Too many event streams",
+                429,
+            ),
+            ProblemKind::QuotaExceeded => (
+                "urn:gaswarm:problem:quota-exceeded",
+                "Client quota exceeded",
                 429,
             ),
             ProblemKind::Internal => ("urn:gaswarm:problem:internal", "Internal error", 500),

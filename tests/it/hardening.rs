@@ -2,7 +2,6 @@
 
 use std::time::Duration;
 
-use gaswarm::config::ApiToken;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
@@ -122,7 +121,7 @@ async fn a_job_past_its_wall_time_fails_with_its_best_plan() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bearer_tokens_guard_v1_and_leave_health_open() {
     let mut app = spawn_app_with(|s| {
-        s.api_tokens = vec![ApiToken("first-token".into()), ApiToken("second".into())];
+        s.api_tokens = vec!["first-token".parse().unwrap(), "second".parse().unwrap()];
     })
     .await;
     let check_401 = |response: reqwest::Response| async move {
@@ -174,7 +173,7 @@ async fn bearer_tokens_guard_v1_and_leave_health_open() {
     app.stop().await;
 
     let app = spawn_app_with(|s| {
-        s.api_tokens = vec![ApiToken("t".into())];
+        s.api_tokens = vec!["t".parse().unwrap()];
         s.metrics_public = true;
     })
     .await;
