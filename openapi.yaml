@@ -32,7 +32,9 @@ paths:
       description: |
         Validates the mission synchronously (400/415/422 on bad input, never 202), stores the
         job, queues it, and answers 202 with its `Location`.
-        A full queue answers 503 with `Retry-After`.
+        A full queue answers 503 with `Retry-After`; a client past its submission rate or its
+        share of the queue 429, and a store at its size cap or a nearly full disk 507, both
+        with `Retry-After`.
         Work limits (`--max-map-side`, `--max-free-cells`, `--max-uavs`, `--max-population`,
         `--max-generations`, `--max-evaluations`) are refused with 422 naming the field and the flag.
 
@@ -97,6 +99,7 @@ paths:
         '422': { $ref: '#/components/responses/InvalidMission' }
         '429': { $ref: '#/components/responses/QuotaExceeded' }
         '503': { $ref: '#/components/responses/Unavailable' }
+        '507': { $ref: '#/components/responses/StorageFull' }
     get:
       tags: [jobs]
       operationId: listJobs
@@ -463,8 +466,17 @@ components:
         application/problem+json:
           schema: { $ref: '#/components/schemas/Problem' }
           example: { type: 'urn:gaswarm:problem:unauthorized', title: Unauthorized, status: 401, detail: 'this route needs an Authorization: Bearer <token> header' }
+    StorageFull:
+      description: 'The job store is at `--max-store-bytes`, or its disk has less than `--min-free-disk` free; nothing was stored. Retry after `Retry-After` seconds (retention frees room).'
+      headers:
+        Retry-After:
+          schema: { type: integer, minimum: 0 }
+      content:
+        application/problem+json:
+          schema: { $ref: '#/components/schemas/Problem' }
+          example: { type: 'urn:gaswarm:problem:storage-full', title: Insufficient storage, status: 507, detail: 'the job store holds 4096 MiB, its cap is 4096 MiB (--max-store-bytes); new jobs are refused until retention deletes finished ones' }
     QuotaExceeded:
-      description: 'This client has its share of the queue (`--max-queued-per-client` jobs waiting) or of the event streams (`--max-event-streams-per-client`); retry after `Retry-After` seconds.'
+      description: 'This client has sent `--max-submissions-per-minute` missions in the last minute, or has its share of the queue (`--max-queued-per-client` jobs waiting) or of the event streams (`--max-event-streams-per-client`); nothing was stored. Retry after `Retry-After` seconds.'
       headers:
         Retry-After:
           schema: { type: integer, minimum: 0 }

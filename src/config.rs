@@ -31,6 +31,9 @@ pub struct Settings {
     pub max_event_streams: usize,
     /// Event streams one client may hold open at once.
     pub max_event_streams_per_client: usize,
+    /// Missions one client (or, with an open API, one peer address) may submit a minute;
+    /// more get 429 with `Retry-After`. `None`: no limit.
+    pub max_submissions_per_minute: Option<std::num::NonZeroU32>,
     /// Bounds on connections: timeouts, counts and the header size.
     pub connections: ConnectionLimits,
 }
@@ -188,6 +191,14 @@ pub const DEFAULT_DATA_DIR: &str = "./data";
 pub const DEFAULT_QUEUE_CAPACITY: usize = 64;
 /// Half the queue: one client alone can never fill it.
 pub const DEFAULT_MAX_QUEUED_PER_CLIENT: usize = DEFAULT_QUEUE_CAPACITY / 2;
+/// Ten a second on average, with the minute's worth as the burst.
+pub const DEFAULT_MAX_SUBMISSIONS_PER_MINUTE: u32 = 600;
+/// The store may grow to this (its database and write-ahead log together); past it, new
+/// missions get 507 until retention frees room.
+pub const DEFAULT_MAX_STORE_BYTES: u64 = 4 << 30;
+/// New missions get 507 when the data dir's disk has less free than this, well before it
+/// is full, so running jobs can still write their results.
+pub const DEFAULT_MIN_FREE_DISK_BYTES: u64 = 512 << 20;
 /// An eighth of the streams: one client alone can never take them all.
 pub const DEFAULT_MAX_EVENT_STREAMS_PER_CLIENT: usize = DEFAULT_MAX_EVENT_STREAMS / 8;
 pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
@@ -210,6 +221,8 @@ impl Settings {
                 queue_capacity: DEFAULT_QUEUE_CAPACITY,
                 max_queued_per_client: DEFAULT_MAX_QUEUED_PER_CLIENT,
                 max_running_per_client: usize::MAX,
+                max_store_bytes: DEFAULT_MAX_STORE_BYTES,
+                min_free_disk_bytes: DEFAULT_MIN_FREE_DISK_BYTES,
                 max_attempts: DEFAULT_MAX_ATTEMPTS,
                 job_timeout: Some(Duration::from_secs(DEFAULT_JOB_TIMEOUT_SECS)),
                 retention: Some(Duration::from_secs(DEFAULT_RETENTION_SECS)),
@@ -225,6 +238,9 @@ impl Settings {
             limits: crate::wire::Limits::default(),
             max_event_streams: DEFAULT_MAX_EVENT_STREAMS,
             max_event_streams_per_client: DEFAULT_MAX_EVENT_STREAMS_PER_CLIENT,
+            max_submissions_per_minute: std::num::NonZeroU32::new(
+                DEFAULT_MAX_SUBMISSIONS_PER_MINUTE,
+            ),
             connections: ConnectionLimits::default(),
         }
     }

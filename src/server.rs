@@ -88,6 +88,9 @@ pub async fn serve_then(
         limits: settings.limits,
         event_streams: Arc::new(tokio::sync::Semaphore::new(settings.max_event_streams)),
         max_event_streams: settings.max_event_streams,
+        submission_rate: settings
+            .max_submissions_per_minute
+            .map(|per_minute| Arc::new(http::rate::SubmissionRate::new(per_minute))),
         client_streams: Arc::new(http::events::ClientStreams::new(
             settings.max_event_streams_per_client,
         )),
@@ -174,10 +177,18 @@ async fn accept(
             continue;
         };
         let _ = stream.set_nodelay(true);
-        let connection = http.serve_connection(
-            TokioIo::new(stream),
-            TowerToHyperService::new(service.clone()),
+        // Each request knows its peer (`ConnectInfo`), for the limits kept per address.
+        let service = tower::ServiceExt::map_request(
+            service.clone(),
+            move |mut request: hyper::Request<hyper::body::Incoming>| {
+                request
+                    .extensions_mut()
+                    .insert(axum::extract::ConnectInfo(peer));
+                request
+            },
         );
+        let connection =
+            http.serve_connection(TokioIo::new(stream), TowerToHyperService::new(service));
         let stop = stop.clone();
         connections.spawn(async move {
             let _slot = slot;

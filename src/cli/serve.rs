@@ -96,6 +96,17 @@ pub(crate) struct ServeArgs {
     /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
     #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
     pub max_event_streams: usize,
+    /// Missions one client (one token's client; with an open API, one peer address) may
+    /// submit a minute, a minute's worth at once; more get 429 with Retry-After. 0: no limit.
+    #[arg(long, env = "GASWARM_MAX_SUBMISSIONS_PER_MINUTE", default_value_t = gaswarm::config::DEFAULT_MAX_SUBMISSIONS_PER_MINUTE)]
+    pub max_submissions_per_minute: u32,
+    /// The most bytes the job store may take (database and write-ahead log); past it, new
+    /// missions get 507 until retention frees room. 0: no cap.
+    #[arg(long, env = "GASWARM_MAX_STORE_BYTES", default_value_t = gaswarm::config::DEFAULT_MAX_STORE_BYTES)]
+    pub max_store_bytes: u64,
+    /// New missions get 507 while the data dir's disk has fewer free bytes than this.
+    #[arg(long, env = "GASWARM_MIN_FREE_DISK", default_value_t = gaswarm::config::DEFAULT_MIN_FREE_DISK_BYTES)]
+    pub min_free_disk: u64,
     /// Event streams one client may hold open at once; more get 429 with Retry-After.
     #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS_PER_CLIENT", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS_PER_CLIENT)]
     pub max_event_streams_per_client: usize,
@@ -186,6 +197,10 @@ impl ServeArgs {
         };
         settings.max_event_streams = self.max_event_streams;
         settings.max_event_streams_per_client = self.max_event_streams_per_client;
+        settings.max_submissions_per_minute =
+            std::num::NonZeroU32::new(self.max_submissions_per_minute);
+        settings.jobs.max_store_bytes = self.max_store_bytes;
+        settings.jobs.min_free_disk_bytes = self.min_free_disk;
         let positive = |d: std::time::Duration| d.max(std::time::Duration::from_millis(1));
         settings.connections = gaswarm::config::ConnectionLimits {
             header_timeout: positive(*self.header_timeout),

@@ -68,6 +68,9 @@ pub enum ApiError {
     /// `Retry-After`.
     #[error("{detail}")]
     QuotaExceeded { detail: String, retry_after: u64 },
+    /// The store is at its cap or its disk nearly full — 507 with `Retry-After`.
+    #[error("{detail}")]
+    StorageFull { detail: String, retry_after: u64 },
     /// A server fault; the cause is logged, the client gets a generic detail — 500.
     #[error("{0}")]
     Internal(String),
@@ -95,6 +98,7 @@ impl ApiError {
             ApiError::IdempotencyConflict { .. } => ProblemKind::IdempotencyConflict,
             ApiError::TooManyStreams { .. } => ProblemKind::TooManyStreams,
             ApiError::QuotaExceeded { .. } => ProblemKind::QuotaExceeded,
+            ApiError::StorageFull { .. } => ProblemKind::StorageFull,
             ApiError::Internal(_) => ProblemKind::Internal,
         }
     }
@@ -135,7 +139,10 @@ impl IntoResponse for ApiError {
         if status.is_server_error()
             && !matches!(
                 self,
-                ApiError::QueueFull { .. } | ApiError::ShuttingDown | ApiError::NotReady { .. }
+                ApiError::QueueFull { .. }
+                    | ApiError::ShuttingDown
+                    | ApiError::NotReady { .. }
+                    | ApiError::StorageFull { .. }
             )
         {
             error!(error = %self, "request failed");
@@ -149,7 +156,8 @@ impl IntoResponse for ApiError {
         );
         if let ApiError::QueueFull { retry_after, .. }
         | ApiError::TooManyStreams { retry_after, .. }
-        | ApiError::QuotaExceeded { retry_after, .. } = self
+        | ApiError::QuotaExceeded { retry_after, .. }
+        | ApiError::StorageFull { retry_after, .. } = self
         {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
         }
@@ -210,6 +218,11 @@ impl ApiError {
             },
             SubmitError::Queue(QueueError::Closed) => ApiError::ShuttingDown,
             SubmitError::Store(err) => err.into(),
+            // Room comes back as retention sweeps, about once a minute.
+            SubmitError::Storage(detail) => ApiError::StorageFull {
+                detail,
+                retry_after: 60,
+            },
             SubmitError::Task(err) => ApiError::Internal(format!("submission task: {err}")),
             SubmitError::KeyConflict { id } => ApiError::IdempotencyConflict {
                 detail: format!(

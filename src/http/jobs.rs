@@ -11,6 +11,7 @@ use sha2::{Digest, Sha256};
 
 use super::auth::Client;
 use super::error::{ApiError, ApiJson, ApiPath, ApiQuery};
+use super::rate::Admitted;
 use super::state::AppState;
 use super::views::{job_summary_view, job_view};
 use crate::jobs::{CancelOutcome, IdempotencyKey, JobId, JobStatus};
@@ -99,6 +100,7 @@ pub(crate) async fn create_job(
     State(state): State<AppState>,
     headers: HeaderMap,
     client: Client,
+    _admitted: Admitted,
     ApiJson(request): ApiJson<CreateJobRequest>,
 ) -> Result<Response, ApiError> {
     let key = idempotency_key(&headers)?;

@@ -12,6 +12,7 @@ pub(crate) mod health;
 pub(crate) mod jobs;
 pub(crate) mod maps;
 pub(crate) mod metrics;
+pub(crate) mod rate;
 pub(crate) mod state;
 pub(crate) mod views;
 pub(crate) mod web;

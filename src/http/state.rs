@@ -29,6 +29,8 @@ pub(crate) struct AppState {
     pub event_streams: Arc<tokio::sync::Semaphore>,
     /// The most event streams open at once (the semaphore's size).
     pub max_event_streams: usize,
+    /// `--max-submissions-per-minute`; `None`: no limit.
+    pub submission_rate: Option<Arc<super::rate::SubmissionRate>>,
     /// The event streams each client holds open.
     pub client_streams: Arc<super::events::ClientStreams>,
 }

@@ -86,6 +86,11 @@ pub struct JobsConfig {
     pub max_queued_per_client: usize,
     /// Jobs of one client planned at once; its others wait while other clients' jobs run.
     pub max_running_per_client: usize,
+    /// The most bytes the store may take (database and write-ahead log); past it new jobs
+    /// are refused (507) until retention frees room. 0: no cap.
+    pub max_store_bytes: u64,
+    /// New jobs are refused (507) while the store's disk has less free space than this.
+    pub min_free_disk_bytes: u64,
     /// Runs a job may start (restarts after crashes included) before it is `failed`.
     pub max_attempts: u32,
     /// Wall time one run of a job may take; past it the job is `failed` with its best plan
@@ -128,6 +133,9 @@ pub(crate) enum SubmitError {
     Store(#[from] StoreError),
     #[error("the submission task failed: {0}")]
     Task(#[from] tokio::task::JoinError),
+    /// The store is at its size cap, or its disk nearly full.
+    #[error("{0}")]
+    Storage(String),
     /// The `Idempotency-Key` was used before with another body.
     #[error("the Idempotency-Key was already used for job {id} with a different request body")]
     KeyConflict { id: JobId },
@@ -398,6 +406,7 @@ impl Jobs {
             {
                 return jobs.replay(id, digest == key.body_sha256).await;
             }
+            jobs.check_storage().await?;
             let slot = jobs.queue.reserve(&record.client)?;
             match jobs.store.insert(record.clone(), key).await? {
                 Inserted::New => {}
@@ -414,6 +423,31 @@ impl Jobs {
             })
         })
         .await?
+    }
+
+    /// Refuses a new job while the store is at `max_store_bytes` or its disk has less than
+    /// `min_free_disk_bytes` free: the jobs already accepted must still be able to write
+    /// their results.
+    async fn check_storage(&self) -> Result<(), SubmitError> {
+        let usage = self.store.disk_usage().await?;
+        let cap = self.config.max_store_bytes;
+        if cap > 0 && usage.store_bytes >= cap {
+            return Err(SubmitError::Storage(format!(
+                "the job store holds {} MiB, its cap is {} MiB (--max-store-bytes); new jobs \
+                 are refused until retention deletes finished ones",
+                usage.store_bytes >> 20,
+                cap >> 20
+            )));
+        }
+        if usage.free_bytes < self.config.min_free_disk_bytes {
+            return Err(SubmitError::Storage(format!(
+                "the job store's disk has {} MiB free, less than the {} MiB kept in reserve \
+                 (--min-free-disk); new jobs are refused until there is room",
+                usage.free_bytes >> 20,
+                self.config.min_free_disk_bytes >> 20
+            )));
+        }
+        Ok(())
     }
 
     /// The earlier job of a repeated idempotency key.

@@ -129,6 +129,13 @@ pub(crate) struct Recovery {
     pub queued: Vec<(JobId, String)>,
 }
 
+/// The store's size and the free space beside it, in bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct DiskUsage {
+    pub store_bytes: u64,
+    pub free_bytes: u64,
+}
+
 /// An `Idempotency-Key` of a submission, scoped by client.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct IdempotencyKey {
@@ -525,6 +532,30 @@ impl Store {
             }
             tx.commit()?;
             Ok(recovery)
+        })
+        .await
+    }
+
+    /// How much room the store takes (its database and write-ahead log files) and how much
+    /// the disk under it has free, in bytes.
+    ///
+    /// # Errors
+    /// When the store is closed or the files cannot be inspected.
+    pub(crate) async fn disk_usage(&self) -> Result<DiskUsage, StoreError> {
+        self.with(|conn| {
+            let path = PathBuf::from(conn.path().unwrap_or_default());
+            let size = |path: &Path| std::fs::metadata(path).map_or(0, |meta| meta.len());
+            let mut wal = path.clone().into_os_string();
+            wal.push("-wal");
+            let dir = path.parent().unwrap_or(Path::new("."));
+            let free_bytes = fs4::available_space(dir).map_err(|source| StoreError::DataDir {
+                path: dir.to_owned(),
+                source,
+            })?;
+            Ok(DiskUsage {
+                store_bytes: size(&path) + size(Path::new(&wal)),
+                free_bytes,
+            })
         })
         .await
     }

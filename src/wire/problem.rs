@@ -49,6 +49,8 @@ pub(crate) enum ProblemKind {
     TooManyStreams,
     /// One client's share of the queue or of the event streams is taken.
     QuotaExceeded,
+    /// The store is at its size cap or its disk nearly full.
+    StorageFull,
     /// A server fault.
     Internal,
     /// Stored on a job whose planner panicked.
@@ -62,7 +64,7 @@ pub(crate) enum ProblemKind {
 impl ProblemKind {
     /// Every kind, for the tests that check the table.
     #[cfg(test)]
-    pub(crate) const ALL: [ProblemKind; 22] = [
+    pub(crate) const ALL: [ProblemKind; 23] = [
         ProblemKind::InvalidJson,
         ProblemKind::InvalidRequest,
         ProblemKind::InvalidMission,
@@ -81,6 +83,7 @@ impl ProblemKind {
         ProblemKind::IdempotencyConflict,
         ProblemKind::TooManyStreams,
         ProblemKind::QuotaExceeded,
+        ProblemKind::StorageFull,
         ProblemKind::Internal,
         ProblemKind::PlannerFailed,
         ProblemKind::AttemptsExhausted,
@@ -149,6 +152,11 @@ impl ProblemKind {
                 "urn:gaswarm:problem:quota-exceeded",
                 "Client quota exceeded",
                 429,
+            ),
+            ProblemKind::StorageFull => (
+                "urn:gaswarm:problem:storage-full",
+                "Insufficient storage",
+                507,
             ),
             ProblemKind::Internal => ("urn:gaswarm:problem:internal", "Internal error", 500),
             ProblemKind::PlannerFailed => {

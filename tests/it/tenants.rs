@@ -193,3 +193,87 @@ async fn one_client_can_neither_fill_the_queue_nor_starve_another() {
     alpha.wait_finished(&a3).await;
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_past_its_submission_rate_gets_429_and_others_do_not() {
+    let app = spawn_app_with(|s| {
+        s.api_tokens = tokens(&["alpha alpha-secret", "beta beta-secret"]);
+        s.max_submissions_per_minute = std::num::NonZeroU32::new(2);
+    })
+    .await;
+    let alpha = as_client(&app, "alpha-secret");
+    let beta = as_client(&app, "beta-secret");
+    alpha.submit(&small_mission(1)).await;
+    alpha.submit(&small_mission(2)).await;
+    let refused = alpha.post_json("/v1/jobs", &small_mission(3)).await;
+    let retry: u64 = refused.headers()["retry-after"]
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((1..=60).contains(&retry), "{retry}");
+    let problem = assert_problem(refused, 429, None).await;
+    assert_eq!(problem["type"], "urn:gaswarm:problem:quota-exceeded");
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("--max-submissions-per-minute"),
+        "{problem}"
+    );
+    beta.submit(&small_mission(4)).await;
+    // A refused mission is not stored.
+    assert_eq!(
+        ids(&alpha.get_json("/v1/jobs", StatusCode::OK).await).len(),
+        2
+    );
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_store_or_disk_refuses_new_jobs_with_507_and_keeps_the_accepted() {
+    let app = spawn_app_with(|s| s.jobs.max_store_bytes = 1).await;
+    let refused = app.post_json("/v1/jobs", &small_mission(1)).await;
+    assert!(refused.headers().contains_key("retry-after"));
+    let problem = assert_problem(refused, 507, None).await;
+    assert_eq!(problem["type"], "urn:gaswarm:problem:storage-full");
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("--max-store-bytes"),
+        "{problem}"
+    );
+    assert!(ids(&app.get_json("/v1/jobs", StatusCode::OK).await).is_empty());
+    let dir = app.stop().await;
+
+    // The same store with room: a job is accepted; then a disk "without room" refuses the
+    // next, and the accepted job still runs to its end.
+    let dir = dir.unwrap();
+    let app = crate::helpers::spawn_app_in(dir.path(), |_| {}).await;
+    let id = app.submit(&small_mission(2)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    app.wait_finished(&id).await;
+    app.stop().await;
+    let app = crate::helpers::spawn_app_in(dir.path(), |s| {
+        s.jobs.min_free_disk_bytes = u64::MAX;
+    })
+    .await;
+    let problem = assert_problem(
+        app.post_json("/v1/jobs", &small_mission(3)).await,
+        507,
+        None,
+    )
+    .await;
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("--min-free-disk"),
+        "{problem}"
+    );
+    assert_eq!(app.job(&id).await["status"], "succeeded");
+    app.stop().await;
+}

@@ -33,8 +33,10 @@ source "$ROOT/tests/lib/server.sh"
 # tower-http's trace layer logs every 5xx, the expected 503s of a full queue included, at
 # ERROR; those lines are noise here (the example counts the refusals). The rest of the log
 # is shown if the run fails.
+# The run measures capacity from 50 clients on one address, so the per-client submission
+# rate (a protection, tested in tests/it/tenants.rs) is off here.
 RUST_LOG=warn,tower_http::trace::on_failure=off \
-  server_start --workers "$workers" --queue-capacity "$queue_capacity"
+  server_start --workers "$workers" --queue-capacity "$queue_capacity" --max-submissions-per-minute 0
 timeout 900 target/debug/examples/load --url "$GASWARM_URL" --server-pid "$SERVER_PID" \
   "${example_args[@]}" || { status=$?; server_log_tail; exit "$status"; }
 server_stop || { status=$?; echo "the server exited with status $status on SIGTERM" >&2; exit 1; }
