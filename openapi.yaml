@@ -604,7 +604,7 @@ components:
         altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: Flight altitude above home in metres. }
         speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second; an epoch lasts cell_size_m / speed_m_s seconds.' }
         projection_centre:
-          description: 'With it, the grid''s metres are the plane of an azimuthal equidistant projection about this point on the WGS 84 ellipsoid (geodesics, under 1 mm per km within 20 km of it) instead of the tangent plane at the origin; a grid derived from a field has one.'
+          description: 'With it, the grid''s metres are the plane of an azimuthal equidistant projection about this point on the WGS 84 ellipsoid (geodesics, under 1 mm per km within 20 km of it) instead of the tangent plane at the origin; a grid derived from a field has one. Without it, a grid whose far corner the tangent plane would put more than a tenth of a cell off is refused (422, geo); with it, every corner must lie within 100 km of this point. No corner may lie past 85 degrees of latitude.'
           $ref: '#/components/schemas/LatLon'
     LatLon:
       type: object

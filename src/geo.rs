@@ -39,8 +39,10 @@
 //! 0.09 m at 1 km and 0.36 m at 2 km at 45°, 0.62 m at 2 km at 60°, 0.98 m at 2 km at 70°,
 //! and 2 to 6 m at 5 km; it vanishes at the equator.
 //! So it is well under a metre over fields up to about 2 km from the origin below 60°, which is
-//! the scale of a swarm coverage mission; beyond about 5 km, or near the poles, a geodesic or
-//! UTM conversion would be needed.
+//! the scale of a swarm coverage mission; beyond about 5 km, or near the poles, it is not.
+//! [`GeoRef::check_extent`] therefore refuses a grid whose far corner the estimate puts more
+//! than a tenth of a cell off, pointing at the geodesic frame below, and every grid that
+//! reaches past 85° of latitude.
 //! The tests in this module check these figures against GeographicLib.
 //! [`GeoRef::error_estimate_m`] gives the estimate for a distance.
 //!
@@ -57,8 +59,11 @@
 //! corner to corner), the worst distance between two points differs by 2.3 cm, far below the
 //! smallest cell (10 cm); the field tests assert under 5 cm.
 //!
-//! Longitudes are normalised into [-180, 180); a grid that straddles the antimeridian is not
-//! split (RFC 7946 §3.1.9 would ask for that), which does not matter at field scale except there.
+//! A grid in the frame may reach [`MAX_FRAME_DISTANCE_M`] from its centre.
+//!
+//! Longitudes are normalised into [-180, 180); a grid that straddles the antimeridian keeps
+//! its cells in range and its GeoJSON bbox runs west to east across it (west > east, RFC 7946
+//! §5.2), but its lines are not split (RFC 7946 §3.1.9 would ask for that).
 
 use std::fmt;
 use std::sync::LazyLock;
@@ -471,6 +476,91 @@ impl GeoRef {
         let radius = 0.5 * (self.meridian_radius_m + self.parallel_radius_m / lat.cos());
         let d2 = distance_m * distance_m;
         1.15 * d2 * lat.tan().abs() / (2.0 * radius) + d2 * distance_m / (radius * radius)
+    }
+}
+
+/// The largest error the tangent-plane conversion may make anywhere on a grid, as a part of
+/// its cell: a waypoint stays within a tenth of a cell of its cell's centre.
+pub const MAX_TANGENT_ERROR_CELLS: f64 = 0.1;
+
+/// The farthest a grid corner may lie from the centre of its geodesic frame (the extent a
+/// field may have, too).
+pub const MAX_FRAME_DISTANCE_M: f64 = 100_000.0;
+
+/// A grid that reaches where its conversion to the Earth is not accurate.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ExtentError {
+    #[error(
+        "the grid's far corner lies {distance_km:.1} km from geo.origin, where the tangent-plane \
+         conversion is off by up to {error_m:.2} m, more than a tenth of a cell ({limit_m:.2} m); \
+         give geo.projection_centre (a point near the grid's middle) to place it in a geodesic \
+         frame, or use smaller cells or a smaller map"
+    )]
+    TangentPlane {
+        distance_km: f64,
+        error_m: f64,
+        limit_m: f64,
+    },
+    #[error(
+        "the grid's corner lies {distance_km:.1} km from geo.projection_centre; at most {max_km} \
+         km is accepted"
+    )]
+    Frame { distance_km: f64, max_km: f64 },
+    #[error(
+        "the grid reaches latitude {lat:.4}, beyond ±{MAX_ORIGIN_LAT_DEG}°: a grid near the \
+         poles cannot be flown as a cell grid"
+    )]
+    Pole { lat: f64 },
+}
+
+impl GeoRef {
+    /// Checks that a grid of `height` x `width` cells stays where this georeference is
+    /// accurate: every corner within ±[`MAX_ORIGIN_LAT_DEG`] of latitude, and the
+    /// conversion's error under [`MAX_TANGENT_ERROR_CELLS`] of a cell (the tangent plane) or
+    /// every corner within [`MAX_FRAME_DISTANCE_M`] of the frame's centre (a geodesic
+    /// frame). Longitudes need no check: they are normalised, across the antimeridian too.
+    ///
+    /// # Errors
+    /// The [`ExtentError`] of the first bound the grid breaks.
+    pub fn check_extent(&self, height: usize, width: usize) -> Result<(), ExtentError> {
+        let corners = [(0, 0), (0, width), (height, 0), (height, width)];
+        let local = corners.map(|(row, col)| self.local_m(row as f64, col as f64));
+        match &self.frame {
+            None => {
+                let distance_m = local
+                    .iter()
+                    .map(|(north, east)| north.hypot(*east))
+                    .fold(0.0, f64::max);
+                let error_m = self.error_estimate_m(distance_m);
+                let limit_m = MAX_TANGENT_ERROR_CELLS * self.cell_size_m;
+                if error_m > limit_m {
+                    return Err(ExtentError::TangentPlane {
+                        distance_km: distance_m / 1000.0,
+                        error_m,
+                        limit_m,
+                    });
+                }
+            }
+            Some((_, origin_east, origin_north)) => {
+                let distance_m = local
+                    .iter()
+                    .map(|(north, east)| (origin_north + north).hypot(origin_east + east))
+                    .fold(0.0, f64::max);
+                if distance_m > MAX_FRAME_DISTANCE_M {
+                    return Err(ExtentError::Frame {
+                        distance_km: distance_m / 1000.0,
+                        max_km: MAX_FRAME_DISTANCE_M / 1000.0,
+                    });
+                }
+            }
+        }
+        for (row, col) in corners {
+            let lat = self.corner(row, col).lat;
+            if lat.is_nan() || lat.abs() > MAX_ORIGIN_LAT_DEG {
+                return Err(ExtentError::Pole { lat });
+            }
+        }
+        Ok(())
     }
 }
 

@@ -314,24 +314,31 @@ fn ring(rect: &Rect, geo: &GeoRef) -> Vec<Position> {
 }
 
 fn bbox(grid: &Grid, geo: &GeoRef) -> [f64; 4] {
-    // The map from grid points to degrees is linear, so the extremes are at the corners.
+    // The map from grid points to degrees is linear (or, in a geodesic frame, nearly so at
+    // field scale), so the extremes are at the corners.
     let corners = [
         (0, 0),
         (0, grid.width()),
         (grid.height(), 0),
         (grid.height(), grid.width()),
     ]
-    .map(|(row, col)| position(geo.corner(row, col)));
-    let fold = |idx: usize, pick: fn(f64, f64) -> f64| {
-        corners[1..]
-            .iter()
-            .fold(corners[0][idx], |acc, corner| pick(acc, corner[idx]))
-    };
+    .map(|(row, col)| geo.corner(row, col));
+    let south = corners.iter().map(|c| c.lat).fold(f64::INFINITY, f64::min);
+    let north = corners
+        .iter()
+        .map(|c| c.lat)
+        .fold(f64::NEG_INFINITY, f64::max);
+    // Longitudes as offsets from the first corner, so a grid across the antimeridian spans
+    // its few degrees and not the globe; then west > east, as RFC 7946 §5.2 writes it.
+    let base = corners[0].lon;
+    let offsets = corners.map(|c| crate::geo::normalise_lon(c.lon - base));
+    let west = offsets.iter().copied().fold(f64::INFINITY, f64::min);
+    let east = offsets.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     [
-        fold(0, f64::min),
-        fold(1, f64::min),
-        fold(0, f64::max),
-        fold(1, f64::max),
+        round_deg(crate::geo::normalise_lon(base + west)),
+        round_deg(south),
+        round_deg(crate::geo::normalise_lon(base + east)),
+        round_deg(north),
     ]
 }
 
@@ -342,6 +349,32 @@ mod tests {
 
     use super::*;
     use crate::export::tests::{fixture, geo, plan_view};
+
+    #[test]
+    fn a_bbox_across_the_antimeridian_runs_west_to_east_over_it() {
+        let grid = Grid::parse(&"....................\n".repeat(10)).unwrap();
+        let geo = GeoRef::new(
+            LatLon {
+                lat: -16.0,
+                lon: 179.99,
+            },
+            100.0,
+            0.0,
+            30.0,
+            5.0,
+        )
+        .unwrap();
+        let [west, south, east, north] = bbox(&grid, &geo);
+        assert!(west > 179.9 && east < -179.9, "{west} {east}");
+        assert!(south < north && north == -16.0, "{south} {north}");
+        // An ordinary grid: west < east.
+        let [west, _, east, _] = bbox(&grid, &geo_at(8.0));
+        assert!(west < east);
+    }
+
+    fn geo_at(lon: f64) -> GeoRef {
+        GeoRef::new(LatLon { lat: 47.0, lon }, 10.0, 0.0, 30.0, 5.0).unwrap()
+    }
 
     /// The signed area of a ring in (lon, lat): positive when counter-clockwise.
     fn signed_area(ring: &[Value]) -> f64 {

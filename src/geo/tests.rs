@@ -331,3 +331,48 @@ proptest! {
         prop_assert!(((north * north + east * east).sqrt() - expected).abs() < 1e-9);
     }
 }
+
+#[test]
+fn a_grid_must_stay_where_its_conversion_is_accurate() {
+    // 100 x 100 cells of 10 m at 47° N: 1.4 km, an error of a few centimetres.
+    geo(47.0, 8.0, 10.0, 0.0).check_extent(100, 100).unwrap();
+    // 1024 x 1024 cells of 10 m: 14.5 km to the far corner, about 19 m off.
+    let err = geo(47.0, 8.0, 10.0, 0.0)
+        .check_extent(1024, 1024)
+        .unwrap_err();
+    let ExtentError::TangentPlane { error_m, .. } = err else {
+        panic!("{err:?}")
+    };
+    assert!(error_m > 10.0, "{error_m}");
+    assert!(err.to_string().contains("geo.projection_centre"), "{err}");
+    // The same grid in a geodesic frame about its middle is accurate.
+    let framed = geo(47.0, 8.0, 10.0, 0.0)
+        .with_centre(geo(47.0, 8.0, 10.0, 0.0).point(512.0, 512.0))
+        .unwrap();
+    framed.check_extent(1024, 1024).unwrap();
+    // But not 150 km of it.
+    assert!(matches!(
+        framed.check_extent(15_000, 15_000),
+        Err(ExtentError::Frame { .. })
+    ));
+    // A grid that runs north past 85°, in a frame (the tangent plane fails before).
+    let north = geo(84.99, 8.0, 10.0, 180.0);
+    let framed = north.clone().with_centre(north.origin()).unwrap();
+    let err = framed.check_extent(300, 10).unwrap_err();
+    assert!(
+        matches!(err, ExtentError::Pole { lat } if lat > 85.0),
+        "{err:?}"
+    );
+    assert!(north.check_extent(300, 10).is_err());
+}
+
+#[test]
+fn a_grid_across_the_antimeridian_keeps_its_longitudes_in_range() {
+    let geo = geo(10.0, 179.99, 100.0, 0.0);
+    geo.check_extent(10, 20).unwrap();
+    for col in 0..=20 {
+        let lon = geo.point(5.0, f64::from(col)).lon;
+        assert!((-180.0..180.0).contains(&lon), "{lon}");
+    }
+    assert!(geo.point(0.0, 20.0).lon < -179.9);
+}

@@ -461,6 +461,11 @@ impl CreateJobRequest {
             }
         }
         let geo = placed.geo;
+        if let Some(geo) = &geo {
+            let grid = mission.grid();
+            geo.check_extent(grid.height(), grid.width())
+                .map_err(|err| InputError::at(FieldPath::new("geo"), err))?;
+        }
         Ok(PlanInput {
             mission,
             settings,

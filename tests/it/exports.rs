@@ -236,5 +236,47 @@ async fn a_bad_geo_is_refused_naming_the_field() {
     mission["geo"]["speed_m_s"] = json!(0);
     let response = app.post_json("/v1/jobs", &mission).await;
     assert_problem(response, 422, Some("geo.speed_m_s")).await;
+    // A grid that reaches past 85° (rows run north with a rotation of 180°), and one so large
+    // that the tangent plane is off by more than a tenth of a cell: refused, naming geo.
+    let mut mission = map6_with_geo();
+    mission["geo"] = json!({ "origin": { "lat": 84.9999, "lon": 8.0 }, "cell_size_m": 100, "rotation_deg": 180, "projection_centre": { "lat": 84.9999, "lon": 8.0 } });
+    let problem = assert_problem(app.post_json("/v1/jobs", &mission).await, 422, Some("geo")).await;
+    assert!(
+        problem["detail"].as_str().unwrap().contains("latitude"),
+        "{problem}"
+    );
+    let rows = vec![".".repeat(1000); 1000];
+    let mission = json!({ "map": { "rows": rows }, "uavs": 4, "geo": { "origin": { "lat": 60.0, "lon": 8.0 }, "cell_size_m": 10 } });
+    let problem = assert_problem(app.post_json("/v1/jobs", &mission).await, 422, Some("geo")).await;
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("projection_centre"),
+        "{problem}"
+    );
+    // Across the antimeridian: accepted, and every longitude of the GeoJSON in range.
+    let mut mission = map6_with_geo();
+    mission["geo"] = json!({ "origin": { "lat": -16.5, "lon": 179.9995 }, "cell_size_m": 10 });
+    let id = succeeded(&app, &mission).await;
+    let text = export(
+        &app,
+        &format!("/v1/jobs/{id}/plan.geojson"),
+        "application/geo+json",
+        &format!("gaswarm-{id}-plan.geojson"),
+    )
+    .await;
+    let geojson: Value = serde_json::from_str(&text).unwrap();
+    let bbox = geojson["bbox"].as_array().unwrap();
+    assert!(
+        bbox[0].as_f64().unwrap() > bbox[2].as_f64().unwrap(),
+        "west > east across the antimeridian: {bbox:?}"
+    );
+    for lon in text
+        .split(['[', ','])
+        .filter_map(|t| t.trim().parse::<f64>().ok())
+    {
+        assert!((-180.0..=180.0).contains(&lon), "{lon}");
+    }
     app.stop().await;
 }
