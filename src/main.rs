@@ -16,5 +16,6 @@ fn main() -> anyhow::Result<()> {
         Command::Bench(args) => cli::bench::run(&args),
         Command::Serve(args) => cli::serve::serve(&args),
         Command::Healthcheck(args) => cli::serve::healthcheck(&args),
+        Command::Backup(args) => cli::backup::run(&args),
     }
 }

@@ -6,6 +6,7 @@
 //! pieces that several share live in `args`, and no subcommand imports from another.
 
 pub(crate) mod args;
+pub(crate) mod backup;
 pub(crate) mod bench;
 pub(crate) mod experiment;
 pub(crate) mod plan;
@@ -42,4 +43,6 @@ pub(crate) enum Command {
     Serve(serve::ServeArgs),
     /// Ask a running server's /healthz; exit 0 when it answers 200 (for container health checks).
     Healthcheck(serve::HealthcheckArgs),
+    /// Copy a data dir's job store into a file with SQLite's online backup, while it serves.
+    Backup(backup::BackupArgs),
 }

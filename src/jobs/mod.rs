@@ -30,7 +30,7 @@ use crate::plan::Progress;
 use crate::wire::CreateJobRequest;
 
 // Outside the crate, only the configuration and the errors of `server::serve` are seen.
-pub use store::StoreError;
+pub use store::{StoreError, backup};
 
 pub(crate) use job::{JobId, JobStatus};
 pub(crate) use queue::{Queue, QueueError, QueueLimits};
@@ -397,22 +397,37 @@ impl Jobs {
             error: None,
         };
         tokio::spawn(async move {
-            // A retry of a known key is answered even when the queue is full.
+            // A retry of a known key is answered even when the queue is full. A key whose job
+            // the retention sweep deleted meanwhile (with the key) is a miss.
             if let Some(key) = &key
                 && let Some((id, digest)) = jobs
                     .store
                     .find_key(key.client.clone(), key.key.clone())
                     .await?
+                && let Some(replayed) = jobs.replay(id, digest == key.body_sha256).await?
             {
-                return jobs.replay(id, digest == key.body_sha256).await;
+                return Ok(replayed);
             }
             jobs.check_storage().await?;
             let slot = jobs.queue.reserve(&record.client)?;
-            match jobs.store.insert(record.clone(), key).await? {
-                Inserted::New => {}
-                Inserted::Existing { id, same_body } => {
-                    drop(slot);
-                    return jobs.replay(id, same_body).await;
+            // Twice at most: a key found in the insert's transaction whose job is swept
+            // before it is read is gone, and the second insert finds no key.
+            let mut tries = 0;
+            loop {
+                tries += 1;
+                match jobs.store.insert(record.clone(), key.clone()).await? {
+                    Inserted::New => break,
+                    Inserted::Existing { id, same_body } => {
+                        if let Some(replayed) = jobs.replay(id, same_body).await? {
+                            return Ok(replayed);
+                        }
+                        if tries == 2 {
+                            return Err(SubmitError::Store(StoreError::Corrupt {
+                                id: id.to_string(),
+                                problem: "an idempotency key names a job that is gone".to_owned(),
+                            }));
+                        }
+                    }
                 }
             }
             jobs.live_map().insert(record.id, Live::new(request_id));
@@ -450,23 +465,20 @@ impl Jobs {
         Ok(())
     }
 
-    /// The earlier job of a repeated idempotency key.
-    async fn replay(&self, id: JobId, same_body: bool) -> Result<Submitted, SubmitError> {
+    /// The earlier job of a repeated idempotency key; `None` when that job is gone (the
+    /// retention sweep deletes a job and its key together, between the key's lookup and
+    /// this read).
+    async fn replay(&self, id: JobId, same_body: bool) -> Result<Option<Submitted>, SubmitError> {
+        let Some(record) = self.store.get(id).await? else {
+            return Ok(None);
+        };
         if !same_body {
             return Err(SubmitError::KeyConflict { id });
         }
-        let record = self
-            .store
-            .get(id)
-            .await?
-            .ok_or_else(|| StoreError::Corrupt {
-                id: id.to_string(),
-                problem: "an idempotency key names a job that is gone".to_owned(),
-            })?;
-        Ok(Submitted {
+        Ok(Some(Submitted {
             record,
             replayed: true,
-        })
+        }))
     }
 
     /// A job's row, and its live progress while it runs; `None` when there is no such job
@@ -664,6 +676,52 @@ pub enum StartError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_key_whose_job_the_sweep_deleted_is_a_miss_not_an_error() {
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .unwrap();
+        runtime.block_on(async {
+            let dir = tempfile::tempdir().unwrap();
+            let store = Store::open(dir.path()).await.unwrap();
+            let config = crate::config::Settings::new(dir.path().to_owned(), 1).jobs;
+            let (jobs, dispatcher) = Jobs::start(store.clone(), config).await.unwrap();
+            let request: CreateJobRequest =
+                serde_json::from_str(r#"{"map":{"rows":["...","..."]},"uavs":1}"#).unwrap();
+            let key = IdempotencyKey {
+                client: String::new(),
+                key: "k".to_owned(),
+                body_sha256: "00".to_owned(),
+            };
+            let first = jobs
+                .submit(&request, String::new(), String::new(), Some(key.clone()))
+                .await
+                .unwrap();
+            // The race: the key was found, then its job deleted before it was read.
+            assert!(jobs.replay(first.record.id, true).await.unwrap().is_some());
+            assert!(jobs.replay(JobId::new(), true).await.unwrap().is_none());
+            // After the sweep took the job and its key, the same key makes a new job.
+            for _ in 0..2000 {
+                let record = store.get(first.record.id).await.unwrap().unwrap();
+                if record.status.is_terminal() {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+            assert_eq!(store.purge_finished(i64::MAX).await.unwrap(), 1);
+            let again = jobs
+                .submit(&request, String::new(), String::new(), Some(key))
+                .await
+                .unwrap();
+            assert!(!again.replayed);
+            assert_ne!(again.record.id, first.record.id);
+            jobs.shutdown(dispatcher, Duration::from_secs(5)).await;
+            store.close().await.unwrap();
+        });
+    }
 
     #[test]
     fn finished_jobs_are_counted_by_their_status() {

@@ -87,6 +87,11 @@ pub enum StoreError {
          run the gaswarm that wrote it, or a newer one"
     )]
     NewerSchema { found: i64, known: usize },
+    #[error(
+        "the job store {path} is damaged ({problem}); stop, and restore it from a backup \
+         (gaswarm backup) or move it aside to start empty"
+    )]
+    Damaged { path: PathBuf, problem: String },
 }
 
 /// One job row.
@@ -352,7 +357,12 @@ impl Store {
             )?;
             let mut jobs = Vec::new();
             for row in rows {
-                jobs.push(row??);
+                // A row this code cannot read is left out of the page (and logged), so one
+                // bad row does not hide every other job.
+                match row? {
+                    Ok(job) => jobs.push(job),
+                    Err(err) => tracing::warn!(error = %err, "a job row left out of a list"),
+                }
             }
             Ok(jobs)
         })
@@ -497,7 +507,11 @@ impl Store {
                 })?;
                 for row in rows {
                     let (id, attempts) = row?;
-                    let id = parse_id(&id)?;
+                    // A row whose id this code cannot read is left where it is, reported.
+                    let Ok(id) = parse_id(&id) else {
+                        tracing::warn!(id, "a running job row with a bad id left alone");
+                        continue;
+                    };
                     if attempts >= max_attempts {
                         recovery.given_up.push(id);
                     } else {
@@ -527,7 +541,10 @@ impl Store {
                 })?;
                 for row in rows {
                     let (id, client) = row?;
-                    recovery.queued.push((parse_id(&id)?, client));
+                    match parse_id(&id) {
+                        Ok(id) => recovery.queued.push((id, client)),
+                        Err(_) => tracing::warn!(id, "a queued job row with a bad id left alone"),
+                    }
                 }
             }
             tx.commit()?;
@@ -637,6 +654,7 @@ fn open_blocking(data_dir: &Path) -> Result<(Connection, std::fs::File), StoreEr
     // whose 202 has left survives a power cut, not only a crash.
     conn.query_row("PRAGMA journal_mode = WAL", [], |_| Ok(()))?;
     conn.execute_batch("PRAGMA synchronous = FULL; PRAGMA busy_timeout = 5000;")?;
+    check_integrity(&conn, &db_path)?;
     let found: i64 = conn.query_row("PRAGMA user_version", [], |row| row.get(0))?;
     // A newer server's store may hold rows or meanings this code would misread.
     if found > MIGRATIONS.len() as i64 {
@@ -653,6 +671,64 @@ fn open_blocking(data_dir: &Path) -> Result<(Connection, std::fs::File), StoreEr
     }
     tx.commit()?;
     Ok((conn, lock))
+}
+
+/// SQLite's `quick_check` (every page and index entry readable and well formed, in time
+/// linear in the file): a damaged store is refused at start, with what SQLite found, rather
+/// than failing request by request.
+fn check_integrity(conn: &Connection, db_path: &Path) -> Result<(), StoreError> {
+    let damaged = |problem: String| StoreError::Damaged {
+        path: db_path.to_owned(),
+        problem,
+    };
+    let mut statement = conn
+        .prepare("PRAGMA quick_check")
+        .map_err(|err| damaged(err.to_string()))?;
+    let findings: Vec<String> = statement
+        .query_map([], |row| row.get::<_, String>(0))
+        .and_then(|rows| rows.collect())
+        .map_err(|err| damaged(err.to_string()))?;
+    if findings.len() == 1 && findings[0] == "ok" {
+        return Ok(());
+    }
+    Err(damaged(
+        findings.into_iter().take(5).collect::<Vec<_>>().join("; "),
+    ))
+}
+
+/// Copies the store into `target` with SQLite's online backup, page by page, while the
+/// server runs (a consistent snapshot, the write-ahead log included), then checks the copy.
+///
+/// # Errors
+/// When the store cannot be read, the target exists or cannot be written, or the copy fails
+/// its integrity check.
+pub fn backup(data_dir: &Path, target: &Path) -> Result<u64, StoreError> {
+    let db_path = data_dir.join("gaswarm.db");
+    if !db_path.is_file() {
+        return Err(StoreError::DataDir {
+            path: db_path,
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no job store here"),
+        });
+    }
+    if target.exists() {
+        return Err(StoreError::DataDir {
+            path: target.to_owned(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "the backup target exists; name a new file",
+            ),
+        });
+    }
+    let source = Connection::open_with_flags(&db_path, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)?;
+    source.execute_batch("PRAGMA busy_timeout = 5000;")?;
+    let mut copy = Connection::open(target)?;
+    {
+        let backup = rusqlite::backup::Backup::new(&source, &mut copy)?;
+        backup.run_to_completion(256, std::time::Duration::from_millis(5), None)?;
+    }
+    check_integrity(&copy, target)?;
+    let jobs: i64 = copy.query_row("SELECT COUNT(*) FROM jobs", [], |row| row.get(0))?;
+    Ok(u64::try_from(jobs).unwrap_or(0))
 }
 
 /// Takes the exclusive lock on `data_dir` (`flock` on `gaswarm.lock`), without waiting.
@@ -904,6 +980,45 @@ mod tests {
             assert_eq!(cancelled.len(), 1);
             assert_eq!(cancelled[0].id, ids[1]);
             assert!(cancelled[0].cancel_requested);
+        });
+    }
+
+    #[test]
+    fn a_backup_is_a_checked_copy_and_a_damaged_store_is_refused_at_start() {
+        runtime().block_on(async {
+            let dir = tempfile::tempdir().unwrap();
+            let store = Store::open(dir.path()).await.unwrap();
+            for _ in 0..200 {
+                let mut job = record(JobId::new());
+                job.request = "x".repeat(500);
+                store.insert(job, None).await.unwrap();
+            }
+            // While the store is open, as a server would hold it.
+            let target = dir.path().join("copy.db");
+            assert_eq!(backup(dir.path(), &target).unwrap(), 200);
+            let err = backup(dir.path(), &target).unwrap_err();
+            assert!(err.to_string().contains("exists"), "{err}");
+            store.close().await.unwrap();
+
+            // The copy is a store of its own.
+            let restored = tempfile::tempdir().unwrap();
+            std::fs::copy(&target, restored.path().join("gaswarm.db")).unwrap();
+            let copy = Store::open(restored.path()).await.unwrap();
+            assert_eq!(copy.list(None, None, None, 500).await.unwrap().len(), 200);
+            copy.close().await.unwrap();
+
+            // Garbage over a page in the middle of the file.
+            let db = dir.path().join("gaswarm.db");
+            let mut bytes = std::fs::read(&db).unwrap();
+            assert!(bytes.len() > 3 * 4096, "{}", bytes.len());
+            bytes[2 * 4096..3 * 4096].fill(0xA5);
+            std::fs::write(&db, bytes).unwrap();
+            let err = Store::open(dir.path()).await.err().expect("refused");
+            let text = err.to_string();
+            assert!(
+                text.contains("damaged") || text.contains("malformed"),
+                "{text}"
+            );
         });
     }
 

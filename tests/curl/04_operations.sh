@@ -42,5 +42,19 @@ request POST "/v1/jobs/$WAITING/cancel" > /dev/null
 expect_status 200
 request POST "/v1/jobs/$LONG/cancel" > /dev/null
 wait_status "$LONG" cancelled
+
+step "an online backup while the server runs, and a second server started on it"
+"$GASWARM_BIN" backup --data-dir "$SERVER_DATA_DIR" "$WORK/backup.db" | tee "$WORK/backup.out"
+grep -q '^backed up 2 jobs from ' "$WORK/backup.out" || fail "backup said: $(cat "$WORK/backup.out")"
+"$GASWARM_BIN" backup --data-dir "$SERVER_DATA_DIR" "$WORK/backup.db" 2> "$WORK/backup.err" \
+  && fail "a backup over an existing file succeeded"
+grep -q 'exists' "$WORK/backup.err" || fail "the refusal does not say why: $(cat "$WORK/backup.err")"
+stop_server
+mkdir -p "$WORK/restored"
+cp "$WORK/backup.db" "$WORK/restored/gaswarm.db"
+SERVER_DATA_DIR="$WORK/restored" start_server --workers 1
+request GET "/v1/jobs/$LONG" > /dev/null
+expect_status 200
+expect_json 'j["status"]' cancelled
 stop_server
 echo "operations ok"
