@@ -171,7 +171,8 @@ async fn a_large_head_gets_431_and_a_slow_body_a_problem() {
 async fn a_too_large_body_gets_its_413_whether_sent_first_or_asked_about() {
     let app = spawn_app_with(|settings| settings.body_limit = 1024).await;
     // A client that writes the whole body before it reads still sees the answer.
-    let body = format!("{{\"label\":\"{}\"}}", "x".repeat(200_000));
+    // Megabytes, past what the sockets buffer: unread, the writes would fail.
+    let body = format!("{{\"label\":\"{}\"}}", "x".repeat(3_000_000));
     let mut stream = connect_from([127, 0, 0, 1], addr(&app)).await;
     let head = format!(
         "POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
@@ -183,6 +184,26 @@ async fn a_too_large_body_gets_its_413_whether_sent_first_or_asked_about() {
     let answered = read_until_closed(&mut stream).await;
     assert!(answered.starts_with("HTTP/1.1 413"), "{answered}");
     assert!(answered.contains("application/problem+json"), "{answered}");
+    assert!(answered.contains("--max-body-bytes"), "{answered}");
+
+    // The same with a chunked body, whose size the head does not say.
+    let mut stream = connect_from([127, 0, 0, 1], addr(&app)).await;
+    stream
+        .write_all(
+            b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+              Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n",
+        )
+        .await
+        .unwrap();
+    for chunk in body.as_bytes().chunks(8192) {
+        let mut framed = format!("{:x}\r\n", chunk.len()).into_bytes();
+        framed.extend_from_slice(chunk);
+        framed.extend_from_slice(b"\r\n");
+        stream.write_all(&framed).await.unwrap();
+    }
+    stream.write_all(b"0\r\n\r\n").await.unwrap();
+    let answered = read_until_closed(&mut stream).await;
+    assert!(answered.starts_with("HTTP/1.1 413"), "{answered}");
     assert!(answered.contains("--max-body-bytes"), "{answered}");
 
     // A client that asks first gets the 413 from the head, never a 100 Continue.
