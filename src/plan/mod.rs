@@ -22,7 +22,7 @@ pub use model::{grid, mission};
 pub use ga::{ConfigError, GaConfig, GaParameters};
 pub use model::{
     Bounds, Cell, Grid, MAX_PERIOD, Mission, MissionError, OptionsError, ParseError, Plan,
-    PlanOptions, PlanStats, Planner, Progress, StopReason, Trajectory,
+    PlanOptions, PlanStats, Planner, Progress, Stop, StopReason, Trajectory,
 };
 pub use paper::plan_paper;
 pub use revisit::{MAX_BUDGET, MAX_RESTARTS, RevisitConfig, RevisitParameters};

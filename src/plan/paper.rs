@@ -6,22 +6,23 @@
 use std::sync::atomic::AtomicBool;
 
 use super::ga::{Engine, GaConfig};
-use super::model::{Mission, Plan, PlanOptions, PlanStats, Planner, Progress, Trajectory};
+use super::model::{Mission, Plan, PlanOptions, PlanStats, Planner, Progress, Stop, Trajectory};
 
 /// Plans a mission with the paper's GA.
 ///
-/// `cancel` stops the run at the next generation (the plan is then the best so far);
-/// `progress` is called once per generation.
+/// `cancel` stops the run within one simulation's work (the plan is then the best of the
+/// last complete generation); `progress` is called once per generation.
 pub fn plan_paper(
     mission: &Mission,
     config: &GaConfig,
     cancel: &AtomicBool,
     progress: impl FnMut(&Progress),
 ) -> Plan {
-    let engine = Engine::new(mission, config);
+    let stop = Stop::new(cancel);
+    let engine = Engine::new(mission, config, stop);
     let bounds = engine.bounds();
     let sim = engine.simulator().clone();
-    let run = engine.run(cancel, progress);
+    let run = engine.run(stop, progress);
     let (outcome, cells, unvisited) = sim.trajectories(&run.best_genes);
     let covered = outcome.covered();
     let note = (!covered).then(|| {

@@ -276,6 +276,91 @@ fn cancelling_stops_at_once_with_the_best_so_far() {
     check_plan(&mission, &plan).unwrap();
 }
 
+/// An open `side` x `side` map with `n_uavs` UAVs at the default starts.
+fn open_mission(side: usize, n_uavs: usize) -> Mission {
+    let map = vec![".".repeat(side); side].join("\n");
+    Mission::new(Grid::parse(&map).unwrap(), n_uavs, &[]).unwrap()
+}
+
+#[test]
+fn every_planner_asked_to_stop_first_returns_a_checked_plan_at_once() {
+    // Without the stop, the paper planner's first population and memetic step on this
+    // field take minutes; stopped, it runs one simulation.
+    let mission = open_mission(60, 4);
+    for planner in [Planner::Paper, Planner::Revisit, Planner::Greedy] {
+        let settings = settings(
+            &mission,
+            planner,
+            (false, vec![]),
+            GaParameters::default(),
+            RevisitParameters::default(),
+        );
+        let plan = solve(&mission, &settings, &AtomicBool::new(true), |_| {});
+        assert_eq!(plan.stats.stop, StopReason::Cancelled, "{planner:?}");
+        assert!(plan.stats.evaluations <= 1, "{planner:?}: {:?}", plan.stats);
+        check_plan(&mission, &plan).unwrap();
+        if planner != Planner::Paper {
+            assert!(!plan.covered);
+            assert!(plan.note.as_deref().is_some_and(|n| n.contains("stopped")));
+        }
+    }
+}
+
+#[test]
+fn a_stop_during_the_only_round_of_restarts_is_reported_with_its_best_plan() {
+    // Walls with one gap each, which no plan crosses in the lower bound; over 500 free
+    // cells, past the decoder GA's maps, so the one round of four restarts is all.
+    let map: Vec<String> = (0..25)
+        .map(|row| match row % 4 {
+            2 => (0..25)
+                .map(|col| if col == (row * 7) % 25 { '.' } else { '#' })
+                .collect(),
+            _ => ".".repeat(25),
+        })
+        .collect();
+    let mission = Mission::new(Grid::parse(&map.join("\n")).unwrap(), 3, &[]).unwrap();
+    let settings = settings(
+        &mission,
+        Planner::Revisit,
+        (false, vec![]),
+        GaParameters::default(),
+        RevisitParameters {
+            restarts: 4,
+            ..RevisitParameters::default()
+        },
+    );
+    let stop = AtomicBool::new(false);
+    let plan = solve(&mission, &settings, &stop, |_| {
+        stop.store(true, std::sync::atomic::Ordering::Relaxed)
+    });
+    assert_eq!(plan.stats.stop, StopReason::Cancelled);
+    assert!(plan.covered);
+    check_plan(&mission, &plan).unwrap();
+}
+
+#[test]
+fn the_memetic_step_spends_at_most_its_budget() {
+    // Unbounded, the hill climb of one best individual on 40 x 40 with 4 UAVs ran for
+    // about a minute; each step now spends at most max(population, 2^22 / genome) = 655
+    // simulations here.
+    let mission = open_mission(40, 4);
+    let config = ga(GaParameters {
+        population: 10,
+        generations: 1,
+        seed: 3,
+        ..GaParameters::default()
+    });
+    let plan = plan_paper(&mission, &config, &AtomicBool::new(false), |_| {});
+    assert_eq!(plan.stats.generations, 1);
+    let budget = 655;
+    assert!(
+        plan.stats.evaluations <= 10 + 2 * 8 + 2 * budget,
+        "{:?}",
+        plan.stats
+    );
+    check_plan(&mission, &plan).unwrap();
+}
+
 #[test]
 fn progress_is_reported_every_generation() {
     let mission = Mission::new(builtin("map2").unwrap().grid().unwrap(), 2, &[]).unwrap();

@@ -19,7 +19,10 @@
 //!   individual but the elites is drawn afresh;
 //! - memetic step (`local_search`): each new best individual is hill-climbed, trying every
 //!   other move of every gene on its paths and keeping the first change that lowers the
-//!   fitness, until none does.
+//!   fitness, until none does or its budget is spent: at most `population` simulations (a
+//!   generation's worth of work, so the step never costs more than the generation it
+//!   follows and the work stays within a constant of what `--max-evaluations` counts), and
+//!   at least `POLISH_WORK` genes' worth of simulations on small maps.
 //!
 //! Randomness: every child of generation `g` at index `i` draws from its own ChaCha8 stream
 //! `(seed, g, i)`, so the run is the same on any number of threads. The only shared state
@@ -27,7 +30,10 @@
 //!
 //! No I/O here; parallelism comes from the caller's rayon pool through `par_iter`. The
 //! engine knows missions, movement maps and bounds (`model`), never territories or routes.
-//! `step` makes one generation; only `run` checks the cancel flag and reports progress.
+//! `step` makes one generation; only `run` reports progress. The stop request ([`Stop`]) is
+//! checked before every simulation of the initial population, of a generation and of the
+//! memetic step; a generation cut short is dropped whole, so the population is always a
+//! complete generation and the best so far is kept.
 
 mod config;
 pub(crate) mod sim;
@@ -35,13 +41,11 @@ pub(crate) mod sim;
 pub use config::{ConfigError, GaConfig, GaParameters, MAX_GENERATIONS, MAX_POPULATION};
 pub use sim::{Scratch, Simulator};
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::model::{Bounds, Mission, Progress, Rules, StopReason};
+use super::model::{Bounds, Mission, Progress, Rules, Stop, StopReason};
 use sim::{NoRecord, Recorder, Repair};
 
 /// The result of a run.
@@ -86,7 +90,13 @@ pub(crate) struct Engine {
     best_generation: u32,
     /// The generation of the last restart (0 if none).
     last_restart: u32,
+    /// A stop request cut the initial population, a generation or a memetic step short.
+    stopped: bool,
 }
+
+/// Simulated genes a memetic step may always spend (on small maps, more than `population`
+/// simulations): 4 Mi genes, a few milliseconds.
+const POLISH_WORK: usize = 1 << 22;
 
 /// Records the genes a simulation read: the (UAV, cell) pairs of the UAVs' paths.
 struct ReadGenes<'b> {
@@ -120,15 +130,20 @@ fn stream(seed: u64, generation: u32, index: usize) -> ChaCha8Rng {
 
 impl Engine {
     /// Builds and evaluates the initial population.
-    pub(crate) fn new(mission: &Mission, config: &GaConfig) -> Engine {
-        Engine::with_rules(mission, config, Rules::Paper)
+    pub(crate) fn new(mission: &Mission, config: &GaConfig, stop: Stop<'_>) -> Engine {
+        Engine::with_rules(mission, config, Rules::Paper, stop)
     }
 
     /// Builds the initial population of a GA whose genomes decode under `rules`: the
     /// paper's Algorithm 1, or the revisit decoder (where repair does not apply: its
     /// decoder never traps a UAV). The revisit default epoch limit is 2 x the lower bound
-    /// plus 8.
-    pub(crate) fn with_rules(mission: &Mission, config: &GaConfig, rules: Rules) -> Engine {
+    /// plus 8. A stop request keeps the individuals evaluated by then (at least the first).
+    pub(crate) fn with_rules(
+        mission: &Mission,
+        config: &GaConfig,
+        rules: Rules,
+        stop: Stop<'_>,
+    ) -> Engine {
         let config = config.parameters().clone();
         let bounds = Bounds::new(mission);
         let default_epochs = match rules {
@@ -147,16 +162,22 @@ impl Engine {
             best_fitness: u32::MAX,
             best_generation: 0,
             last_restart: 0,
+            stopped: false,
         };
-        engine.population = (0..engine.config.population)
+        let population: Vec<Option<Individual>> = (0..engine.config.population)
             .into_par_iter()
             .map_init(Scratch::default, |scratch, index| {
-                let repair = repair_of(index);
-                engine.random_individual(&mut stream(engine.config.seed, 0, index), repair, scratch)
+                (index == 0 || !stop.requested()).then(|| {
+                    let repair = repair_of(index);
+                    let mut rng = stream(engine.config.seed, 0, index);
+                    engine.random_individual(&mut rng, repair, scratch)
+                })
             })
             .collect();
-        engine.evaluations = engine.config.population as u64;
-        engine.after_generation();
+        engine.stopped = population.iter().any(Option::is_none);
+        engine.population = population.into_iter().flatten().collect();
+        engine.evaluations = engine.population.len() as u64;
+        engine.after_generation(stop);
         engine
     }
 
@@ -210,7 +231,9 @@ impl Engine {
     }
 
     /// Makes one generation: elites, then children bred in parallel, then the memetic step.
-    pub(crate) fn step(&mut self) {
+    /// A stop request drops the generation (the population stays the previous one) and
+    /// marks the engine stopped.
+    pub(crate) fn step(&mut self, stop: Stop<'_>) {
         let population_size = self.config.population;
         let mut order: Vec<usize> = (0..population_size).collect();
         order.sort_by_key(|&idx| (self.population[idx].key(), idx));
@@ -227,35 +250,44 @@ impl Engine {
             .iter()
             .map(|&idx| self.population[idx].clone())
             .collect();
-        let children: Vec<Individual> = (self.config.elites..population_size)
+        let children: Vec<Option<Individual>> = (self.config.elites..population_size)
             .into_par_iter()
             .map_init(
                 || (Scratch::default(), Vec::new()),
                 |(scratch, read), index| {
+                    if stop.requested() {
+                        return None;
+                    }
                     let mut rng = stream(self.config.seed, next_generation, index);
-                    if restart {
+                    Some(if restart {
                         self.random_individual(&mut rng, repair_of(index), scratch)
                     } else {
                         self.breed(&mut rng, repair_of(index), scratch, read)
-                    }
+                    })
                 },
             )
             .collect();
-        self.evaluations += 2 * children.len() as u64;
-        next.extend(children);
+        let bred = children.iter().filter(|child| child.is_some()).count();
+        self.evaluations += 2 * bred as u64;
+        if bred < children.len() {
+            self.stopped = true;
+            return;
+        }
+        next.extend(children.into_iter().flatten());
         self.population = next;
         self.generation = next_generation;
-        self.after_generation();
+        self.after_generation(stop);
     }
 
     /// Updates the best individual, hill-climbing it first when asked.
-    fn after_generation(&mut self) {
+    fn after_generation(&mut self, stop: Stop<'_>) {
         let best_idx = (0..self.population.len())
             .min_by_key(|&idx| (self.population[idx].key(), idx))
             .expect("population is not empty");
         if self.config.local_search && !self.population[best_idx].polished {
             let mut best = self.population[best_idx].clone();
-            self.evaluations += self.polish(&mut best);
+            let spent = self.polish(&mut best, stop);
+            self.evaluations += spent;
             self.population[best_idx] = best;
         }
         let fitness = self.population[best_idx].fitness;
@@ -376,16 +408,33 @@ impl Engine {
         self.sim.simulate(genes, scratch, &mut recorder);
     }
 
+    /// Simulations one memetic step may run: a generation's worth (`population`), or on
+    /// small maps up to `POLISH_WORK` genes' worth. Each simulation reads at most the genome,
+    /// so the step's work is bounded by the field's size times the population, not by its
+    /// cube.
+    fn polish_budget(&self) -> u64 {
+        let genome = self.sim.genome_len().max(1);
+        (self.config.population.max(POLISH_WORK / genome)) as u64
+    }
+
     /// Hill-climbs an individual: first improvement over every other move of every gene on
-    /// its paths, until no change lowers the fitness. Returns the simulations it ran.
-    fn polish(&self, individual: &mut Individual) -> u64 {
+    /// its paths, until no change lowers the fitness, the budget (`polish_budget`) is spent
+    /// or a stop is requested (then the engine is marked stopped). The individual keeps every
+    /// improvement found. Returns the simulations it ran.
+    fn polish(&mut self, individual: &mut Individual, stop: Stop<'_>) -> u64 {
+        let budget = self.polish_budget();
         let table = self.sim.table();
         let n_free = table.n_free();
         let mut scratch = Scratch::default();
         let mut read = Vec::new();
         let mut candidate = individual.genes.clone();
         let mut evaluations = 0;
+        let mut stopped = false;
         'climb: loop {
+            if stop.requested() {
+                stopped = true;
+                break;
+            }
             self.read_genes(&individual.genes, &mut scratch, &mut read);
             evaluations += 1;
             for &gene in &read {
@@ -396,6 +445,13 @@ impl Engine {
                         continue;
                     }
                     for repair in [Some(Repair::Fresh), Some(Repair::Open), None] {
+                        if evaluations >= budget {
+                            break 'climb;
+                        }
+                        if stop.requested() {
+                            stopped = true;
+                            break 'climb;
+                        }
                         candidate.copy_from_slice(&individual.genes);
                         candidate[gene] = alternative;
                         let (fitness, latency) =
@@ -417,28 +473,32 @@ impl Engine {
             break;
         }
         individual.polished = true;
+        self.stopped |= stopped;
         evaluations
     }
 
-    /// Runs generations until the lower bound, the generation limit or `cancel`, calling
-    /// `progress` after the initial population and after every generation. `cancel` is
-    /// checked before every generation.
-    pub(crate) fn run(mut self, cancel: &AtomicBool, mut progress: impl FnMut(&Progress)) -> GaRun {
+    /// Runs generations until the lower bound, the generation limit or a stop request,
+    /// calling `progress` after the initial population and after every generation. A stop
+    /// that cut any work short (here, in `step` or in the constructor) ends the run
+    /// `Cancelled`, with the best individual of the last complete generation.
+    pub(crate) fn run(mut self, stop: Stop<'_>, mut progress: impl FnMut(&Progress)) -> GaRun {
         progress(&self.progress());
-        let stop = loop {
+        let reason = loop {
             if self.reached_lower_bound() {
                 break StopReason::LowerBound;
+            }
+            if self.stopped || stop.requested() {
+                break StopReason::Cancelled;
             }
             if self.generation >= self.config.generations {
                 break StopReason::Generations;
             }
-            if cancel.load(Ordering::Relaxed) {
-                break StopReason::Cancelled;
+            self.step(stop);
+            if !self.stopped {
+                progress(&self.progress());
             }
-            self.step();
-            progress(&self.progress());
         };
-        self.finish(stop)
+        self.finish(reason)
     }
 
     /// The best individual so far, as a result.

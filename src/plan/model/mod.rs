@@ -17,6 +17,6 @@ pub use graph::MoveTable;
 pub use grid::{Cell, Grid, ParseError, ParseErrorKind};
 pub use mission::{Mission, MissionError};
 pub use options::{MAX_PERIOD, OptionsError, PlanOptions};
-pub use plan::{Plan, PlanStats, Progress, StopReason, Trajectory};
+pub use plan::{Plan, PlanStats, Progress, Stop, StopReason, Trajectory};
 pub use planner::Planner;
 pub(crate) use planner::Rules;

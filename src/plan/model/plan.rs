@@ -2,8 +2,11 @@
 //! and what every planner reports while it runs (`Progress`) and why it stopped
 //! (`StopReason`).
 //!
-//! Plain data that every planner returns and none owns. No I/O and no clock here; the
-//! caller measures elapsed time.
+//! Plain data that every planner returns and none owns, and [`Stop`], the one way a caller
+//! asks a run to end early. No I/O and no clock here; the caller measures elapsed time and
+//! turns a deadline into a stop request.
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::bounds::Bounds;
 use super::grid::Cell;
@@ -34,6 +37,37 @@ pub enum StopReason {
     Generations,
     /// The caller asked the run to stop.
     Cancelled,
+}
+
+/// A request to stop a run early, set from outside the core: a user's cancel, the job's
+/// deadline and a shutdown all raise the same flag.
+///
+/// Every loop of a planner that can run long checks it after a bounded chunk of work (one
+/// simulation, one route, one epoch of deconfliction, one breadth-first search), so a run
+/// ends within about one such chunk of the request. Reading it is one relaxed atomic load
+/// and changes nothing while the flag is down: a run that is never stopped makes the same
+/// plan as one that checks nothing.
+#[derive(Clone, Copy, Debug)]
+pub struct Stop<'a>(&'a AtomicBool);
+
+/// The flag of [`Stop::never`], which nothing raises.
+static NEVER: AtomicBool = AtomicBool::new(false);
+
+impl<'a> Stop<'a> {
+    /// A stop request read from `flag`.
+    pub fn new(flag: &'a AtomicBool) -> Stop<'a> {
+        Stop(flag)
+    }
+
+    /// A request that never comes.
+    pub fn never() -> Stop<'static> {
+        Stop(&NEVER)
+    }
+
+    /// Whether the run was asked to stop.
+    pub fn requested(self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
 }
 
 /// One UAV's cells, one per epoch from 0 to the plan's epochs; `cells[0]` is its start.

@@ -16,8 +16,8 @@
 
 use std::collections::VecDeque;
 
-use crate::plan::model::MoveTable;
 use crate::plan::model::graph::SearchBuffers;
+use crate::plan::model::{MoveTable, Stop};
 
 /// Epochs a UAV waits before a blockage is resolved by stepping aside.
 const PATIENCE: u32 = 2;
@@ -58,8 +58,14 @@ struct Uav {
     hold: Option<(u32, u32)>,
 }
 
-/// Times the routes, stopping after `max_epochs` at the latest.
-pub(super) fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32) -> Timed {
+/// Times the routes, stopping after `max_epochs` at the latest; `None` when a stop request
+/// came first (it is checked once per epoch).
+pub(super) fn deconflict(
+    table: &MoveTable,
+    flight: &Flight<'_>,
+    max_epochs: u32,
+    stop: Stop<'_>,
+) -> Option<Timed> {
     let n_free = table.n_free();
     let n_uavs = flight.starts.len();
     let mut occupant = vec![NOBODY; n_free];
@@ -102,6 +108,9 @@ pub(super) fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32
     let mut epoch = 0;
     let mut blocked = Vec::with_capacity(n_uavs);
     while epoch < max_epochs && uavs.iter().any(|u| !u.queue.is_empty()) {
+        if stop.requested() {
+            return None;
+        }
         epoch += 1;
         blocked.clear();
         for uav in 0..n_uavs {
@@ -198,11 +207,11 @@ pub(super) fn deconflict(table: &MoveTable, flight: &Flight<'_>, max_epochs: u32
         trajectory.truncate(last_move + 1);
     }
     let finished = uavs.iter().all(|u| u.queue.is_empty());
-    Timed {
+    Some(Timed {
         cells,
         covered_at,
         finished,
-    }
+    })
 }
 
 /// Moves `uav` to the next cell of its queue, which is free.

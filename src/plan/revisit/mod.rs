@@ -23,6 +23,10 @@
 //! Restarts run in parallel on the caller's rayon pool, in rounds of four; each draws from
 //! its own ChaCha8 streams (see `Planning::search`), and the best plan wins with ties to
 //! the lowest restart, so the result does not depend on the number of threads.
+//! A stop request reaches every loop of a restart (territory rounds, the boundary local
+//! search, each route's construction, 2-opt and Or-opt, deconfliction) and the decoder GA;
+//! a restart it cuts short gives no candidate, and the run ends `Cancelled` with the best
+//! plan of the restarts that finished, or, when none did, the UAVs at their starts.
 //! No I/O here; the folder uses `model` and the `ga` engine, never the paper planner.
 
 mod deconflict;
@@ -31,15 +35,15 @@ mod route;
 mod split;
 mod territory;
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 use rayon::prelude::*;
 
 use crate::plan::ga::{ConfigError, Engine, GaConfig, GaParameters};
 use crate::plan::model::graph::{UNREACHABLE, distances};
 use crate::plan::model::{
-    Bounds, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules, StopReason,
-    Trajectory,
+    Bounds, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules, Stop,
+    StopReason, Trajectory,
 };
 use restart::{Candidate, Planning};
 
@@ -161,9 +165,9 @@ const ROUND_CELLS: usize = 1 << 20;
 const EXTRA_ROUNDS: u32 = 8;
 
 /// Plans a mission with the revisit planner (or, with `Planner::Greedy`, the constructive
-/// baseline). `cancel` is checked between rounds of restarts and between the decoder's
-/// generations; `progress` is called after each round, with rounds as generations and the
-/// best epochs as fitness, then after each decoder generation, counting on.
+/// baseline). `cancel` stops the run within one route's or one simulation's work (see the
+/// module's notes); `progress` is called after each round, with rounds as generations and
+/// the best epochs as fitness, then after each decoder generation, counting on.
 pub(crate) fn plan_revisit(
     mission: &Mission,
     planner: Planner,
@@ -173,6 +177,7 @@ pub(crate) fn plan_revisit(
     cancel: &AtomicBool,
     mut progress: impl FnMut(&Progress),
 ) -> Plan {
+    let stop = Stop::new(cancel);
     let table = MoveTable::new(mission.grid());
     let grid = mission.grid();
     let starts: Vec<u32> = mission
@@ -198,6 +203,7 @@ pub(crate) fn plan_revisit(
         options,
         max_epochs,
         connected,
+        stop,
     };
     let (restarts, local_search) = match planner {
         Planner::Greedy => (1, false),
@@ -214,7 +220,7 @@ pub(crate) fn plan_revisit(
     let mut best: Option<Candidate> = None;
     let mut evaluations = 0;
     let mut done_rounds = 0;
-    let mut stop = StopReason::Generations;
+    let mut reason = StopReason::Generations;
     // Rounds planned; while no restart has found a complete plan (UAVs that block each
     // other in crowded spaces), a few more rounds are tried.
     let mut planned = rounds;
@@ -228,8 +234,8 @@ pub(crate) fn plan_revisit(
                 break;
             }
         }
-        if cancel.load(Ordering::Relaxed) {
-            stop = StopReason::Cancelled;
+        if stop.requested() {
+            reason = StopReason::Cancelled;
             break;
         }
         let first = round * batch;
@@ -239,11 +245,11 @@ pub(crate) fn plan_revisit(
             first + batch
         };
         round += 1;
-        let candidates: Vec<Candidate> = (first..last)
+        let candidates: Vec<Option<Candidate>> = (first..last)
             .into_par_iter()
             .map(|restart| planning.search(restart, config.parameters.budget, seed, local_search))
             .collect();
-        for candidate in candidates {
+        for candidate in candidates.into_iter().flatten() {
             evaluations += candidate.evaluations;
             if best.as_ref().is_none_or(|b| candidate.beats(b)) {
                 best = Some(candidate);
@@ -261,25 +267,28 @@ pub(crate) fn plan_revisit(
             .as_ref()
             .is_some_and(|b| b.complete() && b.epochs <= bounds.lower)
         {
-            stop = StopReason::LowerBound;
+            reason = StopReason::LowerBound;
+            break;
+        }
+        // A stop during the round (which may have cut restarts short) ends the run, so even
+        // a run of one round reports that it was stopped.
+        if stop.requested() {
+            reason = StopReason::Cancelled;
             break;
         }
     }
-    let mut best = match best {
-        Some(best) => best,
-        // Cancelled before the first round: the greedy plan, so there is always a plan.
-        None => planning.search(0, config.parameters.budget, seed, false),
-    };
+    // Only a stop leaves no candidate: then the UAVs at their starts, so there is a plan.
+    let mut best = best.unwrap_or_else(|| planning.at_starts());
     if planner == Planner::Revisit
         && options.is_paper()
         && planning.table.n_free() <= config.parameters.decoder_max_cells
-        && stop != StopReason::Cancelled
+        && reason != StopReason::Cancelled
         && best.epochs > bounds.lower
     {
         let decoder = config.decoder.clone().with_seed(seed);
-        let engine = Engine::with_rules(mission, &decoder, Rules::Revisit);
+        let engine = Engine::with_rules(mission, &decoder, Rules::Revisit, stop);
         let sim = engine.simulator().clone();
-        let run = engine.run(cancel, |p| {
+        let run = engine.run(stop, |p| {
             progress(&Progress {
                 generation: done_rounds + p.generation,
                 generations: planned + p.generations,
@@ -307,9 +316,9 @@ pub(crate) fn plan_revisit(
             };
         }
         if run.stop == StopReason::Cancelled {
-            stop = StopReason::Cancelled;
+            reason = StopReason::Cancelled;
         } else if best.epochs <= bounds.lower {
-            stop = StopReason::LowerBound;
+            reason = StopReason::LowerBound;
         }
     }
     let table = &planning.table;
@@ -360,7 +369,13 @@ pub(crate) fn plan_revisit(
         })
         .collect();
     let note = (!complete).then(|| {
-        if covered {
+        if reason == StopReason::Cancelled && !covered {
+            format!(
+                "the run was stopped before it found a complete plan; {} free cells are left \
+                 unvisited",
+                unvisited.len()
+            )
+        } else if covered {
             "the UAVs cover the map but could not all get back to their starts (they block \
              each other in narrow passages), so this plan ends at coverage, without the \
              flight back"
@@ -387,7 +402,7 @@ pub(crate) fn plan_revisit(
             best_generation: done_rounds,
             evaluations,
             seed,
-            stop,
+            stop: reason,
         },
         note,
     }

@@ -14,7 +14,7 @@ use super::route::{first_visits, greedy_route, improve_route, two_opt};
 use super::split::split_tour;
 use super::territory::{assign, grow};
 use crate::plan::model::graph::SearchBuffers;
-use crate::plan::model::{MoveTable, PlanOptions};
+use crate::plan::model::{MoveTable, PlanOptions, Stop};
 
 /// On fields up to this many free cells the local search weighs routes after their 2-opt
 /// and Or-opt, not only greedy ones: better balanced territories for about three times the
@@ -123,6 +123,8 @@ pub(super) struct Planning<'m> {
     pub(super) max_epochs: u32,
     /// Whether the free cells form one connected region.
     pub(super) connected: bool,
+    /// The caller's stop request, checked in every loop of a restart.
+    pub(super) stop: Stop<'m>,
 }
 
 impl Planning<'_> {
@@ -130,7 +132,14 @@ impl Planning<'_> {
     /// greedy, then shortened on fields of up to `SHORTENED_SEARCH_CELLS` free cells.
     fn route(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> (Vec<u32>, u64) {
         let mut target: Vec<bool> = labels.iter().map(|&l| l == uav as u32).collect();
-        let mut route = greedy_route(&self.table, self.starts[uav], &mut target, search, None);
+        let mut route = greedy_route(
+            &self.table,
+            self.starts[uav],
+            &mut target,
+            search,
+            None,
+            self.stop,
+        );
         if self.table.n_free() <= SHORTENED_SEARCH_CELLS
             && let Some(shorter) = improve_route(
                 &self.table,
@@ -138,6 +147,7 @@ impl Planning<'_> {
                 &route,
                 self.options.return_to_start(),
                 search,
+                self.stop,
             )
         {
             route = shorter;
@@ -156,13 +166,19 @@ impl Planning<'_> {
     /// rounds; with `local_search`, the boundary local search within `budget` route
     /// evaluations; then the routes shortened and timed. It draws from the ChaCha8 streams
     /// `(seed, restart)` and, for the local search, `(seed, restart | 2^32)`.
+    ///
+    /// A stop request cuts it short within one route's work; it then gives no candidate
+    /// (routes cut short cover nothing reliably).
     pub(super) fn search(
         &self,
         restart: u32,
         budget: u64,
         seed: u64,
         local_search: bool,
-    ) -> Candidate {
+    ) -> Option<Candidate> {
+        if self.stop.requested() {
+            return None;
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(u64::from(restart));
         let n_uavs = self.starts.len();
@@ -187,7 +203,7 @@ impl Planning<'_> {
         let mut best: Option<Partition> = None;
         let mut evaluations = 0;
         if strategy == Strategy::Split {
-            best = Some(self.split(restart, &mut rng, &mut search));
+            best = Some(self.split(restart, &mut rng, &mut search)?);
             evaluations += n_uavs as u64;
         }
         // Huge fields get fewer rounds, so a plan stays within minutes.
@@ -198,6 +214,9 @@ impl Planning<'_> {
             Strategy::Grow | Strategy::Assign => 1,
         };
         for _ in 0..rounds {
+            if self.stop.requested() {
+                return None;
+            }
             let labels = if strategy == Strategy::Assign {
                 let sum: f64 = shares.iter().sum();
                 let capacities: Vec<usize> = shares
@@ -239,7 +258,10 @@ impl Planning<'_> {
             mut labels,
             mut routes,
             mut costs,
-        } = best.expect("at least one round");
+        } = best?;
+        if self.stop.requested() {
+            return None;
+        }
         if local_search && n_uavs > 1 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(u64::from(restart) | 1 << 32);
@@ -260,6 +282,9 @@ impl Planning<'_> {
                         labels[cell as usize] = to;
                         let (route_from, cost_from) = self.route(&labels, from, &mut search);
                         let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
+                        if self.stop.requested() {
+                            return None;
+                        }
                         evaluations += 2;
                         work += (route_from.len() + route_to.len()) as u64;
                         if cost_from.max(cost_to) < costs[from] {
@@ -286,6 +311,7 @@ impl Planning<'_> {
                 route,
                 self.options.return_to_start(),
                 &mut search,
+                self.stop,
             ) {
                 *route = shorter;
             }
@@ -295,24 +321,26 @@ impl Planning<'_> {
                 route,
                 self.options.return_to_start(),
                 &mut search,
+                self.stop,
             ) {
                 *route = shorter;
             }
         }
-        let mut candidate = self.timed(&shortened, evaluations);
+        let mut candidate = self.timed(&shortened, evaluations)?;
         // Shorter routes can meet head-on where the longer ones did not; in crowded spaces
         // deconfliction may then fail, so the unshortened routes get their chance.
         if !candidate.complete() && shortened != routes {
-            let plain = self.timed(&routes, evaluations);
+            let plain = self.timed(&routes, evaluations)?;
             if plain.beats(&candidate) {
                 candidate = plain;
             }
         }
-        candidate
+        Some(candidate)
     }
 
-    /// Times routes into epochs without conflicts.
-    fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Candidate {
+    /// Times routes into epochs without conflicts; `None` when a stop request cut the
+    /// timing short.
+    fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Option<Candidate> {
         let timed = deconflict(
             &self.table,
             &Flight {
@@ -322,31 +350,57 @@ impl Planning<'_> {
                 return_to_start: self.options.return_to_start(),
             },
             self.max_epochs,
-        );
+            self.stop,
+        )?;
         let epochs = match timed.covered_at {
             Some(at) if !self.options.return_to_start() => at,
             _ => timed.cells[0].len() as u32 - 1,
         };
-        Candidate {
+        Some(Candidate {
             cells: timed.cells,
             epochs,
             covered_at: timed.covered_at,
             finished: timed.finished,
             evaluations,
+        })
+    }
+
+    /// The plan of a run stopped before any restart finished: every UAV at its start.
+    pub(super) fn at_starts(&self) -> Candidate {
+        let mut seen = vec![false; self.table.n_free()];
+        for &start in &self.starts {
+            seen[start as usize] = true;
+        }
+        let covered = seen.iter().all(|&s| s);
+        Candidate {
+            cells: self.starts.iter().map(|&start| vec![start]).collect(),
+            epochs: 0,
+            covered_at: covered.then_some(0),
+            finished: covered,
+            evaluations: 0,
         }
     }
 
     /// A partition from one covering tour of the whole map, cut among the UAVs
     /// (`split::split_tour`). The tour is a greedy route from one of the starts, jittered
-    /// after the first such restart, improved as a closed tour.
-    fn split(&self, restart: u32, rng: &mut ChaCha8Rng, search: &mut SearchBuffers) -> Partition {
+    /// after the first such restart, improved as a closed tour. `None` when a stop request
+    /// cut it short.
+    fn split(
+        &self,
+        restart: u32,
+        rng: &mut ChaCha8Rng,
+        search: &mut SearchBuffers,
+    ) -> Option<Partition> {
         let n_uavs = self.starts.len();
         let from = self.starts[(restart / 3) as usize % n_uavs];
         let mut target = vec![true; self.table.n_free()];
         let jitter = (restart > 2).then_some(rng);
-        let mut tour = greedy_route(&self.table, from, &mut target, search, jitter);
-        if let Some(shorter) = improve_route(&self.table, from, &tour, true, search) {
+        let mut tour = greedy_route(&self.table, from, &mut target, search, jitter, self.stop);
+        if let Some(shorter) = improve_route(&self.table, from, &tour, true, search, self.stop) {
             tour = shorter;
+        }
+        if self.stop.requested() {
+            return None;
         }
         let order = first_visits(self.table.n_free(), from, &tour);
         let (labels, shares) = split_tour(
@@ -357,13 +411,14 @@ impl Planning<'_> {
             &self.periods,
             self.options.return_to_start(),
             search,
-        );
+            self.stop,
+        )?;
         let (routes, costs) = shares.into_iter().map(|s| (s.route, s.cost)).unzip();
-        Partition {
+        Some(Partition {
             labels,
             routes,
             costs,
-        }
+        })
     }
 
     /// Cells of `uav`'s territory (its start excepted) next to another territory, with the

@@ -14,13 +14,17 @@
 //! breadth-first search cut off at the length that would still improve. No distance
 //! matrix: the work and memory grow with the number of jumps, not with the square of the
 //! territory.
+//! Each function takes the caller's stop request: the greedy route checks it before every
+//! leg and returns the route so far (which the caller must then drop); 2-opt and Or-opt
+//! check it before every breadth-first search row or jump and return the best route so
+//! far, which is always a valid covering walk.
 //! No I/O here.
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-use crate::plan::model::MoveTable;
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE, distances_into};
+use crate::plan::model::{MoveTable, Stop};
 
 const NONE: u32 = u32::MAX;
 
@@ -37,6 +41,7 @@ pub(super) fn greedy_route(
     target: &mut [bool],
     search: &mut SearchBuffers,
     mut rng: Option<&mut ChaCha8Rng>,
+    stop: Stop<'_>,
 ) -> Vec<u32> {
     let mut remaining = target.iter().filter(|&&t| t).count();
     if target[start as usize] {
@@ -45,7 +50,7 @@ pub(super) fn greedy_route(
     }
     let mut route = Vec::new();
     let mut here = start;
-    while remaining > 0 {
+    while remaining > 0 && !stop.requested() {
         // Among the nearest targets, the one with the fewest onward targets (the first
         // reached of equals, or with `rng` a random one of them).
         let mut best: Option<(u32, (usize, u64))> = None;
@@ -90,6 +95,7 @@ pub(super) fn two_opt(
     route: &[u32],
     closed: bool,
     search: &mut SearchBuffers,
+    stop: Stop<'_>,
 ) -> Option<Vec<u32>> {
     let n_free = table.n_free();
     let nodes = first_visits(n_free, start, route);
@@ -103,6 +109,9 @@ pub(super) fn two_opt(
     let mut level = Vec::with_capacity(n_free);
     let mut queue = Vec::with_capacity(n_free);
     for (a, &from) in nodes.iter().enumerate() {
+        if stop.requested() {
+            return None;
+        }
         distances_into(table, &[from], &mut level, &mut queue);
         for (b, &to) in nodes.iter().enumerate() {
             dist[a * n + b] = level[to as usize];
@@ -118,7 +127,7 @@ pub(super) fn two_opt(
     let before = length(&order);
     let mut improved = true;
     let mut passes = 0;
-    while improved && passes < 50 {
+    while improved && passes < 50 && !stop.requested() {
         improved = false;
         passes += 1;
         for i in 1..n - 1 {
@@ -184,7 +193,8 @@ impl Tour {
         route: &[u32],
         closed: bool,
         d: &mut SearchBuffers,
-    ) -> Tour {
+        stop: Stop<'_>,
+    ) -> Option<Tour> {
         let mut order = first_visits(table.n_free(), start, route);
         let mut pos = vec![NONE; table.n_free()];
         for (k, &cell) in order.iter().enumerate() {
@@ -194,19 +204,22 @@ impl Tour {
         if closed {
             order.push(start);
         }
-        let legs = order
-            .windows(2)
-            .map(|w| {
+        let mut legs = Vec::with_capacity(order.len());
+        for w in order.windows(2) {
+            if stop.requested() {
+                return None;
+            }
+            legs.push(
                 d.within(table, w[0], w[1], u32::MAX)
-                    .unwrap_or(u32::MAX / 4)
-            })
-            .collect();
-        Tour {
+                    .unwrap_or(u32::MAX / 4),
+            );
+        }
+        Some(Tour {
             order,
             legs,
             pos,
             end,
-        }
+        })
     }
 
     fn length(&self) -> u64 {
@@ -252,8 +265,9 @@ pub(super) fn improve_route(
     route: &[u32],
     closed: bool,
     d: &mut SearchBuffers,
+    stop: Stop<'_>,
 ) -> Option<Vec<u32>> {
-    let mut tour = Tour::new(table, start, route, closed, d);
+    let mut tour = Tour::new(table, start, route, closed, d, stop)?;
     if tour.end < 4 {
         return None;
     }
@@ -266,7 +280,7 @@ pub(super) fn improve_route(
     for _ in 0..MAX_PASSES {
         let mut improved = false;
         let mut k = 0;
-        while k + 1 < tour.order.len() {
+        while k + 1 < tour.order.len() && !stop.requested() {
             if tour.legs[k] >= 2
                 && (two_opt_at(table, &mut tour, k, d) || or_opt_at(table, &mut tour, k, d))
             {
@@ -509,7 +523,7 @@ mod tests {
         for seed in 0..20 {
             let route = shuffled_route(&table, seed, &mut d);
             for closed in [false, true] {
-                let better = improve_route(&table, 0, &route, closed, &mut d)
+                let better = improve_route(&table, 0, &route, closed, &mut d, Stop::never())
                     .expect("a random order always improves");
                 assert!(better.len() < route.len());
                 assert_covering_walk(&table, &better);

@@ -9,8 +9,8 @@
 //! the tour passes the starts, from several cut points.
 //! No I/O here; the stretches' routes are timed by `deconflict`, not here.
 
-use crate::plan::model::MoveTable;
 use crate::plan::model::graph::SearchBuffers;
+use crate::plan::model::{MoveTable, Stop};
 
 /// The most cut points tried.
 const MAX_CUTS: usize = 32;
@@ -23,7 +23,9 @@ pub(super) struct Share {
 
 /// Cuts the cyclic tour `order` (every free cell once, consecutive cells not necessarily
 /// adjacent) among the UAVs; `distances[uav][cell]` are BFS distances from `starts[uav]`.
-/// Returns each cell's UAV and each UAV's share (empty routes for UAVs without a stretch).
+/// Returns each cell's UAV and each UAV's share (empty routes for UAVs without a stretch),
+/// or `None` when a stop request came first (checked before each leg's search and each
+/// packing of the tour).
 pub(super) fn split_tour(
     table: &MoveTable,
     order: &[u32],
@@ -32,18 +34,21 @@ pub(super) fn split_tour(
     periods: &[u32],
     back: bool,
     d: &mut SearchBuffers,
-) -> (Vec<u32>, Vec<Share>) {
+    stop: Stop<'_>,
+) -> Option<(Vec<u32>, Vec<Share>)> {
     let n = order.len();
     let n_uavs = distances.len();
     // legs[t]: moves from order[t] to order[t + 1] (cyclically).
-    let legs: Vec<u64> = (0..n)
-        .map(|t| {
-            u64::from(
-                d.within(table, order[t], order[(t + 1) % n], u32::MAX)
-                    .unwrap_or(0),
-            )
-        })
-        .collect();
+    let mut legs: Vec<u64> = Vec::with_capacity(n);
+    for t in 0..n {
+        if stop.requested() {
+            return None;
+        }
+        legs.push(u64::from(
+            d.within(table, order[t], order[(t + 1) % n], u32::MAX)
+                .unwrap_or(0),
+        ));
+    }
     let mut position = vec![0usize; table.n_free()];
     for (t, &cell) in order.iter().enumerate() {
         position[cell as usize] = t;
@@ -121,6 +126,9 @@ pub(super) fn split_tour(
         }
         // Packing holds at `high`; below `low` it fails.
         while low < high {
+            if stop.requested() {
+                return None;
+            }
             let mid = low + (high - low) / 2;
             if pack(mid, cut, first_uav).is_some() {
                 high = mid;
@@ -187,7 +195,7 @@ pub(super) fn split_tour(
             cost: moves * u64::from(periods[uav]),
         };
     }
-    (labels, shares)
+    Some((labels, shares))
 }
 
 /// Rounds of assignment and boundary balancing.
@@ -416,8 +424,17 @@ mod tests {
             for back in [false, true] {
                 let periods = vec![1; n_uavs];
                 let mut d = SearchBuffers::default();
-                let (labels, shares) =
-                    split_tour(&table, &order, &starts, &distances, &periods, back, &mut d);
+                let (labels, shares) = split_tour(
+                    &table,
+                    &order,
+                    &starts,
+                    &distances,
+                    &periods,
+                    back,
+                    &mut d,
+                    Stop::never(),
+                )
+                .unwrap();
                 for (uav, share) in shares.iter().enumerate() {
                     let mut here = starts[uav];
                     let mut seen = vec![false; table.n_free()];
@@ -452,7 +469,9 @@ mod tests {
                     &periods[..1],
                     back,
                     &mut d,
-                );
+                    Stop::never(),
+                )
+                .unwrap();
                 assert!(worst <= alone[0].cost, "{worst} > {}", alone[0].cost);
             }
         }
