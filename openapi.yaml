@@ -34,7 +34,8 @@ paths:
         job, queues it, and answers 202 with its `Location`.
         A full queue answers 503 with `Retry-After`.
         Work limits (`--max-map-side`, `--max-free-cells`, `--max-uavs`, `--max-population`,
-        `--max-generations`, `--max-evaluations`) are refused with 422 naming the field and the flag.
+        `--max-generations`, `--max-evaluations`, `--max-revisit-restarts`,
+        `--max-revisit-budget`) are refused with 422 naming the field and the flag.
 
         With an `Idempotency-Key`, a retry with the same key and the same body answers 200 with
         the job made by the first request (its current state, `Idempotent-Replayed: true`) and
@@ -696,8 +697,8 @@ components:
       type: object
       additionalProperties: false
       properties:
-        restarts: { type: integer, minimum: 1, maximum: 1024, default: 24, description: Starting partitions of the territory search. }
-        budget: { type: integer, minimum: 0, maximum: 10000000, default: 4000, description: Route evaluations per restart's local search. }
+        restarts: { type: integer, minimum: 1, maximum: 1024, default: 24, description: "Starting partitions of the territory search (a server takes at most --max-revisit-restarts, default 256)." }
+        budget: { type: integer, minimum: 0, maximum: 10000000, default: 4000, description: "Route evaluations per restart's local search (a server takes at most --max-revisit-budget, default 100000)." }
         population: { type: integer, minimum: 2, maximum: 100000, default: 300, description: Population of the decoder GA run on maps of up to 400 free cells. }
         generations: { type: integer, minimum: 0, maximum: 1000000, default: 200, description: Generations of that decoder GA. }
     JobStatus:

@@ -2,8 +2,8 @@
 //! `shutdown` future completes, then drains.
 //!
 //! Shutdown order, each wait bounded by the grace period: stop accepting connections and end
-//! event streams; refuse new jobs and stop the dispatcher; tell running jobs to stop at their
-//! next generation and requeue them; let open requests finish; checkpoint and close the store.
+//! event streams; refuse new jobs and stop the dispatcher; tell running jobs to stop (within
+//! about one simulation's or one route's work) and requeue them; let open requests finish; checkpoint and close the store.
 //!
 //! Connections are accepted here rather than by `axum::serve`, so that each one is bounded:
 //! a deadline for every request head (which also ends idle kept-alive connections), a

@@ -81,9 +81,16 @@ pub(crate) struct ServeArgs {
     /// Most GA generations (paper planner).
     #[arg(long, env = "GASWARM_MAX_GENERATIONS", default_value_t = gaswarm::wire::Limits::default().max_generations)]
     pub max_generations: u32,
-    /// Largest evaluation budget, population x generations x free cells (paper planner).
+    /// Largest evaluation budget, population x generations x free cells (paper planner, and
+    /// the revisit planner's decoder GA on small maps).
     #[arg(long, env = "GASWARM_MAX_EVALUATIONS", default_value_t = gaswarm::wire::Limits::default().max_evaluations)]
     pub max_evaluations: u64,
+    /// Most restarts (revisit.restarts) of the revisit planner.
+    #[arg(long, env = "GASWARM_MAX_REVISIT_RESTARTS", default_value_t = gaswarm::wire::Limits::default().max_restarts)]
+    pub max_revisit_restarts: u32,
+    /// Largest local-search budget per restart (revisit.budget), in route evaluations.
+    #[arg(long, env = "GASWARM_MAX_REVISIT_BUDGET", default_value_t = gaswarm::wire::Limits::default().max_budget)]
+    pub max_revisit_budget: u64,
     /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
     #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
     pub max_event_streams: usize,
@@ -160,6 +167,8 @@ impl ServeArgs {
             max_population: self.max_population,
             max_generations: self.max_generations,
             max_evaluations: self.max_evaluations,
+            max_restarts: self.max_revisit_restarts,
+            max_budget: self.max_revisit_budget,
         };
         settings.max_event_streams = self.max_event_streams;
         let positive = |d: std::time::Duration| d.max(std::time::Duration::from_millis(1));
@@ -331,6 +340,8 @@ mod tests {
             "8",
             "--max-evaluations",
             "1000",
+            "--max-revisit-budget",
+            "500",
             "--metrics-public",
         ])
         .unwrap();
@@ -343,6 +354,7 @@ mod tests {
         assert_eq!(settings.jobs.retention, None);
         assert_eq!(settings.limits.max_uavs, 8);
         assert_eq!(settings.limits.max_evaluations, 1000);
+        assert_eq!(settings.limits.max_budget, 500);
         assert!(settings.metrics_public);
         // Tokens never show in a settings dump.
         let dump = format!("{settings:?}");

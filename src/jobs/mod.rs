@@ -142,7 +142,7 @@ pub(crate) struct Submitted {
 pub(crate) enum CancelOutcome {
     /// The job is `cancelled` now (it was queued, or was cancelled before).
     Cancelled(JobRecord),
-    /// The job runs and stops at its next generation.
+    /// The job runs and stops within about one simulation's or one route's work.
     Stopping(JobRecord),
     /// The job had already succeeded or failed.
     Finished(JobRecord),
@@ -431,7 +431,8 @@ impl Jobs {
     }
 
     /// Cancels a job. Idempotent: a queued job becomes `cancelled` at once; a running one is
-    /// told to stop at its next generation and keeps its best plan so far; a cancelled one
+    /// told to stop (within about one simulation's or one route's work) and keeps its best
+    /// plan so far; a cancelled one
     /// stays so.
     ///
     /// # Errors
@@ -514,7 +515,7 @@ impl Jobs {
     }
 
     /// Stops the machinery: refuses new jobs, stops the dispatcher, tells running jobs to stop
-    /// at their next generation and waits up to `grace` for them to be requeued. Jobs still
+    /// (they do within about one simulation's or one route's work) and waits up to `grace` for them to be requeued. Jobs still
     /// running after that stay `running` in the store and are requeued at the next start.
     pub(crate) async fn shutdown(&self, dispatcher: JoinHandle<()>, grace: Duration) {
         self.stopping.cancel();

@@ -7,8 +7,8 @@
 //! pool, so two long jobs sharing one pool could nest, the outer one frozen until the inner
 //! one ends. Progress goes out
 //! through the job's [`Live`](super::Live) state (a `watch` channel, safe to send from any
-//! thread); cancellation comes in through its `AtomicBool`, which the planner checks once per
-//! generation; the outcome comes back over a `oneshot`. A panic in a planner is caught here
+//! thread); a stop (a user's cancel, the job's wall-time limit, a shutdown) comes in through
+//! its `AtomicBool`, which every long loop of the planner checks (`plan::Stop`); the outcome comes back over a `oneshot`. A panic in a planner is caught here
 //! and fails that job alone: rayon would otherwise abort the whole process.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};

@@ -20,8 +20,16 @@ pub struct Limits {
     pub max_population: usize,
     /// Most GA generations (`--max-generations`), paper planner.
     pub max_generations: u32,
-    /// Largest population x generations x free cells (`--max-evaluations`), paper planner.
+    /// Largest population x generations x free cells (`--max-evaluations`), paper planner
+    /// and the revisit planner's decoder GA. The paper planner's memetic step spends at most
+    /// a generation's worth of simulations per new best, so it stays within a small factor
+    /// of this figure.
     pub max_evaluations: u64,
+    /// Most restarts of the revisit planner (`--max-revisit-restarts`).
+    pub max_restarts: u32,
+    /// Largest local-search budget per restart of the revisit planner, in route evaluations
+    /// (`--max-revisit-budget`).
+    pub max_budget: u64,
 }
 
 impl Default for Limits {
@@ -33,6 +41,8 @@ impl Default for Limits {
             max_population: 10_000,
             max_generations: 1_000_000,
             max_evaluations: 100_000_000_000,
+            max_restarts: 256,
+            max_budget: 100_000,
         }
     }
 }
@@ -115,34 +125,76 @@ impl Limits {
                 ),
             ));
         }
-        if input.settings.planner() != Planner::Paper {
-            return Ok(());
+        if input.settings.planner() == Planner::Paper {
+            let ga = input.settings.ga().parameters();
+            return self.check_ga("ga", ga.population, ga.generations, grid.n_free());
         }
-        let ga = input.settings.ga().parameters();
-        if ga.population > self.max_population {
+        let revisit = input.settings.revisit().parameters();
+        if revisit.restarts > self.max_restarts {
             return Err(InputError::at(
-                FieldPath::new("ga").key("population"),
+                FieldPath::new("revisit").key("restarts"),
                 format!(
-                    "{}; this server takes at most {} (--max-population)",
-                    ga.population, self.max_population
+                    "{}; this server takes at most {} (--max-revisit-restarts)",
+                    revisit.restarts, self.max_restarts
                 ),
             ));
         }
-        if ga.generations > self.max_generations {
+        if revisit.budget > self.max_budget {
             return Err(InputError::at(
-                FieldPath::new("ga").key("generations"),
+                FieldPath::new("revisit").key("budget"),
                 format!(
-                    "{}; this server takes at most {} (--max-generations)",
-                    ga.generations, self.max_generations
+                    "{}; this server takes at most {} (--max-revisit-budget)",
+                    revisit.budget, self.max_budget
                 ),
             ));
         }
-        let evaluations = (ga.population as u64)
-            .saturating_mul(u64::from(ga.generations))
-            .saturating_mul(grid.n_free() as u64);
+        // The decoder GA runs on small maps only; there it is a GA like the paper's.
+        if input.settings.planner() == Planner::Revisit
+            && grid.n_free() <= revisit.decoder_max_cells
+        {
+            return self.check_ga(
+                "revisit",
+                revisit.decoder_population,
+                revisit.decoder_generations,
+                grid.n_free(),
+            );
+        }
+        Ok(())
+    }
+
+    /// Checks a GA's population, generations and evaluations; `object` is the request's
+    /// object that holds them (`ga`, or `revisit` for the decoder GA).
+    fn check_ga(
+        &self,
+        object: &'static str,
+        population: usize,
+        generations: u32,
+        n_free: usize,
+    ) -> Result<(), InputError> {
+        if population > self.max_population {
+            return Err(InputError::at(
+                FieldPath::new(object).key("population"),
+                format!(
+                    "{population}; this server takes at most {} (--max-population)",
+                    self.max_population
+                ),
+            ));
+        }
+        if generations > self.max_generations {
+            return Err(InputError::at(
+                FieldPath::new(object).key("generations"),
+                format!(
+                    "{generations}; this server takes at most {} (--max-generations)",
+                    self.max_generations
+                ),
+            ));
+        }
+        let evaluations = (population as u64)
+            .saturating_mul(u64::from(generations))
+            .saturating_mul(n_free as u64);
         if evaluations > self.max_evaluations {
             return Err(InputError::at(
-                FieldPath::new("ga").key("generations"),
+                FieldPath::new(object).key("generations"),
                 format!(
                     "population x generations x free cells is {evaluations}; \
                      this server takes at most {} (--max-evaluations)",

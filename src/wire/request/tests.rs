@@ -212,6 +212,46 @@ fn the_limits_name_the_field_and_the_flag() {
             "ga.population: 30; this server takes at most 20 (--max-population)"
         )
     );
+    let revisit = |json: &str, limits: Limits| {
+        limits
+            .check(&check(json).unwrap())
+            .map_err(|err| (err.field(), err.pointer(), err.detail))
+    };
+    let restarts = r#"{"map": {"rows": ["...."]}, "uavs": 1, "revisit": {"restarts": 300}}"#;
+    assert_eq!(
+        revisit(restarts, Limits::default()),
+        fault(
+            "revisit.restarts",
+            "/revisit/restarts",
+            "revisit.restarts: 300; this server takes at most 256 (--max-revisit-restarts)"
+        )
+    );
+    let budget = r#"{"map": {"rows": ["...."]}, "uavs": 1, "planner": "greedy", "revisit": {"budget": 10000000}}"#;
+    assert_eq!(
+        revisit(budget, Limits::default()),
+        fault(
+            "revisit.budget",
+            "/revisit/budget",
+            "revisit.budget: 10000000; this server takes at most 100000 (--max-revisit-budget)"
+        )
+    );
+    // The decoder GA of a small map counts like a GA.
+    let decoder = r#"{"map": {"rows": ["...."]}, "uavs": 1, "revisit": {"population": 50, "generations": 10}}"#;
+    assert_eq!(
+        revisit(
+            decoder,
+            Limits {
+                max_evaluations: 1999,
+                ..Limits::default()
+            }
+        ),
+        fault(
+            "revisit.generations",
+            "/revisit/generations",
+            "revisit.generations: population x generations x free cells is 2000; this server \
+             takes at most 1999 (--max-evaluations)"
+        )
+    );
 }
 
 #[test]
