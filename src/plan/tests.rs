@@ -341,7 +341,7 @@ fn a_stop_during_the_only_round_of_restarts_is_reported_with_its_best_plan() {
 #[test]
 fn the_memetic_step_spends_at_most_its_budget() {
     // Unbounded, the hill climb of one best individual on 40 x 40 with 4 UAVs ran for
-    // about a minute; each step now spends at most max(population, 2^22 / genome) = 655
+    // about a minute; each step now spends at most max(population, 2^27 / genome) = 20971
     // simulations here.
     let mission = open_mission(40, 4);
     let config = ga(GaParameters {
@@ -352,7 +352,7 @@ fn the_memetic_step_spends_at_most_its_budget() {
     });
     let plan = plan_paper(&mission, &config, &AtomicBool::new(false), |_| {});
     assert_eq!(plan.stats.generations, 1);
-    let budget = 655;
+    let budget = 20971;
     assert!(
         plan.stats.evaluations <= 10 + 2 * 8 + 2 * budget,
         "{:?}",

@@ -15,4 +15,5 @@ mod operations;
 mod properties;
 mod restart;
 mod startup;
+mod stopping;
 mod web;

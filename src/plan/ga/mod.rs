@@ -19,10 +19,11 @@
 //!   individual but the elites is drawn afresh;
 //! - memetic step (`local_search`): each new best individual is hill-climbed, trying every
 //!   other move of every gene on its paths and keeping the first change that lowers the
-//!   fitness, until none does or its budget is spent: at most `population` simulations (a
-//!   generation's worth of work, so the step never costs more than the generation it
-//!   follows and the work stays within a constant of what `--max-evaluations` counts), and
-//!   at least `POLISH_WORK` genes' worth of simulations on small maps.
+//!   fitness, until none does or its budget is spent: `population` simulations (about a
+//!   generation's worth of work, so on large fields the step costs no more than the
+//!   generation it follows and the work stays within a constant of what `--max-evaluations`
+//!   counts), or `POLISH_WORK` genes' worth of simulations where that is more (small maps,
+//!   where the climb is cheap and finds much of the plan's quality).
 //!
 //! Randomness: every child of generation `g` at index `i` draws from its own ChaCha8 stream
 //! `(seed, g, i)`, so the run is the same on any number of threads. The only shared state
@@ -94,9 +95,11 @@ pub(crate) struct Engine {
     stopped: bool,
 }
 
-/// Simulated genes a memetic step may always spend (on small maps, more than `population`
-/// simulations): 4 Mi genes, a few milliseconds.
-const POLISH_WORK: usize = 1 << 22;
+/// Genomes' worth of genes a memetic step may always simulate, on maps small enough that
+/// this is more than `population` simulations: 128 Mi genes. A simulation moves each UAV at
+/// most twice per cell it owns on average, so this is at most about 2^28 moves (well under
+/// a second) whatever the field; on small maps the climb usually ends well before it.
+const POLISH_WORK: usize = 1 << 27;
 
 /// Records the genes a simulation read: the (UAV, cell) pairs of the UAVs' paths.
 struct ReadGenes<'b> {
@@ -409,9 +412,9 @@ impl Engine {
     }
 
     /// Simulations one memetic step may run: a generation's worth (`population`), or on
-    /// small maps up to `POLISH_WORK` genes' worth. Each simulation reads at most the genome,
-    /// so the step's work is bounded by the field's size times the population, not by its
-    /// cube.
+    /// small maps up to `POLISH_WORK` genes' worth. A simulation's work grows with the
+    /// field, so the step's work is bounded by the field's size times the budget, not by
+    /// the cube of the field as an unbounded climb's was.
     fn polish_budget(&self) -> u64 {
         let genome = self.sim.genome_len().max(1);
         (self.config.population.max(POLISH_WORK / genome)) as u64

@@ -26,6 +26,9 @@ pub(super) struct Share {
 /// Returns each cell's UAV and each UAV's share (empty routes for UAVs without a stretch),
 /// or `None` when a stop request came first (checked before each leg's search and each
 /// packing of the tour).
+// The mission's parts (table, starts, distances, periods) plus the tour, the return flag,
+// the buffers and the stop: grouping them for this one caller would only rename them.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn split_tour(
     table: &MoveTable,
     order: &[u32],
