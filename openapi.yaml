@@ -35,7 +35,8 @@ paths:
         A full queue answers 503 with `Retry-After`.
         Work limits (`--max-map-side`, `--max-free-cells`, `--max-uavs`, `--max-population`,
         `--max-generations`, `--max-evaluations`, `--max-revisit-restarts`,
-        `--max-revisit-budget`) are refused with 422 naming the field and the flag.
+        `--max-revisit-budget`, `--max-job-memory` against the job's estimated peak memory)
+        are refused with 422 naming the field and the flag.
 
         With an `Idempotency-Key`, a retry with the same key and the same body answers 200 with
         the job made by the first request (its current state, `Idempotent-Replayed: true`) and

@@ -102,6 +102,10 @@ pub const DEFAULT_DATA_DIR: &str = "./data";
 pub const DEFAULT_QUEUE_CAPACITY: usize = 64;
 pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
 pub const DEFAULT_BODY_LIMIT: usize = 1024 * 1024;
+
+/// The estimated memory of all running jobs together, in MiB (`--jobs-memory`): two jobs
+/// at the default `--max-job-memory`.
+pub const DEFAULT_MEMORY_BUDGET_MIB: u32 = 2048;
 /// One hour: a run of the paper's largest setting takes minutes on a few cores.
 pub const DEFAULT_JOB_TIMEOUT_SECS: u64 = 3600;
 /// Seven days: well past the 24 h clients are told results stay.
@@ -122,6 +126,7 @@ impl Settings {
                 job_timeout: Some(Duration::from_secs(DEFAULT_JOB_TIMEOUT_SECS)),
                 retention: Some(Duration::from_secs(DEFAULT_RETENTION_SECS)),
                 retention_interval: Duration::from_secs(60),
+                memory_budget_mib: Some(DEFAULT_MEMORY_BUDGET_MIB),
             },
             data_dir,
             cors_origins: Vec::new(),

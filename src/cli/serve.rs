@@ -91,6 +91,14 @@ pub(crate) struct ServeArgs {
     /// Largest local-search budget per restart (revisit.budget), in route evaluations.
     #[arg(long, env = "GASWARM_MAX_REVISIT_BUDGET", default_value_t = gaswarm::wire::Limits::default().max_budget)]
     pub max_revisit_budget: u64,
+    /// Largest estimated peak memory of one job, in MiB; a mission estimated above it is
+    /// refused with 422.
+    #[arg(long, env = "GASWARM_MAX_JOB_MEMORY", default_value_t = gaswarm::wire::Limits::default().max_job_memory / gaswarm::wire::MIB)]
+    pub max_job_memory: u64,
+    /// Estimated memory of all running jobs together, in MiB: the oldest queued job waits
+    /// until the running ones leave it room (0: no budget).
+    #[arg(long, env = "GASWARM_JOBS_MEMORY", default_value_t = gaswarm::config::DEFAULT_MEMORY_BUDGET_MIB)]
+    pub jobs_memory: u32,
     /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
     #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
     pub max_event_streams: usize,
@@ -134,6 +142,7 @@ impl ServeArgs {
         let zero_is_off = |d: std::time::Duration| (!d.is_zero()).then_some(d);
         settings.jobs.job_timeout = zero_is_off(*self.job_timeout);
         settings.jobs.retention = zero_is_off(*self.retention);
+        settings.jobs.memory_budget_mib = (self.jobs_memory > 0).then_some(self.jobs_memory);
         settings.api_tokens = self.api_tokens.clone();
         if let Some(path) = &self.api_token_file {
             let text = std::fs::read_to_string(path)
@@ -169,6 +178,7 @@ impl ServeArgs {
             max_evaluations: self.max_evaluations,
             max_restarts: self.max_revisit_restarts,
             max_budget: self.max_revisit_budget,
+            max_job_memory: self.max_job_memory.saturating_mul(gaswarm::wire::MIB),
         };
         settings.max_event_streams = self.max_event_streams;
         let positive = |d: std::time::Duration| d.max(std::time::Duration::from_millis(1));

@@ -91,6 +91,10 @@ pub struct JobsConfig {
     pub retention: Option<Duration>,
     /// How often the retention sweep runs.
     pub retention_interval: Duration,
+    /// Estimated memory all running jobs together may need, in MiB (see
+    /// `wire::memory_estimate`): the oldest queued job waits until the running jobs leave it
+    /// room. `None`: no budget. A job estimated above the whole budget runs alone.
+    pub memory_budget_mib: Option<u32>,
 }
 
 /// Counters for `/metrics`.
@@ -165,6 +169,9 @@ pub(crate) struct Jobs {
     owner: String,
     /// Free workers: the dispatcher takes a permit before it takes a job.
     permits: Arc<Semaphore>,
+    /// The memory budget of running jobs, one permit a MiB (see
+    /// `JobsConfig::memory_budget_mib`); a running job holds its estimate.
+    memory: Option<Arc<Semaphore>>,
     /// The jobs on the pool, waited for on shutdown.
     tracker: TaskTracker,
     /// Jobs claimed and not yet recorded as ended.
@@ -215,6 +222,9 @@ impl Jobs {
         )?;
         let jobs = Arc::new(Jobs {
             permits: Arc::new(Semaphore::new(pool.slots())),
+            memory: config
+                .memory_budget_mib
+                .map(|mib| Arc::new(Semaphore::new(mib as usize))),
             store,
             queue: Queue::new(config.queue_capacity),
             pool,
@@ -493,6 +503,21 @@ impl Jobs {
             let Some(live) = self.live_entry(id) else {
                 continue;
             };
+            // The oldest job waits (queued) for room in the memory budget, the ones behind
+            // it with it, so that a large job is not passed over for ever.
+            let memory = match &self.memory {
+                Some(budget) => {
+                    let mib = self.memory_mib(id).await;
+                    tokio::select! {
+                        memory = Arc::clone(budget).acquire_many_owned(mib) => match memory {
+                            Ok(memory) => Some(memory),
+                            Err(_) => return,
+                        },
+                        () = self.stopping.cancelled() => return,
+                    }
+                }
+                None => None,
+            };
             if live.user_cancel.load(Ordering::SeqCst) {
                 continue;
             }
@@ -502,7 +527,7 @@ impl Jobs {
                 .claim(id, self.owner.clone(), now, now + LEASE_MS)
                 .await
             {
-                Ok(Some(record)) => self.run_claimed(record, live, permit),
+                Ok(Some(record)) => self.run_claimed(record, live, (permit, memory)),
                 Ok(None) => {
                     self.live_map().remove(&id);
                 }
@@ -514,9 +539,24 @@ impl Jobs {
         }
     }
 
+    /// The memory a queued job's estimate takes of the budget, in MiB: all of the budget for
+    /// a job estimated above it (it then runs alone), none for a job whose stored request no
+    /// longer reads (it fails at once when it runs).
+    async fn memory_mib(&self, id: JobId) -> u32 {
+        let total = self.config.memory_budget_mib.unwrap_or(0);
+        let estimate = match self.store.get(id).await {
+            Ok(Some(record)) => run::prepare(&record.request)
+                .map(|input| crate::wire::memory_estimate(&input).div_ceil(crate::wire::MIB))
+                .unwrap_or(0),
+            _ => 0,
+        };
+        u32::try_from(estimate).unwrap_or(u32::MAX).min(total)
+    }
+
     /// Stops the machinery: refuses new jobs, stops the dispatcher, tells running jobs to stop
-    /// (they do within about one simulation's or one route's work) and waits up to `grace` for them to be requeued. Jobs still
-    /// running after that stay `running` in the store and are requeued at the next start.
+    /// (they do within about one simulation's or one route's work) and waits up to `grace`
+    /// for them to be requeued. Jobs still running after that stay `running` in the store and
+    /// are requeued at the next start.
     pub(crate) async fn shutdown(&self, dispatcher: JoinHandle<()>, grace: Duration) {
         self.stopping.cancel();
         self.queue.close();

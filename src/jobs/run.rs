@@ -126,12 +126,16 @@ pub(super) fn problem_json(problem: &ProblemView) -> String {
 }
 
 impl Jobs {
-    /// Runs a claimed job on the pool and records its outcome.
+    /// Runs a claimed job on the pool and records its outcome. `permits` are its worker
+    /// slot and its share of the memory budget, given back once its end is recorded.
     pub(super) fn run_claimed(
         self: &Arc<Self>,
         record: JobRecord,
         live: Arc<Live>,
-        permit: tokio::sync::OwnedSemaphorePermit,
+        permits: (
+            tokio::sync::OwnedSemaphorePermit,
+            Option<tokio::sync::OwnedSemaphorePermit>,
+        ),
     ) {
         let id = record.id;
         let span = info_span!("job", job_id = %id, request_id = %live.request_id);
@@ -148,8 +152,8 @@ impl Jobs {
         let task = async move {
             let _busy = Busy(&jobs.busy);
             let _timer = timer.map(AbortOnDrop);
-            // The worker slot is free again once the job's end is recorded.
-            let _permit = permit;
+            // The worker slot and the memory are free again once the job's end is recorded.
+            let _permits = permits;
             info!(attempt = record.attempts, "job started");
             live.state
                 .send_modify(|state| state.status = JobStatus::Running);

@@ -30,6 +30,55 @@ pub struct Limits {
     /// Largest local-search budget per restart of the revisit planner, in route evaluations
     /// (`--max-revisit-budget`).
     pub max_budget: u64,
+    /// Largest estimated peak memory of one job, in bytes (`--max-job-memory`, in MiB); see
+    /// [`memory_estimate`].
+    pub max_job_memory: u64,
+}
+
+/// One mebibyte.
+pub const MIB: u64 = 1 << 20;
+
+/// What a job needs besides its mission's arrays: the process's share, the request.
+const BASE_BYTES: u64 = 16 * MIB;
+
+/// The estimated peak memory of planning `input`, in bytes, from the sizes of the arrays the
+/// planners hold, calibrated on measured peaks (`VmHWM` of `gaswarm plan`, docs/reliability.md):
+/// - every planner: the grid and free-cell graph (64 bytes a cell) and the plan it returns
+///   and serves (64 bytes a free cell);
+/// - the paper planner: the larger of the lower bounds' per-(UAV, free cell) arrays (12 bytes
+///   a pair up to 2^24 pairs, then 4) and two generations of genomes, one byte a pair each,
+///   with a tenth more for the memetic step and the simulators;
+/// - the revisit and greedy planners: 32 bytes a pair (distances from every start, the
+///   bounds, territories and timed routes) and per free cell 128 bytes for the up to four
+///   restarts of a round that run at once; on maps small enough for the decoder GA, its two
+///   generations of genomes too.
+pub fn memory_estimate(input: &PlanInput) -> u64 {
+    let grid = input.mission.grid();
+    let n_cells = (grid.height() * grid.width()) as u64;
+    let n_free = grid.n_free() as u64;
+    let pairs = n_free.saturating_mul(input.mission.n_uavs() as u64);
+    let bounds = if pairs <= 1 << 24 {
+        12 * pairs
+    } else {
+        4 * pairs
+    };
+    let genomes = |population: usize| (population as u64).saturating_mul(pairs) * 22 / 10;
+    let planner = match input.settings.planner() {
+        Planner::Paper => bounds.max(genomes(input.settings.ga().parameters().population)),
+        planner => {
+            let revisit = input.settings.revisit().parameters();
+            let decoder =
+                if planner == Planner::Revisit && grid.n_free() <= revisit.decoder_max_cells {
+                    genomes(revisit.decoder_population)
+                } else {
+                    0
+                };
+            (32 * pairs + 128 * n_free).saturating_add(decoder)
+        }
+    };
+    BASE_BYTES
+        .saturating_add(64 * n_cells + 64 * n_free)
+        .saturating_add(planner)
 }
 
 impl Default for Limits {
@@ -43,6 +92,7 @@ impl Default for Limits {
             max_evaluations: 100_000_000_000,
             max_restarts: 256,
             max_budget: 100_000,
+            max_job_memory: 1024 * MIB,
         }
     }
 }
@@ -122,6 +172,27 @@ impl Limits {
                     "{} UAVs; this server takes at most {} (--max-uavs)",
                     input.mission.n_uavs(),
                     self.max_uavs
+                ),
+            ));
+        }
+        let memory = memory_estimate(input);
+        if memory > self.max_job_memory {
+            // The genomes are the paper planner's own choice; otherwise the UAVs times the
+            // free cells decide.
+            let field = match input.settings.planner() {
+                Planner::Paper if input.settings.ga().parameters().population > 4 => {
+                    FieldPath::new("ga").key("population")
+                }
+                _ => FieldPath::new("uavs"),
+            };
+            return Err(InputError::at(
+                field,
+                format!(
+                    "the job would need about {} MiB of memory; this server takes at most {} MiB \
+                     a job (--max-job-memory): use fewer UAVs, a smaller map or, for the paper \
+                     planner, a smaller population",
+                    memory.div_ceil(MIB),
+                    self.max_job_memory / MIB
                 ),
             ));
         }

@@ -24,7 +24,7 @@ pub use area::{
 };
 pub use field::{FieldPath, InputError};
 pub use geo::{GeoView, LatLonView};
-pub use limits::Limits;
+pub use limits::{Limits, MIB, memory_estimate};
 pub use plan::{
     BoundsView, CellView, PlanView, StatsView, StopReasonView, UavPathView, plan_from_view,
 };

@@ -282,3 +282,58 @@ async fn event_streams_beyond_the_limit_get_429() {
     app.wait_finished(&id).await;
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_mission_past_the_memory_limit_is_refused_naming_it() {
+    let app = spawn_app_with(|s| s.limits.max_job_memory = 64 * gaswarm::wire::MIB).await;
+    let crowded = |uavs: u32| {
+        json!({
+            "map": { "rows": vec![".".repeat(100); 100] },
+            "uavs": uavs,
+            "planner": "greedy"
+        })
+    };
+    // 200 UAVs on 10,000 free cells: about 80 MiB by the estimate.
+    let response = app.post_json("/v1/jobs", &crowded(200)).await;
+    let problem = assert_problem(response, 422, Some("uavs")).await;
+    let detail = problem["detail"].as_str().unwrap();
+    assert!(detail.contains("--max-job-memory"), "{problem}");
+    assert!(detail.contains("at most 64 MiB"), "{problem}");
+    // 100 UAVs: about 50 MiB, accepted and planned.
+    let id = app.submit(&crowded(100)).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    assert_eq!(app.wait_finished(&id).await["status"], "succeeded");
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_waits_queued_while_the_running_ones_fill_the_memory_budget() {
+    // Each endless mission is estimated at 17 MiB (the 16 MiB every job is charged, and its
+    // arrays): a budget of 30 MiB holds one of them, though two worker slots are free.
+    let app = spawn_app_with(|s| s.jobs.memory_budget_mib = Some(30)).await;
+    let first = app.submit(&endless_mission()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    app.wait_running(&first).await;
+    let mut second = endless_mission();
+    second["ga"]["seed"] = json!(2);
+    let second = app.submit(&second).await["id"].as_str().unwrap().to_owned();
+    // While the first has run twenty more generations, the second has stayed queued.
+    app.wait_for_job(&first, |job| {
+        job["progress"]["generation"]
+            .as_u64()
+            .is_some_and(|g| g >= 20)
+    })
+    .await;
+    assert_eq!(app.job(&second).await["status"], "queued");
+    // Once the first ends, its memory goes to the second.
+    assert!(app.cancel(&first).await.status().is_success());
+    assert_eq!(app.wait_finished(&first).await["status"], "cancelled");
+    app.wait_running(&second).await;
+    assert!(app.cancel(&second).await.status().is_success());
+    assert_eq!(app.wait_finished(&second).await["status"], "cancelled");
+    app.stop().await;
+}

@@ -2,7 +2,7 @@
 //! round-trips; the limits name their flag.
 
 use super::*;
-use crate::wire::Limits;
+use crate::wire::{Limits, MIB};
 
 /// Validates a request with the given `"geo"` on map 6; `Err` is the field and pointer.
 fn check_request_geo(geo: &str) -> Result<Option<GeoRef>, (String, String)> {
@@ -235,6 +235,42 @@ fn the_limits_name_the_field_and_the_flag() {
             "revisit.budget: 10000000; this server takes at most 100000 (--max-revisit-budget)"
         )
     );
+    // The memory estimate names the UAVs, or the paper planner's population.
+    let rows = vec![".".repeat(100); 100];
+    let crowded = serde_json::json!({ "map": { "rows": rows }, "uavs": 200, "planner": "greedy" });
+    let input = check(&crowded.to_string()).unwrap();
+    let estimate = crate::wire::memory_estimate(&input);
+    // 16 MiB, the grid and plan (128 bytes a cell), 32 bytes a pair and 128 a free cell.
+    assert_eq!(
+        estimate,
+        16 * MIB + 128 * 10_000 + 32 * 2_000_000 + 128 * 10_000
+    );
+    let limits = Limits {
+        max_job_memory: 64 * MIB,
+        ..Limits::default()
+    };
+    let refused = limits.check(&input).unwrap_err();
+    assert_eq!(refused.field(), "uavs");
+    assert!(
+        refused.detail.contains("about 80 MiB"),
+        "{}",
+        refused.detail
+    );
+    assert!(
+        refused
+            .detail
+            .contains("at most 64 MiB a job (--max-job-memory)")
+    );
+    let paper = serde_json::json!({
+        "map": { "rows": vec![".".repeat(100); 100] },
+        "uavs": 4,
+        "planner": "paper",
+        "ga": { "population": 1000 }
+    });
+    let refused = limits
+        .check(&check(&paper.to_string()).unwrap())
+        .unwrap_err();
+    assert_eq!(refused.field(), "ga.population", "{}", refused.detail);
     // The decoder GA of a small map counts like a GA.
     let decoder = r#"{"map": {"rows": ["...."]}, "uavs": 1, "revisit": {"population": 50, "generations": 10}}"#;
     assert_eq!(
