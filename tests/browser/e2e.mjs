@@ -153,9 +153,12 @@ test('map6 with 4 UAVs: submitted, followed live, drawn, with its downloads', as
 
 test('a running job can be cancelled from the page', async () => {
   const { page, errors } = await openPage(context, base);
-  // One UAV cannot cover map 6 under the paper's rules: the GA runs all its generations.
-  await page.selectOption('#map-name', 'map6');
-  await page.fill('#uavs', '1');
+  // The paper planner's default GA on an open 40 x 40 map with 4 UAVs runs for minutes, so
+  // the job is still running when the page cancels it (map 6 with one UAV, which this used,
+  // runs all its generations in under a second and could end before the click).
+  await page.selectOption('#map-name', '');
+  await page.fill('#map-rows', Array(40).fill('.'.repeat(40)).join('\n'));
+  await page.fill('#uavs', '4');
   await page.selectOption('#planner', 'paper');
   await page.click('#submit');
   await page.locator('#cancel:not([disabled])').waitFor({ timeout: DEADLINE_MS });
