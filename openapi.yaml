@@ -150,8 +150,9 @@ paths:
       summary: Cancel a queued or running job (idempotent)
       description: |
         A queued job becomes `cancelled` at once (200).
-        A running job is told to stop at its next generation (202, `cancel_requested: true`);
-        it then becomes `cancelled` with its best plan so far as `result`.
+        A running job is told to stop (202, `cancel_requested: true`), which every planner
+        heeds within about one simulation's or one route's work; it then becomes `cancelled`
+        with its best plan so far as `result`.
         Cancelling a cancelled job answers 200 again; a succeeded or failed job answers 409.
       parameters:
         - $ref: '#/components/parameters/JobId'
@@ -163,7 +164,7 @@ paths:
             application/json:
               schema: { $ref: '#/components/schemas/Job' }
         '202':
-          description: The running job stops at its next generation.
+          description: The running job stops within about one simulation's or one route's work.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/Job' }
