@@ -36,7 +36,9 @@ paths:
         share of the queue 429, and a store at its size cap or a nearly full disk 507, both
         with `Retry-After`.
         Work limits (`--max-map-side`, `--max-free-cells`, `--max-uavs`, `--max-population`,
-        `--max-generations`, `--max-evaluations`) are refused with 422 naming the field and the flag.
+        `--max-generations`, `--max-evaluations`, `--max-revisit-restarts`,
+        `--max-revisit-budget`, `--max-job-memory` against the job's estimated peak memory)
+        are refused with 422 naming the field and the flag.
 
         With an `Idempotency-Key`, a retry with the same key and the same body answers 200 with
         the job made by the first request (its current state, `Idempotent-Replayed: true`) and
@@ -152,8 +154,9 @@ paths:
       summary: Cancel a queued or running job (idempotent)
       description: |
         A queued job becomes `cancelled` at once (200).
-        A running job is told to stop at its next generation (202, `cancel_requested: true`);
-        it then becomes `cancelled` with its best plan so far as `result`.
+        A running job is told to stop (202, `cancel_requested: true`), which every planner
+        heeds within about one simulation's or one route's work; it then becomes `cancelled`
+        with its best plan so far as `result`.
         Cancelling a cancelled job answers 200 again; a succeeded or failed job answers 409.
       parameters:
         - $ref: '#/components/parameters/JobId'
@@ -165,7 +168,7 @@ paths:
             application/json:
               schema: { $ref: '#/components/schemas/Job' }
         '202':
-          description: The running job stops at its next generation.
+          description: The running job stops within about one simulation's or one route's work.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/Job' }
@@ -718,8 +721,8 @@ components:
       type: object
       additionalProperties: false
       properties:
-        restarts: { type: integer, minimum: 1, maximum: 1024, default: 24, description: Starting partitions of the territory search. }
-        budget: { type: integer, minimum: 0, maximum: 10000000, default: 4000, description: Route evaluations per restart's local search. }
+        restarts: { type: integer, minimum: 1, maximum: 1024, default: 24, description: "Starting partitions of the territory search (a server takes at most --max-revisit-restarts, default 256)." }
+        budget: { type: integer, minimum: 0, maximum: 10000000, default: 4000, description: "Route evaluations per restart's local search (a server takes at most --max-revisit-budget, default 100000)." }
         population: { type: integer, minimum: 2, maximum: 100000, default: 300, description: Population of the decoder GA run on maps of up to 400 free cells. }
         generations: { type: integer, minimum: 0, maximum: 1000000, default: 200, description: Generations of that decoder GA. }
     JobStatus:

@@ -90,9 +90,24 @@ pub(crate) struct ServeArgs {
     /// Most GA generations (paper planner).
     #[arg(long, env = "GASWARM_MAX_GENERATIONS", default_value_t = gaswarm::wire::Limits::default().max_generations)]
     pub max_generations: u32,
-    /// Largest evaluation budget, population x generations x free cells (paper planner).
+    /// Largest evaluation budget, population x generations x free cells (paper planner, and
+    /// the revisit planner's decoder GA on small maps).
     #[arg(long, env = "GASWARM_MAX_EVALUATIONS", default_value_t = gaswarm::wire::Limits::default().max_evaluations)]
     pub max_evaluations: u64,
+    /// Most restarts (revisit.restarts) of the revisit planner.
+    #[arg(long, env = "GASWARM_MAX_REVISIT_RESTARTS", default_value_t = gaswarm::wire::Limits::default().max_restarts)]
+    pub max_revisit_restarts: u32,
+    /// Largest local-search budget per restart (revisit.budget), in route evaluations.
+    #[arg(long, env = "GASWARM_MAX_REVISIT_BUDGET", default_value_t = gaswarm::wire::Limits::default().max_budget)]
+    pub max_revisit_budget: u64,
+    /// Largest estimated peak memory of one job, in MiB; a mission estimated above it is
+    /// refused with 422.
+    #[arg(long, env = "GASWARM_MAX_JOB_MEMORY", default_value_t = gaswarm::wire::Limits::default().max_job_memory / gaswarm::wire::MIB)]
+    pub max_job_memory: u64,
+    /// Estimated memory of all running jobs together, in MiB: the oldest queued job waits
+    /// until the running ones leave it room (0: no budget).
+    #[arg(long, env = "GASWARM_JOBS_MEMORY", default_value_t = gaswarm::config::DEFAULT_MEMORY_BUDGET_MIB)]
+    pub jobs_memory: u32,
     /// Event streams (GET /v1/jobs/{id}/events) open at once; more get 429 with Retry-After.
     #[arg(long, env = "GASWARM_MAX_EVENT_STREAMS", default_value_t = gaswarm::config::DEFAULT_MAX_EVENT_STREAMS)]
     pub max_event_streams: usize,
@@ -155,6 +170,7 @@ impl ServeArgs {
         let zero_is_off = |d: std::time::Duration| (!d.is_zero()).then_some(d);
         settings.jobs.job_timeout = zero_is_off(*self.job_timeout);
         settings.jobs.retention = zero_is_off(*self.retention);
+        settings.jobs.memory_budget_mib = (self.jobs_memory > 0).then_some(self.jobs_memory);
         settings.api_tokens = self.api_tokens.clone();
         if let Some(path) = &self.api_token_file {
             let text = std::fs::read_to_string(path)
@@ -194,6 +210,9 @@ impl ServeArgs {
             max_population: self.max_population,
             max_generations: self.max_generations,
             max_evaluations: self.max_evaluations,
+            max_restarts: self.max_revisit_restarts,
+            max_budget: self.max_revisit_budget,
+            max_job_memory: self.max_job_memory.saturating_mul(gaswarm::wire::MIB),
         };
         settings.max_event_streams = self.max_event_streams;
         settings.max_event_streams_per_client = self.max_event_streams_per_client;
@@ -370,6 +389,8 @@ mod tests {
             "8",
             "--max-evaluations",
             "1000",
+            "--max-revisit-budget",
+            "500",
             "--metrics-public",
         ])
         .unwrap();
@@ -386,6 +407,7 @@ mod tests {
         assert_eq!(settings.jobs.retention, None);
         assert_eq!(settings.limits.max_uavs, 8);
         assert_eq!(settings.limits.max_evaluations, 1000);
+        assert_eq!(settings.limits.max_budget, 500);
         assert!(settings.metrics_public);
         // Tokens never show in a settings dump.
         let dump = format!("{settings:?}");

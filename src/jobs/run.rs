@@ -126,7 +126,8 @@ pub(super) fn problem_json(problem: &ProblemView) -> String {
 }
 
 impl Jobs {
-    /// Runs a claimed job on the pool and records its outcome.
+    /// Runs a claimed job on the pool and records its outcome. `permits` are its worker
+    /// slot and its share of the memory budget, given back once its end is recorded.
     pub(super) fn run_claimed(
         self: &Arc<Self>,
         record: JobRecord,
@@ -148,7 +149,7 @@ impl Jobs {
         let task = async move {
             let _busy = Busy(&jobs.busy);
             let _timer = timer.map(AbortOnDrop);
-            // The worker slot is free again once the job's end is recorded.
+            // The worker slot and the memory are free again once the job's end is recorded.
             let _slot = slot;
             info!(attempt = record.attempts, "job started");
             live.state

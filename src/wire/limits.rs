@@ -20,8 +20,65 @@ pub struct Limits {
     pub max_population: usize,
     /// Most GA generations (`--max-generations`), paper planner.
     pub max_generations: u32,
-    /// Largest population x generations x free cells (`--max-evaluations`), paper planner.
+    /// Largest population x generations x free cells (`--max-evaluations`), paper planner
+    /// and the revisit planner's decoder GA. The paper planner's memetic step spends at most
+    /// a generation's worth of simulations per new best, so it stays within a small factor
+    /// of this figure.
     pub max_evaluations: u64,
+    /// Most restarts of the revisit planner (`--max-revisit-restarts`).
+    pub max_restarts: u32,
+    /// Largest local-search budget per restart of the revisit planner, in route evaluations
+    /// (`--max-revisit-budget`).
+    pub max_budget: u64,
+    /// Largest estimated peak memory of one job, in bytes (`--max-job-memory`, in MiB); see
+    /// [`memory_estimate`].
+    pub max_job_memory: u64,
+}
+
+/// One mebibyte.
+pub const MIB: u64 = 1 << 20;
+
+/// What a job needs besides its mission's arrays: the process's share, the request.
+const BASE_BYTES: u64 = 16 * MIB;
+
+/// The estimated peak memory of planning `input`, in bytes, from the sizes of the arrays the
+/// planners hold, calibrated on measured peaks (`VmHWM` of `gaswarm plan`, docs/reliability.md):
+/// - every planner: the grid and free-cell graph (64 bytes a cell) and the plan it returns
+///   and serves (64 bytes a free cell);
+/// - the paper planner: the larger of the lower bounds' per-(UAV, free cell) arrays (12 bytes
+///   a pair up to 2^24 pairs, then 4) and two generations of genomes, one byte a pair each,
+///   with a tenth more for the memetic step and the simulators;
+/// - the revisit and greedy planners: 32 bytes a pair (distances from every start, the
+///   bounds, territories and timed routes) and per free cell 128 bytes for the up to four
+///   restarts of a round that run at once; on maps small enough for the decoder GA, its two
+///   generations of genomes too.
+pub fn memory_estimate(input: &PlanInput) -> u64 {
+    let grid = input.mission.grid();
+    let n_cells = (grid.height() * grid.width()) as u64;
+    let n_free = grid.n_free() as u64;
+    let pairs = n_free.saturating_mul(input.mission.n_uavs() as u64);
+    let bounds = if pairs <= 1 << 24 {
+        12 * pairs
+    } else {
+        4 * pairs
+    };
+    let genomes = |population: usize| (population as u64).saturating_mul(pairs) * 22 / 10;
+    let planner = match input.settings.planner() {
+        Planner::Paper => bounds.max(genomes(input.settings.ga().parameters().population)),
+        planner => {
+            let revisit = input.settings.revisit().parameters();
+            let decoder =
+                if planner == Planner::Revisit && grid.n_free() <= revisit.decoder_max_cells {
+                    genomes(revisit.decoder_population)
+                } else {
+                    0
+                };
+            (32 * pairs + 128 * n_free).saturating_add(decoder)
+        }
+    };
+    BASE_BYTES
+        .saturating_add(64 * n_cells + 64 * n_free)
+        .saturating_add(planner)
 }
 
 impl Default for Limits {
@@ -33,6 +90,9 @@ impl Default for Limits {
             max_population: 10_000,
             max_generations: 1_000_000,
             max_evaluations: 100_000_000_000,
+            max_restarts: 256,
+            max_budget: 100_000,
+            max_job_memory: 1024 * MIB,
         }
     }
 }
@@ -115,34 +175,97 @@ impl Limits {
                 ),
             ));
         }
-        if input.settings.planner() != Planner::Paper {
-            return Ok(());
-        }
-        let ga = input.settings.ga().parameters();
-        if ga.population > self.max_population {
+        let memory = memory_estimate(input);
+        if memory > self.max_job_memory {
+            // The genomes are the paper planner's own choice; otherwise the UAVs times the
+            // free cells decide.
+            let field = match input.settings.planner() {
+                Planner::Paper if input.settings.ga().parameters().population > 4 => {
+                    FieldPath::new("ga").key("population")
+                }
+                _ => FieldPath::new("uavs"),
+            };
             return Err(InputError::at(
-                FieldPath::new("ga").key("population"),
+                field,
                 format!(
-                    "{}; this server takes at most {} (--max-population)",
-                    ga.population, self.max_population
+                    "the job would need about {} MiB of memory; this server takes at most {} MiB \
+                     a job (--max-job-memory): use fewer UAVs, a smaller map or, for the paper \
+                     planner, a smaller population",
+                    memory.div_ceil(MIB),
+                    self.max_job_memory / MIB
                 ),
             ));
         }
-        if ga.generations > self.max_generations {
+        if input.settings.planner() == Planner::Paper {
+            let ga = input.settings.ga().parameters();
+            return self.check_ga("ga", ga.population, ga.generations, grid.n_free());
+        }
+        let revisit = input.settings.revisit().parameters();
+        if revisit.restarts > self.max_restarts {
             return Err(InputError::at(
-                FieldPath::new("ga").key("generations"),
+                FieldPath::new("revisit").key("restarts"),
                 format!(
-                    "{}; this server takes at most {} (--max-generations)",
-                    ga.generations, self.max_generations
+                    "{}; this server takes at most {} (--max-revisit-restarts)",
+                    revisit.restarts, self.max_restarts
                 ),
             ));
         }
-        let evaluations = (ga.population as u64)
-            .saturating_mul(u64::from(ga.generations))
-            .saturating_mul(grid.n_free() as u64);
+        if revisit.budget > self.max_budget {
+            return Err(InputError::at(
+                FieldPath::new("revisit").key("budget"),
+                format!(
+                    "{}; this server takes at most {} (--max-revisit-budget)",
+                    revisit.budget, self.max_budget
+                ),
+            ));
+        }
+        // The decoder GA runs on small maps only; there it is a GA like the paper's.
+        if input.settings.planner() == Planner::Revisit
+            && grid.n_free() <= revisit.decoder_max_cells
+        {
+            return self.check_ga(
+                "revisit",
+                revisit.decoder_population,
+                revisit.decoder_generations,
+                grid.n_free(),
+            );
+        }
+        Ok(())
+    }
+
+    /// Checks a GA's population, generations and evaluations; `object` is the request's
+    /// object that holds them (`ga`, or `revisit` for the decoder GA).
+    fn check_ga(
+        &self,
+        object: &'static str,
+        population: usize,
+        generations: u32,
+        n_free: usize,
+    ) -> Result<(), InputError> {
+        if population > self.max_population {
+            return Err(InputError::at(
+                FieldPath::new(object).key("population"),
+                format!(
+                    "{population}; this server takes at most {} (--max-population)",
+                    self.max_population
+                ),
+            ));
+        }
+        if generations > self.max_generations {
+            return Err(InputError::at(
+                FieldPath::new(object).key("generations"),
+                format!(
+                    "{generations}; this server takes at most {} (--max-generations)",
+                    self.max_generations
+                ),
+            ));
+        }
+        let evaluations = (population as u64)
+            .saturating_mul(u64::from(generations))
+            .saturating_mul(n_free as u64);
         if evaluations > self.max_evaluations {
             return Err(InputError::at(
-                FieldPath::new("ga").key("generations"),
+                FieldPath::new(object).key("generations"),
                 format!(
                     "population x generations x free cells is {evaluations}; \
                      this server takes at most {} (--max-evaluations)",

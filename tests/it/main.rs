@@ -15,5 +15,6 @@ mod operations;
 mod properties;
 mod restart;
 mod startup;
+mod stopping;
 mod tenants;
 mod web;
