@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use crate::jobs::JobsConfig;
+use crate::jobs::{DatabaseUrl, JobsConfig};
 
 /// Settings of a server.
 #[derive(Clone, Debug)]
@@ -12,6 +12,8 @@ pub struct Settings {
     pub jobs: JobsConfig,
     /// Where the SQLite store lives.
     pub data_dir: PathBuf,
+    /// The PostgreSQL store shared by replicas; `None`: SQLite under `data_dir`.
+    pub database: Option<DatabaseUrl>,
     /// Origins allowed by CORS; empty turns CORS off.
     pub cors_origins: Vec<String>,
     /// How long each shutdown step may wait (running jobs, open connections).
@@ -107,6 +109,8 @@ pub const DEFAULT_JOB_TIMEOUT_SECS: u64 = 3600;
 /// Seven days: well past the 24 h clients are told results stay.
 pub const DEFAULT_RETENTION_SECS: u64 = 7 * 24 * 3600;
 pub const DEFAULT_MAX_EVENT_STREAMS: usize = 256;
+/// A replica that stops renewing its claims (it died or hung) loses them after this long.
+pub const DEFAULT_LEASE_SECS: u64 = 30;
 /// Three bounded waits of this length stay inside Docker's default 10 s stop timeout.
 pub const DEFAULT_SHUTDOWN_GRACE_SECS: u64 = 3;
 
@@ -122,8 +126,10 @@ impl Settings {
                 job_timeout: Some(Duration::from_secs(DEFAULT_JOB_TIMEOUT_SECS)),
                 retention: Some(Duration::from_secs(DEFAULT_RETENTION_SECS)),
                 retention_interval: Duration::from_secs(60),
+                lease: Duration::from_secs(DEFAULT_LEASE_SECS),
             },
             data_dir,
+            database: None,
             cors_origins: Vec::new(),
             shutdown_grace: Duration::from_secs(DEFAULT_SHUTDOWN_GRACE_SECS),
             body_limit: DEFAULT_BODY_LIMIT,

@@ -73,7 +73,7 @@ pub async fn serve_then(
             HeaderValue::from_str(origin).map_err(|_| ServeError::CorsOrigin(origin.clone()))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let store = Store::open(&settings.data_dir).await?;
+    let store = Store::open(&settings.data_dir, settings.database.as_ref()).await?;
     let (jobs, dispatcher) = Jobs::start(store.clone(), settings.jobs.clone()).await?;
     let stop = CancellationToken::new();
     let state = AppState {
@@ -90,6 +90,7 @@ pub async fn serve_then(
         max_event_streams: settings.max_event_streams,
     };
     info!(
+        store = if store.is_shared() { "postgres" } else { "sqlite" },
         data_dir = %settings.data_dir.display(),
         workers = settings.jobs.workers,
         queue_capacity = settings.jobs.queue_capacity,

@@ -23,6 +23,14 @@ pub(crate) struct ServeArgs {
     /// Directory of the job store (SQLite, created if missing).
     #[arg(long, env = "GASWARM_DATA_DIR", default_value = gaswarm::config::DEFAULT_DATA_DIR)]
     pub data_dir: PathBuf,
+    /// PostgreSQL store shared by several replicas (postgres://user:password@host:port/db);
+    /// without it, the SQLite store under --data-dir.
+    #[arg(long, env = "GASWARM_DATABASE_URL", hide_env_values = true)]
+    pub database_url: Option<gaswarm::jobs::DatabaseUrl>,
+    /// With --database-url: how long a claim on a job lasts without a heartbeat (e.g. 30s);
+    /// a job of a replica that died is claimed again by another after this.
+    #[arg(long, env = "GASWARM_LEASE", default_value_t = seconds(gaswarm::config::DEFAULT_LEASE_SECS))]
+    pub lease: humantime::Duration,
     /// Origin allowed to call the API from a browser (CORS); repeat, or separate with commas.
     /// CORS is off without one.
     #[arg(
@@ -121,6 +129,8 @@ impl ServeArgs {
         settings.jobs.queue_capacity = self.queue_capacity;
         settings.jobs.parallel_jobs = self.parallel_jobs;
         settings.jobs.max_attempts = self.max_attempts.max(1);
+        settings.database = self.database_url.clone();
+        settings.jobs.lease = (*self.lease).max(std::time::Duration::from_millis(100));
         settings.cors_origins = self.cors_origins.clone();
         settings.body_limit = self.max_body_bytes;
         settings.shutdown_grace = std::time::Duration::from_secs(self.shutdown_grace_secs);

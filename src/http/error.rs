@@ -64,6 +64,10 @@ pub enum ApiError {
     /// Every event-stream slot is taken — 429 with `Retry-After`.
     #[error("{limit} event streams are open, the most this server keeps (--max-event-streams)")]
     TooManyStreams { limit: usize, retry_after: u64 },
+    /// The store cannot be reached or written; the cause is logged, the client gets a
+    /// generic detail and `Retry-After` — 503. Nothing was accepted.
+    #[error("{0}")]
+    StoreUnavailable(String),
     /// A server fault; the cause is logged, the client gets a generic detail — 500.
     #[error("{0}")]
     Internal(String),
@@ -90,6 +94,7 @@ impl ApiError {
             ApiError::Unauthorized { .. } => ProblemKind::Unauthorized,
             ApiError::IdempotencyConflict { .. } => ProblemKind::IdempotencyConflict,
             ApiError::TooManyStreams { .. } => ProblemKind::TooManyStreams,
+            ApiError::StoreUnavailable(_) => ProblemKind::StoreUnavailable,
             ApiError::Internal(_) => ProblemKind::Internal,
         }
     }
@@ -103,6 +108,10 @@ impl ApiError {
     pub(crate) fn problem(&self) -> ProblemView {
         let detail = match self {
             ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
+            ApiError::StoreUnavailable(_) => format!(
+                "the job store is unavailable (it cannot be reached or written); nothing was \
+                 changed: retry in {STORE_RETRY_AFTER_SECS} s"
+            ),
             other => other.to_string(),
         };
         let (field, pointer) = match self {
@@ -158,6 +167,12 @@ impl IntoResponse for ApiError {
             // request: say so, or a client may reuse it and lose its next request.
             headers.insert(header::CONNECTION, HeaderValue::from_static("close"));
         }
+        if matches!(self, ApiError::StoreUnavailable(_)) {
+            headers.insert(
+                header::RETRY_AFTER,
+                HeaderValue::from(STORE_RETRY_AFTER_SECS),
+            );
+        }
         if matches!(self, ApiError::ShuttingDown) {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(5u64));
         }
@@ -166,9 +181,18 @@ impl IntoResponse for ApiError {
     }
 }
 
+/// The `Retry-After` of a store outage, in seconds.
+const STORE_RETRY_AFTER_SECS: u64 = 2;
+
 impl From<StoreError> for ApiError {
+    /// An unreachable, slow, full or read-only store is a 503 the client may retry; a
+    /// damaged row is a server fault.
     fn from(err: StoreError) -> Self {
-        ApiError::Internal(format!("store: {err}"))
+        if err.is_unavailable() {
+            ApiError::StoreUnavailable(format!("store: {err}"))
+        } else {
+            ApiError::Internal(format!("store: {err}"))
+        }
     }
 }
 

@@ -4,12 +4,15 @@
 //! completes — a slow client may miss some, it always gets the latest — then one `done`
 //! (data: the job JSON, as `GET /v1/jobs/{id}` gives it) when the job is finished, and the
 //! stream closes. A finished job gives `done` at once. Comments keep the connection alive.
+//! A client reconnecting with `Last-Event-ID: N` gets only the generations after N. With a
+//! shared store the stream follows the job wherever it runs (see `Jobs::subscribe`).
 
 use std::convert::Infallible;
 use std::sync::Arc;
 use std::time::Duration;
 
 use axum::extract::State;
+use axum::http::HeaderMap;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use futures_util::stream::{self, Stream};
 use tokio::sync::watch;
@@ -28,6 +31,8 @@ struct Follow {
     /// `None` once the job is known to be finished.
     live: Option<watch::Receiver<LiveState>>,
     last_generation: Option<u32>,
+    /// From `Last-Event-ID`: generations up to this one were sent before a reconnect.
+    seen_through: Option<u32>,
     shutdown: CancellationToken,
     done: bool,
     /// This stream's slot of `--max-event-streams`, given back when the stream is dropped.
@@ -37,8 +42,14 @@ struct Follow {
 pub(crate) async fn job_events(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
+    headers: HeaderMap,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
     let id = job_id(&id)?;
+    // An id this server did not send (or none) resumes nothing.
+    let seen_through = headers
+        .get("last-event-id")
+        .and_then(|value| value.to_str().ok())
+        .and_then(|value| value.trim().parse::<u32>().ok());
     let slot = Arc::clone(&state.event_streams)
         .try_acquire_owned()
         .map_err(|_| ApiError::TooManyStreams {
@@ -62,6 +73,7 @@ pub(crate) async fn job_events(
         id,
         live,
         last_generation: None,
+        seen_through,
         shutdown: state.shutdown.clone(),
         done: false,
         _slot: slot,
@@ -87,6 +99,9 @@ impl Follow {
             }
             if let Some(progress) = state.progress
                 && self.last_generation != Some(progress.generation)
+                && self
+                    .seen_through
+                    .is_none_or(|seen| progress.generation > seen)
             {
                 self.last_generation = Some(progress.generation);
                 let data = serde_json::to_string(&ProgressView::from(&progress)).ok()?;

@@ -123,6 +123,10 @@ pub(crate) async fn track(State(state): State<AppState>, request: Request, next:
 
 pub(crate) async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError> {
     let counts = state.jobs.store().counts().await?;
+    let queued = counts
+        .iter()
+        .find(|(status, _)| *status == JobStatus::Queued)
+        .map_or(0, |(_, count)| *count);
     let jobs = &state.jobs;
     let mut out = String::new();
     out.push_str("# HELP gaswarm_jobs Jobs in the store, by status.\n# TYPE gaswarm_jobs gauge\n");
@@ -140,8 +144,8 @@ pub(crate) async fn metrics(State(state): State<AppState>) -> Result<Response, A
     let gauges = [
         (
             "gaswarm_queue_depth",
-            "Jobs waiting for a worker.",
-            jobs.queue_depth() as f64,
+            "Jobs waiting for a worker (queued in the store, on every replica).",
+            queued as f64,
         ),
         (
             "gaswarm_queue_capacity",

@@ -9,13 +9,14 @@
 //! (progress) and the cancel flag the planner polls.
 
 mod job;
+mod lease;
 mod queue;
 mod run;
 mod store;
 mod worker;
 
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -30,11 +31,13 @@ use crate::plan::Progress;
 use crate::wire::CreateJobRequest;
 
 // Outside the crate, only the configuration and the errors of `server::serve` are seen.
-pub use store::StoreError;
+pub use store::{DatabaseUrl, StoreError};
 
 pub(crate) use job::{JobId, JobStatus};
 pub(crate) use queue::{Queue, QueueError};
-pub(crate) use store::{Finish, IdempotencyKey, Inserted, JobRecord, Store};
+pub(crate) use store::{
+    Beat, Claimed, Finish, IdempotencyKey, Inserted, JobRecord, LeaseToken, Store,
+};
 pub(crate) use worker::{Outcome, WorkerPool};
 
 /// What changes while a job waits and runs, for `GET` and the event stream.
@@ -56,6 +59,8 @@ pub(crate) struct Live {
     state: watch::Sender<LiveState>,
     /// The `x-request-id` of the submission, for the job's log lines.
     request_id: String,
+    /// The token of this process's claim on the job (0 before it is claimed here).
+    lease: AtomicI64,
 }
 
 impl Live {
@@ -69,7 +74,13 @@ impl Live {
                 progress: None,
             }),
             request_id,
+            lease: AtomicI64::new(0),
         })
+    }
+
+    /// The token of this process's claim on the job.
+    fn lease(&self) -> LeaseToken {
+        LeaseToken(self.lease.load(Ordering::SeqCst))
     }
 }
 
@@ -91,6 +102,9 @@ pub struct JobsConfig {
     pub retention: Option<Duration>,
     /// How often the retention sweep runs.
     pub retention_interval: Duration,
+    /// How long a claim on a job lasts without a heartbeat (a shared store only): past it, a
+    /// job whose replica died or hung is claimed again by any replica.
+    pub lease: Duration,
 }
 
 /// Counters for `/metrics`.
@@ -149,9 +163,12 @@ pub(crate) enum CancelOutcome {
     NotFound,
 }
 
-/// How long a claim's lease runs. Nothing renews or enforces it yet: with one process per
-/// store, recovery on start requeues every `running` row.
-const LEASE_MS: i64 = 60_000;
+/// How often an idle dispatcher of a shared store looks for jobs queued by other replicas
+/// (and for leases that expired).
+const POLL_INTERVAL: Duration = Duration::from_millis(500);
+
+/// How often an event stream of a shared store reads a job that runs elsewhere.
+const FOLLOW_INTERVAL: Duration = Duration::from_millis(500);
 
 /// The job service. Shared as `Arc<Jobs>`.
 pub(crate) struct Jobs {
@@ -266,7 +283,7 @@ impl Jobs {
         self.pool.slots()
     }
 
-    /// Jobs waiting for a worker.
+    /// Jobs waiting for a worker in this process's queue.
     pub(crate) fn queue_depth(&self) -> usize {
         self.queue.len()
     }
@@ -425,9 +442,59 @@ impl Jobs {
             .collect())
     }
 
-    /// Follows a job that has not finished; `None` once it has.
-    pub(crate) fn subscribe(&self, id: JobId) -> Option<watch::Receiver<LiveState>> {
+    /// Follows a job that has not finished; `None` once it has. With a shared store the
+    /// job may run on another replica: the stream then follows the store (see
+    /// [`Jobs::follow_store`]).
+    pub(crate) fn subscribe(self: &Arc<Self>, id: JobId) -> Option<watch::Receiver<LiveState>> {
+        if self.store.is_shared() {
+            return Some(self.follow_store(id));
+        }
         self.live_entry(id).map(|live| live.state.subscribe())
+    }
+
+    /// A job's state as the store has it, every [`FOLLOW_INTERVAL`], or as this process has
+    /// it while the job runs here; the sender goes (ending the stream's wait) once the job is
+    /// finished, gone, or nobody follows any more.
+    fn follow_store(self: &Arc<Self>, id: JobId) -> watch::Receiver<LiveState> {
+        let (sender, receiver) = watch::channel(LiveState {
+            status: JobStatus::Queued,
+            progress: None,
+        });
+        let jobs = Arc::clone(self);
+        tokio::spawn(async move {
+            loop {
+                let local = jobs
+                    .live_entry(id)
+                    .map(|live| *live.state.borrow())
+                    .filter(|state| state.status == JobStatus::Running);
+                let state = match local {
+                    Some(state) => state,
+                    None => match jobs.store.get(id).await {
+                        Ok(Some(record)) => LiveState {
+                            status: record.status,
+                            progress: lease::stored_progress(record.progress.as_deref()),
+                        },
+                        Ok(None) => return,
+                        // The store is down: keep the last state and look again.
+                        Err(_) => *sender.borrow(),
+                    },
+                };
+                sender.send_if_modified(|current| {
+                    let changed = *current != state;
+                    *current = state;
+                    changed
+                });
+                if state.status.is_terminal() {
+                    return;
+                }
+                tokio::select! {
+                    () = tokio::time::sleep(FOLLOW_INTERVAL) => {}
+                    () = sender.closed() => return,
+                    () = jobs.stopping.cancelled() => return,
+                }
+            }
+        });
+        receiver
     }
 
     /// Cancels a job. Idempotent: a queued job becomes `cancelled` at once; a running one is
@@ -472,8 +539,10 @@ impl Jobs {
         })
     }
 
-    /// The dispatcher: whenever a worker is free, the oldest queued job goes to the pool.
+    /// The dispatcher: whenever a worker is free, the oldest job queued here goes to the
+    /// pool; with a shared store and nothing queued here, the oldest job queued anywhere.
     async fn dispatch(self: Arc<Self>) {
+        let shared = self.store.is_shared();
         loop {
             let permit = tokio::select! {
                 permit = Arc::clone(&self.permits).acquire_owned() => match permit {
@@ -482,35 +551,121 @@ impl Jobs {
                 },
                 () = self.stopping.cancelled() => return,
             };
-            let id = tokio::select! {
+            let local = tokio::select! {
                 id = self.queue.pop() => match id {
-                    Some(id) => id,
+                    Some(id) => Some(id),
                     None => return,
                 },
+                () = tokio::time::sleep(POLL_INTERVAL), if shared => None,
                 () = self.stopping.cancelled() => return,
             };
-            let Some(live) = self.live_entry(id) else {
-                continue;
-            };
-            if live.user_cancel.load(Ordering::SeqCst) {
-                continue;
-            }
             let now = now_ms();
-            match self
-                .store
-                .claim(id, self.owner.clone(), now, now + LEASE_MS)
-                .await
-            {
-                Ok(Some(record)) => self.run_claimed(record, live, permit),
-                Ok(None) => {
-                    self.live_map().remove(&id);
+            let lease_until = now + self.lease_ms();
+            let claimed = match local {
+                Some(id) => {
+                    let Some(live) = self.live_entry(id) else {
+                        continue;
+                    };
+                    if live.user_cancel.load(Ordering::SeqCst) {
+                        self.forget_queued(id);
+                        continue;
+                    }
+                    match self
+                        .store
+                        .claim(id, self.owner.clone(), now, lease_until)
+                        .await
+                    {
+                        Ok(Some(claimed)) => Some((claimed, live)),
+                        Ok(None) => {
+                            // Cancelled, or claimed by another replica.
+                            self.forget_queued(id);
+                            None
+                        }
+                        Err(err) => {
+                            // Not claimed: the row stays queued, and so does the id.
+                            error!(job_id = %id, error = %err, "cannot claim a queued job; trying again");
+                            self.queue.push_recovered(id);
+                            self.back_off().await;
+                            None
+                        }
+                    }
                 }
-                Err(err) => {
-                    // The row stays queued; the next start picks it up again.
-                    error!(job_id = %id, error = %err, "cannot claim a queued job");
-                }
+                None => self.claim_elsewhere(now, lease_until).await,
+            };
+            if let Some((claimed, live)) = claimed {
+                live.lease.store(claimed.token.0, Ordering::SeqCst);
+                self.run_claimed(claimed.record, live, permit);
             }
         }
+    }
+
+    /// Forgets the live state of a job that will not run here (unless it does already).
+    fn forget_queued(&self, id: JobId) {
+        let mut live = self.live_map();
+        if live
+            .get(&id)
+            .is_some_and(|entry| entry.state.borrow().status == JobStatus::Queued)
+        {
+            live.remove(&id);
+        }
+    }
+
+    /// Waits a moment after a store failure, so a failing store is not hammered.
+    async fn back_off(&self) {
+        tokio::select! {
+            () = tokio::time::sleep(Duration::from_secs(1)) => {}
+            () = self.stopping.cancelled() => {}
+        }
+    }
+
+    /// Shared store, nothing queued here: gives up expired leases' jobs or queues them again,
+    /// then claims the oldest queued job of any replica.
+    async fn claim_elsewhere(&self, now: i64, lease_until: i64) -> Option<(Claimed, Arc<Live>)> {
+        let give_up = run::problem_json(&run::attempts_exhausted_problem(self.config.max_attempts));
+        match self
+            .store
+            .recover(now, self.config.max_attempts, give_up)
+            .await
+        {
+            Ok(recovery) if !recovery.requeued.is_empty() || !recovery.given_up.is_empty() => {
+                warn!(
+                    requeued = recovery.requeued.len(),
+                    given_up = recovery.given_up.len(),
+                    "jobs whose lease expired (their replica died or hung) recovered"
+                );
+            }
+            Ok(_) => {}
+            Err(err) => {
+                warn!(error = %err, "cannot look for expired leases");
+                self.back_off().await;
+                return None;
+            }
+        }
+        match self
+            .store
+            .claim_next(self.owner.clone(), now, lease_until)
+            .await
+        {
+            Ok(Some(claimed)) => {
+                let live = Arc::clone(
+                    self.live_map()
+                        .entry(claimed.record.id)
+                        .or_insert_with(|| Live::new(String::new())),
+                );
+                Some((claimed, live))
+            }
+            Ok(None) => None,
+            Err(err) => {
+                warn!(error = %err, "cannot claim a queued job");
+                self.back_off().await;
+                None
+            }
+        }
+    }
+
+    /// The lease of a claim, in milliseconds.
+    fn lease_ms(&self) -> i64 {
+        i64::try_from(self.config.lease.as_millis()).unwrap_or(i64::MAX)
     }
 
     /// Stops the machinery: refuses new jobs, stops the dispatcher, tells running jobs to stop

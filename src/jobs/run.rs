@@ -15,7 +15,7 @@ use tokio::sync::oneshot::error::RecvError;
 use tokio::task::JoinHandle;
 use tracing::{Instrument, error, info, info_span, warn};
 
-use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome, now_ms};
+use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome};
 use crate::plan::{Progress, StopReason};
 use crate::wire::{CreateJobRequest, PlanInput, PlanView, ProblemKind, ProblemView, ProgressView};
 
@@ -145,9 +145,11 @@ impl Jobs {
                 live.cancel.store(true, Ordering::SeqCst);
             })
         });
+        let heartbeat = self.start_heartbeat(id, &live);
         let task = async move {
             let _busy = Busy(&jobs.busy);
             let _timer = timer.map(AbortOnDrop);
+            let _heartbeat = heartbeat.map(AbortOnDrop);
             // The worker slot is free again once the job's end is recorded.
             let _permit = permit;
             info!(attempt = record.attempts, "job started");
@@ -227,7 +229,7 @@ impl Jobs {
 
     /// Puts a job a shutdown interrupted back in the queue, for the next start.
     async fn requeue(&self, id: JobId, live: &Live) {
-        match self.store.requeue(id, self.owner.clone()).await {
+        match self.store.requeue(id, live.lease()).await {
             Ok(_) => info!("job interrupted by shutdown, queued again"),
             Err(err) => error!(error = %err, "cannot requeue an interrupted job"),
         }
@@ -258,16 +260,8 @@ impl Jobs {
         // Counted before the row turns terminal, so whoever sees the job finished also sees
         // it in the metrics.
         self.counters.count_finished(status);
-        match self
-            .store
-            .finish(id, self.owner.clone(), now_ms(), finish)
-            .await
-        {
-            Ok(true) => {}
-            Ok(false) => warn!("the job was not ours to finish any more"),
-            Err(err) => {
-                error!(error = %err, "cannot record the job's end; it is requeued at the next start")
-            }
+        if self.record_end(id, live, finish).await == Some(false) {
+            warn!("the job was not ours to finish any more");
         }
         self.live_map().remove(&id);
         live.state.send_modify(|state| state.status = status);

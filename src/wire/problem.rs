@@ -43,6 +43,8 @@ pub(crate) enum ProblemKind {
     QueueFull,
     ShuttingDown,
     NotReady,
+    /// The job store cannot be reached or written (a database outage, a full disk).
+    StoreUnavailable,
     Unauthorized,
     /// An `Idempotency-Key` reused with another body.
     IdempotencyConflict,
@@ -60,7 +62,7 @@ pub(crate) enum ProblemKind {
 impl ProblemKind {
     /// Every kind, for the tests that check the table.
     #[cfg(test)]
-    pub(crate) const ALL: [ProblemKind; 21] = [
+    pub(crate) const ALL: [ProblemKind; 22] = [
         ProblemKind::InvalidJson,
         ProblemKind::InvalidRequest,
         ProblemKind::InvalidMission,
@@ -75,6 +77,7 @@ impl ProblemKind {
         ProblemKind::QueueFull,
         ProblemKind::ShuttingDown,
         ProblemKind::NotReady,
+        ProblemKind::StoreUnavailable,
         ProblemKind::Unauthorized,
         ProblemKind::IdempotencyConflict,
         ProblemKind::TooManyStreams,
@@ -131,6 +134,11 @@ impl ProblemKind {
                 ("urn:gaswarm:problem:shutting-down", "Shutting down", 503)
             }
             ProblemKind::NotReady => ("urn:gaswarm:problem:not-ready", "Not ready", 503),
+            ProblemKind::StoreUnavailable => (
+                "urn:gaswarm:problem:store-unavailable",
+                "Store unavailable",
+                503,
+            ),
             ProblemKind::Unauthorized => ("urn:gaswarm:problem:unauthorized", "Unauthorized", 401),
             ProblemKind::IdempotencyConflict => (
                 "urn:gaswarm:problem:idempotency-conflict",

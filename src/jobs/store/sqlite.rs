@@ -1,20 +1,23 @@
-//! The job store: one SQLite file under the data dir (WAL mode, bundled SQLite).
+//! The SQLite job store: one file under the data dir (WAL mode, bundled SQLite), for one
+//! process (the data dir is locked).
 //!
-//! The schema is shaped for a shared queue: a job is claimed by an owner with a lease
-//! (`lease_owner`, `lease_until`), and every state change is a conditional `UPDATE` on the
-//! state it expects, so a Postgres backend with `FOR UPDATE SKIP LOCKED` can follow with the
-//! same semantics. SQLite calls are blocking: every method runs on tokio's blocking pool
-//! behind one connection, which also serialises writes (SQLite has one writer anyway).
+//! Every state change is a conditional `UPDATE` on the state it expects, with the same
+//! semantics as the PostgreSQL store. SQLite calls are blocking: every method runs on tokio's
+//! blocking pool behind one connection, which also serialises writes (SQLite has one writer
+//! anyway).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::{Arc, Mutex};
 
 use rusqlite::{Connection, OptionalExtension, params};
 
-use super::job::{JobId, JobStatus};
+use super::{
+    Beat, Claimed, Finish, IdempotencyKey, Inserted, JobId, JobRecord, JobStatus, LeaseToken,
+    Recovery, StoreError, parse_id, parse_status,
+};
 
 /// The schema, one entry per version; `PRAGMA user_version` records how many were applied.
-const MIGRATIONS: [&str; 2] = [
+const MIGRATIONS: [&str; 3] = [
     r#"
 CREATE TABLE jobs (
     id               TEXT PRIMARY KEY,          -- UUID v7, hyphenated lower case: sorts by creation
@@ -48,101 +51,19 @@ CREATE TABLE idempotency_keys (
 CREATE INDEX idempotency_keys_job ON idempotency_keys (job_id);
 CREATE INDEX jobs_finished_at ON jobs (finished_at) WHERE finished_at IS NOT NULL;
 "#,
+    // The lease token, raised by every claim; and the one-row table readiness writes to.
+    r#"
+ALTER TABLE jobs ADD COLUMN lease_token INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE store_health (
+    id          INTEGER PRIMARY KEY CHECK (id = 1),
+    checked_at  INTEGER NOT NULL
+);
+"#,
 ];
-
-/// A store failure: the database cannot be opened, read or written, or it was closed.
-#[derive(Debug, thiserror::Error)]
-pub enum StoreError {
-    #[error("cannot create the data dir {path}: {source}")]
-    DataDir {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("database error: {0}")]
-    Sqlite(#[from] rusqlite::Error),
-    #[error("the store is closed")]
-    Closed,
-    #[error("a store task failed: {0}")]
-    Task(#[from] tokio::task::JoinError),
-    #[error("corrupt row for job {id}: {problem}")]
-    Corrupt { id: String, problem: String },
-    #[error(
-        "the data dir {path} is in use by another gaswarm server (it holds the lock on \
-         {path}/gaswarm.lock); run one server per data dir"
-    )]
-    Locked { path: PathBuf },
-    #[error("cannot lock the data dir {path}: {source}")]
-    Lock {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error(
-        "the store's schema version is {found}, newer than this gaswarm knows ({known}); \
-         run the gaswarm that wrote it, or a newer one"
-    )]
-    NewerSchema { found: i64, known: usize },
-}
-
-/// One job row.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub(crate) struct JobRecord {
-    pub id: JobId,
-    pub status: JobStatus,
-    pub created_at: i64,
-    pub started_at: Option<i64>,
-    pub finished_at: Option<i64>,
-    pub attempts: u32,
-    pub cancel_requested: bool,
-    pub label: Option<String>,
-    /// Empty in list rows, which skip the large columns.
-    pub request: String,
-    pub progress: Option<String>,
-    pub result: Option<String>,
-    pub error: Option<String>,
-}
-
-/// How a worker ends a job it owns.
-#[derive(Clone, Debug)]
-pub(crate) struct Finish {
-    pub status: JobStatus,
-    pub progress: Option<String>,
-    pub result: Option<String>,
-    pub error: Option<String>,
-}
-
-/// What [`Store::recover`] did on start.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub(crate) struct Recovery {
-    /// Jobs found `running` (a crash or a shutdown past its grace) and queued again.
-    pub requeued: Vec<JobId>,
-    /// Jobs found `running` that had used up their attempts, now `failed`.
-    pub given_up: Vec<JobId>,
-    /// Every queued job, oldest first: the queue to rebuild.
-    pub queued: Vec<JobId>,
-}
-
-/// An `Idempotency-Key` of a submission, scoped by client.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub(crate) struct IdempotencyKey {
-    /// Who sent it: a digest of the bearer token, or empty without auth.
-    pub client: String,
-    pub key: String,
-    /// Hex SHA-256 of the request body.
-    pub body_sha256: String,
-}
-
-/// What [`Store::insert`] did.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub(crate) enum Inserted {
-    /// The job is stored (with its key, if any).
-    New,
-    /// The key was used before, by job `id`; `same_body` tells whether the bodies match.
-    Existing { id: JobId, same_body: bool },
-}
 
 /// The SQLite job store. Cloning shares the connection.
 #[derive(Clone)]
-pub(crate) struct Store {
+pub(crate) struct SqliteStore {
     /// `None` once closed. A `std` mutex: it is only held inside blocking tasks, never across
     /// an `.await`.
     conn: Arc<Mutex<Option<Connection>>>,
@@ -157,15 +78,15 @@ const SUMMARY_COLUMNS: &str = "id, status, created_at, started_at, finished_at, 
                                cancel_requested, label, '' AS request, progress, NULL AS result, \
                                NULL AS error";
 
-impl Store {
+impl SqliteStore {
     /// Opens (creating if needed) `gaswarm.db` under `data_dir` and brings its schema up to date.
     ///
     /// # Errors
     /// When the directory or the database cannot be created or migrated.
-    pub(crate) async fn open(data_dir: &Path) -> Result<Store, StoreError> {
+    pub(crate) async fn open(data_dir: &Path) -> Result<SqliteStore, StoreError> {
         let data_dir = data_dir.to_owned();
         let (conn, lock) = tokio::task::spawn_blocking(move || open_blocking(&data_dir)).await??;
-        Ok(Store {
+        Ok(SqliteStore {
             conn: Arc::new(Mutex::new(Some(conn))),
             lock: Arc::new(Mutex::new(Some(lock))),
         })
@@ -188,13 +109,17 @@ impl Store {
         .await?
     }
 
-    /// Checks that the store answers.
+    /// Checks that the store answers and takes a write: a read-only or full disk fails here.
     ///
     /// # Errors
     /// When it is closed or the database fails.
     pub(crate) async fn ping(&self) -> Result<(), StoreError> {
         self.with(|conn| {
-            conn.query_row("SELECT 1", [], |_| Ok(()))?;
+            conn.execute(
+                "INSERT INTO store_health (id, checked_at) VALUES (1, ?1) \
+                 ON CONFLICT (id) DO UPDATE SET checked_at = excluded.checked_at",
+                [super::super::now_ms()],
+            )?;
             Ok(())
         })
         .await
@@ -339,57 +264,86 @@ impl Store {
         .await
     }
 
-    /// Claims a queued job for `owner`: `running`, one more attempt, a lease until
-    /// `lease_until`. `None` when the job is not queued any more (cancelled meanwhile).
-    ///
-    /// # Errors
-    /// When the database fails.
+    /// Claims queued job `id`, or the oldest queued job without one.
     pub(crate) async fn claim(
         &self,
-        id: JobId,
+        id: Option<JobId>,
         owner: String,
         now: i64,
         lease_until: i64,
-    ) -> Result<Option<JobRecord>, StoreError> {
+    ) -> Result<Option<Claimed>, StoreError> {
         self.with(move |conn| {
             let sql = format!(
                 "UPDATE jobs SET status = 'running', attempts = attempts + 1, started_at = ?2, \
-                 lease_owner = ?3, lease_until = ?4 \
-                 WHERE id = ?1 AND status = 'queued' RETURNING {COLUMNS}"
+                 lease_owner = ?3, lease_until = ?4, lease_token = lease_token + 1 \
+                 WHERE id = (SELECT id FROM jobs WHERE status = 'queued' \
+                             AND (?1 IS NULL OR id = ?1) ORDER BY id LIMIT 1) \
+                 AND status = 'queued' RETURNING {COLUMNS}, lease_token"
             );
             let row = conn
                 .query_row(
                     &sql,
-                    params![id.to_string(), now, owner, lease_until],
-                    read_row,
+                    params![id.map(|id| id.to_string()), now, owner, lease_until],
+                    |row| Ok((read_row(row)?, row.get::<_, i64>(12)?)),
                 )
                 .optional()?;
-            row.transpose()
+            row.map(|(record, token)| {
+                Ok(Claimed {
+                    record: record?,
+                    token: LeaseToken(token),
+                })
+            })
+            .transpose()
         })
         .await
     }
 
-    /// Ends a running job owned by `owner`. `false` when the job is not this owner's running
-    /// job any more (so a worker that lost its job changes nothing).
-    ///
-    /// # Errors
-    /// When the database fails.
+    /// Renews a claim's lease and stores its progress.
+    pub(crate) async fn heartbeat(
+        &self,
+        id: JobId,
+        token: LeaseToken,
+        lease_until: i64,
+        progress: Option<String>,
+    ) -> Result<Beat, StoreError> {
+        self.with(move |conn| {
+            let row = conn
+                .query_row(
+                    "UPDATE jobs SET lease_until = ?3, progress = COALESCE(?4, progress) \
+                     WHERE id = ?1 AND lease_token = ?2 AND status = 'running' \
+                     RETURNING cancel_requested",
+                    params![id.to_string(), token.0, lease_until, progress],
+                    |row| row.get::<_, i64>(0),
+                )
+                .optional()?;
+            Ok(match row {
+                Some(cancel) => Beat::Renewed {
+                    cancel_requested: cancel != 0,
+                },
+                None => Beat::Lost,
+            })
+        })
+        .await
+    }
+
+    /// Ends the running job of a claim.
     pub(crate) async fn finish(
         &self,
         id: JobId,
-        owner: String,
+        token: LeaseToken,
         now: i64,
         finish: Finish,
     ) -> Result<bool, StoreError> {
         self.with(move |conn| {
             let changed = conn.execute(
-                "UPDATE jobs SET status = ?3, finished_at = ?4, progress = ?5, result = ?6, \
+                "UPDATE jobs SET status = ?3, finished_at = ?4, progress = COALESCE(?5, progress), \
+                 result = ?6, \
                  error = ?7, lease_owner = NULL, lease_until = NULL, \
                  cancel_requested = CASE WHEN ?3 = 'cancelled' THEN 1 ELSE cancel_requested END \
-                 WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
+                 WHERE id = ?1 AND lease_token = ?2 AND status = 'running'",
                 params![
                     id.to_string(),
-                    owner,
+                    token.0,
                     finish.status.as_str(),
                     now,
                     finish.progress,
@@ -402,18 +356,14 @@ impl Store {
         .await
     }
 
-    /// Puts a running job owned by `owner` back to `queued` (a shutdown interrupted it);
-    /// the interrupted attempt is not counted.
-    ///
-    /// # Errors
-    /// When the database fails.
-    pub(crate) async fn requeue(&self, id: JobId, owner: String) -> Result<bool, StoreError> {
+    /// Puts the running job of a claim back to `queued`, not counting the attempt.
+    pub(crate) async fn requeue(&self, id: JobId, token: LeaseToken) -> Result<bool, StoreError> {
         self.with(move |conn| {
             let changed = conn.execute(
                 "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
                  lease_until = NULL, attempts = MAX(attempts - 1, 0) \
-                 WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
-                params![id.to_string(), owner],
+                 WHERE id = ?1 AND lease_token = ?2 AND status = 'running'",
+                params![id.to_string(), token.0],
             )?;
             Ok(changed == 1)
         })
@@ -455,7 +405,6 @@ impl Store {
     /// have used `max_attempts`; returns them and the queue to rebuild, oldest first.
     ///
     /// This store has one process as its only user, so every `running` row is an orphan.
-    /// A shared backend would instead requeue only rows whose lease has expired.
     ///
     /// # Errors
     /// When the database fails.
@@ -527,10 +476,7 @@ impl Store {
             let mut counts = Vec::new();
             for row in rows {
                 let (status, count) = row?;
-                let status = JobStatus::parse(&status).ok_or_else(|| StoreError::Corrupt {
-                    id: String::new(),
-                    problem: format!("unknown status {status:?}"),
-                })?;
+                let status = parse_status("", &status)?;
                 counts.push((status, u64::try_from(count).unwrap_or(0)));
             }
             Ok(counts)
@@ -654,13 +600,6 @@ fn lookup_key(
         .transpose()
 }
 
-fn parse_id(text: &str) -> Result<JobId, StoreError> {
-    JobId::parse(text).ok_or_else(|| StoreError::Corrupt {
-        id: text.to_owned(),
-        problem: "not a UUID".to_owned(),
-    })
-}
-
 /// Reads a row of [`COLUMNS`]; the outer error is SQLite's, the inner one a corrupt value.
 fn read_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<Result<JobRecord, StoreError>> {
     let id: String = row.get(0)?;
@@ -668,10 +607,7 @@ fn read_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<Result<JobRecord, Store
     let record = (|| {
         Ok(JobRecord {
             id: parse_id(&id)?,
-            status: JobStatus::parse(&status).ok_or_else(|| StoreError::Corrupt {
-                id: id.clone(),
-                problem: format!("unknown status {status:?}"),
-            })?,
+            status: parse_status(&id, &status)?,
             created_at: row.get(2)?,
             started_at: row.get(3)?,
             finished_at: row.get(4)?,
@@ -685,176 +621,4 @@ fn read_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<Result<JobRecord, Store
         })
     })();
     Ok(record)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn record(id: JobId) -> JobRecord {
-        JobRecord {
-            id,
-            status: JobStatus::Queued,
-            created_at: 1,
-            started_at: None,
-            finished_at: None,
-            attempts: 0,
-            cancel_requested: false,
-            label: Some("north".to_owned()),
-            request: "{}".to_owned(),
-            progress: None,
-            result: None,
-            error: None,
-        }
-    }
-
-    fn runtime() -> tokio::runtime::Runtime {
-        tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-            .unwrap()
-    }
-
-    #[test]
-    fn a_job_goes_through_claim_finish_and_survives_reopening() {
-        runtime().block_on(async {
-            let dir = tempfile::tempdir().unwrap();
-            let store = Store::open(dir.path()).await.unwrap();
-            let id = JobId::new();
-            store.insert(record(id), None).await.unwrap();
-            let claimed = store.claim(id, "me".into(), 5, 10).await.unwrap().unwrap();
-            assert_eq!((claimed.status, claimed.attempts), (JobStatus::Running, 1));
-            assert!(
-                store
-                    .claim(id, "other".into(), 5, 10)
-                    .await
-                    .unwrap()
-                    .is_none()
-            );
-            let finish = Finish {
-                status: JobStatus::Succeeded,
-                progress: None,
-                result: Some("{\"plan\":1}".into()),
-                error: None,
-            };
-            assert!(
-                !store
-                    .finish(id, "other".into(), 6, finish.clone())
-                    .await
-                    .unwrap()
-            );
-            assert!(store.finish(id, "me".into(), 6, finish).await.unwrap());
-            store.close().await.unwrap();
-            assert!(matches!(store.ping().await, Err(StoreError::Closed)));
-
-            let store = Store::open(dir.path()).await.unwrap();
-            let job = store.get(id).await.unwrap().unwrap();
-            assert_eq!(job.status, JobStatus::Succeeded);
-            assert_eq!(job.result.as_deref(), Some("{\"plan\":1}"));
-            assert_eq!(job.finished_at, Some(6));
-        });
-    }
-
-    #[test]
-    fn recovery_requeues_orphans_and_gives_up_after_the_attempts() {
-        runtime().block_on(async {
-            let dir = tempfile::tempdir().unwrap();
-            let store = Store::open(dir.path()).await.unwrap();
-            let (a, b, c) = (JobId::new(), JobId::new(), JobId::new());
-            for id in [a, b, c] {
-                store.insert(record(id), None).await.unwrap();
-            }
-            store.claim(a, "me".into(), 1, 2).await.unwrap();
-            store.claim(b, "me".into(), 1, 2).await.unwrap();
-            let recovery = store.recover(3, 1, "{}".into()).await.unwrap();
-            assert_eq!(recovery.given_up, vec![a, b]);
-            assert_eq!(recovery.queued, vec![c]);
-            let recovery = store.recover(3, 3, "{}".into()).await.unwrap();
-            assert_eq!(
-                recovery,
-                Recovery {
-                    queued: vec![c],
-                    ..Recovery::default()
-                }
-            );
-        });
-    }
-
-    #[test]
-    fn a_key_names_its_job_once_and_goes_with_it() {
-        runtime().block_on(async {
-            let dir = tempfile::tempdir().unwrap();
-            let store = Store::open(dir.path()).await.unwrap();
-            let key = |digest: &str| IdempotencyKey {
-                client: String::new(),
-                key: "k1".to_owned(),
-                body_sha256: digest.to_owned(),
-            };
-            let (a, b) = (JobId::new(), JobId::new());
-            let first = store.insert(record(a), Some(key("d1"))).await;
-            assert_eq!(first.unwrap(), Inserted::New);
-            let again = store.insert(record(b), Some(key("d1"))).await;
-            assert_eq!(
-                again.unwrap(),
-                Inserted::Existing {
-                    id: a,
-                    same_body: true
-                }
-            );
-            let other = store.insert(record(b), Some(key("d2"))).await;
-            assert_eq!(
-                other.unwrap(),
-                Inserted::Existing {
-                    id: a,
-                    same_body: false
-                }
-            );
-            assert!(store.get(b).await.unwrap().is_none(), "no second job");
-
-            // Only finished jobs older than the cutoff go, and their keys with them.
-            assert_eq!(store.purge_finished(100).await.unwrap(), 0);
-            store.cancel_queued(a, 50).await.unwrap();
-            assert_eq!(store.purge_finished(50).await.unwrap(), 0);
-            assert_eq!(store.purge_finished(51).await.unwrap(), 1);
-            assert!(store.get(a).await.unwrap().is_none());
-            let fresh = store.insert(record(b), Some(key("d2"))).await;
-            assert_eq!(fresh.unwrap(), Inserted::New);
-        });
-    }
-
-    #[test]
-    fn list_pages_newest_first_and_filters_by_status() {
-        runtime().block_on(async {
-            let dir = tempfile::tempdir().unwrap();
-            let store = Store::open(dir.path()).await.unwrap();
-            let ids: Vec<JobId> = (0..5).map(|_| JobId::new()).collect();
-            for &id in &ids {
-                store.insert(record(id), None).await.unwrap();
-            }
-            store.cancel_queued(ids[1], 9).await.unwrap();
-            let page: Vec<JobId> = store
-                .list(None, None, 2)
-                .await
-                .unwrap()
-                .iter()
-                .map(|j| j.id)
-                .collect();
-            assert_eq!(page, vec![ids[4], ids[3]]);
-            let page: Vec<JobId> = store
-                .list(None, Some(ids[3]), 10)
-                .await
-                .unwrap()
-                .iter()
-                .map(|j| j.id)
-                .collect();
-            assert_eq!(page, vec![ids[2], ids[1], ids[0]]);
-            let cancelled = store
-                .list(Some(JobStatus::Cancelled), None, 10)
-                .await
-                .unwrap();
-            assert_eq!(cancelled.len(), 1);
-            assert_eq!(cancelled[0].id, ids[1]);
-            assert!(cancelled[0].cancel_requested);
-        });
-    }
 }

@@ -1,0 +1,525 @@
+//! The PostgreSQL job store: one database shared by every replica of a deployment.
+//!
+//! A pool of connections (deadpool) over tokio-postgres, without TLS: the database is
+//! reached over a private network or a Unix socket. Claims take the oldest queued row with
+//! `FOR UPDATE SKIP LOCKED`, so two replicas claiming at once take two different jobs and
+//! never wait on each other. The schema is versioned in `gaswarm_migrations` and migrated on
+//! start under an advisory lock, so replicas starting together apply each step once.
+
+use std::str::FromStr;
+use std::time::Duration;
+
+use deadpool_postgres::{Manager, ManagerConfig, Pool, RecyclingMethod, Runtime};
+use tokio_postgres::{NoTls, Row};
+
+use super::{
+    Beat, Claimed, Finish, IdempotencyKey, Inserted, JobId, JobRecord, JobStatus, LeaseToken,
+    Recovery, StoreError, parse_id, parse_status,
+};
+
+/// The schema, one entry per version. `id` sorts bytewise (`COLLATE "C"`): UUID v7 text
+/// then sorts by creation whatever the database's locale.
+const MIGRATIONS: [&str; 1] = [r#"
+CREATE TABLE jobs (
+    id               TEXT COLLATE "C" PRIMARY KEY,
+    status           TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+    created_at       BIGINT NOT NULL,
+    started_at       BIGINT,
+    finished_at      BIGINT,
+    attempts         INTEGER NOT NULL DEFAULT 0,
+    lease_owner      TEXT,
+    lease_until      BIGINT,
+    lease_token      BIGINT NOT NULL DEFAULT 0,
+    cancel_requested BOOLEAN NOT NULL DEFAULT FALSE,
+    label            TEXT,
+    request          TEXT NOT NULL,
+    progress         TEXT,
+    result           TEXT,
+    error            TEXT
+);
+CREATE INDEX jobs_status_id ON jobs (status, id);
+CREATE INDEX jobs_finished_at ON jobs (finished_at) WHERE finished_at IS NOT NULL;
+CREATE INDEX jobs_lease_until ON jobs (lease_until) WHERE status = 'running';
+CREATE TABLE idempotency_keys (
+    client       TEXT NOT NULL,
+    key          TEXT NOT NULL,
+    body_sha256  TEXT NOT NULL,
+    job_id       TEXT COLLATE "C" NOT NULL,
+    created_at   BIGINT NOT NULL,
+    PRIMARY KEY (client, key)
+);
+CREATE INDEX idempotency_keys_job ON idempotency_keys (job_id);
+"#];
+
+/// The advisory lock migrations run under (any constant shared by every replica).
+const MIGRATION_LOCK: i64 = 0x6761_7377_6172_6d00;
+
+/// Connections kept by one replica.
+const POOL_SIZE: usize = 16;
+
+/// How long a replica waits for a connection, or to open one.
+const CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
+
+const COLUMNS: &str = "id, status, created_at, started_at, finished_at, attempts, \
+                       cancel_requested, label, request, progress, result, error";
+const SUMMARY_COLUMNS: &str = "id, status, created_at, started_at, finished_at, attempts, \
+                               cancel_requested, label, '' AS request, progress, \
+                               NULL::text AS result, NULL::text AS error";
+
+/// A `postgres://` (or `postgresql://`) URL, parsed: the value of `--database-url`. Its
+/// `Debug` hides the password.
+#[derive(Clone, Debug)]
+pub struct DatabaseUrl(pub(super) tokio_postgres::Config);
+
+impl FromStr for DatabaseUrl {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<DatabaseUrl, String> {
+        if !(text.starts_with("postgres://") || text.starts_with("postgresql://")) {
+            return Err(
+                "a database URL starts with postgres:// (PostgreSQL is the one \
+                        shared store; leave it out for SQLite under --data-dir)"
+                    .to_owned(),
+            );
+        }
+        let mut config = tokio_postgres::Config::from_str(text)
+            .map_err(|err| format!("not a PostgreSQL URL: {err}"))?;
+        if config.get_connect_timeout().is_none() {
+            config.connect_timeout(CONNECT_TIMEOUT);
+        }
+        config.application_name("gaswarm");
+        Ok(DatabaseUrl(config))
+    }
+}
+
+/// The PostgreSQL store. Cloning shares the pool.
+#[derive(Clone)]
+pub(crate) struct PgStore {
+    pool: Pool,
+}
+
+impl PgStore {
+    /// Connects and brings the schema up to date.
+    pub(crate) async fn open(url: &DatabaseUrl) -> Result<PgStore, StoreError> {
+        let manager = Manager::from_config(
+            url.0.clone(),
+            NoTls,
+            ManagerConfig {
+                recycling_method: RecyclingMethod::Fast,
+            },
+        );
+        let pool = Pool::builder(manager)
+            .max_size(POOL_SIZE)
+            .runtime(Runtime::Tokio1)
+            .wait_timeout(Some(CONNECT_TIMEOUT))
+            .create_timeout(Some(CONNECT_TIMEOUT))
+            .recycle_timeout(Some(CONNECT_TIMEOUT))
+            .build()
+            .map_err(|err| StoreError::Pool(err.to_string()))?;
+        let store = PgStore { pool };
+        store.migrate().await?;
+        Ok(store)
+    }
+
+    async fn client(&self) -> Result<deadpool_postgres::Object, StoreError> {
+        self.pool.get().await.map_err(|err| match err {
+            deadpool_postgres::PoolError::Closed => StoreError::Closed,
+            deadpool_postgres::PoolError::Backend(err) => StoreError::Postgres(err),
+            other => StoreError::Pool(other.to_string()),
+        })
+    }
+
+    async fn migrate(&self) -> Result<(), StoreError> {
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        tx.execute("SELECT pg_advisory_xact_lock($1)", &[&MIGRATION_LOCK])
+            .await?;
+        tx.batch_execute(
+            "CREATE TABLE IF NOT EXISTS gaswarm_migrations \
+             (version INTEGER PRIMARY KEY, applied_at BIGINT NOT NULL)",
+        )
+        .await?;
+        let found: i32 = tx
+            .query_one(
+                "SELECT COALESCE(MAX(version), 0) FROM gaswarm_migrations",
+                &[],
+            )
+            .await?
+            .get(0);
+        if found > MIGRATIONS.len() as i32 {
+            return Err(StoreError::NewerSchema {
+                found: i64::from(found),
+                known: MIGRATIONS.len(),
+            });
+        }
+        let now = super::super::now_ms();
+        for (idx, migration) in MIGRATIONS
+            .iter()
+            .enumerate()
+            .skip(usize::try_from(found).unwrap_or(0))
+        {
+            tx.batch_execute(migration).await?;
+            let version = i32::try_from(idx + 1).unwrap_or(i32::MAX);
+            tx.execute(
+                "INSERT INTO gaswarm_migrations (version, applied_at) VALUES ($1, $2)",
+                &[&version, &now],
+            )
+            .await?;
+        }
+        tx.commit().await?;
+        Ok(())
+    }
+
+    pub(crate) async fn ping(&self) -> Result<(), StoreError> {
+        self.client().await?.query_one("SELECT 1", &[]).await?;
+        Ok(())
+    }
+
+    pub(crate) async fn insert(
+        &self,
+        job: JobRecord,
+        key: Option<IdempotencyKey>,
+    ) -> Result<Inserted, StoreError> {
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        if let Some(key) = &key {
+            // The key's row goes first: a second submission of the same key waits here on
+            // the unique index until the first commits, then finds its job.
+            let taken = tx
+                .execute(
+                    "INSERT INTO idempotency_keys (client, key, body_sha256, job_id, created_at) \
+                     VALUES ($1, $2, $3, $4, $5) ON CONFLICT (client, key) DO NOTHING",
+                    &[
+                        &key.client,
+                        &key.key,
+                        &key.body_sha256,
+                        &job.id.to_string(),
+                        &job.created_at,
+                    ],
+                )
+                .await?;
+            if taken == 0 {
+                let row = tx
+                    .query_opt(
+                        "SELECT job_id, body_sha256 FROM idempotency_keys \
+                         WHERE client = $1 AND key = $2",
+                        &[&key.client, &key.key],
+                    )
+                    .await?
+                    .ok_or_else(|| StoreError::Corrupt {
+                        id: String::new(),
+                        problem: "an idempotency key went while it was being used".to_owned(),
+                    })?;
+                let id: String = row.try_get(0)?;
+                let digest: String = row.try_get(1)?;
+                return Ok(Inserted::Existing {
+                    id: parse_id(&id)?,
+                    same_body: digest == key.body_sha256,
+                });
+            }
+        }
+        tx.execute(
+            "INSERT INTO jobs (id, status, created_at, attempts, label, request) \
+             VALUES ($1, $2, $3, $4, $5, $6)",
+            &[
+                &job.id.to_string(),
+                &job.status.as_str(),
+                &job.created_at,
+                &i32::try_from(job.attempts).unwrap_or(i32::MAX),
+                &job.label,
+                &job.request,
+            ],
+        )
+        .await?;
+        tx.commit().await?;
+        Ok(Inserted::New)
+    }
+
+    pub(crate) async fn find_key(
+        &self,
+        client: String,
+        key: String,
+    ) -> Result<Option<(JobId, String)>, StoreError> {
+        let row = self
+            .client()
+            .await?
+            .query_opt(
+                "SELECT job_id, body_sha256 FROM idempotency_keys WHERE client = $1 AND key = $2",
+                &[&client, &key],
+            )
+            .await?;
+        row.map(|row| {
+            let id: String = row.try_get(0)?;
+            Ok((parse_id(&id)?, row.try_get(1)?))
+        })
+        .transpose()
+    }
+
+    pub(crate) async fn purge_finished(&self, before: i64) -> Result<usize, StoreError> {
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        tx.execute(
+            "DELETE FROM idempotency_keys WHERE job_id IN \
+             (SELECT id FROM jobs WHERE finished_at IS NOT NULL AND finished_at < $1 \
+              AND status IN ('succeeded', 'failed', 'cancelled'))",
+            &[&before],
+        )
+        .await?;
+        let deleted = tx
+            .execute(
+                "DELETE FROM jobs WHERE finished_at IS NOT NULL AND finished_at < $1 \
+                 AND status IN ('succeeded', 'failed', 'cancelled')",
+                &[&before],
+            )
+            .await?;
+        tx.commit().await?;
+        Ok(usize::try_from(deleted).unwrap_or(usize::MAX))
+    }
+
+    pub(crate) async fn get(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
+        let sql = format!("SELECT {COLUMNS} FROM jobs WHERE id = $1");
+        let row = self
+            .client()
+            .await?
+            .query_opt(&sql, &[&id.to_string()])
+            .await?;
+        row.as_ref().map(read_row).transpose()
+    }
+
+    pub(crate) async fn list(
+        &self,
+        status: Option<JobStatus>,
+        before: Option<JobId>,
+        limit: u32,
+    ) -> Result<Vec<JobRecord>, StoreError> {
+        let sql = format!(
+            "SELECT {SUMMARY_COLUMNS} FROM jobs \
+             WHERE ($1::text IS NULL OR status = $1) AND ($2::text IS NULL OR id < $2) \
+             ORDER BY id DESC LIMIT $3"
+        );
+        let rows = self
+            .client()
+            .await?
+            .query(
+                &sql,
+                &[
+                    &status.map(JobStatus::as_str),
+                    &before.map(|id| id.to_string()),
+                    &i64::from(limit),
+                ],
+            )
+            .await?;
+        rows.iter().map(read_row).collect()
+    }
+
+    pub(crate) async fn claim(
+        &self,
+        id: Option<JobId>,
+        owner: String,
+        now: i64,
+        lease_until: i64,
+    ) -> Result<Option<Claimed>, StoreError> {
+        let sql = format!(
+            "UPDATE jobs SET status = 'running', attempts = attempts + 1, started_at = $2, \
+             lease_owner = $3, lease_until = $4, lease_token = lease_token + 1 \
+             WHERE id = (SELECT id FROM jobs WHERE status = 'queued' \
+                         AND ($1::text IS NULL OR id = $1) \
+                         ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) \
+             AND status = 'queued' RETURNING {COLUMNS}, lease_token"
+        );
+        let row = self
+            .client()
+            .await?
+            .query_opt(
+                &sql,
+                &[&id.map(|id| id.to_string()), &now, &owner, &lease_until],
+            )
+            .await?;
+        row.map(|row| {
+            Ok(Claimed {
+                record: read_row(&row)?,
+                token: LeaseToken(row.try_get(12)?),
+            })
+        })
+        .transpose()
+    }
+
+    pub(crate) async fn heartbeat(
+        &self,
+        id: JobId,
+        token: LeaseToken,
+        lease_until: i64,
+        progress: Option<String>,
+    ) -> Result<Beat, StoreError> {
+        let row = self
+            .client()
+            .await?
+            .query_opt(
+                "UPDATE jobs SET lease_until = $3, progress = COALESCE($4, progress) \
+                 WHERE id = $1 AND lease_token = $2 AND status = 'running' \
+                 RETURNING cancel_requested",
+                &[&id.to_string(), &token.0, &lease_until, &progress],
+            )
+            .await?;
+        Ok(match row {
+            Some(row) => Beat::Renewed {
+                cancel_requested: row.try_get(0)?,
+            },
+            None => Beat::Lost,
+        })
+    }
+
+    pub(crate) async fn finish(
+        &self,
+        id: JobId,
+        token: LeaseToken,
+        now: i64,
+        finish: Finish,
+    ) -> Result<bool, StoreError> {
+        let changed = self
+            .client()
+            .await?
+            .execute(
+                "UPDATE jobs SET status = $3, finished_at = $4, \
+                 progress = COALESCE($5, progress), result = $6, error = $7, \
+                 lease_owner = NULL, lease_until = NULL, \
+                 cancel_requested = (cancel_requested OR $3 = 'cancelled') \
+                 WHERE id = $1 AND lease_token = $2 AND status = 'running'",
+                &[
+                    &id.to_string(),
+                    &token.0,
+                    &finish.status.as_str(),
+                    &now,
+                    &finish.progress,
+                    &finish.result,
+                    &finish.error,
+                ],
+            )
+            .await?;
+        Ok(changed == 1)
+    }
+
+    pub(crate) async fn requeue(&self, id: JobId, token: LeaseToken) -> Result<bool, StoreError> {
+        let changed = self
+            .client()
+            .await?
+            .execute(
+                "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
+                 lease_until = NULL, attempts = GREATEST(attempts - 1, 0) \
+                 WHERE id = $1 AND lease_token = $2 AND status = 'running'",
+                &[&id.to_string(), &token.0],
+            )
+            .await?;
+        Ok(changed == 1)
+    }
+
+    pub(crate) async fn cancel_queued(&self, id: JobId, now: i64) -> Result<bool, StoreError> {
+        let changed = self
+            .client()
+            .await?
+            .execute(
+                "UPDATE jobs SET status = 'cancelled', finished_at = $2, cancel_requested = TRUE \
+                 WHERE id = $1 AND status = 'queued'",
+                &[&id.to_string(), &now],
+            )
+            .await?;
+        Ok(changed == 1)
+    }
+
+    pub(crate) async fn request_cancel(&self, id: JobId) -> Result<bool, StoreError> {
+        let changed = self
+            .client()
+            .await?
+            .execute(
+                "UPDATE jobs SET cancel_requested = TRUE WHERE id = $1 AND status = 'running'",
+                &[&id.to_string()],
+            )
+            .await?;
+        Ok(changed == 1)
+    }
+
+    /// Expired leases only: their replica died or hung. Each `UPDATE` locks the rows it
+    /// changes, so replicas recovering at once change each row once.
+    pub(crate) async fn recover(
+        &self,
+        now: i64,
+        max_attempts: u32,
+        give_up_error: String,
+    ) -> Result<Recovery, StoreError> {
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        let max_attempts = i32::try_from(max_attempts).unwrap_or(i32::MAX);
+        let given_up = tx
+            .query(
+                "UPDATE jobs SET status = 'failed', finished_at = $1, error = $3, \
+                 lease_owner = NULL, lease_until = NULL \
+                 WHERE status = 'running' AND lease_until < $1 AND attempts >= $2 RETURNING id",
+                &[&now, &max_attempts, &give_up_error],
+            )
+            .await?;
+        let requeued = tx
+            .query(
+                "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
+                 lease_until = NULL WHERE status = 'running' AND lease_until < $1 RETURNING id",
+                &[&now],
+            )
+            .await?;
+        tx.commit().await?;
+        let ids = |rows: Vec<Row>| -> Result<Vec<JobId>, StoreError> {
+            let mut ids = rows
+                .iter()
+                .map(|row| parse_id(&row.try_get::<_, String>(0)?))
+                .collect::<Result<Vec<_>, _>>()?;
+            ids.sort();
+            Ok(ids)
+        };
+        Ok(Recovery {
+            requeued: ids(requeued)?,
+            given_up: ids(given_up)?,
+            queued: Vec::new(),
+        })
+    }
+
+    pub(crate) async fn counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
+        let rows = self
+            .client()
+            .await?
+            .query("SELECT status, COUNT(*) FROM jobs GROUP BY status", &[])
+            .await?;
+        rows.iter()
+            .map(|row| {
+                let status: String = row.try_get(0)?;
+                let count: i64 = row.try_get(1)?;
+                Ok((
+                    parse_status("", &status)?,
+                    u64::try_from(count).unwrap_or(0),
+                ))
+            })
+            .collect()
+    }
+
+    pub(crate) async fn close(&self) -> Result<(), StoreError> {
+        self.pool.close();
+        Ok(())
+    }
+}
+
+/// Reads a row of [`COLUMNS`].
+fn read_row(row: &Row) -> Result<JobRecord, StoreError> {
+    let id: String = row.try_get(0)?;
+    let status: String = row.try_get(1)?;
+    Ok(JobRecord {
+        id: parse_id(&id)?,
+        status: parse_status(&id, &status)?,
+        created_at: row.try_get(2)?,
+        started_at: row.try_get(3)?,
+        finished_at: row.try_get(4)?,
+        attempts: u32::try_from(row.try_get::<_, i32>(5)?).unwrap_or(0),
+        cancel_requested: row.try_get(6)?,
+        label: row.try_get(7)?,
+        request: row.try_get(8)?,
+        progress: row.try_get(9)?,
+        result: row.try_get(10)?,
+        error: row.try_get(11)?,
+    })
+}

@@ -1,0 +1,491 @@
+//! The conformance suite: every case runs against both stores, SQLite in a temp dir and
+//! PostgreSQL in a fresh database of the server `GASWARM_TEST_DATABASE_URL` names
+//! (`scripts/test-all.sh` starts a throwaway one). Without that server the PostgreSQL cases
+//! fail: they never skip.
+
+use std::str::FromStr;
+
+use super::*;
+
+/// Where a case's store lives, so it can be opened again.
+enum Backend {
+    Sqlite(tempfile::TempDir),
+    Postgres(DatabaseUrl),
+}
+
+impl Backend {
+    fn sqlite() -> Backend {
+        Backend::Sqlite(tempfile::tempdir().expect("a temp dir"))
+    }
+
+    /// A fresh database on the test server.
+    async fn postgres() -> Backend {
+        let url = std::env::var("GASWARM_TEST_DATABASE_URL").expect(
+            "GASWARM_TEST_DATABASE_URL names the PostgreSQL server of the tests \
+             (scripts/test-all.sh starts a throwaway one)",
+        );
+        let url = DatabaseUrl::from_str(&url).expect("GASWARM_TEST_DATABASE_URL parses");
+        let (client, connection) = url
+            .0
+            .connect(tokio_postgres::NoTls)
+            .await
+            .expect("the test PostgreSQL server answers");
+        tokio::spawn(connection);
+        let name = format!("gaswarm_{}", uuid::Uuid::now_v7().simple());
+        client
+            .batch_execute(&format!("CREATE DATABASE {name}"))
+            .await
+            .expect("a test database");
+        let mut config = url.0.clone();
+        config.dbname(&name);
+        Backend::Postgres(DatabaseUrl(config))
+    }
+
+    async fn open(&self) -> Store {
+        match self {
+            Backend::Sqlite(dir) => Store::open(dir.path(), None).await,
+            Backend::Postgres(url) => Store::open(Path::new("unused"), Some(url)).await,
+        }
+        .expect("the store opens")
+    }
+}
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+/// One case, run on both stores: `case_name::sqlite` and `case_name::postgres`.
+macro_rules! conformance {
+    ($case:ident) => {
+        mod $case {
+            #[test]
+            fn sqlite() {
+                super::runtime().block_on(super::$case(super::Backend::sqlite()));
+            }
+
+            #[test]
+            fn postgres() {
+                super::runtime().block_on(async {
+                    let backend = super::Backend::postgres().await;
+                    super::$case(backend).await
+                });
+            }
+        }
+    };
+}
+
+fn record(id: JobId) -> JobRecord {
+    JobRecord {
+        id,
+        status: JobStatus::Queued,
+        created_at: 1,
+        started_at: None,
+        finished_at: None,
+        attempts: 0,
+        cancel_requested: false,
+        label: Some("north".to_owned()),
+        request: "{}".to_owned(),
+        progress: None,
+        result: None,
+        error: None,
+    }
+}
+
+fn succeeded() -> Finish {
+    Finish {
+        status: JobStatus::Succeeded,
+        progress: Some(r#"{"generation":9}"#.to_owned()),
+        result: Some(r#"{"plan":1}"#.to_owned()),
+        error: None,
+    }
+}
+
+/// Ids in creation order (UUID v7 within one millisecond still sort by creation).
+fn ids(n: usize) -> Vec<JobId> {
+    (0..n).map(|_| JobId::new()).collect()
+}
+
+conformance!(a_job_goes_through_claim_heartbeat_finish_and_survives_reopening);
+async fn a_job_goes_through_claim_heartbeat_finish_and_survives_reopening(backend: Backend) {
+    let store = backend.open().await;
+    store.ping().await.unwrap();
+    let id = JobId::new();
+    assert_eq!(store.insert(record(id), None).await.unwrap(), Inserted::New);
+    let claimed = store.claim(id, "me".into(), 5, 10).await.unwrap().unwrap();
+    assert_eq!(
+        (claimed.record.status, claimed.record.attempts),
+        (JobStatus::Running, 1)
+    );
+    assert_eq!(claimed.record.started_at, Some(5));
+    assert!(
+        store
+            .claim(id, "other".into(), 5, 10)
+            .await
+            .unwrap()
+            .is_none()
+    );
+    let token = claimed.token;
+    let stale = LeaseToken(token.0 - 1);
+
+    let beat = store
+        .heartbeat(id, token, 20, Some(r#"{"generation":3}"#.into()))
+        .await
+        .unwrap();
+    assert_eq!(
+        beat,
+        Beat::Renewed {
+            cancel_requested: false
+        }
+    );
+    let running = store.get(id).await.unwrap().unwrap();
+    assert_eq!(running.progress.as_deref(), Some(r#"{"generation":3}"#));
+    // A heartbeat without new progress keeps the stored one.
+    store.heartbeat(id, token, 21, None).await.unwrap();
+    let running = store.get(id).await.unwrap().unwrap();
+    assert_eq!(running.progress.as_deref(), Some(r#"{"generation":3}"#));
+    assert_eq!(
+        store.heartbeat(id, stale, 20, None).await.unwrap(),
+        Beat::Lost
+    );
+
+    assert!(!store.finish(id, stale, 6, succeeded()).await.unwrap());
+    assert!(store.finish(id, token, 6, succeeded()).await.unwrap());
+    assert!(
+        !store.finish(id, token, 7, succeeded()).await.unwrap(),
+        "a job ends once"
+    );
+    assert_eq!(
+        store.heartbeat(id, token, 30, None).await.unwrap(),
+        Beat::Lost
+    );
+    store.close().await.unwrap();
+    assert!(matches!(store.ping().await, Err(StoreError::Closed)));
+
+    let store = backend.open().await;
+    let job = store.get(id).await.unwrap().unwrap();
+    assert_eq!(job.status, JobStatus::Succeeded);
+    assert_eq!(job.result.as_deref(), Some(r#"{"plan":1}"#));
+    assert_eq!(job.progress.as_deref(), Some(r#"{"generation":9}"#));
+    assert_eq!(job.finished_at, Some(6));
+    assert_eq!(
+        store.counts().await.unwrap(),
+        vec![(JobStatus::Succeeded, 1)]
+    );
+}
+
+conformance!(claim_next_takes_the_oldest_queued_job_once);
+async fn claim_next_takes_the_oldest_queued_job_once(backend: Backend) {
+    let store = backend.open().await;
+    assert!(store.claim_next("me".into(), 1, 2).await.unwrap().is_none());
+    let ids = ids(3);
+    for &id in &ids {
+        store.insert(record(id), None).await.unwrap();
+    }
+    store.cancel_queued(ids[0], 1).await.unwrap();
+    let first = store.claim_next("a".into(), 1, 2).await.unwrap().unwrap();
+    let second = store.claim_next("b".into(), 1, 2).await.unwrap().unwrap();
+    assert_eq!((first.record.id, second.record.id), (ids[1], ids[2]));
+    assert!(store.claim_next("c".into(), 1, 2).await.unwrap().is_none());
+}
+
+conformance!(claims_racing_on_one_store_take_each_job_once);
+async fn claims_racing_on_one_store_take_each_job_once(backend: Backend) {
+    let store = backend.open().await;
+    let ids = ids(12);
+    for &id in &ids {
+        store.insert(record(id), None).await.unwrap();
+    }
+    let claimers: Vec<_> = (0..4)
+        .map(|n| {
+            let store = store.clone();
+            tokio::spawn(async move {
+                let mut taken = Vec::new();
+                while let Some(claimed) = store.claim_next(format!("r{n}"), 1, 2).await.unwrap() {
+                    taken.push(claimed.record.id);
+                }
+                taken
+            })
+        })
+        .collect();
+    let mut taken = Vec::new();
+    for claimer in claimers {
+        taken.extend(claimer.await.unwrap());
+    }
+    taken.sort();
+    assert_eq!(taken, ids);
+}
+
+conformance!(an_expired_lease_is_recovered_and_its_old_claim_changes_nothing);
+async fn an_expired_lease_is_recovered_and_its_old_claim_changes_nothing(backend: Backend) {
+    let store = backend.open().await;
+    let (a, b, c) = (JobId::new(), JobId::new(), JobId::new());
+    for id in [a, b, c] {
+        store.insert(record(id), None).await.unwrap();
+    }
+    // a: one attempt, lease gone by 100; b: its second attempt, lease gone too.
+    let old_a = store.claim(a, "dead".into(), 1, 50).await.unwrap().unwrap();
+    let first_b = store.claim(b, "dead".into(), 1, 50).await.unwrap().unwrap();
+    assert!(store.requeue(b, first_b.token).await.unwrap());
+    assert_eq!(
+        store.get(b).await.unwrap().unwrap().attempts,
+        0,
+        "a requeue does not count"
+    );
+    store.claim(b, "dead".into(), 1, 50).await.unwrap().unwrap();
+    let recovery = store.recover(100, 1, r#"{"gone":1}"#.into()).await.unwrap();
+    assert_eq!(recovery.given_up.len(), 2, "both used their one attempt");
+    assert_eq!(
+        store.get(a).await.unwrap().unwrap().error.as_deref(),
+        Some(r#"{"gone":1}"#)
+    );
+
+    let d = JobId::new();
+    store.insert(record(d), None).await.unwrap();
+    let old = store.claim(d, "dead".into(), 1, 50).await.unwrap().unwrap();
+    let recovery = store.recover(100, 3, "{}".into()).await.unwrap();
+    assert_eq!(recovery.requeued, vec![d]);
+    assert!(recovery.given_up.is_empty());
+    let new = store
+        .claim(d, "alive".into(), 101, 200)
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(new.token.0 > old.token.0, "every claim raises the token");
+    assert_eq!(new.record.attempts, 2);
+    assert_eq!(
+        store.heartbeat(d, old.token, 300, None).await.unwrap(),
+        Beat::Lost
+    );
+    assert!(!store.requeue(d, old.token).await.unwrap());
+    assert!(!store.finish(d, old.token, 150, succeeded()).await.unwrap());
+    assert!(store.finish(d, new.token, 150, succeeded()).await.unwrap());
+    assert!(
+        !store
+            .finish(a, old_a.token, 150, succeeded())
+            .await
+            .unwrap()
+    );
+    let queued: Vec<JobId> = store
+        .list(Some(JobStatus::Queued), None, 10)
+        .await
+        .unwrap()
+        .iter()
+        .map(|job| job.id)
+        .collect();
+    assert_eq!(queued, vec![c]);
+}
+
+conformance!(a_cancel_reaches_the_heartbeat_of_a_running_job);
+async fn a_cancel_reaches_the_heartbeat_of_a_running_job(backend: Backend) {
+    let store = backend.open().await;
+    let (queued, running) = (JobId::new(), JobId::new());
+    store.insert(record(queued), None).await.unwrap();
+    store.insert(record(running), None).await.unwrap();
+    let claimed = store
+        .claim(running, "me".into(), 1, 50)
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(!store.request_cancel(queued).await.unwrap(), "not running");
+    assert!(store.cancel_queued(queued, 2).await.unwrap());
+    assert!(!store.cancel_queued(queued, 3).await.unwrap(), "once");
+    assert!(
+        !store.cancel_queued(running, 3).await.unwrap(),
+        "not queued"
+    );
+    assert!(store.request_cancel(running).await.unwrap());
+    assert_eq!(
+        store
+            .heartbeat(running, claimed.token, 60, None)
+            .await
+            .unwrap(),
+        Beat::Renewed {
+            cancel_requested: true
+        }
+    );
+    let cancelled = Finish {
+        status: JobStatus::Cancelled,
+        ..succeeded()
+    };
+    assert!(
+        store
+            .finish(running, claimed.token, 4, cancelled)
+            .await
+            .unwrap()
+    );
+    let job = store.get(queued).await.unwrap().unwrap();
+    assert_eq!(
+        (job.status, job.cancel_requested, job.finished_at),
+        (JobStatus::Cancelled, true, Some(2))
+    );
+}
+
+conformance!(a_key_names_its_job_once_and_goes_with_it);
+async fn a_key_names_its_job_once_and_goes_with_it(backend: Backend) {
+    let store = backend.open().await;
+    let key = |digest: &str| IdempotencyKey {
+        client: String::new(),
+        key: "k1".to_owned(),
+        body_sha256: digest.to_owned(),
+    };
+    let (a, b) = (JobId::new(), JobId::new());
+    let first = store.insert(record(a), Some(key("d1"))).await;
+    assert_eq!(first.unwrap(), Inserted::New);
+    let again = store.insert(record(b), Some(key("d1"))).await;
+    assert_eq!(
+        again.unwrap(),
+        Inserted::Existing {
+            id: a,
+            same_body: true
+        }
+    );
+    let other = store.insert(record(b), Some(key("d2"))).await;
+    assert_eq!(
+        other.unwrap(),
+        Inserted::Existing {
+            id: a,
+            same_body: false
+        }
+    );
+    assert!(store.get(b).await.unwrap().is_none(), "no second job");
+    assert_eq!(
+        store.find_key(String::new(), "k1".into()).await.unwrap(),
+        Some((a, "d1".to_owned()))
+    );
+    assert_eq!(
+        store.find_key("other".into(), "k1".into()).await.unwrap(),
+        None
+    );
+
+    // Only finished jobs older than the cutoff go, and their keys with them.
+    assert_eq!(store.purge_finished(100).await.unwrap(), 0);
+    store.cancel_queued(a, 50).await.unwrap();
+    assert_eq!(store.purge_finished(50).await.unwrap(), 0);
+    assert_eq!(store.purge_finished(51).await.unwrap(), 1);
+    assert_eq!(store.purge_finished(51).await.unwrap(), 0, "idempotent");
+    assert!(store.get(a).await.unwrap().is_none());
+    let fresh = store.insert(record(b), Some(key("d2"))).await;
+    assert_eq!(fresh.unwrap(), Inserted::New);
+}
+
+conformance!(one_key_sent_at_once_many_times_makes_one_job);
+async fn one_key_sent_at_once_many_times_makes_one_job(backend: Backend) {
+    let store = backend.open().await;
+    let inserts: Vec<_> = (0..8)
+        .map(|_| {
+            let store = store.clone();
+            tokio::spawn(async move {
+                let key = IdempotencyKey {
+                    client: "c".to_owned(),
+                    key: "same".to_owned(),
+                    body_sha256: "d".to_owned(),
+                };
+                store.insert(record(JobId::new()), Some(key)).await.unwrap()
+            })
+        })
+        .collect();
+    let mut new = 0;
+    for insert in inserts {
+        if insert.await.unwrap() == Inserted::New {
+            new += 1;
+        }
+    }
+    assert_eq!(new, 1);
+    assert_eq!(store.list(None, None, 100).await.unwrap().len(), 1);
+}
+
+conformance!(list_pages_newest_first_and_filters_by_status);
+async fn list_pages_newest_first_and_filters_by_status(backend: Backend) {
+    let store = backend.open().await;
+    let ids = ids(5);
+    for &id in &ids {
+        store.insert(record(id), None).await.unwrap();
+    }
+    store.cancel_queued(ids[1], 9).await.unwrap();
+    let page = |jobs: Vec<JobRecord>| jobs.iter().map(|j| j.id).collect::<Vec<_>>();
+    assert_eq!(
+        page(store.list(None, None, 2).await.unwrap()),
+        vec![ids[4], ids[3]]
+    );
+    assert_eq!(
+        page(store.list(None, Some(ids[3]), 10).await.unwrap()),
+        vec![ids[2], ids[1], ids[0]]
+    );
+    let cancelled = store
+        .list(Some(JobStatus::Cancelled), None, 10)
+        .await
+        .unwrap();
+    assert_eq!(page(cancelled.clone()), vec![ids[1]]);
+    assert!(cancelled[0].cancel_requested);
+    assert_eq!(cancelled[0].request, "", "list rows skip the request");
+    assert_eq!(cancelled[0].label.as_deref(), Some("north"));
+}
+
+/// SQLite's recovery on start: its one process is gone, so every `running` row is an
+/// orphan, whatever its lease says; the queue comes back oldest first.
+#[test]
+fn sqlite_recovery_on_start_takes_every_running_job() {
+    runtime().block_on(async {
+        let backend = Backend::sqlite();
+        let store = backend.open().await;
+        let (a, b, c) = (JobId::new(), JobId::new(), JobId::new());
+        for id in [a, b, c] {
+            store.insert(record(id), None).await.unwrap();
+        }
+        store.claim(a, "me".into(), 1, i64::MAX).await.unwrap();
+        store.claim(b, "me".into(), 1, i64::MAX).await.unwrap();
+        let recovery = store.recover(3, 1, "{}".into()).await.unwrap();
+        assert_eq!(recovery.given_up, vec![a, b]);
+        assert_eq!(recovery.queued, vec![c]);
+        let recovery = store.recover(3, 3, "{}".into()).await.unwrap();
+        assert_eq!(
+            recovery,
+            Recovery {
+                queued: vec![c],
+                ..Recovery::default()
+            }
+        );
+    });
+}
+
+/// PostgreSQL's recovery runs while other replicas work: a live lease is theirs.
+#[test]
+fn postgres_recovery_leaves_live_leases_alone_and_refuses_a_newer_schema() {
+    runtime().block_on(async {
+        let backend = Backend::postgres().await;
+        let store = backend.open().await;
+        let id = JobId::new();
+        store.insert(record(id), None).await.unwrap();
+        store.claim(id, "alive".into(), 1, 1_000).await.unwrap();
+        let recovery = store.recover(999, 1, "{}".into()).await.unwrap();
+        assert_eq!(recovery, Recovery::default());
+        assert_eq!(
+            store.get(id).await.unwrap().unwrap().status,
+            JobStatus::Running
+        );
+        // Two replicas starting at once migrate once (the advisory lock).
+        let (one, two) = tokio::join!(backend.open(), backend.open());
+        one.ping().await.unwrap();
+        two.ping().await.unwrap();
+
+        let Backend::Postgres(url) = &backend else {
+            unreachable!()
+        };
+        let (client, connection) = url.0.connect(tokio_postgres::NoTls).await.unwrap();
+        tokio::spawn(connection);
+        client
+            .batch_execute("INSERT INTO gaswarm_migrations VALUES (99, 0)")
+            .await
+            .unwrap();
+        let refused = Store::open(Path::new("unused"), Some(url)).await;
+        assert!(
+            matches!(refused, Err(StoreError::NewerSchema { found: 99, .. })),
+            "{:?}",
+            refused.err()
+        );
+    });
+}
