@@ -32,7 +32,9 @@ paths:
       description: |
         Validates the mission synchronously (400/415/422 on bad input, never 202), stores the
         job, queues it, and answers 202 with its `Location`.
-        A full queue answers 503 with `Retry-After`.
+        A full queue answers 503 with `Retry-After`; so does a store that cannot take the job
+        (`urn:gaswarm:problem:store-unavailable`: the database cannot be reached or written), and
+        then nothing was stored.
         Work limits (`--max-map-side`, `--max-free-cells`, `--max-uavs`, `--max-population`,
         `--max-generations`, `--max-evaluations`) are refused with 422 naming the field and the flag.
 
@@ -364,7 +366,7 @@ paths:
     get:
       tags: [operations]
       operationId: readyz
-      summary: 'Readiness: the store answers, the pool is up, not shutting down'
+      summary: 'Readiness: the store answers and takes writes, the pool is up, not shutting down'
       security: []
       responses:
         '200':
@@ -507,7 +509,7 @@ components:
           schema: { $ref: '#/components/schemas/Problem' }
           example: { type: 'urn:gaswarm:problem:geo-missing', title: Georeference needed, status: 409, detail: 'geo is needed for this export: the mission has no "geo" (origin, cell_size_m, ...) to place the grid on Earth', field: geo, pointer: /geo }
     Unavailable:
-      description: The queue is full or the server is shutting down; retry after `Retry-After` seconds.
+      description: The queue is full, the store is unavailable, or the server is shutting down; retry after `Retry-After` seconds.
       headers:
         Retry-After:
           schema: { type: integer, minimum: 0 }

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # A throwaway PostgreSQL cluster for the tests: `pg-cluster.sh start DIR` creates and starts
-# one in DIR (an empty directory) on a free port of 127.0.0.1, and prints its URL;
-# `pg-cluster.sh stop DIR` stops it. As root, the cluster runs as the `postgres` user
+# one in DIR (a new directory) on a free port of 127.0.0.1, and prints its URL;
+# `pg-cluster.sh stop DIR` stops it, `pg-cluster.sh resume DIR` starts it again on its port. As root, the cluster runs as the `postgres` user
 # (PostgreSQL refuses to run as root). Needs Debian's `postgresql` package (or the server's
 # binaries on PATH).
 set -euo pipefail
 
-command="${1:?usage: pg-cluster.sh start|stop DIR}"
+command="${1:?usage: pg-cluster.sh start|stop|resume DIR}"
 dir="${2:?usage: pg-cluster.sh start|stop DIR}"
 
 # Debian keeps the server's programs out of PATH.
@@ -25,6 +25,13 @@ as_owner() {
   fi
 }
 
+start_server() {
+  # Durability is not under test here: fsync off keeps the suite quick on a busy disk.
+  as_owner pg_ctl -D "$dir/data" -l "$dir/server.log" -w -t 60 \
+    -o "-p $1 -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=300" \
+    start >/dev/null || { cat "$dir/server.log" >&2; exit 1; }
+}
+
 case "$command" in
   start)
     port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
@@ -32,17 +39,18 @@ case "$command" in
     [[ "$(id -u)" == 0 ]] && chown postgres "$dir"
     as_owner initdb -D "$dir/data" -U gaswarm --auth=trust -E UTF8 --locale=C >"$dir/initdb.log" 2>&1 \
       || { cat "$dir/initdb.log" >&2; exit 1; }
-    # Durability is not under test here: fsync off keeps the suite quick on a busy disk.
-    as_owner pg_ctl -D "$dir/data" -l "$dir/server.log" -w -t 60 \
-      -o "-p $port -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=300" \
-      start >/dev/null || { cat "$dir/server.log" >&2; exit 1; }
+    echo "$port" >"$dir/port"
+    start_server "$port"
     echo "postgres://gaswarm@127.0.0.1:$port/postgres"
+    ;;
+  resume)
+    start_server "$(cat "$dir/port")"
     ;;
   stop)
     as_owner pg_ctl -D "$dir/data" -m fast -w stop >/dev/null
     ;;
   *)
-    echo "usage: pg-cluster.sh start|stop DIR" >&2
+    echo "usage: pg-cluster.sh start|stop|resume DIR" >&2
     exit 2
     ;;
 esac

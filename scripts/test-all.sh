@@ -9,6 +9,17 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# The PostgreSQL store's tests need a server: without GASWARM_TEST_DATABASE_URL, a
+# throwaway cluster in a temp dir, stopped on exit.
+if [[ -z "${GASWARM_TEST_DATABASE_URL:-}" ]]; then
+  PG_TMP="$(mktemp -d)"
+  chmod 755 "$PG_TMP"
+  trap 'bash scripts/pg-cluster.sh stop "$PG_TMP/pg" || true; rm -rf "$PG_TMP"' EXIT
+  GASWARM_TEST_DATABASE_URL="$(bash scripts/pg-cluster.sh start "$PG_TMP/pg")"
+  export GASWARM_TEST_DATABASE_URL
+  echo "== PostgreSQL for the tests: $GASWARM_TEST_DATABASE_URL"
+fi
+
 cargo build --locked --release --bin gaswarm
 export GASWARM_BIN="$PWD/target/release/gaswarm"
 cargo test --locked

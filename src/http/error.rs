@@ -482,6 +482,11 @@ mod tests {
             (ApiError::ShuttingDown, 503, "shutting-down"),
             (ApiError::NotReady { detail: detail() }, 503, "not-ready"),
             (
+                ApiError::StoreUnavailable(detail()),
+                503,
+                "store-unavailable",
+            ),
+            (
                 ApiError::Unauthorized { detail: detail() },
                 401,
                 "unauthorized",

@@ -164,11 +164,24 @@ pub(crate) enum CancelOutcome {
 }
 
 /// How often an idle dispatcher of a shared store looks for jobs queued by other replicas
-/// (and for leases that expired).
+/// (and for leases that expired), besides when the store tells it that a job changed.
 const POLL_INTERVAL: Duration = Duration::from_millis(500);
 
-/// How often an event stream of a shared store reads a job that runs elsewhere.
+/// How often an event stream of a shared store reads a job that runs elsewhere, besides when
+/// the store tells it that a job changed.
 const FOLLOW_INTERVAL: Duration = Duration::from_millis(500);
+
+/// Waits for the store's next change notification; forever without them (SQLite), or once
+/// they end, so callers fall back to polling.
+async fn store_changed(changes: &mut Option<watch::Receiver<u64>>) {
+    if let Some(receiver) = changes.as_mut()
+        && receiver.changed().await.is_ok()
+    {
+        return;
+    }
+    *changes = None;
+    std::future::pending::<()>().await;
+}
 
 /// The job service. Shared as `Arc<Jobs>`.
 pub(crate) struct Jobs {
@@ -452,43 +465,62 @@ impl Jobs {
         self.live_entry(id).map(|live| live.state.subscribe())
     }
 
-    /// A job's state as the store has it, every [`FOLLOW_INTERVAL`], or as this process has
-    /// it while the job runs here; the sender goes (ending the stream's wait) once the job is
-    /// finished, gone, or nobody follows any more.
+    /// A job's state as this process has it while the job runs here, else as the store has
+    /// it, read every [`FOLLOW_INTERVAL`]; the sender goes (ending the stream's wait) once the
+    /// job is finished or gone, or nobody follows any more.
     fn follow_store(self: &Arc<Self>, id: JobId) -> watch::Receiver<LiveState> {
         let (sender, receiver) = watch::channel(LiveState {
             status: JobStatus::Queued,
             progress: None,
         });
         let jobs = Arc::clone(self);
+        let forward = move |sender: &watch::Sender<LiveState>, state: LiveState| {
+            sender.send_if_modified(|current| {
+                let changed = *current != state;
+                *current = state;
+                changed
+            });
+        };
         tokio::spawn(async move {
+            let mut changes = jobs.store.changes();
             loop {
+                // Running here: every generation, from the live state, until it ends here.
                 let local = jobs
                     .live_entry(id)
-                    .map(|live| *live.state.borrow())
-                    .filter(|state| state.status == JobStatus::Running);
-                let state = match local {
-                    Some(state) => state,
-                    None => match jobs.store.get(id).await {
-                        Ok(Some(record)) => LiveState {
-                            status: record.status,
-                            progress: lease::stored_progress(record.progress.as_deref()),
-                        },
-                        Ok(None) => return,
-                        // The store is down: keep the last state and look again.
-                        Err(_) => *sender.borrow(),
+                    .filter(|live| live.state.borrow().status == JobStatus::Running);
+                if let Some(live) = local {
+                    let mut changes = live.state.subscribe();
+                    // Only the subscription: the sender must go when the job ends.
+                    drop(live);
+                    loop {
+                        let state = *changes.borrow_and_update();
+                        forward(&sender, state);
+                        if state.status.is_terminal() {
+                            return;
+                        }
+                        tokio::select! {
+                            changed = changes.changed() => if changed.is_err() { break },
+                            () = sender.closed() => return,
+                            () = jobs.stopping.cancelled() => return,
+                        }
+                    }
+                }
+                let state = match jobs.store.get(id).await {
+                    Ok(Some(record)) => LiveState {
+                        status: record.status,
+                        progress: lease::stored_progress(record.progress.as_deref()),
                     },
+                    Ok(None) => return,
+                    // The store is down: keep the last state and look again.
+                    Err(_) => *sender.borrow(),
                 };
-                sender.send_if_modified(|current| {
-                    let changed = *current != state;
-                    *current = state;
-                    changed
-                });
+                forward(&sender, state);
                 if state.status.is_terminal() {
                     return;
                 }
                 tokio::select! {
                     () = tokio::time::sleep(FOLLOW_INTERVAL) => {}
+                    () = store_changed(&mut changes) => {}
                     () = sender.closed() => return,
                     () = jobs.stopping.cancelled() => return,
                 }
@@ -543,6 +575,7 @@ impl Jobs {
     /// pool; with a shared store and nothing queued here, the oldest job queued anywhere.
     async fn dispatch(self: Arc<Self>) {
         let shared = self.store.is_shared();
+        let mut changes = self.store.changes();
         loop {
             let permit = tokio::select! {
                 permit = Arc::clone(&self.permits).acquire_owned() => match permit {
@@ -557,6 +590,7 @@ impl Jobs {
                     None => return,
                 },
                 () = tokio::time::sleep(POLL_INTERVAL), if shared => None,
+                () = store_changed(&mut changes), if shared => None,
                 () = self.stopping.cancelled() => return,
             };
             let now = now_ms();

@@ -4,6 +4,7 @@
 mod connections;
 mod contract;
 mod crash;
+mod deploy;
 mod errors;
 mod events;
 mod exports;
@@ -13,6 +14,7 @@ mod helpers;
 mod jobs;
 mod operations;
 mod properties;
+mod replicas;
 mod restart;
 mod startup;
 mod web;

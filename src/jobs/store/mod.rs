@@ -199,6 +199,15 @@ impl Store {
         }
     }
 
+    /// Ticks whenever any replica changed a job (PostgreSQL's `LISTEN`); `None` for SQLite,
+    /// whose one process knows its own changes.
+    pub(crate) fn changes(&self) -> Option<tokio::sync::watch::Receiver<u64>> {
+        match self {
+            Store::Sqlite(_) => None,
+            Store::Postgres(store) => Some(store.changes()),
+        }
+    }
+
     /// Whether other processes share this store (so jobs may run on another replica).
     pub(crate) fn is_shared(&self) -> bool {
         matches!(self, Store::Postgres(_))

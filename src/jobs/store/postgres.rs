@@ -5,12 +5,21 @@
 //! `FOR UPDATE SKIP LOCKED`, so two replicas claiming at once take two different jobs and
 //! never wait on each other. The schema is versioned in `gaswarm_migrations` and migrated on
 //! start under an advisory lock, so replicas starting together apply each step once.
+//!
+//! Every change another replica may wait for (a job queued, progress stored, a cancel asked,
+//! a job ended) also sends `NOTIFY gaswarm_jobs`; one more connection per replica `LISTEN`s
+//! and turns each notification into a tick of [`PgStore::changes`], which wakes the idle
+//! dispatcher and the event streams at once. Notifications are a shortcut only: whoever
+//! waits on them also polls, so a lost one (the listener reconnecting) costs a poll's delay.
 
 use std::str::FromStr;
 use std::time::Duration;
 
-use deadpool_postgres::{Manager, ManagerConfig, Pool, RecyclingMethod, Runtime};
-use tokio_postgres::{NoTls, Row};
+use deadpool_postgres::{GenericClient, Manager, ManagerConfig, Pool, RecyclingMethod, Runtime};
+use futures_util::StreamExt;
+use tokio::sync::watch;
+use tokio_postgres::{AsyncMessage, NoTls, Row};
+use tokio_util::sync::CancellationToken;
 
 use super::{
     Beat, Claimed, Finish, IdempotencyKey, Inserted, JobId, JobRecord, JobStatus, LeaseToken,
@@ -54,6 +63,10 @@ CREATE INDEX idempotency_keys_job ON idempotency_keys (job_id);
 /// The advisory lock migrations run under (any constant shared by every replica).
 const MIGRATION_LOCK: i64 = 0x6761_7377_6172_6d00;
 
+/// The statements of the change channel, `gaswarm_jobs`.
+const NOTIFY: &str = "NOTIFY gaswarm_jobs";
+const LISTEN: &str = "LISTEN gaswarm_jobs";
+
 /// Connections kept by one replica.
 const POOL_SIZE: usize = 16;
 
@@ -96,6 +109,10 @@ impl FromStr for DatabaseUrl {
 #[derive(Clone)]
 pub(crate) struct PgStore {
     pool: Pool,
+    /// Ticks on every notification of another (or this) replica's change.
+    changes: watch::Sender<u64>,
+    /// Ends the listener on close.
+    closed: CancellationToken,
 }
 
 impl PgStore {
@@ -116,9 +133,23 @@ impl PgStore {
             .recycle_timeout(Some(CONNECT_TIMEOUT))
             .build()
             .map_err(|err| StoreError::Pool(err.to_string()))?;
-        let store = PgStore { pool };
+        let store = PgStore {
+            pool,
+            changes: watch::Sender::new(0),
+            closed: CancellationToken::new(),
+        };
         store.migrate().await?;
+        tokio::spawn(listen(
+            url.0.clone(),
+            store.changes.clone(),
+            store.closed.clone(),
+        ));
         Ok(store)
+    }
+
+    /// Ticks whenever a replica changed a job (see the module's doc).
+    pub(crate) fn changes(&self) -> watch::Receiver<u64> {
+        self.changes.subscribe()
     }
 
     async fn client(&self) -> Result<deadpool_postgres::Object, StoreError> {
@@ -231,6 +262,7 @@ impl PgStore {
             ],
         )
         .await?;
+        notify(&tx).await?;
         tx.commit().await?;
         Ok(Inserted::New)
     }
@@ -351,9 +383,8 @@ impl PgStore {
         lease_until: i64,
         progress: Option<String>,
     ) -> Result<Beat, StoreError> {
-        let row = self
-            .client()
-            .await?
+        let client = self.client().await?;
+        let row = client
             .query_opt(
                 "UPDATE jobs SET lease_until = $3, progress = COALESCE($4, progress) \
                  WHERE id = $1 AND lease_token = $2 AND status = 'running' \
@@ -361,6 +392,9 @@ impl PgStore {
                 &[&id.to_string(), &token.0, &lease_until, &progress],
             )
             .await?;
+        if row.is_some() && progress.is_some() {
+            notify(&client).await?;
+        }
         Ok(match row {
             Some(row) => Beat::Renewed {
                 cancel_requested: row.try_get(0)?,
@@ -376,9 +410,8 @@ impl PgStore {
         now: i64,
         finish: Finish,
     ) -> Result<bool, StoreError> {
-        let changed = self
-            .client()
-            .await?
+        let client = self.client().await?;
+        let changed = client
             .execute(
                 "UPDATE jobs SET status = $3, finished_at = $4, \
                  progress = COALESCE($5, progress), result = $6, error = $7, \
@@ -396,13 +429,15 @@ impl PgStore {
                 ],
             )
             .await?;
+        if changed == 1 {
+            notify(&client).await?;
+        }
         Ok(changed == 1)
     }
 
     pub(crate) async fn requeue(&self, id: JobId, token: LeaseToken) -> Result<bool, StoreError> {
-        let changed = self
-            .client()
-            .await?
+        let client = self.client().await?;
+        let changed = client
             .execute(
                 "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
                  lease_until = NULL, attempts = GREATEST(attempts - 1, 0) \
@@ -410,31 +445,38 @@ impl PgStore {
                 &[&id.to_string(), &token.0],
             )
             .await?;
+        if changed == 1 {
+            notify(&client).await?;
+        }
         Ok(changed == 1)
     }
 
     pub(crate) async fn cancel_queued(&self, id: JobId, now: i64) -> Result<bool, StoreError> {
-        let changed = self
-            .client()
-            .await?
+        let client = self.client().await?;
+        let changed = client
             .execute(
                 "UPDATE jobs SET status = 'cancelled', finished_at = $2, cancel_requested = TRUE \
                  WHERE id = $1 AND status = 'queued'",
                 &[&id.to_string(), &now],
             )
             .await?;
+        if changed == 1 {
+            notify(&client).await?;
+        }
         Ok(changed == 1)
     }
 
     pub(crate) async fn request_cancel(&self, id: JobId) -> Result<bool, StoreError> {
-        let changed = self
-            .client()
-            .await?
+        let client = self.client().await?;
+        let changed = client
             .execute(
                 "UPDATE jobs SET cancel_requested = TRUE WHERE id = $1 AND status = 'running'",
                 &[&id.to_string()],
             )
             .await?;
+        if changed == 1 {
+            notify(&client).await?;
+        }
         Ok(changed == 1)
     }
 
@@ -464,6 +506,9 @@ impl PgStore {
                 &[&now],
             )
             .await?;
+        if !requeued.is_empty() || !given_up.is_empty() {
+            notify(&tx).await?;
+        }
         tx.commit().await?;
         let ids = |rows: Vec<Row>| -> Result<Vec<JobId>, StoreError> {
             let mut ids = rows
@@ -499,8 +544,65 @@ impl PgStore {
     }
 
     pub(crate) async fn close(&self) -> Result<(), StoreError> {
+        self.closed.cancel();
         self.pool.close();
         Ok(())
+    }
+}
+
+/// Tells the listening replicas that a job changed (sent when the transaction commits).
+async fn notify(client: &impl GenericClient) -> Result<(), StoreError> {
+    client.execute(NOTIFY, &[]).await?;
+    Ok(())
+}
+
+/// The listener: one connection that `LISTEN`s on `gaswarm_jobs` and ticks `changes` on every
+/// notification, connecting again (after a second) whenever the connection is lost, until
+/// `closed`. Each (re)connection ticks too, since notifications may have been missed.
+async fn listen(
+    config: tokio_postgres::Config,
+    changes: watch::Sender<u64>,
+    closed: CancellationToken,
+) {
+    loop {
+        let listened = async {
+            let (client, mut connection) = config.connect(NoTls).await?;
+            // The connection yields the notifications; it must be polled for the client's
+            // LISTEN to go through, so both run together.
+            let mut messages = futures_util::stream::poll_fn(move |cx| connection.poll_message(cx));
+            let subscribe = client.batch_execute(LISTEN);
+            tokio::pin!(subscribe);
+            let mut subscribed = false;
+            loop {
+                tokio::select! {
+                    done = &mut subscribe, if !subscribed => {
+                        done?;
+                        subscribed = true;
+                        changes.send_modify(|tick| *tick += 1);
+                    }
+                    message = messages.next() => match message {
+                        Some(Ok(AsyncMessage::Notification(_))) => {
+                            changes.send_modify(|tick| *tick += 1);
+                        }
+                        Some(Ok(_)) => {}
+                        Some(Err(err)) => return Err::<(), tokio_postgres::Error>(err),
+                        None => return Ok(()),
+                    },
+                }
+            }
+        };
+        tokio::select! {
+            ended = listened => {
+                if let Err(err) = ended {
+                    tracing::debug!(error = %err, "the store's listener lost its connection");
+                }
+            }
+            () = closed.cancelled() => return,
+        }
+        tokio::select! {
+            () = tokio::time::sleep(Duration::from_secs(1)) => {}
+            () = closed.cancelled() => return,
+        }
     }
 }
 

@@ -622,3 +622,46 @@ fn read_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<Result<JobRecord, Store
     })();
     Ok(record)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A store that cannot write (here: the connection made read-only, as a read-only or
+    /// full disk would) fails its readiness ping and refuses new jobs as unavailable.
+    #[test]
+    fn a_store_that_cannot_write_is_not_ready_and_takes_no_job() {
+        let runtime = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        runtime.block_on(async {
+            let dir = tempfile::tempdir().unwrap();
+            let store = SqliteStore::open(dir.path()).await.unwrap();
+            store.ping().await.unwrap();
+            store
+                .with(|conn| Ok(conn.execute_batch("PRAGMA query_only = ON")?))
+                .await
+                .unwrap();
+            let err = store.ping().await.unwrap_err();
+            assert!(err.is_unavailable(), "{err}");
+            let job = JobRecord {
+                id: JobId::new(),
+                status: JobStatus::Queued,
+                created_at: 1,
+                started_at: None,
+                finished_at: None,
+                attempts: 0,
+                cancel_requested: false,
+                label: None,
+                request: "{}".to_owned(),
+                progress: None,
+                result: None,
+                error: None,
+            };
+            let err = store.insert(job, None).await.unwrap_err();
+            assert!(err.is_unavailable(), "{err}");
+            assert!(store.list(None, None, 10).await.unwrap().is_empty());
+        });
+    }
+}
