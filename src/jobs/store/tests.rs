@@ -10,7 +10,7 @@ use super::*;
 /// Where a case's store lives, so it can be opened again.
 enum Backend {
     Sqlite(tempfile::TempDir),
-    Postgres(DatabaseUrl),
+    Postgres(Box<DatabaseUrl>),
 }
 
 impl Backend {
@@ -38,7 +38,7 @@ impl Backend {
             .expect("a test database");
         let mut config = url.0.clone();
         config.dbname(&name);
-        Backend::Postgres(DatabaseUrl(config))
+        Backend::Postgres(Box::new(DatabaseUrl(config)))
     }
 
     async fn open(&self) -> Store {
