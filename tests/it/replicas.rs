@@ -249,7 +249,10 @@ async fn a_job_running_on_one_replica_is_followed_and_cancelled_through_the_othe
     );
     assert_eq!(job["status"], "cancelled", "{job}");
     check_result(&job);
-    assert_eq!(metric(&a.app, "gaswarm_workers_busy").await, 0.0);
+    // A frees its worker once it has recorded the end (the store may show it a moment first).
+    a.app
+        .wait_until(|| async { metric(&a.app, "gaswarm_workers_busy").await == 0.0 })
+        .await;
     assert_eq!(
         metric(&a.app, r#"gaswarm_jobs_finished_total{status="cancelled"}"#).await,
         1.0,
