@@ -230,7 +230,9 @@ impl Jobs {
     /// Puts a job a shutdown interrupted back in the queue, for the next start.
     async fn requeue(&self, id: JobId, live: &Live) {
         match self.store.requeue(id, live.lease()).await {
-            Ok(_) => info!("job interrupted by shutdown, queued again"),
+            Ok(true) => info!("job interrupted by shutdown, queued again"),
+            // Its lease was lost: another replica holds the job now.
+            Ok(false) => info!("job stopped; it is not this process's any more"),
             Err(err) => error!(error = %err, "cannot requeue an interrupted job"),
         }
         self.live_map().remove(&id);
