@@ -27,6 +27,8 @@ pub(crate) struct Cli {
     pub command: Command,
 }
 
+/// Parsed once per run, so the sizes of its variants do not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub(crate) enum Command {
     /// Plan a mission on a map file and print the plan JSON on stdout.

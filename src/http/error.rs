@@ -71,6 +71,10 @@ pub enum ApiError {
     /// The store is at its cap or its disk nearly full — 507 with `Retry-After`.
     #[error("{detail}")]
     StorageFull { detail: String, retry_after: u64 },
+    /// The store cannot be reached or written; the cause is logged, the client gets a
+    /// generic detail and `Retry-After` — 503. Nothing was accepted.
+    #[error("{0}")]
+    StoreUnavailable(String),
     /// A server fault; the cause is logged, the client gets a generic detail — 500.
     #[error("{0}")]
     Internal(String),
@@ -99,6 +103,7 @@ impl ApiError {
             ApiError::TooManyStreams { .. } => ProblemKind::TooManyStreams,
             ApiError::QuotaExceeded { .. } => ProblemKind::QuotaExceeded,
             ApiError::StorageFull { .. } => ProblemKind::StorageFull,
+            ApiError::StoreUnavailable(_) => ProblemKind::StoreUnavailable,
             ApiError::Internal(_) => ProblemKind::Internal,
         }
     }
@@ -112,6 +117,10 @@ impl ApiError {
     pub(crate) fn problem(&self) -> ProblemView {
         let detail = match self {
             ApiError::Internal(_) => "an internal error occurred; it has been logged".to_owned(),
+            ApiError::StoreUnavailable(_) => format!(
+                "the job store is unavailable (it cannot be reached or written); nothing was \
+                 changed: retry in {STORE_RETRY_AFTER_SECS} s"
+            ),
             other => other.to_string(),
         };
         let (field, pointer) = match self {
@@ -172,6 +181,12 @@ impl IntoResponse for ApiError {
             // request: say so, or a client may reuse it and lose its next request.
             headers.insert(header::CONNECTION, HeaderValue::from_static("close"));
         }
+        if matches!(self, ApiError::StoreUnavailable(_)) {
+            headers.insert(
+                header::RETRY_AFTER,
+                HeaderValue::from(STORE_RETRY_AFTER_SECS),
+            );
+        }
         if matches!(self, ApiError::ShuttingDown) {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(5u64));
         }
@@ -180,9 +195,18 @@ impl IntoResponse for ApiError {
     }
 }
 
+/// The `Retry-After` of a store outage, in seconds.
+const STORE_RETRY_AFTER_SECS: u64 = 2;
+
 impl From<StoreError> for ApiError {
+    /// An unreachable, slow, full or read-only store is a 503 the client may retry; a
+    /// damaged row is a server fault.
     fn from(err: StoreError) -> Self {
-        ApiError::Internal(format!("store: {err}"))
+        if err.is_unavailable() {
+            ApiError::StoreUnavailable(format!("store: {err}"))
+        } else {
+            ApiError::Internal(format!("store: {err}"))
+        }
     }
 }
 
@@ -480,6 +504,11 @@ mod tests {
             ),
             (ApiError::ShuttingDown, 503, "shutting-down"),
             (ApiError::NotReady { detail: detail() }, 503, "not-ready"),
+            (
+                ApiError::StoreUnavailable(detail()),
+                503,
+                "store-unavailable",
+            ),
             (
                 ApiError::Unauthorized { detail: detail() },
                 401,

@@ -9,13 +9,14 @@
 //! (progress) and the cancel flag the planner polls.
 
 mod job;
+mod lease;
 mod queue;
 mod run;
 mod store;
 mod worker;
 
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -30,11 +31,13 @@ use crate::plan::Progress;
 use crate::wire::CreateJobRequest;
 
 // Outside the crate, only the configuration and the errors of `server::serve` are seen.
-pub use store::{StoreError, backup};
+pub use store::{DatabaseUrl, StoreError, backup};
 
 pub(crate) use job::{JobId, JobStatus};
 pub(crate) use queue::{Queue, QueueError, QueueLimits};
-pub(crate) use store::{Finish, IdempotencyKey, Inserted, JobRecord, Store};
+pub(crate) use store::{
+    Beat, Claimed, Finish, IdempotencyKey, Inserted, JobRecord, LeaseToken, Store,
+};
 pub(crate) use worker::{Outcome, WorkerPool};
 
 /// What changes while a job waits and runs, for `GET` and the event stream.
@@ -56,6 +59,8 @@ pub(crate) struct Live {
     state: watch::Sender<LiveState>,
     /// The `x-request-id` of the submission, for the job's log lines.
     request_id: String,
+    /// The token of this process's claim on the job (0 before it is claimed here).
+    lease: AtomicI64,
 }
 
 impl Live {
@@ -69,7 +74,13 @@ impl Live {
                 progress: None,
             }),
             request_id,
+            lease: AtomicI64::new(0),
         })
+    }
+
+    /// The token of this process's claim on the job.
+    fn lease(&self) -> LeaseToken {
+        LeaseToken(self.lease.load(Ordering::SeqCst))
     }
 }
 
@@ -104,6 +115,9 @@ pub struct JobsConfig {
     /// `wire::memory_estimate`): the oldest queued job waits until the running jobs leave it
     /// room. `None`: no budget. A job estimated above the whole budget runs alone.
     pub memory_budget_mib: Option<u32>,
+    /// How long a claim on a job lasts without a heartbeat (a shared store only): past it, a
+    /// job whose replica died or hung is claimed again by any replica.
+    pub lease: Duration,
 }
 
 /// Counters for `/metrics`.
@@ -165,9 +179,25 @@ pub(crate) enum CancelOutcome {
     NotFound,
 }
 
-/// How long a claim's lease runs. Nothing renews or enforces it yet: with one process per
-/// store, recovery on start requeues every `running` row.
-const LEASE_MS: i64 = 60_000;
+/// How often an idle dispatcher of a shared store looks for jobs queued by other replicas
+/// (and for leases that expired), besides when the store tells it that a job changed.
+const POLL_INTERVAL: Duration = Duration::from_millis(500);
+
+/// How often an event stream of a shared store reads a job that runs elsewhere, besides when
+/// the store tells it that a job changed.
+const FOLLOW_INTERVAL: Duration = Duration::from_millis(500);
+
+/// Waits for the store's next change notification; forever without them (SQLite), or once
+/// they end, so callers fall back to polling.
+async fn store_changed(changes: &mut Option<watch::Receiver<u64>>) {
+    if let Some(receiver) = changes.as_mut()
+        && receiver.changed().await.is_ok()
+    {
+        return;
+    }
+    *changes = None;
+    std::future::pending::<()>().await;
+}
 
 /// The job service. Shared as `Arc<Jobs>`.
 pub(crate) struct Jobs {
@@ -338,7 +368,7 @@ impl Jobs {
         self.pool.slots()
     }
 
-    /// Jobs waiting for a worker.
+    /// Jobs waiting for a worker in this process's queue.
     pub(crate) fn queue_depth(&self) -> usize {
         self.queue.len()
     }
@@ -466,11 +496,13 @@ impl Jobs {
                 cap >> 20
             )));
         }
-        if usage.free_bytes < self.config.min_free_disk_bytes {
+        if let Some(free_bytes) = usage.free_bytes
+            && free_bytes < self.config.min_free_disk_bytes
+        {
             return Err(SubmitError::Storage(format!(
                 "the job store's disk has {} MiB free, less than the {} MiB kept in reserve \
                  (--min-free-disk); new jobs are refused until there is room",
-                usage.free_bytes >> 20,
+                free_bytes >> 20,
                 self.config.min_free_disk_bytes >> 20
             )));
         }
@@ -546,9 +578,78 @@ impl Jobs {
             .collect())
     }
 
-    /// Follows a job that has not finished; `None` once it has.
-    pub(crate) fn subscribe(&self, id: JobId) -> Option<watch::Receiver<LiveState>> {
+    /// Follows a job that has not finished; `None` once it has. With a shared store the
+    /// job may run on another replica: the stream then follows the store (see
+    /// [`Jobs::follow_store`]).
+    pub(crate) fn subscribe(self: &Arc<Self>, id: JobId) -> Option<watch::Receiver<LiveState>> {
+        if self.store.is_shared() {
+            return Some(self.follow_store(id));
+        }
         self.live_entry(id).map(|live| live.state.subscribe())
+    }
+
+    /// A job's state as this process has it while the job runs here, else as the store has
+    /// it, read every [`FOLLOW_INTERVAL`]; the sender goes (ending the stream's wait) once the
+    /// job is finished or gone, or nobody follows any more.
+    fn follow_store(self: &Arc<Self>, id: JobId) -> watch::Receiver<LiveState> {
+        let (sender, receiver) = watch::channel(LiveState {
+            status: JobStatus::Queued,
+            progress: None,
+        });
+        let jobs = Arc::clone(self);
+        let forward = move |sender: &watch::Sender<LiveState>, state: LiveState| {
+            sender.send_if_modified(|current| {
+                let changed = *current != state;
+                *current = state;
+                changed
+            });
+        };
+        tokio::spawn(async move {
+            let mut changes = jobs.store.changes();
+            loop {
+                // Running here: every generation, from the live state, until it ends here.
+                let local = jobs
+                    .live_entry(id)
+                    .filter(|live| live.state.borrow().status == JobStatus::Running);
+                if let Some(live) = local {
+                    let mut changes = live.state.subscribe();
+                    // Only the subscription: the sender must go when the job ends.
+                    drop(live);
+                    loop {
+                        let state = *changes.borrow_and_update();
+                        forward(&sender, state);
+                        if state.status.is_terminal() {
+                            return;
+                        }
+                        tokio::select! {
+                            changed = changes.changed() => if changed.is_err() { break },
+                            () = sender.closed() => return,
+                            () = jobs.stopping.cancelled() => return,
+                        }
+                    }
+                }
+                let state = match jobs.store.get(id).await {
+                    Ok(Some(record)) => LiveState {
+                        status: record.status,
+                        progress: lease::stored_progress(record.progress.as_deref()),
+                    },
+                    Ok(None) => return,
+                    // The store is down: keep the last state and look again.
+                    Err(_) => *sender.borrow(),
+                };
+                forward(&sender, state);
+                if state.status.is_terminal() {
+                    return;
+                }
+                tokio::select! {
+                    () = tokio::time::sleep(FOLLOW_INTERVAL) => {}
+                    () = store_changed(&mut changes) => {}
+                    () = sender.closed() => return,
+                    () = jobs.stopping.cancelled() => return,
+                }
+            }
+        });
+        receiver
     }
 
     /// Cancels a job of `scope`. Idempotent: a queued job becomes `cancelled` at once; a
@@ -606,6 +707,8 @@ impl Jobs {
     /// The dispatcher: whenever a worker is free, the next queued job in the clients' turns
     /// goes to the pool.
     async fn dispatch(self: Arc<Self>) {
+        let shared = self.store.is_shared();
+        let mut changes = self.store.changes();
         loop {
             let permit = tokio::select! {
                 permit = Arc::clone(&self.permits).acquire_owned() => match permit {
@@ -614,59 +717,113 @@ impl Jobs {
                 },
                 () = self.stopping.cancelled() => return,
             };
-            let (id, client) = tokio::select! {
+            let local = tokio::select! {
                 next = self.queue.pop() => match next {
-                    Some(next) => next,
+                    Some(next) => Some(next),
                     None => return,
                 },
+                () = tokio::time::sleep(POLL_INTERVAL), if shared => None,
+                () = store_changed(&mut changes), if shared => None,
                 () = self.stopping.cancelled() => return,
             };
-            let turn = Turn {
-                jobs: Arc::clone(&self),
-                client,
-            };
-            let Some(live) = self.live_entry(id) else {
-                continue;
-            };
-            // The oldest job waits (queued) for room in the memory budget, the ones behind
-            // it with it, so that a large job is not passed over for ever.
-            let memory = match &self.memory {
-                Some(budget) => {
-                    let mib = self.memory_mib(id).await;
-                    tokio::select! {
-                        memory = Arc::clone(budget).acquire_many_owned(mib) => match memory {
-                            Ok(memory) => Some(memory),
-                            Err(_) => return,
-                        },
-                        () = self.stopping.cancelled() => return,
+            let claimed = match local {
+                Some((id, client)) => {
+                    let turn = Turn {
+                        jobs: Arc::clone(&self),
+                        client,
+                    };
+                    let Some(live) = self.live_entry(id) else {
+                        continue;
+                    };
+                    // The oldest job waits (queued) for room in the memory budget, the ones
+                    // behind it with it, so that a large job is not passed over for ever.
+                    let memory = match &self.memory {
+                        Some(budget) => {
+                            let mib = match self.store.get(id).await {
+                                Ok(Some(record)) => self.memory_mib(&record.request),
+                                _ => 0,
+                            };
+                            tokio::select! {
+                                memory = Arc::clone(budget).acquire_many_owned(mib) => match memory {
+                                    Ok(memory) => Some(memory),
+                                    Err(_) => return,
+                                },
+                                () = self.stopping.cancelled() => return,
+                            }
+                        }
+                        None => None,
+                    };
+                    if live.user_cancel.load(Ordering::SeqCst) {
+                        self.forget_queued(id);
+                        continue;
+                    }
+                    let now = now_ms();
+                    match self
+                        .store
+                        .claim(id, self.owner.clone(), now, now + self.lease_ms())
+                        .await
+                    {
+                        Ok(Some(claimed)) => Some((claimed, live, memory, turn)),
+                        Ok(None) => {
+                            // Cancelled, or claimed by another replica.
+                            self.forget_queued(id);
+                            None
+                        }
+                        Err(err) => {
+                            // Not claimed: the row stays queued, and so does the id.
+                            error!(job_id = %id, error = %err, "cannot claim a queued job; trying again");
+                            let client = turn.client.clone();
+                            drop(turn);
+                            self.queue.push_recovered(id, &client);
+                            self.back_off().await;
+                            None
+                        }
                     }
                 }
-                None => None,
+                None => {
+                    let now = now_ms();
+                    match self.claim_elsewhere(now, now + self.lease_ms()).await {
+                        Some((claimed, live)) => {
+                            let client = claimed.record.client.clone();
+                            self.queue.count_running(&client);
+                            let turn = Turn {
+                                jobs: Arc::clone(&self),
+                                client,
+                            };
+                            // Claimed before its size was known: it runs only if the memory
+                            // budget has room now, else it goes back for any replica.
+                            let memory = match &self.memory {
+                                Some(budget) => {
+                                    let mib = self.memory_mib(&claimed.record.request);
+                                    match Arc::clone(budget).try_acquire_many_owned(mib) {
+                                        Ok(memory) => Some(memory),
+                                        Err(_) => {
+                                            let _ = self
+                                                .store
+                                                .requeue(claimed.record.id, claimed.token)
+                                                .await;
+                                            self.forget_queued(claimed.record.id);
+                                            self.back_off().await;
+                                            continue;
+                                        }
+                                    }
+                                }
+                                None => None,
+                            };
+                            Some((claimed, live, memory, turn))
+                        }
+                        None => None,
+                    }
+                }
             };
-            if live.user_cancel.load(Ordering::SeqCst) {
-                continue;
-            }
-            let now = now_ms();
-            match self
-                .store
-                .claim(id, self.owner.clone(), now, now + LEASE_MS)
-                .await
-            {
-                Ok(Some(record)) => {
-                    let slot = WorkerSlot {
-                        _permit: permit,
-                        _memory: memory,
-                        _turn: turn,
-                    };
-                    self.run_claimed(record, live, slot);
-                }
-                Ok(None) => {
-                    self.live_map().remove(&id);
-                }
-                Err(err) => {
-                    // The row stays queued; the next start picks it up again.
-                    error!(job_id = %id, error = %err, "cannot claim a queued job");
-                }
+            if let Some((claimed, live, memory, turn)) = claimed {
+                live.lease.store(claimed.token.0, Ordering::SeqCst);
+                let slot = WorkerSlot {
+                    _permit: permit,
+                    _memory: memory,
+                    _turn: turn,
+                };
+                self.run_claimed(claimed.record, live, slot);
             }
         }
     }
@@ -674,15 +831,81 @@ impl Jobs {
     /// The memory a queued job's estimate takes of the budget, in MiB: all of the budget for
     /// a job estimated above it (it then runs alone), none for a job whose stored request no
     /// longer reads (it fails at once when it runs).
-    async fn memory_mib(&self, id: JobId) -> u32 {
+    fn memory_mib(&self, request: &str) -> u32 {
         let total = self.config.memory_budget_mib.unwrap_or(0);
-        let estimate = match self.store.get(id).await {
-            Ok(Some(record)) => run::prepare(&record.request)
-                .map(|input| crate::wire::memory_estimate(&input).div_ceil(crate::wire::MIB))
-                .unwrap_or(0),
-            _ => 0,
-        };
+        let estimate = run::prepare(request)
+            .map(|input| crate::wire::memory_estimate(&input).div_ceil(crate::wire::MIB))
+            .unwrap_or(0);
         u32::try_from(estimate).unwrap_or(u32::MAX).min(total)
+    }
+
+    /// Forgets the live state of a job that will not run here (unless it does already).
+    fn forget_queued(&self, id: JobId) {
+        let mut live = self.live_map();
+        if live
+            .get(&id)
+            .is_some_and(|entry| entry.state.borrow().status == JobStatus::Queued)
+        {
+            live.remove(&id);
+        }
+    }
+
+    /// Waits a moment after a store failure, so a failing store is not hammered.
+    async fn back_off(&self) {
+        tokio::select! {
+            () = tokio::time::sleep(Duration::from_secs(1)) => {}
+            () = self.stopping.cancelled() => {}
+        }
+    }
+
+    /// Shared store, nothing queued here: gives up expired leases' jobs or queues them again,
+    /// then claims the oldest queued job of any replica.
+    async fn claim_elsewhere(&self, now: i64, lease_until: i64) -> Option<(Claimed, Arc<Live>)> {
+        let give_up = run::problem_json(&run::attempts_exhausted_problem(self.config.max_attempts));
+        match self
+            .store
+            .recover(now, self.config.max_attempts, give_up)
+            .await
+        {
+            Ok(recovery) if !recovery.requeued.is_empty() || !recovery.given_up.is_empty() => {
+                warn!(
+                    requeued = recovery.requeued.len(),
+                    given_up = recovery.given_up.len(),
+                    "jobs whose lease expired (their replica died or hung) recovered"
+                );
+            }
+            Ok(_) => {}
+            Err(err) => {
+                warn!(error = %err, "cannot look for expired leases");
+                self.back_off().await;
+                return None;
+            }
+        }
+        match self
+            .store
+            .claim_next(self.owner.clone(), now, lease_until)
+            .await
+        {
+            Ok(Some(claimed)) => {
+                let live = Arc::clone(
+                    self.live_map()
+                        .entry(claimed.record.id)
+                        .or_insert_with(|| Live::new(String::new())),
+                );
+                Some((claimed, live))
+            }
+            Ok(None) => None,
+            Err(err) => {
+                warn!(error = %err, "cannot claim a queued job");
+                self.back_off().await;
+                None
+            }
+        }
+    }
+
+    /// The lease of a claim, in milliseconds.
+    fn lease_ms(&self) -> i64 {
+        i64::try_from(self.config.lease.as_millis()).unwrap_or(i64::MAX)
     }
 
     /// Stops the machinery: refuses new jobs, stops the dispatcher, tells running jobs to stop
@@ -733,7 +956,7 @@ mod tests {
             .unwrap();
         runtime.block_on(async {
             let dir = tempfile::tempdir().unwrap();
-            let store = Store::open(dir.path()).await.unwrap();
+            let store = Store::open(dir.path(), None).await.unwrap();
             let config = crate::config::Settings::new(dir.path().to_owned(), 1).jobs;
             let (jobs, dispatcher) = Jobs::start(store.clone(), config).await.unwrap();
             let request: CreateJobRequest =

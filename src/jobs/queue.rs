@@ -216,6 +216,12 @@ impl Queue {
         }
     }
 
+    /// Counts a job of `client` as running that did not come through this queue (claimed
+    /// from a shared store); [`Queue::done`] ends it as for any other.
+    pub(crate) fn count_running(&self, client: &str) {
+        *self.lock().running.entry(client.to_owned()).or_default() += 1;
+    }
+
     /// A job popped for `client` has ended (or was never run): it stops counting against
     /// the client's running jobs.
     pub(crate) fn done(&self, client: &str) {

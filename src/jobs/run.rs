@@ -15,7 +15,7 @@ use tokio::sync::oneshot::error::RecvError;
 use tokio::task::JoinHandle;
 use tracing::{Instrument, error, info, info_span, warn};
 
-use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome, now_ms};
+use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome};
 use crate::plan::{Progress, StopReason};
 use crate::wire::{CreateJobRequest, PlanInput, PlanView, ProblemKind, ProblemView, ProgressView};
 
@@ -126,8 +126,8 @@ pub(super) fn problem_json(problem: &ProblemView) -> String {
 }
 
 impl Jobs {
-    /// Runs a claimed job on the pool and records its outcome. `permits` are its worker
-    /// slot and its share of the memory budget, given back once its end is recorded.
+    /// Runs a claimed job on the pool and records its outcome. `slot` holds its worker, its
+    /// share of the memory budget and its client's turn, given back once its end is recorded.
     pub(super) fn run_claimed(
         self: &Arc<Self>,
         record: JobRecord,
@@ -146,9 +146,11 @@ impl Jobs {
                 live.cancel.store(true, Ordering::SeqCst);
             })
         });
+        let heartbeat = self.start_heartbeat(id, &live);
         let task = async move {
             let _busy = Busy(&jobs.busy);
             let _timer = timer.map(AbortOnDrop);
+            let _heartbeat = heartbeat.map(AbortOnDrop);
             // The worker slot and the memory are free again once the job's end is recorded.
             let _slot = slot;
             info!(attempt = record.attempts, "job started");
@@ -228,8 +230,10 @@ impl Jobs {
 
     /// Puts a job a shutdown interrupted back in the queue, for the next start.
     async fn requeue(&self, id: JobId, live: &Live) {
-        match self.store.requeue(id, self.owner.clone()).await {
-            Ok(_) => info!("job interrupted by shutdown, queued again"),
+        match self.store.requeue(id, live.lease()).await {
+            Ok(true) => info!("job interrupted by shutdown, queued again"),
+            // Its lease was lost: another replica holds the job now.
+            Ok(false) => info!("job stopped; it is not this process's any more"),
             Err(err) => error!(error = %err, "cannot requeue an interrupted job"),
         }
         self.live_map().remove(&id);
@@ -259,16 +263,8 @@ impl Jobs {
         // Counted before the row turns terminal, so whoever sees the job finished also sees
         // it in the metrics.
         self.counters.count_finished(status);
-        match self
-            .store
-            .finish(id, self.owner.clone(), now_ms(), finish)
-            .await
-        {
-            Ok(true) => {}
-            Ok(false) => warn!("the job was not ours to finish any more"),
-            Err(err) => {
-                error!(error = %err, "cannot record the job's end; it is requeued at the next start")
-            }
+        if self.record_end(id, live, finish).await == Some(false) {
+            warn!("the job was not ours to finish any more");
         }
         self.live_map().remove(&id);
         live.state.send_modify(|state| state.status = status);
