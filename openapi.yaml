@@ -559,8 +559,39 @@ components:
           type: array
           items: { type: number, exclusiveMinimum: 0, maximum: 1 }
           examples: [[1, 0.5]]
-        label: { type: string, maxLength: 200, description: Free text echoed back. }
+        label: { type: string, maxLength: 200, description: 'Free text echoed back, and written into the mission files.' }
         geo: { $ref: '#/components/schemas/Geo' }
+        flight: { $ref: '#/components/schemas/Flight' }
+    Flight:
+      description: |
+        How the plan is flown, for a mission with `map` + `geo` or with a `field` alike; every member is optional.
+        `altitude_m` and `speed_m_s` may also be given in their older places, `geo` or `field`; a setting given in two places with two values answers 422 at `flight.altitude_m` (or `flight.speed_m_s`).
+        A bad value answers 422 naming the member, e.g. `flight.vehicles[0].sysid` with pointer `/flight/vehicles/0/sysid`.
+      type: object
+      additionalProperties: false
+      properties:
+        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: UAV 0's altitude above home in metres. }
+        altitude_step_m: { type: number, minimum: 0, description: 'UAV i flies at altitude_m + i x altitude_step_m, so each UAV has its own layer; 0 flies every UAV at altitude_m. Default 3 (0 for one UAV; for a swarm that 3 m would lift above 500 m, the largest step that fits). The top layer must stay at most 500 m up.' }
+        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed of a UAV of speed 1 in metres per second; a UAV of speed 1/p flies at speed_m_s / p. An epoch lasts cell_size_m / speed_m_s seconds.' }
+        end_action: { type: string, enum: [land, rtl, loiter], default: land, description: 'After the last cell: land there (at the start with return_to_start; the plan keeps that cell to the UAV, so the descent crosses nobody and stays in the geofence), return to launch (a straight line at the autopilot''s return altitude, which may cross no-go zones and other UAVs), or hover until the operator acts.' }
+        firmware: { type: string, enum: [ardupilot, px4], default: ardupilot, description: 'ardupilot: firmwareType 3, whole-second holds (rounded up, never early; the deviation is reported), NAV_DELAY to a UTC time, yaw 0 (unused by ArduCopter); px4: firmwareType 12, fractional holds, yaw NaN (null in .plan), no clock-time delay (timing relative to each take-off).' }
+        start_time: { type: string, format: date-time, description: 'Common start, UTC in RFC 3339 ending in Z (e.g. 2026-12-15T07:30:00Z): ArduPilot missions wait for that time of day after take-off (NAV_DELAY), so the epochs line up.' }
+        camera:
+          type: object
+          additionalProperties: false
+          properties:
+            trigger_distance_m: { type: number, exclusiveMinimum: 0, maximum: 1000, description: 'DO_SET_CAM_TRIGG_DIST on at the first cell and off after the last, with the gimbal pointing down (DO_MOUNT_CONTROL).' }
+        vehicles:
+          description: The vehicles that fly the UAVs; their names go into the files' names.
+          type: array
+          items:
+            type: object
+            additionalProperties: false
+            required: [uav, sysid]
+            properties:
+              uav: { type: integer, minimum: 0, description: 'The UAV of the plan, from 0; each at most once.' }
+              sysid: { type: integer, minimum: 1, maximum: 255, description: 'MAVLink system id; each at most once.' }
+              name: { type: string, pattern: '^[A-Za-z0-9_-]{1,32}$' }
     Geo:
       description: |
         Where the grid lies on Earth and how it is flown; the geographic exports (GeoJSON, QGroundControl plan, WPL) need it.
@@ -579,8 +610,8 @@ components:
             lon: { type: number, minimum: -180, maximum: 180, description: WGS 84 longitude in degrees. }
         cell_size_m: { type: number, minimum: 0.1, maximum: 1000, description: The side of a cell in metres. }
         rotation_deg: { type: number, default: 0, description: 'Azimuth of the grid''s up (decreasing rows), clockwise from true north, in degrees.' }
-        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: Flight altitude above home in metres. }
-        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second; an epoch lasts cell_size_m / speed_m_s seconds.' }
+        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: 'Flight altitude above home in metres (the older place of flight.altitude_m).' }
+        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second; an epoch lasts cell_size_m / speed_m_s seconds (the older place of flight.speed_m_s).' }
         projection_centre:
           description: 'With it, the grid''s metres are the plane of an azimuthal equidistant projection about this point on the WGS 84 ellipsoid (geodesics, under 1 mm per km within 20 km of it) instead of the tangent plane at the origin; a grid derived from a field has one.'
           $ref: '#/components/schemas/LatLon'
@@ -619,8 +650,8 @@ components:
             - { type: number }
             - { type: string, enum: [auto] }
         rule: { type: string, enum: [centre, cell_clear], default: centre, description: 'centre: a free cell''s centre is inside the field and outside the no-go zones; cell_clear: also no part of a free cell lies in a no-go zone.' }
-        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: Flight altitude above home in metres. }
-        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: Ground speed in metres per second. }
+        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: 'Flight altitude above home in metres (the older place of flight.altitude_m).' }
+        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second (the older place of flight.speed_m_s).' }
     FieldReport:
       description: What a field became on its grid (written by the server; not to be sent).
       readOnly: true

@@ -6,6 +6,7 @@
 pub mod config;
 pub mod export;
 pub mod field;
+pub mod flight;
 pub mod geo;
 pub mod http;
 pub mod jobs;

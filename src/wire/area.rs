@@ -13,6 +13,7 @@ use super::geo::{GeoView, LatLonView};
 use super::plan::{CellView, cell_view};
 use super::request::{CreateJobRequest, PlanInput, present};
 use crate::field::{self, FieldError, Layer, Polygon, Rasterised, Rotation, Rule, Shape};
+use crate::flight::{DEFAULT_ALTITUDE_M, DEFAULT_SPEED_M_S, Flight};
 use crate::geo::{GeoRef, LatLon};
 use crate::plan::{Cell, Grid};
 
@@ -194,8 +195,8 @@ impl FieldSpec {
                 None | Some(RuleView::Centre) => Rule::Centre,
                 Some(RuleView::CellClear) => Rule::CellClear,
             },
-            altitude_m: self.altitude_m.unwrap_or(GeoView::DEFAULT_ALTITUDE_M),
-            speed_m_s: self.speed_m_s.unwrap_or(GeoView::DEFAULT_SPEED_M_S),
+            altitude_m: self.altitude_m.unwrap_or(DEFAULT_ALTITUDE_M),
+            speed_m_s: self.speed_m_s.unwrap_or(DEFAULT_SPEED_M_S),
         };
         let launch: Vec<LatLon> = launch
             .iter()
@@ -390,8 +391,14 @@ fn same_geo(a: &GeoView, b: &GeoView) -> bool {
     close_point(&a.origin, &b.origin)
         && close(a.cell_size_m, b.cell_size_m)
         && close(a.rotation_deg, b.rotation_deg)
-        && close(a.altitude_m, b.altitude_m)
-        && close(a.speed_m_s, b.speed_m_s)
+        && close(
+            a.altitude_m.unwrap_or(DEFAULT_ALTITUDE_M),
+            b.altitude_m.unwrap_or(DEFAULT_ALTITUDE_M),
+        )
+        && close(
+            a.speed_m_s.unwrap_or(DEFAULT_SPEED_M_S),
+            b.speed_m_s.unwrap_or(DEFAULT_SPEED_M_S),
+        )
         && match (&a.projection_centre, &b.projection_centre) {
             (Some(p), Some(q)) => close_point(p, q),
             (None, None) => true,
@@ -411,7 +418,7 @@ impl CreateJobRequest {
     /// The grid, the starts and the georeference: from `field` and `launch` when the request
     /// has a field (then `map`, `starts` and `geo`, when present, must be what the field
     /// gives: an accepted job stores them), else from `map`, `starts` and `geo`.
-    pub(super) fn placed(&self) -> Result<Placed, InputError> {
+    pub(super) fn placed(&self, flight: &Flight) -> Result<Placed, InputError> {
         let Some(spec) = &self.field else {
             if !self.launch.is_empty() {
                 return Err(InputError::at(
@@ -432,13 +439,18 @@ impl CreateJobRequest {
                 .copied()
                 .map(super::plan::cell_from_view)
                 .collect();
-            let geo = self.geo.as_ref().map(super::geo::geo_ref).transpose()?;
+            let geo = self.flown_geo(flight)?;
             return Ok(Placed {
                 grid,
                 starts,
                 geo,
                 field: None,
             });
+        };
+        let spec = FieldSpec {
+            altitude_m: Some(flight.base_altitude_m()),
+            speed_m_s: Some(flight.speed_m_s()),
+            ..spec.clone()
         };
         let raster = spec.rasterise(&self.launch, Some(self.uavs))?;
         let derived =

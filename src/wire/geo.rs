@@ -20,13 +20,22 @@ pub struct GeoView {
     /// Default [`GeoView::DEFAULT_ROTATION_DEG`].
     #[serde(default = "GeoView::default_rotation_deg")]
     pub rotation_deg: f64,
-    /// Flight altitude above home, in metres. Default [`GeoView::DEFAULT_ALTITUDE_M`].
-    #[serde(default = "GeoView::default_altitude_m")]
-    pub altitude_m: f64,
-    /// Ground speed, in metres per second; an epoch lasts `cell_size_m / speed_m_s` seconds.
-    /// Default [`GeoView::DEFAULT_SPEED_M_S`].
-    #[serde(default = "GeoView::default_speed_m_s")]
-    pub speed_m_s: f64,
+    /// Flight altitude above home, in metres (the older place of `flight.altitude_m`).
+    /// Default [`GeoView::DEFAULT_ALTITUDE_M`].
+    #[serde(
+        default,
+        deserialize_with = "super::request::present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub altitude_m: Option<f64>,
+    /// Ground speed, in metres per second; an epoch lasts `cell_size_m / speed_m_s` seconds
+    /// (the older place of `flight.speed_m_s`). Default [`GeoView::DEFAULT_SPEED_M_S`].
+    #[serde(
+        default,
+        deserialize_with = "super::request::present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub speed_m_s: Option<f64>,
     /// The centre of the geodesic frame the grid is placed in (a grid derived from a field
     /// has one); without it, the tangent plane at the origin.
     #[serde(
@@ -48,22 +57,13 @@ pub struct LatLonView {
 impl GeoView {
     /// The default rotation: 0, so rows run south and columns east.
     pub const DEFAULT_ROTATION_DEG: f64 = 0.0;
-    /// The default flight altitude: 30 m above home, clear of trees and buildings of a few
-    /// storeys and far below the usual 120 m ceiling.
-    pub const DEFAULT_ALTITUDE_M: f64 = 30.0;
-    /// The default ground speed: 5 m/s, a gentle survey speed for small multirotors.
-    pub const DEFAULT_SPEED_M_S: f64 = 5.0;
+    /// The default flight altitude, [`crate::flight::DEFAULT_ALTITUDE_M`].
+    pub const DEFAULT_ALTITUDE_M: f64 = crate::flight::DEFAULT_ALTITUDE_M;
+    /// The default ground speed, [`crate::flight::DEFAULT_SPEED_M_S`].
+    pub const DEFAULT_SPEED_M_S: f64 = crate::flight::DEFAULT_SPEED_M_S;
 
     fn default_rotation_deg() -> f64 {
         Self::DEFAULT_ROTATION_DEG
-    }
-
-    fn default_altitude_m() -> f64 {
-        Self::DEFAULT_ALTITUDE_M
-    }
-
-    fn default_speed_m_s() -> f64 {
-        Self::DEFAULT_SPEED_M_S
     }
 }
 
@@ -78,8 +78,8 @@ impl TryFrom<&GeoView> for GeoRef {
             },
             view.cell_size_m,
             view.rotation_deg,
-            view.altitude_m,
-            view.speed_m_s,
+            view.altitude_m.unwrap_or(GeoView::DEFAULT_ALTITUDE_M),
+            view.speed_m_s.unwrap_or(GeoView::DEFAULT_SPEED_M_S),
         )?;
         match view.projection_centre {
             Some(centre) => geo.with_centre(LatLon {
@@ -109,8 +109,8 @@ impl From<&GeoRef> for GeoView {
             },
             cell_size_m: geo.cell_size_m(),
             rotation_deg: geo.rotation_deg(),
-            altitude_m: geo.altitude_m(),
-            speed_m_s: geo.speed_m_s(),
+            altitude_m: Some(geo.altitude_m()),
+            speed_m_s: Some(geo.speed_m_s()),
             projection_centre: geo.centre().map(|centre| LatLonView {
                 lat: centre.lat,
                 lon: centre.lon,

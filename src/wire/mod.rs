@@ -1,5 +1,5 @@
 //! The JSON contract, mirroring `openapi.yaml`: the only place with serde derives for domain
-//! data. One file per seam: the plan, the mission's georeference, the mission's field on the Earth, the mission request and its
+//! data. One file per seam: the plan, the mission's georeference, the mission's field on the Earth, how it is flown, the mission request and its
 //! validation, the field paths its errors name, the service's work limits, jobs, problems and
 //! the built-in maps. Everything is re-exported here, so callers write `crate::wire::PlanView`.
 //!
@@ -7,6 +7,7 @@
 
 mod area;
 mod field;
+mod flight;
 mod geo;
 mod job;
 mod limits;
@@ -23,6 +24,7 @@ pub use area::{
     RuleView,
 };
 pub use field::{FieldPath, InputError};
+pub use flight::{CameraView, EndActionView, FirmwareView, FlightView, VehicleView};
 pub use geo::{GeoView, LatLonView};
 pub use limits::Limits;
 pub use plan::{

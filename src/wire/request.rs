@@ -5,8 +5,10 @@ use serde::{Deserialize, Serialize};
 
 use super::area::{FieldReportView, FieldSpec};
 use super::field::{FieldPath, InputError};
+use super::flight::FlightView;
 use super::geo::{GeoView, LatLonView};
 use super::plan::CellView;
+use crate::flight::Flight;
 use crate::geo::GeoRef;
 use crate::plan::MAX_PERIOD;
 use crate::plan::grid::ParseErrorKind;
@@ -80,6 +82,13 @@ pub struct CreateJobRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub geo: Option<GeoView>,
+    /// How the plan is flown: altitudes, speed, end action, firmware, start, camera, vehicles.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub flight: Option<FlightView>,
     /// The survey area on the Earth, in place of `map` and `geo`.
     #[serde(
         default,
@@ -370,6 +379,8 @@ pub struct PlanInput {
     pub geo: Option<GeoRef>,
     /// What the mission's field became, if it has one.
     pub field: Option<FieldReportView>,
+    /// How the plan is flown.
+    pub flight: Flight,
 }
 
 impl CreateJobRequest {
@@ -396,7 +407,8 @@ impl CreateJobRequest {
                 format!("control characters are not accepted (found {control:?})"),
             ));
         }
-        let placed = self.placed()?;
+        let flight = self.flight()?;
+        let placed = self.placed(&flight)?;
         let mission =
             Mission::new(placed.grid, self.uavs, &placed.starts).map_err(mission_error)?;
         let config = self.ga.config()?;
@@ -466,6 +478,7 @@ impl CreateJobRequest {
             settings,
             geo,
             field: placed.field,
+            flight,
         })
     }
 }
