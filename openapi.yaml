@@ -229,8 +229,11 @@ paths:
       operationId: exportQgcPlan
       summary: One UAV's mission as a QGroundControl .plan file
       description: |
-        MAV_CMD_NAV_WAYPOINT items at the mission altitude (frame 3, relative to home) at the route's start, turns, waits and end, with hold times where the plan makes the UAV wait; `plannedHomePosition` at the UAV's start; cruise and hover speed from `geo.speed_m_s`.
-        Needs the mission's `geo`.
+        A flyable mission for the mission's `flight.firmware` (`firmwareType` 3 ArduPilot or 12 PX4, `vehicleType` 2): NAV_TAKEOFF to the UAV's altitude (`altitude_m + uav x altitude_step_m`) at its start cell, DO_CHANGE_SPEED to its own ground speed (`speed_m_s / period`), with a camera DO_MOUNT_CONTROL (gimbal down), with `start_time` on ArduPilot NAV_DELAY until that UTC time, then NAV_WAYPOINT items (frame 3, relative to home) at the route's start, turns, waits and end with hold times where the plan makes the UAV wait (whole seconds on ArduPilot, rounded up so the UAV is never early), DO_SET_CAM_TRIGG_DIST on after the first and off after the last, and the end action (NAV_LAND at the last cell, NAV_RETURN_TO_LAUNCH or NAV_LOITER_UNLIM).
+        `geoFence` holds the free area around the UAV's start as an inclusion polygon and the obstacles inside it as exclusion polygons; `plannedHomePosition` is the UAV's start.
+        Mission Planner reads it too: ArduPilot files carry no null and whole-number `cruiseSpeed`/`hoverSpeed`.
+        The member `gaswarm` names the job, label, UAV, vehicle, altitude, speed, end action, start and the timing notes; with a named vehicle the file is `gaswarm-<id>-uav-<uav>-<name>.plan`.
+        Needs the mission's `geo` (or `field`).
       parameters:
         - $ref: '#/components/parameters/JobId'
         - $ref: '#/components/parameters/Uav'

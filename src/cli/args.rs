@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use anyhow::{Result, anyhow};
+use gaswarm::flight::{EndAction, Firmware, Flight, FlightField, FlightParts};
 use gaswarm::geo::{GeoError, GeoRef, LatLon};
 
 use gaswarm::plan::{
@@ -168,6 +169,38 @@ pub(crate) struct ExportArgs {
     /// Ground speed, in metres per second; an epoch lasts cell size / speed.
     #[arg(long, requires = "geo_lat", default_value_t = GeoView::DEFAULT_SPEED_M_S)]
     pub speed: f64,
+    /// Altitude step between UAVs, in metres (UAV i flies at altitude + i x step); 0 flies
+    /// every UAV at one altitude. Default 3 (0 for one UAV).
+    #[arg(long, requires = "dir")]
+    pub altitude_step: Option<f64>,
+    /// What each UAV does after its last cell.
+    #[arg(long, requires = "dir", value_enum, default_value_t = EndActionArg::Land)]
+    pub end_action: EndActionArg,
+    /// The autopilot the mission files are for.
+    #[arg(long, requires = "dir", value_enum, default_value_t = FirmwareArg::Ardupilot)]
+    pub firmware: FirmwareArg,
+    /// Common start, UTC in RFC 3339 (e.g. 2026-12-15T07:30:00Z): ArduPilot missions wait
+    /// for it after take-off.
+    #[arg(long, requires = "dir", value_parser = humantime::parse_rfc3339)]
+    pub start_time: Option<std::time::SystemTime>,
+    /// Camera trigger distance, in metres (the gimbal points down).
+    #[arg(long, requires = "dir")]
+    pub trigger_distance: Option<f64>,
+}
+
+/// `--end-action`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum EndActionArg {
+    Land,
+    Rtl,
+    Loiter,
+}
+
+/// `--firmware`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum FirmwareArg {
+    Ardupilot,
+    Px4,
 }
 
 /// Why the command line's georeference is unusable.
@@ -190,6 +223,42 @@ pub(crate) enum GeoArgsError {
 }
 
 impl ExportArgs {
+    /// How the mission is flown, for `n_uavs` UAVs; altitude and speed from `geo` when there
+    /// is one (a `--geo` file carries its own), else from the flags.
+    ///
+    /// # Errors
+    /// A setting out of range, naming its flag.
+    pub(crate) fn flight(&self, n_uavs: usize, geo: Option<&GeoRef>) -> Result<Flight> {
+        let parts = FlightParts {
+            altitude_m: geo.map_or(self.altitude, GeoRef::altitude_m),
+            altitude_step_m: self.altitude_step,
+            speed_m_s: geo.map_or(self.speed, GeoRef::speed_m_s),
+            end_action: match self.end_action {
+                EndActionArg::Land => EndAction::Land,
+                EndActionArg::Rtl => EndAction::Rtl,
+                EndActionArg::Loiter => EndAction::Loiter,
+            },
+            firmware: match self.firmware {
+                FirmwareArg::Ardupilot => Firmware::ArduPilot,
+                FirmwareArg::Px4 => Firmware::Px4,
+            },
+            start_time: self.start_time,
+            trigger_distance_m: self.trigger_distance,
+            vehicles: Vec::new(),
+        };
+        Flight::new(parts, n_uavs).map_err(|err| {
+            let flag = match err.field {
+                FlightField::Altitude => "--altitude",
+                FlightField::AltitudeStep => "--altitude-step",
+                FlightField::Speed => "--speed",
+                FlightField::StartTime => "--start-time",
+                FlightField::TriggerDistance => "--trigger-distance",
+                FlightField::Vehicle { .. } => "vehicles",
+            };
+            anyhow!("{flag}: {err}")
+        })
+    }
+
     /// The georeference given by `--geo FILE` or by the `--geo-*` flags, if any, validated.
     ///
     /// # Errors

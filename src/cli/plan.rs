@@ -8,6 +8,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 
+use gaswarm::export::mission::FlownPlan;
 use gaswarm::geo::GeoRef;
 use gaswarm::plan::{Cell, Grid, Mission, PlanOptions, Planner, Settings, solve};
 use gaswarm::wire::{FieldSpec, LatLonView, PlanView, RotationView, RuleView};
@@ -160,6 +161,7 @@ fn field_mission(args: &PlanArgs, path: &PathBuf) -> Result<(Grid, Vec<Cell>, Ge
         rule: args.cell_clear.then_some(RuleView::CellClear),
         altitude_m: Some(args.export.altitude),
         speed_m_s: Some(args.export.speed),
+        // The flight flags go to the exports.
     };
     let raster = spec
         .rasterise(&args.launch, Some(args.uavs))
@@ -247,8 +249,46 @@ pub(crate) fn plan(args: &PlanArgs) -> Result<()> {
                 "no georeference (--geo, or --geo-lat, --geo-lon and --cell-size): only the SVG"
             );
         }
-        for path in gaswarm::export::write::write_all(dir, &view, mission.grid(), geo.as_ref())? {
-            eprintln!("wrote {}", path.display());
+        let flight = args.export.flight(mission.n_uavs(), geo.as_ref())?;
+        write_exports(dir, &view, mission.grid(), geo.as_ref(), &flight)?;
+    }
+    Ok(())
+}
+
+/// Writes the exports into `dir` and reports each UAV's altitude, drift and margin on stderr.
+fn write_exports(
+    dir: &std::path::Path,
+    view: &PlanView,
+    grid: &Grid,
+    geo: Option<&GeoRef>,
+    flight: &gaswarm::flight::Flight,
+) -> Result<()> {
+    let flown = FlownPlan {
+        plan: view,
+        grid,
+        geo,
+        flight,
+        job: None,
+        label: None,
+    };
+    for path in gaswarm::export::write::write_all(dir, &flown)? {
+        eprintln!("wrote {}", path.display());
+    }
+    if geo.is_some() {
+        let report = gaswarm::export::drift::plan_report(&flown)?;
+        for uav in &report.uavs {
+            let margin = uav
+                .margin_s
+                .map_or("none needed (own layer)".to_owned(), |m| {
+                    format!("{m:.1} s")
+                });
+            eprintln!(
+                "uav {}: {} m, drift up to {:.1} s, margin {margin}",
+                uav.uav, uav.altitude_m, uav.expected_drift_s
+            );
+        }
+        for warning in &report.warnings {
+            eprintln!("warning: {warning}");
         }
     }
     Ok(())
@@ -269,10 +309,8 @@ pub(crate) fn export(args: &ExportCommandArgs) -> Result<()> {
         .with_context(|| format!("cannot read plan file {}", args.plan.display()))?;
     let view: PlanView = serde_json::from_str(&plan)
         .with_context(|| format!("{} is not a plan JSON", args.plan.display()))?;
-    for path in gaswarm::export::write::write_all(dir, &view, &grid, geo.as_ref())? {
-        eprintln!("wrote {}", path.display());
-    }
-    Ok(())
+    let flight = args.export.flight(view.uavs, geo.as_ref())?;
+    write_exports(dir, &view, &grid, geo.as_ref(), &flight)
 }
 
 #[cfg(test)]

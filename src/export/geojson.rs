@@ -5,8 +5,17 @@
 //!   `"covered"` for visited free cells, `"unvisited"` for free cells no UAV visits, `"obstacle"`);
 //!   neighbouring rectangles share edges, which is valid for separate Features, whereas one
 //!   MultiPolygon of them would not be;
-//! - one Feature per UAV: a LineString through the centres of its route's waypoints (start,
-//!   turns, waits, end), or a Point when it never moves.
+//! - one Feature per UAV (`role` `"track"`): a LineString through the centres of its route's
+//!   waypoints (start, turns, waits, end), or a Point when it never moves, with the UAV's
+//!   altitude, speed, vehicle, expected drift and margin ([`super::drift`]); `coord_seconds`
+//!   gives the plan's time of every position, in seconds from the start (a wait appears twice:
+//!   arriving and leaving), and with a `start_time` `coordTimes` the same as UTC timestamps
+//!   (the convention of togeojson and Mapbox). The UAV flies at a constant speed between
+//!   them, so a dashboard replays every epoch by linear interpolation;
+//! - per UAV its start and end as Points (`role` `"start"`, `"end"`) with their times.
+//!
+//! The collection's foreign member `flight` (RFC 7946 §6.1) is the plan's drift report: the
+//! separation, the start spread assumed, the warnings.
 //!
 //! Positions are `[longitude, latitude]` (§3.1.1), rounded to 1e-7°; exterior rings run
 //! counter-clockwise (§3.1.6). The flight altitude is above home, not the ellipsoid, so it is
@@ -15,10 +24,12 @@
 
 use serde::Serialize;
 
-use super::{ExportError, UavCells, length_cells, require_geo, round_deg, route, uav_colour};
+use super::drift::{DriftReport, UavDrift, plan_report};
+use super::mission::{FlownPlan, timed_route};
+use super::{ExportError, UavCells, length_cells, require_geo, round_deg, uav_colour};
 use crate::geo::{GeoRef, LatLon};
 use crate::plan::{Cell, Grid};
-use crate::wire::{CellView, PlanView, cell_view};
+use crate::wire::{CellView, cell_view};
 
 /// A `[lon, lat]` position.
 type Position = [f64; 2];
@@ -30,6 +41,19 @@ struct FeatureCollection {
     /// `[west, south, east, north]` of the grid.
     bbox: [f64; 4],
     features: Vec<Feature>,
+    flight: FlightMember,
+}
+
+/// The drift report, as the collection's foreign member `flight`.
+#[derive(Debug, Serialize)]
+struct FlightMember {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    start_time: Option<String>,
+    epoch_s: f64,
+    separation_epochs: u32,
+    guaranteed_margin_s: f64,
+    start_spread_s: f64,
+    warnings: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -53,12 +77,27 @@ enum Geometry {
 #[serde(untagged)]
 enum Properties {
     Uav(UavProperties),
+    Marker(MarkerProperties),
     Area(AreaProperties),
+}
+
+/// A UAV's start or end.
+#[derive(Debug, Serialize)]
+struct MarkerProperties {
+    uav: usize,
+    role: &'static str,
+    epoch: usize,
+    time_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time: Option<String>,
+    #[serde(rename = "marker-color")]
+    marker_colour: &'static str,
 }
 
 #[derive(Debug, Serialize)]
 struct UavProperties {
     uav: usize,
+    role: &'static str,
     start: CellView,
     /// Epochs in the plan: the path has `epochs + 1` cells.
     epochs: usize,
@@ -69,9 +108,24 @@ struct UavProperties {
     length_m: f64,
     /// `epochs` epochs of `cell_size_m / speed_m_s` seconds.
     duration_s: f64,
-    /// Above home.
+    /// Above home: the UAV's own layer.
     altitude_m: f64,
+    /// The UAV's own ground speed.
     speed_m_s: f64,
+    period: u32,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    vehicle: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sysid: Option<u8>,
+    expected_drift_s: f64,
+    /// Absent on a layer of its own.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    margin_s: Option<f64>,
+    drift_warning: bool,
+    /// The plan's time of each position of the geometry, seconds from the start.
+    coord_seconds: Vec<f64>,
+    #[serde(rename = "coordTimes", skip_serializing_if = "Option::is_none")]
+    coord_times: Option<Vec<String>>,
     stroke: &'static str,
     #[serde(rename = "stroke-width")]
     stroke_width: u32,
@@ -183,19 +237,27 @@ pub fn rectangles(height: usize, width: usize, mask: &[bool]) -> Vec<Rect> {
 /// # Errors
 /// [`ExportError::GeoMissing`] without `geo`; [`ExportError::EmptyPath`] or
 /// [`ExportError::OutsideGrid`] when the plan does not fit `grid`.
-pub fn feature_collection(
-    plan: &PlanView,
-    grid: &Grid,
-    geo: Option<&GeoRef>,
-) -> Result<String, ExportError> {
-    let geo = require_geo(geo)?;
-    let paths = super::uav_paths(plan, grid)?;
+pub fn feature_collection(flown: &FlownPlan<'_>) -> Result<String, ExportError> {
+    let geo = require_geo(flown.geo)?;
+    let grid = flown.grid;
+    let paths = super::uav_paths(flown.plan, grid)?;
+    let report = plan_report(flown)?;
     let mut features = area_features(grid, &paths, geo);
-    features.extend(paths.iter().map(|path| uav_feature(path, geo)));
+    for path in &paths {
+        features.extend(uav_features(flown, path, geo, &report));
+    }
     let collection = FeatureCollection {
         kind: "FeatureCollection",
         bbox: bbox(grid, geo),
         features,
+        flight: FlightMember {
+            start_time: flown.flight.start_time().map(timestamp),
+            epoch_s: report.epoch_s,
+            separation_epochs: report.separation_epochs,
+            guaranteed_margin_s: report.guaranteed_margin_s,
+            start_spread_s: report.start_spread_s,
+            warnings: report.warnings.clone(),
+        },
     };
     Ok(serde_json::to_string_pretty(&collection).expect("GeoJSON values serialize"))
 }
@@ -204,13 +266,51 @@ fn position(point: LatLon) -> Position {
     [round_deg(point.lon), round_deg(point.lat)]
 }
 
-fn uav_feature(path: &UavCells, geo: &GeoRef) -> Feature {
-    let waypoints = route(&path.cells);
-    let mut coordinates: Vec<Position> = waypoints
+fn timestamp(time: std::time::SystemTime) -> String {
+    humantime::format_rfc3339_millis(time).to_string()
+}
+
+/// The UAV's track, then its start and end.
+fn uav_features(
+    flown: &FlownPlan<'_>,
+    path: &UavCells,
+    geo: &GeoRef,
+    report: &DriftReport,
+) -> [Feature; 3] {
+    let flight = flown.flight;
+    let period = flown.period(path.uav);
+    let epoch_s = flown.epoch_s(geo);
+    let stops = timed_route(&path.cells, period);
+    // Every position with the epoch it is reached (and left, after a wait).
+    let mut timed: Vec<(Cell, usize)> = Vec::new();
+    for stop in &stops {
+        timed.push((stop.cell, stop.epoch));
+        if stop.hold_epochs > 0 {
+            timed.push((stop.cell, stop.epoch + stop.hold_epochs));
+        }
+    }
+    let seconds = |epoch: usize| (epoch as f64 * epoch_s * 1000.0).round() / 1000.0;
+    let at_time = |epoch: usize| {
+        flight.start_time().map(|start| {
+            timestamp(start + std::time::Duration::from_secs_f64(epoch as f64 * epoch_s))
+        })
+    };
+    let mut coordinates: Vec<Position> = timed
         .iter()
-        .map(|waypoint| position(geo.cell_centre(waypoint.cell)))
+        .map(|&(cell, _)| position(geo.cell_centre(cell)))
         .collect();
-    let geometry = if coordinates.len() == 1 {
+    let mut coord_seconds: Vec<f64> = timed.iter().map(|&(_, epoch)| seconds(epoch)).collect();
+    let mut coord_times: Option<Vec<String>> = flight.start_time().map(|_| {
+        timed
+            .iter()
+            .filter_map(|&(_, epoch)| at_time(epoch))
+            .collect()
+    });
+    let geometry = if stops.len() == 1 {
+        coord_seconds.truncate(1);
+        if let Some(times) = coord_times.as_mut() {
+            times.truncate(1);
+        }
         Geometry::Point {
             coordinates: coordinates.remove(0),
         }
@@ -221,24 +321,55 @@ fn uav_feature(path: &UavCells, geo: &GeoRef) -> Feature {
     distinct.sort_unstable();
     distinct.dedup();
     let epochs = path.cells.len() - 1;
-    Feature {
+    let vehicle = flight.vehicle(path.uav);
+    let drift: Option<&UavDrift> = report.uav(path.uav);
+    let end = stops.last().expect("a route has its start");
+    let marker = |role: &'static str, cell: Cell, epoch: usize| Feature {
         kind: "Feature",
-        id: format!("uav-{}", path.uav),
-        geometry,
-        properties: Properties::Uav(UavProperties {
+        id: format!("uav-{}-{role}", path.uav),
+        geometry: Geometry::Point {
+            coordinates: position(geo.cell_centre(cell)),
+        },
+        properties: Properties::Marker(MarkerProperties {
             uav: path.uav,
-            start: cell_view(path.cells[0]),
-            epochs,
-            cells: distinct.len(),
-            waypoints: waypoints.len(),
-            length_m: length_cells(&path.cells) * geo.cell_size_m(),
-            duration_s: epochs as f64 * geo.epoch_s(),
-            altitude_m: geo.altitude_m(),
-            speed_m_s: geo.speed_m_s(),
-            stroke: uav_colour(path.uav),
-            stroke_width: 3,
+            role,
+            epoch,
+            time_s: seconds(epoch),
+            time: at_time(epoch),
+            marker_colour: uav_colour(path.uav),
         }),
-    }
+    };
+    [
+        Feature {
+            kind: "Feature",
+            id: format!("uav-{}", path.uav),
+            geometry,
+            properties: Properties::Uav(UavProperties {
+                uav: path.uav,
+                role: "track",
+                start: cell_view(path.cells[0]),
+                epochs,
+                cells: distinct.len(),
+                waypoints: stops.len(),
+                length_m: length_cells(&path.cells) * geo.cell_size_m(),
+                duration_s: epochs as f64 * epoch_s,
+                altitude_m: flight.altitude_m(path.uav),
+                speed_m_s: flight.uav_speed_m_s(period),
+                period,
+                vehicle: vehicle.and_then(|v| v.name.clone()),
+                sysid: vehicle.map(|v| v.sysid),
+                expected_drift_s: drift.map_or(0.0, |d| d.expected_drift_s),
+                margin_s: drift.and_then(|d| d.margin_s),
+                drift_warning: drift.is_some_and(|d| d.warning),
+                coord_seconds,
+                coord_times,
+                stroke: uav_colour(path.uav),
+                stroke_width: 3,
+            }),
+        },
+        marker("start", path.cells[0], 0),
+        marker("end", end.cell, end.epoch),
+    ]
 }
 
 fn area_features(grid: &Grid, paths: &[UavCells], geo: &GeoRef) -> Vec<Feature> {
@@ -342,6 +473,25 @@ mod tests {
 
     use super::*;
     use crate::export::tests::{fixture, geo, plan_view};
+    use crate::flight::Flight;
+    use crate::wire::PlanView;
+
+    /// The collection of `plan` flown with the default flight.
+    fn collection(
+        plan: &PlanView,
+        grid: &Grid,
+        geo: Option<&GeoRef>,
+    ) -> Result<String, ExportError> {
+        let flight = Flight::new(crate::flight::FlightParts::default(), plan.uavs).unwrap();
+        feature_collection(&FlownPlan {
+            plan,
+            grid,
+            geo,
+            flight: &flight,
+            job: None,
+            label: None,
+        })
+    }
 
     /// The signed area of a ring in (lon, lat): positive when counter-clockwise.
     fn signed_area(ring: &[Value]) -> f64 {
@@ -366,10 +516,10 @@ mod tests {
     fn one_line_per_uav_in_lon_lat_order_through_the_turns() {
         let (grid, plan) = fixture();
         let geo = geo(0.0);
-        let features = features_of(&feature_collection(&plan, &grid, Some(&geo)).unwrap());
+        let features = features_of(&collection(&plan, &grid, Some(&geo)).unwrap());
         let uavs: Vec<&Value> = features
             .iter()
-            .filter(|f| f["properties"].get("uav").is_some())
+            .filter(|f| f["properties"]["role"] == "track")
             .collect();
         assert_eq!(uavs.len(), 2);
         // UAV 0 flies [0,0] → [0,3] → [2,3]: three waypoints, 5 moves.
@@ -390,9 +540,21 @@ mod tests {
         assert_eq!(properties["length_m"], 50.0);
         assert_eq!(properties["altitude_m"], 30.0);
         assert_eq!(properties["duration_s"], 12.0);
-        // UAV 1 never moves: a Point.
+        // Arrivals at epochs 0, 3 and 5, 2 s each.
+        assert_eq!(
+            properties["coord_seconds"],
+            serde_json::json!([0.0, 6.0, 10.0])
+        );
+        // UAV 1 never moves: a Point, on the next layer.
         assert_eq!(uavs[1]["geometry"]["type"], "Point");
         assert_eq!(uavs[1]["properties"]["length_m"], 0.0);
+        assert_eq!(uavs[1]["properties"]["altitude_m"], 33.0);
+        let ends: Vec<&Value> = features
+            .iter()
+            .filter(|f| f["properties"]["role"] == "end")
+            .collect();
+        assert_eq!(ends.len(), 2);
+        assert_eq!(ends[0]["properties"]["time_s"], 10.0);
     }
 
     #[test]
@@ -400,7 +562,7 @@ mod tests {
         let (grid, plan) = fixture();
         for rotation in [0.0, 37.0, 90.0, 180.0, 270.0, 333.0] {
             let geo = geo(rotation);
-            let features = features_of(&feature_collection(&plan, &grid, Some(&geo)).unwrap());
+            let features = features_of(&collection(&plan, &grid, Some(&geo)).unwrap());
             let mut cells = [0usize; 3];
             for feature in features
                 .iter()
@@ -429,8 +591,7 @@ mod tests {
     fn bbox_holds_every_position() {
         let (grid, plan) = fixture();
         let value: Value =
-            serde_json::from_str(&feature_collection(&plan, &grid, Some(&geo(30.0))).unwrap())
-                .unwrap();
+            serde_json::from_str(&collection(&plan, &grid, Some(&geo(30.0))).unwrap()).unwrap();
         let bbox: Vec<f64> = value["bbox"]
             .as_array()
             .unwrap()
@@ -459,10 +620,7 @@ mod tests {
     #[test]
     fn needs_geo() {
         let (grid, plan) = fixture();
-        assert_eq!(
-            feature_collection(&plan, &grid, None),
-            Err(ExportError::GeoMissing)
-        );
+        assert_eq!(collection(&plan, &grid, None), Err(ExportError::GeoMissing));
     }
 
     #[test]
@@ -470,7 +628,7 @@ mod tests {
         let (grid, _) = fixture();
         let plan = plan_view(&[&[[0, 0], [0, 4]]]);
         assert!(matches!(
-            feature_collection(&plan, &grid, Some(&geo(0.0))),
+            collection(&plan, &grid, Some(&geo(0.0))),
             Err(ExportError::OutsideGrid {
                 uav: 0,
                 epoch: 1,
@@ -519,7 +677,7 @@ mod tests {
             free[0] = true;
             let grid = Grid::from_mask(height, width, free).unwrap();
             let plan = plan_view(&[&[[0, 0]]]);
-            let json = feature_collection(&plan, &grid, Some(&geo(rotation))).unwrap();
+            let json = collection(&plan, &grid, Some(&geo(rotation))).unwrap();
             let mut cells = 0;
             for feature in features_of(&json) {
                 if feature["geometry"]["type"] == "Polygon" {

@@ -14,7 +14,10 @@
 //! ([`route`]). When flown at `speed_m_s`, one epoch lasts `cell_size_m / speed_m_s` seconds
 //! ([`GeoRef::epoch_s`]); a UAV that waits `w` epochs in a cell gets a waypoint there with a
 //! hold time of `w` epochs, so it leaves when the plan says and the swarm stays in step
-//! (up to the time each vehicle loses in its turns).
+//! (up to the time each vehicle loses in its turns, which [`drift`] estimates).
+//! The ground-station files are whole missions, firmware by firmware ([`mission`]): take-off,
+//! the UAV's own speed, the waypoints, the end action and a geofence, each UAV on its own
+//! altitude layer by default.
 
 //!
 //! # Serving them
@@ -27,12 +30,16 @@
 //! | `GET /v1/jobs/{id}/plan.svg` | [`svg::plan_svg`] | [`SVG_CONTENT_TYPE`] |
 //!
 //! Each takes the stored plan JSON, the job's grid and its `Option<&GeoRef>` (from the
-//! mission's `wire::GeoView` with `TryFrom`), and returns the document as a `String` or an
-//! [`ExportError`] (its documentation suggests the HTTP status of each variant).
+//! mission's `wire::GeoView` with `TryFrom`); the ground-station files also take the
+//! mission's [`crate::flight::Flight`], all in a [`mission::FlownPlan`].
+//! Each returns the document as a `String` or an [`ExportError`] (its documentation suggests
+//! the HTTP status of each variant).
 //! [`write::plan_file`] and [`write::waypoints_file`] give file names for
 //! `Content-Disposition`.
 
+pub mod drift;
 pub mod geojson;
+pub mod mission;
 pub mod qgc;
 pub mod svg;
 pub mod wpl;

@@ -2,10 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
+use super::mission::FlownPlan;
 use super::{ExportError, geojson, qgc, svg, wpl};
-use crate::geo::GeoRef;
-use crate::plan::Grid;
-use crate::wire::PlanView;
+use crate::flight::Flight;
 
 /// Why the exports could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -24,14 +23,23 @@ pub const SVG_FILE: &str = "plan.svg";
 /// The file name of the GeoJSON FeatureCollection.
 pub const GEOJSON_FILE: &str = "plan.geojson";
 
+/// The name of UAV `uav`'s files without extension: `uav-N`, or `uav-N-NAME` when the
+/// mission names its vehicle.
+pub fn uav_stem(flight: &Flight, uav: usize) -> String {
+    match flight.vehicle(uav).and_then(|v| v.name.as_deref()) {
+        Some(name) => format!("uav-{uav}-{name}"),
+        None => format!("uav-{uav}"),
+    }
+}
+
 /// The file name of UAV `uav`'s QGroundControl plan.
-pub fn plan_file(uav: usize) -> String {
-    format!("uav-{uav}.plan")
+pub fn plan_file(flight: &Flight, uav: usize) -> String {
+    format!("{}.plan", uav_stem(flight, uav))
 }
 
 /// The file name of UAV `uav`'s `QGC WPL 110` waypoints.
-pub fn waypoints_file(uav: usize) -> String {
-    format!("uav-{uav}.waypoints")
+pub fn waypoints_file(flight: &Flight, uav: usize) -> String {
+    format!("{}.waypoints", uav_stem(flight, uav))
 }
 
 /// Writes `plan.svg` into `dir` (created if missing) and, with `geo`, also `plan.geojson`,
@@ -42,26 +50,19 @@ pub fn waypoints_file(uav: usize) -> String {
 /// # Errors
 /// [`WriteError::Export`] when the plan does not fit `grid`; [`WriteError::Io`] naming the
 /// file or folder that could not be written.
-pub fn write_all(
-    dir: &Path,
-    plan: &PlanView,
-    grid: &Grid,
-    geo: Option<&GeoRef>,
-) -> Result<Vec<PathBuf>, WriteError> {
+pub fn write_all(dir: &Path, flown: &FlownPlan<'_>) -> Result<Vec<PathBuf>, WriteError> {
+    let (plan, grid, geo) = (flown.plan, flown.grid, flown.geo);
     let mut documents = vec![(SVG_FILE.to_owned(), svg::plan_svg(plan, grid)?)];
     if geo.is_some() {
-        documents.push((
-            GEOJSON_FILE.to_owned(),
-            geojson::feature_collection(plan, grid, geo)?,
-        ));
+        documents.push((GEOJSON_FILE.to_owned(), geojson::feature_collection(flown)?));
         for path in &plan.paths {
             documents.push((
-                plan_file(path.uav),
-                qgc::mission_plan(plan, grid, geo, path.uav)?,
+                plan_file(flown.flight, path.uav),
+                qgc::mission_plan(flown, path.uav)?,
             ));
             documents.push((
-                waypoints_file(path.uav),
-                wpl::waypoints(plan, grid, geo, path.uav)?,
+                waypoints_file(flown.flight, path.uav),
+                wpl::waypoints(flown, path.uav)?,
             ));
         }
     }
@@ -86,6 +87,25 @@ pub fn write_all(
 mod tests {
     use super::*;
     use crate::export::tests::{fixture, geo, plan_view};
+    use crate::geo::GeoRef;
+    use crate::plan::Grid;
+    use crate::wire::PlanView;
+
+    fn flown<'a>(
+        plan: &'a PlanView,
+        grid: &'a Grid,
+        geo: Option<&'a GeoRef>,
+        flight: &'a Flight,
+    ) -> FlownPlan<'a> {
+        FlownPlan {
+            plan,
+            grid,
+            geo,
+            flight,
+            job: None,
+            label: None,
+        }
+    }
 
     fn temp_dir(name: &str) -> PathBuf {
         let dir =
@@ -105,9 +125,12 @@ mod tests {
     fn writes_svg_only_without_geo_and_everything_with_it() {
         let (grid, plan) = fixture();
         let dir = temp_dir("all");
-        let written = write_all(&dir, &plan, &grid, None).unwrap();
+        let flight = Flight::default();
+        let written = write_all(&dir, &flown(&plan, &grid, None, &flight)).unwrap();
         assert_eq!(names(&written), ["plan.svg"]);
-        let written = write_all(&dir.join("geo"), &plan, &grid, Some(&geo(0.0))).unwrap();
+        let geo = geo(0.0);
+        let written =
+            write_all(&dir.join("geo"), &flown(&plan, &grid, Some(&geo), &flight)).unwrap();
         assert_eq!(
             names(&written),
             [
@@ -130,7 +153,8 @@ mod tests {
         let (grid, _) = fixture();
         let dir = temp_dir("bad");
         let plan = plan_view(&[&[[9, 9]]]);
-        let err = write_all(&dir, &plan, &grid, Some(&geo(0.0))).unwrap_err();
+        let (flight, geo) = (Flight::default(), geo(0.0));
+        let err = write_all(&dir, &flown(&plan, &grid, Some(&geo), &flight)).unwrap_err();
         assert!(matches!(
             err,
             WriteError::Export(ExportError::OutsideGrid { .. })
@@ -143,7 +167,8 @@ mod tests {
         let (grid, plan) = fixture();
         let dir = temp_dir("blocked");
         std::fs::write(&dir, "a file, not a folder").unwrap();
-        let err = write_all(&dir, &plan, &grid, None).unwrap_err();
+        let flight = Flight::default();
+        let err = write_all(&dir, &flown(&plan, &grid, None, &flight)).unwrap_err();
         assert!(
             err.to_string()
                 .starts_with(&format!("cannot write {}", dir.display()))

@@ -13,7 +13,9 @@ use axum::response::{IntoResponse, Response};
 use super::error::{ApiError, ApiPath};
 use super::jobs::job_id;
 use super::state::AppState;
+use crate::export::mission::FlownPlan;
 use crate::export::{self, geojson, qgc, svg, wpl};
+use crate::flight::Flight;
 use crate::geo::GeoRef;
 use crate::jobs::JobId;
 use crate::plan::Grid;
@@ -25,6 +27,21 @@ struct Stored {
     plan: PlanView,
     grid: Grid,
     geo: Option<GeoRef>,
+    flight: Flight,
+    label: Option<String>,
+}
+
+impl Stored {
+    fn flown<'a>(&'a self, job: &'a str) -> FlownPlan<'a> {
+        FlownPlan {
+            plan: &self.plan,
+            grid: &self.grid,
+            geo: self.geo.as_ref(),
+            flight: &self.flight,
+            job: Some(job),
+            label: self.label.as_deref(),
+        }
+    }
 }
 
 async fn stored(state: &AppState, id: &str) -> Result<Stored, ApiError> {
@@ -51,17 +68,14 @@ async fn stored(state: &AppState, id: &str) -> Result<Stored, ApiError> {
     let request: CreateJobRequest =
         serde_json::from_str(&record.request).map_err(|err| corrupt("request", &err))?;
     let grid = request.map.grid().map_err(|err| corrupt("map", &err))?;
-    let geo = request
-        .geo
-        .as_ref()
-        .map(GeoRef::try_from)
-        .transpose()
-        .map_err(|err| corrupt("geo", &err))?;
+    let (flight, geo) = request.flown().map_err(|err| corrupt("flight", &err))?;
     Ok(Stored {
         id,
         plan,
         grid,
         geo,
+        flight,
+        label: request.label,
     })
 }
 
@@ -113,7 +127,7 @@ pub(crate) async fn plan_geojson(
         export::GEOJSON_CONTENT_TYPE,
         "attachment",
         name,
-        |s| geojson::feature_collection(&s.plan, &s.grid, s.geo.as_ref()),
+        |s| geojson::feature_collection(&s.flown(&s.id.to_string())),
     )
     .await
 }
@@ -124,13 +138,13 @@ pub(crate) async fn mission_plan(
 ) -> Result<Response, ApiError> {
     let uav = uav_param(&uav)?;
     let stored = stored(&state, &id).await?;
-    let name = file_name(stored.id, &export::write::plan_file(uav));
+    let name = file_name(stored.id, &export::write::plan_file(&stored.flight, uav));
     document(
         stored,
         export::QGC_PLAN_CONTENT_TYPE,
         "attachment",
         name,
-        move |s| qgc::mission_plan(&s.plan, &s.grid, s.geo.as_ref(), uav),
+        move |s| qgc::mission_plan(&s.flown(&s.id.to_string()), uav),
     )
     .await
 }
@@ -141,13 +155,16 @@ pub(crate) async fn mission_waypoints(
 ) -> Result<Response, ApiError> {
     let uav = uav_param(&uav)?;
     let stored = stored(&state, &id).await?;
-    let name = file_name(stored.id, &export::write::waypoints_file(uav));
+    let name = file_name(
+        stored.id,
+        &export::write::waypoints_file(&stored.flight, uav),
+    );
     document(
         stored,
         export::WPL_CONTENT_TYPE,
         "attachment",
         name,
-        move |s| wpl::waypoints(&s.plan, &s.grid, s.geo.as_ref(), uav),
+        move |s| wpl::waypoints(&s.flown(&s.id.to_string()), uav),
     )
     .await
 }

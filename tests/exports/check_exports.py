@@ -12,7 +12,10 @@ no-go zone.
 - plan.geojson: the `geojson` package's validator accepts it, shapely finds every geometry
   valid and every exterior ring counter-clockwise, positions are [lon, lat];
 - uav-N.plan: a re-implementation of QGroundControl's required-key rules
-  (MissionController::_loadJsonMissionFileV2, MissionItem::load);
+  (MissionController::_loadJsonMissionFileV2, MissionItem::load) and of Mission Planner's
+  declared types (MissionFile.cs: integer speeds, params without null for ArduPilot);
+- the item sequence: take-off first, then the speed, waypoints, the end action last; each UAV
+  at its own altitude; a geofence with an inclusion polygon around every waypoint;
 - plan.svg: parses as XML with an <svg> root;
 - and the formats agree: same waypoints in .plan and .waypoints, and flying each route at
   the cruise speed with its hold times takes the plan's epochs.
@@ -80,6 +83,8 @@ def load_qgc_plan(path):
     require(mission.get("firmwareType") in (0, 3, 12), "firmwareType is a MAV_AUTOPILOT")
     for key in ("cruiseSpeed", "hoverSpeed"):
         require(isinstance(mission.get(key), (int, float)) and mission[key] > 0, f"{key} > 0")
+        # Mission Planner declares them int: a fraction would fail its Newtonsoft.Json reader.
+        require(isinstance(mission[key], int), f"{key} is an integer for Mission Planner")
     home = mission.get("plannedHomePosition")
     require(isinstance(home, list) and len(home) == 3, "plannedHomePosition is [lat, lon, alt]")
     require(all(isinstance(x, (int, float)) for x in home), "plannedHomePosition holds numbers")
@@ -95,13 +100,42 @@ def load_qgc_plan(path):
         require(isinstance(params, list) and len(params) == 7, f"{where}.params has 7 entries")
         require(all(p is None or isinstance(p, (int, float)) for p in params), f"{where}.params are numbers or null")
         require(item.get("doJumpId") == idx + 1, f"{where}.doJumpId counts from 1")
-        require(item["command"] == 16 and item["frame"] == 3, f"{where} is NAV_WAYPOINT, frame 3")
-        require(-90 <= params[4] <= 90 and -180 <= params[5] <= 180, f"{where} lat/lon in range")
-    for key, empty in (("geoFence", ("circles", "polygons")), ("rallyPoints", ("points",))):
-        section = plan.get(key)
-        require(isinstance(section, dict) and section.get("version") == 2, f"{key}.version is 2")
-        require(all(section.get(name) == [] for name in empty), f"{key} is empty")
+        if mission["firmwareType"] == 3:
+            require(all(p is not None for p in params), f"{where}.params: Mission Planner reads no null")
+        if item["frame"] == 3 and item["command"] != 20:
+            require(-90 <= params[4] <= 90 and -180 <= params[5] <= 180, f"{where} lat/lon in range")
+    fence = plan.get("geoFence")
+    require(isinstance(fence, dict) and fence.get("version") == 2, "geoFence.version is 2")
+    require(fence.get("circles") == [], "no fence circles")
+    for idx, polygon in enumerate(fence.get("polygons", [])):
+        require(isinstance(polygon.get("inclusion"), bool) and polygon.get("version") == 1, f"fence polygon {idx} keys")
+        ring = polygon.get("polygon")
+        require(isinstance(ring, list) and len(ring) >= 3, f"fence polygon {idx} has 3 or more vertices")
+        require(all(len(p) == 2 and -90 <= p[0] <= 90 for p in ring), f"fence polygon {idx} is [lat, lon] pairs")
+    rally = plan.get("rallyPoints")
+    require(isinstance(rally, dict) and rally.get("version") == 2 and rally.get("points") == [], "rallyPoints")
     return plan
+
+
+def waypoint_items(plan):
+    """The NAV_WAYPOINT items of a .plan."""
+    return [item for item in plan["mission"]["items"] if item["command"] == 16]
+
+
+def check_sequence(plan):
+    """Take-off first, the speed next, then waypoints, the end action last."""
+    items = plan["mission"]["items"]
+    commands = [item["command"] for item in items]
+    require(commands[0] == 22, f"take-off first: {commands}")
+    require(commands[1] == 178 and items[1]["params"][1] > 0, f"then DO_CHANGE_SPEED: {commands}")
+    require(commands[-1] in (20, 21, 17), f"an end action last: {commands}")
+    require(16 in commands, "waypoints")
+    first_wp, last_wp = commands.index(16), len(commands) - 1 - commands[::-1].index(16)
+    require(all(c in (16, 206) for c in commands[first_wp:last_wp + 1]), f"only waypoints and camera between: {commands}")
+    require(all(c in (178, 205, 93) for c in commands[1:first_wp]), f"only set-up before the waypoints: {commands}")
+    altitude = items[0]["params"][6]
+    require(all(abs(it["params"][6] - altitude) < 1e-6 for it in waypoint_items(plan)), "waypoints at the take-off altitude")
+    return altitude
 
 
 def check_dir(DIR, expect_holds):
@@ -128,12 +162,14 @@ def check_dir(DIR, expect_holds):
             require(count == len(lines) - 1, f"pymavlink read {count} of {len(lines) - 1} rows")
             home = loader.wp(0)
             require(home.seq == 0 and home.current == 1 and home.frame == 0, "row 0 is home")
+            require(loader.wp(1).command == mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, "row 1 is the take-off")
+            require(loader.wp(2).command == mavutil.mavlink.MAV_CMD_DO_CHANGE_SPEED, "row 2 sets the speed")
             for seq in range(1, count):
                 wp = loader.wp(seq)
                 require(wp.seq == seq, f"row {seq} sequence")
-                require(wp.command == mavutil.mavlink.MAV_CMD_NAV_WAYPOINT, f"row {seq} is NAV_WAYPOINT")
-                require(wp.frame == mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, f"row {seq} frame 3")
-                require(wp.autocontinue == 1 and wp.z > 0, f"row {seq} autocontinue and altitude")
+                require(wp.autocontinue == 1, f"row {seq} autocontinue")
+                if wp.command == mavutil.mavlink.MAV_CMD_NAV_WAYPOINT:
+                    require(wp.frame == mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT and wp.z > 0, f"row {seq} frame 3, above home")
             wpl_loaders[uav] = loader
 
         @check(f"uav-{uav}: .plan and .waypoints carry the same waypoints and home")
@@ -144,16 +180,30 @@ def check_dir(DIR, expect_holds):
             for item, seq in zip(items, range(1, loader.count())):
                 wp = loader.wp(seq)
                 p = item["params"]
+                require(item["command"] == wp.command and item["frame"] == wp.frame, f"row {seq} command and frame")
                 require(abs(p[4] - wp.x) < 2e-7 and abs(p[5] - wp.y) < 2e-7, f"row {seq} position")
                 require(abs(p[0] - wp.param1) < 1e-6 and abs(p[6] - wp.z) < 1e-6, f"row {seq} hold/alt")
             home = plan["mission"]["plannedHomePosition"]
             require(abs(home[0] - loader.wp(0).x) < 2e-7 and abs(home[1] - loader.wp(0).y) < 2e-7, "home")
 
+        @check(f"uav-{uav}: take-off first, speed set, end action last, geofence around it")
+        def _():
+            plan = qgc_plans[uav]
+            check_sequence(plan)
+            fences = [shapely.geometry.Polygon([(lon, lat) for lat, lon in p["polygon"]]) for p in plan["geoFence"]["polygons"] if p["inclusion"]]
+            exclusions = [shapely.geometry.Polygon([(lon, lat) for lat, lon in p["polygon"]]) for p in plan["geoFence"]["polygons"] if not p["inclusion"]]
+            require(len(fences) == 1 and fences[0].is_valid, "one valid inclusion polygon")
+            for item in waypoint_items(plan):
+                point = shapely.geometry.Point(item["params"][5], item["params"][4])
+                require(fences[0].contains(point), f"waypoint {item['params'][4:6]} inside the fence")
+                require(not any(e.contains(point) for e in exclusions), "waypoint outside the exclusions")
+
         @check(f"uav-{uav}: flying the route with its holds takes the plan's epochs")
         def _():
             mission = qgc_plans[uav]["mission"]
-            speed = mission["cruiseSpeed"]
-            items = mission["items"]
+            # The UAV's own ground speed, from DO_CHANGE_SPEED (the plan's speed 1).
+            speed = mission["items"][1]["params"][1]
+            items = waypoint_items(qgc_plans[uav])
             cells = next(p for p in plan_json["paths"] if p["uav"] == uav)["cells"]
             moves = [i for i in range(1, len(cells)) if cells[i] != cells[i - 1]]
             last_move_epoch = moves[-1] if moves else 0
@@ -164,9 +214,17 @@ def check_dir(DIR, expect_holds):
             require(abs(legs_m - len(moves) * CELL_SIZE_M) <= 0.005 * max(legs_m, 1), f"legs {legs_m:.1f} m for {len(moves)} moves")
             holds_s = sum(it["params"][0] for it in items)
             waits_s = (last_move_epoch - len(moves)) * epoch_s
-            require(abs(holds_s - waits_s) < 1e-6, f"holds {holds_s} s, waits before the last move {waits_s} s")
+            # ArduPilot's whole-second holds are rounded up from what is still owed: never early,
+            # late by under a second.
+            late_s = holds_s - waits_s
+            require(-1e-6 < late_s < 1.0, f"holds {holds_s} s, waits before the last move {waits_s} s")
             flown_s = len(moves) * epoch_s + holds_s
-            require(abs(flown_s - last_move_epoch * epoch_s) < 1e-6, "in step with the plan")
+            require(-1e-6 < flown_s - last_move_epoch * epoch_s < 1.0, "in step with the plan")
+
+    @check("every UAV flies at its own altitude")
+    def _():
+        altitudes = [check_sequence(plan) for plan in qgc_plans.values()]
+        require(len(set(altitudes)) == len(altitudes), f"altitudes {altitudes}")
 
 
     @check("plan.geojson is valid GeoJSON (geojson package)")
@@ -180,7 +238,7 @@ def check_dir(DIR, expect_holds):
     @check("plan.geojson geometries are valid (shapely), rings CCW, UAV lines lon/lat")
     def _():
         data = json.loads((DIR / "plan.geojson").read_text())
-        uav_features = [f for f in data["features"] if "uav" in f["properties"]]
+        uav_features = [f for f in data["features"] if f["properties"].get("role") == "track"]
         require(len(uav_features) == UAVS, f"{len(uav_features)} UAV features")
         require(all(f["geometry"]["type"] in ("LineString", "Point") for f in uav_features), "lines or points")
         polygons = []
@@ -224,8 +282,8 @@ def check_dir(DIR, expect_holds):
 
         @check("some waypoint holds, in both formats")
         def _():
-            holds = [it["params"][0] for plan in qgc_plans.values() for it in plan["mission"]["items"]]
-            rows = [loader.wp(seq).param1 for loader in wpl_loaders.values() for seq in range(1, loader.count())]
+            holds = [it["params"][0] for plan in qgc_plans.values() for it in waypoint_items(plan)]
+            rows = [loader.wp(seq).param1 for loader in wpl_loaders.values() for seq in range(1, loader.count()) if loader.wp(seq).command == 16]
             require(any(h > 0 for h in holds) and any(h > 0 for h in rows), "no hold time anywhere")
 
 
@@ -255,13 +313,14 @@ def check_field(field_path, no_go_path, DIR):
             plan = json.loads(path.read_text())
             for item in plan["mission"]["items"]:
                 lat, lon = item["params"][4], item["params"][5]
-                if lat or lon:
+                if item["frame"] == 3 and (lat or lon):
                     points.setdefault(path.name, []).append((lon, lat))
         for path in sorted(DIR.glob("uav-*.waypoints")):
             loader = mavwp.MAVWPLoader()
             for seq in range(loader.load(str(path))):
                 wp = loader.wp(seq)
-                points.setdefault(path.name, []).append((wp.y, wp.x))
+                if wp.frame in (0, 3) and (wp.x or wp.y):
+                    points.setdefault(path.name, []).append((wp.y, wp.x))
         require(len(points) >= 3, f"exports found: {sorted(points)}")
 
     @check("every waypoint lies inside the field and outside its holes and the no-go zone")

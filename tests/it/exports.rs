@@ -12,6 +12,7 @@ fn map6_with_geo() -> Value {
         "map": { "name": "map6" },
         "uavs": 4,
         "geo": { "origin": { "lat": 47.3977, "lon": 8.5456 }, "cell_size_m": 10, "altitude_m": 25, "speed_m_s": 4 },
+        "flight": { "vehicles": [{ "uav": 3, "sysid": 14, "name": "delta" }] },
         "label": "map6 on Earth"
     })
 }
@@ -91,11 +92,16 @@ async fn map6_with_four_uavs_and_a_geo_exports_in_every_format() {
     );
 
     for uav in 0..4 {
+        let stem = if uav == 3 {
+            "uav-3-delta".to_owned()
+        } else {
+            format!("uav-{uav}")
+        };
         let plan = export(
             &app,
             &format!("/v1/jobs/{id}/uavs/{uav}/mission.plan"),
             "application/json",
-            &format!("gaswarm-{id}-uav-{uav}.plan"),
+            &format!("gaswarm-{id}-{stem}.plan"),
         )
         .await;
         let plan: Value = serde_json::from_str(&plan).expect("a .plan is JSON");
@@ -109,20 +115,40 @@ async fn map6_with_four_uavs_and_a_geo_exports_in_every_format() {
         assert_eq!(mission["plannedHomePosition"].as_array().unwrap().len(), 3);
         let items = mission["items"].as_array().unwrap();
         assert!(!items.is_empty());
+        // UAV i flies on its own layer, 3 m above UAV i - 1.
+        let altitude = 25.0 + 3.0 * uav as f64;
         for item in items {
             assert_eq!(item["type"], "SimpleItem", "{item}");
-            assert_eq!(item["command"], 16, "MAV_CMD_NAV_WAYPOINT: {item}");
             assert!(item["frame"].is_u64(), "{item}");
             assert!(item["autoContinue"].is_boolean(), "{item}");
-            assert_eq!(item["params"].as_array().unwrap().len(), 7, "{item}");
-            assert_eq!(item["params"][6], 25.0, "at the mission altitude: {item}");
+            let params = item["params"].as_array().unwrap();
+            assert_eq!(params.len(), 7, "{item}");
+            assert!(
+                params.iter().all(Value::is_number),
+                "Mission Planner reads no null: {item}"
+            );
+            if item["command"] == 16 {
+                assert_eq!(params[6], altitude, "at the UAV's altitude: {item}");
+            }
         }
+        // Take-off to the UAV's altitude, its speed, the waypoints, then it lands.
+        assert_eq!(items[0]["command"], 22, "{plan}");
+        assert_eq!(items[0]["params"][6], altitude, "{plan}");
+        assert_eq!(items[1]["command"], 178, "{plan}");
+        assert_eq!(items[1]["params"][1], 4.0, "{plan}");
+        assert_eq!(items.last().unwrap()["command"], 21, "{plan}");
+        assert_eq!(plan["gaswarm"]["job"], id.as_str());
+        assert_eq!(plan["gaswarm"]["label"], "map6 on Earth");
+        assert!(
+            !plan["geoFence"]["polygons"].as_array().unwrap().is_empty(),
+            "a geofence: {plan}"
+        );
 
         let waypoints = export(
             &app,
             &format!("/v1/jobs/{id}/uavs/{uav}/mission.waypoints"),
             "text/plain; charset=utf-8",
-            &format!("gaswarm-{id}-uav-{uav}.waypoints"),
+            &format!("gaswarm-{id}-{stem}.waypoints"),
         )
         .await;
         let mut lines = waypoints.lines();
