@@ -279,7 +279,7 @@ paths:
       operationId: exportSvg
       summary: A picture of the plan
       description: |
-        The map, its obstacles and each UAV's path in its own colour, with start markers, epoch ticks and a legend.
+        The map, its obstacles and each UAV's path in its own colour, with start markers, epoch ticks (one label per cell, listing every epoch a UAV enters it) and a legend; with a georeference, a north arrow and a scale bar.
         Needs no `geo`.
       parameters:
         - $ref: '#/components/parameters/JobId'
@@ -291,6 +291,50 @@ paths:
           content:
             image/svg+xml:
               schema: { type: string }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '409': { $ref: '#/components/responses/ExportConflict' }
+  /v1/jobs/{id}/plan.kml:
+    get:
+      tags: [exports]
+      operationId: exportKml
+      summary: The plan as KML for Google Earth
+      description: |
+        Per UAV a Placemark with a `gx:Track`: the route's positions at the UAV's altitude (`relativeToGround`), each with the plan's time (`when`: UTC from `flight.start_time`, else counted from 1970-01-01T00:00:00Z and said so in the description), so Google Earth's time slider replays the swarm.
+        Needs the mission's `geo` (or `field`).
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The KML document.
+          headers:
+            Content-Disposition: { $ref: '#/components/headers/Attachment' }
+          content:
+            application/vnd.google-earth.kml+xml:
+              schema: { type: string }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '409': { $ref: '#/components/responses/ExportConflict' }
+  /v1/jobs/{id}/missions.zip:
+    get:
+      tags: [exports]
+      operationId: exportMissionsZip
+      summary: Every UAV's mission files in one ZIP
+      description: |
+        One download for the operator: every UAV's `.plan` and `.waypoints` (named `uav-N.plan`, or `uav-N-NAME.plan` with a named vehicle), `plan.geojson`, `plan.kml` and `manifest.json`: per UAV its vehicle and system id, altitude, ground speed, flight time (take-off, route with holds, landing), route time, hold deviation, expected drift, margin and drift warning, and the firmware, end action, start time and warnings of the whole plan.
+        Needs the mission's `geo` (or `field`).
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The ZIP archive (deflate).
+          headers:
+            Content-Disposition: { $ref: '#/components/headers/Attachment' }
+          content:
+            application/zip:
+              schema: { type: string, contentMediaType: application/zip }
         '400': { $ref: '#/components/responses/BadRequest' }
         '404': { $ref: '#/components/responses/NotFound' }
         '401': { $ref: '#/components/responses/Unauthorized' }

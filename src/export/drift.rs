@@ -88,6 +88,9 @@ impl DriftReport {
     }
 }
 
+/// A UAV's stay in a cell: the mission's index, its first and its last epoch there.
+type Stay = (usize, usize, usize);
+
 /// The margin, in epochs, that a gap of `gap_epochs` between two visits of one cell leaves.
 pub fn margin_epochs(gap_epochs: usize) -> usize {
     gap_epochs.saturating_sub(1)
@@ -114,7 +117,7 @@ pub fn report(
         .map(|m| m.stops as f64 * m.speed_m_s / model.accel_m_s2 + m.hold_deviation_s)
         .collect();
     // Per layer, per cell: each UAV's stays (first and last epoch).
-    let mut layers: HashMap<u64, HashMap<Cell, Vec<(usize, usize, usize)>>> = HashMap::new();
+    let mut layers: HashMap<u64, HashMap<Cell, Vec<Stay>>> = HashMap::new();
     for (idx, mission) in missions.iter().enumerate() {
         let Some(path) = flown.plan.paths.iter().find(|p| p.uav == mission.uav) else {
             continue;

@@ -28,6 +28,8 @@
 //! | `GET /v1/jobs/{id}/uavs/{uav}/mission.plan` | [`qgc::mission_plan`] | [`QGC_PLAN_CONTENT_TYPE`] |
 //! | `GET /v1/jobs/{id}/uavs/{uav}/mission.waypoints` | [`wpl::waypoints`] | [`WPL_CONTENT_TYPE`] |
 //! | `GET /v1/jobs/{id}/plan.svg` | [`svg::plan_svg`] | [`SVG_CONTENT_TYPE`] |
+//! | `GET /v1/jobs/{id}/plan.kml` | [`kml::plan_kml`] | [`kml::KML_CONTENT_TYPE`] |
+//! | `GET /v1/jobs/{id}/missions.zip` | [`bundle::missions_zip`] | [`bundle::ZIP_CONTENT_TYPE`] |
 //!
 //! Each takes the stored plan JSON, the job's grid and its `Option<&GeoRef>` (from the
 //! mission's `wire::GeoView` with `TryFrom`); the ground-station files also take the
@@ -37,8 +39,10 @@
 //! [`write::plan_file`] and [`write::waypoints_file`] give file names for
 //! `Content-Disposition`.
 
+pub mod bundle;
 pub mod drift;
 pub mod geojson;
+pub mod kml;
 pub mod mission;
 pub mod qgc;
 pub mod svg;

@@ -2,9 +2,13 @@
 //! its own colour, start markers, epoch ticks with their numbers, waits, and a legend.
 //!
 //! Needs no georeference: it draws grid cells, row 0 at the top as in the map text.
-//! Overlapping paths are drawn a few pixels apart so each stays visible.
+//! With one, it adds a north arrow (the grid's up is `rotation_deg` clockwise from north, so
+//! north points `rotation_deg` anticlockwise from the picture's up) and a scale bar.
+//! Overlapping paths are drawn a few pixels apart so each stays visible; a cell a UAV enters
+//! more than once gets one label listing its epochs, not labels drawn over each other.
 
 use super::{ExportError, UavCells, route, uav_colour};
+use crate::geo::GeoRef;
 use crate::plan::{Cell, Grid};
 use crate::wire::PlanView;
 
@@ -20,18 +24,21 @@ const LEGEND_LINE_PX: f64 = 20.0;
 const LEGEND_NOTE: &str = "Numbers along a path are epochs; a ring marks a wait; a circle marks the start, a square the end.";
 /// At most this many epoch numbers per UAV; beyond it every n-th epoch is numbered.
 const MAX_EPOCH_LABELS: usize = 40;
+/// Room for the north arrow and the scale bar below the legend.
+const COMPASS_PX: f64 = 56.0;
 
 /// The plan as an SVG document.
 ///
 /// # Errors
 /// [`ExportError::EmptyPath`] or [`ExportError::OutsideGrid`] when the plan does not fit
 /// `grid`.
-pub fn plan_svg(plan: &PlanView, grid: &Grid) -> Result<String, ExportError> {
+pub fn plan_svg(plan: &PlanView, grid: &Grid, geo: Option<&GeoRef>) -> Result<String, ExportError> {
     let paths = super::uav_paths(plan, grid)?;
     let grid_width = grid.width() as f64 * CELL_PX;
     let grid_height = grid.height() as f64 * CELL_PX;
     let legend_top = TITLE_PX + MARGIN_PX + grid_height + 16.0;
-    let height = legend_top + LEGEND_LINE_PX * (paths.len() as f64 + 1.0);
+    let compass_top = legend_top + LEGEND_LINE_PX * (paths.len() as f64 + 1.0);
+    let height = compass_top + if geo.is_some() { COMPASS_PX } else { 0.0 };
 
     let summary = format!(
         "{} UAVs, {} epochs (lower bound {}), {}",
@@ -138,8 +145,47 @@ pub fn plan_svg(plan: &PlanView, grid: &Grid) -> Result<String, ExportError> {
         r##"<text class="legend-note" x="{MARGIN_PX}" y="{y}" font-size="11" fill="#555">{LEGEND_NOTE}</text>"##,
         y = legend_top + paths.len() as f64 * LEGEND_LINE_PX
     ));
+    if let Some(geo) = geo {
+        draw_compass(&mut line, geo, compass_top, grid_width);
+    }
     line("</svg>".to_owned());
     Ok(svg)
+}
+
+/// The north arrow and a scale bar of a round length, about a quarter of the grid's width.
+fn draw_compass(line: &mut impl FnMut(String), geo: &GeoRef, top: f64, grid_width: f64) {
+    let (cx, cy) = (MARGIN_PX + 12.0, top + 26.0);
+    line(format!(
+        r##"<g class="north-arrow" transform="rotate({angle:.3} {cx} {cy})"><polygon points="{cx},{tip} {left},{base} {cx},{notch} {right},{base}" fill="#333"/><text x="{cx}" y="{label}" font-size="11" font-weight="bold" text-anchor="middle">N</text></g>"##,
+        angle = -geo.rotation_deg(),
+        tip = cy - 16.0,
+        left = cx - 7.0,
+        right = cx + 7.0,
+        base = cy + 10.0,
+        notch = cy + 4.0,
+        label = cy - 19.0,
+    ));
+    let px_per_m = CELL_PX / geo.cell_size_m();
+    let target_m = (grid_width / 4.0).max(CELL_PX) / px_per_m;
+    let magnitude = 10f64.powf(target_m.log10().floor());
+    let length_m = [5.0, 2.0, 1.0]
+        .iter()
+        .map(|step| step * magnitude)
+        .find(|&m| m <= target_m)
+        .unwrap_or(magnitude);
+    let (x0, y) = (MARGIN_PX + 48.0, top + 30.0);
+    let x1 = x0 + length_m * px_per_m;
+    let text = if length_m >= 1000.0 {
+        format!("{} km", length_m / 1000.0)
+    } else {
+        format!("{length_m} m")
+    };
+    line(format!(
+        r##"<g class="scale-bar"><path d="M{x0:.1},{top_tick:.1} V{y:.1} H{x1:.1} V{top_tick:.1}" fill="none" stroke="#333" stroke-width="2"/><text x="{mid:.1}" y="{label:.1}" font-size="11" text-anchor="middle">{text}</text></g>"##,
+        top_tick = y - 6.0,
+        mid = (x0 + x1) / 2.0,
+        label = y + 14.0,
+    ));
 }
 
 /// Draws one UAV: its route as a polyline, a tick and number at each epoch it arrives in a
@@ -179,6 +225,9 @@ fn draw_path(line: &mut impl FnMut(String), path: &UavCells, n_uavs: usize) {
         .map(|(epoch, &cell)| (epoch, cell))
         .collect();
     let label_every = arrivals.len().div_ceil(MAX_EPOCH_LABELS).max(1);
+    // The labelled epochs of each cell, in first-arrival order: a revisited cell gets one
+    // label listing its epochs.
+    let mut labels: Vec<(Cell, Vec<usize>)> = Vec::new();
     for (idx, &(epoch, cell)) in arrivals.iter().enumerate() {
         let (x, y) = centre(cell);
         line(format!(
@@ -188,12 +237,21 @@ fn draw_path(line: &mut impl FnMut(String), path: &UavCells, n_uavs: usize) {
             col = cell.col,
         ));
         if idx % label_every == 0 || idx + 1 == arrivals.len() {
-            line(format!(
-                r#"<text class="epoch" x="{tx:.1}" y="{ty:.1}" font-size="9" fill="{colour}">{epoch}</text>"#,
-                tx = x + 3.0,
-                ty = y - 3.0,
-            ));
+            match labels.iter_mut().find(|(labelled, _)| *labelled == cell) {
+                Some((_, epochs)) => epochs.push(epoch),
+                None => labels.push((cell, vec![epoch])),
+            }
         }
+    }
+    for (cell, epochs) in &labels {
+        let (x, y) = centre(*cell);
+        let text: Vec<String> = epochs.iter().map(usize::to_string).collect();
+        line(format!(
+            r#"<text class="epoch" x="{tx:.1}" y="{ty:.1}" font-size="9" fill="{colour}">{}</text>"#,
+            text.join(","),
+            tx = x + 3.0,
+            ty = y - 3.0,
+        ));
     }
     for waypoint in waypoints.iter().filter(|w| w.hold_epochs > 0) {
         let (x, y) = centre(waypoint.cell);
@@ -265,7 +323,7 @@ mod tests {
     #[test]
     fn draws_the_map_paths_starts_and_epochs() {
         let (grid, plan) = fixture();
-        let svg = plan_svg(&plan, &grid).unwrap();
+        let svg = plan_svg(&plan, &grid, None).unwrap();
         let document = roxmltree::Document::parse(&svg).unwrap();
         let root = document.root_element();
         assert_eq!(root.tag_name().name(), "svg");
@@ -296,7 +354,7 @@ mod tests {
     fn marks_waits() {
         let grid = Grid::parse(crate::export::tests::MAP).unwrap();
         let plan = plan_view(&[&[[0, 0], [0, 1], [0, 1], [0, 2]]]);
-        let svg = plan_svg(&plan, &grid).unwrap();
+        let svg = plan_svg(&plan, &grid, None).unwrap();
         assert_eq!(count(&svg, "wait"), 1);
         assert!(svg.contains("waits 1 epochs at [0, 1] from epoch 1"));
     }
@@ -307,13 +365,29 @@ mod tests {
         let grid = Grid::parse(&row).unwrap();
         let cells: Vec<[usize; 2]> = (0..100).map(|col| [0, col]).collect();
         let plan = plan_view(&[&cells]);
-        let svg = plan_svg(&plan, &grid).unwrap();
+        let svg = plan_svg(&plan, &grid, None).unwrap();
         assert_eq!(count(&svg, "tick"), 99);
         let labels = count(&svg, "epoch");
         assert!(
             (MAX_EPOCH_LABELS / 2..=MAX_EPOCH_LABELS + 1).contains(&labels),
             "{labels}"
         );
+    }
+
+    #[test]
+    fn a_revisited_cell_gets_one_label_and_geo_adds_north_and_scale() {
+        let grid = Grid::parse(crate::export::tests::MAP).unwrap();
+        let plan = plan_view(&[&[[0, 0], [0, 1], [0, 2], [0, 1], [0, 0]]]);
+        let svg = plan_svg(&plan, &grid, None).unwrap();
+        assert!(svg.contains(">1,3</text>"), "{svg}");
+        assert_eq!(count(&svg, "north-arrow"), 0);
+        let geo = crate::export::tests::geo(30.0);
+        let svg = plan_svg(&plan, &grid, Some(&geo)).unwrap();
+        roxmltree::Document::parse(&svg).unwrap();
+        assert_eq!(count(&svg, "north-arrow"), 1);
+        assert!(svg.contains("rotate(-30.000"), "{svg}");
+        // A 4-cell-wide grid of 10 m cells: a quarter is 10 m.
+        assert!(svg.contains(">10 m</text>"), "{svg}");
     }
 
     #[test]

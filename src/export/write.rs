@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use super::mission::FlownPlan;
-use super::{ExportError, geojson, qgc, svg, wpl};
+use super::{ExportError, geojson, kml, qgc, svg, wpl};
 use crate::flight::Flight;
 
 /// Why the exports could not be written.
@@ -22,6 +22,8 @@ pub enum WriteError {
 pub const SVG_FILE: &str = "plan.svg";
 /// The file name of the GeoJSON FeatureCollection.
 pub const GEOJSON_FILE: &str = "plan.geojson";
+/// The file name of the KML document.
+pub const KML_FILE: &str = "plan.kml";
 
 /// The name of UAV `uav`'s files without extension: `uav-N`, or `uav-N-NAME` when the
 /// mission names its vehicle.
@@ -43,7 +45,7 @@ pub fn waypoints_file(flight: &Flight, uav: usize) -> String {
 }
 
 /// Writes `plan.svg` into `dir` (created if missing) and, with `geo`, also `plan.geojson`,
-/// `uav-N.plan` and `uav-N.waypoints` for each UAV N; returns the paths written, in that
+/// `plan.kml`, `uav-N.plan` and `uav-N.waypoints` for each UAV N; returns the paths written, in that
 /// order. Every document is made before the first file is written, so a plan that does not fit
 /// the grid leaves the folder untouched.
 ///
@@ -52,9 +54,10 @@ pub fn waypoints_file(flight: &Flight, uav: usize) -> String {
 /// file or folder that could not be written.
 pub fn write_all(dir: &Path, flown: &FlownPlan<'_>) -> Result<Vec<PathBuf>, WriteError> {
     let (plan, grid, geo) = (flown.plan, flown.grid, flown.geo);
-    let mut documents = vec![(SVG_FILE.to_owned(), svg::plan_svg(plan, grid)?)];
+    let mut documents = vec![(SVG_FILE.to_owned(), svg::plan_svg(plan, grid, geo)?)];
     if geo.is_some() {
         documents.push((GEOJSON_FILE.to_owned(), geojson::feature_collection(flown)?));
+        documents.push((KML_FILE.to_owned(), kml::plan_kml(flown)?));
         for path in &plan.paths {
             documents.push((
                 plan_file(flown.flight, path.uav),
@@ -136,6 +139,7 @@ mod tests {
             [
                 "plan.svg",
                 "plan.geojson",
+                "plan.kml",
                 "uav-0.plan",
                 "uav-0.waypoints",
                 "uav-1.plan",

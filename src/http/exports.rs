@@ -1,7 +1,7 @@
 //! `GET /v1/jobs/{id}/plan.geojson`, `.../uavs/{uav}/mission.plan`,
-//! `.../uavs/{uav}/mission.waypoints` and `.../plan.svg`: a job's plan in the formats that
-//! ground stations and dashboards load, made from the stored request and result by
-//! [`crate::export`].
+//! `.../uavs/{uav}/mission.waypoints`, `.../plan.svg`, `.../plan.kml` and `.../missions.zip`:
+//! a job's plan in the formats that ground stations and dashboards load, made from the stored
+//! request and result by [`crate::export`].
 //!
 //! A job without a plan (queued, running, failed) answers 409; the geographic exports of a
 //! job submitted without `geo` answer 409 saying `geo` is needed; an unknown UAV answers 404.
@@ -14,7 +14,7 @@ use super::error::{ApiError, ApiPath};
 use super::jobs::job_id;
 use super::state::AppState;
 use crate::export::mission::FlownPlan;
-use crate::export::{self, geojson, qgc, svg, wpl};
+use crate::export::{self, bundle, geojson, kml, qgc, svg, wpl};
 use crate::flight::Flight;
 use crate::geo::GeoRef;
 use crate::jobs::JobId;
@@ -93,7 +93,7 @@ async fn document(
     content_type: &'static str,
     disposition: &'static str,
     file_name: String,
-    make: impl FnOnce(&Stored) -> Result<String, export::ExportError> + Send + 'static,
+    make: impl FnOnce(&Stored) -> Result<Vec<u8>, export::ExportError> + Send + 'static,
 ) -> Result<Response, ApiError> {
     let body = tokio::task::spawn_blocking(move || make(&stored))
         .await
@@ -127,7 +127,7 @@ pub(crate) async fn plan_geojson(
         export::GEOJSON_CONTENT_TYPE,
         "attachment",
         name,
-        |s| geojson::feature_collection(&s.flown(&s.id.to_string())),
+        |s| geojson::feature_collection(&s.flown(&s.id.to_string())).map(String::into_bytes),
     )
     .await
 }
@@ -144,7 +144,7 @@ pub(crate) async fn mission_plan(
         export::QGC_PLAN_CONTENT_TYPE,
         "attachment",
         name,
-        move |s| qgc::mission_plan(&s.flown(&s.id.to_string()), uav),
+        move |s| qgc::mission_plan(&s.flown(&s.id.to_string()), uav).map(String::into_bytes),
     )
     .await
 }
@@ -164,7 +164,7 @@ pub(crate) async fn mission_waypoints(
         export::WPL_CONTENT_TYPE,
         "attachment",
         name,
-        move |s| wpl::waypoints(&s.flown(&s.id.to_string()), uav),
+        move |s| wpl::waypoints(&s.flown(&s.id.to_string()), uav).map(String::into_bytes),
     )
     .await
 }
@@ -177,7 +177,31 @@ pub(crate) async fn plan_svg(
     let name = file_name(stored.id, export::write::SVG_FILE);
     // Inline: a browser shows the picture rather than saving it.
     document(stored, export::SVG_CONTENT_TYPE, "inline", name, |s| {
-        svg::plan_svg(&s.plan, &s.grid)
+        svg::plan_svg(&s.plan, &s.grid, s.geo.as_ref()).map(String::into_bytes)
+    })
+    .await
+}
+
+pub(crate) async fn plan_kml(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Response, ApiError> {
+    let stored = stored(&state, &id).await?;
+    let name = file_name(stored.id, export::write::KML_FILE);
+    document(stored, kml::KML_CONTENT_TYPE, "attachment", name, |s| {
+        kml::plan_kml(&s.flown(&s.id.to_string())).map(String::into_bytes)
+    })
+    .await
+}
+
+pub(crate) async fn missions_zip(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Response, ApiError> {
+    let stored = stored(&state, &id).await?;
+    let name = file_name(stored.id, bundle::MISSIONS_ZIP_FILE);
+    document(stored, bundle::ZIP_CONTENT_TYPE, "attachment", name, |s| {
+        bundle::missions_zip(&s.flown(&s.id.to_string()))
     })
     .await
 }

@@ -37,7 +37,7 @@ pub(crate) use state::AppState;
 
 /// Every route as (method, path template), as `openapi.yaml` must list them; a test checks
 /// both ways.
-pub const ROUTES: [(&str, &str); 18] = [
+pub const ROUTES: [(&str, &str); 20] = [
     ("POST", "/v1/jobs"),
     ("GET", "/v1/jobs"),
     ("GET", "/v1/jobs/{id}"),
@@ -52,6 +52,8 @@ pub const ROUTES: [(&str, &str); 18] = [
     ("GET", "/v1/jobs/{id}/uavs/{uav}/mission.plan"),
     ("GET", "/v1/jobs/{id}/uavs/{uav}/mission.waypoints"),
     ("GET", "/v1/jobs/{id}/plan.svg"),
+    ("GET", "/v1/jobs/{id}/plan.kml"),
+    ("GET", "/v1/jobs/{id}/missions.zip"),
     ("POST", "/v1/fields/preview"),
     ("GET", "/"),
     ("GET", "/app.js"),
@@ -82,6 +84,8 @@ pub(crate) fn app(state: AppState) -> Router {
             get(exports::mission_waypoints),
         )
         .route("/v1/jobs/{id}/plan.svg", get(exports::plan_svg))
+        .route("/v1/jobs/{id}/plan.kml", get(exports::plan_kml))
+        .route("/v1/jobs/{id}/missions.zip", get(exports::missions_zip))
         .route("/v1/fields/preview", post(fields::preview))
         .route("/", get(web::index))
         .route("/app.js", get(web::app_js))

@@ -17,6 +17,9 @@ no-go zone.
 - the item sequence: take-off first, then the speed, waypoints, the end action last; each UAV
   at its own altitude; a geofence with an inclusion polygon around every waypoint;
 - plan.svg: parses as XML with an <svg> root;
+- plan.kml: fastkml reads a gx:Track per UAV at its altitude, with the GeoJSON's positions
+  and the plan's time at each; the GeoJSON tracks carry a time per position and start and
+  end points;
 - and the formats agree: same waypoints in .plan and .waypoints, and flying each route at
   the cruise speed with its hold times takes the plan's epochs.
 
@@ -31,6 +34,7 @@ from pathlib import Path
 
 import geojson
 import shapely.geometry
+from fastkml import kml as fastkml
 import shapely.ops
 import shapely.validation
 from pymavlink import mavutil, mavwp
@@ -270,6 +274,42 @@ def check_dir(DIR, expect_holds):
                 require(west <= lon <= east and south <= lat <= north, "inside the bbox")
             # Longitude first: the script places map 6 near (47.398 N, 8.546 E).
             require(all(abs(lon - 8.546) < 0.01 and abs(lat - 47.398) < 0.01 for lon, lat in coords), "lon/lat order")
+
+    @check("plan.geojson tracks carry a time per position, and start and end points")
+    def _():
+        data = json.loads((DIR / "plan.geojson").read_text())
+        tracks = [f for f in data["features"] if f["properties"].get("role") == "track"]
+        for track in tracks:
+            coords = track["geometry"]["coordinates"]
+            coords = [coords] if track["geometry"]["type"] == "Point" else coords
+            seconds = track["properties"]["coord_seconds"]
+            require(len(seconds) == len(coords), f"{len(seconds)} times for {len(coords)} positions")
+            require(all(a <= b for a, b in zip(seconds, seconds[1:])), "times never go back")
+        for role in ("start", "end"):
+            require(sum(f["properties"].get("role") == role for f in data["features"]) == UAVS, f"{role} points")
+        require(isinstance(data.get("flight", {}).get("warnings"), list), "the drift report's warnings")
+
+    @check("plan.kml: fastkml reads a gx:Track per UAV with the GeoJSON's positions, times and the UAV's altitude")
+    def _():
+        document = fastkml.KML.parse(str(DIR / "plan.kml")).features[0]
+        placemarks = list(document.features)
+        require(len(placemarks) == UAVS, f"{len(placemarks)} placemarks")
+        data = json.loads((DIR / "plan.geojson").read_text())
+        tracks = {f["properties"]["uav"]: f for f in data["features"] if f["properties"].get("role") == "track"}
+        for uav, placemark in enumerate(placemarks):
+            items = placemark.kml_geometry.track_items
+            feature = tracks[uav]
+            coords = feature["geometry"]["coordinates"]
+            coords = [coords] if feature["geometry"]["type"] == "Point" else coords
+            require(len(items) == len(coords), f"UAV {uav}: {len(items)} track points for {len(coords)}")
+            first = items[0].when.dt
+            for item, (lon, lat), second in zip(items, coords, feature["properties"]["coord_seconds"]):
+                require(abs(item.coord.x - lon) < 1e-9 and abs(item.coord.y - lat) < 1e-9, f"UAV {uav} position")
+                require(abs(item.coord.z - feature["properties"]["altitude_m"]) < 1e-9, f"UAV {uav} altitude")
+                require(abs((item.when.dt - first).total_seconds() - second) < 1e-3, f"UAV {uav} time")
+            if uav in qgc_plans:
+                takeoff = qgc_plans[uav]["mission"]["items"][0]["params"][6]
+                require(abs(takeoff - feature["properties"]["altitude_m"]) < 1e-9, "the .plan's altitude")
 
     @check("plan.svg parses as XML with an <svg> root")
     def _():

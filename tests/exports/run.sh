@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Exports map 6 with 4 UAVs and checks every file with the tools' own parsers
-# (pymavlink, the geojson package, shapely, a re-implementation of QGroundControl's
-# plan-loader rules, an XML parser); see check_exports.py beside this file.
+# (pymavlink, the geojson package, shapely, fastkml, a re-implementation of QGroundControl's
+# and Mission Planner's plan-loader rules, an XML parser); see check_exports.py beside this
+# file. Then flies the exported missions of the paper maps and random fields through a
+# kinematic model (fly.py).
 # It needs no server: the exports come from `gaswarm plan --export` and `gaswarm export`,
 # and from `gaswarm plan --field` for a field with a hole and a no-go zone.
 # Needs cargo and python3 with venv; PyPI packages go into a venv under the temp dir, reused
@@ -25,10 +27,10 @@ else
     bin="${CARGO_TARGET_DIR:-$root/target}/debug/gaswarm"
 fi
 
-if [[ ! -x "$venv/bin/python" ]] || ! "$venv/bin/python" -c 'import pymavlink, geojson, shapely' 2>/dev/null; then
+if [[ ! -x "$venv/bin/python" ]] || ! "$venv/bin/python" -c 'import pymavlink, geojson, shapely, fastkml' 2>/dev/null; then
     python3 -m venv "$venv"
     "$venv/bin/pip" install --quiet --disable-pip-version-check \
-        'pymavlink==2.4.50' 'geojson==3.3.0' 'shapely==2.2.0'
+        'pymavlink==2.4.50' 'geojson==3.3.0' 'shapely==2.2.0' 'fastkml==1.4.0'
 fi
 
 cell_size=10
@@ -64,5 +66,60 @@ PY
     --export "$out/field" >"$out/field-plan.json" 2>>"$out/stderr.txt" ||
     { cat "$out/stderr.txt" >&2; echo "0 passed, 1 failed"; exit 1; }
 
+status=0
 "$venv/bin/python" "$here/check_exports.py" "$uavs" "$cell_size" "$out/ga" "$out/waits:holds" \
-    --field "$here/field.geojson" "$here/house.geojson" "$out/field"
+    --field "$here/field.geojson" "$here/house.geojson" "$out/field" || status=1
+
+# The flight check: every UAV's exported mission flown through a kinematic model (fly.py).
+# The paper maps with 4 UAVs, and seeded random fields with 8 and 16 UAVs, with the defaults;
+# a common start on ArduPilot at 3 m/s (3.33 s epochs, so holds are rounded to whole
+# seconds), PX4, and a UAV of speed 1/2; and one altitude for all, where the drift report
+# must warn of every pair that meets.
+fly=()
+geo_args=(--geo-lat 47.3977 --geo-lon 8.5456 --cell-size "$cell_size" --rotation 15)
+plan_into() {
+    local dir="$1"; shift
+    "$bin" plan "$@" --seed 7 --export "$out/fly/$dir" "${geo_args[@]}" \
+        >"$out/fly/$dir.json" 2>>"$out/stderr.txt" ||
+        { cat "$out/stderr.txt" >&2; echo "0 passed, 1 failed"; exit 1; }
+    fly+=("$out/fly/$dir")
+}
+mkdir -p "$out/fly"
+for map in 1 2 3 4 5 6; do
+    plan_into "map$map" "maps/map$map.txt" --uavs 4 --restarts 4
+done
+for seed in 8 16; do
+    "$venv/bin/python" - "$seed" "$out/fly/random-$seed.txt" "$out/fly/random-$seed.starts" <<'PY'
+import random, sys
+from collections import deque
+uavs, path, starts_path = int(sys.argv[1]), sys.argv[2], sys.argv[3]
+rng = random.Random(uavs)
+height, width = 24, 26
+free = [[rng.random() > 0.2 for _ in range(width)] for _ in range(height)]
+free[height // 2][0] = True
+# Keep the part reachable from the pad at the west edge; the swarm starts there.
+seen, queue, order = {(height // 2, 0)}, deque([(height // 2, 0)]), []
+while queue:
+    r, c = queue.popleft()
+    order.append((r, c))
+    for nr, nc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+        if 0 <= nr < height and 0 <= nc < width and free[nr][nc] and (nr, nc) not in seen:
+            seen.add((nr, nc))
+            queue.append((nr, nc))
+open(path, "w").write("\n".join("".join("." if (r, c) in seen else "#" for c in range(width)) for r in range(height)) + "\n")
+open(starts_path, "w").write(" ".join(f"--start {r},{c}" for r, c in order[:uavs]))
+PY
+    # shellcheck disable=SC2046
+    # A short search: the UAVs fly over each other's cells to get out of the pad.
+    plan_into "random-$seed" "$out/fly/random-$seed.txt" --uavs "$seed" --restarts 1 --budget 2000 \
+        $(cat "$out/fly/random-$seed.starts")
+done
+plan_into clock maps/map6.txt --uavs 4 --speed 3 --start-time 2026-12-15T07:30:00Z
+plan_into px4 maps/map4.txt --uavs 3 --firmware px4 --end-action rtl
+plan_into slow maps/map3.txt --uavs 3 --uav-speed 1 --uav-speed 1/2
+# shellcheck disable=SC2046
+plan_into one-layer "$out/fly/random-8.txt" --uavs 8 --restarts 1 --budget 2000 --altitude-step 0 \
+    $(cat "$out/fly/random-8.starts")
+fly[-1]="$out/fly/one-layer:one-layer"
+"$venv/bin/python" "$here/fly.py" "$cell_size" "${fly[@]}" || status=1
+exit "$status"

@@ -1,4 +1,5 @@
-//! The exports of a job's plan: GeoJSON, QGroundControl `.plan`, `QGC WPL 110` and SVG, and
+//! The exports of a job's plan: GeoJSON, QGroundControl `.plan`, `QGC WPL 110`, SVG, KML and
+//! the missions ZIP, and
 //! the problems of a job without a plan, without `geo`, or without the UAV asked for.
 
 use reqwest::StatusCode;
@@ -173,6 +174,87 @@ async fn map6_with_four_uavs_and_a_geo_exports_in_every_format() {
     assert!(svg.contains("<svg"), "{svg}");
     assert_eq!(svg.matches(r#"<polyline class="path""#).count(), 4);
 
+    // KML for Google Earth: a gx:Track per UAV, as many times as positions.
+    let kml = export(
+        &app,
+        &format!("/v1/jobs/{id}/plan.kml"),
+        "application/vnd.google-earth.kml+xml",
+        &format!("gaswarm-{id}-plan.kml"),
+    )
+    .await;
+    let document = roxmltree::Document::parse(&kml).expect("KML is XML");
+    let tracks: Vec<_> = document
+        .descendants()
+        .filter(|n| n.has_tag_name(("http://www.google.com/kml/ext/2.2", "Track")))
+        .collect();
+    assert_eq!(tracks.len(), 4, "{kml}");
+    for track in tracks {
+        let count = |name: &str| {
+            track
+                .children()
+                .filter(|n| n.tag_name().name() == name)
+                .count()
+        };
+        assert!(
+            count("when") >= 1 && count("when") == count("coord"),
+            "{kml}"
+        );
+    }
+
+    // One download: every UAV's files, the GeoJSON, the KML and the manifest.
+    let response = app
+        .client
+        .get(app.url(&format!("/v1/jobs/{id}/missions.zip")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), StatusCode::OK);
+    assert_eq!(response.headers()["content-type"], "application/zip");
+    assert!(
+        response.headers()["content-disposition"]
+            .to_str()
+            .unwrap()
+            .ends_with(&format!("filename=\"gaswarm-{id}-missions.zip\"")),
+    );
+    let bytes = response.bytes().await.unwrap();
+    let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes.to_vec())).expect("a ZIP");
+    let mut names: Vec<String> = archive
+        .file_names()
+        .map(|name| name.unwrap().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "manifest.json",
+            "plan.geojson",
+            "plan.kml",
+            "uav-0.plan",
+            "uav-0.waypoints",
+            "uav-1.plan",
+            "uav-1.waypoints",
+            "uav-2.plan",
+            "uav-2.waypoints",
+            "uav-3-delta.plan",
+            "uav-3-delta.waypoints"
+        ]
+    );
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut archive.by_name("manifest.json").unwrap(), &mut text)
+        .unwrap();
+    let manifest: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(manifest["job"], id.as_str());
+    assert_eq!(manifest["label"], "map6 on Earth");
+    let uavs = manifest["uavs"].as_array().unwrap();
+    assert_eq!(uavs.len(), 4);
+    assert_eq!(uavs[3]["vehicle"], "delta");
+    assert_eq!(uavs[3]["sysid"], 14);
+    for (uav, entry) in uavs.iter().enumerate() {
+        assert_eq!(entry["altitude_m"], 25.0 + 3.0 * uav as f64, "{entry}");
+        assert_eq!(entry["speed_m_s"], 4.0, "{entry}");
+        assert!(entry["flight_time_s"].as_f64().unwrap() > entry["route_s"].as_f64().unwrap());
+    }
+
     // A UAV the plan does not have, and one that is no number.
     let response = app
         .client
@@ -203,6 +285,8 @@ async fn without_geo_the_geographic_exports_say_geo_is_needed_and_the_svg_is_ser
         format!("/v1/jobs/{id}/plan.geojson"),
         format!("/v1/jobs/{id}/uavs/0/mission.plan"),
         format!("/v1/jobs/{id}/uavs/1/mission.waypoints"),
+        format!("/v1/jobs/{id}/plan.kml"),
+        format!("/v1/jobs/{id}/missions.zip"),
     ] {
         let response = app.client.get(app.url(&path)).send().await.unwrap();
         let problem = assert_problem(response, 409, Some("geo")).await;
