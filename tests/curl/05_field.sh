@@ -53,6 +53,23 @@ for uav in 0 1 2; do
   expect_status 200
 done
 
+step "or all of them in one ZIP, with the KML and a manifest"
+request GET "/v1/jobs/$ID/missions.zip" >/dev/null
+expect_status 200
+[[ "$(header content-type)" == "application/zip" ]] || fail "missions.zip is $(header content-type)"
+python3 - "$WORK/body" <<'PY' || fail "missions.zip does not hold every UAV's files"
+import json, sys, zipfile
+
+archive = zipfile.ZipFile(sys.argv[1])
+names = set(archive.namelist())
+expected = {"manifest.json", "plan.geojson", "plan.kml"} | {f"uav-{u}.{ext}" for u in range(3) for ext in ("plan", "waypoints")}
+assert names == expected, sorted(names)
+manifest = json.loads(archive.read("manifest.json"))
+assert [u["uav"] for u in manifest["uavs"]] == [0, 1, 2], manifest
+assert len({u["altitude_m"] for u in manifest["uavs"]}) == 3, "each UAV on its own layer"
+print(f"{len(names)} files, flight times {[u['flight_time_s'] for u in manifest['uavs']]} s")
+PY
+
 step "every waypoint lies inside the field and outside the pond and the house"
 python3 - "$WORK" <<'PY' || fail "a waypoint lies outside the field or in a no-go zone"
 import json, sys, pathlib
