@@ -237,8 +237,11 @@ paths:
       operationId: exportQgcPlan
       summary: One UAV's mission as a QGroundControl .plan file
       description: |
-        MAV_CMD_NAV_WAYPOINT items at the mission altitude (frame 3, relative to home) at the route's start, turns, waits and end, with hold times where the plan makes the UAV wait; `plannedHomePosition` at the UAV's start; cruise and hover speed from `geo.speed_m_s`.
-        Needs the mission's `geo`.
+        A flyable mission for the mission's `flight.firmware` (`firmwareType` 3 ArduPilot or 12 PX4, `vehicleType` 2): NAV_TAKEOFF to the UAV's altitude (`altitude_m + uav x altitude_step_m`) at its start cell, DO_CHANGE_SPEED to its own ground speed (`speed_m_s / period`), with a camera DO_MOUNT_CONTROL (gimbal down), with `start_time` on ArduPilot NAV_DELAY until that UTC time, then NAV_WAYPOINT items (frame 3, relative to home) at the route's start, turns, waits and end with hold times where the plan makes the UAV wait (whole seconds on ArduPilot, rounded up so the UAV is never early), DO_SET_CAM_TRIGG_DIST on after the first and off after the last, and the end action (NAV_LAND at the last cell, NAV_RETURN_TO_LAUNCH or NAV_LOITER_UNLIM).
+        `geoFence` holds the free area around the UAV's start as an inclusion polygon and the obstacles inside it as exclusion polygons; `plannedHomePosition` is the UAV's start.
+        Mission Planner reads it too: ArduPilot files carry no null and whole-number `cruiseSpeed`/`hoverSpeed`.
+        The member `gaswarm` names the job, label, UAV, vehicle, altitude, speed, end action, start and the timing notes; with a named vehicle the file is `gaswarm-<id>-uav-<uav>-<name>.plan`.
+        Needs the mission's `geo` (or `field`).
       parameters:
         - $ref: '#/components/parameters/JobId'
         - $ref: '#/components/parameters/Uav'
@@ -284,7 +287,7 @@ paths:
       operationId: exportSvg
       summary: A picture of the plan
       description: |
-        The map, its obstacles and each UAV's path in its own colour, with start markers, epoch ticks and a legend.
+        The map, its obstacles and each UAV's path in its own colour, with start markers, epoch ticks (one label per cell, listing every epoch a UAV enters it) and a legend; with a georeference, a north arrow and a scale bar.
         Needs no `geo`.
       parameters:
         - $ref: '#/components/parameters/JobId'
@@ -296,6 +299,50 @@ paths:
           content:
             image/svg+xml:
               schema: { type: string }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '409': { $ref: '#/components/responses/ExportConflict' }
+  /v1/jobs/{id}/plan.kml:
+    get:
+      tags: [exports]
+      operationId: exportKml
+      summary: The plan as KML for Google Earth
+      description: |
+        Per UAV a Placemark with a `gx:Track`: the route's positions at the UAV's altitude (`relativeToGround`), each with the plan's time (`when`: UTC from `flight.start_time`, else counted from 1970-01-01T00:00:00Z and said so in the description), so Google Earth's time slider replays the swarm.
+        Needs the mission's `geo` (or `field`).
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The KML document.
+          headers:
+            Content-Disposition: { $ref: '#/components/headers/Attachment' }
+          content:
+            application/vnd.google-earth.kml+xml:
+              schema: { type: string }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '409': { $ref: '#/components/responses/ExportConflict' }
+  /v1/jobs/{id}/missions.zip:
+    get:
+      tags: [exports]
+      operationId: exportMissionsZip
+      summary: Every UAV's mission files in one ZIP
+      description: |
+        One download for the operator: every UAV's `.plan` and `.waypoints` (named `uav-N.plan`, or `uav-N-NAME.plan` with a named vehicle), `plan.geojson`, `plan.kml` and `manifest.json`: per UAV its vehicle and system id, altitude, ground speed, flight time (take-off, route with holds, landing), route time, hold deviation, expected drift, margin and drift warning, and the firmware, end action, start time and warnings of the whole plan.
+        Needs the mission's `geo` (or `field`).
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The ZIP archive (deflate).
+          headers:
+            Content-Disposition: { $ref: '#/components/headers/Attachment' }
+          content:
+            application/zip:
+              schema: { type: string, contentMediaType: application/zip }
         '400': { $ref: '#/components/responses/BadRequest' }
         '404': { $ref: '#/components/responses/NotFound' }
         '401': { $ref: '#/components/responses/Unauthorized' }
@@ -585,8 +632,39 @@ components:
           type: array
           items: { type: number, exclusiveMinimum: 0, maximum: 1 }
           examples: [[1, 0.5]]
-        label: { type: string, maxLength: 200, description: Free text echoed back. }
+        label: { type: string, maxLength: 200, description: 'Free text echoed back, and written into the mission files.' }
         geo: { $ref: '#/components/schemas/Geo' }
+        flight: { $ref: '#/components/schemas/Flight' }
+    Flight:
+      description: |
+        How the plan is flown, for a mission with `map` + `geo` or with a `field` alike; every member is optional.
+        `altitude_m` and `speed_m_s` may also be given in their older places, `geo` or `field`; a setting given in two places with two values answers 422 at `flight.altitude_m` (or `flight.speed_m_s`).
+        A bad value answers 422 naming the member, e.g. `flight.vehicles[0].sysid` with pointer `/flight/vehicles/0/sysid`.
+      type: object
+      additionalProperties: false
+      properties:
+        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: UAV 0's altitude above home in metres. }
+        altitude_step_m: { type: number, minimum: 0, description: 'UAV i flies at altitude_m + i x altitude_step_m, so each UAV has its own layer; 0 flies every UAV at altitude_m. Default 3 (0 for one UAV; for a swarm that 3 m would lift above 500 m, the largest step that fits). The top layer must stay at most 500 m up.' }
+        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed of a UAV of speed 1 in metres per second; a UAV of speed 1/p flies at speed_m_s / p. An epoch lasts cell_size_m / speed_m_s seconds.' }
+        end_action: { type: string, enum: [land, rtl, loiter], default: land, description: 'After the last cell: land there (at the start with return_to_start; the plan keeps that cell to the UAV, so the descent crosses nobody and stays in the geofence), return to launch (a straight line at the autopilot''s return altitude, which may cross no-go zones and other UAVs), or hover until the operator acts.' }
+        firmware: { type: string, enum: [ardupilot, px4], default: ardupilot, description: 'ardupilot: firmwareType 3, whole-second holds (rounded up, never early; the deviation is reported), NAV_DELAY to a UTC time, yaw 0 (unused by ArduCopter); px4: firmwareType 12, fractional holds, yaw NaN (null in .plan), no clock-time delay (timing relative to each take-off).' }
+        start_time: { type: string, format: date-time, description: 'Common start, UTC in RFC 3339 ending in Z (e.g. 2026-12-15T07:30:00Z): ArduPilot missions wait for that time of day after take-off (NAV_DELAY), so the epochs line up.' }
+        camera:
+          type: object
+          additionalProperties: false
+          properties:
+            trigger_distance_m: { type: number, exclusiveMinimum: 0, maximum: 1000, description: 'DO_SET_CAM_TRIGG_DIST on at the first cell and off after the last, with the gimbal pointing down (DO_MOUNT_CONTROL).' }
+        vehicles:
+          description: The vehicles that fly the UAVs; their names go into the files' names.
+          type: array
+          items:
+            type: object
+            additionalProperties: false
+            required: [uav, sysid]
+            properties:
+              uav: { type: integer, minimum: 0, description: 'The UAV of the plan, from 0; each at most once.' }
+              sysid: { type: integer, minimum: 1, maximum: 255, description: 'MAVLink system id; each at most once.' }
+              name: { type: string, pattern: '^[A-Za-z0-9_-]{1,32}$' }
     Geo:
       description: |
         Where the grid lies on Earth and how it is flown; the geographic exports (GeoJSON, QGroundControl plan, WPL) need it.
@@ -605,8 +683,8 @@ components:
             lon: { type: number, minimum: -180, maximum: 180, description: WGS 84 longitude in degrees. }
         cell_size_m: { type: number, minimum: 0.1, maximum: 1000, description: The side of a cell in metres. }
         rotation_deg: { type: number, default: 0, description: 'Azimuth of the grid''s up (decreasing rows), clockwise from true north, in degrees.' }
-        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: Flight altitude above home in metres. }
-        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second; an epoch lasts cell_size_m / speed_m_s seconds.' }
+        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: 'Flight altitude above home in metres (the older place of flight.altitude_m).' }
+        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second; an epoch lasts cell_size_m / speed_m_s seconds (the older place of flight.speed_m_s).' }
         projection_centre:
           description: 'With it, the grid''s metres are the plane of an azimuthal equidistant projection about this point on the WGS 84 ellipsoid (geodesics, under 1 mm per km within 20 km of it) instead of the tangent plane at the origin; a grid derived from a field has one. Without it, a grid whose far corner the tangent plane would put more than a tenth of a cell off is refused (422, geo); with it, every corner must lie within 100 km of this point. No corner may lie past 85 degrees of latitude.'
           $ref: '#/components/schemas/LatLon'
@@ -645,8 +723,8 @@ components:
             - { type: number }
             - { type: string, enum: [auto] }
         rule: { type: string, enum: [centre, cell_clear], default: centre, description: 'centre: a free cell''s centre is inside the field and outside the no-go zones; cell_clear: also no part of a free cell lies in a no-go zone.' }
-        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: Flight altitude above home in metres. }
-        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: Ground speed in metres per second. }
+        altitude_m: { type: number, exclusiveMinimum: 0, maximum: 500, default: 30, description: 'Flight altitude above home in metres (the older place of flight.altitude_m).' }
+        speed_m_s: { type: number, exclusiveMinimum: 0, maximum: 50, default: 5, description: 'Ground speed in metres per second (the older place of flight.speed_m_s).' }
     FieldReport:
       description: What a field became on its grid (written by the server; not to be sent).
       readOnly: true
