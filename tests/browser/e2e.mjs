@@ -121,6 +121,9 @@ test('map6 with 4 UAVs: submitted, followed live, drawn, with its downloads', as
   await page.fill('#geo-lat', '47.3977');
   await page.fill('#geo-lon', '8.5456');
   await page.fill('#geo-cell', '10');
+  await page.selectOption('#flight-end', 'rtl');
+  await page.fill('#label', 'page test');
+  await page.fill('#seed', '7');
   await page.click('#submit');
   await waitStatus(page, 'succeeded');
   // The drawing: one path per UAV, each with its start marker, in the plan's own colours.
@@ -130,12 +133,30 @@ test('map6 with 4 UAVs: submitted, followed live, drawn, with its downloads', as
   check((await page.locator('#plan svg circle.start').count()) === 4, 'four start markers');
   const colours = new Set(await paths.evaluateAll((lines) => lines.map((line) => line.getAttribute('stroke'))));
   check(colours.size === 4, `paths share colours: ${[...colours]}`);
-  const epochs = await page.textContent('#epochs');
-  check(/^\d+ \(lower bound \d+, /.test(epochs), `epochs shown as ${JSON.stringify(epochs)}`);
   const jobId = await page.textContent('#job-id');
   check(/^[0-9a-f-]{36}$/.test(jobId), `job id ${jobId}`);
-  // SVG, GeoJSON, and a .plan and .waypoints per UAV.
-  check((await page.locator('#download-list a').count()) === 10, 'ten downloads');
+  const epochs = await page.textContent('#epochs');
+  check(/^\d+ \(lower bound \d+, /.test(epochs), `epochs shown as ${JSON.stringify(epochs)}`);
+
+  // The bundle, SVG, GeoJSON, KML, and a .plan and .waypoints per UAV.
+  check((await page.locator('#download-list a').count()) === 12, 'twelve downloads');
+  check(/^\d+\.\d min \(\d+ epochs of 2\.0 s\)/.test(await page.textContent('#flight-time')), `flight time ${await page.textContent('#flight-time')}`);
+  // The options reached the job: its flight ends with a return to launch.
+  const stored = await page.evaluate(async (id) => (await fetch(`/v1/jobs/${id}`)).json(), jobId);
+  check(stored.request.flight.end_action === 'rtl' && stored.request.label === 'page test' && stored.request.ga.seed === 7, `request ${JSON.stringify(stored.request)}`);
+  // The replay: at the last epoch every UAV is on its last cell.
+  await page.locator('#replay:not([hidden])').waitFor({ timeout: DEADLINE_MS });
+  const last = stored.result.epochs;
+  await page.locator('#replay-epoch').fill(String(last));
+  check((await page.textContent('#replay-label')) === `epoch ${last} of ${last}`, 'replay label');
+  const cells = await page.locator('#replay-view circle.uav').evaluateAll((dots) => dots.map((dot) => dot.getAttribute('data-cell')));
+  const expected = stored.result.paths.map((path) => path.cells[path.cells.length - 1].join(','));
+  check(JSON.stringify(cells) === JSON.stringify(expected), `replay cells ${cells} vs ${expected}`);
+  await page.locator('#replay-epoch').fill('0');
+  const starts = await page.locator('#replay-view circle.uav').evaluateAll((dots) => dots.map((dot) => dot.getAttribute('data-cell')));
+  check(JSON.stringify(starts) === JSON.stringify(stored.result.paths.map((path) => path.start.join(','))), `replay starts ${starts}`);
+  await page.click('#replay-play');
+  await page.waitForFunction(() => document.getElementById('replay-epoch').value !== '0', null, { timeout: DEADLINE_MS });
   await page.screenshot({ path: join(ARTEFACTS, 'map6-4-uavs.png'), fullPage: true });
 
   const [download] = await Promise.all([
@@ -213,7 +234,7 @@ test('a GeoJSON field with a pond and a no-go file: previewed on its grid, plann
   await waitStatus(page, 'succeeded');
   await page.locator('#plan svg polyline.path').nth(2).waitFor({ timeout: DEADLINE_MS });
   // A field carries its own georeference: GeoJSON and ground-station files for every UAV.
-  check((await page.locator('#download-list a').count()) === 8, 'eight downloads');
+  check((await page.locator('#download-list a').count()) === 10, 'ten downloads');
   await page.screenshot({ path: join(ARTEFACTS, 'field.png'), fullPage: true });
   check(errors.length === 0, `page errors: ${errors}`);
   await page.close();

@@ -143,6 +143,12 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     let url = fresh_database(&test_server_url()).await;
     let mut a = Replica::start(&url, &["--lease", "5s"]).await;
     let b = Replica::start(&url, &["--lease", "5s"]).await;
+    // A job that runs until cancelled first, on A: it is surely running on A when A is
+    // killed, so it must run again on B (a 1 s job may end in the instant between the look
+    // and the kill); there it is cancelled.
+    let mut long = second_mission(100);
+    long["ga"]["generations"] = json!(1_000_000);
+    let long = a.app.submit(&long).await["id"].as_str().unwrap().to_owned();
     let mut ids = Vec::new();
     for seed in 0..50 {
         let replica = if seed % 2 == 0 { &a.app } else { &b.app };
@@ -153,10 +159,8 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
                 .to_owned(),
         );
     }
-    // Kill A while it plans.
-    a.app
-        .wait_until(|| async { metric(&a.app, "gaswarm_workers_busy").await >= 1.0 })
-        .await;
+    // Kill A while it plans the long job.
+    a.app.wait_running(&long).await;
     a.kill();
     let killed = std::time::Instant::now();
     // What A finished is in the store now; B's counter moves while it works, so read the
@@ -171,7 +175,18 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     };
     let finished_by_a = stored_then - b_then;
 
-    let mut rerun = 0;
+    let again = b
+        .app
+        .wait_for_job(&long, |job| {
+            job["status"] == "running" && job["attempts"] == 2
+        })
+        .await;
+    assert_eq!(again["attempts"], 2, "{again}");
+    b.app.cancel(&long).await;
+    let cancelled = b.app.wait_finished(&long).await;
+    assert_eq!(cancelled["status"], "cancelled", "{cancelled}");
+
+    let mut rerun = 1;
     for id in &ids {
         let job = b.app.wait_finished(id).await;
         assert_eq!(job["status"], "succeeded", "{job}");
@@ -195,15 +210,16 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     // Figures for docs/reliability.md (printed with --nocapture; nothing is asserted on time).
     eprintln!(
         "figures: A finished {finished_by_a} before the kill, B the other {}; {rerun} ran \
-         again on B; all 50 done {:.1} s after the kill",
-        50.0 - finished_by_a,
+         again on B; all {} done {:.1} s after the kill",
+        ids.len() as f64 - finished_by_a,
+        ids.len(),
         killed.elapsed().as_secs_f64()
     );
-    // Every job ended once: A's ends plus B's make 50, and none was ended twice.
+    // Every job ended once: A's ends plus B's make all 50, and none was ended twice.
     let b_total = metric(&b.app, succeeded).await;
     assert_eq!(
         finished_by_a + b_total,
-        50.0,
+        ids.len() as f64,
         "A {finished_by_a}, B {b_total}"
     );
     assert_eq!(metric(&b.app, "gaswarm_queue_depth").await, 0.0);

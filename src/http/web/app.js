@@ -109,15 +109,31 @@ function launchFromForm() {
   return points;
 }
 
-/** The altitude and speed inputs, as far as they are filled in. */
+/** The mission's `flight`: the inputs that are filled in (the server's defaults for the rest). */
 function flightFromForm() {
   const flight = {};
-  const optional = { altitude_m: 'geo-alt', speed_m_s: 'geo-speed' };
-  for (const [name, id] of Object.entries(optional)) {
+  const numbers = { altitude_m: 'geo-alt', altitude_step_m: 'flight-step', speed_m_s: 'geo-speed' };
+  for (const [name, id] of Object.entries(numbers)) {
     const value = numberIn(id);
     if (value !== undefined) flight[name] = value;
   }
+  const choices = { end_action: 'flight-end', firmware: 'flight-firmware', start_time: 'flight-start' };
+  for (const [name, id] of Object.entries(choices)) {
+    const value = $(id).value.trim();
+    if (value !== '') flight[name] = value;
+  }
   return flight;
+}
+
+/** The label and seed, where given. */
+function jobFromForm(mission) {
+  const label = $('label').value.trim();
+  if (label !== '') mission.label = label;
+  const seed = numberIn('seed');
+  if (seed !== undefined) mission.ga = { seed };
+  const flight = flightFromForm();
+  if (Object.keys(flight).length) mission.flight = flight;
+  return mission;
 }
 
 /** The CreateJobRequest the form describes. */
@@ -125,10 +141,10 @@ function missionFromForm() {
   const uavs = Number($('uavs').value);
   const planner = $('planner').value;
   if ($('source').value === 'field') {
-    const mission = { field: { ...fieldFromForm(), ...flightFromForm() }, uavs, planner };
+    const mission = { field: fieldFromForm(), uavs, planner };
     const launch = launchFromForm();
     if (launch.length) mission.launch = launch;
-    return mission;
+    return jobFromForm(mission);
   }
   const name = $('map-name').value;
   const map = name
@@ -139,12 +155,12 @@ function missionFromForm() {
   const lon = numberIn('geo-lon');
   const cellSize = numberIn('geo-cell');
   if (lat !== undefined || lon !== undefined || cellSize !== undefined) {
-    const geo = { origin: { lat, lon }, cell_size_m: cellSize, ...flightFromForm() };
+    const geo = { origin: { lat, lon }, cell_size_m: cellSize };
     const rotation = numberIn('geo-rotation');
     if (rotation !== undefined) geo.rotation_deg = rotation;
     mission.geo = geo;
   }
-  return mission;
+  return jobFromForm(mission);
 }
 
 function onSourceChoice() {
@@ -403,6 +419,7 @@ function showJob(job) {
     const generations = plan.stats.generations;
     $('generation').textContent = `${generations} generation${generations === 1 ? '' : 's'}, stopped: ${stop}`;
     if (plan.stats.stop_reason !== 'cancelled') $('progress').value = $('progress').max;
+    $('flight-time').textContent = flightTime(job);
   }
   if (job.status === 'failed' && job.error) showError(`The job failed: ${job.error.detail}`);
 }
@@ -469,7 +486,91 @@ async function finish(job) {
   if (job.result) {
     await drawPlan(job.id);
     showDownloads(job);
+    showReplay(job);
   }
+}
+
+/** The plan's flight time in minutes, where the mission says where it flies (an epoch is a
+ * cell side at the UAVs' ground speed). */
+function flightTime(job) {
+  const geo = job.request.geo;
+  if (!geo) return 'needs a georeference';
+  const speed = job.request.flight?.speed_m_s ?? geo.speed_m_s ?? 5;
+  const epochSeconds = geo.cell_size_m / speed;
+  const minutes = (job.result.epochs * epochSeconds) / 60;
+  return `${minutes.toFixed(1)} min (${job.result.epochs} epochs of ${epochSeconds.toFixed(1)} s), take-off and landing not included`;
+}
+
+/** The plan picture's colours (Tableau 10, as `export::uav_colour`), so a UAV keeps its colour. */
+const UAV_COLOURS = ['#4e79a7', '#f28e2b', '#e15759', '#76b7b2', '#59a14f', '#edc948', '#b07aa1', '#ff9da7', '#9c755f', '#bab0ac'];
+
+/** The replay: every UAV's cell at the chosen epoch over the map, and the cells seen so far. */
+const replay = { job: null, rows: [], timer: null };
+
+async function showReplay(job) {
+  stopReplay();
+  replay.job = job;
+  replay.rows = job.request.map.rows || [];
+  // A built-in map is stored by name: its rows come from the maps resource.
+  if (!replay.rows.length && job.request.map.name) {
+    const response = await api(`/v1/maps/${encodeURIComponent(job.request.map.name)}`);
+    if (response.ok) replay.rows = (await response.json()).rows;
+  }
+  const slider = $('replay-epoch');
+  slider.max = String(job.result.epochs);
+  slider.value = '0';
+  drawReplay();
+  $('replay').hidden = false;
+}
+
+function drawReplay() {
+  const { job } = replay;
+  if (!job) return;
+  const t = Number($('replay-epoch').value);
+  const { rows } = replay;
+  const height = rows.length || 1 + Math.max(...job.result.paths.flatMap((p) => p.cells.map(([r]) => r)));
+  const width = rows[0]?.length || 1 + Math.max(...job.result.paths.flatMap((p) => p.cells.map(([, c]) => c)));
+  const svg = svgElement('svg', { viewBox: `0 0 ${width} ${height}`, class: 'replay', role: 'img', 'aria-label': `the swarm at epoch ${t}` });
+  const seen = new Set();
+  for (const path of job.result.paths) {
+    for (const [r, c] of path.cells.slice(0, t + 1)) seen.add(`${r},${c}`);
+  }
+  if (rows.length) {
+    svg.append(svgElement('path', { class: 'free', d: cellRuns(rows, (r, c, ch) => ch !== '#' && !seen.has(`${r},${c}`)) }));
+    svg.append(svgElement('path', { class: 'seen', d: cellRuns(rows, (r, c) => seen.has(`${r},${c}`)) }));
+  }
+  job.result.paths.forEach((path, uav) => {
+    const [r, c] = path.cells[Math.min(t, path.cells.length - 1)];
+    const colour = UAV_COLOURS[uav % UAV_COLOURS.length];
+    const marker = svgElement('circle', { class: 'uav', cx: c + 0.5, cy: r + 0.5, r: 0.42, fill: colour, 'data-uav': uav, 'data-cell': `${r},${c}` });
+    svg.append(marker);
+  });
+  $('replay-view').replaceChildren(svg);
+  $('replay-label').textContent = `epoch ${t} of ${job.result.epochs}`;
+}
+
+function stopReplay() {
+  if (replay.timer) clearInterval(replay.timer);
+  replay.timer = null;
+  $('replay-play').textContent = 'Play';
+}
+
+function toggleReplay() {
+  if (replay.timer) {
+    stopReplay();
+    return;
+  }
+  const slider = $('replay-epoch');
+  if (Number(slider.value) >= Number(slider.max)) slider.value = '0';
+  $('replay-play').textContent = 'Pause';
+  replay.timer = setInterval(() => {
+    if (Number(slider.value) >= Number(slider.max)) {
+      stopReplay();
+      return;
+    }
+    slider.value = String(Number(slider.value) + 1);
+    drawReplay();
+  }, 200);
 }
 
 /** Draws the server's SVG of the plan inline, so its paths are part of the page. */
@@ -491,7 +592,9 @@ function showDownloads(job) {
   const base = `/v1/jobs/${job.id}`;
   const links = [['Picture (SVG)', `${base}/plan.svg`]];
   if (job.request.geo) {
+    links.unshift(['Every mission, one file (ZIP)', `${base}/missions.zip`]);
     links.push(['GeoJSON', `${base}/plan.geojson`]);
+    links.push(['KML (Google Earth)', `${base}/plan.kml`]);
     for (const path of job.result.paths) {
       links.push([`UAV ${path.uav}: QGroundControl .plan`, `${base}/uavs/${path.uav}/mission.plan`]);
       links.push([`UAV ${path.uav}: .waypoints (QGC WPL 110)`, `${base}/uavs/${path.uav}/mission.waypoints`]);
@@ -556,7 +659,10 @@ async function submit(event) {
   }
   const job = await response.json();
   $('epochs').textContent = '–';
+  $('flight-time').textContent = '–';
   $('downloads').hidden = true;
+  $('replay').hidden = true;
+  stopReplay();
   $('plan').replaceChildren(Object.assign(document.createElement('p'), { className: 'hint', textContent: 'Planning…' }));
   showJob(job);
   current = { id: job.id, controller: new AbortController() };
@@ -585,6 +691,11 @@ $('source').addEventListener('change', onSourceChoice);
 $('field-file').addEventListener('change', (event) => loadFieldFile(event.target.files[0]));
 $('no-go-file').addEventListener('change', (event) => loadNoGoFile(event.target.files[0]));
 $('preview').addEventListener('click', preview);
+$('replay-epoch').addEventListener('input', () => {
+  stopReplay();
+  drawReplay();
+});
+$('replay-play').addEventListener('click', toggleReplay);
 $('field-drop').addEventListener('dragover', (event) => {
   event.preventDefault();
   $('field-drop').classList.add('over');
