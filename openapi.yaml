@@ -37,8 +37,9 @@ paths:
         with `Retry-After`.
         Work limits (`--max-map-side`, `--max-free-cells`, `--max-uavs`, `--max-population`,
         `--max-generations`, `--max-evaluations`, `--max-revisit-restarts`,
-        `--max-revisit-budget`, `--max-job-memory` against the job's estimated peak memory)
-        are refused with 422 naming the field and the flag.
+        `--max-revisit-budget`, `--max-job-memory` against the job's estimated peak memory,
+        `--max-time-limit` against `time_limit_s`) are refused with 422 naming the field and
+        the flag.
 
         With an `Idempotency-Key`, a retry with the same key and the same body answers 200 with
         the job made by the first request (its current state, `Idempotent-Replayed: true`) and
@@ -144,7 +145,7 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/Job' }
-              example: {"id":"01a27238-cbbc-736a-a089-4aea72f26743","status":"succeeded","created_at":"2026-12-14T01:44:14.524Z","started_at":"2026-12-14T01:44:14.527Z","finished_at":"2026-12-14T01:44:14.547Z","attempts":1,"cancel_requested":false,"label":"yard","progress":{"generation":10,"generations":10,"best_fitness":5,"evaluations":390},"request":{"map":{"rows":["...",".#.","..."]},"uavs":2,"planner":"paper","ga":{"population":20,"generations":10,"seed":7},"label":"yard"},"result":{"planner":"paper","uavs":2,"covered":true,"epochs":5,"lower_bound":3,"bounds":{"count":3,"distance":3,"parity":3},"optimal":false,"coverage":1.0,"gap_percent":66.67,"unvisited":[],"paths":[{"uav":0,"start":[0,0],"cells":[[0,0],[1,0],[2,0],[2,0],[2,0],[2,0]]},{"uav":1,"start":[2,0],"cells":[[2,0],[2,1],[2,2],[1,2],[0,2],[0,1]]}],"stats":{"generations":10,"best_generation":0,"evaluations":390,"elapsed_ms":15,"seed":7,"stop_reason":"generations"}},"error":null}
+              example: {"id":"01a27238-cbbc-736a-a089-4aea72f26743","status":"succeeded","created_at":"2026-12-14T01:44:14.524Z","started_at":"2026-12-14T01:44:14.527Z","finished_at":"2026-12-14T01:44:14.547Z","attempts":1,"cancel_requested":false,"label":"yard","progress":{"generation":10,"generations":10,"best_fitness":5,"evaluations":390},"request":{"map":{"rows":["...",".#.","..."]},"uavs":2,"planner":"paper","ga":{"population":20,"generations":10,"seed":7},"label":"yard"},"result":{"planner":"paper","uavs":2,"covered":true,"epochs":5,"lower_bound":3,"bounds":{"count":3,"distance":3,"parity":3},"optimal":false,"coverage":1.0,"gap_percent":66.67,"unvisited":[],"paths":[{"uav":0,"start":[0,0],"cells":[[0,0],[1,0],[2,0],[2,0],[2,0],[2,0]]},{"uav":1,"start":[2,0],"cells":[[2,0],[2,1],[2,2],[1,2],[0,2],[0,1]]}],"stats":{"generations":10,"best_generation":0,"evaluations":390,"elapsed_ms":15,"time_to_best_ms":15,"seed":7,"stop_reason":"generations"}},"error":null}
         '400': { $ref: '#/components/responses/BadRequest' }
         '404': { $ref: '#/components/responses/NotFound' }
   /v1/jobs/{id}/cancel:
@@ -584,6 +585,18 @@ components:
           type: array
           items: { type: number, exclusiveMinimum: 0, maximum: 1 }
           examples: [[1, 0.5]]
+        time_limit_s:
+          description: 'The search ends after this many seconds with the best plan found: the job succeeds with stop reason `time_limit`. At most the server''s `--max-time-limit` (1 h by default), else 422 naming `time_limit_s`. The job''s wall-time limit (`--job-timeout`) still applies. A run a shutdown interrupted gets the whole limit again when it restarts.'
+          type: number
+          exclusiveMinimum: 0
+          maximum: 31536000
+          examples: [30]
+        target_gap_pct:
+          description: 'The search ends as soon as the plan covers the map within this many percent of the lower bound (stop reason `target_gap`; `lower_bound` when it reaches the bound itself). 0, the default, stops only at the bound.'
+          type: number
+          minimum: 0
+          maximum: 1000
+          examples: [5]
         label: { type: string, maxLength: 200, description: Free text echoed back. }
         geo: { $ref: '#/components/schemas/Geo' }
     Geo:
@@ -830,14 +843,21 @@ components:
         stats:
           type: object
           additionalProperties: false
-          required: [generations, best_generation, evaluations, elapsed_ms, seed, stop_reason]
+          required: [generations, best_generation, evaluations, elapsed_ms, time_to_best_ms, seed, stop_reason]
           properties:
             generations: { type: integer, minimum: 0 }
             best_generation: { type: integer, minimum: 0 }
             evaluations: { type: integer, minimum: 0 }
             elapsed_ms: { type: integer, minimum: 0 }
+            time_to_best_ms:
+              description: Milliseconds from the start of the run to the first report of its best plan, measured by the worker.
+              type: integer
+              minimum: 0
             seed: { type: integer, minimum: 0 }
-            stop_reason: { type: string, enum: [lower_bound, generations, cancelled] }
+            stop_reason:
+              description: 'lower_bound: the plan is optimal; target_gap: it came within `target_gap_pct` of the lower bound; generations: the search ran its course; time_limit: `time_limit_s` ran out (the best plan found by then); cancelled: the run was cancelled or timed out (the best plan so far).'
+              type: string
+              enum: [lower_bound, target_gap, generations, time_limit, cancelled]
         note: { type: string }
     UavPath:
       type: object

@@ -2,14 +2,15 @@
 //! ground stations and maps.
 
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Args;
 
 use gaswarm::geo::GeoRef;
-use gaswarm::plan::{Cell, Grid, Mission, PlanOptions, Planner, Settings, solve};
+use gaswarm::plan::{Cell, Grid, Mission, PlanOptions, Planner, Settings, TargetGap, solve};
 use gaswarm::wire::{FieldSpec, LatLonView, PlanView, RotationView, RuleView};
 
 use super::args::{ExportArgs, GaArgs, RevisitArgs, parse_planner};
@@ -61,6 +62,14 @@ pub(crate) struct PlanArgs {
     pub speeds: Vec<u32>,
     #[command(flatten)]
     pub revisit: RevisitArgs,
+    /// End the search after this many seconds with the best plan found (stop reason
+    /// time_limit).
+    #[arg(long, value_name = "SECONDS", value_parser = parse_time_limit)]
+    pub time_limit: Option<Duration>,
+    /// End the search as soon as the plan is within this many percent of the lower bound
+    /// (stop reason target_gap).
+    #[arg(long, value_name = "PCT", value_parser = parse_target_gap)]
+    pub target_gap: Option<TargetGap>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -86,8 +95,30 @@ impl PlanArgs {
             self.ga.config()?,
             self.revisit.config()?,
         )?;
-        Ok(settings)
+        Ok(match self.target_gap {
+            Some(target_gap) => settings.with_target_gap(target_gap),
+            None => settings,
+        })
     }
+}
+
+/// Parses `--time-limit`: a positive number of seconds.
+pub(crate) fn parse_time_limit(text: &str) -> Result<Duration, String> {
+    text.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|&seconds| seconds > 0.0)
+        .and_then(|seconds| Duration::try_from_secs_f64(seconds).ok())
+        .ok_or_else(|| format!("{text:?} is not a time limit: write a number of seconds above 0"))
+}
+
+/// Parses `--target-gap`: a percentage of the lower bound.
+pub(crate) fn parse_target_gap(text: &str) -> Result<TargetGap, String> {
+    let pct = text
+        .trim()
+        .parse::<f64>()
+        .map_err(|_| format!("{text:?} is not a percentage"))?;
+    TargetGap::new(pct).map_err(|err| err.to_string())
 }
 
 /// Parses a speed `1/p` or `1` into the period `p`.
@@ -234,9 +265,42 @@ pub(crate) fn plan(args: &PlanArgs) -> Result<()> {
     let settings = args.settings(&mission).context("invalid settings")?;
     let pool = gaswarm::pool(args.threads)?;
     let started = Instant::now();
+    let millis = || u64::try_from(started.elapsed().as_millis()).unwrap_or(u64::MAX);
     let cancel = AtomicBool::new(false);
-    let plan = pool.install(|| solve(&mission, &settings, &cancel, |_| {}));
-    let view = PlanView::new(&plan, started.elapsed().as_millis() as u64);
+    let time_up = AtomicBool::new(false);
+    // Each progress report carries the best fitness so far: the last one that changed it
+    // marks the time to the best plan (the core has no clock).
+    let mut best_fitness = None;
+    let mut best_ms = 0;
+    let (done, finished) = mpsc::channel::<()>();
+    let plan = std::thread::scope(|scope| {
+        if let Some(limit) = args.time_limit {
+            let (cancel, time_up) = (&cancel, &time_up);
+            // Raises the stop at the deadline, unless the run ended first (its sender gone).
+            scope.spawn(move || {
+                if let Err(RecvTimeoutError::Timeout) = finished.recv_timeout(limit) {
+                    time_up.store(true, Ordering::SeqCst);
+                    cancel.store(true, Ordering::SeqCst);
+                }
+            });
+        }
+        let plan = pool.install(|| {
+            solve(&mission, &settings, &cancel, |progress| {
+                if best_fitness != Some(progress.best_fitness) {
+                    best_fitness = Some(progress.best_fitness);
+                    best_ms = millis();
+                }
+            })
+        });
+        drop(done);
+        plan
+    });
+    let plan = if time_up.load(Ordering::SeqCst) {
+        plan.stopped_for_time()
+    } else {
+        plan
+    };
+    let view = PlanView::new(&plan, millis(), best_ms);
     if args.render {
         eprint!("{}", super::render::render(mission.grid(), &plan));
     }
@@ -318,6 +382,35 @@ mod tests {
         assert!(format!("{err:#}").contains("--restarts"), "{err:#}");
         let err = settings(&["--planner", "paper", "--return-to-start"]).unwrap_err();
         assert!(format!("{err:#}").contains("return to start"), "{err:#}");
+    }
+
+    #[test]
+    fn search_budgets_are_parsed_and_checked() {
+        let got = settings(&["--target-gap", "5"]).unwrap();
+        assert_eq!(got.target_gap(), TargetGap::new(5.0).unwrap());
+        let argv = [
+            "gaswarm",
+            "plan",
+            "map.txt",
+            "--uavs",
+            "2",
+            "--time-limit",
+            "2.5",
+        ];
+        match Cli::try_parse_from(argv).unwrap().command {
+            Command::Plan(plan) => assert_eq!(plan.time_limit, Some(Duration::from_millis(2500))),
+            other => panic!("parsed {other:?}"),
+        }
+        for (flag, bad) in [
+            ("--time-limit", "0"),
+            ("--time-limit", "soon"),
+            ("--target-gap", "-1"),
+        ] {
+            let arg = format!("{flag}={bad}");
+            let argv = ["gaswarm", "plan", "map.txt", "--uavs", "2", &arg];
+            let err = Cli::try_parse_from(argv).unwrap_err().to_string();
+            assert!(err.contains(flag), "{err}");
+        }
     }
 
     #[test]

@@ -104,6 +104,10 @@ pub(crate) struct ServeArgs {
     /// refused with 422.
     #[arg(long, env = "GASWARM_MAX_JOB_MEMORY", default_value_t = gaswarm::wire::Limits::default().max_job_memory / gaswarm::wire::MIB)]
     pub max_job_memory: u64,
+    /// Longest search time budget a mission may ask for (time_limit_s, e.g. 90s, 1h); a
+    /// mission above it is refused with 422.
+    #[arg(long, env = "GASWARM_MAX_TIME_LIMIT", default_value_t = seconds(gaswarm::wire::Limits::default().max_time_limit.as_secs()))]
+    pub max_time_limit: humantime::Duration,
     /// Estimated memory of all running jobs together, in MiB: the oldest queued job waits
     /// until the running ones leave it room (0: no budget).
     #[arg(long, env = "GASWARM_JOBS_MEMORY", default_value_t = gaswarm::config::DEFAULT_MEMORY_BUDGET_MIB)]
@@ -213,6 +217,7 @@ impl ServeArgs {
             max_restarts: self.max_revisit_restarts,
             max_budget: self.max_revisit_budget,
             max_job_memory: self.max_job_memory.saturating_mul(gaswarm::wire::MIB),
+            max_time_limit: *self.max_time_limit,
         };
         settings.max_event_streams = self.max_event_streams;
         settings.max_event_streams_per_client = self.max_event_streams_per_client;

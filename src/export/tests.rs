@@ -51,6 +51,7 @@ pub(crate) fn plan_view(paths: &[&[CellView]]) -> PlanView {
             best_generation: 0,
             evaluations: 0,
             elapsed_ms: 0,
+            time_to_best_ms: 0,
             seed: 0,
             stop_reason: StopReasonView::Generations,
         },

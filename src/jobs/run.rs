@@ -8,7 +8,7 @@
 //! The methods around them only do the effects: the store, the live state, the logs.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Duration;
 
 use tokio::sync::oneshot::error::RecvError;
@@ -47,6 +47,8 @@ pub(super) struct Flags {
     pub user_cancel: bool,
     /// The job ran past its wall-time limit.
     pub timed_out: bool,
+    /// The mission's time limit (`time_limit_s`) ran out.
+    pub time_up: bool,
 }
 
 /// How a run ends.
@@ -63,7 +65,8 @@ pub(super) enum Ending {
 }
 
 /// Decides how a run ends. A stopped run was stopped by the wall-time limit (it fails, keeping
-/// its best plan), a user's cancel (it is cancelled, keeping its best plan), or else a
+/// its best plan), a user's cancel (it is cancelled, keeping its best plan), the mission's
+/// time limit (it succeeds with its best plan, stop reason `time_limit`), or else a
 /// shutdown, the only other source of the stop flag (it is queued again). A run that
 /// completed succeeds, even if its time ran out meanwhile.
 ///
@@ -77,12 +80,18 @@ pub(super) fn decide(worked: Worked, flags: Flags, job_timeout: Option<Duration>
         Worked::Planned(StopReason::Cancelled) if flags.timed_out => {
             failed(timeout_problem(job_timeout.unwrap_or_default()))
         }
-        Worked::Planned(StopReason::Cancelled) if !flags.user_cancel => Ending::Requeue,
-        Worked::Planned(StopReason::Cancelled) => Ending::Finish {
+        Worked::Planned(StopReason::Cancelled) if flags.user_cancel => Ending::Finish {
             status: JobStatus::Cancelled,
             problem: None,
         },
-        Worked::Planned(StopReason::LowerBound | StopReason::Generations) => Ending::Finish {
+        Worked::Planned(StopReason::Cancelled) if !flags.time_up => Ending::Requeue,
+        Worked::Planned(
+            StopReason::Cancelled
+            | StopReason::TimeLimit
+            | StopReason::LowerBound
+            | StopReason::TargetGap
+            | StopReason::Generations,
+        ) => Ending::Finish {
             status: JobStatus::Succeeded,
             problem: None,
         },
@@ -162,6 +171,19 @@ impl Jobs {
                     return;
                 }
             };
+            // The mission's time limit raises the same stop as the wall-time limit, with its
+            // own flag so the run ends `succeeded` with its best plan. It counts from this
+            // run's start: a run a shutdown interrupted gets its whole budget again.
+            let time_up = Arc::new(AtomicBool::new(false));
+            let _time_limit = input.time_limit.map(|limit| {
+                let live = Arc::clone(&live);
+                let time_up = Arc::clone(&time_up);
+                AbortOnDrop(tokio::spawn(async move {
+                    tokio::time::sleep(limit).await;
+                    time_up.store(true, Ordering::SeqCst);
+                    live.cancel.store(true, Ordering::SeqCst);
+                }))
+            });
             let progress = {
                 let live = Arc::clone(&live);
                 let jobs = Arc::clone(&jobs);
@@ -188,6 +210,7 @@ impl Jobs {
             let flags = Flags {
                 user_cancel: live.user_cancel.load(Ordering::SeqCst),
                 timed_out: live.timed_out.load(Ordering::SeqCst),
+                time_up: time_up.load(Ordering::SeqCst),
             };
             let (status, problem) =
                 match decide(Worked::of(&outcome), flags, jobs.config.job_timeout) {
@@ -198,8 +221,18 @@ impl Jobs {
                     Ending::Finish { status, problem } => (status, problem),
                 };
             let mut result = None;
-            match &outcome {
-                Ok(Outcome::Planned { plan, elapsed_ms }) => {
+            match outcome {
+                Ok(Outcome::Planned {
+                    plan,
+                    elapsed_ms,
+                    best_ms,
+                }) => {
+                    // A run the mission's time limit stopped says so.
+                    let plan = if flags.time_up && status == JobStatus::Succeeded {
+                        (*plan).stopped_for_time()
+                    } else {
+                        *plan
+                    };
                     // A plan that failed its job is the best one found by the wall-time limit.
                     if status == JobStatus::Failed {
                         warn!(elapsed_ms, "job ran past its wall-time limit; failed");
@@ -213,7 +246,7 @@ impl Jobs {
                             "job finished"
                         );
                     }
-                    let view = PlanView::new(plan, *elapsed_ms);
+                    let view = PlanView::new(&plan, elapsed_ms, best_ms);
                     result = Some(serde_json::to_string(&view).expect("a plan serialises"));
                 }
                 Ok(Outcome::Panicked(message)) => {

@@ -31,8 +31,14 @@ fn run_planner(input: &PlanInput, cancel: &AtomicBool, progress: impl FnMut(&Pro
 /// How a run on the pool ended.
 #[derive(Debug)]
 pub(crate) enum Outcome {
-    /// A plan: complete, or the best so far when the run was cancelled.
-    Planned { plan: Box<Plan>, elapsed_ms: u64 },
+    /// A plan: complete, or the best so far when the run was stopped. `elapsed_ms` is the
+    /// run's time on the pool; `best_ms` the time from its start to the first progress
+    /// report of its best fitness (the core has no clock: the worker times its reports).
+    Planned {
+        plan: Box<Plan>,
+        elapsed_ms: u64,
+        best_ms: u64,
+    },
     /// The planner panicked; the message of the panic.
     Panicked(String),
 }
@@ -102,13 +108,26 @@ impl WorkerPool {
         self.pools[slot].spawn(move || {
             let _entered = span.enter();
             let started = Instant::now();
+            let millis =
+                |since: Instant| u64::try_from(since.elapsed().as_millis()).unwrap_or(u64::MAX);
+            // When the best fitness was first reported: each report carries the best so far,
+            // so the time of the last report that changed it is the time to the best plan.
+            let mut best_fitness = None;
+            let mut best_ms = 0;
             let result = catch_unwind(AssertUnwindSafe(|| {
-                run_planner(&input, &cancel, |p| progress(p))
+                run_planner(&input, &cancel, |p| {
+                    if best_fitness != Some(p.best_fitness) {
+                        best_fitness = Some(p.best_fitness);
+                        best_ms = millis(started);
+                    }
+                    progress(p)
+                })
             }));
             let outcome = match result {
                 Ok(plan) => Outcome::Planned {
                     plan: Box::new(plan),
-                    elapsed_ms: u64::try_from(started.elapsed().as_millis()).unwrap_or(u64::MAX),
+                    elapsed_ms: millis(started),
+                    best_ms,
                 },
                 Err(panic) => Outcome::Panicked(panic_message(panic.as_ref())),
             };

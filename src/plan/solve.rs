@@ -7,7 +7,7 @@
 use std::sync::atomic::AtomicBool;
 
 use super::ga::GaConfig;
-use super::model::{Mission, OptionsError, Plan, PlanOptions, Planner, Progress};
+use super::model::{Mission, OptionsError, Plan, PlanOptions, Planner, Progress, TargetGap};
 use super::paper::plan_paper;
 use super::revisit::{RevisitConfig, plan_revisit};
 
@@ -43,6 +43,20 @@ impl Settings {
             ga,
             revisit,
         })
+    }
+
+    /// The same settings, whatever the planner stopping once the best plan is within
+    /// `target_gap` of the lower bound (stop reason `TargetGap`).
+    #[must_use]
+    pub fn with_target_gap(mut self, target_gap: TargetGap) -> Settings {
+        self.ga = self.ga.with_target_gap(target_gap);
+        self.revisit = self.revisit.with_target_gap(target_gap);
+        self
+    }
+
+    /// The gap to the lower bound at which the planner stops (0 unless set).
+    pub fn target_gap(&self) -> TargetGap {
+        self.ga.target_gap()
     }
 
     pub fn planner(&self) -> Planner {

@@ -521,3 +521,94 @@ fn two_regions_with_their_own_starts_are_both_covered() {
         assert!(plan.covered, "{:?}", plan.note);
     }
 }
+
+#[test]
+fn a_target_gap_allows_the_epochs_whose_gap_is_within_it() {
+    // (lower bound, gap in percent, the most epochs within the gap).
+    let cases = [
+        (20, 0.0, 20),
+        (20, 4.9, 20),
+        (20, 5.0, 21),
+        (20, 10.0, 22),
+        (30, 10.0, 33),
+        (7, 100.0, 14),
+        (0, 50.0, 0),
+        (u32::MAX, 1000.0, u32::MAX),
+    ];
+    for (lower, pct, expected) in cases {
+        let gap = TargetGap::new(pct).unwrap();
+        assert_eq!(gap.target_epochs(lower), expected, "{lower} {pct}");
+    }
+    for pct in [-0.1, 1000.1, f64::NAN, f64::INFINITY] {
+        assert_eq!(
+            TargetGap::new(pct).map_err(|err| err.to_string()),
+            Err(format!(
+                "the target gap must be a percentage from 0 to 1000, got {pct}"
+            ))
+        );
+    }
+}
+
+/// Every planner stops once its plan is within the target gap: the plan is valid, within the
+/// gap, and took no more work than the search without a target; on these fields the search
+/// stops at the target, short of both the bound and its own limit.
+#[test]
+fn every_planner_stops_within_its_target_gap() {
+    let grid = generate::random_field(16, 16, 0.2, 3);
+    let starts = generate::spread_starts(&grid, 4);
+    let field = Mission::new(grid, 4, &starts).unwrap();
+    // Under the paper's rules UAVs trap themselves on fields with walls: an open yard.
+    let yard = Mission::new(Grid::parse(&"........\n".repeat(8)).unwrap(), 2, &[]).unwrap();
+    for planner in [Planner::Paper, Planner::Revisit, Planner::Greedy] {
+        let mission = if planner == Planner::Paper {
+            &yard
+        } else {
+            &field
+        };
+        let ga_parameters = GaParameters {
+            population: 60,
+            generations: 300,
+            seed: 5,
+            ..GaParameters::default()
+        };
+        let base = settings(
+            mission,
+            planner,
+            (false, Vec::new()),
+            ga_parameters,
+            RevisitParameters::default(),
+        );
+        let unbounded = solve(mission, &base, &AtomicBool::new(false), |_| {});
+        let gap = TargetGap::new(60.0).unwrap();
+        let targeted = solve(
+            mission,
+            &base.clone().with_target_gap(gap),
+            &AtomicBool::new(false),
+            |_| {},
+        );
+        check_plan(mission, &targeted).unwrap_or_else(|v| panic!("{planner:?}: {v}"));
+        assert!(targeted.covered, "{planner:?}");
+        if planner == Planner::Greedy {
+            // One restart and no search: the same plan, which stops at the target when it
+            // is within it.
+            assert_eq!(targeted.epochs, unbounded.epochs);
+            let within = unbounded.epochs <= gap.target_epochs(unbounded.bounds.lower);
+            assert_eq!(
+                targeted.stats.stop == StopReason::TargetGap,
+                within && unbounded.epochs > unbounded.bounds.lower
+            );
+        } else {
+            assert_eq!(targeted.stats.stop, StopReason::TargetGap, "{planner:?}");
+            assert!(
+                targeted.epochs <= gap.target_epochs(targeted.bounds.lower),
+                "{planner:?}: {} epochs, bound {}",
+                targeted.epochs,
+                targeted.bounds.lower
+            );
+            assert!(
+                targeted.stats.evaluations < unbounded.stats.evaluations,
+                "{planner:?}: the target saved no work"
+            );
+        }
+    }
+}

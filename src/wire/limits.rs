@@ -33,6 +33,9 @@ pub struct Limits {
     /// Largest estimated peak memory of one job, in bytes (`--max-job-memory`, in MiB); see
     /// [`memory_estimate`].
     pub max_job_memory: u64,
+    /// Longest search time budget a mission may ask for (`time_limit_s`,
+    /// `--max-time-limit`).
+    pub max_time_limit: std::time::Duration,
 }
 
 /// One mebibyte.
@@ -93,6 +96,7 @@ impl Default for Limits {
             max_restarts: 256,
             max_budget: 100_000,
             max_job_memory: 1024 * MIB,
+            max_time_limit: std::time::Duration::from_secs(3600),
         }
     }
 }
@@ -172,6 +176,18 @@ impl Limits {
                     "{} UAVs; this server takes at most {} (--max-uavs)",
                     input.mission.n_uavs(),
                     self.max_uavs
+                ),
+            ));
+        }
+        if let Some(limit) = input.time_limit
+            && limit > self.max_time_limit
+        {
+            return Err(InputError::at(
+                FieldPath::new("time_limit_s"),
+                format!(
+                    "{} s; this server takes at most {} s (--max-time-limit)",
+                    limit.as_secs_f64(),
+                    self.max_time_limit.as_secs_f64()
                 ),
             ));
         }

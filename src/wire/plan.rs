@@ -74,6 +74,9 @@ pub struct StatsView {
     pub best_generation: u32,
     pub evaluations: u64,
     pub elapsed_ms: u64,
+    /// Milliseconds from the start of the run to the first report of its best plan.
+    #[serde(default)]
+    pub time_to_best_ms: u64,
     pub seed: u64,
     pub stop_reason: StopReasonView,
 }
@@ -83,7 +86,9 @@ pub struct StatsView {
 pub enum StopReasonView {
     LowerBound,
     Generations,
+    TargetGap,
     Cancelled,
+    TimeLimit,
 }
 
 impl From<StopReason> for StopReasonView {
@@ -91,14 +96,18 @@ impl From<StopReason> for StopReasonView {
         match stop {
             StopReason::LowerBound => StopReasonView::LowerBound,
             StopReason::Generations => StopReasonView::Generations,
+            StopReason::TargetGap => StopReasonView::TargetGap,
             StopReason::Cancelled => StopReasonView::Cancelled,
+            StopReason::TimeLimit => StopReasonView::TimeLimit,
         }
     }
 }
 
 impl PlanView {
-    /// The JSON view of a plan; `elapsed_ms` is measured by the caller (the core has no clock).
-    pub fn new(plan: &Plan, elapsed_ms: u64) -> PlanView {
+    /// The JSON view of a plan; `elapsed_ms` (the run's time) and `time_to_best_ms` (from
+    /// its start to the first report of its best plan) are measured by the caller: the core
+    /// has no clock.
+    pub fn new(plan: &Plan, elapsed_ms: u64, time_to_best_ms: u64) -> PlanView {
         PlanView {
             planner: plan.planner.name().to_owned(),
             uavs: plan.trajectories.len(),
@@ -133,6 +142,7 @@ impl PlanView {
                 best_generation: plan.stats.best_generation,
                 evaluations: plan.stats.evaluations,
                 elapsed_ms,
+                time_to_best_ms,
                 seed: plan.stats.seed,
                 stop_reason: plan.stats.stop.into(),
             },
@@ -181,7 +191,9 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
             stop: match view.stats.stop_reason {
                 StopReasonView::LowerBound => StopReason::LowerBound,
                 StopReasonView::Generations => StopReason::Generations,
+                StopReasonView::TargetGap => StopReason::TargetGap,
                 StopReasonView::Cancelled => StopReason::Cancelled,
+                StopReasonView::TimeLimit => StopReason::TimeLimit,
             },
         },
         note: view.note.clone(),

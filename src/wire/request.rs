@@ -12,7 +12,7 @@ use crate::plan::MAX_PERIOD;
 use crate::plan::grid::ParseErrorKind;
 use crate::plan::{
     GaConfig, GaParameters, Grid, Mission, MissionError, OptionsError, PlanOptions, Planner,
-    RevisitConfig, RevisitParameters, Settings,
+    RevisitConfig, RevisitParameters, Settings, TargetGap,
 };
 
 /// The longest accepted `label`, in characters.
@@ -66,6 +66,22 @@ pub struct CreateJobRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub speeds: Option<Vec<f64>>,
+    /// The search ends at this many seconds with the best plan found (stop reason
+    /// `time_limit`); at most the server's `--max-time-limit`.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub time_limit_s: Option<f64>,
+    /// The search ends as soon as the plan is within this many percent of the lower bound
+    /// (stop reason `target_gap`).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub target_gap_pct: Option<f64>,
     /// Free text echoed back with the job.
     #[serde(
         default,
@@ -370,6 +386,26 @@ pub struct PlanInput {
     pub geo: Option<GeoRef>,
     /// What the mission's field became, if it has one.
     pub field: Option<FieldReportView>,
+    /// The search's time budget (`time_limit_s`): the caller stops the run at this
+    /// deadline and names the stop `time_limit`.
+    pub time_limit: Option<std::time::Duration>,
+}
+
+/// The longest accepted `time_limit_s` whatever the server (which caps it lower, with
+/// `--max-time-limit`): a year.
+const MAX_TIME_LIMIT_S: f64 = 365.0 * 24.0 * 3600.0;
+
+/// A request's `time_limit_s`: a positive number of seconds, at most [`MAX_TIME_LIMIT_S`].
+fn time_limit_of(seconds: f64) -> Result<std::time::Duration, InputError> {
+    if !(seconds > 0.0 && seconds <= MAX_TIME_LIMIT_S) {
+        return Err(InputError::at(
+            FieldPath::new("time_limit_s"),
+            format!(
+                "must be a number of seconds above 0 and at most {MAX_TIME_LIMIT_S}, got {seconds}"
+            ),
+        ));
+    }
+    Ok(std::time::Duration::from_secs_f64(seconds))
 }
 
 impl CreateJobRequest {
@@ -429,6 +465,14 @@ impl CreateJobRequest {
                 };
                 InputError::at(FieldPath::new(field), err)
             })?;
+        let settings = match self.target_gap_pct {
+            Some(pct) => settings.with_target_gap(
+                TargetGap::new(pct)
+                    .map_err(|err| InputError::at(FieldPath::new("target_gap_pct"), err))?,
+            ),
+            None => settings,
+        };
+        let time_limit = self.time_limit_s.map(time_limit_of).transpose()?;
         if planner != Planner::Paper {
             // The territory search keeps a distance map and an assignment pair per (UAV,
             // free cell); the decoder GA, on small maps, a genome per individual.
@@ -471,6 +515,7 @@ impl CreateJobRequest {
             settings,
             geo,
             field: placed.field,
+            time_limit,
         })
     }
 }

@@ -6,7 +6,7 @@ use reqwest::StatusCode;
 use serde_json::{Value, json};
 
 use crate::helpers::{
-    assert_problem, assert_schema, endless_mission, small_mission, spawn_app_with,
+    assert_problem, assert_schema, check_result, endless_mission, small_mission, spawn_app_with,
 };
 
 async fn post_with_key(
@@ -115,6 +115,70 @@ async fn a_job_past_its_wall_time_fails_with_its_best_plan() {
     );
     assert_schema("Plan", &job["result"]);
     assert!(job["result"]["stats"]["generations"].as_u64().unwrap() >= 1);
+    app.stop().await;
+}
+
+/// The time limit is the feature here, so its bound is asserted: the run lasts at least the
+/// limit (the search was not cut short) and ends long before the job's wall-time limit
+/// (generous slack for a loaded machine).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_mission_past_its_time_limit_succeeds_with_its_best_plan() {
+    let app = spawn_app_with(|s| s.jobs.job_timeout = Some(Duration::from_secs(600))).await;
+    let mut mission = endless_mission();
+    mission["time_limit_s"] = json!(1.5);
+    let id = app.submit(&mission).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let job = app.wait_finished(&id).await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    assert_eq!(job["error"], Value::Null, "{job}");
+    assert_schema("Plan", &job["result"]);
+    let view = check_result(&job);
+    assert_eq!(job["result"]["stats"]["stop_reason"], "time_limit", "{job}");
+    assert!(view.stats.generations >= 1, "{job}");
+    assert!(view.stats.elapsed_ms >= 1500, "{job}");
+    assert!(view.stats.elapsed_ms < 100_000, "{job}");
+    assert!(view.stats.time_to_best_ms <= view.stats.elapsed_ms, "{job}");
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn budgets_out_of_range_are_refused_naming_them() {
+    let app = spawn_app_with(|s| s.limits.max_time_limit = Duration::from_secs(10)).await;
+    let with = |field: &str, value: Value| {
+        let mut mission = small_mission(1);
+        mission[field] = value;
+        mission
+    };
+    let response = app
+        .post_json("/v1/jobs", &with("time_limit_s", json!(10.5)))
+        .await;
+    let problem = assert_problem(response, 422, Some("time_limit_s")).await;
+    let detail = problem["detail"].as_str().unwrap();
+    assert!(detail.contains("--max-time-limit"), "{problem}");
+    assert!(detail.contains("at most 10 s"), "{problem}");
+    for bad in [json!(0), json!(-1)] {
+        let response = app.post_json("/v1/jobs", &with("time_limit_s", bad)).await;
+        assert_problem(response, 422, Some("time_limit_s")).await;
+    }
+    for bad in [json!(-0.5), json!(1000.5)] {
+        let response = app
+            .post_json("/v1/jobs", &with("target_gap_pct", bad))
+            .await;
+        assert_problem(response, 422, Some("target_gap_pct")).await;
+    }
+    // At the limit it is accepted, and a small mission ends by itself, well before it.
+    let mut mission = with("time_limit_s", json!(10));
+    mission["target_gap_pct"] = json!(5);
+    let id = app.submit(&mission).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let job = app.wait_finished(&id).await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    check_result(&job);
+    assert_ne!(job["result"]["stats"]["stop_reason"], "time_limit", "{job}");
     app.stop().await;
 }
 

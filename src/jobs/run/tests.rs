@@ -7,18 +7,22 @@ use super::*;
 const RUNNING: Flags = Flags {
     user_cancel: false,
     timed_out: false,
+    time_up: false,
 };
 const USER_CANCEL: Flags = Flags {
     user_cancel: true,
     timed_out: false,
+    time_up: false,
 };
 const TIMED_OUT: Flags = Flags {
     user_cancel: false,
     timed_out: true,
+    time_up: false,
 };
 const BOTH: Flags = Flags {
     user_cancel: true,
     timed_out: true,
+    time_up: false,
 };
 
 /// The status an ending records (`None` for a requeue), and its problem's type and field.
@@ -39,7 +43,11 @@ fn problem(problem_type: &str, field: Option<&str>) -> Option<(String, Option<St
 #[test]
 fn a_completed_run_succeeds_whatever_its_flags() {
     for flags in [RUNNING, USER_CANCEL, TIMED_OUT, BOTH] {
-        for stop in [StopReason::LowerBound, StopReason::Generations] {
+        for stop in [
+            StopReason::LowerBound,
+            StopReason::TargetGap,
+            StopReason::Generations,
+        ] {
             let ending = check(Worked::Planned(stop), flags);
             assert_eq!(
                 ending,
@@ -65,6 +73,30 @@ fn a_stopped_run_ends_by_who_stopped_it() {
     assert_eq!(check(stopped, BOTH), (Some(JobStatus::Failed), timeout));
     // Neither a user nor the limit: a shutdown, and the job is queued again.
     assert_eq!(check(stopped, RUNNING), (None, None));
+}
+
+#[test]
+fn a_run_stopped_by_its_time_limit_succeeds_unless_its_job_is_cancelled_or_timed_out() {
+    let stopped = Worked::Planned(StopReason::Cancelled);
+    let time_up = |flags: Flags| Flags {
+        time_up: true,
+        ..flags
+    };
+    assert_eq!(
+        check(stopped, time_up(RUNNING)),
+        (Some(JobStatus::Succeeded), None)
+    );
+    assert_eq!(
+        check(stopped, time_up(USER_CANCEL)),
+        (Some(JobStatus::Cancelled), None)
+    );
+    assert_eq!(
+        check(stopped, time_up(TIMED_OUT)),
+        (
+            Some(JobStatus::Failed),
+            problem(ProblemKind::JobTimeout.type_uri(), None)
+        )
+    );
 }
 
 #[test]

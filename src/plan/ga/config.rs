@@ -5,6 +5,8 @@
 //! default), so code that receives one never checks it again.
 //! Plain data: no I/O here, and nothing of how the engine uses them.
 
+use crate::plan::model::TargetGap;
+
 /// Parameters of a GA run, not yet validated. Defaults live in [`GaParameters::default`] and
 /// are the documented CLI and API defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,6 +75,8 @@ pub struct ConfigError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct GaConfig {
     parameters: GaParameters,
+    /// The run stops once its best covers the map within this gap of the lower bound.
+    target_gap: TargetGap,
 }
 
 impl Default for GaConfig {
@@ -80,6 +84,7 @@ impl Default for GaConfig {
     fn default() -> Self {
         GaConfig {
             parameters: GaParameters::default(),
+            target_gap: TargetGap::default(),
         }
     }
 }
@@ -96,7 +101,10 @@ impl GaConfig {
     /// A [`ConfigError`] naming the first parameter out of range.
     pub fn new(parameters: GaParameters) -> Result<GaConfig, ConfigError> {
         parameters.check()?;
-        Ok(GaConfig { parameters })
+        Ok(GaConfig {
+            parameters,
+            target_gap: TargetGap::default(),
+        })
     }
 
     /// The parameters, all in range.
@@ -107,6 +115,19 @@ impl GaConfig {
     /// The seed of every random choice of the run.
     pub fn seed(&self) -> u64 {
         self.parameters.seed
+    }
+
+    /// The gap to the lower bound at which the run stops (0 unless set).
+    pub fn target_gap(&self) -> TargetGap {
+        self.target_gap
+    }
+
+    /// The same parameters, stopping once the best plan is within `target_gap` of the lower
+    /// bound.
+    #[must_use]
+    pub fn with_target_gap(mut self, target_gap: TargetGap) -> GaConfig {
+        self.target_gap = target_gap;
+        self
     }
 
     /// The same parameters with another seed (every seed is valid).

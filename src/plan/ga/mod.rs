@@ -84,6 +84,9 @@ pub(crate) struct Engine {
     /// The parameters of a validated [`GaConfig`].
     config: GaParameters,
     bounds: Bounds,
+    /// The run stops once its best covers the map in at most this many epochs: the lower
+    /// bound, or more under a target gap.
+    target_epochs: u32,
     population: Vec<Individual>,
     generation: u32,
     evaluations: u64,
@@ -147,8 +150,9 @@ impl Engine {
         rules: Rules,
         stop: Stop<'_>,
     ) -> Engine {
-        let config = config.parameters().clone();
         let bounds = Bounds::new(mission);
+        let target_epochs = config.target_gap().target_epochs(bounds.lower);
+        let config = config.parameters().clone();
         let default_epochs = match rules {
             Rules::Paper => 2 * bounds.count,
             Rules::Revisit => 2 * bounds.lower + 8,
@@ -159,6 +163,7 @@ impl Engine {
             sim,
             config,
             bounds,
+            target_epochs,
             population: Vec::new(),
             generation: 0,
             evaluations: 0,
@@ -201,9 +206,17 @@ impl Engine {
         }
     }
 
-    /// Whether the best individual covers the map in the lower bound of epochs.
-    pub(crate) fn reached_lower_bound(&self) -> bool {
-        self.best_fitness <= self.sim.max_epochs() && self.best_fitness <= self.bounds.lower
+    /// Why the run may stop at its best individual, if it may: it covers the map in the
+    /// lower bound of epochs, or within the target gap of it.
+    pub(crate) fn reached_target(&self) -> Option<StopReason> {
+        let covered = self.best_fitness <= self.sim.max_epochs();
+        if covered && self.best_fitness <= self.bounds.lower {
+            Some(StopReason::LowerBound)
+        } else if covered && self.best_fitness <= self.target_epochs {
+            Some(StopReason::TargetGap)
+        } else {
+            None
+        }
     }
 
     fn random_individual(
@@ -487,8 +500,8 @@ impl Engine {
     pub(crate) fn run(mut self, stop: Stop<'_>, mut progress: impl FnMut(&Progress)) -> GaRun {
         progress(&self.progress());
         let reason = loop {
-            if self.reached_lower_bound() {
-                break StopReason::LowerBound;
+            if let Some(reason) = self.reached_target() {
+                break reason;
             }
             if self.stopped || stop.requested() {
                 break StopReason::Cancelled;

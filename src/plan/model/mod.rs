@@ -16,7 +16,9 @@ pub use bounds::Bounds;
 pub use graph::MoveTable;
 pub use grid::{Cell, Grid, ParseError, ParseErrorKind};
 pub use mission::{Mission, MissionError};
-pub use options::{MAX_PERIOD, OptionsError, PlanOptions};
+pub use options::{
+    MAX_PERIOD, MAX_TARGET_GAP, OptionsError, PlanOptions, TargetGap, TargetGapError,
+};
 pub use plan::{Plan, PlanStats, Progress, Stop, StopReason, Trajectory};
 pub use planner::Planner;
 pub(crate) use planner::Rules;

@@ -108,3 +108,46 @@ impl PlanOptions {
         Ok(())
     }
 }
+
+/// How close to the lower bound a plan must come for a planner to stop searching, in percent
+/// of the bound, valid by construction: a finite number from 0 to [`MAX_TARGET_GAP`]. The
+/// default, 0, stops only at the bound itself.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TargetGap(f64);
+
+/// The largest accepted target gap, in percent.
+pub const MAX_TARGET_GAP: f64 = 1000.0;
+
+/// Why a target gap is out of range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("the target gap must be a percentage from 0 to {max}, got {pct}", max = MAX_TARGET_GAP)]
+pub struct TargetGapError {
+    pub pct: f64,
+}
+
+impl TargetGap {
+    /// A target gap of `pct` percent.
+    ///
+    /// # Errors
+    /// [`TargetGapError`] when `pct` is not a finite number from 0 to [`MAX_TARGET_GAP`].
+    pub fn new(pct: f64) -> Result<TargetGap, TargetGapError> {
+        if pct.is_finite() && (0.0..=MAX_TARGET_GAP).contains(&pct) {
+            Ok(TargetGap(pct))
+        } else {
+            Err(TargetGapError { pct })
+        }
+    }
+
+    /// The gap, in percent of the lower bound.
+    pub fn percent(self) -> f64 {
+        self.0
+    }
+
+    /// The most epochs a plan may take and still be within the gap of `lower`: the largest
+    /// `e` with `100 (e - lower) / lower <= pct`, the plan's reported gap.
+    pub fn target_epochs(self, lower: u32) -> u32 {
+        let allowance = (f64::from(lower) * self.0 / 100.0 + 1e-9).floor();
+        // At most 10 x a u32 bound: saturates rather than wraps.
+        lower.saturating_add(allowance.min(f64::from(u32::MAX)) as u32)
+    }
+}

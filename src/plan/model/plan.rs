@@ -35,8 +35,15 @@ pub enum StopReason {
     LowerBound,
     /// The generation limit was reached (or the planned rounds of restarts ran out).
     Generations,
+    /// The best plan came within the mission's target gap of the lower bound
+    /// (`TargetGap`), short of the bound itself.
+    TargetGap,
     /// The caller asked the run to stop.
     Cancelled,
+    /// The caller's time budget ran out. The core never reports it (it has no clock): a run
+    /// stopped by its caller ends `Cancelled`, and a caller that raised the stop for the
+    /// mission's time limit names the reason with [`Plan::stopped_for_time`].
+    TimeLimit,
 }
 
 /// A request to stop a run early, set from outside the core: a user's cancel, the job's
@@ -115,6 +122,17 @@ pub struct Plan {
 }
 
 impl Plan {
+    /// The plan of a run its caller stopped at the mission's time limit: a run stopped early
+    /// ends `TimeLimit` instead of `Cancelled`. Other reasons stay (the run ended by itself
+    /// before the stop reached it).
+    #[must_use]
+    pub fn stopped_for_time(mut self) -> Plan {
+        if self.stats.stop == StopReason::Cancelled {
+            self.stats.stop = StopReason::TimeLimit;
+        }
+        self
+    }
+
     /// Proven optimal: covered in the lower bound of epochs.
     pub fn optimal(&self) -> bool {
         self.covered && self.epochs == self.bounds.lower

@@ -43,7 +43,7 @@ use crate::plan::ga::{ConfigError, Engine, GaConfig, GaParameters};
 use crate::plan::model::graph::{UNREACHABLE, distances};
 use crate::plan::model::{
     Bounds, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules, Stop,
-    StopReason, Trajectory,
+    StopReason, TargetGap, Trajectory,
 };
 use restart::{Candidate, Planning};
 
@@ -96,6 +96,9 @@ pub struct RevisitConfig {
     parameters: RevisitParameters,
     /// The decoder GA, seeded at planning time with the mission's seed.
     decoder: GaConfig,
+    /// The search stops once its best plan is within this gap of the lower bound (the
+    /// decoder GA's too).
+    target_gap: TargetGap,
 }
 
 impl Default for RevisitConfig {
@@ -144,12 +147,27 @@ impl RevisitConfig {
         Ok(RevisitConfig {
             parameters,
             decoder,
+            target_gap: TargetGap::default(),
         })
     }
 
     /// The parameters, all in range.
     pub fn parameters(&self) -> &RevisitParameters {
         &self.parameters
+    }
+
+    /// The gap to the lower bound at which the search stops (0 unless set).
+    pub fn target_gap(&self) -> TargetGap {
+        self.target_gap
+    }
+
+    /// The same parameters, stopping (the restarts and the decoder GA) once the best plan is
+    /// within `target_gap` of the lower bound.
+    #[must_use]
+    pub fn with_target_gap(mut self, target_gap: TargetGap) -> RevisitConfig {
+        self.target_gap = target_gap;
+        self.decoder = self.decoder.with_target_gap(target_gap);
+        self
     }
 }
 
@@ -187,6 +205,17 @@ pub(crate) fn plan_revisit(
         .collect();
     let periods: Vec<u32> = (0..starts.len()).map(|uav| options.period(uav)).collect();
     let bounds = Bounds::with_options(mission, options);
+    // The search stops at a plan this short: the lower bound, or more under a target gap.
+    let target_epochs = config.target_gap.target_epochs(bounds.lower);
+    let reached = |epochs: u32| {
+        if epochs <= bounds.lower {
+            Some(StopReason::LowerBound)
+        } else if epochs <= target_epochs {
+            Some(StopReason::TargetGap)
+        } else {
+            None
+        }
+    };
     // Generous: every UAV could fly its whole territory twice over, at its speed.
     let max_period = u64::from(periods.iter().copied().max().unwrap_or(1));
     let max_epochs =
@@ -263,11 +292,12 @@ pub(crate) fn plan_revisit(
             best_fitness: best_epochs,
             evaluations,
         });
-        if best
+        if let Some(reached) = best
             .as_ref()
-            .is_some_and(|b| b.complete() && b.epochs <= bounds.lower)
+            .filter(|b| b.complete())
+            .and_then(|b| reached(b.epochs))
         {
-            reason = StopReason::LowerBound;
+            reason = reached;
             break;
         }
         // A stop during the round (which may have cut restarts short) ends the run, so even
@@ -283,7 +313,7 @@ pub(crate) fn plan_revisit(
         && options.is_paper()
         && planning.table.n_free() <= config.parameters.decoder_max_cells
         && reason != StopReason::Cancelled
-        && best.epochs > bounds.lower
+        && best.epochs > target_epochs
     {
         let decoder = config.decoder.clone().with_seed(seed);
         let engine = Engine::with_rules(mission, &decoder, Rules::Revisit, stop);
@@ -317,8 +347,8 @@ pub(crate) fn plan_revisit(
         }
         if run.stop == StopReason::Cancelled {
             reason = StopReason::Cancelled;
-        } else if best.epochs <= bounds.lower {
-            reason = StopReason::LowerBound;
+        } else if let Some(reached) = reached(best.epochs) {
+            reason = reached;
         }
     }
     let table = &planning.table;
