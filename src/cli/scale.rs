@@ -10,8 +10,10 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use gaswarm::plan::generate::{random_field, spread_starts};
-use gaswarm::plan::{GaConfig, Mission, PlanOptions, Planner, Settings, check::check_plan, solve};
+use gaswarm::plan::generate::{pad_starts, random_field, spread_starts, top_middle};
+use gaswarm::plan::{
+    Cell, GaConfig, Grid, Mission, PlanOptions, Planner, Settings, check::check_plan, solve,
+};
 
 use super::args::{DEFAULT_OUT_DIR, RevisitArgs, parse_planner};
 
@@ -32,9 +34,40 @@ pub(crate) struct ScaleArgs {
     pub planner: Planner,
     #[command(flatten)]
     pub revisit: RevisitArgs,
+    /// Where the UAVs start: spread along the border, or on a launch pad (the free cells
+    /// nearest, by flight, the free cell nearest the middle of the top border).
+    #[arg(long, value_enum, default_value_t = Starts::Border)]
+    pub starts: Starts,
     /// Output directory for scale.md, scale.csv and scale.svg.
     #[arg(long, default_value = DEFAULT_OUT_DIR)]
     pub out: PathBuf,
+}
+
+/// Where a benchmark's UAVs start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Starts {
+    /// The default starts of the bare field, each moved to the nearest free cell.
+    Border,
+    /// The free cells nearest one point: the middle of the top border.
+    Pad,
+}
+
+impl Starts {
+    fn of(self, grid: &Grid, n_uavs: usize) -> Vec<Cell> {
+        match self {
+            Starts::Border => spread_starts(grid, n_uavs),
+            Starts::Pad => pad_starts(grid, n_uavs, top_middle(grid)),
+        }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            Starts::Border => "starts spread along the border",
+            Starts::Pad => {
+                "starts on a launch pad (the free cells nearest the middle of the top border)"
+            }
+        }
+    }
 }
 
 struct Row {
@@ -56,7 +89,7 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
             for field in 0..args.fields {
                 let share = 0.10 + 0.20 * ((field * 7919 + size as u64) % 101) as f64 / 100.0;
                 let grid = random_field(size, size, share, field);
-                let starts = spread_starts(&grid, n_uavs);
+                let starts = args.starts.of(&grid, n_uavs);
                 if let Ok(dir) = std::env::var("GASWARM_SCALE_DUMP") {
                     // The field, with its starts as `gaswarm plan` arguments in a comment.
                     let args: Vec<String> = starts
@@ -115,12 +148,13 @@ fn gap(row: &Row) -> f64 {
 
 fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
     let mut text = format!(
-        "{} planner on random fields ({} per size and UAV count), {} threads.\n\n\
+        "{} planner on random fields ({} per size and UAV count), {}, {} threads.\n\n\
          | field | UAVs | fields | free cells (mean) | lower bound (mean) | epochs (mean) | \
          gap % mean / max | covered | s to plan mean / max | peak MiB max |\n\
          |---|---|---|---|---|---|---|---|---|---|\n",
         args.planner.name(),
         args.fields,
+        args.starts.describe(),
         rayon::current_num_threads()
     );
     for &size in &args.sizes {

@@ -4,6 +4,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::model::graph::{MoveTable, UNREACHABLE, distances};
 use super::model::mission::default_starts;
 use super::model::{Cell, Grid};
 
@@ -126,6 +127,36 @@ pub fn spread_starts(grid: &Grid, n_uavs: usize) -> Vec<Cell> {
     taken
 }
 
+/// Launch-pad starts for `n_uavs` UAVs: the free cell nearest `anchor` (Manhattan, ties by
+/// row then column) and the free cells nearest it by flight (breadth-first over the free
+/// cells, ties by row then column), so the swarm starts together on one pad. Fewer cells
+/// when the pad's region holds fewer.
+pub fn pad_starts(grid: &Grid, n_uavs: usize, anchor: Cell) -> Vec<Cell> {
+    let Some(centre) = grid.free_cells().min_by_key(|c| (c.manhattan(anchor), *c)) else {
+        return Vec::new();
+    };
+    let table = MoveTable::new(grid);
+    let centre = table
+        .dense_of(grid.index(centre))
+        .expect("a free cell is in the table") as u32;
+    let from_centre = distances(&table, &[centre]);
+    let mut reached: Vec<(u32, Cell)> = (0..table.n_free())
+        .filter(|&dense| from_centre[dense] != UNREACHABLE)
+        .map(|dense| (from_centre[dense], table.cell(dense)))
+        .collect();
+    reached.sort_unstable();
+    reached
+        .into_iter()
+        .take(n_uavs)
+        .map(|(_, cell)| cell)
+        .collect()
+}
+
+/// The middle of a grid's top border, the anchor of [`pad_starts`] in experiments.
+pub fn top_middle(grid: &Grid) -> Cell {
+    Cell::new(0, grid.width() / 2)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -142,5 +173,36 @@ mod tests {
             assert_eq!(starts.len(), 8);
             Mission::new(grid, 8, &starts).unwrap();
         }
+    }
+
+    #[test]
+    fn pad_starts_are_the_free_cells_nearest_the_pad_by_flight() {
+        // The cell under the anchor is blocked: the pad is the nearest free cell, and the
+        // wall sends the search around it, not through it.
+        let grid = Grid::parse("..#..\n..#..\n.....\n").unwrap();
+        let pad = pad_starts(&grid, 4, Cell::new(0, 2));
+        let cells = |list: &[(usize, usize)]| {
+            list.iter()
+                .map(|&(r, c)| Cell::new(r, c))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(pad, cells(&[(0, 1), (0, 0), (1, 1), (1, 0)]));
+        // Every UAV of a random field gets its own free cell, all in one patch.
+        let grid = random_field(32, 32, 0.2, 4);
+        let pad = pad_starts(&grid, 16, top_middle(&grid));
+        assert_eq!(pad.len(), 16);
+        assert!(Mission::new(grid.clone(), 16, &pad).is_ok());
+        // No cell outside the pad is nearer its centre than a cell of the pad.
+        let table = MoveTable::new(&grid);
+        let dense = |c: Cell| table.dense_of(grid.index(c)).unwrap();
+        let from_centre = distances(&table, &[dense(pad[0]) as u32]);
+        let farthest = pad.iter().map(|&c| from_centre[dense(c)]).max().unwrap();
+        assert!(farthest <= 8, "{pad:?}");
+        assert!(
+            grid.free_cells()
+                .filter(|c| !pad.contains(c))
+                .all(|c| from_centre[dense(c)] >= farthest)
+        );
+        assert_eq!(pad, pad_starts(&grid, 16, top_middle(&grid)));
     }
 }
