@@ -137,8 +137,18 @@ async fn a_mission_past_its_time_limit_succeeds_with_its_best_plan() {
     let view = check_result(&job);
     assert_eq!(job["result"]["stats"]["stop_reason"], "time_limit", "{job}");
     assert!(view.stats.generations >= 1, "{job}");
-    assert!(view.stats.elapsed_ms >= 1500, "{job}");
-    assert!(view.stats.elapsed_ms < 100_000, "{job}");
+    // The job's own timestamps: the limit's timer starts after `started_at` is written and
+    // a moment before the planner's clock on the pool, so `elapsed_ms` may be a little less.
+    let millis = |field: &str| {
+        humantime::parse_rfc3339(job[field].as_str().unwrap())
+            .unwrap()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_millis()
+    };
+    let ran = millis("finished_at") - millis("started_at");
+    assert!(ran >= 1500, "{ran} ms: {job}");
+    assert!(ran < 100_000, "{ran} ms: {job}");
     assert!(view.stats.time_to_best_ms <= view.stats.elapsed_ms, "{job}");
     app.stop().await;
 }
