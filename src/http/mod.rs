@@ -156,7 +156,8 @@ const DRAIN_BYTES: u64 = 4 * 1024 * 1024;
 /// `100 Continue`, so a client that asked first sends nothing. A client that sends the whole
 /// body before it reads (as many do) would meet a closed socket and never see the answer, so
 /// up to [`DRAIN_BYTES`] of the body are read and dropped beside the answer, within the body
-/// deadline, as a server's lingering close does.
+/// deadline, as a server's lingering close does. A chunked body is wrapped in
+/// [`DrainOnDrop`], so the same holds when it runs past the limit.
 async fn refuse_declared_large_body(
     axum::extract::State(state): axum::extract::State<AppState>,
     request: Request<Body>,
@@ -169,7 +170,18 @@ async fn refuse_declared_large_body(
         .and_then(|value| value.parse::<u64>().ok());
     let limit = state.body_limit as u64;
     let Some(declared) = declared.filter(|&declared| declared > limit) else {
-        return next.run(request).await;
+        // A body the handler does not read to its end (a chunked body past the limit, or one
+        // refused before it is read) is drained the same way once the handler drops it.
+        let chunked = request.headers().contains_key(header::TRANSFER_ENCODING);
+        if !chunked {
+            return next.run(request).await;
+        }
+        let (parts, body) = request.into_parts();
+        let body = Body::from_stream(DrainOnDrop {
+            inner: Some(body.into_data_stream()),
+            ended: false,
+        });
+        return next.run(Request::from_parts(parts, body)).await;
     };
     let asked_first = request.headers().contains_key(header::EXPECT);
     if !asked_first && declared <= limit.saturating_add(DRAIN_BYTES) {
@@ -180,6 +192,53 @@ async fn refuse_declared_large_body(
         });
     }
     ApiError::BodyTooLarge.into_response()
+}
+
+/// A chunked request body that, when dropped before its end, reads and drops up to
+/// [`DRAIN_BYTES`] more of it in a task of its own (within the body deadline), so a client
+/// that sends its whole body before it reads sees the answer rather than a reset connection.
+struct DrainOnDrop {
+    inner: Option<axum::body::BodyDataStream>,
+    ended: bool,
+}
+
+impl futures_util::Stream for DrainOnDrop {
+    type Item = Result<axum::body::Bytes, axum::Error>;
+
+    fn poll_next(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Option<Self::Item>> {
+        let Some(inner) = self.inner.as_mut() else {
+            return std::task::Poll::Ready(None);
+        };
+        let polled = std::pin::Pin::new(inner).poll_next(cx);
+        if matches!(polled, std::task::Poll::Ready(None | Some(Err(_)))) {
+            self.ended = true;
+        }
+        polled
+    }
+}
+
+impl Drop for DrainOnDrop {
+    fn drop(&mut self) {
+        let (Some(mut body), false) = (self.inner.take(), self.ended) else {
+            return;
+        };
+        let Ok(runtime) = tokio::runtime::Handle::try_current() else {
+            return;
+        };
+        runtime.spawn(async move {
+            use futures_util::StreamExt as _;
+            let mut read = 0u64;
+            while let Some(Ok(chunk)) = body.next().await {
+                read += chunk.len() as u64;
+                if read > DRAIN_BYTES {
+                    break;
+                }
+            }
+        });
+    }
 }
 
 /// The longest `x-request-id` kept as sent.

@@ -142,13 +142,14 @@ fn second_mission(seed: u64) -> Value {
 async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     let url = fresh_database(&test_server_url()).await;
     let mut a = Replica::start(&url, &["--lease", "5s"]).await;
-    let b = Replica::start(&url, &["--lease", "5s"]).await;
-    // A job that runs until cancelled first, on A: it is surely running on A when A is
-    // killed, so it must run again on B (a 1 s job may end in the instant between the look
-    // and the kill); there it is cancelled.
+    // A job that runs until cancelled first, on A alone (so B cannot claim it): it is surely
+    // running on A when A is killed, so it must run again on B (a 1 s job may end in the
+    // instant between the look and the kill); there it is cancelled.
     let mut long = second_mission(100);
     long["ga"]["generations"] = json!(1_000_000);
     let long = a.app.submit(&long).await["id"].as_str().unwrap().to_owned();
+    a.app.wait_running(&long).await;
+    let b = Replica::start(&url, &["--lease", "5s"]).await;
     let mut ids = Vec::new();
     for seed in 0..50 {
         let replica = if seed % 2 == 0 { &a.app } else { &b.app };
@@ -160,7 +161,6 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
         );
     }
     // Kill A while it plans the long job.
-    a.app.wait_running(&long).await;
     a.kill();
     let killed = std::time::Instant::now();
     // What A finished is in the store now; B's counter moves while it works, so read the
