@@ -88,6 +88,8 @@ pub async fn serve_then(
         limits: settings.limits,
         event_streams: Arc::new(tokio::sync::Semaphore::new(settings.max_event_streams)),
         max_event_streams: settings.max_event_streams,
+        // As many renders at once as workers: exports compete for the same cores.
+        export_slots: Arc::new(tokio::sync::Semaphore::new(settings.jobs.workers.max(1))),
         submission_rate: settings
             .max_submissions_per_minute
             .map(|per_minute| Arc::new(http::rate::SubmissionRate::new(per_minute))),

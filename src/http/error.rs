@@ -68,6 +68,9 @@ pub enum ApiError {
     /// `Retry-After`.
     #[error("{detail}")]
     QuotaExceeded { detail: String, retry_after: u64 },
+    /// Every export slot stayed busy past the wait — 503 (not ready) with `Retry-After`.
+    #[error("{detail}")]
+    Busy { detail: String, retry_after: u64 },
     /// The store is at its cap or its disk nearly full — 507 with `Retry-After`.
     #[error("{detail}")]
     StorageFull { detail: String, retry_after: u64 },
@@ -103,6 +106,7 @@ impl ApiError {
             ApiError::TooManyStreams { .. } => ProblemKind::TooManyStreams,
             ApiError::QuotaExceeded { .. } => ProblemKind::QuotaExceeded,
             ApiError::StorageFull { .. } => ProblemKind::StorageFull,
+            ApiError::Busy { .. } => ProblemKind::NotReady,
             ApiError::StoreUnavailable(_) => ProblemKind::StoreUnavailable,
             ApiError::Internal(_) => ProblemKind::Internal,
         }
@@ -152,6 +156,7 @@ impl IntoResponse for ApiError {
                     | ApiError::ShuttingDown
                     | ApiError::NotReady { .. }
                     | ApiError::StorageFull { .. }
+                    | ApiError::Busy { .. }
             )
         {
             error!(error = %self, "request failed");
@@ -166,7 +171,8 @@ impl IntoResponse for ApiError {
         if let ApiError::QueueFull { retry_after, .. }
         | ApiError::TooManyStreams { retry_after, .. }
         | ApiError::QuotaExceeded { retry_after, .. }
-        | ApiError::StorageFull { retry_after, .. } = self
+        | ApiError::StorageFull { retry_after, .. }
+        | ApiError::Busy { retry_after, .. } = self
         {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
         }

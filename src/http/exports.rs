@@ -7,7 +7,7 @@
 //! job submitted without `geo` answer 409 saying `geo` is needed; an unknown UAV answers 404.
 
 use axum::extract::State;
-use axum::http::header;
+use axum::http::{Method, header};
 use axum::response::{IntoResponse, Response};
 
 use super::auth::Client;
@@ -90,27 +90,51 @@ fn uav_param(text: &str) -> Result<usize, ApiError> {
 
 /// Makes the document off the async threads (a large map makes a large SVG) and answers it
 /// with its content type and a file name.
+/// How long an export waits for a free rendering slot before it answers 503.
+const EXPORT_WAIT: std::time::Duration = std::time::Duration::from_secs(30);
+
+/// Renders an export on the blocking pool, at most `export_slots` at once (a large plan's
+/// picture takes memory in proportion to its grid), and answers `HEAD` from the headers
+/// alone, without rendering.
 async fn document(
+    state: &AppState,
+    method: &Method,
     stored: Stored,
     content_type: &'static str,
     disposition: &'static str,
     file_name: String,
     make: impl FnOnce(&Stored) -> Result<Vec<u8>, export::ExportError> + Send + 'static,
 ) -> Result<Response, ApiError> {
-    let body = tokio::task::spawn_blocking(move || make(&stored))
-        .await
-        .map_err(|err| ApiError::Internal(format!("export task: {err}")))??;
-    Ok((
-        [
-            (header::CONTENT_TYPE, content_type.to_owned()),
-            (
-                header::CONTENT_DISPOSITION,
-                format!("{disposition}; filename=\"{file_name}\""),
-            ),
-        ],
-        body,
+    let headers = [
+        (header::CONTENT_TYPE, content_type.to_owned()),
+        (
+            header::CONTENT_DISPOSITION,
+            format!("{disposition}; filename=\"{file_name}\""),
+        ),
+    ];
+    if method == Method::HEAD {
+        return Ok(headers.into_response());
+    }
+    let slot = tokio::time::timeout(
+        EXPORT_WAIT,
+        std::sync::Arc::clone(&state.export_slots).acquire_owned(),
     )
-        .into_response())
+    .await
+    .map_err(|_| ApiError::Busy {
+        detail: format!(
+            "every export slot has been busy for {} s; retry later",
+            EXPORT_WAIT.as_secs()
+        ),
+        retry_after: state.retry_after_secs,
+    })?
+    .map_err(|_| ApiError::ShuttingDown)?;
+    let body = tokio::task::spawn_blocking(move || {
+        let _slot = slot;
+        make(&stored)
+    })
+    .await
+    .map_err(|err| ApiError::Internal(format!("export task: {err}")))??;
+    Ok((headers, body).into_response())
 }
 
 /// `gaswarm-<job id>-<name>`: unique per job, and says where the file came from.
@@ -121,11 +145,14 @@ fn file_name(id: JobId, name: &str) -> String {
 pub(crate) async fn plan_geojson(
     State(state): State<AppState>,
     client: Client,
+    method: Method,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
     let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, export::write::GEOJSON_FILE);
     document(
+        &state,
+        &method,
         stored,
         export::GEOJSON_CONTENT_TYPE,
         "attachment",
@@ -138,12 +165,15 @@ pub(crate) async fn plan_geojson(
 pub(crate) async fn mission_plan(
     State(state): State<AppState>,
     client: Client,
+    method: Method,
     ApiPath((id, uav)): ApiPath<(String, String)>,
 ) -> Result<Response, ApiError> {
     let uav = uav_param(&uav)?;
     let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, &export::write::plan_file(&stored.flight, uav));
     document(
+        &state,
+        &method,
         stored,
         export::QGC_PLAN_CONTENT_TYPE,
         "attachment",
@@ -156,6 +186,7 @@ pub(crate) async fn mission_plan(
 pub(crate) async fn mission_waypoints(
     State(state): State<AppState>,
     client: Client,
+    method: Method,
     ApiPath((id, uav)): ApiPath<(String, String)>,
 ) -> Result<Response, ApiError> {
     let uav = uav_param(&uav)?;
@@ -165,6 +196,8 @@ pub(crate) async fn mission_waypoints(
         &export::write::waypoints_file(&stored.flight, uav),
     );
     document(
+        &state,
+        &method,
         stored,
         export::WPL_CONTENT_TYPE,
         "attachment",
@@ -177,39 +210,60 @@ pub(crate) async fn mission_waypoints(
 pub(crate) async fn plan_svg(
     State(state): State<AppState>,
     client: Client,
+    method: Method,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
     let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, export::write::SVG_FILE);
     // Inline: a browser shows the picture rather than saving it.
-    document(stored, export::SVG_CONTENT_TYPE, "inline", name, |s| {
-        svg::plan_svg(&s.plan, &s.grid, s.geo.as_ref()).map(String::into_bytes)
-    })
+    document(
+        &state,
+        &method,
+        stored,
+        export::SVG_CONTENT_TYPE,
+        "inline",
+        name,
+        |s| svg::plan_svg(&s.plan, &s.grid, s.geo.as_ref()).map(String::into_bytes),
+    )
     .await
 }
 
 pub(crate) async fn plan_kml(
     State(state): State<AppState>,
     client: Client,
+    method: Method,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
     let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, export::write::KML_FILE);
-    document(stored, kml::KML_CONTENT_TYPE, "attachment", name, |s| {
-        kml::plan_kml(&s.flown(&s.id.to_string())).map(String::into_bytes)
-    })
+    document(
+        &state,
+        &method,
+        stored,
+        kml::KML_CONTENT_TYPE,
+        "attachment",
+        name,
+        |s| kml::plan_kml(&s.flown(&s.id.to_string())).map(String::into_bytes),
+    )
     .await
 }
 
 pub(crate) async fn missions_zip(
     State(state): State<AppState>,
     client: Client,
+    method: Method,
     ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
     let stored = stored(&state, &client, &id).await?;
     let name = file_name(stored.id, bundle::MISSIONS_ZIP_FILE);
-    document(stored, bundle::ZIP_CONTENT_TYPE, "attachment", name, |s| {
-        bundle::missions_zip(&s.flown(&s.id.to_string()))
-    })
+    document(
+        &state,
+        &method,
+        stored,
+        bundle::ZIP_CONTENT_TYPE,
+        "attachment",
+        name,
+        |s| bundle::missions_zip(&s.flown(&s.id.to_string())),
+    )
     .await
 }

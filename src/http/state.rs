@@ -29,6 +29,8 @@ pub(crate) struct AppState {
     pub event_streams: Arc<tokio::sync::Semaphore>,
     /// The most event streams open at once (the semaphore's size).
     pub max_event_streams: usize,
+    /// One permit per export being rendered (a picture of a large plan takes memory).
+    pub export_slots: Arc<tokio::sync::Semaphore>,
     /// `--max-submissions-per-minute`; `None`: no limit.
     pub submission_rate: Option<Arc<super::rate::SubmissionRate>>,
     /// The event streams each client holds open.

@@ -390,3 +390,38 @@ async fn a_bad_geo_is_refused_naming_the_field() {
     }
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn head_answers_an_export_from_its_headers_without_a_body() {
+    let app = spawn_app().await;
+    let id = succeeded(&app, &map6_with_geo()).await;
+    for (path, content_type) in [
+        ("plan.svg", "image/svg+xml"),
+        ("missions.zip", "application/zip"),
+        ("uavs/0/mission.plan", "application/json"),
+    ] {
+        let response = app
+            .client
+            .head(app.url(&format!("/v1/jobs/{id}/{path}")))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(response.status(), StatusCode::OK, "HEAD {path}");
+        let got = response.headers()["content-type"]
+            .to_str()
+            .unwrap()
+            .to_owned();
+        assert!(got.starts_with(content_type), "HEAD {path}: {got}");
+        assert!(response.headers().contains_key("content-disposition"));
+        assert!(response.bytes().await.unwrap().is_empty());
+    }
+    // HEAD of a job without a plan, or of another job, is refused as GET is.
+    let head = app
+        .client
+        .head(app.url("/v1/jobs/01a2722a-f5a8-72e1-a620-669d3c31beb9/plan.svg"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(head.status(), StatusCode::NOT_FOUND);
+    app.stop().await;
+}
