@@ -223,7 +223,7 @@ fn round_ms(seconds: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::export::mission::uav_mission;
-    use crate::export::tests::{MAP, geo, plan_view};
+    use crate::export::tests::{MAP, flown, geo, plan_view};
     use crate::flight::{Flight, FlightParts};
     use crate::plan::Grid;
 
@@ -243,14 +243,7 @@ mod tests {
         )
         .unwrap();
         let geo = geo(0.0);
-        let flown = FlownPlan {
-            plan: &plan,
-            grid: &grid,
-            geo: Some(&geo),
-            flight: &flight,
-            job: None,
-            label: None,
-        };
+        let flown = flown(&plan, &grid, Some(&geo), &flight);
         let missions: Vec<UavMission> = (0..2)
             .map(|uav| uav_mission(&flown, uav).unwrap())
             .collect();

@@ -25,7 +25,8 @@
 use serde::Serialize;
 
 use super::drift::{DriftReport, UavDrift, plan_report};
-use super::mission::{FlownPlan, timed_route};
+use super::mission::FlownPlan;
+use super::timed_route;
 use super::{ExportError, UavCells, length_cells, require_geo, round_deg, uav_colour};
 use crate::geo::{GeoRef, LatLon};
 use crate::plan::{Cell, Grid};

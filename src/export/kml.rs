@@ -11,7 +11,8 @@
 use std::fmt::Write as _;
 use std::time::{Duration, SystemTime};
 
-use super::mission::{FlownPlan, timed_route};
+use super::mission::FlownPlan;
+use super::timed_route;
 use super::{ExportError, require_geo, round_deg, uav_colour};
 
 /// `Content-Type` of [`plan_kml`].

@@ -32,7 +32,7 @@
 
 use ::geo::{Coord, LineString, MultiPolygon, Polygon, Rect};
 
-use super::{ExportError, require_geo, round_deg};
+use super::{ExportError, require_geo, round_deg, timed_route};
 use crate::flight::{EndAction, Firmware, Flight};
 use crate::geo::{GeoRef, LatLon};
 use crate::plan::{Cell, Grid};
@@ -133,57 +133,6 @@ pub struct UavMission {
     pub stops: usize,
     /// What an operator should know about this mission's timing.
     pub notes: Vec<String>,
-}
-
-/// A stop of the route: its cell, the epoch it is reached and the epochs held there.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Stop {
-    pub cell: Cell,
-    pub epoch: usize,
-    pub hold_epochs: usize,
-}
-
-/// The route of a UAV of period `period`: its start, every turn, every cell where it waits
-/// beyond its `period` epochs per cell, and its end; trailing repeats of the last cell are not
-/// held (they pad the path to the makespan).
-///
-/// # Panics
-/// When `cells` is empty (checked paths never are).
-pub fn timed_route(cells: &[Cell], period: u32) -> Vec<Stop> {
-    assert!(!cells.is_empty(), "a path has at least its start cell");
-    let period = period.max(1) as usize;
-    let mut runs: Vec<(Cell, usize, usize)> = Vec::new();
-    for (epoch, &cell) in cells.iter().enumerate() {
-        match runs.last_mut() {
-            Some((last, _, len)) if *last == cell => *len += 1,
-            _ => runs.push((cell, epoch, 1)),
-        }
-    }
-    let delta = |from: Cell, to: Cell| {
-        (
-            to.row as isize - from.row as isize,
-            to.col as isize - from.col as isize,
-        )
-    };
-    let last = runs.len() - 1;
-    runs.iter()
-        .enumerate()
-        .filter(|&(idx, &(cell, _, len))| {
-            idx == 0
-                || idx == last
-                || len > period
-                || delta(runs[idx - 1].0, cell) != delta(cell, runs[idx + 1].0)
-        })
-        .map(|(idx, &(cell, epoch, len))| Stop {
-            cell,
-            epoch,
-            hold_epochs: if idx == last {
-                0
-            } else {
-                len.saturating_sub(period)
-            },
-        })
-        .collect()
 }
 
 /// Hold times as the firmware stores them: ArduPilot's whole seconds, each rounded up from

@@ -180,16 +180,23 @@ impl Waypoint {
 
 /// Collapses a path (one cell per epoch) into its route: the start, every turn, every cell
 /// where the UAV waits, and the end. A straight run of moves becomes one leg, flown in as many
-/// epochs as it has cells.
-///
-/// Trailing repeats of the last cell are dropped rather than held: they only pad the path to
-/// the swarm's makespan.
+/// epochs as it has cells. [`timed_route`] with a period of 1.
 ///
 /// # Panics
 /// When `cells` is empty (checked paths never are).
 pub fn route(cells: &[Cell]) -> Vec<Waypoint> {
+    timed_route(cells, 1)
+}
+
+/// The route of a UAV of period `period`: its start, every turn, every cell where it waits
+/// beyond its `period` epochs per cell, and its end; trailing repeats of the last cell are not
+/// held (they pad the path to the makespan).
+///
+/// # Panics
+/// When `cells` is empty (checked paths never are).
+pub fn timed_route(cells: &[Cell], period: u32) -> Vec<Waypoint> {
     assert!(!cells.is_empty(), "a path has at least its start cell");
-    // Runs of equal consecutive cells: (cell, first epoch, length).
+    let period = period.max(1) as usize;
     let mut runs: Vec<(Cell, usize, usize)> = Vec::new();
     for (epoch, &cell) in cells.iter().enumerate() {
         match runs.last_mut() {
@@ -209,13 +216,17 @@ pub fn route(cells: &[Cell]) -> Vec<Waypoint> {
         .filter(|&(idx, &(cell, _, len))| {
             idx == 0
                 || idx == last
-                || len > 1
+                || len > period
                 || delta(runs[idx - 1].0, cell) != delta(cell, runs[idx + 1].0)
         })
         .map(|(idx, &(cell, epoch, len))| Waypoint {
             cell,
             epoch,
-            hold_epochs: if idx == last { 0 } else { len - 1 },
+            hold_epochs: if idx == last {
+                0
+            } else {
+                len.saturating_sub(period)
+            },
         })
         .collect()
 }

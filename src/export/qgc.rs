@@ -241,7 +241,7 @@ mod tests {
     use serde_json::Value;
 
     use super::*;
-    use crate::export::tests::{fixture, geo, plan_view};
+    use crate::export::tests::{fixture, flown, geo, plan_view};
     use crate::flight::{Firmware, Flight, FlightParts};
     use crate::plan::{Cell, Grid};
 
@@ -394,14 +394,7 @@ mod tests {
         ]);
         let flight = Flight::default();
         let geo = geo(0.0);
-        let flown = FlownPlan {
-            plan: &plan,
-            grid: &grid,
-            geo: Some(&geo),
-            flight: &flight,
-            job: None,
-            label: None,
-        };
+        let flown = flown(&plan, &grid, Some(&geo), &flight);
         let value: Value = serde_json::from_str(&mission_plan(&flown, 0).unwrap()).unwrap();
         assert_loads_in_qgc(&value);
         let holds: Vec<f64> = value["mission"]["items"]
@@ -418,14 +411,7 @@ mod tests {
     fn errors() {
         let (grid, plan) = fixture();
         let flight = Flight::default();
-        let mut flown = FlownPlan {
-            plan: &plan,
-            grid: &grid,
-            geo: None,
-            flight: &flight,
-            job: None,
-            label: None,
-        };
+        let mut flown = flown(&plan, &grid, None, &flight);
         assert_eq!(mission_plan(&flown, 0), Err(ExportError::GeoMissing));
         let geo = geo(0.0);
         flown.geo = Some(&geo);

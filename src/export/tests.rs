@@ -70,6 +70,23 @@ pub(crate) fn fixture() -> (Grid, PlanView) {
     (grid, plan)
 }
 
+/// A plan to export, with no job id or label.
+pub(crate) fn flown<'a>(
+    plan: &'a PlanView,
+    grid: &'a Grid,
+    geo: Option<&'a GeoRef>,
+    flight: &'a crate::flight::Flight,
+) -> mission::FlownPlan<'a> {
+    mission::FlownPlan {
+        plan,
+        grid,
+        geo,
+        flight,
+        job: None,
+        label: None,
+    }
+}
+
 /// The fixture's georeference: 10 m cells at (47° N, 8° E), 30 m up, 5 m/s (2 s epochs).
 pub(crate) fn geo(rotation_deg: f64) -> GeoRef {
     GeoRef::new(

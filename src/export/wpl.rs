@@ -67,7 +67,7 @@ fn row(text: &mut String, index: usize, current: bool, frame: u32, command: u32,
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::export::tests::{fixture, geo, plan_view};
+    use crate::export::tests::{fixture, flown, geo, plan_view};
     use crate::flight::{Firmware, Flight, FlightParts};
     use crate::plan::{Cell, Grid};
 
@@ -75,14 +75,7 @@ mod tests {
         let (grid, plan) = fixture();
         let flight = Flight::new(parts, 2).unwrap();
         let geo = geo(0.0);
-        let flown = FlownPlan {
-            plan: &plan,
-            grid: &grid,
-            geo: Some(&geo),
-            flight: &flight,
-            job: None,
-            label: None,
-        };
+        let flown = flown(&plan, &grid, Some(&geo), &flight);
         let text = waypoints(&flown, uav).unwrap();
         assert!(text.ends_with('\n'));
         let mut lines = text.lines();
@@ -148,14 +141,7 @@ mod tests {
         let plan = plan_view(&[&[[0, 0], [0, 0], [0, 0], [1, 0], [2, 0]]]);
         let flight = Flight::default();
         let geo = geo(0.0);
-        let flown = FlownPlan {
-            plan: &plan,
-            grid: &grid,
-            geo: Some(&geo),
-            flight: &flight,
-            job: None,
-            label: None,
-        };
+        let flown = flown(&plan, &grid, Some(&geo), &flight);
         let text = waypoints(&flown, 0).unwrap();
         let holds: Vec<&str> = text
             .lines()
@@ -171,14 +157,7 @@ mod tests {
     fn needs_geo_and_a_known_uav() {
         let (grid, plan) = fixture();
         let flight = Flight::default();
-        let mut flown = FlownPlan {
-            plan: &plan,
-            grid: &grid,
-            geo: None,
-            flight: &flight,
-            job: None,
-            label: None,
-        };
+        let mut flown = flown(&plan, &grid, None, &flight);
         assert_eq!(waypoints(&flown, 0), Err(ExportError::GeoMissing));
         let geo = geo(0.0);
         flown.geo = Some(&geo);

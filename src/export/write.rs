@@ -89,26 +89,7 @@ pub fn write_all(dir: &Path, flown: &FlownPlan<'_>) -> Result<Vec<PathBuf>, Writ
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::export::tests::{fixture, geo, plan_view};
-    use crate::geo::GeoRef;
-    use crate::plan::Grid;
-    use crate::wire::PlanView;
-
-    fn flown<'a>(
-        plan: &'a PlanView,
-        grid: &'a Grid,
-        geo: Option<&'a GeoRef>,
-        flight: &'a Flight,
-    ) -> FlownPlan<'a> {
-        FlownPlan {
-            plan,
-            grid,
-            geo,
-            flight,
-            job: None,
-            label: None,
-        }
-    }
+    use crate::export::tests::{fixture, flown, geo, plan_view};
 
     fn temp_dir(name: &str) -> PathBuf {
         let dir =
