@@ -29,6 +29,19 @@ fn ids(list: &Value) -> Vec<String> {
         .collect()
 }
 
+/// Asserts a refusal a client should retry later: the status, `Retry-After`, the problem
+/// type, and a detail that names the flag to change.
+async fn assert_refused(response: reqwest::Response, status: u16, kind: &str, flag: &str) -> Value {
+    assert!(response.headers().contains_key("retry-after"));
+    let problem = assert_problem(response, status, None).await;
+    assert_eq!(problem["type"], format!("urn:gaswarm:problem:{kind}"));
+    assert!(
+        problem["detail"].as_str().unwrap().contains(flag),
+        "{problem}"
+    );
+    problem
+}
+
 async fn status_of(client: &TestApp, path: &str) -> u16 {
     client
         .client
@@ -141,16 +154,7 @@ async fn one_client_can_neither_fill_the_queue_nor_starve_another() {
     let a2 = id(alpha.submit(&endless_mission()).await);
     let a3 = id(alpha.submit(&endless_mission()).await);
     let refused = alpha.post_json("/v1/jobs", &endless_mission()).await;
-    assert!(refused.headers().contains_key("retry-after"));
-    let problem = assert_problem(refused, 429, None).await;
-    assert_eq!(problem["type"], "urn:gaswarm:problem:quota-exceeded");
-    assert!(
-        problem["detail"]
-            .as_str()
-            .unwrap()
-            .contains("--max-queued-per-client"),
-        "{problem}"
-    );
+    assert_refused(refused, 429, "quota-exceeded", "--max-queued-per-client").await;
     // beta still gets in, behind alpha's two.
     let b1 = id(beta.submit(&endless_mission()).await);
 
@@ -234,16 +238,7 @@ async fn a_client_past_its_submission_rate_gets_429_and_others_do_not() {
 async fn a_full_store_or_disk_refuses_new_jobs_with_507_and_keeps_the_accepted() {
     let app = spawn_app_with(|s| s.jobs.max_store_bytes = 1).await;
     let refused = app.post_json("/v1/jobs", &small_mission(1)).await;
-    assert!(refused.headers().contains_key("retry-after"));
-    let problem = assert_problem(refused, 507, None).await;
-    assert_eq!(problem["type"], "urn:gaswarm:problem:storage-full");
-    assert!(
-        problem["detail"]
-            .as_str()
-            .unwrap()
-            .contains("--max-store-bytes"),
-        "{problem}"
-    );
+    assert_refused(refused, 507, "storage-full", "--max-store-bytes").await;
     assert!(ids(&app.get_json("/v1/jobs", StatusCode::OK).await).is_empty());
     let dir = app.stop().await;
 
