@@ -633,6 +633,12 @@ components:
           type: array
           items: { type: number, exclusiveMinimum: 0, maximum: 1 }
           examples: [[1, 0.5]]
+        separation_epochs:
+          description: 'The separation k in epochs: no UAV enters a cell that another UAV was in within the last k epochs, so that timing drift in real flight up to k epochs cannot bring two UAVs on one altitude within a cell of each other. 0 (the default) is the paper''s rule: never two UAVs in one cell, no swaps. Revisit and greedy planners; the paper planner answers 422 naming this field.'
+          type: integer
+          minimum: 0
+          maximum: 16
+          default: 0
         time_limit_s:
           description: 'The search ends after this many seconds with the best plan found: the job succeeds with stop reason `time_limit`. At most the server''s `--max-time-limit` (1 h by default), else 422 naming `time_limit_s`. The job''s wall-time limit (`--job-timeout`) still applies. A run a shutdown interrupted gets the whole limit again when it restarts.'
           type: number
@@ -919,6 +925,10 @@ components:
           description: Each UAV's period; it moves only in epochs divisible by it (speed 1/period).
           type: array
           items: { type: integer, minimum: 1 }
+        separation_epochs:
+          description: The plan's separation k in epochs; no UAV is in a cell another UAV was in within the last k epochs.
+          type: integer
+          minimum: 0
         stats:
           type: object
           additionalProperties: false
@@ -938,6 +948,30 @@ components:
               type: string
               enum: [lower_bound, target_gap, generations, time_limit, cancelled]
         note: { type: string }
+        drift:
+          description: 'For a georeferenced mission: each UAV''s expected drift from the plan in real flight (stops at waypoints, hold rounding, the spread of the starts) and the time margin its altitude layer and the separation give, with a warning where the drift can exceed the margin. The same report as in the exports.'
+          type: object
+          additionalProperties: false
+          required: [separation_epochs, guaranteed_margin_s, epoch_s, start_spread_s, uavs, warnings]
+          properties:
+            separation_epochs: { type: integer, minimum: 0 }
+            guaranteed_margin_s: { type: number, minimum: 0, description: The margin the separation guarantees to UAVs on one altitude layer. }
+            epoch_s: { type: number, exclusiveMinimum: 0 }
+            start_spread_s: { type: number, minimum: 0, description: The spread of the starts assumed (a common clock start or by hand). }
+            uavs:
+              type: array
+              items:
+                type: object
+                additionalProperties: false
+                required: [uav, altitude_m, expected_drift_s, margin_s, closest_uav, warning]
+                properties:
+                  uav: { type: integer, minimum: 0 }
+                  altitude_m: { type: number }
+                  expected_drift_s: { type: number, minimum: 0, description: How late the UAV can be at the end of its route. }
+                  margin_s: { oneOf: [{ type: number }, { type: 'null' }], description: 'Time before it can come within a cell of another UAV on its layer; null when no other UAV on its layer flies over any of its cells.' }
+                  closest_uav: { oneOf: [{ type: integer, minimum: 0 }, { type: 'null' }] }
+                  warning: { type: boolean }
+            warnings: { type: array, items: { type: string } }
     UavPath:
       type: object
       additionalProperties: false

@@ -61,6 +61,11 @@ pub(crate) struct PlanArgs {
     /// order; UAVs without one fly at speed 1.
     #[arg(long = "uav-speed", value_parser = parse_speed)]
     pub speeds: Vec<u32>,
+    /// No UAV enters a cell another UAV was in within the last K epochs (0: never two in one
+    /// cell, no swaps); revisit and greedy planners.
+    #[arg(long, value_name = "K", default_value_t = 0,
+          value_parser = clap::value_parser!(u32).range(0..=i64::from(gaswarm::plan::MAX_SEPARATION)))]
+    pub separation_epochs: u32,
     #[command(flatten)]
     pub revisit: RevisitArgs,
     /// End the search after this many seconds with the best plan found (stop reason
@@ -87,8 +92,10 @@ impl PlanArgs {
     /// # Errors
     /// A parameter out of range, or options the mission or planner cannot take.
     pub(crate) fn settings(&self, mission: &Mission) -> Result<Settings> {
-        let options =
-            PlanOptions::new(self.return_to_start, self.speeds.clone()).context("--uav-speed")?;
+        let options = PlanOptions::new(self.return_to_start, self.speeds.clone())
+            .context("--uav-speed")?
+            .with_separation(self.separation_epochs)
+            .context("--separation-epochs")?;
         let settings = Settings::new(
             mission,
             self.planner,

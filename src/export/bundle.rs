@@ -9,7 +9,7 @@ use std::io::{Cursor, Write as _};
 
 use serde::Serialize;
 
-use super::drift::report;
+use super::drift::missions_report;
 use super::mission::{FlownPlan, FreeArea, uav_mission};
 use super::{ExportError, geojson, kml, qgc, require_geo, wpl, write};
 
@@ -79,13 +79,7 @@ pub fn missions_zip(flown: &FlownPlan<'_>) -> Result<Vec<u8>, ExportError> {
         .map(|path| uav_mission(flown, path.uav))
         .collect::<Result<Vec<_>, _>>()?;
     let epoch_s = flown.epoch_s(geo);
-    let drift = report(
-        flown,
-        &missions,
-        &super::drift::VehicleModel::ARDUCOPTER,
-        0,
-        epoch_s,
-    );
+    let drift = missions_report(flown, &missions)?;
     let area = FreeArea::new(flown.grid);
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     let mut uavs = Vec::new();

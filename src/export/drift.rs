@@ -58,7 +58,7 @@ pub struct UavDrift {
     /// How late the UAV can be at the end of its route, in seconds.
     pub expected_drift_s: f64,
     /// The time margin before it can come within a cell of another UAV on its layer, in
-    /// seconds; `None` when no other UAV flies at its altitude.
+    /// seconds; `None` when no other UAV on its layer flies over any of its cells.
     pub margin_s: Option<f64>,
     /// The UAV on its layer that the margin is to.
     pub closest_uav: Option<usize>,
@@ -79,6 +79,30 @@ pub struct DriftReport {
     pub uavs: Vec<UavDrift>,
     /// One line per UAV whose drift can exceed its margin.
     pub warnings: Vec<String>,
+}
+
+impl From<&DriftReport> for crate::wire::DriftView {
+    fn from(report: &DriftReport) -> Self {
+        crate::wire::DriftView {
+            separation_epochs: report.separation_epochs,
+            guaranteed_margin_s: report.guaranteed_margin_s,
+            epoch_s: report.epoch_s,
+            start_spread_s: report.start_spread_s,
+            uavs: report
+                .uavs
+                .iter()
+                .map(|entry| crate::wire::UavDriftView {
+                    uav: entry.uav,
+                    altitude_m: entry.altitude_m,
+                    expected_drift_s: entry.expected_drift_s,
+                    margin_s: entry.margin_s,
+                    closest_uav: entry.closest_uav,
+                    warning: entry.warning,
+                })
+                .collect(),
+            warnings: report.warnings.clone(),
+        }
+    }
 }
 
 impl DriftReport {
@@ -194,23 +218,35 @@ pub fn report(
 }
 
 /// The report of every UAV of `flown`, with [`VehicleModel::ARDUCOPTER`] and the plan's
-/// separation (0 epochs: no plan option asks for more yet).
+/// separation.
 ///
 /// # Errors
 /// As [`super::mission::uav_mission`].
 pub fn plan_report(flown: &FlownPlan<'_>) -> Result<DriftReport, super::ExportError> {
-    let geo = super::require_geo(flown.geo)?;
     let missions = flown
         .plan
         .paths
         .iter()
         .map(|path| super::mission::uav_mission(flown, path.uav))
         .collect::<Result<Vec<_>, _>>()?;
+    missions_report(flown, &missions)
+}
+
+/// The report of the built `missions` of every UAV of `flown`, with
+/// [`VehicleModel::ARDUCOPTER`] and the plan's separation.
+///
+/// # Errors
+/// [`super::ExportError`] when the plan has no georeference.
+pub fn missions_report(
+    flown: &FlownPlan<'_>,
+    missions: &[UavMission],
+) -> Result<DriftReport, super::ExportError> {
+    let geo = super::require_geo(flown.geo)?;
     Ok(report(
         flown,
-        &missions,
+        missions,
         &VehicleModel::ARDUCOPTER,
-        0,
+        flown.plan.separation_epochs,
         flown.epoch_s(geo),
     ))
 }

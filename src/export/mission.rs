@@ -29,8 +29,12 @@
 //! of the grid's free cells, the part holding its start); obstacles and no-go zones inside it
 //! are exclusion polygons.
 //! Every cell a plan flies over is free, so the fence holds the whole mission.
+//! A fence has at most [`MAX_FENCE_VERTICES`] vertices in all (autopilots keep fences in a
+//! small store): past that the inclusion polygon becomes the part's convex hull, or its
+//! bounding box, both of which still hold every cell, and exclusions are kept from the largest
+//! down while they fit; what was simplified is said in the fence's notes.
 
-use ::geo::{Coord, LineString, MultiPolygon, Polygon, Rect};
+use ::geo::{Area, BoundingRect, ConvexHull, Coord, LineString, MultiPolygon, Polygon, Rect};
 
 use super::{ExportError, require_geo, round_deg, timed_route};
 use crate::flight::{EndAction, Firmware, Flight};
@@ -108,7 +112,12 @@ impl Item {
 pub struct Fence {
     pub inclusion: Vec<Vec<LatLon>>,
     pub exclusion: Vec<Vec<LatLon>>,
+    /// What was simplified to keep within [`MAX_FENCE_VERTICES`].
+    pub notes: Vec<String>,
 }
+
+/// The most vertices a UAV's fence has, inclusion and exclusions together.
+pub const MAX_FENCE_VERTICES: usize = 100;
 
 /// One UAV's mission, ready to be written as `.plan` or `.waypoints`.
 #[derive(Clone, Debug, PartialEq)]
@@ -385,9 +394,55 @@ impl FreeArea {
             }
             points
         };
+        let mut notes = Vec::new();
+        // Rings here are closed: a ring of n vertices has n + 1 points.
+        let vertices = |line: &LineString<f64>| line.0.len().saturating_sub(1);
+        let mut outline = part.exterior().clone();
+        if vertices(&outline) > MAX_FENCE_VERTICES {
+            let hull = part.convex_hull().exterior().clone();
+            let (what, simpler) = match part.bounding_rect() {
+                Some(rect) if vertices(&hull) > MAX_FENCE_VERTICES => {
+                    ("its bounding box", rect.to_polygon().exterior().clone())
+                }
+                _ => ("its convex hull", hull),
+            };
+            notes.push(format!(
+                "the free area's outline has {} vertices, more than the fence's {MAX_FENCE_VERTICES}: \
+                 the inclusion polygon is {what} ({} vertices), which still holds every cell",
+                vertices(&outline),
+                vertices(&simpler)
+            ));
+            outline = simpler;
+        }
+        let mut budget = MAX_FENCE_VERTICES - vertices(&outline);
+        let mut holes: Vec<&LineString<f64>> = part.interiors().iter().collect();
+        holes.sort_by(|a, b| {
+            let area =
+                |line: &LineString<f64>| Polygon::new((*line).clone(), vec![]).unsigned_area();
+            area(b).total_cmp(&area(a))
+        });
+        let mut exclusion = Vec::new();
+        let mut left_out = 0;
+        for hole in holes {
+            if vertices(hole) <= budget {
+                budget -= vertices(hole);
+                exclusion.push(ring(hole));
+            } else {
+                left_out += 1;
+            }
+        }
+        if left_out > 0 {
+            notes.push(format!(
+                "{left_out} of the {} obstacles inside the fence are not exclusion polygons \
+                 (the fence keeps at most {MAX_FENCE_VERTICES} vertices, the largest obstacles \
+                 first); the mission never enters them",
+                part.interiors().len()
+            ));
+        }
         Fence {
-            inclusion: vec![ring(part.exterior())],
-            exclusion: part.interiors().iter().map(ring).collect(),
+            inclusion: vec![ring(&outline)],
+            exclusion,
+            notes,
         }
     }
 }
@@ -455,6 +510,65 @@ mod tests {
         let right = area.fence(&geo(0.0), Cell::new(1, 4));
         assert_eq!((left.inclusion[0].len(), right.inclusion[0].len()), (4, 4));
         assert_ne!(left, right);
+        assert!(left.notes.is_empty());
+    }
+
+    /// Grid rows from a rule: `free(row, col)`.
+    fn grid_of(height: usize, width: usize, free: impl Fn(usize, usize) -> bool) -> Grid {
+        let rows: Vec<String> = (0..height)
+            .map(|r| {
+                (0..width)
+                    .map(|c| if free(r, c) { '.' } else { '#' })
+                    .collect()
+            })
+            .collect();
+        Grid::parse(&rows.join("\n")).unwrap()
+    }
+
+    #[test]
+    fn a_fence_keeps_within_its_vertex_cap_and_still_holds_every_cell() {
+        // 81 one-cell obstacles (4 vertices each) in a square: 24 fit beside the outline.
+        let pillars = grid_of(28, 28, |r, c| !(r % 3 == 1 && c % 3 == 1));
+        let fence = FreeArea::new(&pillars).fence(&geo(0.0), Cell::new(0, 0));
+        assert_eq!(fence.inclusion[0].len(), 4);
+        assert_eq!(fence.exclusion.len(), 24);
+        let total: usize = fence
+            .inclusion
+            .iter()
+            .chain(&fence.exclusion)
+            .map(Vec::len)
+            .sum();
+        assert_eq!(total, MAX_FENCE_VERTICES);
+        assert_eq!(fence.notes.len(), 1, "{:?}", fence.notes);
+        assert!(
+            fence.notes[0].starts_with("57 of the 81 obstacles"),
+            "{:?}",
+            fence.notes
+        );
+        // A staircase of 60 steps: its outline has 121 vertices, its convex hull 3 + corners.
+        let stairs = grid_of(60, 60, |r, c| c <= r);
+        let area = FreeArea::new(&stairs);
+        let fence = area.fence(&geo(0.0), Cell::new(0, 0));
+        assert!(fence.inclusion[0].len() <= MAX_FENCE_VERTICES);
+        assert!(fence.notes[0].contains("convex hull"), "{:?}", fence.notes);
+        // Every free cell's centre is inside the simplified inclusion polygon.
+        let g = geo(0.0);
+        let polygon = Polygon::new(
+            LineString::from(
+                fence.inclusion[0]
+                    .iter()
+                    .map(|p| (p.lon, p.lat))
+                    .collect::<Vec<_>>(),
+            ),
+            vec![],
+        );
+        for cell in stairs.free_cells() {
+            let centre = g.point(cell.row as f64 + 0.5, cell.col as f64 + 0.5);
+            assert!(
+                ::geo::Contains::contains(&polygon, &::geo::Point::new(centre.lon, centre.lat)),
+                "{cell} outside the fence"
+            );
+        }
     }
 
     #[test]

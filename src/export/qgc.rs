@@ -127,7 +127,7 @@ struct About<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     margin_s: Option<f64>,
     drift_warning: bool,
-    notes: &'a [String],
+    notes: Vec<&'a str>,
 }
 
 /// The `.plan` file of UAV `uav` (numbered as in the plan JSON, from 0), pretty-printed.
@@ -214,7 +214,12 @@ pub(crate) fn plan_text(
             expected_drift_s: drift.map(|d| d.expected_drift_s),
             margin_s: drift.and_then(|d| d.margin_s),
             drift_warning: drift.is_some_and(|d| d.warning),
-            notes: &mission.notes,
+            notes: mission
+                .notes
+                .iter()
+                .chain(&fence.notes)
+                .map(String::as_str)
+                .collect(),
         },
     };
     serde_json::to_string_pretty(&file).expect(".plan values serialize")

@@ -46,6 +46,8 @@ pub(crate) fn plan_view(paths: &[&[CellView]]) -> PlanView {
             .collect(),
         return_to_start: false,
         periods: vec![1; paths.len()],
+        separation_epochs: 0,
+        drift: None,
         stats: StatsView {
             generations: 0,
             best_generation: 0,

@@ -16,8 +16,14 @@ use tokio::task::JoinHandle;
 use tracing::{Instrument, error, info, info_span, warn};
 
 use super::{Finish, JobId, JobRecord, JobStatus, Jobs, Live, Outcome};
-use crate::plan::{Progress, StopReason};
-use crate::wire::{CreateJobRequest, PlanInput, PlanView, ProblemKind, ProblemView, ProgressView};
+use crate::export::drift;
+use crate::export::mission::FlownPlan;
+use crate::flight::Flight;
+use crate::geo::GeoRef;
+use crate::plan::{Grid, Progress, StopReason};
+use crate::wire::{
+    CreateJobRequest, DriftView, PlanInput, PlanView, ProblemKind, ProblemView, ProgressView,
+};
 
 /// What the worker gave back, reduced to what decides the job's end.
 #[derive(Clone, Copy, Debug)]
@@ -200,6 +206,11 @@ impl Jobs {
                         .send_modify(|state| state.progress = Some(*progress));
                 }
             };
+            // A georeferenced plan gets its drift report: what the run needs to make it.
+            let flown = input
+                .geo
+                .clone()
+                .map(|geo| (input.mission.grid().clone(), geo, input.flight.clone()));
             let outcome = jobs
                 .pool
                 .spawn(
@@ -249,6 +260,7 @@ impl Jobs {
                         );
                     }
                     let view = PlanView::new(&plan, elapsed_ms, best_ms);
+                    let view = with_drift(view, flown);
                     result = Some(serde_json::to_string(&view).expect("a plan serialises"));
                 }
                 Ok(Outcome::Panicked(message)) => {
@@ -324,3 +336,23 @@ impl Drop for Busy<'_> {
 
 #[cfg(test)]
 mod tests;
+
+/// The plan with its drift report, for a georeferenced mission (`flown`: its grid,
+/// georeference and flight). A plan the exports cannot fly keeps no report.
+fn with_drift(mut view: PlanView, flown: Option<(Grid, GeoRef, Flight)>) -> PlanView {
+    if let Some((grid, geo, flight)) = flown {
+        let flown = FlownPlan {
+            plan: &view,
+            grid: &grid,
+            geo: Some(&geo),
+            flight: &flight,
+            job: None,
+            label: None,
+        };
+        let drift = drift::plan_report(&flown)
+            .ok()
+            .map(|report| DriftView::from(&report));
+        view.drift = drift;
+    }
+    view
+}

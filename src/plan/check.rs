@@ -4,7 +4,7 @@
 //! It uses `model` only and must not use the simulator (`ga::sim`) or any planner, so that a
 //! bug there cannot hide here. No I/O here.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use super::model::{Cell, Mission, Plan, PlanOptions, Rules};
 
@@ -57,6 +57,18 @@ pub enum Violation {
         other: usize,
         epoch: usize,
     },
+    #[error(
+        "UAV {uav} is in {cell} at epoch {epoch}, {gap} epochs after UAV {other} was there; \
+         the plan's separation asks for more than {separation}"
+    )]
+    TooClose {
+        uav: usize,
+        other: usize,
+        epoch: usize,
+        cell: Cell,
+        gap: usize,
+        separation: u32,
+    },
     #[error("UAV {uav} re-enters {cell} at epoch {epoch}, which the paper's rules forbid")]
     Revisit {
         uav: usize,
@@ -89,8 +101,9 @@ pub struct Report {
 }
 
 /// Checks trajectories (one per UAV, one cell per epoch) against a mission, movement rules
-/// and plan options: a UAV of period `p` moves only in epochs divisible by `p`, and with
-/// return to start every UAV ends at its start.
+/// and plan options: a UAV of period `p` moves only in epochs divisible by `p`, with a
+/// separation of `k` epochs no UAV is in a cell another UAV was in within the last `k`
+/// epochs, and with return to start every UAV ends at its start.
 ///
 /// # Errors
 /// The first [`Violation`], in the order: counts and lengths, starts, then epoch by epoch
@@ -131,6 +144,11 @@ fn check_trajectories(
     let mut visited: HashSet<Cell> = HashSet::new();
     let mut own_visited: Vec<HashSet<Cell>> = vec![HashSet::new(); starts.len()];
     let mut covered_at = None;
+    let separation = options.separation();
+    // Per cell, the last UAV seen there and its epoch. The most recent other UAV in a cell
+    // is all the separation needs: when the last one seen is the UAV itself, every other
+    // UAV was there before it arrived, and so at least `k + 1` epochs before now.
+    let mut last_seen: HashMap<Cell, (usize, usize)> = HashMap::new();
     for epoch in 0..length {
         for (uav, cells) in trajectories.iter().enumerate() {
             let cell = cells[epoch];
@@ -180,6 +198,25 @@ fn check_trajectories(
                     return Err(Violation::Swap { uav, other, epoch });
                 }
             }
+        }
+        for (uav, cells) in trajectories.iter().enumerate() {
+            let cell = cells[epoch];
+            if let Some(&(other, then)) = last_seen.get(&cell)
+                && other != uav
+                && epoch - then <= separation as usize
+            {
+                return Err(Violation::TooClose {
+                    uav,
+                    other,
+                    epoch,
+                    cell,
+                    gap: epoch - then,
+                    separation,
+                });
+            }
+        }
+        for (uav, cells) in trajectories.iter().enumerate() {
+            last_seen.insert(cells[epoch], (uav, epoch));
         }
         if covered_at.is_none() && visited.len() == n_free {
             covered_at = Some(epoch);
@@ -354,5 +391,50 @@ mod tests {
                 .covered_at,
             Some(1)
         );
+        // With a separation of one epoch, following into the cell just left is too close.
+        let one = PlanOptions::default().with_separation(1).unwrap();
+        assert_eq!(
+            check_trajectories(&m, Rules::Revisit, &one, &follow).unwrap_err(),
+            Violation::TooClose {
+                uav: 1,
+                other: 0,
+                epoch: 1,
+                cell: Cell::new(0, 1),
+                gap: 1,
+                separation: 1
+            }
+        );
+    }
+
+    #[test]
+    fn a_separation_of_k_epochs_needs_k_plus_one_between_visits() {
+        let m = Mission::new(
+            Grid::parse("...\n.#.\n").unwrap(),
+            2,
+            &[Cell::new(1, 0), Cell::new(0, 0)],
+        )
+        .unwrap();
+        // UAV 1 flies (0,1), (0,2), (1,2) in epochs 1 to 3 and parks; UAV 0 waits at home and
+        // is in (0,0) at `enter - 1` and in (0,1) at `enter`: both `enter - 1` epochs after
+        // UAV 1 was there.
+        let plans = |enter: usize| {
+            let mut zero = vec![Cell::new(1, 0); enter - 1];
+            zero.extend(path(&[(0, 0), (0, 1)]));
+            let mut one = path(&[(0, 0), (0, 1), (0, 2), (1, 2)]);
+            let length = zero.len().max(one.len());
+            for trajectory in [&mut zero, &mut one] {
+                let last = *trajectory.last().unwrap();
+                trajectory.resize(length, last);
+            }
+            [zero, one]
+        };
+        for k in 0..4u32 {
+            let options = PlanOptions::default().with_separation(k).unwrap();
+            for enter in 2..8usize {
+                let result = check_trajectories(&m, Rules::Revisit, &options, &plans(enter));
+                let ok = enter - 1 > k as usize;
+                assert_eq!(result.is_ok(), ok, "k {k}, enter {enter}: {result:?}");
+            }
+        }
     }
 }

@@ -21,9 +21,9 @@ pub use model::{grid, mission};
 
 pub use ga::{ConfigError, GaConfig, GaParameters};
 pub use model::{
-    Bounds, Cell, Grid, MAX_PERIOD, MAX_TARGET_GAP, Mission, MissionError, OptionsError,
-    ParseError, Plan, PlanOptions, PlanStats, Planner, Progress, Stop, StopReason, TargetGap,
-    TargetGapError, Trajectory,
+    Bounds, Cell, Grid, MAX_PERIOD, MAX_SEPARATION, MAX_TARGET_GAP, Mission, MissionError,
+    OptionsError, ParseError, Plan, PlanOptions, PlanStats, Planner, Progress, Stop, StopReason,
+    TargetGap, TargetGapError, Trajectory,
 };
 pub use paper::plan_paper;
 pub use revisit::{MAX_BUDGET, MAX_RESTARTS, RevisitConfig, RevisitParameters};

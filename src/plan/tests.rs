@@ -124,16 +124,25 @@ proptest! {
         greedy in any::<bool>(),
         return_to_start in any::<bool>(),
         periods in proptest::collection::vec(1u32..4, 0..6),
+        separation in prop_oneof![Just(0u32), 1u32..4],
     ) {
         let mask = &mask[..height * width];
         if let Some(mission) = random_mission(height, width, mask, n_uavs, &picks) {
-            let settings = settings(
+            let options = PlanOptions::new(
+                return_to_start,
+                periods.into_iter().take(mission.n_uavs()).collect(),
+            )
+            .unwrap()
+            .with_separation(separation)
+            .unwrap();
+            let settings = Settings::new(
                 &mission,
                 if greedy { Planner::Greedy } else { Planner::Revisit },
-                (return_to_start, periods.into_iter().take(mission.n_uavs()).collect()),
-                GaParameters { seed, ..GaParameters::default() },
-                RevisitParameters { restarts: 3, budget: 200, decoder_population: 20, decoder_generations: 5, ..RevisitParameters::default() },
-            );
+                options,
+                ga(GaParameters { seed, ..GaParameters::default() }),
+                revisit(RevisitParameters { restarts: 3, budget: 200, decoder_population: 20, decoder_generations: 5, ..RevisitParameters::default() }),
+            )
+            .unwrap();
             let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
             let report = check_plan(&mission, &plan);
             prop_assert!(report.is_ok(), "{:?}\n{}", report, mission.grid().to_text());

@@ -28,7 +28,8 @@ pub use flight::{CameraView, EndActionView, FirmwareView, FlightView, VehicleVie
 pub use geo::{GeoView, LatLonView};
 pub use limits::{Limits, MIB, memory_estimate};
 pub use plan::{
-    BoundsView, CellView, PlanView, StatsView, StopReasonView, UavPathView, plan_from_view,
+    BoundsView, CellView, DriftView, PlanView, StatsView, StopReasonView, UavDriftView,
+    UavPathView, plan_from_view,
 };
 pub use request::{
     CreateJobRequest, DEFAULT_PLANNER, GaParams, MapSpec, PlanInput, PlannerView, RevisitParams,

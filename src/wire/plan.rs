@@ -42,9 +42,50 @@ pub struct PlanView {
     /// Each UAV's period: it moves only in epochs divisible by it (speed 1/period).
     #[serde(default)]
     pub periods: Vec<u32>,
+    /// The plan's separation `k` in epochs: no UAV is in a cell another UAV was in within
+    /// the last `k` epochs (0: never two in one cell, no swaps).
+    #[serde(default)]
+    pub separation_epochs: u32,
     pub stats: StatsView,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// For a georeferenced mission: each UAV's expected drift from the plan in real flight
+    /// and the time margin its altitude layer and the separation give it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift: Option<DriftView>,
+}
+
+/// How far real flight can drift from the plan, and how much drift the plan can take.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriftView {
+    /// The plan's separation, in epochs.
+    pub separation_epochs: u32,
+    /// The margin the separation guarantees to UAVs on one altitude layer, in seconds.
+    pub guaranteed_margin_s: f64,
+    pub epoch_s: f64,
+    /// The spread of the UAVs' starts assumed, in seconds.
+    pub start_spread_s: f64,
+    pub uavs: Vec<UavDriftView>,
+    /// One line per UAV whose drift can exceed its margin.
+    pub warnings: Vec<String>,
+}
+
+/// One UAV's drift and margin.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UavDriftView {
+    pub uav: usize,
+    pub altitude_m: f64,
+    /// How late the UAV can be at the end of its route, in seconds.
+    pub expected_drift_s: f64,
+    /// The time before it can come within a cell of another UAV on its layer, in seconds;
+    /// null when no other UAV on its layer flies over any of its cells.
+    pub margin_s: Option<f64>,
+    /// The UAV on its layer that the margin is to.
+    pub closest_uav: Option<usize>,
+    /// Its drift or the closest UAV's, plus the start spread, can exceed the margin.
+    pub warning: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -137,6 +178,7 @@ impl PlanView {
             periods: (0..plan.trajectories.len())
                 .map(|uav| plan.options.period(uav))
                 .collect(),
+            separation_epochs: plan.options.separation(),
             stats: StatsView {
                 generations: plan.stats.generations,
                 best_generation: plan.stats.best_generation,
@@ -147,6 +189,7 @@ impl PlanView {
                 stop_reason: plan.stats.stop.into(),
             },
             note: plan.note.clone(),
+            drift: None,
         }
     }
 }
@@ -160,6 +203,7 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
     let planner = Planner::from_name(&view.planner)
         .ok_or_else(|| format!("unknown planner {:?}", view.planner))?;
     let options = PlanOptions::new(view.return_to_start, view.periods.clone())
+        .and_then(|options| options.with_separation(view.separation_epochs))
         .map_err(|err| err.to_string())?;
     Ok(Plan {
         planner,

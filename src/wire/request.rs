@@ -68,6 +68,14 @@ pub struct CreateJobRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub speeds: Option<Vec<f64>>,
+    /// The separation `k` in epochs: no UAV enters a cell another UAV was in within the last
+    /// `k` epochs (0, the default, is the paper's rule). The revisit and greedy planners.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub separation_epochs: Option<u32>,
     /// The search ends at this many seconds with the best plan found (stop reason
     /// `time_limit`); at most the server's `--max-time-limit`.
     #[serde(
@@ -465,14 +473,20 @@ impl CreateJobRequest {
         }
         let periods = periods_of(self.speeds.as_deref().unwrap_or(&[]))?;
         let return_to_start = self.return_to_start.unwrap_or(false);
+        let separation = self.separation_epochs.unwrap_or(0);
         let options = PlanOptions::new(return_to_start, periods)
-            .map_err(|err| InputError::at(FieldPath::new("speeds"), err))?;
+            .map_err(|err| InputError::at(FieldPath::new("speeds"), err))?
+            .with_separation(separation)
+            .map_err(|err| InputError::at(FieldPath::new("separation_epochs"), err))?;
         let revisit = self.revisit.config()?;
         let settings =
             Settings::new(&mission, planner, options, config, revisit).map_err(|err| {
+                // `fit` names the return first, then the separation, then the speeds.
                 let field = match err {
                     OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => "speeds",
+                    OptionsError::Separation { .. } => "separation_epochs",
                     OptionsError::Unsupported { .. } if return_to_start => "return_to_start",
+                    OptionsError::Unsupported { .. } if separation > 0 => "separation_epochs",
                     OptionsError::Unsupported { .. } => "speeds",
                 };
                 InputError::at(FieldPath::new(field), err)

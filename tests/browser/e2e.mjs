@@ -124,6 +124,9 @@ test('map6 with 4 UAVs: submitted, followed live, drawn, with its downloads', as
   await page.selectOption('#flight-end', 'rtl');
   await page.fill('#label', 'page test');
   await page.fill('#seed', '7');
+  await page.fill('#separation', '1');
+  await page.fill('#speeds', '1, 1/2');
+  await page.fill('#map-starts', '0, 4');
   await page.click('#submit');
   await waitStatus(page, 'succeeded');
   // The drawing: one path per UAV, each with its start marker, in the plan's own colours.
@@ -144,6 +147,11 @@ test('map6 with 4 UAVs: submitted, followed live, drawn, with its downloads', as
   // The options reached the job: its flight ends with a return to launch.
   const stored = await page.evaluate(async (id) => (await fetch(`/v1/jobs/${id}`)).json(), jobId);
   check(stored.request.flight.end_action === 'rtl' && stored.request.label === 'page test' && stored.request.ga.seed === 7, `request ${JSON.stringify(stored.request)}`);
+  // The swarm options too: the plan keeps the separation, UAV 1 flies at half speed, UAV 0
+  // starts where it was told.
+  check(stored.request.separation_epochs === 1 && stored.result.separation_epochs === 1, `separation ${stored.request.separation_epochs}, ${stored.result.separation_epochs}`);
+  check(JSON.stringify(stored.result.periods.slice(0, 2)) === '[1,2]', `periods ${stored.result.periods}`);
+  check(stored.result.paths[0].start.join(',') === '0,4', `UAV 0 starts at ${stored.result.paths[0].start}`);
   // The replay: at the last epoch every UAV is on its last cell.
   await page.locator('#replay:not([hidden])').waitFor({ timeout: DEADLINE_MS });
   const last = stored.result.epochs;

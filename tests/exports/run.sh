@@ -73,8 +73,8 @@ status=0
 # The flight check: every UAV's exported mission flown through a kinematic model (fly.py).
 # The paper maps with 4 UAVs, and seeded random fields with 8 and 16 UAVs, with the defaults;
 # a common start on ArduPilot at 3 m/s (3.33 s epochs, so holds are rounded to whole
-# seconds), PX4, and a UAV of speed 1/2; and one altitude for all, where the drift report
-# must warn of every pair that meets.
+# seconds), PX4, and a UAV of speed 1/2; and one altitude for all (with and without a
+# separation), where the drift report must warn of every pair that meets.
 fly=()
 geo_args=(--geo-lat 47.3977 --geo-lon 8.5456 --cell-size "$cell_size" --rotation 15)
 plan_into() {
@@ -121,5 +121,8 @@ plan_into slow maps/map3.txt --uavs 3 --uav-speed 1 --uav-speed 1/2
 plan_into one-layer "$out/fly/random-8.txt" --uavs 8 --restarts 1 --budget 2000 --altitude-step 0 \
     $(cat "$out/fly/random-8.starts")
 fly[-1]="$out/fly/one-layer:one-layer"
+# One layer again, with a separation of 3 epochs: the report counts it in every margin.
+plan_into separated maps/map6.txt --uavs 4 --restarts 4 --altitude-step 0 --separation-epochs 3
+fly[-1]="$out/fly/separated:one-layer"
 "$venv/bin/python" "$here/fly.py" "$cell_size" "${fly[@]}" || status=1
 exit "$status"

@@ -162,6 +162,27 @@ async fn bad_missions_get_a_problem_that_names_the_field() {
             "return_to_start",
         ),
         (
+            "a separation with the paper planner",
+            mission(|m| {
+                m["planner"] = json!("paper");
+                m["separation_epochs"] = json!(2);
+            }),
+            422,
+            "separation_epochs",
+        ),
+        (
+            "a separation past its limit",
+            mission(|m| m["separation_epochs"] = json!(17)),
+            422,
+            "separation_epochs",
+        ),
+        (
+            "a negative separation",
+            mission(|m| m["separation_epochs"] = json!(-1)),
+            422,
+            "separation_epochs",
+        ),
+        (
             "a speed that is not 1/p",
             mission(|m| m["speeds"] = json!([1, 0.3])),
             422,

@@ -5,7 +5,9 @@
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
-use crate::helpers::{TestApp, assert_problem, endless_mission, small_mission, spawn_app};
+use crate::helpers::{
+    TestApp, assert_problem, assert_schema, check_result, endless_mission, small_mission, spawn_app,
+};
 
 /// Map 6 with 4 UAVs, placed near Zurich with 10 m cells.
 fn map6_with_geo() -> Value {
@@ -275,6 +277,54 @@ async fn map6_with_four_uavs_and_a_geo_exports_in_every_format() {
         .unwrap();
     assert_problem(response, 400, Some("uav")).await;
     app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_separated_plan_on_one_layer_reports_its_drift_and_keeps_its_margin() {
+    let app = spawn_app().await;
+    for separation in [0u32, 2] {
+        // Two rooms and a door, the swarm in the west one: UAVs cross each other's cells.
+        let mut mission = map6_with_geo();
+        mission["map"] = json!({ "rows": [
+            ".....#.....", ".....#.....", "...........", ".....#.....", ".....#....."
+        ] });
+        mission["starts"] = json!([[0, 0], [1, 0], [2, 0], [3, 0]]);
+        mission["separation_epochs"] = json!(separation);
+        mission["flight"]["altitude_step_m"] = json!(0);
+        let id = succeeded(&app, &mission).await;
+        let job = app.job(&id).await;
+        assert_schema("Job", &job);
+        // The checker holds the plan to its separation.
+        let view = check_result(&job);
+        assert_eq!(view.separation_epochs, separation);
+        let drift = view.drift.expect("a georeferenced plan reports its drift");
+        assert_eq!(drift.separation_epochs, separation);
+        // 10 m cells at 4 m/s: 2.5 s an epoch.
+        assert_eq!(drift.epoch_s, 2.5);
+        assert_eq!(drift.guaranteed_margin_s, f64::from(separation) * 2.5);
+        assert_eq!(drift.uavs.len(), 4);
+        assert!(
+            drift.uavs.iter().any(|uav| uav.margin_s.is_some()),
+            "{drift:?}"
+        );
+        for uav in &drift.uavs {
+            assert_eq!(uav.altitude_m, 25.0, "one layer");
+            // No margin: no other UAV ever flies a cell of this one's.
+            if let Some(margin) = uav.margin_s {
+                assert!(
+                    margin >= drift.guaranteed_margin_s,
+                    "UAV {}: margin {margin} s under the separation's {} s",
+                    uav.uav,
+                    drift.guaranteed_margin_s
+                );
+            }
+            assert!(uav.expected_drift_s > 0.0);
+        }
+        assert_eq!(
+            drift.warnings.len(),
+            drift.uavs.iter().filter(|uav| uav.warning).count()
+        );
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -180,10 +180,10 @@ fn accepted_mission() -> impl Strategy<Value = Value> {
         ga,
         revisit,
         prop::collection::vec(prop_oneof![Just(1.0), Just(0.5), Just(0.25)], 0..=4),
-        any::<bool>(),
+        (any::<bool>(), 0u32..=3),
     )
         .prop_map(
-            |(map, uavs, planner, ga, revisit, speeds, return_to_start)| {
+            |(map, uavs, planner, ga, revisit, speeds, (return_to_start, separation))| {
                 let mut mission = json!({
                     "map": map, "uavs": uavs, "planner": planner, "ga": ga, "revisit": revisit
                 });
@@ -191,6 +191,7 @@ fn accepted_mission() -> impl Strategy<Value = Value> {
                     let speeds: Vec<f64> = speeds.into_iter().take(uavs).collect();
                     mission["speeds"] = json!(speeds);
                     mission["return_to_start"] = json!(return_to_start);
+                    mission["separation_epochs"] = json!(separation);
                 }
                 mission
             },

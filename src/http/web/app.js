@@ -125,8 +125,47 @@ function flightFromForm() {
   return flight;
 }
 
+/** Numbers typed on one line, split by commas, semicolons or spaces; `1/2` is a half. */
+function numberList(id, what) {
+  const text = $(id).value.trim();
+  if (text === '') return undefined;
+  return text.split(/[\s,;]+/).filter((part) => part !== '').map((part) => {
+    const [num, den] = part.split('/');
+    const value = den === undefined ? Number(num) : Number(num) / Number(den);
+    if (!Number.isFinite(value)) throw new Error(`${what}: ${JSON.stringify(part)} is not a number.`);
+    return value;
+  });
+}
+
+/** The starts typed one `row, col` per line. */
+function startsFromForm() {
+  const starts = [];
+  $('map-starts').value.split(/\r?\n/).forEach((line, index) => {
+    const text = line.trim();
+    if (text === '') return;
+    const parts = text.split(/[\s,;]+/).filter((part) => part !== '');
+    const cell = parts.map(Number);
+    if (parts.length !== 2 || !cell.every((n) => Number.isInteger(n) && n >= 0)) {
+      throw new Error(`Start on line ${index + 1}: write "row, col" as whole numbers, not ${JSON.stringify(text)}.`);
+    }
+    starts.push(cell);
+  });
+  return starts;
+}
+
+/** The swarm options, where given: separation, speeds, return to start. */
+function swarmFromForm(mission) {
+  const separation = numberIn('separation');
+  if (separation !== undefined) mission.separation_epochs = separation;
+  const speeds = numberList('speeds', 'Speeds');
+  if (speeds !== undefined) mission.speeds = speeds;
+  if ($('return-to-start').checked) mission.return_to_start = true;
+  return mission;
+}
+
 /** The label and seed, where given. */
 function jobFromForm(mission) {
+  swarmFromForm(mission);
   const label = $('label').value.trim();
   if (label !== '') mission.label = label;
   const seed = numberIn('seed');
@@ -151,6 +190,8 @@ function missionFromForm() {
     ? { name }
     : { rows: $('map-rows').value.split(/\r?\n/).map((row) => row.trim()).filter((row) => row !== '') };
   const mission = { map, uavs, planner };
+  const starts = startsFromForm();
+  if (starts.length) mission.starts = starts;
   const lat = numberIn('geo-lat');
   const lon = numberIn('geo-lon');
   const cellSize = numberIn('geo-cell');

@@ -17,7 +17,8 @@ pub use graph::MoveTable;
 pub use grid::{Cell, Grid, ParseError, ParseErrorKind};
 pub use mission::{Mission, MissionError};
 pub use options::{
-    MAX_PERIOD, MAX_TARGET_GAP, OptionsError, PlanOptions, TargetGap, TargetGapError,
+    MAX_PERIOD, MAX_SEPARATION, MAX_TARGET_GAP, OptionsError, PlanOptions, TargetGap,
+    TargetGapError,
 };
 pub use plan::{Plan, PlanStats, Progress, Stop, StopReason, Trajectory};
 pub use planner::Planner;

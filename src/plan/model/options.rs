@@ -1,5 +1,6 @@
-//! Plan options beyond the paper's setting (return to start, UAV speeds), valid by
-//! construction, and the check of their fit to a mission and planner.
+//! Plan options beyond the paper's setting (return to start, UAV speeds, a separation in
+//! time between UAVs), valid by construction, and the check of their fit to a mission and
+//! planner.
 //!
 //! No I/O here; the options' defaults are the paper's setting.
 
@@ -14,7 +15,14 @@ pub struct PlanOptions {
     /// Per UAV, its period: a UAV of period `p` (speed `1/p`) moves only in epochs divisible
     /// by `p`. Missing entries are 1. Each is in `1..=MAX_PERIOD`.
     periods: Vec<u32>,
+    /// The separation `k`, in epochs: no UAV is in a cell that another UAV occupied within
+    /// the last `k` epochs (0 is the paper's rule: never two UAVs in one cell, no swaps). At
+    /// most [`MAX_SEPARATION`].
+    separation: u32,
 }
+
+/// The largest accepted separation, in epochs.
+pub const MAX_SEPARATION: u32 = 16;
 
 /// The largest accepted UAV period (slowest speed 1/16).
 pub const MAX_PERIOD: u32 = 16;
@@ -26,6 +34,8 @@ pub enum OptionsError {
     TooManyPeriods { n_periods: usize, n_uavs: usize },
     #[error("speed of UAV {uav}: the period must be between 1 and {max}, got {period}", max = MAX_PERIOD)]
     Period { uav: usize, period: u32 },
+    #[error("the separation must be from 0 to {max} epochs, got {separation}", max = MAX_SEPARATION)]
+    Separation { separation: u32 },
     #[error("the {planner} planner cannot {what}; use the revisit or greedy planner")]
     Unsupported {
         planner: &'static str,
@@ -50,7 +60,26 @@ impl PlanOptions {
         Ok(PlanOptions {
             return_to_start,
             periods,
+            separation: 0,
         })
+    }
+
+    /// The same options with a separation of `separation` epochs: no UAV enters a cell that
+    /// another UAV occupied within the last `separation` epochs.
+    ///
+    /// # Errors
+    /// [`OptionsError::Separation`] when it is above [`MAX_SEPARATION`].
+    pub fn with_separation(mut self, separation: u32) -> Result<PlanOptions, OptionsError> {
+        if separation > MAX_SEPARATION {
+            return Err(OptionsError::Separation { separation });
+        }
+        self.separation = separation;
+        Ok(self)
+    }
+
+    /// The separation `k`, in epochs (0: the paper's rule).
+    pub fn separation(&self) -> u32 {
+        self.separation
     }
 
     /// Whether every UAV flies back to its start.
@@ -75,9 +104,10 @@ impl PlanOptions {
         self.periods.get(uav).copied().unwrap_or(1)
     }
 
-    /// Whether the options are those of the paper (no return, all at speed 1).
+    /// Whether the options are those of the paper (no return, all at speed 1, no separation
+    /// beyond the paper's rule).
     pub(crate) fn is_paper(&self) -> bool {
-        !self.return_to_start && self.periods.iter().all(|&p| p == 1)
+        !self.return_to_start && self.separation == 0 && self.periods.iter().all(|&p| p == 1)
     }
 
     /// Checks that the options fit a mission of `n_uavs` UAVs and the planner.
@@ -96,6 +126,12 @@ impl PlanOptions {
                 return Err(OptionsError::Unsupported {
                     planner: "paper",
                     what: "return to start (its UAVs never re-enter a cell)",
+                });
+            }
+            if self.separation > 0 {
+                return Err(OptionsError::Unsupported {
+                    planner: "paper",
+                    what: "keep a separation in time between UAVs (its UAVs never wait)",
                 });
             }
             if !self.is_paper() {

@@ -11,6 +11,10 @@
 //! one) to the nearest cell off the other's way, holds there until the other, however
 //! slow, can have passed, and comes back if it still has a route to fly.
 //!
+//! With a separation of `k` epochs, a UAV also waits before a cell that another UAV was in
+//! within the last `k` epochs (it cannot follow closely); such a wait always ends, so it
+//! never counts towards stepping aside.
+//!
 //! It times the routes it is given and never chooses them: detours aside, every UAV flies
 //! its route's cells in order. No I/O here.
 
@@ -37,6 +41,8 @@ pub(super) struct Flight<'r> {
     pub(super) periods: &'r [u32],
     /// Fly back to the start after the route.
     pub(super) return_to_start: bool,
+    /// No UAV enters a cell that another UAV was in within the last `separation` epochs.
+    pub(super) separation: u32,
 }
 
 /// Timed trajectories: `cells[u][t]` is UAV `u`'s dense cell at epoch `t`.
@@ -69,12 +75,22 @@ pub(super) fn deconflict(
     let n_free = table.n_free();
     let n_uavs = flight.starts.len();
     let mut occupant = vec![NOBODY; n_free];
+    // Per cell, the last UAV in it and the epoch (for the separation).
+    let mut last_seen = vec![(NOBODY, 0u32); n_free];
+    let separation = flight.separation;
+    // Whether `uav` may enter `cell` in `epoch` as far as the separation goes: only the
+    // epochs before this one are recorded, so a separation of 0 never holds a UAV back.
+    let clear_of_others = |last_seen: &[(u32, u32)], cell: u32, uav: usize, epoch: u32| {
+        let (last, then) = last_seen[cell as usize];
+        last == NOBODY || last == uav as u32 || epoch - then > separation
+    };
     let mut must_visit = vec![false; n_free];
     let mut search = SearchBuffers::default();
     let mut uavs: Vec<Uav> = (0..n_uavs)
         .map(|uav| {
             let start = flight.starts[uav];
             occupant[start as usize] = uav as u32;
+            last_seen[start as usize] = (uav as u32, 0);
             let mut queue: VecDeque<u32> = flight.routes[uav].iter().copied().collect();
             for &cell in &queue {
                 must_visit[cell as usize] = true;
@@ -131,6 +147,9 @@ pub(super) fn deconflict(
             let Some(&next) = uavs[uav].queue.front() else {
                 continue;
             };
+            if !clear_of_others(&last_seen, next, uav, epoch) {
+                continue;
+            }
             let blocker = occupant[next as usize];
             if blocker == NOBODY {
                 advance(&mut uavs[uav], uav, &mut occupant);
@@ -181,7 +200,10 @@ pub(super) fn deconflict(
                 let Some(&next) = uavs[uav].queue.front() else {
                     continue;
                 };
-                if uavs[uav].waited == 0 || occupant[next as usize] != NOBODY {
+                if uavs[uav].waited == 0
+                    || occupant[next as usize] != NOBODY
+                    || !clear_of_others(&last_seen, next, uav, epoch)
+                {
                     continue;
                 }
                 advance(&mut uavs[uav], uav, &mut occupant);
@@ -196,6 +218,7 @@ pub(super) fn deconflict(
         }
         for (uav, state) in uavs.iter().enumerate() {
             cells[uav].push(state.position);
+            last_seen[state.position as usize] = (uav as u32, epoch);
         }
     }
     // Trim epochs after the last move.

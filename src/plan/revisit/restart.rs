@@ -348,6 +348,7 @@ impl Planning<'_> {
                 routes,
                 periods: &self.periods,
                 return_to_start: self.options.return_to_start(),
+                separation: self.options.separation(),
             },
             self.max_epochs,
             self.stop,
