@@ -107,7 +107,13 @@ impl PlanOptions {
     /// Whether the options are those of the paper (no return, all at speed 1, no separation
     /// beyond the paper's rule).
     pub(crate) fn is_paper(&self) -> bool {
-        !self.return_to_start && self.separation == 0 && self.periods.iter().all(|&p| p == 1)
+        self.moves_as_in_paper() && self.separation == 0
+    }
+
+    /// Whether the UAVs move as in the paper (no return, all at speed 1), whatever the
+    /// separation.
+    pub(crate) fn moves_as_in_paper(&self) -> bool {
+        !self.return_to_start && self.periods.iter().all(|&p| p == 1)
     }
 
     /// Checks that the options fit a mission of `n_uavs` UAVs and the planner.

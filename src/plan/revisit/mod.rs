@@ -35,6 +35,7 @@ mod route;
 mod split;
 mod territory;
 
+use std::collections::HashMap;
 use std::sync::atomic::AtomicBool;
 
 use rayon::prelude::*;
@@ -42,7 +43,7 @@ use rayon::prelude::*;
 use crate::plan::ga::{ConfigError, Engine, GaConfig, GaParameters};
 use crate::plan::model::graph::{UNREACHABLE, distances};
 use crate::plan::model::{
-    Bounds, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules, Stop,
+    Bounds, Cell, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules, Stop,
     StopReason, TargetGap, Trajectory,
 };
 use restart::{Candidate, Planning};
@@ -310,8 +311,10 @@ pub(crate) fn plan_revisit(
     }
     // Only a stop leaves no candidate: then the UAVs at their starts, so there is a plan.
     let mut best = best.unwrap_or_else(|| planning.at_starts());
+    // The decoder GA moves UAVs as the paper does; under a separation its plan is kept only
+    // where it happens to keep the separation (always, when no two UAVs share a cell).
     if planner == Planner::Revisit
-        && options.is_paper()
+        && options.moves_as_in_paper()
         && planning.table.n_free() <= config.parameters.decoder_max_cells
         && reason != StopReason::Cancelled
         && best.epochs > target_epochs
@@ -330,7 +333,10 @@ pub(crate) fn plan_revisit(
         evaluations += run.evaluations;
         done_rounds += run.generations;
         let (outcome, cells, _) = sim.trajectories(&run.best_genes);
-        if outcome.covered() && (!best.complete() || outcome.epochs < best.epochs) {
+        if outcome.covered()
+            && (!best.complete() || outcome.epochs < best.epochs)
+            && separated(&cells, options.separation())
+        {
             best = Candidate {
                 cells: cells
                     .iter()
@@ -437,4 +443,29 @@ pub(crate) fn plan_revisit(
         },
         note,
     }
+}
+
+/// Whether trajectories (one cell per epoch each) keep a separation of `separation` epochs:
+/// no UAV in a cell that another UAV was in within the last `separation` epochs.
+fn separated(trajectories: &[Vec<Cell>], separation: u32) -> bool {
+    if separation == 0 {
+        return true;
+    }
+    let mut last_seen: HashMap<Cell, (usize, usize)> = HashMap::new();
+    let length = trajectories.iter().map(Vec::len).max().unwrap_or(0);
+    for epoch in 0..length {
+        let at = |cells: &Vec<Cell>| cells[epoch.min(cells.len() - 1)];
+        for (uav, cells) in trajectories.iter().enumerate() {
+            if let Some(&(other, then)) = last_seen.get(&at(cells))
+                && other != uav
+                && epoch - then <= separation as usize
+            {
+                return false;
+            }
+        }
+        for (uav, cells) in trajectories.iter().enumerate() {
+            last_seen.insert(at(cells), (uav, epoch));
+        }
+    }
+    true
 }
