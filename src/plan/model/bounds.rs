@@ -405,6 +405,30 @@ mod tests {
     }
 
     #[test]
+    fn no_bound_exceeds_the_proven_optima_of_the_paper_maps() {
+        for map in crate::maps::BUILTIN {
+            for n_uavs in 1..=4 {
+                let mission = Mission::new(map.grid().unwrap(), n_uavs, &[]).unwrap();
+                let b = Bounds::new(&mission);
+                let optimum = map.revisit_optimum[n_uavs - 1];
+                for (name, bound) in [
+                    ("count", b.count),
+                    ("distance", b.distance),
+                    ("parity", b.parity),
+                    ("reach", b.reach),
+                    ("lower", b.lower),
+                ] {
+                    assert!(
+                        bound <= optimum,
+                        "{} with {n_uavs} UAVs: the {name} bound {bound} is above the optimum {optimum}",
+                        map.name
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn options_raise_the_bounds() {
         let back = PlanOptions::new(true, Vec::new()).unwrap();
         // A 1 x 5 corridor there and back: 8 moves; a closed walk of 8 moves visits 4 + 4

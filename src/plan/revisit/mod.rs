@@ -218,9 +218,10 @@ pub(crate) fn plan_revisit(
         }
     };
     // Generous: every UAV could fly its whole territory twice over, at its speed, waiting
-    // out the separation at every step.
+    // out the separation at every step (an epoch cap, so additive: the trajectories are
+    // kept epoch by epoch).
     let max_period = u64::from(periods.iter().copied().max().unwrap_or(1));
-    let slowest = max_period * (1 + u64::from(options.separation()));
+    let slowest = max_period + u64::from(options.separation());
     let max_epochs = u32::try_from((4 * table.n_free() as u64 + 16) * slowest).unwrap_or(u32::MAX);
     let distances: Vec<Vec<u32>> = starts.iter().map(|&s| distances(&table, &[s])).collect();
     // Every cell is reachable from some start (the mission says so), but the starts may
