@@ -911,6 +911,15 @@ components:
                 The smallest makespan at which the free cells can be shared out among the
                 UAVs, each taking only cells it reaches in time and no more than it can
                 visit. Absent from plans stored before this bound existed.
+            release:
+              type: integer
+              minimum: 0
+              description: >-
+                The first epoch by which every free cell can have been visited when no cell
+                is visited before the nearest UAV can get there and each UAV adds at most
+                one new cell per move: at least the count and distance bounds, and above
+                them where UAVs start crowded together. Absent from plans stored before
+                this bound existed.
         optimal: { type: boolean }
         coverage: { type: number, minimum: 0, maximum: 1 }
         gap_percent: { oneOf: [{ type: number }, { type: 'null' }] }

@@ -30,6 +30,7 @@ pub(crate) fn plan_view(paths: &[&[CellView]]) -> PlanView {
             distance: epochs,
             parity: epochs,
             reach: epochs,
+            release: epochs,
         },
         optimal: false,
         coverage: 0.0,

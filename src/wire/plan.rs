@@ -97,6 +97,9 @@ pub struct BoundsView {
     /// Absent from plans stored before the reach bound existed.
     #[serde(default)]
     pub reach: u32,
+    /// Absent from plans stored before the release bound existed.
+    #[serde(default)]
+    pub release: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -160,6 +163,7 @@ impl PlanView {
                 distance: plan.bounds.distance,
                 parity: plan.bounds.parity,
                 reach: plan.bounds.reach,
+                release: plan.bounds.release,
             },
             optimal: plan.optimal(),
             coverage: plan.coverage(),
@@ -214,6 +218,7 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
             distance: view.bounds.distance,
             parity: view.bounds.parity,
             reach: view.bounds.reach,
+            release: view.bounds.release,
             lower: view.lower_bound,
         },
         unvisited: view.unvisited.iter().copied().map(cell_from_view).collect(),

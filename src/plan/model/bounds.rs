@@ -33,6 +33,14 @@ pub struct Bounds {
     /// far above them where starts crowd together or cells lie far from most starts.
     /// (Above `REACH_MAX_PAIRS` = 2^24 (free cell, UAV) pairs, the largest of the others.)
     pub reach: u32,
+    /// Release: a cell is first visited no earlier than the nearest UAV can get there (its
+    /// release epoch), and each epoch adds at most one new cell per UAV that moves in it;
+    /// so by epoch `t` at most `V(t) = min(R(t), V(t - 1) + m(t))` cells are visited, with
+    /// `R(t)` the cells released by `t`, `m(t)` the UAVs that move in epoch `t` and `V(0)`
+    /// the starts. The smallest `t` with `V(t)` = every free cell. It sees UAVs that start
+    /// crowded together (a launch pad): they share few cells near the pad in the first
+    /// epochs, where the count bound lets each of them visit a new cell every epoch.
+    pub release: u32,
     /// The largest of the above.
     pub lower: u32,
 }
@@ -142,17 +150,78 @@ impl Bounds {
         } else {
             floor
         };
+        let release = release_bound(&per_start, &periods, n_free);
         let clamp = |value: u64| u32::try_from(value).unwrap_or(u32::MAX);
-        let (count, distance, parity, reach) =
-            (clamp(count), clamp(distance), clamp(parity), clamp(reach));
+        let (count, distance, parity, reach, release) = (
+            clamp(count),
+            clamp(distance),
+            clamp(parity),
+            clamp(reach),
+            clamp(release),
+        );
         Bounds {
             count,
             distance,
             parity,
             reach,
-            lower: count.max(distance).max(parity).max(reach),
+            release,
+            lower: count.max(distance).max(parity).max(reach).max(release),
         }
     }
+}
+
+/// The release bound (see [`Bounds::release`]) from each UAV's move distances to every
+/// dense cell and its period, for `n_free` cells.
+fn release_bound(per_start: &[Vec<u32>], periods: &[u64], n_free: u64) -> u64 {
+    // Cells by release epoch: the earliest any UAV can be there.
+    let mut released_at: Vec<u64> = Vec::new();
+    let n_cells = per_start.first().map_or(0, Vec::len);
+    for cell in 0..n_cells {
+        let release = per_start
+            .iter()
+            .zip(periods)
+            .filter(|(moves, _)| moves[cell] != UNREACHABLE)
+            .map(|(moves, &period)| u64::from(moves[cell]) * period)
+            .min();
+        let Some(release) = release.and_then(|r| usize::try_from(r).ok()) else {
+            continue;
+        };
+        if released_at.len() <= release {
+            released_at.resize(release + 1, 0);
+        }
+        released_at[release] += 1;
+    }
+    // UAVs per period, for the movers of an epoch.
+    let mut per_period: Vec<(u64, u64)> = Vec::new();
+    for &period in periods {
+        match per_period.iter_mut().find(|(p, _)| *p == period) {
+            Some((_, count)) => *count += 1,
+            None => per_period.push((period, 1)),
+        }
+    }
+    let (mut released, mut visited) = (0u64, 0u64);
+    for epoch in 0u64.. {
+        released += usize::try_from(epoch)
+            .ok()
+            .and_then(|e| released_at.get(e))
+            .copied()
+            .unwrap_or(0);
+        visited = if epoch == 0 {
+            released
+        } else {
+            let movers: u64 = per_period
+                .iter()
+                .filter(|(period, _)| epoch % period == 0)
+                .map(|(_, count)| count)
+                .sum();
+            released.min(visited + movers)
+        };
+        // Cells no UAV reaches (none, in a valid mission) never count against the bound.
+        if visited >= n_free.min(released_at.iter().sum()) {
+            return epoch;
+        }
+    }
+    unreachable!("the epochs run until every released cell is visited")
 }
 
 /// Whether every free cell can go to a UAV that reaches it within `epochs` (per
@@ -416,6 +485,7 @@ mod tests {
                     ("distance", b.distance),
                     ("parity", b.parity),
                     ("reach", b.reach),
+                    ("release", b.release),
                     ("lower", b.lower),
                 ] {
                     assert!(
@@ -426,6 +496,41 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn release_binds_on_a_launch_pad() {
+        // A 1 x 8 corridor with two UAVs at its left end: the count bound says 3 epochs, but
+        // only one new cell is released per epoch, so covering the 8 cells takes 6.
+        let grid = Grid::parse("........\n").unwrap();
+        let mission = Mission::new(grid, 2, &[Cell::new(0, 0), Cell::new(0, 1)]).unwrap();
+        let b = Bounds::new(&mission);
+        assert_eq!((b.count, b.distance, b.release), (3, 6, 6));
+        // The release bound is never below the count and distance bounds (without options).
+        let grid = Grid::parse(&"............\n".repeat(12)).unwrap();
+        let pad = [(0, 0), (0, 1), (1, 0), (1, 1)].map(|(r, c)| Cell::new(r, c));
+        let b = Bounds::new(&Mission::new(grid, 4, &pad).unwrap());
+        assert!(b.release >= b.count.max(b.distance), "{b:?}");
+        // Sixteen UAVs on a launch pad at the top of 32 x 32 random fields: the release bound
+        // is above every other bound on some of them.
+        let above = (0..4)
+            .filter(|&seed| {
+                let grid = crate::plan::generate::random_field(32, 32, 0.2, seed);
+                let pad = crate::plan::generate::pad_starts(
+                    &grid,
+                    16,
+                    crate::plan::generate::top_middle(&grid),
+                );
+                let b = Bounds::new(&Mission::new(grid, 16, &pad).unwrap());
+                b.release > b.count.max(b.distance).max(b.parity).max(b.reach)
+            })
+            .count();
+        assert!(above > 0, "the release bound never binds on a pad");
+        // Half speed: one UAV of period 2 on a 1 x 5 corridor releases a cell every 2 epochs.
+        let slow = PlanOptions::new(false, vec![2]).unwrap();
+        let grid = Grid::parse(".....\n").unwrap();
+        let b = Bounds::with_options(&Mission::new(grid, 1, &[]).unwrap(), &slow);
+        assert_eq!(b.release, 8);
     }
 
     #[test]
