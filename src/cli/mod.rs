@@ -10,6 +10,7 @@ pub(crate) mod backup;
 pub(crate) mod bench;
 pub(crate) mod experiment;
 pub(crate) mod plan;
+pub(crate) mod plot;
 pub(crate) mod render;
 pub(crate) mod scale;
 pub(crate) mod serve;

@@ -1,6 +1,6 @@
 //! `gaswarm scale`: plans random fields of growing size and UAV count and reports the
 //! makespan against the lower bound, the time to plan and the peak memory, as Markdown, CSV
-//! and an SVG plot. This is I/O, so it lives outside `plan`.
+//! and SVG plots (`plot`). This is I/O, so it lives outside `plan`.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -16,6 +16,7 @@ use gaswarm::plan::{
 };
 
 use super::args::{DEFAULT_OUT_DIR, RevisitArgs, parse_planner};
+use super::plot::{Figure, Run, Scale, scatter};
 
 #[derive(Debug, Args)]
 pub(crate) struct ScaleArgs {
@@ -38,7 +39,8 @@ pub(crate) struct ScaleArgs {
     /// nearest, by flight, the free cell nearest the middle of the top border).
     #[arg(long, value_enum, default_value_t = Starts::Border)]
     pub starts: Starts,
-    /// Output directory for scale.md, scale.csv and scale.svg.
+    /// Output directory for scale.md, scale.csv and the plots against free cells,
+    /// scale.svg (time to plan) and scale-gap.svg (gap to the lower bound).
     #[arg(long, default_value = DEFAULT_OUT_DIR)]
     pub out: PathBuf,
 }
@@ -137,7 +139,9 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
     let markdown = markdown(&rows, args);
     std::fs::write(args.out.join("scale.md"), &markdown)?;
     std::fs::write(args.out.join("scale.csv"), csv(&rows))?;
-    std::fs::write(args.out.join("scale.svg"), svg(&rows, &args.uavs))?;
+    let (time, gap) = figures(&rows, args)?;
+    std::fs::write(args.out.join("scale.svg"), time)?;
+    std::fs::write(args.out.join("scale-gap.svg"), gap)?;
     print!("{markdown}");
     Ok(())
 }
@@ -218,94 +222,45 @@ fn csv(rows: &[Row]) -> String {
     text
 }
 
-/// A log-log plot of time to plan against free cells, one line per UAV count.
-fn svg(rows: &[Row], uav_counts: &[usize]) -> String {
-    let (width, height, margin) = (640.0, 420.0, 60.0);
-    let xs: Vec<f64> = rows
-        .iter()
-        .map(|r| (r.n_free.max(1) as f64).log10())
-        .collect();
-    let ys: Vec<f64> = rows.iter().map(|r| r.seconds.max(1e-3).log10()).collect();
-    let (x_min, x_max) = bounds(&xs);
-    let (y_min, y_max) = bounds(&ys);
-    let px = |x: f64| margin + (x - x_min) / (x_max - x_min).max(1e-9) * (width - 2.0 * margin);
-    let py = |y: f64| {
-        height - margin - (y - y_min) / (y_max - y_min).max(1e-9) * (height - 2.0 * margin)
-    };
-    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
-    let mut text = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"12\">\n\
-         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{}\" y=\"20\" text-anchor=\"middle\">time to plan (s, log) against free cells (log)</text>\n\
-         <line x1=\"{margin}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n\
-         <line x1=\"{margin}\" y1=\"{margin}\" x2=\"{margin}\" y2=\"{}\" stroke=\"black\"/>\n",
-        width / 2.0,
-        height - margin,
-        width - margin,
-        height - margin,
-        height - margin
-    );
-    for (label, value) in [(x_min, x_min), (x_max, x_max)] {
-        let _ = writeln!(
-            text,
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{:.0}</text>",
-            px(value),
-            height - margin + 16.0,
-            10f64.powf(label)
-        );
-    }
-    for value in [y_min, y_max] {
-        let _ = writeln!(
-            text,
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{:.3}</text>",
-            margin - 4.0,
-            py(value) + 4.0,
-            10f64.powf(value)
-        );
-    }
-    for (idx, &n_uavs) in uav_counts.iter().enumerate() {
-        let colour = colours[idx % colours.len()];
-        let mut points: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.n_uavs == n_uavs)
-            .map(|r| {
-                (
-                    px((r.n_free.max(1) as f64).log10()),
-                    py(r.seconds.max(1e-3).log10()),
-                )
-            })
-            .collect();
-        points.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let path: Vec<String> = points
-            .iter()
-            .map(|(x, y)| format!("{x:.1},{y:.1}"))
-            .collect();
-        let _ = writeln!(
-            text,
-            "<polyline fill=\"none\" stroke=\"{colour}\" stroke-width=\"2\" points=\"{}\"/>",
-            path.join(" ")
-        );
-        for (x, y) in &points {
-            let _ = writeln!(
-                text,
-                "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"3\" fill=\"{colour}\"/>"
-            );
+/// The two figures: time to plan (log) and gap to the lower bound against free cells.
+fn figures(rows: &[Row], args: &ScaleArgs) -> Result<(String, String)> {
+    let context = format!(
+        "{} planner, {}",
+        args.planner.name(),
+        match args.starts {
+            Starts::Border => "border starts",
+            Starts::Pad => "pad starts",
         }
-        let _ = writeln!(
-            text,
-            "<text x=\"{}\" y=\"{}\" fill=\"{colour}\">{n_uavs} UAVs</text>",
-            width - margin - 60.0,
-            margin + 16.0 * idx as f64
-        );
-    }
-    text.push_str("</svg>\n");
-    text
-}
-
-fn bounds(values: &[f64]) -> (f64, f64) {
-    let min = values.iter().copied().fold(f64::MAX, f64::min);
-    let max = values.iter().copied().fold(f64::MIN, f64::max);
-    if min > max { (0.0, 1.0) } else { (min, max) }
+    );
+    let runs = |value: &dyn Fn(&Row) -> f64| -> Vec<Run> {
+        rows.iter()
+            .map(|r| Run {
+                size: r.size,
+                n_uavs: r.n_uavs,
+                n_free: r.n_free,
+                value: value(r),
+            })
+            .collect()
+    };
+    let time = scatter(
+        &runs(&|r| r.seconds),
+        &args.uavs,
+        &Figure {
+            title: &format!("Time to plan against free cells ({context})"),
+            y_title: "time to plan (s, log scale)",
+            scale: Scale::Log,
+        },
+    )?;
+    let gap = scatter(
+        &runs(&gap),
+        &args.uavs,
+        &Figure {
+            title: &format!("Gap to the lower bound against free cells ({context})"),
+            y_title: "epochs above the lower bound (%)",
+            scale: Scale::Linear,
+        },
+    )?;
+    Ok((time, gap))
 }
 
 /// Resets the process's peak resident memory (Linux: `echo 5 > /proc/self/clear_refs`).
