@@ -81,6 +81,9 @@ struct Row {
     epochs: u32,
     covered: bool,
     seconds: f64,
+    /// Processor time of the whole process (every thread) during the run: on a shared
+    /// machine a steadier measure of the work than the wall-clock `seconds`.
+    cpu_seconds: Option<f64>,
     peak_mib: Option<f64>,
 }
 
@@ -111,9 +114,13 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
                     args.revisit.config()?,
                 )?;
                 reset_peak_memory();
+                let cpu_before = cpu_seconds();
                 let started = Instant::now();
                 let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
                 let seconds = started.elapsed().as_secs_f64();
+                let cpu = cpu_seconds()
+                    .zip(cpu_before)
+                    .map(|(after, before)| after - before);
                 check_plan(&mission, &plan).context("the plan breaks the rules")?;
                 let row = Row {
                     size,
@@ -124,11 +131,15 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
                     epochs: plan.epochs,
                     covered: plan.covered,
                     seconds,
+                    cpu_seconds: cpu,
                     peak_mib: peak_memory_mib(),
                 };
                 eprintln!(
-                    "{size}x{size} k={n_uavs} field {field}: {} epochs, lower bound {}, {seconds:.2} s",
-                    row.epochs, row.lower
+                    "{size}x{size} k={n_uavs} field {field}: {} epochs, lower bound {}, {seconds:.2} s \
+                     ({} CPU s)",
+                    row.epochs,
+                    row.lower,
+                    cpu.map_or_else(|| "-".to_owned(), |c| format!("{c:.2}"))
                 );
                 rows.push(row);
             }
@@ -154,8 +165,8 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
     let mut text = format!(
         "{} planner on random fields ({} per size and UAV count), {}, {} threads.\n\n\
          | field | UAVs | fields | free cells (mean) | lower bound (mean) | epochs (mean) | \
-         gap % mean / max | covered | s to plan mean / max | peak MiB max |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+         gap % mean / max | covered | s to plan mean / max | CPU s mean | peak MiB max |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
         args.planner.name(),
         args.fields,
         args.starts.describe(),
@@ -173,6 +184,7 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
             let n = group.len() as f64;
             let mean = |f: &dyn Fn(&Row) -> f64| group.iter().map(|r| f(r)).sum::<f64>() / n;
             let max = |f: &dyn Fn(&Row) -> f64| group.iter().map(|r| f(r)).fold(f64::MIN, f64::max);
+            let cpu: Option<f64> = group.iter().map(|r| r.cpu_seconds).sum();
             let peak = group
                 .iter()
                 .filter_map(|r| r.peak_mib)
@@ -181,7 +193,7 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
                 });
             let _ = writeln!(
                 text,
-                "| {size}x{size} | {n_uavs} | {} | {:.0} | {:.1} | {:.1} | {:.1} / {:.1} | {}/{} | {:.2} / {:.2} | {} |",
+                "| {size}x{size} | {n_uavs} | {} | {:.0} | {:.1} | {:.1} | {:.1} / {:.1} | {}/{} | {:.2} / {:.2} | {} | {} |",
                 group.len(),
                 mean(&|r| r.n_free as f64),
                 mean(&|r| f64::from(r.lower)),
@@ -192,6 +204,7 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
                 group.len(),
                 mean(&|r| r.seconds),
                 max(&|r| r.seconds),
+                cpu.map_or_else(|| "-".to_owned(), |c| format!("{:.2}", c / n)),
                 peak.map_or_else(|| "-".to_owned(), |p| format!("{p:.0}")),
             );
         }
@@ -201,12 +214,13 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
 
 fn csv(rows: &[Row]) -> String {
     let mut text = String::from(
-        "size,uavs,field,free_cells,lower_bound,epochs,gap_percent,covered,seconds,peak_mib\n",
+        "size,uavs,field,free_cells,lower_bound,epochs,gap_percent,covered,seconds,cpu_seconds,\
+         peak_mib\n",
     );
     for r in rows {
         let _ = writeln!(
             text,
-            "{},{},{},{},{},{},{:.2},{},{:.3},{}",
+            "{},{},{},{},{},{},{:.2},{},{:.3},{},{}",
             r.size,
             r.n_uavs,
             r.field,
@@ -216,6 +230,7 @@ fn csv(rows: &[Row]) -> String {
             gap(r),
             r.covered,
             r.seconds,
+            r.cpu_seconds.map_or(String::new(), |c| format!("{c:.2}")),
             r.peak_mib.map_or(String::new(), |p| format!("{p:.1}"))
         );
     }
@@ -266,6 +281,19 @@ fn figures(rows: &[Row], args: &ScaleArgs) -> Result<(String, String)> {
 /// Resets the process's peak resident memory (Linux: `echo 5 > /proc/self/clear_refs`).
 fn reset_peak_memory() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Processor time the process has used, user and system, over all its threads (Linux
+/// `/proc/self/stat`, in the kernel's fixed 100 ticks a second).
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The fields after the command name, which is in parentheses and may hold spaces:
+    // utime and stime are the 14th and 15th fields of the line, so 12th and 13th here.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let mut fields = rest.split_whitespace().skip(11);
+    let user: f64 = fields.next()?.parse().ok()?;
+    let system: f64 = fields.next()?.parse().ok()?;
+    Some((user + system) / 100.0)
 }
 
 /// The process's peak resident memory since the last reset, in MiB (Linux `VmHWM`).
