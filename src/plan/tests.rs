@@ -241,6 +241,39 @@ fn the_revisit_planner_is_the_same_on_any_number_of_threads() {
 }
 
 #[test]
+fn the_revisit_planner_is_the_same_on_any_number_of_threads_on_a_large_field() {
+    // A field of more than 4096 free cells, where the territory search weighs greedy
+    // routes, and routes long enough for many cut-off searches.
+    let grid = generate::random_field(72, 72, 0.15, 3);
+    let starts = generate::spread_starts(&grid, 4);
+    let mission = Mission::new(grid, 4, &starts).unwrap();
+    let n_free = mission.grid().n_free();
+    assert!(n_free > 4096, "{n_free} free cells");
+    let settings = settings(
+        &mission,
+        Planner::Revisit,
+        (false, Vec::new()),
+        GaParameters::default(),
+        RevisitParameters {
+            restarts: 6,
+            budget: 100,
+            ..RevisitParameters::default()
+        },
+    );
+    let on = |threads| {
+        crate::pool(Some(threads))
+            .unwrap()
+            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}))
+    };
+    let one = on(1);
+    check_plan(&mission, &one).unwrap();
+    assert!(one.covered);
+    for threads in 2..=4 {
+        assert_eq!(one, on(threads), "{threads} threads");
+    }
+}
+
+#[test]
 fn a_swarm_that_cannot_all_get_home_gets_a_truthful_plan_without_the_flight_back() {
     // Three UAVs on a ring with a tail, the first at half speed: the deconfliction cannot
     // bring them all home, so the plan covers the map and says it does not return.

@@ -173,7 +173,10 @@ impl SearchBuffers {
     }
 
     /// Moves from `from` to `to` if at most `limit`, else `None`. Cut off at `limit`, so a
-    /// short question costs a short search.
+    /// short question costs a short search; and since every move changes the row or the
+    /// column by one, the grid distance to `to` is a lower bound on the moves left, so the
+    /// search answers at once when it exceeds `limit` and never expands a cell from which
+    /// `to` lies farther than the moves that remain (the answer is the same).
     pub(crate) fn within(
         &mut self,
         table: &MoveTable,
@@ -191,6 +194,14 @@ impl SearchBuffers {
             return Some(1);
         }
         if limit == 1 {
+            return None;
+        }
+        let goal = table.cell(to as usize);
+        let apart = |cell: u32| {
+            let at = table.cell(cell as usize);
+            u32::try_from(at.row.abs_diff(goal.row) + at.col.abs_diff(goal.col)).unwrap_or(u32::MAX)
+        };
+        if apart(from) > limit {
             return None;
         }
         let stamp = self.begin(table.n_free());
@@ -212,7 +223,10 @@ impl SearchBuffers {
                         return Some(depth);
                     }
                     self.seen[next as usize] = stamp;
-                    self.queue.push(next);
+                    // Reached first at `depth`, so no later path through it is shorter.
+                    if depth.saturating_add(apart(next)) <= limit {
+                        self.queue.push(next);
+                    }
                 }
             }
             level_start = level_end;
@@ -387,6 +401,31 @@ mod tests {
             distances(&split, &[0]),
             vec![0, 1, UNREACHABLE, UNREACHABLE]
         );
+    }
+
+    #[test]
+    fn within_answers_as_the_full_search_does_for_every_limit() {
+        // Fields with walls and blobs, where the grid distance often undercuts the moves.
+        let mut search = SearchBuffers::default();
+        for seed in 0..4 {
+            let grid = crate::plan::generate::random_field(18, 23, 0.3, seed);
+            let table = MoveTable::new(&grid);
+            let n = table.n_free() as u32;
+            for from in (0..n).step_by(7) {
+                let dist = distances(&table, &[from]);
+                for to in (0..n).step_by(5) {
+                    let d = dist[to as usize];
+                    for limit in [0, 1, 2, d.saturating_sub(1), d, d + 1, d + 9, u32::MAX] {
+                        let expected = (d <= limit).then_some(d);
+                        assert_eq!(
+                            search.within(&table, from, to, limit),
+                            expected,
+                            "seed {seed}, {from} to {to} within {limit}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]
