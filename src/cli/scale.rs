@@ -1,6 +1,6 @@
 //! `gaswarm scale`: plans random fields of growing size and UAV count and reports the
 //! makespan against the lower bound, the time to plan and the peak memory, as Markdown, CSV
-//! and an SVG plot. This is I/O, so it lives outside `plan`.
+//! and SVG plots (`plot`). This is I/O, so it lives outside `plan`.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -16,6 +16,7 @@ use gaswarm::plan::{
 };
 
 use super::args::{DEFAULT_OUT_DIR, RevisitArgs, parse_planner};
+use super::plot::{Figure, Run, Scale, scatter};
 
 #[derive(Debug, Args)]
 pub(crate) struct ScaleArgs {
@@ -38,7 +39,8 @@ pub(crate) struct ScaleArgs {
     /// nearest, by flight, the free cell nearest the middle of the top border).
     #[arg(long, value_enum, default_value_t = Starts::Border)]
     pub starts: Starts,
-    /// Output directory for scale.md, scale.csv and scale.svg.
+    /// Output directory for scale.md, scale.csv and the plots against free cells,
+    /// scale.svg (time to plan) and scale-gap.svg (gap to the lower bound).
     #[arg(long, default_value = DEFAULT_OUT_DIR)]
     pub out: PathBuf,
 }
@@ -79,6 +81,9 @@ struct Row {
     epochs: u32,
     covered: bool,
     seconds: f64,
+    /// Processor time of the whole process (every thread) during the run: on a shared
+    /// machine a steadier measure of the work than the wall-clock `seconds`.
+    cpu_seconds: Option<f64>,
     peak_mib: Option<f64>,
 }
 
@@ -109,9 +114,13 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
                     args.revisit.config()?,
                 )?;
                 reset_peak_memory();
+                let cpu_before = cpu_seconds();
                 let started = Instant::now();
                 let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
                 let seconds = started.elapsed().as_secs_f64();
+                let cpu = cpu_seconds()
+                    .zip(cpu_before)
+                    .map(|(after, before)| after - before);
                 check_plan(&mission, &plan).context("the plan breaks the rules")?;
                 let row = Row {
                     size,
@@ -122,11 +131,15 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
                     epochs: plan.epochs,
                     covered: plan.covered,
                     seconds,
+                    cpu_seconds: cpu,
                     peak_mib: peak_memory_mib(),
                 };
                 eprintln!(
-                    "{size}x{size} k={n_uavs} field {field}: {} epochs, lower bound {}, {seconds:.2} s",
-                    row.epochs, row.lower
+                    "{size}x{size} k={n_uavs} field {field}: {} epochs, lower bound {}, {seconds:.2} s \
+                     ({} CPU s)",
+                    row.epochs,
+                    row.lower,
+                    cpu.map_or_else(|| "-".to_owned(), |c| format!("{c:.2}"))
                 );
                 rows.push(row);
             }
@@ -137,7 +150,9 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
     let markdown = markdown(&rows, args);
     std::fs::write(args.out.join("scale.md"), &markdown)?;
     std::fs::write(args.out.join("scale.csv"), csv(&rows))?;
-    std::fs::write(args.out.join("scale.svg"), svg(&rows, &args.uavs))?;
+    let (time, gap) = figures(&rows, args)?;
+    std::fs::write(args.out.join("scale.svg"), time)?;
+    std::fs::write(args.out.join("scale-gap.svg"), gap)?;
     print!("{markdown}");
     Ok(())
 }
@@ -150,8 +165,8 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
     let mut text = format!(
         "{} planner on random fields ({} per size and UAV count), {}, {} threads.\n\n\
          | field | UAVs | fields | free cells (mean) | lower bound (mean) | epochs (mean) | \
-         gap % mean / max | covered | s to plan mean / max | peak MiB max |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+         gap % mean / max | covered | s to plan mean / max | CPU s mean | peak MiB max |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
         args.planner.name(),
         args.fields,
         args.starts.describe(),
@@ -169,6 +184,7 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
             let n = group.len() as f64;
             let mean = |f: &dyn Fn(&Row) -> f64| group.iter().map(|r| f(r)).sum::<f64>() / n;
             let max = |f: &dyn Fn(&Row) -> f64| group.iter().map(|r| f(r)).fold(f64::MIN, f64::max);
+            let cpu: Option<f64> = group.iter().map(|r| r.cpu_seconds).sum();
             let peak = group
                 .iter()
                 .filter_map(|r| r.peak_mib)
@@ -177,7 +193,7 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
                 });
             let _ = writeln!(
                 text,
-                "| {size}x{size} | {n_uavs} | {} | {:.0} | {:.1} | {:.1} | {:.1} / {:.1} | {}/{} | {:.2} / {:.2} | {} |",
+                "| {size}x{size} | {n_uavs} | {} | {:.0} | {:.1} | {:.1} | {:.1} / {:.1} | {}/{} | {:.2} / {:.2} | {} | {} |",
                 group.len(),
                 mean(&|r| r.n_free as f64),
                 mean(&|r| f64::from(r.lower)),
@@ -188,6 +204,7 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
                 group.len(),
                 mean(&|r| r.seconds),
                 max(&|r| r.seconds),
+                cpu.map_or_else(|| "-".to_owned(), |c| format!("{:.2}", c / n)),
                 peak.map_or_else(|| "-".to_owned(), |p| format!("{p:.0}")),
             );
         }
@@ -197,12 +214,13 @@ fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
 
 fn csv(rows: &[Row]) -> String {
     let mut text = String::from(
-        "size,uavs,field,free_cells,lower_bound,epochs,gap_percent,covered,seconds,peak_mib\n",
+        "size,uavs,field,free_cells,lower_bound,epochs,gap_percent,covered,seconds,cpu_seconds,\
+         peak_mib\n",
     );
     for r in rows {
         let _ = writeln!(
             text,
-            "{},{},{},{},{},{},{:.2},{},{:.3},{}",
+            "{},{},{},{},{},{},{:.2},{},{:.3},{},{}",
             r.size,
             r.n_uavs,
             r.field,
@@ -212,105 +230,70 @@ fn csv(rows: &[Row]) -> String {
             gap(r),
             r.covered,
             r.seconds,
+            r.cpu_seconds.map_or(String::new(), |c| format!("{c:.2}")),
             r.peak_mib.map_or(String::new(), |p| format!("{p:.1}"))
         );
     }
     text
 }
 
-/// A log-log plot of time to plan against free cells, one line per UAV count.
-fn svg(rows: &[Row], uav_counts: &[usize]) -> String {
-    let (width, height, margin) = (640.0, 420.0, 60.0);
-    let xs: Vec<f64> = rows
-        .iter()
-        .map(|r| (r.n_free.max(1) as f64).log10())
-        .collect();
-    let ys: Vec<f64> = rows.iter().map(|r| r.seconds.max(1e-3).log10()).collect();
-    let (x_min, x_max) = bounds(&xs);
-    let (y_min, y_max) = bounds(&ys);
-    let px = |x: f64| margin + (x - x_min) / (x_max - x_min).max(1e-9) * (width - 2.0 * margin);
-    let py = |y: f64| {
-        height - margin - (y - y_min) / (y_max - y_min).max(1e-9) * (height - 2.0 * margin)
-    };
-    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
-    let mut text = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"12\">\n\
-         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{}\" y=\"20\" text-anchor=\"middle\">time to plan (s, log) against free cells (log)</text>\n\
-         <line x1=\"{margin}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n\
-         <line x1=\"{margin}\" y1=\"{margin}\" x2=\"{margin}\" y2=\"{}\" stroke=\"black\"/>\n",
-        width / 2.0,
-        height - margin,
-        width - margin,
-        height - margin,
-        height - margin
-    );
-    for (label, value) in [(x_min, x_min), (x_max, x_max)] {
-        let _ = writeln!(
-            text,
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{:.0}</text>",
-            px(value),
-            height - margin + 16.0,
-            10f64.powf(label)
-        );
-    }
-    for value in [y_min, y_max] {
-        let _ = writeln!(
-            text,
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{:.3}</text>",
-            margin - 4.0,
-            py(value) + 4.0,
-            10f64.powf(value)
-        );
-    }
-    for (idx, &n_uavs) in uav_counts.iter().enumerate() {
-        let colour = colours[idx % colours.len()];
-        let mut points: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.n_uavs == n_uavs)
-            .map(|r| {
-                (
-                    px((r.n_free.max(1) as f64).log10()),
-                    py(r.seconds.max(1e-3).log10()),
-                )
-            })
-            .collect();
-        points.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let path: Vec<String> = points
-            .iter()
-            .map(|(x, y)| format!("{x:.1},{y:.1}"))
-            .collect();
-        let _ = writeln!(
-            text,
-            "<polyline fill=\"none\" stroke=\"{colour}\" stroke-width=\"2\" points=\"{}\"/>",
-            path.join(" ")
-        );
-        for (x, y) in &points {
-            let _ = writeln!(
-                text,
-                "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"3\" fill=\"{colour}\"/>"
-            );
+/// The two figures: time to plan (log) and gap to the lower bound against free cells.
+fn figures(rows: &[Row], args: &ScaleArgs) -> Result<(String, String)> {
+    let context = format!(
+        "{} planner, {}",
+        args.planner.name(),
+        match args.starts {
+            Starts::Border => "border starts",
+            Starts::Pad => "pad starts",
         }
-        let _ = writeln!(
-            text,
-            "<text x=\"{}\" y=\"{}\" fill=\"{colour}\">{n_uavs} UAVs</text>",
-            width - margin - 60.0,
-            margin + 16.0 * idx as f64
-        );
-    }
-    text.push_str("</svg>\n");
-    text
-}
-
-fn bounds(values: &[f64]) -> (f64, f64) {
-    let min = values.iter().copied().fold(f64::MAX, f64::min);
-    let max = values.iter().copied().fold(f64::MIN, f64::max);
-    if min > max { (0.0, 1.0) } else { (min, max) }
+    );
+    let runs = |value: &dyn Fn(&Row) -> f64| -> Vec<Run> {
+        rows.iter()
+            .map(|r| Run {
+                size: r.size,
+                n_uavs: r.n_uavs,
+                n_free: r.n_free,
+                value: value(r),
+            })
+            .collect()
+    };
+    let time = scatter(
+        &runs(&|r| r.seconds),
+        &args.uavs,
+        &Figure {
+            title: &format!("Time to plan against free cells ({context})"),
+            y_title: "time to plan (s, log scale)",
+            scale: Scale::Log,
+        },
+    )?;
+    let gap = scatter(
+        &runs(&gap),
+        &args.uavs,
+        &Figure {
+            title: &format!("Gap to the lower bound against free cells ({context})"),
+            y_title: "epochs above the lower bound (%)",
+            scale: Scale::Linear,
+        },
+    )?;
+    Ok((time, gap))
 }
 
 /// Resets the process's peak resident memory (Linux: `echo 5 > /proc/self/clear_refs`).
 fn reset_peak_memory() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Processor time the process has used, user and system, over all its threads (Linux
+/// `/proc/self/stat`, in the kernel's fixed 100 ticks a second).
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The fields after the command name, which is in parentheses and may hold spaces:
+    // utime and stime are the 14th and 15th fields of the line, so 12th and 13th here.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let mut fields = rest.split_whitespace().skip(11);
+    let user: f64 = fields.next()?.parse().ok()?;
+    let system: f64 = fields.next()?.parse().ok()?;
+    Some((user + system) / 100.0)
 }
 
 /// The process's peak resident memory since the last reset, in MiB (Linux `VmHWM`).
