@@ -38,6 +38,12 @@ pub struct Settings {
     pub max_submissions_per_minute: Option<std::num::NonZeroU32>,
     /// Bounds on connections: timeouts, counts and the header size.
     pub connections: ConnectionLimits,
+    /// The most bytes the rendered exports of finished jobs may take on disk; 0 keeps none
+    /// (every export is rendered on every request).
+    pub export_cache_bytes: u64,
+    /// Maps of more cells than this get a simplified `plan.svg` (runs of cells, no per-cell
+    /// marks), so a picture's size follows its runs rather than its cells.
+    pub max_svg_detail_cells: usize,
 }
 
 /// What one client connection may hold, and for how long.
@@ -204,6 +210,10 @@ pub const DEFAULT_MIN_FREE_DISK_BYTES: u64 = 512 << 20;
 /// An eighth of the streams: one client alone can never take them all.
 pub const DEFAULT_MAX_EVENT_STREAMS_PER_CLIENT: usize = DEFAULT_MAX_EVENT_STREAMS / 8;
 pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
+/// The rendered exports kept on disk: a few hundred large plans' files.
+pub const DEFAULT_EXPORT_CACHE_BYTES: u64 = 1 << 30;
+/// 200 x 200 cells: the largest map whose `plan.svg` draws every cell (about 10 MB).
+pub const DEFAULT_MAX_SVG_DETAIL_CELLS: usize = crate::export::svg::DEFAULT_MAX_DETAILED_CELLS;
 pub const DEFAULT_BODY_LIMIT: usize = 1024 * 1024;
 
 /// The estimated memory of all running jobs together, in MiB (`--jobs-memory`): two jobs
@@ -253,6 +263,8 @@ impl Settings {
                 DEFAULT_MAX_SUBMISSIONS_PER_MINUTE,
             ),
             connections: ConnectionLimits::default(),
+            export_cache_bytes: DEFAULT_EXPORT_CACHE_BYTES,
+            max_svg_detail_cells: DEFAULT_MAX_SVG_DETAIL_CELLS,
         }
     }
 }

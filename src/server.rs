@@ -39,6 +39,8 @@ pub enum ServeError {
     Start(#[from] StartError),
     #[error("invalid CORS origin {0:?}")]
     CorsOrigin(String),
+    #[error("cannot make the export cache's directory: {0}")]
+    ExportCache(std::io::Error),
     #[error("the HTTP server failed: {0}")]
     Io(#[from] std::io::Error),
 }
@@ -76,6 +78,21 @@ pub async fn serve_then(
     let store = Store::open(&settings.data_dir, settings.database.as_ref()).await?;
     let (jobs, dispatcher) = Jobs::start(store.clone(), settings.jobs.clone()).await?;
     let stop = CancellationToken::new();
+    let export_cache = Arc::new(
+        http::export_cache::ExportCache::open(
+            &settings.data_dir,
+            store.is_shared(),
+            settings.export_cache_bytes,
+            settings.jobs.min_free_disk_bytes,
+            settings.jobs.retention,
+        )
+        .map_err(ServeError::ExportCache)?,
+    );
+    tokio::spawn(expire_exports(
+        Arc::clone(&export_cache),
+        settings.jobs.retention_interval,
+        stop.clone(),
+    ));
     let state = AppState {
         jobs: Arc::clone(&jobs),
         metrics: Arc::new(HttpMetrics::default()),
@@ -90,6 +107,8 @@ pub async fn serve_then(
         max_event_streams: settings.max_event_streams,
         // As many renders at once as workers: exports compete for the same cores.
         export_slots: Arc::new(tokio::sync::Semaphore::new(settings.jobs.workers.max(1))),
+        export_cache,
+        max_svg_detail_cells: settings.max_svg_detail_cells,
         submission_rate: settings
             .max_submissions_per_minute
             .map(|per_minute| Arc::new(http::rate::SubmissionRate::new(per_minute))),
@@ -136,6 +155,23 @@ pub async fn serve_then(
     match served {
         Ok(result) => result.map_err(ServeError::Io),
         Err(join) => Err(ServeError::Io(std::io::Error::other(join))),
+    }
+}
+
+/// Drops the kept exports of jobs past the retention, every `interval` until `stop`.
+async fn expire_exports(
+    cache: Arc<http::export_cache::ExportCache>,
+    interval: Duration,
+    stop: CancellationToken,
+) {
+    loop {
+        tokio::select! {
+            () = stop.cancelled() => return,
+            () = tokio::time::sleep(interval) => {}
+        }
+        let cache = Arc::clone(&cache);
+        let now = crate::jobs::now_ms();
+        let _ = tokio::task::spawn_blocking(move || cache.expire(now)).await;
     }
 }
 

@@ -151,6 +151,15 @@ pub(crate) struct ServeArgs {
     /// Connections open at once from one IP address (a reverse proxy is one address).
     #[arg(long, env = "GASWARM_MAX_CONNECTIONS_PER_PEER", default_value_t = gaswarm::config::DEFAULT_MAX_CONNECTIONS_PER_PEER)]
     pub max_connections_per_peer: usize,
+    /// The most bytes the rendered exports of finished jobs may take on disk (the least
+    /// recently used go first); each export is rendered once and served from its file.
+    /// 0 keeps none.
+    #[arg(long, env = "GASWARM_EXPORT_CACHE_BYTES", default_value_t = gaswarm::config::DEFAULT_EXPORT_CACHE_BYTES)]
+    pub export_cache_bytes: u64,
+    /// Maps of more cells (height x width) than this get a simplified plan.svg: cells drawn
+    /// as runs, no per-cell titles, epoch ticks, numbers or waits.
+    #[arg(long, env = "GASWARM_MAX_SVG_DETAIL_CELLS", default_value_t = gaswarm::config::DEFAULT_MAX_SVG_DETAIL_CELLS)]
+    pub max_svg_detail_cells: usize,
     /// Largest request head (request line and headers) in bytes, at least 8192; a larger one
     /// gets 431.
     #[arg(long, env = "GASWARM_MAX_HEADER_BYTES", default_value_t = gaswarm::config::DEFAULT_MAX_HEADER_BYTES)]
@@ -235,6 +244,8 @@ impl ServeArgs {
             std::num::NonZeroU32::new(self.max_submissions_per_minute);
         settings.jobs.max_store_bytes = self.max_store_bytes;
         settings.jobs.min_free_disk_bytes = self.min_free_disk;
+        settings.export_cache_bytes = self.export_cache_bytes;
+        settings.max_svg_detail_cells = self.max_svg_detail_cells;
         let positive = |d: std::time::Duration| d.max(std::time::Duration::from_millis(1));
         settings.connections = gaswarm::config::ConnectionLimits {
             header_timeout: positive(*self.header_timeout),

@@ -6,6 +6,7 @@
 pub(crate) mod auth;
 pub mod error;
 pub(crate) mod events;
+pub(crate) mod export_cache;
 pub(crate) mod exports;
 pub(crate) mod fields;
 pub(crate) mod health;

@@ -31,6 +31,10 @@ pub(crate) struct AppState {
     pub max_event_streams: usize,
     /// One permit per export being rendered (a picture of a large plan takes memory).
     pub export_slots: Arc<tokio::sync::Semaphore>,
+    /// The rendered exports of finished jobs.
+    pub export_cache: Arc<super::export_cache::ExportCache>,
+    /// Maps of more cells than this get a simplified `plan.svg`.
+    pub max_svg_detail_cells: usize,
     /// `--max-submissions-per-minute`; `None`: no limit.
     pub submission_rate: Option<Arc<super::rate::SubmissionRate>>,
     /// The event streams each client holds open.

@@ -7,6 +7,7 @@ mod crash;
 mod deploy;
 mod errors;
 mod events;
+mod export_memory;
 mod exports;
 mod fields;
 mod hardening;
