@@ -7,13 +7,12 @@
 use std::collections::HashMap;
 use std::io::BufReader;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 
 use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 
 use crate::helpers::{TestApp, listening_base};
-use crate::startup::Running;
 
 /// How often each export is asked for at once, by GET and by HEAD each.
 const AT_ONCE: usize = 32;
@@ -25,7 +24,7 @@ const PEAK_BOUND_MIB: u64 = 400;
 
 /// A 1,000 x 1,000 map whose free cells are a 500 x 500 square (250,000, the most the
 /// default limits admit) and whose other cells are obstacles, with a georeference of 1 m
-/// cells, planned by the greedy planner with 16 UAVs.
+/// cells near the equator (where the tangent plane is accurate over the whole grid), planned by the greedy planner with 16 UAVs starting along its top row.
 fn largest_mission() -> Value {
     let rows: Vec<String> = (0..1000)
         .map(|row| {
@@ -36,15 +35,24 @@ fn largest_mission() -> Value {
             }
         })
         .collect();
+    let starts: Vec<[usize; 2]> = (0..16).map(|uav| [0, uav * 31]).collect();
     json!({
         "map": { "rows": rows },
         "uavs": 16,
+        "starts": starts,
         "planner": "greedy",
-        "geo": { "origin": { "lat": 47.3977, "lon": 8.5456 }, "cell_size_m": 1, "altitude_m": 25, "speed_m_s": 4 },
+        "geo": { "origin": { "lat": 0.5, "lon": 8.5 }, "cell_size_m": 1, "altitude_m": 25, "speed_m_s": 4 },
     })
 }
 
-fn serve(dir: &Path) -> (Running, TestApp) {
+/// `gaswarm serve` on 127.0.0.1:0 and `dir`, logging into `log` (a pipe nobody reads would
+/// fill and stall the server's logging).
+fn serve(dir: &Path, log: &Path) -> (Child, TestApp) {
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(log)
+        .unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_gaswarm"))
         .args(["serve", "--addr", "127.0.0.1:0", "--workers", "2"])
         // Every request below on its own connection from one address.
@@ -56,13 +64,46 @@ fn serve(dir: &Path) -> (Running, TestApp) {
         .env_remove("GASWARM_API_TOKEN_FILE")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
+        .stderr(log)
         .spawn()
         .expect("the gaswarm binary starts");
     let mut stdout = BufReader::new(child.stdout.take().unwrap());
     let base = listening_base(&mut stdout);
-    let app = TestApp::attach(base.clone(), dir.to_owned());
-    (Running { child, base }, app)
+    let app = TestApp::attach(base, dir.to_owned());
+    (child, app)
+}
+
+/// Stops the server with SIGTERM and asserts a clean exit.
+fn stop(mut child: Child) {
+    let sent = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let deadline = std::time::Instant::now() + crate::helpers::DEADLINE;
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the server did not stop");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status}");
+}
+
+/// Kills the server if the test fails before it stops it.
+struct KillOnDrop(Option<Child>);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if let Some(child) = &mut self.0 {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
 
 /// A `VmHWM` or `VmRSS` line of `/proc/PID/status`, in KiB.
@@ -104,18 +145,21 @@ async fn ask(
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn every_export_of_the_largest_plan_asked_at_once_is_rendered_once_in_bounded_memory() {
     let dir = tempfile::tempdir().unwrap();
-    let (running, app) = tokio::task::block_in_place(|| serve(dir.path()));
+    let logs = tempfile::tempdir().unwrap();
+    let log = logs.path().join("server.log");
+    let (child, app) = tokio::task::block_in_place(|| serve(dir.path(), &log));
+    let mut guard = KillOnDrop(Some(child));
     let id = app.submit(&largest_mission()).await["id"]
         .as_str()
         .unwrap()
         .to_owned();
     let job = app.wait_finished(&id).await;
     assert_eq!(job["status"], "succeeded", "{}", job["error"]);
-    let (status, _) = tokio::task::block_in_place(|| running.stop());
-    assert!(status.success());
+    tokio::task::block_in_place(|| stop(guard.0.take().unwrap()));
     // A fresh server on the same store, so the planning's own peak is not in the figure.
-    let (running, app) = tokio::task::block_in_place(|| serve(dir.path()));
-    let pid = running.child.id();
+    let (child, app) = tokio::task::block_in_place(|| serve(dir.path(), &log));
+    let pid = child.id();
+    guard.0 = Some(child);
     let before_kib = memory_kib(pid, "VmHWM");
 
     let exports = [
@@ -200,6 +244,5 @@ async fn every_export_of_the_largest_plan_asked_at_once_is_rendered_once_in_boun
         "peak {} MiB past the bound",
         peak_kib / 1024
     );
-    let (status, _) = tokio::task::block_in_place(|| running.stop());
-    assert!(status.success());
+    tokio::task::block_in_place(|| stop(guard.0.take().unwrap()));
 }
