@@ -411,9 +411,7 @@ fn draw_runs(line: &mut impl FnMut(String), grid: &Grid, visited: &[bool], cell_
     }
     for ((class, fill), d) in kinds.iter().zip(shapes) {
         if !d.is_empty() {
-            line(format!(
-                r#"<path class="{class}" d="{d}" fill="{fill}"/>"#
-            ));
+            line(format!(r#"<path class="{class}" d="{d}" fill="{fill}"/>"#));
         }
     }
     line(format!(
@@ -544,7 +542,13 @@ mod tests {
         let rows: Vec<String> = (0..side)
             .map(|row| {
                 (0..side)
-                    .map(|col| if col == side / 2 && row != 0 { '#' } else { '.' })
+                    .map(|col| {
+                        if col == side / 2 && row != 0 {
+                            '#'
+                        } else {
+                            '.'
+                        }
+                    })
                     .collect()
             })
             .collect();
@@ -572,7 +576,10 @@ mod tests {
         assert_eq!(count(&simple, "tick") + count(&simple, "epoch"), 0);
         assert_eq!(count(&simple, "path"), 1);
         assert_eq!(count(&simple, "start") + count(&simple, "end"), 2);
-        assert_eq!(count(&simple, "north-arrow") + count(&simple, "scale-bar"), 2);
+        assert_eq!(
+            count(&simple, "north-arrow") + count(&simple, "scale-bar"),
+            2
+        );
         // Every sixth row and column numbered: at most about 50 per side.
         assert_eq!(count(&simple, "col-label"), 50);
         assert_eq!(count(&simple, "row-label"), 50);

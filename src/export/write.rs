@@ -54,7 +54,10 @@ pub fn waypoints_file(flight: &Flight, uav: usize) -> String {
 /// file or folder that could not be written.
 pub fn write_all(dir: &Path, flown: &FlownPlan<'_>) -> Result<Vec<PathBuf>, WriteError> {
     let (plan, grid, geo) = (flown.plan, flown.grid, flown.geo);
-    let mut documents = vec![(SVG_FILE.to_owned(), svg::plan_svg(plan, grid, geo, svg::DEFAULT_MAX_DETAILED_CELLS)?)];
+    let mut documents = vec![(
+        SVG_FILE.to_owned(),
+        svg::plan_svg(plan, grid, geo, svg::DEFAULT_MAX_DETAILED_CELLS)?,
+    )];
     if geo.is_some() {
         documents.push((GEOJSON_FILE.to_owned(), geojson::feature_collection(flown)?));
         documents.push((KML_FILE.to_owned(), kml::plan_kml(flown)?));

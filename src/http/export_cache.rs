@@ -389,20 +389,36 @@ mod tests {
         ));
         cache.keep(&key("four"), "a", 0, headers(), &[b'y'; 8000]);
         assert!(matches!(cache.lookup(&two, &scope, 0).await, Lookup::Miss));
-        assert!(matches!(cache.lookup(&one, &scope, 0).await, Lookup::Hit { .. }));
-        assert!(matches!(cache.lookup(&three, &scope, 0).await, Lookup::Hit { .. }));
+        assert!(matches!(
+            cache.lookup(&one, &scope, 0).await,
+            Lookup::Hit { .. }
+        ));
+        assert!(matches!(
+            cache.lookup(&three, &scope, 0).await,
+            Lookup::Hit { .. }
+        ));
         assert_eq!(cache.usage(), (3 * 8000, 3));
         assert_eq!(files(cache.dir()), 3);
         // Too large for the whole cache: not kept.
-        assert!(cache.keep(&key("big"), "a", 0, headers(), &[0; 30_000]).is_none());
+        assert!(
+            cache
+                .keep(&key("big"), "a", 0, headers(), &[0; 30_000])
+                .is_none()
+        );
         // Small files count a block each.
         cache.keep(&key("tiny"), "a", 0, headers(), b"t");
         assert_eq!(cache.usage().1, 3);
         assert!(cache.usage().0 <= 3 * 8192);
         // Another client's export is answered as foreign; an admin sees it.
         let other = Scope::Client("b".to_owned());
-        assert!(matches!(cache.lookup(&one, &other, 0).await, Lookup::Foreign));
-        assert!(matches!(cache.lookup(&one, &Scope::All, 0).await, Lookup::Hit { .. }));
+        assert!(matches!(
+            cache.lookup(&one, &other, 0).await,
+            Lookup::Foreign
+        ));
+        assert!(matches!(
+            cache.lookup(&one, &Scope::All, 0).await,
+            Lookup::Hit { .. }
+        ));
     }
 
     #[tokio::test]
@@ -416,7 +432,10 @@ mod tests {
         cache.keep(&new, "a", 2 * day_ms, headers(), b"new");
         // At 1 day + 1 s + 1 ms, the first job is past the retention: gone at lookup.
         let now = day_ms + 1_001;
-        assert!(matches!(cache.lookup(&old, &Scope::All, now).await, Lookup::Miss));
+        assert!(matches!(
+            cache.lookup(&old, &Scope::All, now).await,
+            Lookup::Miss
+        ));
         assert_eq!(cache.usage().1, 1);
         // The sweep drops the second a day after it finished.
         assert_eq!(cache.expire(2 * day_ms + day_ms - 1), 0);

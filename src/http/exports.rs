@@ -50,12 +50,11 @@ impl Stored {
 
 /// A job's row, read once an export is not kept: a job that has a plan, in `client`'s scope.
 async fn record(state: &AppState, client: &Client, id: JobId) -> Result<JobRecord, ApiError> {
-    let (record, _) =
-        state
-            .jobs
-            .get(id, &client.scope())
-            .await?
-            .ok_or_else(|| not_found(id))?;
+    let (record, _) = state
+        .jobs
+        .get(id, &client.scope())
+        .await?
+        .ok_or_else(|| not_found(id))?;
     if record.result.is_none() {
         return Err(ApiError::NoPlan {
             detail: format!(
@@ -186,7 +185,8 @@ where
         // served early) is rendered each time.
         let finished = record.finished_at.filter(|_| record.status.is_terminal());
         if let Some(finished_at) = finished
-            && let Some(file) = cache.keep(&key, &record.client, finished_at, headers.clone(), &body)
+            && let Some(file) =
+                cache.keep(&key, &record.client, finished_at, headers.clone(), &body)
         {
             let len = body.len() as u64;
             return Ok(Made::Kept(file, len, headers));
@@ -260,7 +260,9 @@ pub(crate) async fn plan_geojson(
         content_type: export::GEOJSON_CONTENT_TYPE,
         disposition: "attachment",
         file_name: |s: &Stored| file_name(s.id, export::write::GEOJSON_FILE),
-        make: |s: &Stored| geojson::feature_collection(&s.flown(&s.id.to_string())).map(String::into_bytes),
+        make: |s: &Stored| {
+            geojson::feature_collection(&s.flown(&s.id.to_string())).map(String::into_bytes)
+        },
     };
     document(&state, &client, &method, &id, export).await
 }
@@ -277,7 +279,9 @@ pub(crate) async fn mission_plan(
         content_type: export::QGC_PLAN_CONTENT_TYPE,
         disposition: "attachment",
         file_name: move |s: &Stored| file_name(s.id, &export::write::plan_file(&s.flight, uav)),
-        make: move |s: &Stored| qgc::mission_plan(&s.flown(&s.id.to_string()), uav).map(String::into_bytes),
+        make: move |s: &Stored| {
+            qgc::mission_plan(&s.flown(&s.id.to_string()), uav).map(String::into_bytes)
+        },
     };
     document(&state, &client, &method, &id, export).await
 }
@@ -293,8 +297,12 @@ pub(crate) async fn mission_waypoints(
         route: format!("uavs/{uav}/mission.waypoints"),
         content_type: export::WPL_CONTENT_TYPE,
         disposition: "attachment",
-        file_name: move |s: &Stored| file_name(s.id, &export::write::waypoints_file(&s.flight, uav)),
-        make: move |s: &Stored| wpl::waypoints(&s.flown(&s.id.to_string()), uav).map(String::into_bytes),
+        file_name: move |s: &Stored| {
+            file_name(s.id, &export::write::waypoints_file(&s.flight, uav))
+        },
+        make: move |s: &Stored| {
+            wpl::waypoints(&s.flown(&s.id.to_string()), uav).map(String::into_bytes)
+        },
     };
     document(&state, &client, &method, &id, export).await
 }
@@ -312,7 +320,10 @@ pub(crate) async fn plan_svg(
         content_type: export::SVG_CONTENT_TYPE,
         disposition: "inline",
         file_name: |s: &Stored| file_name(s.id, export::write::SVG_FILE),
-        make: move |s: &Stored| svg::plan_svg(&s.plan, &s.grid, s.geo.as_ref(), max_detailed_cells).map(String::into_bytes),
+        make: move |s: &Stored| {
+            svg::plan_svg(&s.plan, &s.grid, s.geo.as_ref(), max_detailed_cells)
+                .map(String::into_bytes)
+        },
     };
     document(&state, &client, &method, &id, export).await
 }

@@ -220,6 +220,9 @@ pub(crate) struct Jobs {
     busy: AtomicUsize,
     stopping: CancellationToken,
     pub counters: JobCounters,
+    /// Queued jobs that were running beside others when their process died (SQLite's
+    /// recovery; the store keeps the mark): each runs alone, holding every worker permit.
+    suspects: Mutex<std::collections::HashSet<JobId>>,
 }
 
 /// Whose jobs a request may see: every client's (an operator, or an open API), or one
@@ -254,6 +257,8 @@ pub(crate) struct WorkerSlot {
     _permit: tokio::sync::OwnedSemaphorePermit,
     _memory: Option<tokio::sync::OwnedSemaphorePermit>,
     _turn: Turn,
+    /// A suspect's hold on every other worker permit: nothing runs beside it.
+    _alone: Option<tokio::sync::OwnedSemaphorePermit>,
 }
 
 /// A job counted as running for its client in the queue until dropped.
@@ -294,12 +299,14 @@ impl Jobs {
         config: JobsConfig,
     ) -> Result<(Arc<Jobs>, JoinHandle<()>), StartError> {
         let give_up = run::problem_json(&run::attempts_exhausted_problem(config.max_attempts));
+        let settle_ms = i64::try_from(config.lease.as_millis()).unwrap_or(i64::MAX);
         let recovery = store
-            .recover(now_ms(), config.max_attempts, give_up)
+            .recover(now_ms(), config.max_attempts, give_up, settle_ms)
             .await?;
         if !recovery.requeued.is_empty() || !recovery.given_up.is_empty() {
             warn!(
                 requeued = recovery.requeued.len(),
+                refunded = recovery.refunded.len(),
                 given_up = recovery.given_up.len(),
                 "recovered jobs left running by an earlier process"
             );
@@ -326,6 +333,7 @@ impl Jobs {
             busy: AtomicUsize::new(0),
             stopping: CancellationToken::new(),
             counters: JobCounters::default(),
+            suspects: Mutex::new(recovery.suspects.iter().copied().collect()),
             config,
         });
         for (id, client) in &recovery.queued {
@@ -735,6 +743,21 @@ impl Jobs {
                     let Some(live) = self.live_entry(id) else {
                         continue;
                     };
+                    // A suspect waits (queued) until every other job has ended, and holds
+                    // every worker while it runs: if the process dies again, it was alone.
+                    let alone = if self.is_suspect(id) {
+                        let others =
+                            u32::try_from(self.pool.slots().saturating_sub(1)).unwrap_or(u32::MAX);
+                        tokio::select! {
+                            alone = Arc::clone(&self.permits).acquire_many_owned(others) => match alone {
+                                Ok(alone) => Some(alone),
+                                Err(_) => return,
+                            },
+                            () = self.stopping.cancelled() => return,
+                        }
+                    } else {
+                        None
+                    };
                     // The oldest job waits (queued) for room in the memory budget, the ones
                     // behind it with it, so that a large job is not passed over for ever.
                     let memory = match &self.memory {
@@ -763,7 +786,7 @@ impl Jobs {
                         .claim(id, self.owner.clone(), now, now + self.lease_ms())
                         .await
                     {
-                        Ok(Some(claimed)) => Some((claimed, live, memory, turn)),
+                        Ok(Some(claimed)) => Some((claimed, live, memory, turn, alone)),
                         Ok(None) => {
                             // Cancelled, or claimed by another replica.
                             self.forget_queued(id);
@@ -790,6 +813,26 @@ impl Jobs {
                                 jobs: Arc::clone(&self),
                                 client,
                             };
+                            // A suspect runs only alone on this replica: with another job
+                            // running here it goes back for any replica.
+                            let alone = if claimed.suspect {
+                                let others = u32::try_from(self.pool.slots().saturating_sub(1))
+                                    .unwrap_or(u32::MAX);
+                                match Arc::clone(&self.permits).try_acquire_many_owned(others) {
+                                    Ok(alone) => Some(alone),
+                                    Err(_) => {
+                                        let _ = self
+                                            .store
+                                            .requeue(claimed.record.id, claimed.token)
+                                            .await;
+                                        self.forget_queued(claimed.record.id);
+                                        self.back_off().await;
+                                        continue;
+                                    }
+                                }
+                            } else {
+                                None
+                            };
                             // Claimed before its size was known: it runs only if the memory
                             // budget has room now, else it goes back for any replica.
                             let memory = match &self.memory {
@@ -810,22 +853,31 @@ impl Jobs {
                                 }
                                 None => None,
                             };
-                            Some((claimed, live, memory, turn))
+                            Some((claimed, live, memory, turn, alone))
                         }
                         None => None,
                     }
                 }
             };
-            if let Some((claimed, live, memory, turn)) = claimed {
+            if let Some((claimed, live, memory, turn, alone)) = claimed {
                 live.lease.store(claimed.token.0, Ordering::SeqCst);
                 let slot = WorkerSlot {
                     _permit: permit,
                     _memory: memory,
                     _turn: turn,
+                    _alone: alone,
                 };
                 self.run_claimed(claimed.record, live, slot);
             }
         }
+    }
+
+    /// Whether a queued job is a suspect, to run alone.
+    fn is_suspect(&self, id: JobId) -> bool {
+        self.suspects
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .contains(&id)
     }
 
     /// The memory a queued job's estimate takes of the budget, in MiB: all of the budget for
@@ -864,12 +916,13 @@ impl Jobs {
         let give_up = run::problem_json(&run::attempts_exhausted_problem(self.config.max_attempts));
         match self
             .store
-            .recover(now, self.config.max_attempts, give_up)
+            .recover(now, self.config.max_attempts, give_up, self.lease_ms())
             .await
         {
             Ok(recovery) if !recovery.requeued.is_empty() || !recovery.given_up.is_empty() => {
                 warn!(
                     requeued = recovery.requeued.len(),
+                    refunded = recovery.refunded.len(),
                     given_up = recovery.given_up.len(),
                     "jobs whose lease expired (their replica died or hung) recovered"
                 );

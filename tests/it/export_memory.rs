@@ -56,7 +56,12 @@ fn serve(dir: &Path, log: &Path) -> (Child, TestApp) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_gaswarm"))
         .args(["serve", "--addr", "127.0.0.1:0", "--workers", "2"])
         // Every request below on its own connection from one address.
-        .args(["--max-connections", "600", "--max-connections-per-peer", "600"])
+        .args([
+            "--max-connections",
+            "600",
+            "--max-connections-per-peer",
+            "600",
+        ])
         .arg("--data-dir")
         .arg(dir)
         .env("RUST_LOG", "info")

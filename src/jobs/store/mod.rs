@@ -109,6 +109,9 @@ pub(crate) struct LeaseToken(pub i64);
 pub(crate) struct Claimed {
     pub record: JobRecord,
     pub token: LeaseToken,
+    /// The job was running beside others when their process died: it runs alone (see
+    /// [`Store::recover`]).
+    pub suspect: bool,
 }
 
 /// What a heartbeat found.
@@ -141,6 +144,12 @@ pub(crate) struct Recovery {
     /// Every queued job and its client, oldest first: the queue to rebuild (SQLite only;
     /// replicas of a shared store claim from the table instead).
     pub queued: Vec<(JobId, String)>,
+    /// Of `requeued`, the jobs given their attempt back: they were running beside others
+    /// when their process died, so none of them is known to have caused it; each is now a
+    /// suspect and runs alone.
+    pub refunded: Vec<JobId>,
+    /// Of `queued`, the suspects (SQLite only).
+    pub suspects: Vec<JobId>,
 }
 
 /// The store's size, and the free space of the disk under it where the store knows it
@@ -400,7 +409,14 @@ impl Store {
     /// Orphaned `running` jobs are queued again, or `failed` with `give_up_error` once they
     /// have used `max_attempts`. SQLite (one process, called on start): every `running` row
     /// is an orphan, and the queue to rebuild comes back too. PostgreSQL (called on start and
-    /// then periodically by every replica): only rows whose lease expired before `now`.
+    /// then periodically by every replica): only rows whose lease expired before `now`,
+    /// taken together per process (the lease owner) once every lease of that owner has
+    /// expired or its first expired at least `settle_ms` ago.
+    ///
+    /// The attempt is charged only to a job that its process was running alone: when a
+    /// process died running several jobs, each gets its attempt back and becomes a suspect
+    /// (stored), and a suspect runs alone, so the next death while it runs charges it and
+    /// no other. A job thus gets its attempt back at most once.
     ///
     /// # Errors
     /// When the database fails.
@@ -409,8 +425,9 @@ impl Store {
         now: i64,
         max_attempts: u32,
         give_up_error: String,
+        settle_ms: i64,
     ) -> Result<Recovery, StoreError> {
-        backend!(self.recover(now, max_attempts, give_up_error))
+        backend!(self.recover(now, max_attempts, give_up_error, settle_ms))
     }
 
     /// The number of jobs in each status.

@@ -12,6 +12,7 @@
 //! dispatcher and the event streams at once. Notifications are a shortcut only: whoever
 //! waits on them also polls, so a lost one (the listener reconnecting) costs a poll's delay.
 
+use std::collections::HashMap;
 use std::str::FromStr;
 use std::time::Duration;
 
@@ -28,7 +29,7 @@ use super::{
 
 /// The schema, one entry per version. `id` sorts bytewise (`COLLATE "C"`): UUID v7 text
 /// then sorts by creation whatever the database's locale.
-const MIGRATIONS: [&str; 2] = [
+const MIGRATIONS: [&str; 3] = [
     r#"
 CREATE TABLE jobs (
     id               TEXT COLLATE "C" PRIMARY KEY,
@@ -64,6 +65,10 @@ CREATE INDEX idempotency_keys_job ON idempotency_keys (job_id);
     r#"
 ALTER TABLE jobs ADD COLUMN client TEXT NOT NULL DEFAULT '';
 CREATE INDEX jobs_client_id ON jobs (client, id);
+"#,
+    // A suspect: running beside others on a replica that died, so it runs alone.
+    r#"
+ALTER TABLE jobs ADD COLUMN suspect BOOLEAN NOT NULL DEFAULT FALSE;
 "#,
 ];
 
@@ -376,7 +381,7 @@ impl PgStore {
              WHERE id = (SELECT id FROM jobs WHERE status = 'queued' \
                          AND ($1::text IS NULL OR id = $1) \
                          ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) \
-             AND status = 'queued' RETURNING {COLUMNS}, lease_token"
+             AND status = 'queued' RETURNING {COLUMNS}, lease_token, suspect"
         );
         let row = self
             .client()
@@ -390,6 +395,7 @@ impl PgStore {
             Ok(Claimed {
                 record: read_row(&row)?,
                 token: LeaseToken(row.try_get(13)?),
+                suspect: row.try_get(14)?,
             })
         })
         .transpose()
@@ -499,49 +505,107 @@ impl PgStore {
         Ok(changed == 1)
     }
 
-    /// Expired leases only: their replica died or hung. Each `UPDATE` locks the rows it
-    /// changes, so replicas recovering at once change each row once.
+    /// Expired leases only: their replica died or hung. The rows are locked before they are
+    /// judged, so replicas recovering at once change each row once. "Running alone" is per
+    /// lease owner: a replica that died running one job is charged for it; one that died
+    /// running several gives each its attempt back and makes it a suspect.
     pub(crate) async fn recover(
         &self,
         now: i64,
         max_attempts: u32,
         give_up_error: String,
+        settle_ms: i64,
     ) -> Result<Recovery, StoreError> {
         let mut client = self.client().await?;
         let tx = client.transaction().await?;
-        let max_attempts = i32::try_from(max_attempts).unwrap_or(i32::MAX);
-        let given_up = tx
+        // Every running row of each owner with an expired lease, locked in one order (so
+        // replicas recovering at once wait on each other rather than deadlock); a row another
+        // replica changed meanwhile is read again and left out once it is no longer running.
+        let rows = tx
             .query(
-                "UPDATE jobs SET status = 'failed', finished_at = $1, error = $3, \
-                 lease_owner = NULL, lease_until = NULL \
-                 WHERE status = 'running' AND lease_until < $1 AND attempts >= $2 RETURNING id",
-                &[&now, &max_attempts, &give_up_error],
-            )
-            .await?;
-        let requeued = tx
-            .query(
-                "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
-                 lease_until = NULL WHERE status = 'running' AND lease_until < $1 RETURNING id",
+                "SELECT id, attempts, lease_owner, lease_until FROM jobs \
+                 WHERE status = 'running' AND lease_owner IN \
+                   (SELECT lease_owner FROM jobs WHERE status = 'running' AND lease_until < $1) \
+                 ORDER BY id FOR UPDATE",
                 &[&now],
             )
             .await?;
-        if !requeued.is_empty() || !given_up.is_empty() {
+        let mut owners: HashMap<String, Vec<(JobId, i32, i64)>> = HashMap::new();
+        for row in &rows {
+            let id = parse_id(&row.try_get::<_, String>(0)?)?;
+            let owner: Option<String> = row.try_get(2)?;
+            owners.entry(owner.unwrap_or_default()).or_default().push((
+                id,
+                row.try_get(1)?,
+                row.try_get::<_, Option<i64>>(3)?.unwrap_or(i64::MIN),
+            ));
+        }
+        let max_attempts = i32::try_from(max_attempts).unwrap_or(i32::MAX);
+        let mut recovery = Recovery::default();
+        let (mut charged, mut refunded) = (Vec::new(), Vec::new());
+        for jobs in owners.values() {
+            let expired: Vec<&(JobId, i32, i64)> =
+                jobs.iter().filter(|(_, _, until)| *until < now).collect();
+            let first_expired = expired.iter().map(|(_, _, until)| *until).min();
+            let settling = expired.len() < jobs.len()
+                && first_expired.is_some_and(|until| until >= now.saturating_sub(settle_ms));
+            if expired.is_empty() || settling {
+                // Its other leases are alive or may still be expiring: wait, so the jobs
+                // of one dead replica are judged together.
+                continue;
+            }
+            if jobs.len() == 1 {
+                let (id, attempts, _) = jobs[0];
+                if attempts >= max_attempts {
+                    recovery.given_up.push(id);
+                } else {
+                    charged.push(id.to_string());
+                }
+            } else {
+                refunded.extend(expired.iter().map(|(id, _, _)| *id));
+            }
+        }
+        if !recovery.given_up.is_empty() {
+            let ids: Vec<String> = recovery.given_up.iter().map(JobId::to_string).collect();
+            tx.execute(
+                "UPDATE jobs SET status = 'failed', finished_at = $1, error = $2, \
+                 lease_owner = NULL, lease_until = NULL WHERE id = ANY($3)",
+                &[&now, &give_up_error, &ids],
+            )
+            .await?;
+        }
+        // A job its replica ran alone stays a suspect too: it runs alone again.
+        for (ids, refund) in [
+            (charged, false),
+            (refunded.iter().map(JobId::to_string).collect(), true),
+        ] {
+            if ids.is_empty() {
+                continue;
+            }
+            let requeued = tx
+                .query(
+                    "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
+                     lease_until = NULL, suspect = TRUE, \
+                     attempts = CASE WHEN $2 THEN GREATEST(attempts - 1, 0) ELSE attempts END \
+                     WHERE id = ANY($1) RETURNING id",
+                    &[&ids, &refund],
+                )
+                .await?;
+            for row in &requeued {
+                recovery
+                    .requeued
+                    .push(parse_id(&row.try_get::<_, String>(0)?)?);
+            }
+        }
+        if !recovery.requeued.is_empty() || !recovery.given_up.is_empty() {
             notify(&tx).await?;
         }
         tx.commit().await?;
-        let ids = |rows: Vec<Row>| -> Result<Vec<JobId>, StoreError> {
-            let mut ids = rows
-                .iter()
-                .map(|row| parse_id(&row.try_get::<_, String>(0)?))
-                .collect::<Result<Vec<_>, _>>()?;
-            ids.sort();
-            Ok(ids)
-        };
-        Ok(Recovery {
-            requeued: ids(requeued)?,
-            given_up: ids(given_up)?,
-            queued: Vec::new(),
-        })
+        refunded.sort();
+        recovery.refunded = refunded;
+        recovery.requeued.sort();
+        recovery.given_up.sort();
+        Ok(recovery)
     }
 
     /// The database's size; its free disk is the database server's to watch.

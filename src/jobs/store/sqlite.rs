@@ -17,7 +17,7 @@ use super::{
 };
 
 /// The schema, one entry per version; `PRAGMA user_version` records how many were applied.
-const MIGRATIONS: [&str; 4] = [
+const MIGRATIONS: [&str; 5] = [
     r#"
 CREATE TABLE jobs (
     id               TEXT PRIMARY KEY,          -- UUID v7, hyphenated lower case: sorts by creation
@@ -64,6 +64,10 @@ CREATE TABLE store_health (
     r#"
 ALTER TABLE jobs ADD COLUMN client TEXT NOT NULL DEFAULT '';
 CREATE INDEX jobs_client_id ON jobs (client, id);
+"#,
+    // A suspect: running beside others when their process died, so it runs alone.
+    r#"
+ALTER TABLE jobs ADD COLUMN suspect INTEGER NOT NULL DEFAULT 0;
 "#,
 ];
 
@@ -293,19 +297,26 @@ impl SqliteStore {
                  lease_owner = ?3, lease_until = ?4, lease_token = lease_token + 1 \
                  WHERE id = (SELECT id FROM jobs WHERE status = 'queued' \
                              AND (?1 IS NULL OR id = ?1) ORDER BY id LIMIT 1) \
-                 AND status = 'queued' RETURNING {COLUMNS}, lease_token"
+                 AND status = 'queued' RETURNING {COLUMNS}, lease_token, suspect"
             );
             let row = conn
                 .query_row(
                     &sql,
                     params![id.map(|id| id.to_string()), now, owner, lease_until],
-                    |row| Ok((read_row(row)?, row.get::<_, i64>(13)?)),
+                    |row| {
+                        Ok((
+                            read_row(row)?,
+                            row.get::<_, i64>(13)?,
+                            row.get::<_, i64>(14)?,
+                        ))
+                    },
                 )
                 .optional()?;
-            row.map(|(record, token)| {
+            row.map(|(record, token, suspect)| {
                 Ok(Claimed {
                     record: record?,
                     token: LeaseToken(token),
+                    suspect: suspect != 0,
                 })
             })
             .transpose()
@@ -419,7 +430,9 @@ impl SqliteStore {
     /// On start: jobs left `running` (by a crash) are queued again, or `failed` once they
     /// have used `max_attempts`; returns them and the queue to rebuild, oldest first.
     ///
-    /// This store has one process as its only user, so every `running` row is an orphan.
+    /// This store has one process as its only user, so every `running` row is an orphan,
+    /// and they were all running together: one alone is charged its attempt; several are
+    /// each given it back and marked suspects (see [`super::Store::recover`]).
     ///
     /// # Errors
     /// When the database fails.
@@ -428,10 +441,12 @@ impl SqliteStore {
         now: i64,
         max_attempts: u32,
         give_up_error: String,
+        _settle_ms: i64,
     ) -> Result<Recovery, StoreError> {
         self.with(move |conn| {
             let tx = conn.transaction()?;
             let mut recovery = Recovery::default();
+            let mut running = Vec::new();
             {
                 let mut statement = tx.prepare(
                     "SELECT id, attempts FROM jobs WHERE status = 'running' ORDER BY id",
@@ -446,6 +461,14 @@ impl SqliteStore {
                         tracing::warn!(id, "a running job row with a bad id left alone");
                         continue;
                     };
+                    running.push((id, attempts));
+                }
+            }
+            if running.len() > 1 {
+                recovery.refunded = running.iter().map(|&(id, _)| id).collect();
+                recovery.requeued.clone_from(&recovery.refunded);
+            } else {
+                for (id, attempts) in running {
                     if attempts >= max_attempts {
                         recovery.given_up.push(id);
                     } else {
@@ -460,23 +483,37 @@ impl SqliteStore {
                     params![id.to_string(), now, give_up_error],
                 )?;
             }
+            // A job that was running alone stays a suspect: it runs alone again.
+            let refund = !recovery.refunded.is_empty();
             for id in &recovery.requeued {
                 tx.execute(
                     "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
-                     lease_until = NULL WHERE id = ?1",
-                    [id.to_string()],
+                     lease_until = NULL, suspect = 1, \
+                     attempts = CASE WHEN ?2 THEN MAX(attempts - 1, 0) ELSE attempts END \
+                     WHERE id = ?1",
+                    params![id.to_string(), refund],
                 )?;
             }
             {
-                let mut statement =
-                    tx.prepare("SELECT id, client FROM jobs WHERE status = 'queued' ORDER BY id")?;
+                let mut statement = tx.prepare(
+                    "SELECT id, client, suspect FROM jobs WHERE status = 'queued' ORDER BY id",
+                )?;
                 let rows = statement.query_map([], |row| {
-                    Ok((row.get::<_, String>(0)?, row.get::<_, String>(1)?))
+                    Ok((
+                        row.get::<_, String>(0)?,
+                        row.get::<_, String>(1)?,
+                        row.get::<_, i64>(2)?,
+                    ))
                 })?;
                 for row in rows {
-                    let (id, client) = row?;
+                    let (id, client, suspect) = row?;
                     match parse_id(&id) {
-                        Ok(id) => recovery.queued.push((id, client)),
+                        Ok(id) => {
+                            if suspect != 0 {
+                                recovery.suspects.push(id);
+                            }
+                            recovery.queued.push((id, client));
+                        }
                         Err(_) => tracing::warn!(id, "a queued job row with a bad id left alone"),
                     }
                 }

@@ -227,18 +227,39 @@ async fn an_expired_lease_is_recovered_and_its_old_claim_changes_nothing(backend
     for id in [a, b, c] {
         store.insert(record(id), None).await.unwrap();
     }
-    // a: one attempt, lease gone by 100; b: its second attempt, lease gone too.
-    let old_a = store.claim(a, "dead".into(), 1, 50).await.unwrap().unwrap();
-    let first_b = store.claim(b, "dead".into(), 1, 50).await.unwrap().unwrap();
+    // a: one attempt, lease gone by 100; b: its second attempt, lease gone too; each ran
+    // alone on its replica (SQLite: recovered one at a time, as after two crashes).
+    let old_a = store
+        .claim(a, "dead-a".into(), 1, 50)
+        .await
+        .unwrap()
+        .unwrap();
+    let recovery = store
+        .recover(100, 1, r#"{"gone":1}"#.into(), 0)
+        .await
+        .unwrap();
+    assert_eq!(recovery.given_up, vec![a], "it used its one attempt alone");
+    let first_b = store
+        .claim(b, "dead-b".into(), 1, 50)
+        .await
+        .unwrap()
+        .unwrap();
     assert!(store.requeue(b, first_b.token).await.unwrap());
     assert_eq!(
         store.get(b).await.unwrap().unwrap().attempts,
         0,
         "a requeue does not count"
     );
-    store.claim(b, "dead".into(), 1, 50).await.unwrap().unwrap();
-    let recovery = store.recover(100, 1, r#"{"gone":1}"#.into()).await.unwrap();
-    assert_eq!(recovery.given_up.len(), 2, "both used their one attempt");
+    store
+        .claim(b, "dead-b".into(), 1, 50)
+        .await
+        .unwrap()
+        .unwrap();
+    let recovery = store
+        .recover(100, 1, r#"{"gone":1}"#.into(), 0)
+        .await
+        .unwrap();
+    assert_eq!(recovery.given_up, vec![b], "it used its one attempt alone");
     assert_eq!(
         store.get(a).await.unwrap().unwrap().error.as_deref(),
         Some(r#"{"gone":1}"#)
@@ -247,7 +268,7 @@ async fn an_expired_lease_is_recovered_and_its_old_claim_changes_nothing(backend
     let d = JobId::new();
     store.insert(record(d), None).await.unwrap();
     let old = store.claim(d, "dead".into(), 1, 50).await.unwrap().unwrap();
-    let recovery = store.recover(100, 3, "{}".into()).await.unwrap();
+    let recovery = store.recover(100, 3, "{}".into(), 0).await.unwrap();
     assert_eq!(recovery.requeued, vec![d]);
     assert!(recovery.given_up.is_empty());
     let new = store
@@ -278,6 +299,77 @@ async fn an_expired_lease_is_recovered_and_its_old_claim_changes_nothing(backend
         .map(|job| job.id)
         .collect();
     assert_eq!(queued, vec![c]);
+}
+
+conformance!(a_death_beside_others_refunds_them_and_a_suspect_alone_is_charged);
+async fn a_death_beside_others_refunds_them_and_a_suspect_alone_is_charged(backend: Backend) {
+    let store = backend.open().await;
+    let (a, b, c) = (JobId::new(), JobId::new(), JobId::new());
+    for id in [a, b, c] {
+        store.insert(record(id), None).await.unwrap();
+    }
+    // a and b run together on one process, which dies: one of them may have killed it,
+    // neither is known to have. Even with one attempt allowed, both get theirs back.
+    for id in [a, b] {
+        let claimed = store
+            .claim(id, "gone".into(), 1, 50)
+            .await
+            .unwrap()
+            .unwrap();
+        assert!(!claimed.suspect);
+        assert_eq!(claimed.record.attempts, 1);
+    }
+    let recovery = store.recover(100, 1, "{}".into(), 0).await.unwrap();
+    assert_eq!(recovery.refunded, vec![a, b]);
+    assert_eq!(recovery.requeued, vec![a, b]);
+    assert!(recovery.given_up.is_empty());
+    for id in [a, b] {
+        let job = store.get(id).await.unwrap().unwrap();
+        assert_eq!((job.status, job.attempts), (JobStatus::Queued, 0));
+    }
+    // Each is a suspect now and comes back marked so; c was not running and is not.
+    let again = store
+        .claim(a, "next".into(), 101, 150)
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(again.suspect);
+    assert_eq!(again.record.attempts, 1);
+    // a ran alone (a suspect does) when the next process died: it is charged, b is not.
+    let recovery = store
+        .recover(200, 1, r#"{"alone":1}"#.into(), 0)
+        .await
+        .unwrap();
+    assert_eq!(recovery.given_up, vec![a]);
+    assert!(recovery.refunded.is_empty());
+    let job = store.get(a).await.unwrap().unwrap();
+    assert_eq!(job.status, JobStatus::Failed);
+    assert_eq!(job.error.as_deref(), Some(r#"{"alone":1}"#));
+    let b_claim = store
+        .claim(b, "next".into(), 201, 250)
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(b_claim.suspect);
+    assert!(
+        store
+            .finish(b, b_claim.token, 210, succeeded())
+            .await
+            .unwrap()
+    );
+    let c_claim = store
+        .claim(c, "next".into(), 211, 260)
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(!c_claim.suspect);
+    // The mark outlives a reopening (SQLite) and other connections (PostgreSQL).
+    drop(store);
+    let store = backend.open().await;
+    assert_eq!(
+        store.get(b).await.unwrap().unwrap().status,
+        JobStatus::Succeeded
+    );
 }
 
 conformance!(a_cancel_reaches_the_heartbeat_of_a_running_job);
@@ -469,14 +561,25 @@ fn sqlite_recovery_on_start_takes_every_running_job() {
         }
         store.claim(a, "me".into(), 1, i64::MAX).await.unwrap();
         store.claim(b, "me".into(), 1, i64::MAX).await.unwrap();
-        let recovery = store.recover(3, 1, "{}".into()).await.unwrap();
-        assert_eq!(recovery.given_up, vec![a, b]);
-        assert_eq!(recovery.queued, vec![(c, String::new())]);
-        let recovery = store.recover(3, 3, "{}".into()).await.unwrap();
+        // Two were running: both get their attempt back, as suspects.
+        let recovery = store.recover(3, 1, "{}".into(), 0).await.unwrap();
+        assert!(recovery.given_up.is_empty());
+        assert_eq!(recovery.refunded, vec![a, b]);
+        assert_eq!(
+            recovery.queued,
+            vec![(a, String::new()), (b, String::new()), (c, String::new())]
+        );
+        assert_eq!(recovery.suspects, vec![a, b]);
+        // One running alone, its lease still valid: charged, and given up at one attempt.
+        store.claim(c, "me".into(), 4, i64::MAX).await.unwrap();
+        let recovery = store.recover(5, 1, "{}".into(), 0).await.unwrap();
+        assert_eq!(recovery.given_up, vec![c]);
         assert_eq!(
             recovery,
             Recovery {
-                queued: vec![(c, String::new())],
+                given_up: vec![c],
+                queued: vec![(a, String::new()), (b, String::new())],
+                suspects: vec![a, b],
                 ..Recovery::default()
             }
         );
@@ -492,10 +595,31 @@ fn postgres_recovery_leaves_live_leases_alone_and_refuses_a_newer_schema() {
         let id = JobId::new();
         store.insert(record(id), None).await.unwrap();
         store.claim(id, "alive".into(), 1, 1_000).await.unwrap();
-        let recovery = store.recover(999, 1, "{}".into()).await.unwrap();
+        let recovery = store.recover(999, 1, "{}".into(), 0).await.unwrap();
         assert_eq!(recovery, Recovery::default());
         assert_eq!(
             store.get(id).await.unwrap().unwrap().status,
+            JobStatus::Running
+        );
+        // A replica's jobs are judged together: while one lease of the owner lives and the
+        // other expired less than `settle_ms` ago, neither is touched; later the expired one
+        // is refunded (it ran beside the other) and the live one left running.
+        let (d, e) = (JobId::new(), JobId::new());
+        for job in [d, e] {
+            store.insert(record(job), None).await.unwrap();
+        }
+        store.claim(d, "half".into(), 1, 250).await.unwrap();
+        store.claim(e, "half".into(), 1, 10_000).await.unwrap();
+        let recovery = store.recover(300, 3, "{}".into(), 1_000).await.unwrap();
+        assert_eq!(recovery, Recovery::default());
+        // By then the first job's lease (its replica ran it alone) has expired too: charged.
+        let recovery = store.recover(1_300, 3, "{}".into(), 1_000).await.unwrap();
+        assert_eq!(recovery.refunded, vec![d]);
+        assert_eq!(recovery.requeued, vec![id, d]);
+        assert_eq!(store.get(id).await.unwrap().unwrap().attempts, 1);
+        assert_eq!(store.get(d).await.unwrap().unwrap().attempts, 0);
+        assert_eq!(
+            store.get(e).await.unwrap().unwrap().status,
             JobStatus::Running
         );
         // Two replicas starting at once migrate once (the advisory lock).
