@@ -19,6 +19,8 @@ servers:
 tags:
   - name: jobs
   - name: exports
+    description: |
+      A finished job's plan in the formats ground stations and dashboards load. Each export of a finished job is rendered once, on its first `GET`, and then served from a file with its `Content-Length` (a `HEAD` never renders; it answers with the length once the export was rendered); requests for one export that arrive together wait for one render.
   - name: maps
   - name: fields
   - name: operations
@@ -289,6 +291,7 @@ paths:
       summary: A picture of the plan
       description: |
         The map, its obstacles and each UAV's path in its own colour, with start markers, epoch ticks (one label per cell, listing every epoch a UAV enters it) and a legend; with a georeference, a north arrow and a scale bar.
+        A map of more cells (height x width) than the server's `--max-svg-detail-cells` (default 40,000, 200 x 200) is drawn simplified, so that the picture's size follows the plan's runs and turns rather than its cells: the cells as runs along each row, no per-cell titles, epoch ticks, epoch numbers or wait rings, about 50 row and column numbers a side, small cells; the routes, starts, ends and legend stay, and a note (`class="simplified-note"`) says what was left out. The plan JSON and the GeoJSON have every epoch.
         Needs no `geo`.
       parameters:
         - $ref: '#/components/parameters/JobId'

@@ -148,7 +148,7 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     let mut long = second_mission(100);
     long["ga"]["generations"] = json!(1_000_000);
     let long = a.app.submit(&long).await["id"].as_str().unwrap().to_owned();
-    a.app.wait_running(&long).await;
+    let on_a = a.app.wait_running(&long).await["started_at"].clone();
     let b = Replica::start(&url, &["--lease", "5s"]).await;
     let mut ids = Vec::new();
     for seed in 0..50 {
@@ -175,25 +175,23 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     };
     let finished_by_a = stored_then - b_then;
 
+    // It runs again on B: charged a second attempt if A was running it alone when it died,
+    // given its attempt back (and run alone on B) if A was running others beside it.
     let again = b
         .app
         .wait_for_job(&long, |job| {
-            job["status"] == "running" && job["attempts"] == 2
+            job["status"] == "running" && job["started_at"] != on_a
         })
         .await;
-    assert_eq!(again["attempts"], 2, "{again}");
+    let long_attempts = again["attempts"].clone();
     b.app.cancel(&long).await;
     let cancelled = b.app.wait_finished(&long).await;
     assert_eq!(cancelled["status"], "cancelled", "{cancelled}");
 
-    let mut rerun = 1;
     for id in &ids {
         let job = b.app.wait_finished(id).await;
         assert_eq!(job["status"], "succeeded", "{job}");
         check_result(&job);
-        if job["attempts"].as_u64() == Some(2) {
-            rerun += 1;
-        }
         assert_eq!(
             b.app
                 .client
@@ -206,11 +204,10 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
             "B serves the plan of {id}"
         );
     }
-    assert!(rerun >= 1, "the jobs A was running ran again on B");
     // Figures for docs/reliability.md (printed with --nocapture; nothing is asserted on time).
     eprintln!(
-        "figures: A finished {finished_by_a} before the kill, B the other {}; {rerun} ran \
-         again on B; all {} done {:.1} s after the kill",
+        "figures: A finished {finished_by_a} before the kill, B the other {}; the long job \
+         ran again on B at attempt {long_attempts}; all {} done {:.1} s after the kill",
         ids.len() as f64 - finished_by_a,
         ids.len(),
         killed.elapsed().as_secs_f64()
