@@ -10,6 +10,7 @@ mod events;
 mod export_memory;
 mod exports;
 mod fields;
+mod full_disk;
 mod hardening;
 mod helpers;
 mod jobs;
