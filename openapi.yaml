@@ -482,6 +482,22 @@ paths:
           content:
             text/css:
               schema: { type: string }
+webhooks:
+  jobEnded:
+    post:
+      summary: A job submitted with a callback_url ended
+      description: |
+        Sent to the mission's `callback_url` once the job ends, by whichever replica is up, at least once.
+        Headers, per the Standard Webhooks convention: `webhook-id` (the job's id, the same on every attempt), `webhook-timestamp` (Unix seconds of the attempt) and `webhook-signature`, `v1,` and the base64 HMAC-SHA256 of `{webhook-id}.{webhook-timestamp}.{body}` under the secret (the bytes after `whsec_`, base64-decoded, or the secret's text as given).
+        Any 2xx answer delivers it; anything else (redirects are not followed), a timeout (`--webhook-timeout`) or a refused address is tried again after 1 s, 2 s, 4 s, ... (at most 10 min, with jitter) up to `--webhook-max-attempts`.
+        At most 64 KiB of the answer are read.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: '#/components/schemas/WebhookEvent' }
+      responses:
+        '2XX': { description: Delivered. }
 components:
   headers:
     RequestId:
@@ -646,6 +662,15 @@ components:
           maximum: 1000
           examples: [5]
         label: { type: string, maxLength: 200, description: 'Free text echoed back, and written into the mission files.' }
+        callback_url:
+          description: |
+            Where the job is POSTed when it ends (succeeded, failed, cancelled or timed out): the `jobEnded` webhook, signed per the Standard Webhooks convention with the server's `--webhook-secret`, retried with backoff until a 2xx answer (the outcome is the job's `webhook`).
+            The host must be one the server allows (`--webhook-allow-host`); `http` is taken only for a host the operator names exactly, and a host allowed by a pattern must not resolve to a loopback, private, link-local, CGNAT, multicast or otherwise non-public address.
+            Refused with 422 naming `callback_url` when the server has no `--webhook-secret`, allows no such host, or the URL has credentials, another scheme or more than 2048 bytes.
+          type: string
+          format: uri
+          maxLength: 2048
+          examples: ['https://hooks.example.com/gaswarm']
         geo: { $ref: '#/components/schemas/Geo' }
         flight: { $ref: '#/components/schemas/Flight' }
     Flight:
@@ -854,6 +879,33 @@ components:
         error:
           description: Why a failed job failed.
           oneOf: [{ $ref: '#/components/schemas/Problem' }, { type: 'null' }]
+        webhook: { $ref: '#/components/schemas/Webhook' }
+    Webhook:
+      description: |
+        The delivery of the job's webhook (a job submitted with a `callback_url`): `waiting` while the job has not ended; `pending` once it ended, while attempts go on (`next_attempt_at`); `delivered` once the receiver answered 2xx; `failed` once `--webhook-max-attempts` attempts failed or the delivery grew older than `--webhook-max-age`.
+        Delivered at least once: a receiver tells repeats apart by the `webhook-id` header (the job's id).
+      type: object
+      additionalProperties: false
+      required: [url, status, attempts]
+      properties:
+        url: { type: string }
+        status: { type: string, enum: [waiting, pending, delivered, failed] }
+        attempts: { type: integer, minimum: 0, description: Attempts made so far. }
+        last_status_code: { type: integer, minimum: 100, maximum: 599, description: The HTTP status of the last answer. }
+        last_error: { type: string, description: 'Why the last attempt failed, when no answer came (a refused address, a timeout, a TLS failure) or it was a redirect (not followed).' }
+        next_attempt_at: { $ref: '#/components/schemas/Timestamp' }
+        delivered_at: { $ref: '#/components/schemas/Timestamp' }
+    WebhookEvent:
+      description: The body of the `jobEnded` webhook, a Standard Webhooks event envelope; the same bytes on every attempt.
+      type: object
+      additionalProperties: false
+      required: [type, timestamp, data]
+      properties:
+        type: { type: string, enum: [job.succeeded, job.failed, job.cancelled] }
+        timestamp: { $ref: '#/components/schemas/Timestamp' }
+        data:
+          description: The job, as `GET /v1/jobs/{id}` gives it, without its `webhook`.
+          $ref: '#/components/schemas/Job'
     JobSummary:
       type: object
       additionalProperties: false

@@ -38,6 +38,8 @@ pub struct Settings {
     pub max_submissions_per_minute: Option<std::num::NonZeroU32>,
     /// Bounds on connections: timeouts, counts and the header size.
     pub connections: ConnectionLimits,
+    /// Webhooks: the secret, the allowed hosts, the retries.
+    pub webhooks: crate::webhook::WebhookConfig,
 }
 
 /// What one client connection may hold, and for how long.
@@ -253,6 +255,7 @@ impl Settings {
                 DEFAULT_MAX_SUBMISSIONS_PER_MINUTE,
             ),
             connections: ConnectionLimits::default(),
+            webhooks: crate::webhook::WebhookConfig::default(),
         }
     }
 }

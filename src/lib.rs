@@ -14,6 +14,7 @@ pub mod maps;
 pub mod plan;
 pub mod server;
 pub mod telemetry;
+pub mod webhook;
 pub mod wire;
 
 /// Builds a rayon pool of `threads` workers (default: one per core).

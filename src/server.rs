@@ -29,6 +29,7 @@ use tracing::{debug, info, warn};
 use crate::config::{ConnectionLimits, MIN_MAX_HEADER_BYTES, Settings};
 use crate::http::{self, AppState, metrics::HttpMetrics};
 use crate::jobs::{Jobs, StartError, Store, StoreError};
+use crate::webhook::Deliverer;
 
 /// Why the server could not start or stop cleanly.
 #[derive(Debug, thiserror::Error)]
@@ -96,7 +97,19 @@ pub async fn serve_then(
         client_streams: Arc::new(http::events::ClientStreams::new(
             settings.max_event_streams_per_client,
         )),
+        webhooks: Arc::new(settings.webhooks.clone()),
     };
+    // Every replica delivers webhooks (each due one is claimed by one of them); a server
+    // that sends none still delivers what an earlier setting accepted, and gives it up.
+    let webhooks_stop = CancellationToken::new();
+    let deliverer = tokio::spawn(
+        Deliverer::new(
+            store.clone(),
+            settings.webhooks.clone(),
+            http::views::webhook_body,
+        )
+        .run(webhooks_stop.clone()),
+    );
     info!(
         store = if store.is_shared() { "postgres" } else { "sqlite" },
         data_dir = %settings.data_dir.display(),
@@ -120,6 +133,9 @@ pub async fn serve_then(
     info!("shutting down");
     stop.cancel();
     jobs.shutdown(dispatcher, settings.shutdown_grace).await;
+    // An attempt cut short here is claimed again (by any replica) once its claim expires.
+    webhooks_stop.cancel();
+    let _ = tokio::time::timeout(settings.shutdown_grace, deliverer).await;
     let served = match server_failed {
         Some(ended) => ended,
         None => match tokio::time::timeout(settings.shutdown_grace, &mut server).await {

@@ -155,6 +155,28 @@ pub(crate) struct ServeArgs {
     /// gets 431.
     #[arg(long, env = "GASWARM_MAX_HEADER_BYTES", default_value_t = gaswarm::config::DEFAULT_MAX_HEADER_BYTES)]
     pub max_header_bytes: usize,
+    /// The secret that signs webhooks (Standard Webhooks: whsec_ and base64, or any text of
+    /// 16 bytes or more). Without it a mission's callback_url is refused.
+    #[arg(long, env = "GASWARM_WEBHOOK_SECRET", hide_env_values = true)]
+    pub webhook_secret: Option<gaswarm::webhook::WebhookSecret>,
+    /// A host webhooks may go to: a name or address (plain http and private addresses
+    /// allowed for it), *.example.com (its subdomains, https and public addresses only) or *;
+    /// repeat, or separate with commas. Without one a mission's callback_url is refused.
+    #[arg(
+        long = "webhook-allow-host",
+        env = "GASWARM_WEBHOOK_ALLOW_HOSTS",
+        value_delimiter = ','
+    )]
+    pub webhook_allow_hosts: Vec<gaswarm::webhook::HostPattern>,
+    /// Attempts of one webhook before it is given up.
+    #[arg(long, env = "GASWARM_WEBHOOK_MAX_ATTEMPTS", default_value_t = gaswarm::webhook::DEFAULT_MAX_ATTEMPTS)]
+    pub webhook_max_attempts: u32,
+    /// Time one webhook attempt may take, from the name lookup to the answer (1s to 5m).
+    #[arg(long, env = "GASWARM_WEBHOOK_TIMEOUT", default_value_t = seconds(gaswarm::webhook::DEFAULT_TIMEOUT_SECS))]
+    pub webhook_timeout: humantime::Duration,
+    /// How long after a job's end its webhook is still tried (e.g. 24h).
+    #[arg(long, env = "GASWARM_WEBHOOK_MAX_AGE", default_value_t = seconds(gaswarm::webhook::DEFAULT_MAX_AGE_SECS))]
+    pub webhook_max_age: humantime::Duration,
 }
 
 impl ServeArgs {
@@ -217,6 +239,14 @@ impl ServeArgs {
             );
         }
         settings.metrics_public = self.metrics_public;
+        settings.webhooks = gaswarm::webhook::WebhookConfig::new(
+            self.webhook_secret.clone(),
+            gaswarm::webhook::AllowList::new(self.webhook_allow_hosts.clone()),
+            self.webhook_max_attempts,
+            *self.webhook_timeout,
+            *self.webhook_max_age,
+        )
+        .map_err(|err| anyhow!(err))?;
         settings.limits = gaswarm::wire::Limits {
             max_side: self.max_map_side,
             max_free_cells: self.max_free_cells,

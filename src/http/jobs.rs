@@ -114,6 +114,13 @@ pub(crate) async fn create_job(
     })
     .await
     .map_err(|err| ApiError::Internal(format!("mission validation task: {err}")))??;
+    if let Some(url) = &request.callback_url {
+        state
+            .webhooks
+            .check_submission(url)
+            .await
+            .map_err(ApiError::InvalidMission)?;
+    }
     // The fingerprint is of the request as parsed, so spacing and key order do not matter.
     let key = key.map(|key| IdempotencyKey {
         client: client.id.clone(),

@@ -35,4 +35,6 @@ pub(crate) struct AppState {
     pub submission_rate: Option<Arc<super::rate::SubmissionRate>>,
     /// The event streams each client holds open.
     pub client_streams: Arc<super::events::ClientStreams>,
+    /// What a `callback_url` is checked against.
+    pub webhooks: Arc<crate::webhook::WebhookConfig>,
 }

@@ -5,9 +5,13 @@
 
 use serde_json::value::RawValue;
 
-use crate::jobs::{JobId, JobRecord, JobStatus, StoreError, format_time};
+use crate::jobs::{
+    DeliveryState, JobId, JobRecord, JobStatus, StoreError, WebhookRecord, format_time,
+};
 use crate::plan::Progress;
-use crate::wire::{JobStatusView, JobSummaryView, JobView, ProgressView};
+use crate::wire::{
+    JobStatusView, JobSummaryView, JobView, ProgressView, WebhookStatusView, WebhookView,
+};
 
 impl From<JobStatus> for JobStatusView {
     fn from(status: JobStatus) -> JobStatusView {
@@ -27,6 +31,7 @@ impl From<JobStatus> for JobStatusView {
 /// [`StoreError::Corrupt`] when a stored JSON column does not parse.
 pub(crate) fn job_view(record: JobRecord, live: Option<Progress>) -> Result<JobView, StoreError> {
     let progress = progress_view(&record, live)?;
+    let webhook = record.webhook.as_ref().map(webhook_view);
     Ok(JobView {
         id: record.id.to_string(),
         status: record.status.into(),
@@ -48,6 +53,56 @@ pub(crate) fn job_view(record: JobRecord, live: Option<Progress>) -> Result<JobV
             .as_deref()
             .map(|json| raw(json, record.id, "error"))
             .transpose()?,
+        webhook,
+    })
+}
+
+/// Where a job's webhook stands.
+fn webhook_view(webhook: &WebhookRecord) -> WebhookView {
+    let status = match webhook.state {
+        DeliveryState::Waiting => WebhookStatusView::Waiting,
+        DeliveryState::Pending => WebhookStatusView::Pending,
+        DeliveryState::Delivered => WebhookStatusView::Delivered,
+        DeliveryState::Failed => WebhookStatusView::Failed,
+    };
+    WebhookView {
+        url: webhook.url.clone(),
+        status,
+        attempts: webhook.attempts,
+        last_status_code: webhook.last_status,
+        last_error: webhook.last_error.clone(),
+        next_attempt_at: webhook
+            .next_attempt_at
+            .filter(|_| webhook.state == DeliveryState::Pending)
+            .map(format_time),
+        delivered_at: webhook.delivered_at.map(format_time),
+    }
+}
+
+/// The body of a job's webhook: a Standard Webhooks event envelope, `type`
+/// (`job.succeeded`, `job.failed` or `job.cancelled`), `timestamp` (when the job ended) and
+/// `data`, the job as `GET /v1/jobs/{id}` gives it without its `webhook` member. The same
+/// bytes on every attempt, since an ended job does not change.
+///
+/// # Errors
+/// [`StoreError::Corrupt`] when a stored JSON column does not parse.
+pub(crate) fn webhook_body(mut record: JobRecord) -> Result<Vec<u8>, StoreError> {
+    #[derive(serde::Serialize)]
+    struct Event {
+        #[serde(rename = "type")]
+        kind: String,
+        timestamp: String,
+        data: JobView,
+    }
+    record.webhook = None;
+    let event = Event {
+        kind: format!("job.{}", record.status.as_str()),
+        timestamp: format_time(record.finished_at.unwrap_or(record.created_at)),
+        data: job_view(record, None)?,
+    };
+    serde_json::to_vec(&event).map_err(|err| StoreError::Corrupt {
+        id: event.data.id.clone(),
+        problem: format!("the webhook body does not serialise: {err}"),
     })
 }
 
@@ -121,6 +176,7 @@ mod tests {
             ),
             result: None,
             error: None,
+            webhook: None,
         }
     }
 

@@ -36,7 +36,8 @@ pub use store::{DatabaseUrl, StoreError, backup};
 pub(crate) use job::{JobId, JobStatus};
 pub(crate) use queue::{Queue, QueueError, QueueLimits};
 pub(crate) use store::{
-    Beat, Claimed, Finish, IdempotencyKey, Inserted, JobRecord, LeaseToken, Store,
+    Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, Finish, IdempotencyKey, Inserted,
+    JobRecord, LeaseToken, Store, WebhookRecord,
 };
 pub(crate) use worker::{Outcome, WorkerPool};
 
@@ -437,6 +438,7 @@ impl Jobs {
             progress: None,
             result: None,
             error: None,
+            webhook: request.callback_url.clone().map(WebhookRecord::waiting),
         };
         tokio::spawn(async move {
             // A retry of a known key is answered even when the queue is full. A key whose job

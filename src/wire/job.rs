@@ -56,6 +56,42 @@ pub(crate) struct JobView {
     pub result: Option<Box<RawValue>>,
     /// Why a `failed` job failed.
     pub error: Option<Box<RawValue>>,
+    /// The delivery of the job's webhook, for a job submitted with a `callback_url`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub webhook: Option<WebhookView>,
+}
+
+/// Where a job's webhook delivery stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum WebhookStatusView {
+    /// The job has not ended yet.
+    Waiting,
+    /// The job ended; the webhook is being delivered (or waits for its next attempt).
+    Pending,
+    /// The receiver answered 2xx.
+    Delivered,
+    /// Every attempt failed (or the delivery grew too old): no more attempts.
+    Failed,
+}
+
+/// `webhook` of a job: each delivery's outcome.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub(crate) struct WebhookView {
+    pub url: String,
+    pub status: WebhookStatusView,
+    /// Attempts made so far.
+    pub attempts: u32,
+    /// The HTTP status of the last attempt's answer, when one came.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_status_code: Option<u16>,
+    /// Why the last attempt failed, when it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_error: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub next_attempt_at: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delivered_at: Option<String>,
 }
 
 /// One job in a list: the job without its request, result and error.

@@ -34,7 +34,10 @@ pub use request::{
     CreateJobRequest, DEFAULT_PLANNER, GaParams, MapSpec, PlanInput, PlannerView, RevisitParams,
 };
 
-pub(crate) use job::{JobListView, JobStatusView, JobSummaryView, JobView, ProgressView};
+pub(crate) use job::{
+    JobListView, JobStatusView, JobSummaryView, JobView, ProgressView, WebhookStatusView,
+    WebhookView,
+};
 pub(crate) use maps::{MapListView, MapView};
 pub(crate) use plan::{cell_from_view, cell_view};
 pub(crate) use problem::{ProblemKind, ProblemView};

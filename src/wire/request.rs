@@ -91,6 +91,14 @@ pub struct CreateJobRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub label: Option<String>,
+    /// Where the finished job is POSTed (signed, per the Standard Webhooks convention) when
+    /// it ends; its host must be one the server allows (`--webhook-allow-host`).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub callback_url: Option<String>,
     /// Where the grid lies on Earth and how it is flown; needed by the geographic exports.
     #[serde(
         default,

@@ -20,3 +20,4 @@ mod startup;
 mod stopping;
 mod tenants;
 mod web;
+mod webhooks;

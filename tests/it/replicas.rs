@@ -431,3 +431,61 @@ async fn the_database_stopped_for_ten_seconds_loses_no_accepted_job() {
     );
     assert!(a.alive() && b.alive());
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_webhook_of_a_job_is_delivered_once_though_both_replicas_deliver() {
+    use crate::webhooks::{Receiver, secret_flag, wait_all_delivered};
+    let receiver = Receiver::start().await;
+    let url = fresh_database(&test_server_url()).await;
+    let secret = secret_flag();
+    let flags = [
+        "--webhook-secret",
+        secret.as_str(),
+        "--webhook-allow-host",
+        "127.0.0.1",
+    ];
+    let a = Replica::start(&url, &flags).await;
+    let b = Replica::start(&url, &flags).await;
+    let mut ids = Vec::new();
+    let submitted = std::time::Instant::now();
+    for seed in 0..20 {
+        let replica = if seed % 2 == 0 { &a.app } else { &b.app };
+        let mut mission = crate::helpers::small_mission(seed);
+        mission["callback_url"] = json!(format!("{}/ok/{seed}", receiver.base));
+        ids.push(
+            replica.submit(&mission).await["id"]
+                .as_str()
+                .unwrap()
+                .to_owned(),
+        );
+    }
+    let jobs = wait_all_delivered(&b.app, &ids).await;
+    let all_delivered = submitted.elapsed();
+    // Both replicas poll every half second: any second claim would have come by now.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    for id in &ids {
+        assert_eq!(receiver.of(id).len(), 1, "one delivery of {id}");
+        assert_eq!(jobs[id]["webhook"]["attempts"], 1, "{}", jobs[id]);
+        // A's view of the outcome is the same.
+        assert_eq!(a.app.job(id).await["webhook"]["status"], "delivered");
+    }
+    assert_eq!(receiver.deliveries().len(), ids.len());
+    let worst = ids
+        .iter()
+        .map(|id| {
+            let job = &jobs[id];
+            let ended = humantime::parse_rfc3339(job["finished_at"].as_str().unwrap()).unwrap();
+            let delivered =
+                humantime::parse_rfc3339(job["webhook"]["delivered_at"].as_str().unwrap()).unwrap();
+            delivered.duration_since(ended).unwrap_or_default()
+        })
+        .max()
+        .unwrap();
+    eprintln!(
+        "figures: {} webhooks over two replicas, each delivered once, all within {:.1} s of \
+         submission; the slowest {} ms after its job's end",
+        ids.len(),
+        all_delivered.as_secs_f64(),
+        worst.as_millis()
+    );
+}

@@ -98,6 +98,103 @@ pub(crate) struct JobRecord {
     pub progress: Option<String>,
     pub result: Option<String>,
     pub error: Option<String>,
+    /// The webhook of a job submitted with a `callback_url` (its outbox row); `None` in list
+    /// rows.
+    pub webhook: Option<WebhookRecord>,
+}
+
+/// Where a job's webhook stands (the outbox row's `state`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum DeliveryState {
+    /// The job has not ended.
+    Waiting,
+    /// The job ended: the webhook is due at `next_attempt_at` (or being sent until then).
+    Pending,
+    Delivered,
+    /// No more attempts.
+    Failed,
+}
+
+impl DeliveryState {
+    pub(crate) fn as_str(self) -> &'static str {
+        match self {
+            DeliveryState::Waiting => "waiting",
+            DeliveryState::Pending => "pending",
+            DeliveryState::Delivered => "delivered",
+            DeliveryState::Failed => "failed",
+        }
+    }
+
+    fn parse(id: &str, text: &str) -> Result<DeliveryState, StoreError> {
+        Ok(match text {
+            "waiting" => DeliveryState::Waiting,
+            "pending" => DeliveryState::Pending,
+            "delivered" => DeliveryState::Delivered,
+            "failed" => DeliveryState::Failed,
+            other => {
+                return Err(StoreError::Corrupt {
+                    id: id.to_owned(),
+                    problem: format!("unknown webhook state {other:?}"),
+                });
+            }
+        })
+    }
+}
+
+/// A job's webhook: its outbox row, written with the job and made due in the same
+/// transaction as the job's end, so no end goes unannounced.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct WebhookRecord {
+    pub url: String,
+    pub state: DeliveryState,
+    /// Attempts started; also the token of the latest claim.
+    pub attempts: u32,
+    pub last_status: Option<u16>,
+    pub last_error: Option<String>,
+    /// When the job ended (ms); `None` while it runs.
+    pub ended_at: Option<i64>,
+    /// While pending: when the next attempt is due (or the current claim expires).
+    pub next_attempt_at: Option<i64>,
+    pub delivered_at: Option<i64>,
+}
+
+impl WebhookRecord {
+    /// The row of a job just submitted with `url`.
+    pub(crate) fn waiting(url: String) -> WebhookRecord {
+        WebhookRecord {
+            url,
+            state: DeliveryState::Waiting,
+            attempts: 0,
+            last_status: None,
+            last_error: None,
+            ended_at: None,
+            next_attempt_at: None,
+            delivered_at: None,
+        }
+    }
+}
+
+/// A webhook claimed for one attempt: due, and now this claimer's until the claim expires.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct DeliveryClaim {
+    pub job_id: JobId,
+    pub url: String,
+    /// This attempt's number (1 for the first); the token that recording it is conditional on.
+    pub attempt: u32,
+    /// When the job ended (ms).
+    pub ended_at: i64,
+}
+
+/// What one attempt came to, as [`Store::record_delivery`] writes it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct DeliveryOutcome {
+    /// `Delivered`, `Pending` (another attempt at `next_attempt_at`) or `Failed`.
+    pub state: DeliveryState,
+    pub status: Option<u16>,
+    pub error: Option<String>,
+    pub next_attempt_at: Option<i64>,
+    /// When the attempt ended (ms).
+    pub at: i64,
 }
 
 /// The token of a claim: raised by every claim of the job, so it names one claim.
@@ -411,6 +508,35 @@ impl Store {
         give_up_error: String,
     ) -> Result<Recovery, StoreError> {
         backend!(self.recover(now, max_attempts, give_up_error))
+    }
+
+    /// Claims the oldest due webhook for one attempt: its attempt count goes up by one and
+    /// it is not due again until `claim_until` (so a claimer that dies leaves it to be tried
+    /// again then). Rows another replica is claiming at the same moment are skipped.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub(crate) async fn claim_delivery(
+        &self,
+        now: i64,
+        claim_until: i64,
+    ) -> Result<Option<DeliveryClaim>, StoreError> {
+        backend!(self.claim_delivery(now, claim_until))
+    }
+
+    /// Records the outcome of attempt `attempt` of job `id`'s webhook. `false` when that
+    /// attempt's claim is not the latest any more (it expired and another claimer took the
+    /// row), so a late claimer changes nothing.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub(crate) async fn record_delivery(
+        &self,
+        id: JobId,
+        attempt: u32,
+        outcome: DeliveryOutcome,
+    ) -> Result<bool, StoreError> {
+        backend!(self.record_delivery(id, attempt, outcome))
     }
 
     /// The number of jobs in each status.

@@ -22,13 +22,14 @@ use tokio_postgres::{AsyncMessage, NoTls, Row};
 use tokio_util::sync::CancellationToken;
 
 use super::{
-    Beat, Claimed, DiskUsage, Finish, IdempotencyKey, Inserted, JobId, JobRecord, JobStatus,
-    LeaseToken, Recovery, StoreError, parse_id, parse_status,
+    Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, DiskUsage, Finish,
+    IdempotencyKey, Inserted, JobId, JobRecord, JobStatus, LeaseToken, Recovery, StoreError,
+    WebhookRecord, parse_id, parse_status,
 };
 
 /// The schema, one entry per version. `id` sorts bytewise (`COLLATE "C"`): UUID v7 text
 /// then sorts by creation whatever the database's locale.
-const MIGRATIONS: [&str; 2] = [
+const MIGRATIONS: [&str; 3] = [
     r#"
 CREATE TABLE jobs (
     id               TEXT COLLATE "C" PRIMARY KEY,
@@ -65,7 +66,30 @@ CREATE INDEX idempotency_keys_job ON idempotency_keys (job_id);
 ALTER TABLE jobs ADD COLUMN client TEXT NOT NULL DEFAULT '';
 CREATE INDEX jobs_client_id ON jobs (client, id);
 "#,
+    // The webhook outbox (see the SQLite store's migration 5).
+    r#"
+CREATE TABLE webhooks (
+    job_id          TEXT COLLATE "C" PRIMARY KEY,
+    url             TEXT NOT NULL,
+    state           TEXT NOT NULL CHECK (state IN ('waiting', 'pending', 'delivered', 'failed')),
+    attempts        INTEGER NOT NULL DEFAULT 0,
+    last_status     INTEGER,
+    last_error      TEXT,
+    ended_at        BIGINT,
+    next_attempt_at BIGINT,
+    delivered_at    BIGINT
+);
+CREATE INDEX webhooks_due ON webhooks (next_attempt_at) WHERE state = 'pending';
+"#,
 ];
+
+/// The columns of a webhook row, as [`read_webhook`] reads them.
+const WEBHOOK_COLUMNS: &str = "url, state, attempts, last_status, last_error, ended_at, \
+                               next_attempt_at, delivered_at";
+
+/// Makes the webhook of job `$1`, if it has one, due at `$2`: its job just ended.
+const WEBHOOK_DUE: &str = "UPDATE webhooks SET state = 'pending', ended_at = $2, \
+                           next_attempt_at = $2 WHERE job_id = $1 AND state = 'waiting'";
 
 /// The advisory lock migrations run under (any constant shared by every replica).
 const MIGRATION_LOCK: i64 = 0x6761_7377_6172_6d00;
@@ -256,6 +280,13 @@ impl PgStore {
                 });
             }
         }
+        if let Some(webhook) = &job.webhook {
+            tx.execute(
+                "INSERT INTO webhooks (job_id, url, state) VALUES ($1, $2, 'waiting')",
+                &[&job.id.to_string(), &webhook.url],
+            )
+            .await?;
+        }
         tx.execute(
             "INSERT INTO jobs (id, status, created_at, attempts, label, request, client) \
              VALUES ($1, $2, $3, $4, $5, $6, $7)",
@@ -305,6 +336,13 @@ impl PgStore {
             &[&before],
         )
         .await?;
+        tx.execute(
+            "DELETE FROM webhooks WHERE job_id IN \
+             (SELECT id FROM jobs WHERE finished_at IS NOT NULL AND finished_at < $1 \
+              AND status IN ('succeeded', 'failed', 'cancelled'))",
+            &[&before],
+        )
+        .await?;
         let deleted = tx
             .execute(
                 "DELETE FROM jobs WHERE finished_at IS NOT NULL AND finished_at < $1 \
@@ -318,12 +356,18 @@ impl PgStore {
 
     pub(crate) async fn get(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
         let sql = format!("SELECT {COLUMNS} FROM jobs WHERE id = $1");
-        let row = self
-            .client()
-            .await?
+        let client = self.client().await?;
+        let row = client.query_opt(&sql, &[&id.to_string()]).await?;
+        let Some(mut record) = row.as_ref().map(read_row).transpose()? else {
+            return Ok(None);
+        };
+        let sql = format!("SELECT {WEBHOOK_COLUMNS} FROM webhooks WHERE job_id = $1");
+        record.webhook = client
             .query_opt(&sql, &[&id.to_string()])
-            .await?;
-        row.as_ref().map(read_row).transpose()
+            .await?
+            .map(|row| read_webhook(&id.to_string(), &row))
+            .transpose()?;
+        Ok(Some(record))
     }
 
     pub(crate) async fn list(
@@ -429,8 +473,9 @@ impl PgStore {
         now: i64,
         finish: Finish,
     ) -> Result<bool, StoreError> {
-        let client = self.client().await?;
-        let changed = client
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        let changed = tx
             .execute(
                 "UPDATE jobs SET status = $3, finished_at = $4, \
                  progress = COALESCE($5, progress), result = $6, error = $7, \
@@ -449,8 +494,10 @@ impl PgStore {
             )
             .await?;
         if changed == 1 {
-            notify(&client).await?;
+            tx.execute(WEBHOOK_DUE, &[&id.to_string(), &now]).await?;
+            notify(&tx).await?;
         }
+        tx.commit().await?;
         Ok(changed == 1)
     }
 
@@ -471,8 +518,9 @@ impl PgStore {
     }
 
     pub(crate) async fn cancel_queued(&self, id: JobId, now: i64) -> Result<bool, StoreError> {
-        let client = self.client().await?;
-        let changed = client
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        let changed = tx
             .execute(
                 "UPDATE jobs SET status = 'cancelled', finished_at = $2, cancel_requested = TRUE \
                  WHERE id = $1 AND status = 'queued'",
@@ -480,8 +528,10 @@ impl PgStore {
             )
             .await?;
         if changed == 1 {
-            notify(&client).await?;
+            tx.execute(WEBHOOK_DUE, &[&id.to_string(), &now]).await?;
+            notify(&tx).await?;
         }
+        tx.commit().await?;
         Ok(changed == 1)
     }
 
@@ -518,6 +568,10 @@ impl PgStore {
                 &[&now, &max_attempts, &give_up_error],
             )
             .await?;
+        for row in &given_up {
+            let id: String = row.try_get(0)?;
+            tx.execute(WEBHOOK_DUE, &[&id, &now]).await?;
+        }
         let requeued = tx
             .query(
                 "UPDATE jobs SET status = 'queued', started_at = NULL, lease_owner = NULL, \
@@ -542,6 +596,66 @@ impl PgStore {
             given_up: ids(given_up)?,
             queued: Vec::new(),
         })
+    }
+
+    /// Claims the oldest due webhook for one attempt; `SKIP LOCKED`, so replicas claiming
+    /// at once take different rows.
+    pub(crate) async fn claim_delivery(
+        &self,
+        now: i64,
+        claim_until: i64,
+    ) -> Result<Option<DeliveryClaim>, StoreError> {
+        let row = self
+            .client()
+            .await?
+            .query_opt(
+                "UPDATE webhooks SET attempts = attempts + 1, next_attempt_at = $2 \
+                 WHERE job_id = (SELECT job_id FROM webhooks WHERE state = 'pending' \
+                                 AND next_attempt_at <= $1 \
+                                 ORDER BY next_attempt_at, job_id LIMIT 1 FOR UPDATE SKIP LOCKED) \
+                 AND state = 'pending' RETURNING job_id, url, attempts, ended_at",
+                &[&now, &claim_until],
+            )
+            .await?;
+        row.map(|row| {
+            let id: String = row.try_get(0)?;
+            Ok(DeliveryClaim {
+                job_id: parse_id(&id)?,
+                url: row.try_get(1)?,
+                attempt: u32::try_from(row.try_get::<_, i32>(2)?).unwrap_or(0),
+                ended_at: row.try_get::<_, Option<i64>>(3)?.unwrap_or(now),
+            })
+        })
+        .transpose()
+    }
+
+    /// Records an attempt's outcome, if its claim is still the latest.
+    pub(crate) async fn record_delivery(
+        &self,
+        id: JobId,
+        attempt: u32,
+        outcome: DeliveryOutcome,
+    ) -> Result<bool, StoreError> {
+        let changed = self
+            .client()
+            .await?
+            .execute(
+                "UPDATE webhooks SET state = $3, last_status = $4, last_error = $5, \
+                 next_attempt_at = $6, \
+                 delivered_at = CASE WHEN $3 = 'delivered' THEN $7 ELSE delivered_at END \
+                 WHERE job_id = $1 AND attempts = $2 AND state = 'pending'",
+                &[
+                    &id.to_string(),
+                    &i32::try_from(attempt).unwrap_or(i32::MAX),
+                    &outcome.state.as_str(),
+                    &outcome.status.map(i32::from),
+                    &outcome.error,
+                    &outcome.next_attempt_at,
+                    &outcome.at,
+                ],
+            )
+            .await?;
+        Ok(changed == 1)
     }
 
     /// The database's size; its free disk is the database server's to watch.
@@ -656,5 +770,22 @@ fn read_row(row: &Row) -> Result<JobRecord, StoreError> {
         result: row.try_get(10)?,
         error: row.try_get(11)?,
         client: row.try_get(12)?,
+        webhook: None,
+    })
+}
+
+/// Reads a row of [`WEBHOOK_COLUMNS`] of job `id`.
+fn read_webhook(id: &str, row: &Row) -> Result<WebhookRecord, StoreError> {
+    let state: String = row.try_get(1)?;
+    let last_status: Option<i32> = row.try_get(3)?;
+    Ok(WebhookRecord {
+        url: row.try_get(0)?,
+        state: DeliveryState::parse(id, &state)?,
+        attempts: u32::try_from(row.try_get::<_, i32>(2)?).unwrap_or(0),
+        last_status: last_status.and_then(|code| u16::try_from(code).ok()),
+        last_error: row.try_get(4)?,
+        ended_at: row.try_get(5)?,
+        next_attempt_at: row.try_get(6)?,
+        delivered_at: row.try_get(7)?,
     })
 }

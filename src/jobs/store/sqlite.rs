@@ -12,12 +12,13 @@ use std::sync::{Arc, Mutex};
 use rusqlite::{Connection, OptionalExtension, params};
 
 use super::{
-    Beat, Claimed, DiskUsage, Finish, IdempotencyKey, Inserted, JobId, JobRecord, JobStatus,
-    LeaseToken, Recovery, StoreError, parse_id, parse_status,
+    Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, DiskUsage, Finish,
+    IdempotencyKey, Inserted, JobId, JobRecord, JobStatus, LeaseToken, Recovery, StoreError,
+    WebhookRecord, parse_id, parse_status,
 };
 
 /// The schema, one entry per version; `PRAGMA user_version` records how many were applied.
-const MIGRATIONS: [&str; 4] = [
+const MIGRATIONS: [&str; 5] = [
     r#"
 CREATE TABLE jobs (
     id               TEXT PRIMARY KEY,          -- UUID v7, hyphenated lower case: sorts by creation
@@ -65,7 +66,31 @@ CREATE TABLE store_health (
 ALTER TABLE jobs ADD COLUMN client TEXT NOT NULL DEFAULT '';
 CREATE INDEX jobs_client_id ON jobs (client, id);
 "#,
+    // The webhook outbox: one row per job submitted with a callback_url, written with the
+    // job, made due in the same transaction as the job's end, claimed per attempt.
+    r#"
+CREATE TABLE webhooks (
+    job_id          TEXT PRIMARY KEY,
+    url             TEXT NOT NULL,
+    state           TEXT NOT NULL CHECK (state IN ('waiting', 'pending', 'delivered', 'failed')),
+    attempts        INTEGER NOT NULL DEFAULT 0,  -- attempts started; the claim's token
+    last_status     INTEGER,                     -- HTTP status of the last answer
+    last_error      TEXT,
+    ended_at        INTEGER,                     -- when the job ended
+    next_attempt_at INTEGER,                     -- pending: due then (or a claim expires)
+    delivered_at    INTEGER
+);
+CREATE INDEX webhooks_due ON webhooks (next_attempt_at) WHERE state = 'pending';
+"#,
 ];
+
+/// The columns of a webhook row, as [`read_webhook`] reads them.
+const WEBHOOK_COLUMNS: &str = "url, state, attempts, last_status, last_error, ended_at, \
+                               next_attempt_at, delivered_at";
+
+/// Makes the webhook of job `?1`, if it has one, due at `?2`: its job just ended.
+const WEBHOOK_DUE: &str = "UPDATE webhooks SET state = 'pending', ended_at = ?2, \
+                           next_attempt_at = ?2 WHERE job_id = ?1 AND state = 'waiting'";
 
 /// The SQLite job store. Cloning shares the connection.
 #[derive(Clone)]
@@ -165,6 +190,12 @@ impl SqliteStore {
                     job.client
                 ],
             )?;
+            if let Some(webhook) = &job.webhook {
+                tx.execute(
+                    "INSERT INTO webhooks (job_id, url, state) VALUES (?1, ?2, 'waiting')",
+                    params![job.id.to_string(), webhook.url],
+                )?;
+            }
             if let Some(key) = &key {
                 tx.execute(
                     "INSERT INTO idempotency_keys (client, key, body_sha256, job_id, created_at) \
@@ -210,6 +241,12 @@ impl SqliteStore {
                   AND status IN ('succeeded', 'failed', 'cancelled'))",
                 [before],
             )?;
+            tx.execute(
+                "DELETE FROM webhooks WHERE job_id IN \
+                 (SELECT id FROM jobs WHERE finished_at IS NOT NULL AND finished_at < ?1 \
+                  AND status IN ('succeeded', 'failed', 'cancelled'))",
+                [before],
+            )?;
             let deleted = tx.execute(
                 "DELETE FROM jobs WHERE finished_at IS NOT NULL AND finished_at < ?1 \
                  AND status IN ('succeeded', 'failed', 'cancelled')",
@@ -231,7 +268,17 @@ impl SqliteStore {
             let row = conn
                 .query_row(&sql, [id.to_string()], read_row)
                 .optional()?;
-            row.transpose()
+            let Some(mut record) = row.transpose()? else {
+                return Ok(None);
+            };
+            let sql = format!("SELECT {WEBHOOK_COLUMNS} FROM webhooks WHERE job_id = ?1");
+            record.webhook = conn
+                .query_row(&sql, [id.to_string()], |row| {
+                    Ok(read_webhook(&id.to_string(), row))
+                })
+                .optional()?
+                .transpose()?;
+            Ok(Some(record))
         })
         .await
     }
@@ -350,7 +397,8 @@ impl SqliteStore {
         finish: Finish,
     ) -> Result<bool, StoreError> {
         self.with(move |conn| {
-            let changed = conn.execute(
+            let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+            let changed = tx.execute(
                 "UPDATE jobs SET status = ?3, finished_at = ?4, progress = COALESCE(?5, progress), \
                  result = ?6, \
                  error = ?7, lease_owner = NULL, lease_until = NULL, \
@@ -366,6 +414,10 @@ impl SqliteStore {
                     finish.error
                 ],
             )?;
+            if changed == 1 {
+                tx.execute(WEBHOOK_DUE, params![id.to_string(), now])?;
+            }
+            tx.commit()?;
             Ok(changed == 1)
         })
         .await
@@ -391,11 +443,16 @@ impl SqliteStore {
     /// When the database fails.
     pub(crate) async fn cancel_queued(&self, id: JobId, now: i64) -> Result<bool, StoreError> {
         self.with(move |conn| {
-            let changed = conn.execute(
+            let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+            let changed = tx.execute(
                 "UPDATE jobs SET status = 'cancelled', finished_at = ?2, cancel_requested = 1 \
                  WHERE id = ?1 AND status = 'queued'",
                 params![id.to_string(), now],
             )?;
+            if changed == 1 {
+                tx.execute(WEBHOOK_DUE, params![id.to_string(), now])?;
+            }
+            tx.commit()?;
             Ok(changed == 1)
         })
         .await
@@ -459,6 +516,7 @@ impl SqliteStore {
                      lease_owner = NULL, lease_until = NULL WHERE id = ?1",
                     params![id.to_string(), now, give_up_error],
                 )?;
+                tx.execute(WEBHOOK_DUE, params![id.to_string(), now])?;
             }
             for id in &recovery.requeued {
                 tx.execute(
@@ -507,6 +565,73 @@ impl SqliteStore {
                 store_bytes: size(&path) + size(Path::new(&wal)),
                 free_bytes: Some(free_bytes),
             })
+        })
+        .await
+    }
+
+    /// Claims the oldest due webhook for one attempt (see [`super::Store::claim_delivery`]).
+    /// The one connection serialises claimers.
+    pub(crate) async fn claim_delivery(
+        &self,
+        now: i64,
+        claim_until: i64,
+    ) -> Result<Option<DeliveryClaim>, StoreError> {
+        self.with(move |conn| {
+            let row = conn
+                .query_row(
+                    "UPDATE webhooks SET attempts = attempts + 1, next_attempt_at = ?2 \
+                     WHERE job_id = (SELECT job_id FROM webhooks WHERE state = 'pending' \
+                                     AND next_attempt_at <= ?1 \
+                                     ORDER BY next_attempt_at, job_id LIMIT 1) \
+                     AND state = 'pending' RETURNING job_id, url, attempts, ended_at",
+                    params![now, claim_until],
+                    |row| {
+                        Ok((
+                            row.get::<_, String>(0)?,
+                            row.get::<_, String>(1)?,
+                            row.get::<_, u32>(2)?,
+                            row.get::<_, Option<i64>>(3)?,
+                        ))
+                    },
+                )
+                .optional()?;
+            row.map(|(id, url, attempt, ended_at)| {
+                Ok(DeliveryClaim {
+                    job_id: parse_id(&id)?,
+                    url,
+                    attempt,
+                    ended_at: ended_at.unwrap_or(now),
+                })
+            })
+            .transpose()
+        })
+        .await
+    }
+
+    /// Records an attempt's outcome, if its claim is still the latest.
+    pub(crate) async fn record_delivery(
+        &self,
+        id: JobId,
+        attempt: u32,
+        outcome: DeliveryOutcome,
+    ) -> Result<bool, StoreError> {
+        self.with(move |conn| {
+            let changed = conn.execute(
+                "UPDATE webhooks SET state = ?3, last_status = ?4, last_error = ?5, \
+                 next_attempt_at = ?6, \
+                 delivered_at = CASE WHEN ?3 = 'delivered' THEN ?7 ELSE delivered_at END \
+                 WHERE job_id = ?1 AND attempts = ?2 AND state = 'pending'",
+                params![
+                    id.to_string(),
+                    attempt,
+                    outcome.state.as_str(),
+                    outcome.status,
+                    outcome.error,
+                    outcome.next_attempt_at,
+                    outcome.at
+                ],
+            )?;
+            Ok(changed == 1)
         })
         .await
     }
@@ -727,9 +852,25 @@ fn read_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<Result<JobRecord, Store
             result: row.get(10)?,
             error: row.get(11)?,
             client: row.get(12)?,
+            webhook: None,
         })
     })();
     Ok(record)
+}
+
+/// Reads a row of [`WEBHOOK_COLUMNS`] of job `id`.
+fn read_webhook(id: &str, row: &rusqlite::Row<'_>) -> Result<WebhookRecord, StoreError> {
+    let state: String = row.get(1)?;
+    Ok(WebhookRecord {
+        url: row.get(0)?,
+        state: DeliveryState::parse(id, &state)?,
+        attempts: row.get(2)?,
+        last_status: row.get(3)?,
+        last_error: row.get(4)?,
+        ended_at: row.get(5)?,
+        next_attempt_at: row.get(6)?,
+        delivered_at: row.get(7)?,
+    })
 }
 
 #[cfg(test)]
@@ -768,6 +909,7 @@ mod tests {
                 progress: None,
                 result: None,
                 error: None,
+                webhook: None,
             };
             let err = store.insert(job, None).await.unwrap_err();
             assert!(err.is_unavailable(), "{err}");
@@ -799,6 +941,7 @@ mod tests {
                         progress: None,
                         result: None,
                         error: None,
+                        webhook: None,
                     };
                     store.insert(job, None).await.unwrap();
                 }

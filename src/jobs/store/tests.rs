@@ -93,6 +93,7 @@ fn record(id: JobId) -> JobRecord {
         progress: None,
         result: None,
         error: None,
+        webhook: None,
     }
 }
 
@@ -519,4 +520,236 @@ fn postgres_recovery_leaves_live_leases_alone_and_refuses_a_newer_schema() {
             refused.err()
         );
     });
+}
+
+/// A queued job with a webhook to `url`.
+fn hooked(id: JobId) -> JobRecord {
+    JobRecord {
+        webhook: Some(WebhookRecord::waiting(format!(
+            "https://hooks.example.org/{id}"
+        ))),
+        ..record(id)
+    }
+}
+
+fn webhook_of(job: &JobRecord) -> &WebhookRecord {
+    job.webhook.as_ref().expect("the job has a webhook")
+}
+
+conformance!(a_webhook_is_written_with_its_job_and_made_due_by_every_end);
+async fn a_webhook_is_written_with_its_job_and_made_due_by_every_end(backend: Backend) {
+    let store = backend.open().await;
+    let [done, cancelled, given_up, plain] =
+        [JobId::new(), JobId::new(), JobId::new(), JobId::new()];
+    for id in [done, cancelled, given_up] {
+        store.insert(hooked(id), None).await.unwrap();
+    }
+    store.insert(record(plain), None).await.unwrap();
+    let waiting = store.get(done).await.unwrap().unwrap();
+    assert_eq!(
+        webhook_of(&waiting),
+        &WebhookRecord::waiting(format!("https://hooks.example.org/{done}"))
+    );
+    assert_eq!(store.get(plain).await.unwrap().unwrap().webhook, None);
+    // Nothing is due while the jobs run.
+    assert_eq!(store.claim_delivery(1_000, 2_000).await.unwrap(), None);
+
+    let claimed = store
+        .claim(done, "me".into(), 1, 50)
+        .await
+        .unwrap()
+        .unwrap();
+    store
+        .claim(given_up, "dead".into(), 1, 50)
+        .await
+        .unwrap()
+        .unwrap();
+    store
+        .claim(plain, "me".into(), 1, 50)
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(
+        store
+            .finish(done, claimed.token, 10, succeeded())
+            .await
+            .unwrap()
+    );
+    assert!(store.cancel_queued(cancelled, 20).await.unwrap());
+    // The lease of `given_up` (and of `plain`) expired at 50 with its one attempt used.
+    let recovery = store.recover(100, 1, "{}".into()).await.unwrap();
+    assert!(recovery.given_up.contains(&given_up));
+    for (id, ended_at) in [(done, 10), (cancelled, 20), (given_up, 100)] {
+        let job = store.get(id).await.unwrap().unwrap();
+        let webhook = webhook_of(&job);
+        assert_eq!(
+            (
+                webhook.state,
+                webhook.ended_at,
+                webhook.next_attempt_at,
+                webhook.attempts
+            ),
+            (DeliveryState::Pending, Some(ended_at), Some(ended_at), 0),
+            "the end of {id} made its webhook due"
+        );
+    }
+    assert_eq!(store.get(plain).await.unwrap().unwrap().webhook, None);
+
+    // Oldest due first, each once; the claim names the attempt and the end.
+    let mut claimed = Vec::new();
+    while let Some(claim) = store.claim_delivery(1_000, 2_000).await.unwrap() {
+        assert_eq!(claim.attempt, 1);
+        assert_eq!(
+            claim.url,
+            format!("https://hooks.example.org/{}", claim.job_id)
+        );
+        claimed.push((claim.job_id, claim.ended_at));
+    }
+    assert_eq!(claimed, vec![(done, 10), (cancelled, 20), (given_up, 100)]);
+
+    // Retention takes the webhook with its job.
+    assert_eq!(store.purge_finished(1_000).await.unwrap(), 4);
+    assert_eq!(store.claim_delivery(5_000, 6_000).await.unwrap(), None);
+}
+
+conformance!(a_due_webhook_is_claimed_once_by_claimers_racing);
+async fn a_due_webhook_is_claimed_once_by_claimers_racing(backend: Backend) {
+    let store = backend.open().await;
+    // Two replicas: two pools on one database; SQLite has one process, so one store shared.
+    let other = match &backend {
+        Backend::Postgres(_) => backend.open().await,
+        Backend::Sqlite(_) => store.clone(),
+    };
+    let ids = ids(16);
+    for &id in &ids {
+        store.insert(hooked(id), None).await.unwrap();
+        assert!(store.cancel_queued(id, 5).await.unwrap());
+    }
+    let claimers: Vec<_> = (0..4)
+        .map(|n| {
+            let store = if n % 2 == 0 {
+                store.clone()
+            } else {
+                other.clone()
+            };
+            tokio::spawn(async move {
+                let mut taken = Vec::new();
+                while let Some(claim) = store.claim_delivery(10, 1_000).await.unwrap() {
+                    taken.push(claim.job_id);
+                }
+                taken
+            })
+        })
+        .collect();
+    let mut taken = Vec::new();
+    for claimer in claimers {
+        taken.extend(claimer.await.unwrap());
+    }
+    taken.sort();
+    assert_eq!(taken, ids, "every webhook claimed, each once");
+}
+
+conformance!(a_failed_attempt_is_retried_then_delivered_and_a_stale_claim_changes_nothing);
+async fn a_failed_attempt_is_retried_then_delivered_and_a_stale_claim_changes_nothing(
+    backend: Backend,
+) {
+    let store = backend.open().await;
+    let (id, doomed) = (JobId::new(), JobId::new());
+    for id in [id, doomed] {
+        store.insert(hooked(id), None).await.unwrap();
+        store.cancel_queued(id, 1).await.unwrap();
+    }
+    let retry = |at: i64, next: i64| DeliveryOutcome {
+        state: DeliveryState::Pending,
+        status: Some(500),
+        error: None,
+        next_attempt_at: Some(next),
+        at,
+    };
+    // Attempt 1 fails: due again at 100, not before.
+    let first = store.claim_delivery(10, 40).await.unwrap().unwrap();
+    assert_eq!((first.job_id, first.attempt), (id, 1));
+    let first_doomed = store.claim_delivery(10, 40).await.unwrap().unwrap();
+    assert!(store.record_delivery(id, 1, retry(12, 100)).await.unwrap());
+    let job = store.get(id).await.unwrap().unwrap();
+    let webhook = webhook_of(&job);
+    assert_eq!(
+        (
+            webhook.state,
+            webhook.attempts,
+            webhook.last_status,
+            webhook.next_attempt_at
+        ),
+        (DeliveryState::Pending, 1, Some(500), Some(100))
+    );
+    // `doomed`'s claimer died: its claim expires at 40 and the row is claimed again.
+    assert_eq!(store.claim_delivery(39, 80).await.unwrap(), None);
+    let second_doomed = store.claim_delivery(40, 80).await.unwrap().unwrap();
+    assert_eq!((second_doomed.job_id, second_doomed.attempt), (doomed, 2));
+    assert!(
+        !store
+            .record_delivery(doomed, first_doomed.attempt, retry(41, 50))
+            .await
+            .unwrap(),
+        "the expired claim records nothing"
+    );
+    let failed = DeliveryOutcome {
+        state: DeliveryState::Failed,
+        status: None,
+        error: Some("cannot connect".into()),
+        next_attempt_at: None,
+        at: 45,
+    };
+    assert!(store.record_delivery(doomed, 2, failed).await.unwrap());
+
+    assert_eq!(store.claim_delivery(99, 200).await.unwrap(), None);
+    let second = store.claim_delivery(100, 200).await.unwrap().unwrap();
+    assert_eq!((second.job_id, second.attempt), (id, 2));
+    assert!(!store.record_delivery(id, 1, retry(101, 150)).await.unwrap());
+    let delivered = DeliveryOutcome {
+        state: DeliveryState::Delivered,
+        status: Some(204),
+        error: None,
+        next_attempt_at: None,
+        at: 105,
+    };
+    assert!(
+        store
+            .record_delivery(id, 2, delivered.clone())
+            .await
+            .unwrap()
+    );
+    assert!(
+        !store.record_delivery(id, 2, delivered).await.unwrap(),
+        "an outcome is recorded once"
+    );
+    let job = store.get(id).await.unwrap().unwrap();
+    let webhook = webhook_of(&job);
+    assert_eq!(
+        (
+            webhook.state,
+            webhook.attempts,
+            webhook.last_status,
+            webhook.delivered_at
+        ),
+        (DeliveryState::Delivered, 2, Some(204), Some(105))
+    );
+    let job = store.get(doomed).await.unwrap().unwrap();
+    let webhook = webhook_of(&job);
+    assert_eq!(
+        (
+            webhook.state,
+            webhook.attempts,
+            webhook.last_error.as_deref()
+        ),
+        (DeliveryState::Failed, 2, Some("cannot connect"))
+    );
+    // Delivered and failed webhooks are never due again.
+    assert_eq!(
+        store
+            .claim_delivery(i64::MAX / 2, i64::MAX / 2)
+            .await
+            .unwrap(),
+        None
+    );
 }
