@@ -18,6 +18,7 @@ pub(crate) struct ServeArgs {
     #[arg(long, env = "GASWARM_PARALLEL_JOBS")]
     pub parallel_jobs: Option<usize>,
     /// Jobs that may wait for a worker; beyond that, submissions get 503 with Retry-After.
+    /// With --database-url, the jobs queued on every replica count (give each the same value).
     #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = gaswarm::config::DEFAULT_QUEUE_CAPACITY)]
     pub queue_capacity: usize,
     /// Jobs one client (one token's name, or one unnamed token) may have waiting; beyond that

@@ -36,8 +36,8 @@ pub use store::{DatabaseUrl, StoreError, backup};
 pub(crate) use job::{JobId, JobStatus};
 pub(crate) use queue::{Queue, QueueError, QueueLimits};
 pub(crate) use store::{
-    Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, Finish, IdempotencyKey, Inserted,
-    JobRecord, LeaseToken, Store, WebhookRecord,
+    Admission, Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, Finish,
+    IdempotencyKey, Inserted, JobRecord, LeaseToken, Store, WebhookRecord,
 };
 pub(crate) use worker::{Outcome, WorkerPool};
 
@@ -459,8 +459,26 @@ impl Jobs {
             let mut tries = 0;
             loop {
                 tries += 1;
-                match jobs.store.insert(record.clone(), key.clone()).await? {
+                // A shared store's queue is every replica's: its bounds are counted there.
+                let inserted = if jobs.store.is_shared() {
+                    let admission = Admission {
+                        capacity: jobs.config.queue_capacity,
+                        per_client: jobs.config.max_queued_per_client,
+                    };
+                    jobs.store
+                        .insert_admitted(record.clone(), key.clone(), admission)
+                        .await?
+                } else {
+                    jobs.store.insert(record.clone(), key.clone()).await?
+                };
+                match inserted {
                     Inserted::New => break,
+                    Inserted::Full { capacity } => {
+                        return Err(SubmitError::Queue(QueueError::Full { capacity }));
+                    }
+                    Inserted::ClientFull { limit } => {
+                        return Err(SubmitError::Queue(QueueError::ClientFull { limit }));
+                    }
                     Inserted::Existing { id, same_body } => {
                         if let Some(replayed) = jobs.replay(id, same_body).await? {
                             return Ok(replayed);
@@ -762,12 +780,20 @@ impl Jobs {
                     let now = now_ms();
                     match self
                         .store
-                        .claim(id, self.owner.clone(), now, now + self.lease_ms())
+                        .claim_capped(
+                            Some(id),
+                            self.owner.clone(),
+                            now,
+                            now + self.lease_ms(),
+                            self.shared_running_cap(),
+                        )
                         .await
                     {
                         Ok(Some(claimed)) => Some((claimed, live, memory, turn)),
                         Ok(None) => {
-                            // Cancelled, or claimed by another replica.
+                            // Cancelled, claimed by another replica, or its client has its
+                            // most jobs running on the replicas: it stays queued in the
+                            // store, for whichever replica claims it once a turn is free.
                             self.forget_queued(id);
                             None
                         }
@@ -841,6 +867,16 @@ impl Jobs {
         u32::try_from(estimate).unwrap_or(u32::MAX).min(total)
     }
 
+    /// The per-client running cap the store enforces: `--max-running-per-client` over every
+    /// replica of a shared store; none for SQLite, whose one queue counts its own.
+    fn shared_running_cap(&self) -> usize {
+        if self.store.is_shared() {
+            self.config.max_running_per_client
+        } else {
+            usize::MAX
+        }
+    }
+
     /// Forgets the live state of a job that will not run here (unless it does already).
     fn forget_queued(&self, id: JobId) {
         let mut live = self.live_map();
@@ -885,7 +921,13 @@ impl Jobs {
         }
         match self
             .store
-            .claim_next(self.owner.clone(), now, lease_until)
+            .claim_capped(
+                None,
+                self.owner.clone(),
+                now,
+                lease_until,
+                self.shared_running_cap(),
+            )
             .await
         {
             Ok(Some(claimed)) => {

@@ -489,3 +489,96 @@ async fn the_webhook_of_a_job_is_delivered_once_though_both_replicas_deliver() {
         worst.as_millis()
     );
 }
+
+/// A client of `replica` holding `token`.
+fn as_client(replica: &Replica, token: &str) -> TestApp {
+    let mut app = TestApp::attach(replica.app.base.clone(), replica.app.data_dir.clone());
+    app.use_token(token);
+    app
+}
+
+/// Submits `mission` and asserts it refused with `status`, `Retry-After` and `flag` named.
+async fn assert_refused(app: &TestApp, mission: &Value, status: u16, flag: &str) {
+    let response = app.post_json("/v1/jobs", mission).await;
+    assert!(
+        response.headers().contains_key("retry-after"),
+        "{response:?}"
+    );
+    let problem = assert_problem(response, status, None).await;
+    assert!(
+        problem["detail"].as_str().unwrap().contains(flag),
+        "{problem}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_queue_bounds_count_the_jobs_queued_on_every_replica() {
+    let url = fresh_database(&test_server_url()).await;
+    let (alice_token, bob_token) = ("alice-token-0123456789abcdef", "bob-token-0123456789abcdef");
+    let flags = [
+        "--queue-capacity",
+        "3",
+        "--max-queued-per-client",
+        "2",
+        "--api-token",
+        alice_token,
+        "--api-token",
+        bob_token,
+        "--metrics-public",
+    ];
+    let a = Replica::start(&url, &flags).await;
+    let b = Replica::start(&url, &flags).await;
+    let (alice_a, alice_b) = (as_client(&a, alice_token), as_client(&b, alice_token));
+    let (bob_a, bob_b) = (as_client(&a, bob_token), as_client(&b, bob_token));
+    // Every worker slot (two a replica) busy with a job that runs until cancelled, so what
+    // comes next waits in the queue.
+    for n in 0..4 {
+        let app = if n % 2 == 0 { &bob_a } else { &bob_b };
+        let id = app.submit(&endless_mission()).await["id"]
+            .as_str()
+            .unwrap()
+            .to_owned();
+        app.wait_running(&id).await;
+    }
+    let small = crate::helpers::small_mission(1);
+    // Alice: one queued on A, one on B; her third is refused on A, whose own queue holds
+    // only one of them.
+    assert_eq!(alice_a.submit(&small).await["status"], "queued");
+    assert_eq!(alice_b.submit(&small).await["status"], "queued");
+    assert_refused(&alice_a, &small, 429, "--max-queued-per-client").await;
+    // Bob's first makes three in the store; his second is refused by B as well as by A.
+    assert_eq!(bob_b.submit(&small).await["status"], "queued");
+    assert_refused(&bob_a, &small, 503, "queue").await;
+    assert_refused(&bob_b, &small, 503, "queue").await;
+    assert_eq!(metric(&a.app, "gaswarm_queue_depth").await, 3.0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_running_cap_of_a_client_holds_across_replicas() {
+    let url = fresh_database(&test_server_url()).await;
+    let flags = ["--max-running-per-client", "1"];
+    let a = Replica::start(&url, &flags).await;
+    let b = Replica::start(&url, &flags).await;
+    let first = a.app.submit(&endless_mission()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    a.app.wait_running(&first).await;
+    // B has two free workers, but the client runs its one job already (on A).
+    let second = b.app.submit(&endless_mission()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    for _ in 0..8 {
+        tokio::time::sleep(Duration::from_millis(250)).await;
+        for app in [&a.app, &b.app] {
+            assert_eq!(app.job(&second).await["status"], "queued");
+        }
+    }
+    // Once the first ends, the second gets its turn (on either replica).
+    b.app.cancel(&first).await;
+    assert_eq!(b.app.wait_finished(&first).await["status"], "cancelled");
+    b.app.wait_running(&second).await;
+    b.app.cancel(&second).await;
+    b.app.wait_finished(&second).await;
+}

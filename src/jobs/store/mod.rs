@@ -275,6 +275,26 @@ pub(crate) enum Inserted {
     New,
     /// The key was used before, by job `id`; `same_body` tells whether the bodies match.
     Existing { id: JobId, same_body: bool },
+    /// Nothing stored: `capacity` jobs are queued in the store already.
+    Full { capacity: usize },
+    /// Nothing stored: the job's client has `limit` jobs queued in the store already.
+    ClientFull { limit: usize },
+}
+
+/// The bounds a submission is admitted within, counted over the whole store (every
+/// replica's queued jobs) in the insert's own transaction, so replicas admitting at once
+/// cannot pass them together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Admission {
+    /// Queued jobs in all.
+    pub capacity: usize,
+    /// Queued jobs of the submitting client.
+    pub per_client: usize,
+}
+
+/// A bound as a database integer (`usize::MAX`, no bound, as `i64::MAX`).
+fn bound(value: usize) -> i64 {
+    i64::try_from(value).unwrap_or(i64::MAX)
 }
 
 /// The job store. Cloning shares the connection (SQLite) or the pool (PostgreSQL).
@@ -355,7 +375,22 @@ impl Store {
         job: JobRecord,
         key: Option<IdempotencyKey>,
     ) -> Result<Inserted, StoreError> {
-        backend!(self.insert(job, key))
+        backend!(self.insert(job, key, None))
+    }
+
+    /// [`Store::insert`], within `admission`: with the store's queued jobs at a bound,
+    /// stores nothing and says which bound ([`Inserted::Full`], [`Inserted::ClientFull`]).
+    /// A key used before is answered first, whatever the bounds.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub(crate) async fn insert_admitted(
+        &self,
+        job: JobRecord,
+        key: Option<IdempotencyKey>,
+        admission: Admission,
+    ) -> Result<Inserted, StoreError> {
+        backend!(self.insert(job, key, Some(admission)))
     }
 
     /// The job an idempotency key was used for, and the body digest it was used with.
@@ -415,6 +450,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
+    #[cfg(test)]
     pub(crate) async fn claim(
         &self,
         id: JobId,
@@ -422,7 +458,24 @@ impl Store {
         now: i64,
         lease_until: i64,
     ) -> Result<Option<Claimed>, StoreError> {
-        backend!(self.claim(Some(id), owner, now, lease_until))
+        backend!(self.claim(Some(id), owner, now, lease_until, usize::MAX))
+    }
+
+    /// [`Store::claim`] of job `id`, or [`Store::claim_next`] without one, taking only a job
+    /// whose client has fewer than `running_per_client` jobs running in the whole store (the
+    /// count and the claim in one step, so replicas claiming at once cannot pass the cap).
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub(crate) async fn claim_capped(
+        &self,
+        id: Option<JobId>,
+        owner: String,
+        now: i64,
+        lease_until: i64,
+        running_per_client: usize,
+    ) -> Result<Option<Claimed>, StoreError> {
+        backend!(self.claim(id, owner, now, lease_until, running_per_client))
     }
 
     /// Claims the oldest queued job, whoever queued it, as [`Store::claim`] does; rows
@@ -430,13 +483,14 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
+    #[cfg(test)]
     pub(crate) async fn claim_next(
         &self,
         owner: String,
         now: i64,
         lease_until: i64,
     ) -> Result<Option<Claimed>, StoreError> {
-        backend!(self.claim(None, owner, now, lease_until))
+        backend!(self.claim(None, owner, now, lease_until, usize::MAX))
     }
 
     /// Renews the lease of claim `token` on `id` until `lease_until` and, when given, stores

@@ -22,7 +22,7 @@ use tokio_postgres::{AsyncMessage, NoTls, Row};
 use tokio_util::sync::CancellationToken;
 
 use super::{
-    Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, DiskUsage, Finish,
+    Admission, Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, DiskUsage, Finish,
     IdempotencyKey, Inserted, JobId, JobRecord, JobStatus, LeaseToken, Recovery, StoreError,
     WebhookRecord, parse_id, parse_status,
 };
@@ -93,6 +93,10 @@ const WEBHOOK_DUE: &str = "UPDATE webhooks SET state = 'pending', ended_at = $2,
 
 /// The advisory lock migrations run under (any constant shared by every replica).
 const MIGRATION_LOCK: i64 = 0x6761_7377_6172_6d00;
+/// The advisory lock admissions within the store's queue bounds take turns under.
+const ADMISSION_LOCK: i64 = 0x6761_7377_6172_6d01;
+/// The advisory lock claims under a per-client running cap take turns under.
+const CLAIM_LOCK: i64 = 0x6761_7377_6172_6d02;
 
 /// The statements of the change channel, `gaswarm_jobs`.
 const NOTIFY: &str = "NOTIFY gaswarm_jobs";
@@ -241,6 +245,7 @@ impl PgStore {
         &self,
         job: JobRecord,
         key: Option<IdempotencyKey>,
+        admission: Option<Admission>,
     ) -> Result<Inserted, StoreError> {
         let mut client = self.client().await?;
         let tx = client.transaction().await?;
@@ -277,6 +282,30 @@ impl PgStore {
                 return Ok(Inserted::Existing {
                     id: parse_id(&id)?,
                     same_body: digest == key.body_sha256,
+                });
+            }
+        }
+        if let Some(admission) = admission {
+            // One admission at a time across replicas, so the count below stays true until
+            // this job is in (a dropped transaction rolls the key back too).
+            tx.execute("SELECT pg_advisory_xact_lock($1)", &[&ADMISSION_LOCK])
+                .await?;
+            let row = tx
+                .query_one(
+                    "SELECT COUNT(*), COUNT(*) FILTER (WHERE client = $1) FROM jobs \
+                     WHERE status = 'queued'",
+                    &[&job.client],
+                )
+                .await?;
+            let (total, own): (i64, i64) = (row.try_get(0)?, row.try_get(1)?);
+            if total >= super::bound(admission.capacity) {
+                return Ok(Inserted::Full {
+                    capacity: admission.capacity,
+                });
+            }
+            if own >= super::bound(admission.per_client) {
+                return Ok(Inserted::ClientFull {
+                    limit: admission.per_client,
                 });
             }
         }
@@ -413,23 +442,42 @@ impl PgStore {
         owner: String,
         now: i64,
         lease_until: i64,
+        running_per_client: usize,
     ) -> Result<Option<Claimed>, StoreError> {
         let sql = format!(
             "UPDATE jobs SET status = 'running', attempts = attempts + 1, started_at = $2, \
              lease_owner = $3, lease_until = $4, lease_token = lease_token + 1 \
              WHERE id = (SELECT id FROM jobs WHERE status = 'queued' \
                          AND ($1::text IS NULL OR id = $1) \
+                         AND ($5 = {NO_CAP} OR client NOT IN \
+                              (SELECT client FROM jobs WHERE status = 'running' \
+                               GROUP BY client HAVING COUNT(*) >= $5)) \
                          ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) \
-             AND status = 'queued' RETURNING {COLUMNS}, lease_token"
+             AND status = 'queued' RETURNING {COLUMNS}, lease_token",
+            NO_CAP = i64::MAX
         );
-        let row = self
-            .client()
-            .await?
+        let cap = super::bound(running_per_client);
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        if cap != i64::MAX {
+            // With a cap, claims take turns across replicas, so the running count read
+            // here stays true until this claim commits.
+            tx.execute("SELECT pg_advisory_xact_lock($1)", &[&CLAIM_LOCK])
+                .await?;
+        }
+        let row = tx
             .query_opt(
                 &sql,
-                &[&id.map(|id| id.to_string()), &now, &owner, &lease_until],
+                &[
+                    &id.map(|id| id.to_string()),
+                    &now,
+                    &owner,
+                    &lease_until,
+                    &cap,
+                ],
             )
             .await?;
+        tx.commit().await?;
         row.map(|row| {
             Ok(Claimed {
                 record: read_row(&row)?,

@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex};
 use rusqlite::{Connection, OptionalExtension, params};
 
 use super::{
-    Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, DiskUsage, Finish,
+    Admission, Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, DiskUsage, Finish,
     IdempotencyKey, Inserted, JobId, JobRecord, JobStatus, LeaseToken, Recovery, StoreError,
     WebhookRecord, parse_id, parse_status,
 };
@@ -166,6 +166,7 @@ impl SqliteStore {
         &self,
         job: JobRecord,
         key: Option<IdempotencyKey>,
+        admission: Option<Admission>,
     ) -> Result<Inserted, StoreError> {
         self.with(move |conn| {
             let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
@@ -176,6 +177,24 @@ impl SqliteStore {
                     id: existing.0,
                     same_body: existing.1 == key.body_sha256,
                 });
+            }
+            if let Some(admission) = admission {
+                let (total, own): (i64, i64) = tx.query_row(
+                    "SELECT COUNT(*), COALESCE(SUM(client = ?1), 0) FROM jobs \
+                     WHERE status = 'queued'",
+                    [&job.client],
+                    |row| Ok((row.get(0)?, row.get(1)?)),
+                )?;
+                if total >= super::bound(admission.capacity) {
+                    return Ok(Inserted::Full {
+                        capacity: admission.capacity,
+                    });
+                }
+                if own >= super::bound(admission.per_client) {
+                    return Ok(Inserted::ClientFull {
+                        limit: admission.per_client,
+                    });
+                }
             }
             tx.execute(
                 "INSERT INTO jobs (id, status, created_at, attempts, label, request, client) \
@@ -333,19 +352,29 @@ impl SqliteStore {
         owner: String,
         now: i64,
         lease_until: i64,
+        running_per_client: usize,
     ) -> Result<Option<Claimed>, StoreError> {
         self.with(move |conn| {
             let sql = format!(
                 "UPDATE jobs SET status = 'running', attempts = attempts + 1, started_at = ?2, \
                  lease_owner = ?3, lease_until = ?4, lease_token = lease_token + 1 \
                  WHERE id = (SELECT id FROM jobs WHERE status = 'queued' \
-                             AND (?1 IS NULL OR id = ?1) ORDER BY id LIMIT 1) \
+                             AND (?1 IS NULL OR id = ?1) \
+                             AND client NOT IN (SELECT client FROM jobs WHERE status = 'running' \
+                                                GROUP BY client HAVING COUNT(*) >= ?5) \
+                             ORDER BY id LIMIT 1) \
                  AND status = 'queued' RETURNING {COLUMNS}, lease_token"
             );
             let row = conn
                 .query_row(
                     &sql,
-                    params![id.map(|id| id.to_string()), now, owner, lease_until],
+                    params![
+                        id.map(|id| id.to_string()),
+                        now,
+                        owner,
+                        lease_until,
+                        super::bound(running_per_client)
+                    ],
                     |row| Ok((read_row(row)?, row.get::<_, i64>(13)?)),
                 )
                 .optional()?;
@@ -911,7 +940,7 @@ mod tests {
                 error: None,
                 webhook: None,
             };
-            let err = store.insert(job, None).await.unwrap_err();
+            let err = store.insert(job, None, None).await.unwrap_err();
             assert!(err.is_unavailable(), "{err}");
             assert!(store.list(None, None, None, 10).await.unwrap().is_empty());
         });
@@ -943,7 +972,7 @@ mod tests {
                         error: None,
                         webhook: None,
                     };
-                    store.insert(job, None).await.unwrap();
+                    store.insert(job, None, None).await.unwrap();
                 }
                 // While the store is open, as a server would hold it.
                 let target = dir.path().join("copy.db");

@@ -753,3 +753,144 @@ async fn a_failed_attempt_is_retried_then_delivered_and_a_stale_claim_changes_no
         None
     );
 }
+
+/// A queued job of `client`.
+fn of_client(id: JobId, client: &str) -> JobRecord {
+    JobRecord {
+        client: client.to_owned(),
+        ..record(id)
+    }
+}
+
+conformance!(admission_counts_the_queued_jobs_of_the_whole_store);
+async fn admission_counts_the_queued_jobs_of_the_whole_store(backend: Backend) {
+    let store = backend.open().await;
+    let other = match &backend {
+        Backend::Postgres(_) => backend.open().await,
+        Backend::Sqlite(_) => store.clone(),
+    };
+    let bounds = Admission {
+        capacity: 3,
+        per_client: 2,
+    };
+    let admit = |store: &Store, id: JobId, client: &str| {
+        let store = store.clone();
+        let job = of_client(id, client);
+        async move { store.insert_admitted(job, None, bounds).await.unwrap() }
+    };
+    let [a1, a2, a3, b1, b2] = [
+        JobId::new(),
+        JobId::new(),
+        JobId::new(),
+        JobId::new(),
+        JobId::new(),
+    ];
+    assert_eq!(admit(&store, a1, "alice").await, Inserted::New);
+    assert_eq!(admit(&other, a2, "alice").await, Inserted::New);
+    assert_eq!(
+        admit(&store, a3, "alice").await,
+        Inserted::ClientFull { limit: 2 },
+        "alice has two queued, on either replica"
+    );
+    assert_eq!(admit(&other, b1, "bob").await, Inserted::New);
+    assert_eq!(
+        admit(&store, b2, "bob").await,
+        Inserted::Full { capacity: 3 }
+    );
+    assert_eq!(store.get(a3).await.unwrap(), None, "nothing stored");
+    // A job that starts leaves the queue: room again.
+    store.claim(a1, "me".into(), 1, 2).await.unwrap().unwrap();
+    assert_eq!(admit(&other, b2, "bob").await, Inserted::New);
+
+    // Many at once, on two pools: never more than the capacity.
+    let fresh = Admission {
+        capacity: 12,
+        per_client: usize::MAX,
+    };
+    let racers: Vec<_> = (0..16)
+        .map(|n| {
+            let store = if n % 2 == 0 {
+                store.clone()
+            } else {
+                other.clone()
+            };
+            tokio::spawn(async move {
+                store
+                    .insert_admitted(of_client(JobId::new(), "carol"), None, fresh)
+                    .await
+                    .unwrap()
+            })
+        })
+        .collect();
+    let mut admitted = 0;
+    for racer in racers {
+        if racer.await.unwrap() == Inserted::New {
+            admitted += 1;
+        }
+    }
+    // Three were queued before the race (a2, b1, b2; a1 runs).
+    assert_eq!(admitted, 12 - 3);
+}
+
+conformance!(a_capped_claim_skips_the_clients_at_their_running_cap);
+async fn a_capped_claim_skips_the_clients_at_their_running_cap(backend: Backend) {
+    let store = backend.open().await;
+    let other = match &backend {
+        Backend::Postgres(_) => backend.open().await,
+        Backend::Sqlite(_) => store.clone(),
+    };
+    let alice: Vec<JobId> = ids(4);
+    for &id in &alice {
+        store.insert(of_client(id, "alice"), None).await.unwrap();
+    }
+    let bob = JobId::new();
+    store.insert(of_client(bob, "bob"), None).await.unwrap();
+    let claim = |store: &Store, id: Option<JobId>| {
+        let store = store.clone();
+        async move {
+            store
+                .claim_capped(id, "r".into(), 1, 2, 2)
+                .await
+                .unwrap()
+                .map(|claimed| claimed.record.id)
+        }
+    };
+    assert_eq!(claim(&store, None).await, Some(alice[0]));
+    assert_eq!(claim(&other, None).await, Some(alice[1]));
+    // Alice runs two: the next claim passes her over for bob, then finds nothing.
+    assert_eq!(claim(&store, None).await, Some(bob));
+    assert_eq!(claim(&other, Some(alice[2])).await, None);
+    assert_eq!(claim(&store, None).await, None);
+    assert_eq!(
+        store.get(alice[2]).await.unwrap().unwrap().status,
+        JobStatus::Queued
+    );
+    // Claims racing on two pools never pass the cap.
+    let carol = ids(8);
+    for &id in &carol {
+        store.insert(of_client(id, "carol"), None).await.unwrap();
+    }
+    let racers: Vec<_> = (0..8)
+        .map(|n| {
+            let store = if n % 2 == 0 {
+                store.clone()
+            } else {
+                other.clone()
+            };
+            tokio::spawn(async move {
+                store
+                    .claim_capped(None, format!("r{n}"), 1, 2, 2)
+                    .await
+                    .unwrap()
+                    .map(|claimed| claimed.record.client)
+            })
+        })
+        .collect();
+    let mut carols = 0;
+    for racer in racers {
+        if racer.await.unwrap().as_deref() == Some("carol") {
+            carols += 1;
+        }
+    }
+    assert_eq!(carols, 2, "carol runs two at most");
+}
