@@ -27,9 +27,26 @@ as_owner() {
 
 start_server() {
   # Durability is not under test here: fsync off keeps the suite quick on a busy disk.
-  as_owner pg_ctl -D "$dir/data" -l "$dir/server.log" -w -t 60 \
-    -o "-p $1 -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=300" \
+  local options="-p $1 -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=300"
+  # With PG_CLUSTER_TLS=1 the cluster also takes TLS, with a self-signed certificate for
+  # 127.0.0.1 (DIR/server.crt, which a client names as its sslrootcert).
+  if [[ "${PG_CLUSTER_TLS:-0}" == 1 || -f "$dir/server.crt" ]]; then
+    options="$options -c ssl=on -c ssl_cert_file=$dir/server.crt -c ssl_key_file=$dir/server.key"
+  fi
+  as_owner pg_ctl -D "$dir/data" -l "$dir/server.log" -w -t 60 -o "$options" \
     start >/dev/null || { cat "$dir/server.log" >&2; exit 1; }
+}
+
+make_certificate() {
+  openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj "/CN=127.0.0.1" \
+    -addext "subjectAltName=IP:127.0.0.1" -addext "basicConstraints=critical,CA:FALSE" \
+    -addext "extendedKeyUsage=serverAuth" \
+    -keyout "$dir/server.key" -out "$dir/server.crt" >"$dir/openssl.log" 2>&1 \
+    || { cat "$dir/openssl.log" >&2; exit 1; }
+  chmod 600 "$dir/server.key"
+  chmod 644 "$dir/server.crt"
+  [[ "$(id -u)" == 0 ]] && chown postgres "$dir/server.key" "$dir/server.crt"
+  return 0
 }
 
 case "$command" in
@@ -40,6 +57,7 @@ case "$command" in
     as_owner initdb -D "$dir/data" -U gaswarm --auth=trust -E UTF8 --locale=C >"$dir/initdb.log" 2>&1 \
       || { cat "$dir/initdb.log" >&2; exit 1; }
     echo "$port" >"$dir/port"
+    [[ "${PG_CLUSTER_TLS:-0}" == 1 ]] && make_certificate
     start_server "$port"
     echo "postgres://gaswarm@127.0.0.1:$port/postgres"
     ;;

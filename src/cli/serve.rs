@@ -31,8 +31,9 @@ pub(crate) struct ServeArgs {
     /// Directory of the job store (SQLite, created if missing).
     #[arg(long, env = "GASWARM_DATA_DIR", default_value = gaswarm::config::DEFAULT_DATA_DIR)]
     pub data_dir: PathBuf,
-    /// PostgreSQL store shared by several replicas (postgres://user:password@host:port/db);
-    /// without it, the SQLite store under --data-dir.
+    /// PostgreSQL store shared by several replicas (postgres://user:password@host:port/db;
+    /// ?sslmode=verify-full[&sslrootcert=FILE] or ?sslmode=require for TLS); without it, the
+    /// SQLite store under --data-dir.
     #[arg(long, env = "GASWARM_DATABASE_URL", hide_env_values = true)]
     pub database_url: Option<gaswarm::jobs::DatabaseUrl>,
     /// With --database-url: how long a claim on a job lasts without a heartbeat (e.g. 30s);

@@ -309,16 +309,28 @@ impl Jobs {
             config.workers,
             config.parallel_jobs.unwrap_or(config.workers),
         )?;
+        let shared = store.is_shared();
         let jobs = Arc::new(Jobs {
             permits: Arc::new(Semaphore::new(pool.slots())),
             memory: config
                 .memory_budget_mib
                 .map(|mib| Arc::new(Semaphore::new(mib as usize))),
             store,
-            queue: Queue::new(QueueLimits {
-                capacity: config.queue_capacity,
-                per_client: config.max_queued_per_client,
-                running_per_client: config.max_running_per_client,
+            // A shared store counts its queue's bounds itself, over every replica: this
+            // replica's queue may hold ids another replica has claimed meanwhile, so it
+            // bounds nothing of its own there.
+            queue: Queue::new(if shared {
+                QueueLimits {
+                    capacity: usize::MAX,
+                    per_client: usize::MAX,
+                    running_per_client: config.max_running_per_client,
+                }
+            } else {
+                QueueLimits {
+                    capacity: config.queue_capacity,
+                    per_client: config.max_queued_per_client,
+                    running_per_client: config.max_running_per_client,
+                }
             }),
             pool,
             live: Mutex::new(HashMap::new()),

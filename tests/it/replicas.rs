@@ -141,7 +141,9 @@ fn second_mission(seed: u64) -> Value {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     let url = fresh_database(&test_server_url()).await;
-    let mut a = Replica::start(&url, &["--lease", "5s"]).await;
+    // The queue's bounds count both replicas' queued jobs: room for all 50 of one client.
+    let flags = ["--lease", "5s", "--max-queued-per-client", "64"];
+    let mut a = Replica::start(&url, &flags).await;
     // A job that runs until cancelled first, on A alone (so B cannot claim it): it is surely
     // running on A when A is killed, so it must run again on B (a 1 s job may end in the
     // instant between the look and the kill); there it is cancelled.
@@ -149,7 +151,7 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     long["ga"]["generations"] = json!(1_000_000);
     let long = a.app.submit(&long).await["id"].as_str().unwrap().to_owned();
     a.app.wait_running(&long).await;
-    let b = Replica::start(&url, &["--lease", "5s"]).await;
+    let b = Replica::start(&url, &flags).await;
     let mut ids = Vec::new();
     for seed in 0..50 {
         let replica = if seed % 2 == 0 { &a.app } else { &b.app };
@@ -312,10 +314,16 @@ struct Cluster {
 
 impl Cluster {
     fn script(args: &[&str]) -> String {
+        Cluster::script_tls(args, false)
+    }
+
+    /// With `tls`, a new cluster also takes TLS (a self-signed certificate, `server.crt`).
+    fn script_tls(args: &[&str], tls: bool) -> String {
         let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/pg-cluster.sh");
         let output = Command::new("bash")
             .arg(script)
             .args(args)
+            .env("PG_CLUSTER_TLS", if tls { "1" } else { "0" })
             .output()
             .expect("bash runs");
         assert!(
@@ -327,6 +335,10 @@ impl Cluster {
     }
 
     fn start() -> (Cluster, String) {
+        Cluster::start_with(false)
+    }
+
+    fn start_with(tls: bool) -> (Cluster, String) {
         let dir = tempfile::tempdir().unwrap();
         // The cluster's user (postgres, when the tests run as root) must reach the dir.
         std::fs::set_permissions(
@@ -334,7 +346,7 @@ impl Cluster {
             std::os::unix::fs::PermissionsExt::from_mode(0o755),
         )
         .unwrap();
-        let url = Cluster::script(&["start", &pg_dir(dir.path())]);
+        let url = Cluster::script_tls(&["start", &pg_dir(dir.path())], tls);
         (Cluster { dir }, url)
     }
 
@@ -581,4 +593,66 @@ async fn the_running_cap_of_a_client_holds_across_replicas() {
     b.app.wait_running(&second).await;
     b.app.cancel(&second).await;
     b.app.wait_finished(&second).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_replica_reaches_its_database_over_tls_verified_or_not() {
+    let (cluster, server) = Cluster::start_with(true);
+    let cert = format!("{}/server.crt", pg_dir(cluster.dir.path()));
+    let database = fresh_database(&server).await;
+    let (client, connection) = tokio_postgres::connect(&database, tokio_postgres::NoTls)
+        .await
+        .unwrap();
+    tokio::spawn(connection);
+    for query in [
+        format!("sslmode=verify-full&sslrootcert={cert}"),
+        "sslmode=require".to_owned(),
+    ] {
+        let replica = Replica::start(&format!("{database}?{query}"), &[]).await;
+        let id = replica.app.submit(&crate::helpers::small_mission(1)).await["id"]
+            .as_str()
+            .unwrap()
+            .to_owned();
+        assert_eq!(replica.app.wait_finished(&id).await["status"], "succeeded");
+        // The replica's sessions are encrypted, as the server sees them.
+        let row = client
+            .query_one(
+                "SELECT COUNT(*) FILTER (WHERE s.ssl), COUNT(*) FROM pg_stat_ssl s \
+                 JOIN pg_stat_activity a USING (pid) WHERE a.application_name = 'gaswarm'",
+                &[],
+            )
+            .await
+            .unwrap();
+        let (encrypted, all): (i64, i64) = (row.get(0), row.get(1));
+        assert!(
+            encrypted >= 1 && encrypted == all,
+            "{query}: {encrypted} of {all} over TLS"
+        );
+        drop(replica);
+    }
+    // verify-full without the server's certificate as its root: the web's roots do not
+    // vouch for a self-signed certificate, so the replica refuses to start.
+    let mut refused = Command::new(env!("CARGO_BIN_EXE_gaswarm"))
+        .args(["serve", "--addr", "127.0.0.1:0"])
+        .args(["--database-url", &format!("{database}?sslmode=verify-full")])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + DEADLINE;
+    let status = loop {
+        if let Some(status) = refused.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the replica did not give up"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut refused.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert!(!status.success(), "{stderr}");
+    assert!(stderr.to_lowercase().contains("certificate"), "{stderr}");
 }

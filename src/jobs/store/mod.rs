@@ -16,6 +16,7 @@ mod postgres;
 mod sqlite;
 #[cfg(test)]
 mod tests;
+mod tls;
 
 use std::future::Future;
 use std::path::{Path, PathBuf};

@@ -1,7 +1,7 @@
 //! The PostgreSQL job store: one database shared by every replica of a deployment.
 //!
-//! A pool of connections (deadpool) over tokio-postgres, without TLS: the database is
-//! reached over a private network or a Unix socket. Claims take the oldest queued row with
+//! A pool of connections (deadpool) over tokio-postgres, with TLS when the URL's `sslmode`
+//! asks for it (see `tls`). Claims take the oldest queued row with
 //! `FOR UPDATE SKIP LOCKED`, so two replicas claiming at once take two different jobs and
 //! never wait on each other. The schema is versioned in `gaswarm_migrations` and migrated on
 //! start under an advisory lock, so replicas starting together apply each step once.
@@ -18,7 +18,10 @@ use std::time::Duration;
 use deadpool_postgres::{GenericClient, Manager, ManagerConfig, Pool, RecyclingMethod, Runtime};
 use futures_util::StreamExt;
 use tokio::sync::watch;
-use tokio_postgres::{AsyncMessage, NoTls, Row};
+use tokio_postgres::{AsyncMessage, Row};
+use tokio_postgres_rustls::MakeRustlsConnect;
+
+use super::tls::PgTls;
 use tokio_util::sync::CancellationToken;
 
 use super::{
@@ -114,10 +117,10 @@ const SUMMARY_COLUMNS: &str = "id, status, created_at, started_at, finished_at, 
                                cancel_requested, label, '' AS request, progress, \
                                NULL::text AS result, NULL::text AS error, client";
 
-/// A `postgres://` (or `postgresql://`) URL, parsed: the value of `--database-url`. Its
-/// `Debug` hides the password.
+/// A `postgres://` (or `postgresql://`) URL, parsed: the value of `--database-url`, with how
+/// its connections use TLS (`sslmode`, `sslrootcert`). Its `Debug` hides the password.
 #[derive(Clone, Debug)]
-pub struct DatabaseUrl(pub(super) tokio_postgres::Config);
+pub struct DatabaseUrl(pub(super) tokio_postgres::Config, pub(super) PgTls);
 
 impl FromStr for DatabaseUrl {
     type Err = String;
@@ -130,13 +133,15 @@ impl FromStr for DatabaseUrl {
                     .to_owned(),
             );
         }
-        let mut config = tokio_postgres::Config::from_str(text)
+        let (text, tls) = super::tls::split(text)?;
+        let mut config = tokio_postgres::Config::from_str(&text)
             .map_err(|err| format!("not a PostgreSQL URL: {err}"))?;
+        config.ssl_mode(tls.ssl_mode());
         if config.get_connect_timeout().is_none() {
             config.connect_timeout(CONNECT_TIMEOUT);
         }
         config.application_name("gaswarm");
-        Ok(DatabaseUrl(config))
+        Ok(DatabaseUrl(config, tls))
     }
 }
 
@@ -153,9 +158,10 @@ pub(crate) struct PgStore {
 impl PgStore {
     /// Connects and brings the schema up to date.
     pub(crate) async fn open(url: &DatabaseUrl) -> Result<PgStore, StoreError> {
+        let tls = url.1.connector().map_err(StoreError::Pool)?;
         let manager = Manager::from_config(
             url.0.clone(),
-            NoTls,
+            tls.clone(),
             ManagerConfig {
                 recycling_method: RecyclingMethod::Fast,
             },
@@ -176,6 +182,7 @@ impl PgStore {
         store.migrate().await?;
         tokio::spawn(listen(
             url.0.clone(),
+            tls,
             store.changes.clone(),
             store.closed.clone(),
         ));
@@ -755,12 +762,13 @@ async fn notify(client: &impl GenericClient) -> Result<(), StoreError> {
 /// `closed`. Each (re)connection ticks too, since notifications may have been missed.
 async fn listen(
     config: tokio_postgres::Config,
+    tls: MakeRustlsConnect,
     changes: watch::Sender<u64>,
     closed: CancellationToken,
 ) {
     loop {
         let listened = async {
-            let (client, mut connection) = config.connect(NoTls).await?;
+            let (client, mut connection) = config.connect(tls.clone()).await?;
             // The connection yields the notifications; it must be polled for the client's
             // LISTEN to go through, so both run together.
             let mut messages = futures_util::stream::poll_fn(move |cx| connection.poll_message(cx));

@@ -38,7 +38,7 @@ impl Backend {
             .expect("a test database");
         let mut config = url.0.clone();
         config.dbname(&name);
-        Backend::Postgres(Box::new(DatabaseUrl(config)))
+        Backend::Postgres(Box::new(DatabaseUrl(config, url.1.clone())))
     }
 
     async fn open(&self) -> Store {
