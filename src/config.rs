@@ -44,6 +44,8 @@ pub struct Settings {
     /// Maps of more cells than this get a simplified `plan.svg` (runs of cells, no per-cell
     /// marks), so a picture's size follows its runs rather than its cells.
     pub max_svg_detail_cells: usize,
+    /// Webhooks: the secret, the allowed hosts, the retries.
+    pub webhooks: crate::webhook::WebhookConfig,
 }
 
 /// What one client connection may hold, and for how long.
@@ -265,6 +267,7 @@ impl Settings {
             connections: ConnectionLimits::default(),
             export_cache_bytes: DEFAULT_EXPORT_CACHE_BYTES,
             max_svg_detail_cells: DEFAULT_MAX_SVG_DETAIL_CELLS,
+            webhooks: crate::webhook::WebhookConfig::default(),
         }
     }
 }

@@ -18,6 +18,7 @@ pub(crate) struct ServeArgs {
     #[arg(long, env = "GASWARM_PARALLEL_JOBS")]
     pub parallel_jobs: Option<usize>,
     /// Jobs that may wait for a worker; beyond that, submissions get 503 with Retry-After.
+    /// With --database-url, the jobs queued on every replica count (give each the same value).
     #[arg(long, env = "GASWARM_QUEUE_CAPACITY", default_value_t = gaswarm::config::DEFAULT_QUEUE_CAPACITY)]
     pub queue_capacity: usize,
     /// Jobs one client (one token's name, or one unnamed token) may have waiting; beyond that
@@ -30,8 +31,9 @@ pub(crate) struct ServeArgs {
     /// Directory of the job store (SQLite, created if missing).
     #[arg(long, env = "GASWARM_DATA_DIR", default_value = gaswarm::config::DEFAULT_DATA_DIR)]
     pub data_dir: PathBuf,
-    /// PostgreSQL store shared by several replicas (postgres://user:password@host:port/db);
-    /// without it, the SQLite store under --data-dir.
+    /// PostgreSQL store shared by several replicas (postgres://user:password@host:port/db;
+    /// ?sslmode=verify-full[&sslrootcert=FILE] or ?sslmode=require for TLS); without it, the
+    /// SQLite store under --data-dir.
     #[arg(long, env = "GASWARM_DATABASE_URL", hide_env_values = true)]
     pub database_url: Option<gaswarm::jobs::DatabaseUrl>,
     /// With --database-url: how long a claim on a job lasts without a heartbeat (e.g. 30s);
@@ -164,6 +166,28 @@ pub(crate) struct ServeArgs {
     /// gets 431.
     #[arg(long, env = "GASWARM_MAX_HEADER_BYTES", default_value_t = gaswarm::config::DEFAULT_MAX_HEADER_BYTES)]
     pub max_header_bytes: usize,
+    /// The secret that signs webhooks (Standard Webhooks: whsec_ and base64, or any text of
+    /// 16 bytes or more). Without it a mission's callback_url is refused.
+    #[arg(long, env = "GASWARM_WEBHOOK_SECRET", hide_env_values = true)]
+    pub webhook_secret: Option<gaswarm::webhook::WebhookSecret>,
+    /// A host webhooks may go to: a name or address (plain http and private addresses
+    /// allowed for it), *.example.com (its subdomains, https and public addresses only) or *;
+    /// repeat, or separate with commas. Without one a mission's callback_url is refused.
+    #[arg(
+        long = "webhook-allow-host",
+        env = "GASWARM_WEBHOOK_ALLOW_HOSTS",
+        value_delimiter = ','
+    )]
+    pub webhook_allow_hosts: Vec<gaswarm::webhook::HostPattern>,
+    /// Attempts of one webhook before it is given up.
+    #[arg(long, env = "GASWARM_WEBHOOK_MAX_ATTEMPTS", default_value_t = gaswarm::webhook::DEFAULT_MAX_ATTEMPTS)]
+    pub webhook_max_attempts: u32,
+    /// Time one webhook attempt may take, from the name lookup to the answer (1s to 5m).
+    #[arg(long, env = "GASWARM_WEBHOOK_TIMEOUT", default_value_t = seconds(gaswarm::webhook::DEFAULT_TIMEOUT_SECS))]
+    pub webhook_timeout: humantime::Duration,
+    /// How long after a job's end its webhook is still tried (e.g. 24h).
+    #[arg(long, env = "GASWARM_WEBHOOK_MAX_AGE", default_value_t = seconds(gaswarm::webhook::DEFAULT_MAX_AGE_SECS))]
+    pub webhook_max_age: humantime::Duration,
 }
 
 impl ServeArgs {
@@ -226,6 +250,14 @@ impl ServeArgs {
             );
         }
         settings.metrics_public = self.metrics_public;
+        settings.webhooks = gaswarm::webhook::WebhookConfig::new(
+            self.webhook_secret.clone(),
+            gaswarm::webhook::AllowList::new(self.webhook_allow_hosts.clone()),
+            self.webhook_max_attempts,
+            *self.webhook_timeout,
+            *self.webhook_max_age,
+        )
+        .map_err(|err| anyhow!(err))?;
         settings.limits = gaswarm::wire::Limits {
             max_side: self.max_map_side,
             max_free_cells: self.max_free_cells,

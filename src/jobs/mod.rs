@@ -36,7 +36,8 @@ pub use store::{DatabaseUrl, StoreError, backup};
 pub(crate) use job::{JobId, JobStatus};
 pub(crate) use queue::{Queue, QueueError, QueueLimits};
 pub(crate) use store::{
-    Beat, Claimed, Finish, IdempotencyKey, Inserted, JobRecord, LeaseToken, Store,
+    Admission, Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, Finish,
+    IdempotencyKey, Inserted, JobRecord, LeaseToken, Store, WebhookRecord,
 };
 pub(crate) use worker::{Outcome, WorkerPool};
 
@@ -315,16 +316,28 @@ impl Jobs {
             config.workers,
             config.parallel_jobs.unwrap_or(config.workers),
         )?;
+        let shared = store.is_shared();
         let jobs = Arc::new(Jobs {
             permits: Arc::new(Semaphore::new(pool.slots())),
             memory: config
                 .memory_budget_mib
                 .map(|mib| Arc::new(Semaphore::new(mib as usize))),
             store,
-            queue: Queue::new(QueueLimits {
-                capacity: config.queue_capacity,
-                per_client: config.max_queued_per_client,
-                running_per_client: config.max_running_per_client,
+            // A shared store counts its queue's bounds itself, over every replica: this
+            // replica's queue may hold ids another replica has claimed meanwhile, so it
+            // bounds nothing of its own there.
+            queue: Queue::new(if shared {
+                QueueLimits {
+                    capacity: usize::MAX,
+                    per_client: usize::MAX,
+                    running_per_client: config.max_running_per_client,
+                }
+            } else {
+                QueueLimits {
+                    capacity: config.queue_capacity,
+                    per_client: config.max_queued_per_client,
+                    running_per_client: config.max_running_per_client,
+                }
             }),
             pool,
             live: Mutex::new(HashMap::new()),
@@ -445,6 +458,7 @@ impl Jobs {
             progress: None,
             result: None,
             error: None,
+            webhook: request.callback_url.clone().map(WebhookRecord::waiting),
         };
         tokio::spawn(async move {
             // A retry of a known key is answered even when the queue is full. A key whose job
@@ -465,8 +479,26 @@ impl Jobs {
             let mut tries = 0;
             loop {
                 tries += 1;
-                match jobs.store.insert(record.clone(), key.clone()).await? {
+                // A shared store's queue is every replica's: its bounds are counted there.
+                let inserted = if jobs.store.is_shared() {
+                    let admission = Admission {
+                        capacity: jobs.config.queue_capacity,
+                        per_client: jobs.config.max_queued_per_client,
+                    };
+                    jobs.store
+                        .insert_admitted(record.clone(), key.clone(), admission)
+                        .await?
+                } else {
+                    jobs.store.insert(record.clone(), key.clone()).await?
+                };
+                match inserted {
                     Inserted::New => break,
+                    Inserted::Full { capacity } => {
+                        return Err(SubmitError::Queue(QueueError::Full { capacity }));
+                    }
+                    Inserted::ClientFull { limit } => {
+                        return Err(SubmitError::Queue(QueueError::ClientFull { limit }));
+                    }
                     Inserted::Existing { id, same_body } => {
                         if let Some(replayed) = jobs.replay(id, same_body).await? {
                             return Ok(replayed);
@@ -783,12 +815,20 @@ impl Jobs {
                     let now = now_ms();
                     match self
                         .store
-                        .claim(id, self.owner.clone(), now, now + self.lease_ms())
+                        .claim_capped(
+                            Some(id),
+                            self.owner.clone(),
+                            now,
+                            now + self.lease_ms(),
+                            self.shared_running_cap(),
+                        )
                         .await
                     {
                         Ok(Some(claimed)) => Some((claimed, live, memory, turn, alone)),
                         Ok(None) => {
-                            // Cancelled, or claimed by another replica.
+                            // Cancelled, claimed by another replica, or its client has its
+                            // most jobs running on the replicas: it stays queued in the
+                            // store, for whichever replica claims it once a turn is free.
                             self.forget_queued(id);
                             None
                         }
@@ -891,6 +931,16 @@ impl Jobs {
         u32::try_from(estimate).unwrap_or(u32::MAX).min(total)
     }
 
+    /// The per-client running cap the store enforces: `--max-running-per-client` over every
+    /// replica of a shared store; none for SQLite, whose one queue counts its own.
+    fn shared_running_cap(&self) -> usize {
+        if self.store.is_shared() {
+            self.config.max_running_per_client
+        } else {
+            usize::MAX
+        }
+    }
+
     /// Forgets the live state of a job that will not run here (unless it does already).
     fn forget_queued(&self, id: JobId) {
         let mut live = self.live_map();
@@ -936,7 +986,13 @@ impl Jobs {
         }
         match self
             .store
-            .claim_next(self.owner.clone(), now, lease_until)
+            .claim_capped(
+                None,
+                self.owner.clone(),
+                now,
+                lease_until,
+                self.shared_running_cap(),
+            )
             .await
         {
             Ok(Some(claimed)) => {

@@ -142,7 +142,10 @@ async fn ask(
     (
         status,
         content_type,
-        format!("{:x}", Sha256::digest(&body)),
+        Sha256::digest(&body)
+            .iter()
+            .map(|byte| format!("{byte:02x}"))
+            .collect::<String>(),
         body.len(),
     )
 }

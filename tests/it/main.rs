@@ -22,3 +22,4 @@ mod startup;
 mod stopping;
 mod tenants;
 mod web;
+mod webhooks;

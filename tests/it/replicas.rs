@@ -141,7 +141,9 @@ fn second_mission(seed: u64) -> Value {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     let url = fresh_database(&test_server_url()).await;
-    let mut a = Replica::start(&url, &["--lease", "5s"]).await;
+    // The queue's bounds count both replicas' queued jobs: room for all 50 of one client.
+    let flags = ["--lease", "5s", "--max-queued-per-client", "64"];
+    let mut a = Replica::start(&url, &flags).await;
     // A job that runs until cancelled first, on A alone (so B cannot claim it): it is surely
     // running on A when A is killed, so it must run again on B (a 1 s job may end in the
     // instant between the look and the kill); there it is cancelled.
@@ -149,7 +151,7 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     long["ga"]["generations"] = json!(1_000_000);
     let long = a.app.submit(&long).await["id"].as_str().unwrap().to_owned();
     let on_a = a.app.wait_running(&long).await["started_at"].clone();
-    let b = Replica::start(&url, &["--lease", "5s"]).await;
+    let b = Replica::start(&url, &flags).await;
     let mut ids = Vec::new();
     for seed in 0..50 {
         let replica = if seed % 2 == 0 { &a.app } else { &b.app };
@@ -309,10 +311,16 @@ struct Cluster {
 
 impl Cluster {
     fn script(args: &[&str]) -> String {
+        Cluster::script_tls(args, false)
+    }
+
+    /// With `tls`, a new cluster also takes TLS (a self-signed certificate, `server.crt`).
+    fn script_tls(args: &[&str], tls: bool) -> String {
         let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/pg-cluster.sh");
         let output = Command::new("bash")
             .arg(script)
             .args(args)
+            .env("PG_CLUSTER_TLS", if tls { "1" } else { "0" })
             .output()
             .expect("bash runs");
         assert!(
@@ -324,6 +332,10 @@ impl Cluster {
     }
 
     fn start() -> (Cluster, String) {
+        Cluster::start_with(false)
+    }
+
+    fn start_with(tls: bool) -> (Cluster, String) {
         let dir = tempfile::tempdir().unwrap();
         // The cluster's user (postgres, when the tests run as root) must reach the dir.
         std::fs::set_permissions(
@@ -331,7 +343,7 @@ impl Cluster {
             std::os::unix::fs::PermissionsExt::from_mode(0o755),
         )
         .unwrap();
-        let url = Cluster::script(&["start", &pg_dir(dir.path())]);
+        let url = Cluster::script_tls(&["start", &pg_dir(dir.path())], tls);
         (Cluster { dir }, url)
     }
 
@@ -427,4 +439,217 @@ async fn the_database_stopped_for_ten_seconds_loses_no_accepted_job() {
         resumed.elapsed().as_secs_f64()
     );
     assert!(a.alive() && b.alive());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_webhook_of_a_job_is_delivered_once_though_both_replicas_deliver() {
+    use crate::webhooks::{Receiver, secret_flag, wait_all_delivered};
+    let receiver = Receiver::start().await;
+    let url = fresh_database(&test_server_url()).await;
+    let secret = secret_flag();
+    let flags = [
+        "--webhook-secret",
+        secret.as_str(),
+        "--webhook-allow-host",
+        "127.0.0.1",
+    ];
+    let a = Replica::start(&url, &flags).await;
+    let b = Replica::start(&url, &flags).await;
+    let mut ids = Vec::new();
+    let submitted = std::time::Instant::now();
+    for seed in 0..20 {
+        let replica = if seed % 2 == 0 { &a.app } else { &b.app };
+        let mut mission = crate::helpers::small_mission(seed);
+        mission["callback_url"] = json!(format!("{}/ok/{seed}", receiver.base));
+        ids.push(
+            replica.submit(&mission).await["id"]
+                .as_str()
+                .unwrap()
+                .to_owned(),
+        );
+    }
+    let jobs = wait_all_delivered(&b.app, &ids).await;
+    let all_delivered = submitted.elapsed();
+    // Both replicas poll every half second: any second claim would have come by now.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    for id in &ids {
+        assert_eq!(receiver.of(id).len(), 1, "one delivery of {id}");
+        assert_eq!(jobs[id]["webhook"]["attempts"], 1, "{}", jobs[id]);
+        // A's view of the outcome is the same.
+        assert_eq!(a.app.job(id).await["webhook"]["status"], "delivered");
+    }
+    assert_eq!(receiver.deliveries().len(), ids.len());
+    let worst = ids
+        .iter()
+        .map(|id| {
+            let job = &jobs[id];
+            let ended = humantime::parse_rfc3339(job["finished_at"].as_str().unwrap()).unwrap();
+            let delivered =
+                humantime::parse_rfc3339(job["webhook"]["delivered_at"].as_str().unwrap()).unwrap();
+            delivered.duration_since(ended).unwrap_or_default()
+        })
+        .max()
+        .unwrap();
+    eprintln!(
+        "figures: {} webhooks over two replicas, each delivered once, all within {:.1} s of \
+         submission; the slowest {} ms after its job's end",
+        ids.len(),
+        all_delivered.as_secs_f64(),
+        worst.as_millis()
+    );
+}
+
+/// A client of `replica` holding `token`.
+fn as_client(replica: &Replica, token: &str) -> TestApp {
+    let mut app = TestApp::attach(replica.app.base.clone(), replica.app.data_dir.clone());
+    app.use_token(token);
+    app
+}
+
+/// Submits `mission` and asserts it refused with `status`, `Retry-After` and `flag` named.
+async fn assert_refused(app: &TestApp, mission: &Value, status: u16, flag: &str) {
+    let response = app.post_json("/v1/jobs", mission).await;
+    assert!(
+        response.headers().contains_key("retry-after"),
+        "{response:?}"
+    );
+    let problem = assert_problem(response, status, None).await;
+    assert!(
+        problem["detail"].as_str().unwrap().contains(flag),
+        "{problem}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_queue_bounds_count_the_jobs_queued_on_every_replica() {
+    let url = fresh_database(&test_server_url()).await;
+    let (alice_token, bob_token) = ("alice-token-0123456789abcdef", "bob-token-0123456789abcdef");
+    let flags = [
+        "--queue-capacity",
+        "3",
+        "--max-queued-per-client",
+        "2",
+        "--api-token",
+        alice_token,
+        "--api-token",
+        bob_token,
+        "--metrics-public",
+    ];
+    let a = Replica::start(&url, &flags).await;
+    let b = Replica::start(&url, &flags).await;
+    let (alice_a, alice_b) = (as_client(&a, alice_token), as_client(&b, alice_token));
+    let (bob_a, bob_b) = (as_client(&a, bob_token), as_client(&b, bob_token));
+    // Every worker slot (two a replica) busy with a job that runs until cancelled, so what
+    // comes next waits in the queue.
+    for n in 0..4 {
+        let app = if n % 2 == 0 { &bob_a } else { &bob_b };
+        let id = app.submit(&endless_mission()).await["id"]
+            .as_str()
+            .unwrap()
+            .to_owned();
+        app.wait_running(&id).await;
+    }
+    let small = crate::helpers::small_mission(1);
+    // Alice: one queued on A, one on B; her third is refused on A, whose own queue holds
+    // only one of them.
+    assert_eq!(alice_a.submit(&small).await["status"], "queued");
+    assert_eq!(alice_b.submit(&small).await["status"], "queued");
+    assert_refused(&alice_a, &small, 429, "--max-queued-per-client").await;
+    // Bob's first makes three in the store; his second is refused by B as well as by A.
+    assert_eq!(bob_b.submit(&small).await["status"], "queued");
+    assert_refused(&bob_a, &small, 503, "queue").await;
+    assert_refused(&bob_b, &small, 503, "queue").await;
+    assert_eq!(metric(&a.app, "gaswarm_queue_depth").await, 3.0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_running_cap_of_a_client_holds_across_replicas() {
+    let url = fresh_database(&test_server_url()).await;
+    let flags = ["--max-running-per-client", "1"];
+    let a = Replica::start(&url, &flags).await;
+    let b = Replica::start(&url, &flags).await;
+    let first = a.app.submit(&endless_mission()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    a.app.wait_running(&first).await;
+    // B has two free workers, but the client runs its one job already (on A).
+    let second = b.app.submit(&endless_mission()).await["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    for _ in 0..8 {
+        tokio::time::sleep(Duration::from_millis(250)).await;
+        for app in [&a.app, &b.app] {
+            assert_eq!(app.job(&second).await["status"], "queued");
+        }
+    }
+    // Once the first ends, the second gets its turn (on either replica).
+    b.app.cancel(&first).await;
+    assert_eq!(b.app.wait_finished(&first).await["status"], "cancelled");
+    b.app.wait_running(&second).await;
+    b.app.cancel(&second).await;
+    b.app.wait_finished(&second).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_replica_reaches_its_database_over_tls_verified_or_not() {
+    let (cluster, server) = Cluster::start_with(true);
+    let cert = format!("{}/server.crt", pg_dir(cluster.dir.path()));
+    let database = fresh_database(&server).await;
+    let (client, connection) = tokio_postgres::connect(&database, tokio_postgres::NoTls)
+        .await
+        .unwrap();
+    tokio::spawn(connection);
+    for query in [
+        format!("sslmode=verify-full&sslrootcert={cert}"),
+        "sslmode=require".to_owned(),
+    ] {
+        let replica = Replica::start(&format!("{database}?{query}"), &[]).await;
+        let id = replica.app.submit(&crate::helpers::small_mission(1)).await["id"]
+            .as_str()
+            .unwrap()
+            .to_owned();
+        assert_eq!(replica.app.wait_finished(&id).await["status"], "succeeded");
+        // The replica's sessions are encrypted, as the server sees them.
+        let row = client
+            .query_one(
+                "SELECT COUNT(*) FILTER (WHERE s.ssl), COUNT(*) FROM pg_stat_ssl s \
+                 JOIN pg_stat_activity a USING (pid) WHERE a.application_name = 'gaswarm'",
+                &[],
+            )
+            .await
+            .unwrap();
+        let (encrypted, all): (i64, i64) = (row.get(0), row.get(1));
+        assert!(
+            encrypted >= 1 && encrypted == all,
+            "{query}: {encrypted} of {all} over TLS"
+        );
+        drop(replica);
+    }
+    // verify-full without the server's certificate as its root: the web's roots do not
+    // vouch for a self-signed certificate, so the replica refuses to start.
+    let mut refused = Command::new(env!("CARGO_BIN_EXE_gaswarm"))
+        .args(["serve", "--addr", "127.0.0.1:0"])
+        .args(["--database-url", &format!("{database}?sslmode=verify-full")])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + DEADLINE;
+    let status = loop {
+        if let Some(status) = refused.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the replica did not give up"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut refused.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert!(!status.success(), "{stderr}");
+    assert!(stderr.to_lowercase().contains("certificate"), "{stderr}");
 }

@@ -16,6 +16,7 @@ mod postgres;
 mod sqlite;
 #[cfg(test)]
 mod tests;
+mod tls;
 
 use std::future::Future;
 use std::path::{Path, PathBuf};
@@ -98,6 +99,103 @@ pub(crate) struct JobRecord {
     pub progress: Option<String>,
     pub result: Option<String>,
     pub error: Option<String>,
+    /// The webhook of a job submitted with a `callback_url` (its outbox row); `None` in list
+    /// rows.
+    pub webhook: Option<WebhookRecord>,
+}
+
+/// Where a job's webhook stands (the outbox row's `state`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum DeliveryState {
+    /// The job has not ended.
+    Waiting,
+    /// The job ended: the webhook is due at `next_attempt_at` (or being sent until then).
+    Pending,
+    Delivered,
+    /// No more attempts.
+    Failed,
+}
+
+impl DeliveryState {
+    pub(crate) fn as_str(self) -> &'static str {
+        match self {
+            DeliveryState::Waiting => "waiting",
+            DeliveryState::Pending => "pending",
+            DeliveryState::Delivered => "delivered",
+            DeliveryState::Failed => "failed",
+        }
+    }
+
+    fn parse(id: &str, text: &str) -> Result<DeliveryState, StoreError> {
+        Ok(match text {
+            "waiting" => DeliveryState::Waiting,
+            "pending" => DeliveryState::Pending,
+            "delivered" => DeliveryState::Delivered,
+            "failed" => DeliveryState::Failed,
+            other => {
+                return Err(StoreError::Corrupt {
+                    id: id.to_owned(),
+                    problem: format!("unknown webhook state {other:?}"),
+                });
+            }
+        })
+    }
+}
+
+/// A job's webhook: its outbox row, written with the job and made due in the same
+/// transaction as the job's end, so no end goes unannounced.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct WebhookRecord {
+    pub url: String,
+    pub state: DeliveryState,
+    /// Attempts started; also the token of the latest claim.
+    pub attempts: u32,
+    pub last_status: Option<u16>,
+    pub last_error: Option<String>,
+    /// When the job ended (ms); `None` while it runs.
+    pub ended_at: Option<i64>,
+    /// While pending: when the next attempt is due (or the current claim expires).
+    pub next_attempt_at: Option<i64>,
+    pub delivered_at: Option<i64>,
+}
+
+impl WebhookRecord {
+    /// The row of a job just submitted with `url`.
+    pub(crate) fn waiting(url: String) -> WebhookRecord {
+        WebhookRecord {
+            url,
+            state: DeliveryState::Waiting,
+            attempts: 0,
+            last_status: None,
+            last_error: None,
+            ended_at: None,
+            next_attempt_at: None,
+            delivered_at: None,
+        }
+    }
+}
+
+/// A webhook claimed for one attempt: due, and now this claimer's until the claim expires.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct DeliveryClaim {
+    pub job_id: JobId,
+    pub url: String,
+    /// This attempt's number (1 for the first); the token that recording it is conditional on.
+    pub attempt: u32,
+    /// When the job ended (ms).
+    pub ended_at: i64,
+}
+
+/// What one attempt came to, as [`Store::record_delivery`] writes it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct DeliveryOutcome {
+    /// `Delivered`, `Pending` (another attempt at `next_attempt_at`) or `Failed`.
+    pub state: DeliveryState,
+    pub status: Option<u16>,
+    pub error: Option<String>,
+    pub next_attempt_at: Option<i64>,
+    /// When the attempt ended (ms).
+    pub at: i64,
 }
 
 /// The token of a claim: raised by every claim of the job, so it names one claim.
@@ -187,6 +285,26 @@ pub(crate) enum Inserted {
     New,
     /// The key was used before, by job `id`; `same_body` tells whether the bodies match.
     Existing { id: JobId, same_body: bool },
+    /// Nothing stored: `capacity` jobs are queued in the store already.
+    Full { capacity: usize },
+    /// Nothing stored: the job's client has `limit` jobs queued in the store already.
+    ClientFull { limit: usize },
+}
+
+/// The bounds a submission is admitted within, counted over the whole store (every
+/// replica's queued jobs) in the insert's own transaction, so replicas admitting at once
+/// cannot pass them together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Admission {
+    /// Queued jobs in all.
+    pub capacity: usize,
+    /// Queued jobs of the submitting client.
+    pub per_client: usize,
+}
+
+/// A bound as a database integer (`usize::MAX`, no bound, as `i64::MAX`).
+fn bound(value: usize) -> i64 {
+    i64::try_from(value).unwrap_or(i64::MAX)
 }
 
 /// The job store. Cloning shares the connection (SQLite) or the pool (PostgreSQL).
@@ -267,7 +385,22 @@ impl Store {
         job: JobRecord,
         key: Option<IdempotencyKey>,
     ) -> Result<Inserted, StoreError> {
-        backend!(self.insert(job, key))
+        backend!(self.insert(job, key, None))
+    }
+
+    /// [`Store::insert`], within `admission`: with the store's queued jobs at a bound,
+    /// stores nothing and says which bound ([`Inserted::Full`], [`Inserted::ClientFull`]).
+    /// A key used before is answered first, whatever the bounds.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub(crate) async fn insert_admitted(
+        &self,
+        job: JobRecord,
+        key: Option<IdempotencyKey>,
+        admission: Admission,
+    ) -> Result<Inserted, StoreError> {
+        backend!(self.insert(job, key, Some(admission)))
     }
 
     /// The job an idempotency key was used for, and the body digest it was used with.
@@ -327,6 +460,7 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
+    #[cfg(test)]
     pub(crate) async fn claim(
         &self,
         id: JobId,
@@ -334,7 +468,24 @@ impl Store {
         now: i64,
         lease_until: i64,
     ) -> Result<Option<Claimed>, StoreError> {
-        backend!(self.claim(Some(id), owner, now, lease_until))
+        backend!(self.claim(Some(id), owner, now, lease_until, usize::MAX))
+    }
+
+    /// [`Store::claim`] of job `id`, or [`Store::claim_next`] without one, taking only a job
+    /// whose client has fewer than `running_per_client` jobs running in the whole store (the
+    /// count and the claim in one step, so replicas claiming at once cannot pass the cap).
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub(crate) async fn claim_capped(
+        &self,
+        id: Option<JobId>,
+        owner: String,
+        now: i64,
+        lease_until: i64,
+        running_per_client: usize,
+    ) -> Result<Option<Claimed>, StoreError> {
+        backend!(self.claim(id, owner, now, lease_until, running_per_client))
     }
 
     /// Claims the oldest queued job, whoever queued it, as [`Store::claim`] does; rows
@@ -342,13 +493,14 @@ impl Store {
     ///
     /// # Errors
     /// When the database fails.
+    #[cfg(test)]
     pub(crate) async fn claim_next(
         &self,
         owner: String,
         now: i64,
         lease_until: i64,
     ) -> Result<Option<Claimed>, StoreError> {
-        backend!(self.claim(None, owner, now, lease_until))
+        backend!(self.claim(None, owner, now, lease_until, usize::MAX))
     }
 
     /// Renews the lease of claim `token` on `id` until `lease_until` and, when given, stores
@@ -428,6 +580,35 @@ impl Store {
         settle_ms: i64,
     ) -> Result<Recovery, StoreError> {
         backend!(self.recover(now, max_attempts, give_up_error, settle_ms))
+    }
+
+    /// Claims the oldest due webhook for one attempt: its attempt count goes up by one and
+    /// it is not due again until `claim_until` (so a claimer that dies leaves it to be tried
+    /// again then). Rows another replica is claiming at the same moment are skipped.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub(crate) async fn claim_delivery(
+        &self,
+        now: i64,
+        claim_until: i64,
+    ) -> Result<Option<DeliveryClaim>, StoreError> {
+        backend!(self.claim_delivery(now, claim_until))
+    }
+
+    /// Records the outcome of attempt `attempt` of job `id`'s webhook. `false` when that
+    /// attempt's claim is not the latest any more (it expired and another claimer took the
+    /// row), so a late claimer changes nothing.
+    ///
+    /// # Errors
+    /// When the database fails.
+    pub(crate) async fn record_delivery(
+        &self,
+        id: JobId,
+        attempt: u32,
+        outcome: DeliveryOutcome,
+    ) -> Result<bool, StoreError> {
+        backend!(self.record_delivery(id, attempt, outcome))
     }
 
     /// The number of jobs in each status.

@@ -1,7 +1,7 @@
 //! The PostgreSQL job store: one database shared by every replica of a deployment.
 //!
-//! A pool of connections (deadpool) over tokio-postgres, without TLS: the database is
-//! reached over a private network or a Unix socket. Claims take the oldest queued row with
+//! A pool of connections (deadpool) over tokio-postgres, with TLS when the URL's `sslmode`
+//! asks for it (see `tls`). Claims take the oldest queued row with
 //! `FOR UPDATE SKIP LOCKED`, so two replicas claiming at once take two different jobs and
 //! never wait on each other. The schema is versioned in `gaswarm_migrations` and migrated on
 //! start under an advisory lock, so replicas starting together apply each step once.
@@ -19,17 +19,21 @@ use std::time::Duration;
 use deadpool_postgres::{GenericClient, Manager, ManagerConfig, Pool, RecyclingMethod, Runtime};
 use futures_util::StreamExt;
 use tokio::sync::watch;
-use tokio_postgres::{AsyncMessage, NoTls, Row};
+use tokio_postgres::{AsyncMessage, Row};
+use tokio_postgres_rustls::MakeRustlsConnect;
+
+use super::tls::PgTls;
 use tokio_util::sync::CancellationToken;
 
 use super::{
-    Beat, Claimed, DiskUsage, Finish, IdempotencyKey, Inserted, JobId, JobRecord, JobStatus,
-    LeaseToken, Recovery, StoreError, parse_id, parse_status,
+    Admission, Beat, Claimed, DeliveryClaim, DeliveryOutcome, DeliveryState, DiskUsage, Finish,
+    IdempotencyKey, Inserted, JobId, JobRecord, JobStatus, LeaseToken, Recovery, StoreError,
+    WebhookRecord, parse_id, parse_status,
 };
 
 /// The schema, one entry per version. `id` sorts bytewise (`COLLATE "C"`): UUID v7 text
 /// then sorts by creation whatever the database's locale.
-const MIGRATIONS: [&str; 3] = [
+const MIGRATIONS: [&str; 4] = [
     r#"
 CREATE TABLE jobs (
     id               TEXT COLLATE "C" PRIMARY KEY,
@@ -70,10 +74,37 @@ CREATE INDEX jobs_client_id ON jobs (client, id);
     r#"
 ALTER TABLE jobs ADD COLUMN suspect BOOLEAN NOT NULL DEFAULT FALSE;
 "#,
+    // The webhook outbox (see the SQLite store's migration 6).
+    r#"
+CREATE TABLE webhooks (
+    job_id          TEXT COLLATE "C" PRIMARY KEY,
+    url             TEXT NOT NULL,
+    state           TEXT NOT NULL CHECK (state IN ('waiting', 'pending', 'delivered', 'failed')),
+    attempts        INTEGER NOT NULL DEFAULT 0,
+    last_status     INTEGER,
+    last_error      TEXT,
+    ended_at        BIGINT,
+    next_attempt_at BIGINT,
+    delivered_at    BIGINT
+);
+CREATE INDEX webhooks_due ON webhooks (next_attempt_at) WHERE state = 'pending';
+"#,
 ];
+
+/// The columns of a webhook row, as [`read_webhook`] reads them.
+const WEBHOOK_COLUMNS: &str = "url, state, attempts, last_status, last_error, ended_at, \
+                               next_attempt_at, delivered_at";
+
+/// Makes the webhook of job `$1`, if it has one, due at `$2`: its job just ended.
+const WEBHOOK_DUE: &str = "UPDATE webhooks SET state = 'pending', ended_at = $2, \
+                           next_attempt_at = $2 WHERE job_id = $1 AND state = 'waiting'";
 
 /// The advisory lock migrations run under (any constant shared by every replica).
 const MIGRATION_LOCK: i64 = 0x6761_7377_6172_6d00;
+/// The advisory lock admissions within the store's queue bounds take turns under.
+const ADMISSION_LOCK: i64 = 0x6761_7377_6172_6d01;
+/// The advisory lock claims under a per-client running cap take turns under.
+const CLAIM_LOCK: i64 = 0x6761_7377_6172_6d02;
 
 /// The statements of the change channel, `gaswarm_jobs`.
 const NOTIFY: &str = "NOTIFY gaswarm_jobs";
@@ -91,10 +122,10 @@ const SUMMARY_COLUMNS: &str = "id, status, created_at, started_at, finished_at, 
                                cancel_requested, label, '' AS request, progress, \
                                NULL::text AS result, NULL::text AS error, client";
 
-/// A `postgres://` (or `postgresql://`) URL, parsed: the value of `--database-url`. Its
-/// `Debug` hides the password.
+/// A `postgres://` (or `postgresql://`) URL, parsed: the value of `--database-url`, with how
+/// its connections use TLS (`sslmode`, `sslrootcert`). Its `Debug` hides the password.
 #[derive(Clone, Debug)]
-pub struct DatabaseUrl(pub(super) tokio_postgres::Config);
+pub struct DatabaseUrl(pub(super) tokio_postgres::Config, pub(super) PgTls);
 
 impl FromStr for DatabaseUrl {
     type Err = String;
@@ -107,13 +138,15 @@ impl FromStr for DatabaseUrl {
                     .to_owned(),
             );
         }
-        let mut config = tokio_postgres::Config::from_str(text)
+        let (text, tls) = super::tls::split(text)?;
+        let mut config = tokio_postgres::Config::from_str(&text)
             .map_err(|err| format!("not a PostgreSQL URL: {err}"))?;
+        config.ssl_mode(tls.ssl_mode());
         if config.get_connect_timeout().is_none() {
             config.connect_timeout(CONNECT_TIMEOUT);
         }
         config.application_name("gaswarm");
-        Ok(DatabaseUrl(config))
+        Ok(DatabaseUrl(config, tls))
     }
 }
 
@@ -130,9 +163,10 @@ pub(crate) struct PgStore {
 impl PgStore {
     /// Connects and brings the schema up to date.
     pub(crate) async fn open(url: &DatabaseUrl) -> Result<PgStore, StoreError> {
+        let tls = url.1.connector().map_err(StoreError::Pool)?;
         let manager = Manager::from_config(
             url.0.clone(),
-            NoTls,
+            tls.clone(),
             ManagerConfig {
                 recycling_method: RecyclingMethod::Fast,
             },
@@ -153,6 +187,7 @@ impl PgStore {
         store.migrate().await?;
         tokio::spawn(listen(
             url.0.clone(),
+            tls,
             store.changes.clone(),
             store.closed.clone(),
         ));
@@ -222,6 +257,7 @@ impl PgStore {
         &self,
         job: JobRecord,
         key: Option<IdempotencyKey>,
+        admission: Option<Admission>,
     ) -> Result<Inserted, StoreError> {
         let mut client = self.client().await?;
         let tx = client.transaction().await?;
@@ -260,6 +296,37 @@ impl PgStore {
                     same_body: digest == key.body_sha256,
                 });
             }
+        }
+        if let Some(admission) = admission {
+            // One admission at a time across replicas, so the count below stays true until
+            // this job is in (a dropped transaction rolls the key back too).
+            tx.execute("SELECT pg_advisory_xact_lock($1)", &[&ADMISSION_LOCK])
+                .await?;
+            let row = tx
+                .query_one(
+                    "SELECT COUNT(*), COUNT(*) FILTER (WHERE client = $1) FROM jobs \
+                     WHERE status = 'queued'",
+                    &[&job.client],
+                )
+                .await?;
+            let (total, own): (i64, i64) = (row.try_get(0)?, row.try_get(1)?);
+            if total >= super::bound(admission.capacity) {
+                return Ok(Inserted::Full {
+                    capacity: admission.capacity,
+                });
+            }
+            if own >= super::bound(admission.per_client) {
+                return Ok(Inserted::ClientFull {
+                    limit: admission.per_client,
+                });
+            }
+        }
+        if let Some(webhook) = &job.webhook {
+            tx.execute(
+                "INSERT INTO webhooks (job_id, url, state) VALUES ($1, $2, 'waiting')",
+                &[&job.id.to_string(), &webhook.url],
+            )
+            .await?;
         }
         tx.execute(
             "INSERT INTO jobs (id, status, created_at, attempts, label, request, client) \
@@ -310,6 +377,13 @@ impl PgStore {
             &[&before],
         )
         .await?;
+        tx.execute(
+            "DELETE FROM webhooks WHERE job_id IN \
+             (SELECT id FROM jobs WHERE finished_at IS NOT NULL AND finished_at < $1 \
+              AND status IN ('succeeded', 'failed', 'cancelled'))",
+            &[&before],
+        )
+        .await?;
         let deleted = tx
             .execute(
                 "DELETE FROM jobs WHERE finished_at IS NOT NULL AND finished_at < $1 \
@@ -323,12 +397,18 @@ impl PgStore {
 
     pub(crate) async fn get(&self, id: JobId) -> Result<Option<JobRecord>, StoreError> {
         let sql = format!("SELECT {COLUMNS} FROM jobs WHERE id = $1");
-        let row = self
-            .client()
-            .await?
+        let client = self.client().await?;
+        let row = client.query_opt(&sql, &[&id.to_string()]).await?;
+        let Some(mut record) = row.as_ref().map(read_row).transpose()? else {
+            return Ok(None);
+        };
+        let sql = format!("SELECT {WEBHOOK_COLUMNS} FROM webhooks WHERE job_id = $1");
+        record.webhook = client
             .query_opt(&sql, &[&id.to_string()])
-            .await?;
-        row.as_ref().map(read_row).transpose()
+            .await?
+            .map(|row| read_webhook(&id.to_string(), &row))
+            .transpose()?;
+        Ok(Some(record))
     }
 
     pub(crate) async fn list(
@@ -374,23 +454,42 @@ impl PgStore {
         owner: String,
         now: i64,
         lease_until: i64,
+        running_per_client: usize,
     ) -> Result<Option<Claimed>, StoreError> {
         let sql = format!(
             "UPDATE jobs SET status = 'running', attempts = attempts + 1, started_at = $2, \
              lease_owner = $3, lease_until = $4, lease_token = lease_token + 1 \
              WHERE id = (SELECT id FROM jobs WHERE status = 'queued' \
                          AND ($1::text IS NULL OR id = $1) \
+                         AND ($5 = {NO_CAP} OR client NOT IN \
+                              (SELECT client FROM jobs WHERE status = 'running' \
+                               GROUP BY client HAVING COUNT(*) >= $5)) \
                          ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) \
-             AND status = 'queued' RETURNING {COLUMNS}, lease_token, suspect"
+             AND status = 'queued' RETURNING {COLUMNS}, lease_token, suspect",
+            NO_CAP = i64::MAX
         );
-        let row = self
-            .client()
-            .await?
+        let cap = super::bound(running_per_client);
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        if cap != i64::MAX {
+            // With a cap, claims take turns across replicas, so the running count read
+            // here stays true until this claim commits.
+            tx.execute("SELECT pg_advisory_xact_lock($1)", &[&CLAIM_LOCK])
+                .await?;
+        }
+        let row = tx
             .query_opt(
                 &sql,
-                &[&id.map(|id| id.to_string()), &now, &owner, &lease_until],
+                &[
+                    &id.map(|id| id.to_string()),
+                    &now,
+                    &owner,
+                    &lease_until,
+                    &cap,
+                ],
             )
             .await?;
+        tx.commit().await?;
         row.map(|row| {
             Ok(Claimed {
                 record: read_row(&row)?,
@@ -435,8 +534,9 @@ impl PgStore {
         now: i64,
         finish: Finish,
     ) -> Result<bool, StoreError> {
-        let client = self.client().await?;
-        let changed = client
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        let changed = tx
             .execute(
                 "UPDATE jobs SET status = $3, finished_at = $4, \
                  progress = COALESCE($5, progress), result = $6, error = $7, \
@@ -455,8 +555,10 @@ impl PgStore {
             )
             .await?;
         if changed == 1 {
-            notify(&client).await?;
+            tx.execute(WEBHOOK_DUE, &[&id.to_string(), &now]).await?;
+            notify(&tx).await?;
         }
+        tx.commit().await?;
         Ok(changed == 1)
     }
 
@@ -477,8 +579,9 @@ impl PgStore {
     }
 
     pub(crate) async fn cancel_queued(&self, id: JobId, now: i64) -> Result<bool, StoreError> {
-        let client = self.client().await?;
-        let changed = client
+        let mut client = self.client().await?;
+        let tx = client.transaction().await?;
+        let changed = tx
             .execute(
                 "UPDATE jobs SET status = 'cancelled', finished_at = $2, cancel_requested = TRUE \
                  WHERE id = $1 AND status = 'queued'",
@@ -486,8 +589,10 @@ impl PgStore {
             )
             .await?;
         if changed == 1 {
-            notify(&client).await?;
+            tx.execute(WEBHOOK_DUE, &[&id.to_string(), &now]).await?;
+            notify(&tx).await?;
         }
+        tx.commit().await?;
         Ok(changed == 1)
     }
 
@@ -573,6 +678,9 @@ impl PgStore {
                 &[&now, &give_up_error, &ids],
             )
             .await?;
+            for id in &ids {
+                tx.execute(WEBHOOK_DUE, &[id, &now]).await?;
+            }
         }
         // A job its replica ran alone stays a suspect too: it runs alone again.
         for (ids, refund) in [
@@ -606,6 +714,66 @@ impl PgStore {
         recovery.requeued.sort();
         recovery.given_up.sort();
         Ok(recovery)
+    }
+
+    /// Claims the oldest due webhook for one attempt; `SKIP LOCKED`, so replicas claiming
+    /// at once take different rows.
+    pub(crate) async fn claim_delivery(
+        &self,
+        now: i64,
+        claim_until: i64,
+    ) -> Result<Option<DeliveryClaim>, StoreError> {
+        let row = self
+            .client()
+            .await?
+            .query_opt(
+                "UPDATE webhooks SET attempts = attempts + 1, next_attempt_at = $2 \
+                 WHERE job_id = (SELECT job_id FROM webhooks WHERE state = 'pending' \
+                                 AND next_attempt_at <= $1 \
+                                 ORDER BY next_attempt_at, job_id LIMIT 1 FOR UPDATE SKIP LOCKED) \
+                 AND state = 'pending' RETURNING job_id, url, attempts, ended_at",
+                &[&now, &claim_until],
+            )
+            .await?;
+        row.map(|row| {
+            let id: String = row.try_get(0)?;
+            Ok(DeliveryClaim {
+                job_id: parse_id(&id)?,
+                url: row.try_get(1)?,
+                attempt: u32::try_from(row.try_get::<_, i32>(2)?).unwrap_or(0),
+                ended_at: row.try_get::<_, Option<i64>>(3)?.unwrap_or(now),
+            })
+        })
+        .transpose()
+    }
+
+    /// Records an attempt's outcome, if its claim is still the latest.
+    pub(crate) async fn record_delivery(
+        &self,
+        id: JobId,
+        attempt: u32,
+        outcome: DeliveryOutcome,
+    ) -> Result<bool, StoreError> {
+        let changed = self
+            .client()
+            .await?
+            .execute(
+                "UPDATE webhooks SET state = $3, last_status = $4, last_error = $5, \
+                 next_attempt_at = $6, \
+                 delivered_at = CASE WHEN $3 = 'delivered' THEN $7 ELSE delivered_at END \
+                 WHERE job_id = $1 AND attempts = $2 AND state = 'pending'",
+                &[
+                    &id.to_string(),
+                    &i32::try_from(attempt).unwrap_or(i32::MAX),
+                    &outcome.state.as_str(),
+                    &outcome.status.map(i32::from),
+                    &outcome.error,
+                    &outcome.next_attempt_at,
+                    &outcome.at,
+                ],
+            )
+            .await?;
+        Ok(changed == 1)
     }
 
     /// The database's size; its free disk is the database server's to watch.
@@ -657,12 +825,13 @@ async fn notify(client: &impl GenericClient) -> Result<(), StoreError> {
 /// `closed`. Each (re)connection ticks too, since notifications may have been missed.
 async fn listen(
     config: tokio_postgres::Config,
+    tls: MakeRustlsConnect,
     changes: watch::Sender<u64>,
     closed: CancellationToken,
 ) {
     loop {
         let listened = async {
-            let (client, mut connection) = config.connect(NoTls).await?;
+            let (client, mut connection) = config.connect(tls.clone()).await?;
             // The connection yields the notifications; it must be polled for the client's
             // LISTEN to go through, so both run together.
             let mut messages = futures_util::stream::poll_fn(move |cx| connection.poll_message(cx));
@@ -720,5 +889,22 @@ fn read_row(row: &Row) -> Result<JobRecord, StoreError> {
         result: row.try_get(10)?,
         error: row.try_get(11)?,
         client: row.try_get(12)?,
+        webhook: None,
+    })
+}
+
+/// Reads a row of [`WEBHOOK_COLUMNS`] of job `id`.
+fn read_webhook(id: &str, row: &Row) -> Result<WebhookRecord, StoreError> {
+    let state: String = row.try_get(1)?;
+    let last_status: Option<i32> = row.try_get(3)?;
+    Ok(WebhookRecord {
+        url: row.try_get(0)?,
+        state: DeliveryState::parse(id, &state)?,
+        attempts: u32::try_from(row.try_get::<_, i32>(2)?).unwrap_or(0),
+        last_status: last_status.and_then(|code| u16::try_from(code).ok()),
+        last_error: row.try_get(4)?,
+        ended_at: row.try_get(5)?,
+        next_attempt_at: row.try_get(6)?,
+        delivered_at: row.try_get(7)?,
     })
 }
