@@ -727,8 +727,8 @@ async fn a_webhook_is_written_with_its_job_and_made_due_by_every_end(backend: Ba
     }
     assert_eq!(claimed, vec![(done, 10), (cancelled, 20), (given_up, 100)]);
 
-    // Retention takes the webhook with its job.
-    assert_eq!(store.purge_finished(1_000).await.unwrap(), 4);
+    // Retention takes the webhook with its job (the three that ended; `plain` is queued).
+    assert_eq!(store.purge_finished(1_000).await.unwrap(), 3);
     assert_eq!(store.claim_delivery(5_000, 6_000).await.unwrap(), None);
 }
 
