@@ -54,13 +54,26 @@ const MAX_ERROR_CHARS: usize = 300;
 
 /// The webhook settings; valid by construction. The default sends no webhooks (no secret,
 /// no allowed host), and a mission with a `callback_url` is refused.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct WebhookConfig {
     secret: Option<WebhookSecret>,
     allow: AllowList,
     max_attempts: u32,
     timeout: Duration,
     max_age: Duration,
+}
+
+impl Default for WebhookConfig {
+    /// No secret and no allowed host, with the default attempts, timeout and age.
+    fn default() -> WebhookConfig {
+        WebhookConfig {
+            secret: None,
+            allow: AllowList::default(),
+            max_attempts: DEFAULT_MAX_ATTEMPTS,
+            timeout: Duration::from_secs(DEFAULT_TIMEOUT_SECS),
+            max_age: Duration::from_secs(DEFAULT_MAX_AGE_SECS),
+        }
+    }
 }
 
 impl WebhookConfig {
