@@ -27,9 +27,10 @@ impl Server {
         Server::start_with(command, data_dir).await
     }
 
-    /// Starts `command` (a `gaswarm serve` with its own arguments) on `data_dir`.
-    async fn start_with(mut command: Command, data_dir: &Path) -> Server {
-        let mut child = command
+    /// Spawns `command` (a `gaswarm serve`) on `data_dir`, on a port of its own, its stdout
+    /// piped for the address it prints.
+    fn launch(command: &mut Command, data_dir: &Path) -> std::process::Child {
+        command
             .args(["--addr", "127.0.0.1:0", "--shutdown-grace-secs", "1"])
             .arg("--data-dir")
             .arg(data_dir)
@@ -39,7 +40,12 @@ impl Server {
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
-            .expect("the gaswarm binary starts");
+            .expect("the gaswarm binary starts")
+    }
+
+    /// Starts `command` (a `gaswarm serve` with its own arguments) on `data_dir`.
+    async fn start_with(mut command: Command, data_dir: &Path) -> Server {
+        let mut child = Self::launch(&mut command, data_dir);
         let mut stdout = BufReader::new(child.stdout.take().unwrap());
         // The server prints its bound address once it listens.
         let base = listening_base(&mut stdout);
@@ -64,17 +70,7 @@ impl Server {
     /// then its exit status.
     fn spawn(mut command: Command, data_dir: &Path) -> Result<Server, std::process::ExitStatus> {
         use std::io::BufRead;
-        let mut child = command
-            .args(["--addr", "127.0.0.1:0", "--shutdown-grace-secs", "1"])
-            .arg("--data-dir")
-            .arg(data_dir)
-            .env("RUST_LOG", "warn")
-            .env_remove("GASWARM_API_TOKENS")
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("the gaswarm binary starts");
+        let mut child = Self::launch(&mut command, data_dir);
         let mut stdout = BufReader::new(child.stdout.take().unwrap());
         let mut line = String::new();
         let _ = stdout.read_line(&mut line);
