@@ -962,20 +962,9 @@ mod tests {
             let err = store.ping().await.unwrap_err();
             assert!(err.is_unavailable(), "{err}");
             let job = JobRecord {
-                id: JobId::new(),
-                status: JobStatus::Queued,
-                created_at: 1,
-                started_at: None,
-                finished_at: None,
-                attempts: 0,
-                cancel_requested: false,
-                label: None,
-                client: String::new(),
                 request: "{}".to_owned(),
-                progress: None,
-                result: None,
-                error: None,
-                webhook: None,
+                label: None,
+                ..crate::jobs::store::tests::record(JobId::new())
             };
             let err = store.insert(job, None, None).await.unwrap_err();
             assert!(err.is_unavailable(), "{err}");
@@ -994,20 +983,9 @@ mod tests {
                 let store = SqliteStore::open(dir.path()).await.unwrap();
                 for _ in 0..200 {
                     let job = JobRecord {
-                        id: JobId::new(),
-                        status: JobStatus::Queued,
-                        created_at: 1,
-                        started_at: None,
-                        finished_at: None,
-                        attempts: 0,
-                        cancel_requested: false,
-                        label: None,
-                        client: String::new(),
                         request: "x".repeat(500),
-                        progress: None,
-                        result: None,
-                        error: None,
-                        webhook: None,
+                        label: None,
+                        ..crate::jobs::store::tests::record(JobId::new())
                     };
                     store.insert(job, None, None).await.unwrap();
                 }

@@ -78,7 +78,8 @@ macro_rules! conformance {
     };
 }
 
-fn record(id: JobId) -> JobRecord {
+/// A queued job of the default client, for the tests of each store too.
+pub(super) fn record(id: JobId) -> JobRecord {
     JobRecord {
         id,
         status: JobStatus::Queued,
