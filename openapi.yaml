@@ -975,6 +975,16 @@ components:
                 one new cell per move: at least the count and distance bounds, and above
                 them where UAVs start crowded together. Absent from plans stored before
                 this bound existed.
+            timed:
+              type: integer
+              minimum: 0
+              description: >-
+                The smallest makespan at which every free cell can be given its own move of
+                a UAV that reaches it by then (with return to start, that can also fly back
+                in time) and lands on its colour of the checkerboard: at least the other
+                bounds, and above them where UAVs must first fly over other UAVs' cells.
+                Computed on missions of up to 2^18 (free cell, UAV) pairs, the largest of
+                the others above. Absent from plans stored before this bound existed.
         optimal: { type: boolean }
         coverage: { type: number, minimum: 0, maximum: 1 }
         gap_percent: { oneOf: [{ type: number }, { type: 'null' }] }

@@ -31,6 +31,7 @@ pub(crate) fn plan_view(paths: &[&[CellView]]) -> PlanView {
             parity: epochs,
             reach: epochs,
             release: epochs,
+            timed: epochs,
         },
         optimal: false,
         coverage: 0.0,

@@ -503,9 +503,9 @@ fn a_plan_never_undercuts_a_binding_reach_bound() {
         &AtomicBool::new(false),
         |_| {},
     );
-    assert!(plan.bounds.lower == plan.bounds.reach && plan.bounds.reach >= 12);
+    assert!(plan.bounds.lower == plan.bounds.timed && plan.bounds.reach >= 12);
     assert!(
-        plan.covered && plan.epochs >= plan.bounds.reach,
+        plan.covered && plan.epochs >= plan.bounds.timed,
         "{}",
         plan.epochs
     );

@@ -100,6 +100,9 @@ pub struct BoundsView {
     /// Absent from plans stored before the release bound existed.
     #[serde(default)]
     pub release: u32,
+    /// Absent from plans stored before the timed bound existed.
+    #[serde(default)]
+    pub timed: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -164,6 +167,7 @@ impl PlanView {
                 parity: plan.bounds.parity,
                 reach: plan.bounds.reach,
                 release: plan.bounds.release,
+                timed: plan.bounds.timed,
             },
             optimal: plan.optimal(),
             coverage: plan.coverage(),
@@ -219,6 +223,7 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
             parity: view.bounds.parity,
             reach: view.bounds.reach,
             release: view.bounds.release,
+            timed: view.bounds.timed,
             lower: view.lower_bound,
         },
         unvisited: view.unvisited.iter().copied().map(cell_from_view).collect(),

@@ -13,6 +13,11 @@ use super::options::PlanOptions;
 /// pairs).
 pub(crate) const REACH_MAX_PAIRS: usize = 16 << 20;
 
+/// The timed bound is computed on missions of at most this many (free cell, UAV) pairs;
+/// above, it is the largest of the other bounds (its flow network has an edge per pair and
+/// a node per UAV, colour and move).
+pub(crate) const TIMED_MAX_PAIRS: usize = 1 << 18;
+
 /// The lower bounds of a mission, in epochs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Bounds {
@@ -41,6 +46,17 @@ pub struct Bounds {
     /// crowded together (a launch pad): they share few cells near the pad in the first
     /// epochs, where the count bound lets each of them visit a new cell every epoch.
     pub release: u32,
+    /// Timed reach: a UAV's `m`-th move lands on a cell of its start's colour when `m` is
+    /// even and of the other when odd, at most `m` moves from its start (and, with return
+    /// to start, at most `M - m` moves from it when the walk has `M` moves); its cells
+    /// are new ones at most once each. The smallest `M` for which every free cell can be
+    /// given its own (UAV, move) slot under these rules (a transportation problem whose
+    /// slots of one UAV and colour form a chain by distance, solved as a maximum flow).
+    /// It joins the reach, parity and release bounds: UAVs serving the middle of a field
+    /// spend their first moves flying there, and UAVs crowded on a pad share the cells
+    /// near it. At least the five above. (Above `TIMED_MAX_PAIRS` = 2^18 (free cell, UAV)
+    /// pairs, the largest of the others.)
+    pub timed: u32,
     /// The largest of the above.
     pub lower: u32,
 }
@@ -151,13 +167,27 @@ impl Bounds {
             floor
         };
         let release = release_bound(&per_start, &periods, n_free);
+        let floor = floor.max(reach).max(release);
+        let timed = if n_free as usize * n_uavs <= TIMED_MAX_PAIRS {
+            let slots = Slots {
+                per_start: &per_start,
+                cell_colours: &cell_colours,
+                start_colours: &colours,
+                periods: &periods,
+                back,
+            };
+            smallest_from(floor, |epochs| slots.fit(epochs))
+        } else {
+            floor
+        };
         let clamp = |value: u64| u32::try_from(value).unwrap_or(u32::MAX);
-        let (count, distance, parity, reach, release) = (
+        let (count, distance, parity, reach, release, timed) = (
             clamp(count),
             clamp(distance),
             clamp(parity),
             clamp(reach),
             clamp(release),
+            clamp(timed),
         );
         Bounds {
             count,
@@ -165,7 +195,13 @@ impl Bounds {
             parity,
             reach,
             release,
-            lower: count.max(distance).max(parity).max(reach).max(release),
+            timed,
+            lower: count
+                .max(distance)
+                .max(parity)
+                .max(reach)
+                .max(release)
+                .max(timed),
         }
     }
 }
@@ -272,6 +308,114 @@ fn shareable(
     flow.max_flow(0, 1) >= cell_colours.len() as u64
 }
 
+/// A mission's (UAV, move) slots for the timed bound (see [`Bounds::timed`]).
+struct Slots<'a> {
+    /// Per UAV, its move distance to every dense cell.
+    per_start: &'a [Vec<u32>],
+    cell_colours: &'a [usize],
+    start_colours: &'a [usize],
+    periods: &'a [u64],
+    back: bool,
+}
+
+impl Slots<'_> {
+    /// How far from its start a UAV's move `m` of `moves` may land, or `None` when that
+    /// move can visit no new cell (the last move of a closed walk lands on its start; a
+    /// closed walk on the checkerboard has an even number of moves).
+    fn level(&self, moves: u64, m: u64) -> Option<u64> {
+        let moves = if self.back { moves - moves % 2 } else { moves };
+        if !self.back {
+            Some(m)
+        } else if m == 0 {
+            Some(0)
+        } else if m < moves {
+            Some(m.min(moves - m))
+        } else {
+            None
+        }
+    }
+
+    /// Whether every free cell gets its own slot within `epochs` epochs. Nodes: the source,
+    /// the sink, one per group of cells with the same colour and distances, then per UAV
+    /// and colour one per distance `0..=L`; a group feeds, for every UAV, the node of its
+    /// distance; the node of distance `r` passes flow on to `r + 1` without limit (a slot
+    /// that may reach farther serves nearer cells too) and to the sink as many as the
+    /// UAV's slots of that colour whose farthest cell is exactly `r` moves away.
+    fn fit(&self, epochs: u64) -> bool {
+        let n_uavs = self.per_start.len();
+        // Per UAV: its moves, and per colour the slots at each level.
+        let mut levels: Vec<[Vec<u64>; 2]> = Vec::with_capacity(n_uavs);
+        for uav in 0..n_uavs {
+            let moves = epochs / self.periods[uav];
+            let mut at: [Vec<u64>; 2] = [Vec::new(), Vec::new()];
+            for m in 0..=moves {
+                let Some(level) = self.level(moves, m) else {
+                    continue;
+                };
+                let colour = (self.start_colours[uav] + (m % 2) as usize) % 2;
+                let level = level as usize;
+                if at[colour].len() <= level {
+                    at[colour].resize(level + 1, 0);
+                }
+                at[colour][level] += 1;
+            }
+            levels.push(at);
+        }
+        let mut groups: std::collections::HashMap<(usize, Vec<u32>), u64> = Default::default();
+        for (cell, &colour) in self.cell_colours.iter().enumerate() {
+            let reach: Vec<u32> = (0..n_uavs)
+                .map(|uav| {
+                    let d = self.per_start[uav][cell];
+                    if d != UNREACHABLE && (d as usize) < levels[uav][colour].len() {
+                        d
+                    } else {
+                        UNREACHABLE
+                    }
+                })
+                .collect();
+            if reach.iter().all(|&d| d == UNREACHABLE) {
+                return false;
+            }
+            *groups.entry((colour, reach)).or_default() += 1;
+        }
+        let mut groups: Vec<_> = groups.into_iter().collect();
+        groups.sort_unstable();
+        let mut first = vec![[0usize; 2]; n_uavs];
+        let mut nodes = 2 + groups.len();
+        for uav in 0..n_uavs {
+            for colour in 0..2 {
+                first[uav][colour] = nodes;
+                nodes += levels[uav][colour].len();
+            }
+        }
+        let mut flow = MaxFlow::new(nodes);
+        for (g, ((colour, reach), cells)) in groups.iter().enumerate() {
+            flow.edge(0, 2 + g, *cells);
+            for (uav, &d) in reach.iter().enumerate() {
+                if d != UNREACHABLE {
+                    flow.edge(2 + g, first[uav][*colour] + d as usize, *cells);
+                }
+            }
+        }
+        let unlimited = self.cell_colours.len() as u64;
+        for uav in 0..n_uavs {
+            for colour in 0..2 {
+                let at = &levels[uav][colour];
+                for (level, &slots) in at.iter().enumerate() {
+                    let node = first[uav][colour] + level;
+                    if slots > 0 {
+                        flow.edge(node, 1, slots);
+                    }
+                    if level + 1 < at.len() {
+                        flow.edge(node, node + 1, unlimited);
+                    }
+                }
+            }
+        }
+        flow.max_flow(0, 1) >= self.cell_colours.len() as u64
+    }
+}
+
 /// Dinic's maximum flow on a small network.
 struct MaxFlow {
     /// Per node: indices into `edges`.
@@ -316,7 +460,7 @@ impl MaxFlow {
             }
             let mut next = vec![0usize; n];
             loop {
-                let pushed = self.push(source, sink, u64::MAX, &level, &mut next);
+                let pushed = self.push(source, sink, &level, &mut next);
                 if pushed == 0 {
                     break;
                 }
@@ -325,46 +469,57 @@ impl MaxFlow {
         }
     }
 
-    /// One augmenting path along level-increasing edges (the recursion is as deep as the
-    /// network: three edges here).
-    fn push(
-        &mut self,
-        node: usize,
-        sink: usize,
-        limit: u64,
-        level: &[u32],
-        next: &mut [usize],
-    ) -> u64 {
-        if node == sink {
-            return limit;
-        }
-        while next[node] < self.adjacent[node].len() {
-            let e = self.adjacent[node][next[node]];
-            let (to, cap) = self.edges[e];
-            if cap > 0 && level[to] == level[node] + 1 {
-                let pushed = self.push(to, sink, limit.min(cap), level, next);
-                if pushed > 0 {
+    /// One augmenting path along level-increasing edges, found without recursion (chains
+    /// of the timed bound make paths as long as a UAV's moves).
+    fn push(&mut self, source: usize, sink: usize, level: &[u32], next: &mut [usize]) -> u64 {
+        let mut path: Vec<usize> = Vec::new();
+        let mut node = source;
+        loop {
+            if node == sink {
+                let pushed = path.iter().map(|&e| self.edges[e].1).min().unwrap_or(0);
+                for &e in &path {
                     self.edges[e].1 -= pushed;
                     self.edges[e ^ 1].1 += pushed;
-                    return pushed;
                 }
+                return pushed;
             }
-            next[node] += 1;
+            let mut advanced = false;
+            while next[node] < self.adjacent[node].len() {
+                let e = self.adjacent[node][next[node]];
+                let (to, cap) = self.edges[e];
+                if cap > 0 && level[to] == level[node] + 1 {
+                    path.push(e);
+                    node = to;
+                    advanced = true;
+                    break;
+                }
+                next[node] += 1;
+            }
+            if !advanced {
+                // A dead end: back up and skip the edge that led here.
+                let Some(e) = path.pop() else {
+                    return 0;
+                };
+                node = self.edges[e ^ 1].0;
+                next[node] += 1;
+            }
         }
-        0
     }
 }
 
 /// The smallest `epochs` at or above `floor` for which a monotone predicate holds (it
-/// holds at `2^40`).
+/// holds at `2^40`). It gallops up from `floor` in steps 1, 2, 4, ..., as the answer is
+/// usually close to it.
 fn smallest_from(floor: u64, holds: impl Fn(u64) -> bool) -> u64 {
     if holds(floor) {
         return floor;
     }
-    let (mut low, mut high) = (floor, floor.max(1) * 2);
+    let (mut low, mut step) = (floor, 1u64);
+    let mut high = floor + step;
     while !holds(high) {
         low = high;
-        high *= 2;
+        step *= 2;
+        high = low + step;
         if high >= 1 << 40 {
             return high;
         }
@@ -448,7 +603,9 @@ mod tests {
         let b = Bounds::new(&mission);
         assert_eq!((b.count, b.distance), (7, 8));
         assert!(b.reach >= 12, "{b:?}");
-        assert_eq!(b.lower, b.reach);
+        // The timed bound sees more: the others reach the room only after 11 moves.
+        assert!(b.timed > b.reach, "{b:?}");
+        assert_eq!(b.lower, b.timed);
     }
 
     #[test]
@@ -486,6 +643,7 @@ mod tests {
                     ("parity", b.parity),
                     ("reach", b.reach),
                     ("release", b.release),
+                    ("timed", b.timed),
                     ("lower", b.lower),
                 ] {
                     assert!(
@@ -531,6 +689,41 @@ mod tests {
         let grid = Grid::parse(".....\n").unwrap();
         let b = Bounds::with_options(&Mission::new(grid, 1, &[]).unwrap(), &slow);
         assert_eq!(b.release, 8);
+    }
+
+    #[test]
+    fn timed_reach_sees_uavs_that_must_fly_over_other_uavs_cells() {
+        // A 1 x 9 corridor with two UAVs at its left end, in cells 0 and 1: count says 4,
+        // release 7 (one new cell per epoch from cell 2 on). Timed says 7 as well: UAV 1's
+        // move `m` can land no farther than cell `1 + m`.
+        let grid = Grid::parse(".........\n").unwrap();
+        let mission = Mission::new(grid, 2, &[Cell::new(0, 0), Cell::new(0, 1)]).unwrap();
+        let b = Bounds::new(&mission);
+        assert_eq!((b.count, b.release, b.timed, b.lower), (4, 7, 7, 7));
+        // Sixteen UAVs spread over the border of 32 x 32 random fields, and on a pad: the
+        // timed bound is above every other bound on some of them, and never below them.
+        let mut above = 0;
+        for seed in 0..4 {
+            let grid = crate::plan::generate::random_field(32, 32, 0.2, seed);
+            let spread = crate::plan::generate::spread_starts(&grid, 16);
+            let pad = crate::plan::generate::pad_starts(
+                &grid,
+                16,
+                crate::plan::generate::top_middle(&grid),
+            );
+            for starts in [spread, pad] {
+                let b = Bounds::new(&Mission::new(grid.clone(), 16, &starts).unwrap());
+                let others = b
+                    .count
+                    .max(b.distance)
+                    .max(b.parity)
+                    .max(b.reach)
+                    .max(b.release);
+                assert!(b.timed >= others, "{b:?}");
+                above += usize::from(b.timed > others);
+            }
+        }
+        assert!(above > 0, "the timed bound never binds");
     }
 
     #[test]
