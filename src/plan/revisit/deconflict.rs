@@ -15,6 +15,12 @@
 //! within the last `k` epochs (it cannot follow closely); such a wait always ends, so it
 //! never counts towards stepping aside.
 //!
+//! A timing that makes no headway (the UAVs' cells still to fly, detours included, have
+//! not reached a new low for `stall_epochs`: UAVs that keep making way for each other, or
+//! wait on each other for good) ends there, unfinished, instead of at `max_epochs`: on a
+//! large field a deadlock would otherwise cost an epoch of searches for every epoch of
+//! the cap (four per free cell) and a trajectory as long.
+//!
 //! It times the routes it is given and never chooses them: detours aside, every UAV flies
 //! its route's cells in order. No I/O here.
 
@@ -30,6 +36,14 @@ const PATIENCE: u32 = 2;
 const KEEP_CLEAR: usize = 12;
 
 const NOBODY: u32 = u32::MAX;
+
+/// A stall is this many epochs per UAV plus twice the free cells up to `STALL_CELLS` (a
+/// detour and the way back are rarely longer), times the slowest period and the
+/// separation (the slowest period plus the separation epochs).
+const STALL_EPOCHS: u32 = 16;
+
+/// See `STALL_EPOCHS`.
+const STALL_CELLS: usize = 1024;
 
 /// What to time.
 pub(super) struct Flight<'r> {
@@ -123,9 +137,20 @@ pub(super) fn deconflict(
 
     let mut epoch = 0;
     let mut blocked = Vec::with_capacity(n_uavs);
+    let slowest = uavs.iter().map(|u| u.period).max().unwrap_or(1);
+    let stall_epochs = (STALL_EPOCHS * n_uavs as u32 + 2 * n_free.min(STALL_CELLS) as u32)
+        .saturating_mul(slowest.saturating_add(separation));
+    let mut lowest_left = usize::MAX;
+    let mut low_at = 0;
     while epoch < max_epochs && uavs.iter().any(|u| !u.queue.is_empty()) {
         if stop.requested() {
             return None;
+        }
+        let left: usize = uavs.iter().map(|u| u.queue.len()).sum();
+        if left < lowest_left {
+            (lowest_left, low_at) = (left, epoch);
+        } else if epoch - low_at > stall_epochs {
+            break;
         }
         epoch += 1;
         blocked.clear();
@@ -307,5 +332,32 @@ fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32], search: &mut Se
         let rest: Vec<u32> = state.queue.iter().skip(rejoin + 1).copied().collect();
         state.queue = path.into_iter().chain(rest).collect();
         state.waited = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::model::Grid;
+
+    #[test]
+    fn a_deadlock_ends_the_timing_unfinished() {
+        // Two UAVs fly at each other down a 1 x 6 corridor: neither can step aside or go
+        // round. Without an end to stalls this would run to the cap (here none).
+        let table = MoveTable::new(&Grid::parse("......\n").unwrap());
+        let routes = vec![vec![1, 2, 3, 4, 5], vec![4, 3, 2, 1, 0]];
+        let flight = Flight {
+            starts: &[0, 5],
+            routes: &routes,
+            periods: &[1, 1],
+            return_to_start: false,
+            separation: 0,
+        };
+        let timed = deconflict(&table, &flight, u32::MAX, Stop::never()).unwrap();
+        assert!(!timed.finished);
+        // They met in the middle, which covered the corridor, and stayed there.
+        assert_eq!(timed.covered_at, Some(2));
+        assert_eq!(timed.cells[0].last(), Some(&2));
+        assert_eq!(timed.cells[1].last(), Some(&3));
     }
 }
