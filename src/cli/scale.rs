@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use gaswarm::plan::generate::{pad_starts, random_field, spread_starts, top_middle};
+use gaswarm::plan::generate::{maze_field, pad_starts, random_field, spread_starts, top_middle};
 use gaswarm::plan::{
     Cell, GaConfig, Grid, Mission, PlanOptions, Planner, Settings, check::check_plan, solve,
 };
@@ -27,9 +27,21 @@ pub(crate) struct ScaleArgs {
     #[arg(long, value_delimiter = ',', default_value = "4,8,16")]
     pub uavs: Vec<usize>,
     /// Random fields per (size, UAVs); field `f` uses seed `f`, with an obstacle share
-    /// between 10% and 30% drawn from it.
+    /// between 10% and 30% drawn from it (or `--obstacles`).
     #[arg(long, default_value_t = 3)]
     pub fields: u64,
+    /// What the fields look like: random obstacles (blobs and walls), open (no obstacle:
+    /// every field of a size is the same) or a maze.
+    #[arg(long, value_enum, default_value_t = FieldKind::Random)]
+    pub field_kind: FieldKind,
+    /// Random fields: the share of blocked cells in percent (0 to 60) instead of the
+    /// 10% to 30% drawn from each field's seed.
+    #[arg(long, value_name = "PCT", value_parser = parse_obstacles)]
+    pub obstacles: Option<f64>,
+    /// Every UAV flies back to its start: the plans are closed tours and the gap is to the
+    /// lower bound with the return.
+    #[arg(long)]
+    pub return_to_start: bool,
     /// Planner.
     #[arg(long, default_value = gaswarm::wire::DEFAULT_PLANNER.name(), value_parser = parse_planner)]
     pub planner: Planner,
@@ -43,6 +55,62 @@ pub(crate) struct ScaleArgs {
     /// scale.svg (time to plan) and scale-gap.svg (gap to the lower bound).
     #[arg(long, default_value = DEFAULT_OUT_DIR)]
     pub out: PathBuf,
+}
+
+/// The kind of field a benchmark plans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum FieldKind {
+    /// Blobs and walls (`generate::random_field`).
+    Random,
+    /// No obstacle.
+    Open,
+    /// A maze of corridors two cells wide between walls two cells thick, with one wall in
+    /// ten between neighbouring corridors knocked out for loops (`generate::maze_field`).
+    Maze,
+}
+
+/// Maze corridors and walls, in cells.
+const MAZE_CORRIDOR: usize = 2;
+
+/// The share of a maze's inner walls knocked out.
+const MAZE_LOOPS: f64 = 0.1;
+
+impl FieldKind {
+    /// Field `field` of this kind, `size` x `size`.
+    fn make(self, size: usize, field: u64, obstacles: Option<f64>) -> Grid {
+        match self {
+            FieldKind::Random => {
+                let share = obstacles.unwrap_or_else(|| {
+                    0.10 + 0.20 * ((field * 7919 + size as u64) % 101) as f64 / 100.0
+                });
+                random_field(size, size, share, field)
+            }
+            FieldKind::Open => random_field(size, size, 0.0, field),
+            FieldKind::Maze => maze_field(size, size, MAZE_CORRIDOR, MAZE_LOOPS, field),
+        }
+    }
+
+    fn describe(self, obstacles: Option<f64>) -> String {
+        match (self, obstacles) {
+            (FieldKind::Random, None) => "random fields".to_owned(),
+            (FieldKind::Random, Some(share)) => {
+                format!("random fields with {:.0}% obstacles", 100.0 * share)
+            }
+            (FieldKind::Open, _) => "open fields".to_owned(),
+            (FieldKind::Maze, _) => "mazes".to_owned(),
+        }
+    }
+}
+
+fn parse_obstacles(text: &str) -> Result<f64, String> {
+    let pct: f64 = text
+        .parse()
+        .map_err(|_| format!("not a number: {text:?}"))?;
+    if (0.0..=60.0).contains(&pct) {
+        Ok(pct / 100.0)
+    } else {
+        Err(format!("the obstacle share must be from 0 to 60 percent, got {pct}"))
+    }
 }
 
 /// Where a benchmark's UAVs start.
@@ -92,8 +160,7 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
     for &size in &args.sizes {
         for &n_uavs in &args.uavs {
             for field in 0..args.fields {
-                let share = 0.10 + 0.20 * ((field * 7919 + size as u64) % 101) as f64 / 100.0;
-                let grid = random_field(size, size, share, field);
+                let grid = args.field_kind.make(size, field, args.obstacles);
                 let starts = args.starts.of(&grid, n_uavs);
                 if let Ok(dir) = std::env::var("GASWARM_SCALE_DUMP") {
                     // The field, with its starts as `gaswarm plan` arguments in a comment.
@@ -109,7 +176,7 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
                 let settings = Settings::new(
                     &mission,
                     args.planner,
-                    PlanOptions::default(),
+                    PlanOptions::new(args.return_to_start, Vec::new())?,
                     GaConfig::default(),
                     args.revisit.config()?,
                 )?;
@@ -163,13 +230,19 @@ fn gap(row: &Row) -> f64 {
 
 fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
     let mut text = format!(
-        "{} planner on random fields ({} per size and UAV count), {}, {} threads.\n\n\
+        "{} planner on {} ({} per size and UAV count), {}{}, {} threads.\n\n\
          | field | UAVs | fields | free cells (mean) | lower bound (mean) | epochs (mean) | \
          gap % mean / max | covered | s to plan mean / max | CPU s mean | peak MiB max |\n\
          |---|---|---|---|---|---|---|---|---|---|---|\n",
         args.planner.name(),
+        args.field_kind.describe(args.obstacles),
         args.fields,
         args.starts.describe(),
+        if args.return_to_start {
+            ", every UAV back at its start (closed tours; the bound counts the return)"
+        } else {
+            ""
+        },
         rayon::current_num_threads()
     );
     for &size in &args.sizes {
@@ -240,11 +313,17 @@ fn csv(rows: &[Row]) -> String {
 /// The two figures: time to plan (log) and gap to the lower bound against free cells.
 fn figures(rows: &[Row], args: &ScaleArgs) -> Result<(String, String)> {
     let context = format!(
-        "{} planner, {}",
+        "{} planner, {}, {}{}",
         args.planner.name(),
+        args.field_kind.describe(args.obstacles),
         match args.starts {
             Starts::Border => "border starts",
             Starts::Pad => "pad starts",
+        },
+        if args.return_to_start {
+            ", closed tours"
+        } else {
+            ""
         }
     );
     let runs = |value: &dyn Fn(&Row) -> f64| -> Vec<Run> {

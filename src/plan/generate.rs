@@ -60,6 +60,65 @@ pub fn random_field(height: usize, width: usize, obstacle_share: f64, seed: u64)
     Grid::from_mask(height, width, free).expect("a field has a free cell and a valid size")
 }
 
+/// A `height` x `width` maze: a perfect maze (one path between any two corridor cells,
+/// by a randomised depth-first search) of corridors `corridor` cells wide between walls
+/// as thick, with about `loops` of the walls between neighbouring corridor cells knocked
+/// out afterwards for loops. The maze is laid out on cells of `corridor` x `corridor`;
+/// rows and columns left over at the bottom and right are blocked.
+pub fn maze_field(height: usize, width: usize, corridor: usize, loops: f64, seed: u64) -> Grid {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let corridor = corridor.max(1);
+    // The coarse maze: rooms at even (row, column), walls between them at odd ones.
+    let (coarse_h, coarse_w) = ((height / corridor).max(1), (width / corridor).max(1));
+    let (rooms_h, rooms_w) = (coarse_h.div_ceil(2), coarse_w.div_ceil(2));
+    let mut open = vec![false; coarse_h * coarse_w];
+    let mut seen = vec![false; rooms_h * rooms_w];
+    let mut stack = vec![(0usize, 0usize)];
+    seen[0] = true;
+    open[0] = true;
+    while let Some(&(row, col)) = stack.last() {
+        let mut next = Vec::with_capacity(4);
+        if row > 0 {
+            next.push((row - 1, col));
+        }
+        if row + 1 < rooms_h {
+            next.push((row + 1, col));
+        }
+        if col > 0 {
+            next.push((row, col - 1));
+        }
+        if col + 1 < rooms_w {
+            next.push((row, col + 1));
+        }
+        next.retain(|&(r, c)| !seen[r * rooms_w + c]);
+        if next.is_empty() {
+            stack.pop();
+            continue;
+        }
+        let (r, c) = next[rng.random_range(0..next.len())];
+        seen[r * rooms_w + c] = true;
+        open[(2 * r) * coarse_w + 2 * c] = true;
+        open[(row + r) * coarse_w + (col + c)] = true;
+        stack.push((r, c));
+    }
+    // Loops: walls between two rooms (odd in one coordinate, even in the other).
+    for row in 0..coarse_h {
+        for col in 0..coarse_w {
+            if (row + col) % 2 == 1 && !open[row * coarse_w + col] && rng.random_bool(loops) {
+                open[row * coarse_w + col] = true;
+            }
+        }
+    }
+    let mut free = vec![false; height * width];
+    for row in 0..(coarse_h * corridor).min(height) {
+        for col in 0..(coarse_w * corridor).min(width) {
+            free[row * width + col] = open[(row / corridor) * coarse_w + col / corridor];
+        }
+    }
+    keep_largest_region(height, width, &mut free);
+    Grid::from_mask(height, width, free).expect("a maze has a free cell and a valid size")
+}
+
 /// Turns every free cell outside the largest 4-connected free region into an obstacle.
 fn keep_largest_region(height: usize, width: usize, free: &mut [bool]) {
     let mut region = vec![usize::MAX; free.len()];
@@ -173,6 +232,30 @@ mod tests {
             assert_eq!(starts.len(), 8);
             Mission::new(grid, 8, &starts).unwrap();
         }
+    }
+
+    #[test]
+    fn mazes_are_connected_deterministic_and_mostly_corridors() {
+        for seed in 0..4 {
+            let grid = maze_field(30, 30, 2, 0.1, seed);
+            assert_eq!(grid, maze_field(30, 30, 2, 0.1, seed));
+            // Rooms (a quarter of the coarse cells) and the passages of a spanning tree of
+            // them, plus a few loops: well over a third of the cells.
+            let share = grid.n_free() as f64 / 900.0;
+            assert!((0.4..0.7).contains(&share), "seed {seed}: {share}");
+            // Every free cell lies in an aligned 2 x 2 block of free cells.
+            for cell in grid.free_cells() {
+                let (r, c) = (cell.row / 2 * 2, cell.col / 2 * 2);
+                for (dr, dc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    assert!(grid.is_free(Cell::new(r + dr, c + dc)), "{cell:?}");
+                }
+            }
+            let table = MoveTable::new(&grid);
+            assert!(distances(&table, &[0]).iter().all(|&d| d != UNREACHABLE));
+            let starts = spread_starts(&grid, 8);
+            Mission::new(grid, 8, &starts).unwrap();
+        }
+        assert_ne!(maze_field(30, 30, 2, 0.1, 0), maze_field(30, 30, 2, 0.1, 1));
     }
 
     #[test]
