@@ -34,6 +34,7 @@ mod restart;
 mod route;
 mod split;
 mod territory;
+mod tour;
 
 use std::collections::HashMap;
 use std::sync::atomic::AtomicBool;

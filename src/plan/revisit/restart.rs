@@ -335,12 +335,21 @@ impl Planning<'_> {
                 candidate = plain;
             }
         }
+        // With return to start, closed tours planned as such compete (`tour`).
+        if self.options.return_to_start() {
+            let tours = self.closed_tours(restart, budget, seed, local_search)?;
+            let evaluations = candidate.evaluations + tours.evaluations;
+            if tours.beats(&candidate) {
+                candidate = tours;
+            }
+            candidate.evaluations = evaluations;
+        }
         Some(candidate)
     }
 
     /// Times routes into epochs without conflicts; `None` when a stop request cut the
     /// timing short.
-    fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Option<Candidate> {
+    pub(super) fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Option<Candidate> {
         let timed = deconflict(
             &self.table,
             &Flight {
