@@ -654,3 +654,88 @@ fn every_planner_stops_within_its_target_gap() {
         }
     }
 }
+
+/// A revisit plan with return to start of `grid` from `starts`, checked.
+fn closed_plan(grid: Grid, starts: &[Cell], restarts: u32, budget: u64) -> Plan {
+    let mission = Mission::new(grid, starts.len(), starts).unwrap();
+    let settings = settings(
+        &mission,
+        Planner::Revisit,
+        (true, Vec::new()),
+        GaParameters::default(),
+        RevisitParameters {
+            restarts,
+            budget,
+            ..RevisitParameters::default()
+        },
+    );
+    let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
+    check_plan(&mission, &plan).unwrap_or_else(|v| panic!("{v}\n{}", mission.grid().to_text()));
+    assert!(plan.covered && plan.options.return_to_start(), "{:?}", plan.note);
+    plan
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    #[test]
+    fn closed_tours_on_random_fields_and_mazes_pass_the_checker(
+        side in 6usize..20,
+        kind in 0u8..3,
+        n_uavs in 1usize..9,
+        pad in any::<bool>(),
+        seed in 0u64..1000,
+    ) {
+        let grid = match kind {
+            0 => generate::random_field(side, side, 0.0, seed),
+            1 => generate::random_field(side, side, 0.25, seed),
+            _ => generate::maze_field(side, side, 2, 0.1, seed),
+        };
+        let n_uavs = n_uavs.min(grid.n_free());
+        let starts = if pad {
+            generate::pad_starts(&grid, n_uavs, generate::top_middle(&grid))
+        } else {
+            generate::spread_starts(&grid, n_uavs)
+        };
+        let plan = closed_plan(grid, &starts, 4, 300);
+        prop_assert!(plan.epochs >= plan.bounds.lower);
+    }
+}
+
+#[test]
+fn closed_tours_on_an_open_field_meet_the_count_bound() {
+    // 16 x 16 cells of whole 2 x 2 blocks, 4 UAVs on the border: tours of 64 cells each.
+    let grid = generate::random_field(16, 16, 0.0, 0);
+    let starts = generate::spread_starts(&grid, 4);
+    let plan = closed_plan(grid, &starts, 4, 1000);
+    assert_eq!(plan.bounds.count, 64);
+    assert_eq!(plan.epochs, 64);
+}
+
+#[test]
+fn closed_tours_are_the_same_on_any_number_of_threads() {
+    let grid = generate::maze_field(24, 24, 2, 0.1, 7);
+    let starts = generate::spread_starts(&grid, 6);
+    let mission = Mission::new(grid, 6, &starts).unwrap();
+    let settings = settings(
+        &mission,
+        Planner::Revisit,
+        (true, Vec::new()),
+        GaParameters::default(),
+        RevisitParameters {
+            restarts: 8,
+            budget: 500,
+            ..RevisitParameters::default()
+        },
+    );
+    let on = |threads| {
+        crate::pool(Some(threads))
+            .unwrap()
+            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}))
+    };
+    let one = on(1);
+    check_plan(&mission, &one).unwrap();
+    for threads in 2..=3 {
+        assert_eq!(one, on(threads), "{threads} threads");
+    }
+}
