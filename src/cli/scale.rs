@@ -109,7 +109,9 @@ fn parse_obstacles(text: &str) -> Result<f64, String> {
     if (0.0..=60.0).contains(&pct) {
         Ok(pct / 100.0)
     } else {
-        Err(format!("the obstacle share must be from 0 to 60 percent, got {pct}"))
+        Err(format!(
+            "the obstacle share must be from 0 to 60 percent, got {pct}"
+        ))
     }
 }
 
