@@ -671,7 +671,11 @@ fn closed_plan(grid: Grid, starts: &[Cell], restarts: u32, budget: u64) -> Plan 
     );
     let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
     check_plan(&mission, &plan).unwrap_or_else(|v| panic!("{v}\n{}", mission.grid().to_text()));
-    assert!(plan.covered && plan.options.return_to_start(), "{:?}", plan.note);
+    assert!(
+        plan.covered && plan.options.return_to_start(),
+        "{:?}",
+        plan.note
+    );
     plan
 }
 

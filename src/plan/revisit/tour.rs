@@ -231,9 +231,9 @@ impl Nodes {
             cells.extend_from_slice(quad);
         }
         let mut n_nodes = n_blocks as u32;
-        for cell in 0..n_free {
-            if node_of[cell] == NONE {
-                node_of[cell] = n_nodes;
+        for (cell, node) in node_of.iter_mut().enumerate() {
+            if *node == NONE {
+                *node = n_nodes;
                 n_nodes += 1;
                 cell_start.push(cells.len() as u32);
                 cells.push(cell as u32);
@@ -269,12 +269,13 @@ impl Nodes {
     }
 
     fn cells_of(&self, node: u32) -> &[u32] {
-        &self.cells[self.cell_start[node as usize] as usize..self.cell_start[node as usize + 1] as usize]
+        &self.cells
+            [self.cell_start[node as usize] as usize..self.cell_start[node as usize + 1] as usize]
     }
 
     fn neighbours(&self, node: u32) -> &[u32] {
-        &self.adjacent
-            [self.adjacent_start[node as usize] as usize..self.adjacent_start[node as usize + 1] as usize]
+        &self.adjacent[self.adjacent_start[node as usize] as usize
+            ..self.adjacent_start[node as usize + 1] as usize]
     }
 
     /// Territories of nodes grown from the seed nodes by a balanced breadth-first search:
@@ -628,8 +629,7 @@ pub(super) fn closed_tour(
             head += 1;
             for side in [UP, DOWN, LEFT, RIGHT] {
                 let next = blocks.around[block as usize][side];
-                if next == NONE || !in_tree[next as usize] || component_of[next as usize] != NONE
-                {
+                if next == NONE || !in_tree[next as usize] || component_of[next as usize] != NONE {
                     continue;
                 }
                 component_of[next as usize] = id;
@@ -900,13 +900,15 @@ impl Planning<'_> {
             let tours = tours_of(labels, &mut search)?;
             evaluations += n_uavs as u64;
             let mean = tours.costs.iter().sum::<u64>() as f64 / n_uavs as f64;
-            for uav in 0..n_uavs {
-                let cost = (tours.costs[uav] as f64).max(1.0);
+            for (weight, &cost) in weights.iter_mut().zip(&tours.costs) {
                 if mean > 0.0 {
-                    weights[uav] *= (cost / mean).powf(0.7);
+                    *weight *= ((cost as f64).max(1.0) / mean).powf(0.7);
                 }
             }
-            if best.as_ref().is_none_or(|b| tours.makespan() < b.makespan()) {
+            if best
+                .as_ref()
+                .is_none_or(|b| tours.makespan() < b.makespan())
+            {
                 best = Some(tours);
             }
         }
@@ -931,10 +933,18 @@ impl Planning<'_> {
             evaluations += n_uavs as u64;
             let tours = tours_of(nodes.majority(&cells, n_uavs), &mut search)?;
             evaluations += n_uavs as u64;
-            if best.as_ref().is_none_or(|b| tours.makespan() < b.makespan()) {
+            if best
+                .as_ref()
+                .is_none_or(|b| tours.makespan() < b.makespan())
+            {
                 best = Some(tours);
             }
-            Some(shares.into_iter().map(|share| share.route).collect::<Vec<_>>())
+            Some(
+                shares
+                    .into_iter()
+                    .map(|share| share.route)
+                    .collect::<Vec<_>>(),
+            )
         } else {
             None
         };
@@ -962,7 +972,8 @@ impl Planning<'_> {
                             }
                         };
                         relabel(&mut cells, to);
-                        let (route_from, cost_from) = self.tour(&blocks, &cells, from, &mut search)?;
+                        let (route_from, cost_from) =
+                            self.tour(&blocks, &cells, from, &mut search)?;
                         let (route_to, cost_to) =
                             self.tour(&blocks, &cells, to as usize, &mut search)?;
                         evaluations += 2;

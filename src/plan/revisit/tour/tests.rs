@@ -5,7 +5,11 @@ use super::*;
 use crate::plan::model::{Grid, Mission};
 
 fn table(map: &str) -> MoveTable {
-    MoveTable::new(Mission::new(Grid::parse(map).unwrap(), 1, &[]).unwrap().grid())
+    MoveTable::new(
+        Mission::new(Grid::parse(map).unwrap(), 1, &[])
+            .unwrap()
+            .grid(),
+    )
 }
 
 /// Checks that `route` from `start` is a walk of moves that covers every cell labelled
@@ -79,7 +83,10 @@ fn cells_in_no_block_are_inserted_at_little_cost() {
     let ragged = ".......#..\n..#.......\n.....#....\n##........\n.......###\n...#......\n";
     let cells = ragged.chars().filter(|&c| c == '.').count();
     let length = check(ragged, None, 0, (0, 0));
-    assert!(length >= cells && length <= cells + cells / 4, "{length} for {cells}");
+    assert!(
+        length >= cells && length <= cells + cells / 4,
+        "{length} for {cells}"
+    );
 }
 
 #[test]
