@@ -63,9 +63,11 @@ const LINKS: [[(usize, usize, usize); 2]; 4] = [
 /// Rounds of territory rebalancing on tour lengths per restart.
 const TOUR_ROUNDS: usize = 16;
 
-/// Tour cells the rounds and the local search may build per restart (fewer rounds and moves
-/// on huge fields), and per unit of the evaluation budget.
+/// Tour cells the rebalancing rounds may build per restart (fewer rounds on huge fields).
 const TOUR_WORK: usize = 16_000_000;
+
+/// Tour cells the local search may build per unit of its evaluation budget, so that tours
+/// of huge territories do not stretch it without end.
 const WORK_PER_EVALUATION: u64 = 1000;
 
 /// The most moves an insertion may add beyond the cells it inserts, while the tour grows
