@@ -44,6 +44,10 @@ pub const MIB: u64 = 1 << 20;
 /// What a job needs besides its mission's arrays: the process's share, the request.
 const BASE_BYTES: u64 = 16 * MIB;
 
+/// The timed lower bound's flow network per (UAV, free cell) pair: two edges of 16 bytes
+/// with their adjacency entries, and the pair's distance in its cell group.
+const TIMED_BYTES_PER_PAIR: u64 = 64;
+
 /// The estimated peak memory of planning `input`, in bytes, from the sizes of the arrays the
 /// planners hold, calibrated on measured peaks (`VmHWM` of `gaswarm plan`, docs/reliability.md):
 /// - every planner: the grid and free-cell graph (64 bytes a cell) and the plan it returns
@@ -54,7 +58,8 @@ const BASE_BYTES: u64 = 16 * MIB;
 /// - the revisit and greedy planners: 32 bytes a pair (distances from every start, the
 ///   bounds, territories and timed routes) and per free cell 128 bytes for the up to four
 ///   restarts of a round that run at once; on maps small enough for the decoder GA, its two
-///   generations of genomes too.
+///   generations of genomes too;
+/// - on missions of up to 2^18 pairs, the timed bound's flow network (64 bytes a pair).
 pub fn memory_estimate(input: &PlanInput) -> u64 {
     let grid = input.mission.grid();
     let n_cells = (grid.height() * grid.width()) as u64;
@@ -79,9 +84,16 @@ pub fn memory_estimate(input: &PlanInput) -> u64 {
             (32 * pairs + 128 * n_free).saturating_add(decoder)
         }
     };
+    // The timed bound's flow network, on missions small enough for it.
+    let timed = if pairs <= crate::plan::model::bounds::TIMED_MAX_PAIRS as u64 {
+        TIMED_BYTES_PER_PAIR * pairs
+    } else {
+        0
+    };
     BASE_BYTES
         .saturating_add(64 * n_cells + 64 * n_free)
         .saturating_add(planner)
+        .saturating_add(timed)
 }
 
 impl Default for Limits {
