@@ -244,6 +244,19 @@ impl SearchBuffers {
         passable: impl Fn(u32) -> bool,
         goal: impl Fn(u32) -> bool,
     ) -> Option<u32> {
+        self.nearest_among(table, from, passable, goal, usize::MAX)
+    }
+
+    /// [`SearchBuffers::nearest`], giving up (`None`) once the search has reached
+    /// `max_reached` cells without finding one.
+    pub(crate) fn nearest_among(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        passable: impl Fn(u32) -> bool,
+        goal: impl Fn(u32) -> bool,
+        max_reached: usize,
+    ) -> Option<u32> {
         let stamp = self.begin(table.n_free());
         self.queue.push(from);
         self.seen[from as usize] = stamp;
@@ -261,6 +274,9 @@ impl SearchBuffers {
                     return Some(next);
                 }
                 self.queue.push(next);
+                if self.queue.len() >= max_reached {
+                    return None;
+                }
             }
         }
         None
@@ -343,7 +359,20 @@ impl SearchBuffers {
         passable: impl Fn(u32) -> bool,
         goal: impl Fn(u32) -> bool,
     ) -> Option<Vec<u32>> {
-        let found = self.nearest(table, from, passable, goal)?;
+        self.path_to_nearest_among(table, from, passable, goal, usize::MAX)
+    }
+
+    /// [`SearchBuffers::path_to_nearest`] within the first `max_reached` cells the search
+    /// reaches (see [`SearchBuffers::nearest_among`]).
+    pub(crate) fn path_to_nearest_among(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        passable: impl Fn(u32) -> bool,
+        goal: impl Fn(u32) -> bool,
+        max_reached: usize,
+    ) -> Option<Vec<u32>> {
+        let found = self.nearest_among(table, from, passable, goal, max_reached)?;
         let mut path = Vec::new();
         self.trace_into(from, found, &mut path);
         Some(path)

@@ -45,6 +45,11 @@ const STALL_EPOCHS: u32 = 16;
 /// See `STALL_EPOCHS`.
 const STALL_CELLS: usize = 1024;
 
+/// A search for a cell to step aside to, or for a way round a blocker, gives up after
+/// reaching this many cells: on a large field a blocked UAV would otherwise search the
+/// whole field every epoch it waits (the same answers on fields of up to this many cells).
+const DETOUR_CELLS: usize = 4096;
+
 /// What to time.
 pub(super) struct Flight<'r> {
     /// Dense start cell of each UAV.
@@ -287,11 +292,12 @@ fn step_aside(
         .chain(uavs[keeper].queue.iter().copied().take(KEEP_CLEAR))
         .collect();
     let from = uavs[yielder].position;
-    let Some(detour) = search.path_to_nearest(
+    let Some(detour) = search.path_to_nearest_among(
         table,
         from,
         |cell| cell == from || occupant[cell as usize] == NOBODY,
         |cell| occupant[cell as usize] == NOBODY && !keep_clear.contains(&cell),
+        DETOUR_CELLS,
     ) else {
         return false;
     };
@@ -326,9 +332,13 @@ fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32], search: &mut Se
         return;
     };
     let target = state.queue[rejoin];
-    if let Some(path) = search.shortest_path(table, state.position, target, |cell| {
-        occupant[cell as usize] == NOBODY
-    }) {
+    if let Some(path) = search.path_to_nearest_among(
+        table,
+        state.position,
+        |cell| occupant[cell as usize] == NOBODY,
+        |cell| cell == target,
+        DETOUR_CELLS,
+    ) {
         let rest: Vec<u32> = state.queue.iter().skip(rejoin + 1).copied().collect();
         state.queue = path.into_iter().chain(rest).collect();
         state.waited = 0;
