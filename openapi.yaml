@@ -658,6 +658,29 @@ components:
           minimum: 0
           maximum: 16
           default: 0
+        sortie_epochs:
+          description: 'Battery limits: the most epochs one sortie may last, take-off to landing, for every UAV (a number) or per UAV (a list, one per UAV). Each UAV flies as many sorties from its start as it needs, each starting and ending on its start, and the makespan is the last landing. A UAV that cannot reach some cell of its region and come back within one sortie answers 422 naming this field and the cell. Revisit and greedy planners; the paper planner answers 422 naming this field.'
+          oneOf:
+            - { type: integer, minimum: 2, maximum: 1000000 }
+            - { type: array, minItems: 1, items: { type: integer, minimum: 2, maximum: 1000000 } }
+          examples: [120, [120, 90]]
+        swap_epochs:
+          description: 'Battery limits: the fewest epochs a UAV stays on its start between two sorties to change its battery (default 0). Needs `sortie_epochs` or `endurance_s`.'
+          type: integer
+          minimum: 0
+          maximum: 1000000
+        endurance_s:
+          description: '`sortie_epochs` in seconds, for a georeferenced mission (`geo` or `field`): an epoch is the time to fly one cell at the mission''s speed; rounded down to whole epochs. Without a georeference, or given with a `sortie_epochs` that differs, 422 naming this field.'
+          type: number
+          exclusiveMinimum: 0
+          maximum: 604800
+          examples: [1200]
+        swap_s:
+          description: '`swap_epochs` in seconds, for a georeferenced mission; rounded up to whole epochs. Without a georeference, or given with a `swap_epochs` that differs, 422 naming this field.'
+          type: number
+          minimum: 0
+          maximum: 604800
+          examples: [120]
         time_limit_s:
           description: 'The search ends after this many seconds with the best plan found: the job succeeds with stop reason `time_limit`. At most the server''s `--max-time-limit` (1 h by default), else 422 naming `time_limit_s`. The job''s wall-time limit (`--job-timeout`) still applies. A run a shutdown interrupted gets the whole limit again when it restarts.'
           type: number
@@ -975,6 +998,15 @@ components:
                 one new cell per move: at least the count and distance bounds, and above
                 them where UAVs start crowded together. Absent from plans stored before
                 this bound existed.
+            sortie:
+              type: integer
+              minimum: 0
+              description: >-
+                With battery limits, the first epoch by which the UAVs can have visited
+                every cell when a sortie of L epochs visits at most L - 2r + 1 new cells r
+                or more moves from its start, the cells nearer than r at most once in all,
+                and sorties last at most the endurance with the swap between them; 0
+                without battery limits.
         optimal: { type: boolean }
         coverage: { type: number, minimum: 0, maximum: 1 }
         gap_percent: { oneOf: [{ type: number }, { type: 'null' }] }
@@ -991,6 +1023,14 @@ components:
           items: { type: integer, minimum: 1 }
         separation_epochs:
           description: The plan's separation k in epochs; no UAV is in a cell another UAV was in within the last k epochs.
+          type: integer
+          minimum: 0
+        sortie_epochs:
+          description: With battery limits, the most epochs one sortie may last, one for every UAV or one per UAV; absent without.
+          type: array
+          items: { type: integer, minimum: 2 }
+        swap_epochs:
+          description: With battery limits, the fewest epochs on the ground between two sorties; absent without.
           type: integer
           minimum: 0
         stats:
@@ -1047,6 +1087,14 @@ components:
           description: cells[t] is the UAV's cell at epoch t; a wait repeats the cell.
           type: array
           items: { $ref: '#/components/schemas/Cell' }
+        sorties:
+          description: 'With battery limits, the UAV''s sorties in order as [first_epoch, last_epoch]: it is on its start at both ends, off its start only inside a sortie, and on its start changing its battery between two. Absent without battery limits.'
+          type: array
+          items:
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: { type: integer, minimum: 0 }
     Problem:
       description: An RFC 9457 problem.
       type: object

@@ -66,6 +66,14 @@ pub(crate) struct PlanArgs {
     #[arg(long, value_name = "K", default_value_t = 0,
           value_parser = clap::value_parser!(u32).range(0..=i64::from(gaswarm::plan::MAX_SEPARATION)))]
     pub separation_epochs: u32,
+    /// Battery limits: the most epochs one sortie may last, take-off to landing; one number
+    /// for every UAV, or a comma-separated list with one per UAV (revisit and greedy
+    /// planners). Each UAV flies as many sorties from its start as it needs.
+    #[arg(long, value_name = "N[,N...]", value_delimiter = ',')]
+    pub sortie_epochs: Vec<u32>,
+    /// Battery limits: the fewest epochs a UAV stays on its start between two sorties.
+    #[arg(long, value_name = "N", requires = "sortie_epochs")]
+    pub swap_epochs: Option<u32>,
     #[command(flatten)]
     pub revisit: RevisitArgs,
     /// End the search after this many seconds with the best plan found (stop reason
@@ -96,6 +104,13 @@ impl PlanArgs {
             .context("--uav-speed")?
             .with_separation(self.separation_epochs)
             .context("--separation-epochs")?;
+        let options = if self.sortie_epochs.is_empty() {
+            options
+        } else {
+            options
+                .with_sorties(self.sortie_epochs.clone(), self.swap_epochs.unwrap_or(0))
+                .context("--sortie-epochs")?
+        };
         let settings = Settings::new(
             mission,
             self.planner,

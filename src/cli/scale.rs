@@ -39,6 +39,14 @@ pub(crate) struct ScaleArgs {
     /// nearest, by flight, the free cell nearest the middle of the top border).
     #[arg(long, value_enum, default_value_t = Starts::Border)]
     pub starts: Starts,
+    /// Battery-limited sorties: each field is first planned with return to start, and its
+    /// UAVs then get an endurance of this share of that single-sortie makespan (at least
+    /// the round trip to their farthest cell).
+    #[arg(long, value_name = "SHARE")]
+    pub sortie_fraction: Option<f64>,
+    /// With --sortie-fraction: the battery swap, in epochs.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "sortie_fraction")]
+    pub sortie_swap: u32,
     /// Output directory for scale.md, scale.csv and the plots against free cells,
     /// scale.svg (time to plan) and scale-gap.svg (gap to the lower bound).
     #[arg(long, default_value = DEFAULT_OUT_DIR)]
@@ -106,10 +114,14 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
                         std::fs::write(format!("{dir}/field-{size}-{n_uavs}-{field}.txt"), text);
                 }
                 let mission = Mission::new(grid, n_uavs, &starts).context("random mission")?;
+                let options = match args.sortie_fraction {
+                    Some(share) => sortie_options(&mission, args, share)?,
+                    None => PlanOptions::default(),
+                };
                 let settings = Settings::new(
                     &mission,
                     args.planner,
-                    PlanOptions::default(),
+                    options,
                     GaConfig::default(),
                     args.revisit.config()?,
                 )?;
@@ -157,19 +169,50 @@ pub(crate) fn run(args: &ScaleArgs) -> Result<()> {
     Ok(())
 }
 
+/// Battery limits for `mission`: an endurance of `share` of its single-sortie makespan
+/// (planned with return to start), at least the longest round trip any UAV needs.
+fn sortie_options(mission: &Mission, args: &ScaleArgs, share: f64) -> Result<PlanOptions> {
+    let single = Settings::new(
+        mission,
+        args.planner,
+        PlanOptions::new(true, Vec::new())?,
+        GaConfig::default(),
+        args.revisit.config()?,
+    )?;
+    let makespan = solve(mission, &single, &AtomicBool::new(false), |_| {}).epochs;
+    let mut endurance = ((f64::from(makespan) * share).floor() as u32).max(2);
+    // The shortest endurance that still reaches every cell, as the settings check it.
+    while let Err(gaswarm::plan::OptionsError::SortieReach { needed, .. }) = Settings::new(
+        mission,
+        args.planner,
+        PlanOptions::default().with_sorties(vec![endurance], args.sortie_swap)?,
+        GaConfig::default(),
+        args.revisit.config()?,
+    ) {
+        endurance = u32::try_from(needed).unwrap_or(u32::MAX);
+    }
+    eprintln!("single-sortie makespan {makespan}, endurance {endurance}");
+    Ok(PlanOptions::default().with_sorties(vec![endurance], args.sortie_swap)?)
+}
+
 fn gap(row: &Row) -> f64 {
     100.0 * (f64::from(row.epochs) - f64::from(row.lower)) / f64::from(row.lower.max(1))
 }
 
 fn markdown(rows: &[Row], args: &ScaleArgs) -> String {
     let mut text = format!(
-        "{} planner on random fields ({} per size and UAV count), {}, {} threads.\n\n\
+        "{} planner on random fields ({} per size and UAV count), {}{}, {} threads.\n\n\
          | field | UAVs | fields | free cells (mean) | lower bound (mean) | epochs (mean) | \
          gap % mean / max | covered | s to plan mean / max | CPU s mean | peak MiB max |\n\
          |---|---|---|---|---|---|---|---|---|---|---|\n",
         args.planner.name(),
         args.fields,
         args.starts.describe(),
+        args.sortie_fraction.map_or_else(String::new, |share| format!(
+            ", battery-limited sorties (endurance {share} of the single-sortie makespan, a swap \
+             of {} epochs)",
+            args.sortie_swap
+        )),
         rayon::current_num_threads()
     );
     for &size in &args.sizes {

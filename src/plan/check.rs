@@ -6,7 +6,7 @@
 
 use std::collections::{HashMap, HashSet};
 
-use super::model::{Cell, Mission, Plan, PlanOptions, Rules};
+use super::model::{Cell, Mission, Plan, PlanOptions, Rules, Trajectory};
 
 /// The first rule a plan breaks.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -87,6 +87,44 @@ pub enum Violation {
         start: Cell,
         found: Cell,
     },
+    #[error("UAV {uav} lists sorties, but the plan has no sortie limits")]
+    SortiesWithoutLimits { uav: usize },
+    #[error(
+        "sortie {sortie} of UAV {uav} runs from epoch {first} to {last}, which is not after \
+         the previous one and within the plan"
+    )]
+    SortieOrder {
+        uav: usize,
+        sortie: usize,
+        first: u32,
+        last: u32,
+    },
+    #[error("UAV {uav} is at {found} at epoch {epoch}, an end of its sortie {sortie}, not on its start")]
+    SortieAway {
+        uav: usize,
+        sortie: usize,
+        epoch: u32,
+        found: Cell,
+    },
+    #[error("sortie {sortie} of UAV {uav} lasts {epochs} epochs; its endurance is {endurance}")]
+    SortieTooLong {
+        uav: usize,
+        sortie: usize,
+        epochs: u32,
+        endurance: u32,
+    },
+    #[error(
+        "UAV {uav} is on the ground {epochs} epochs before its sortie {sortie}; a battery swap \
+         takes {swap}"
+    )]
+    SwapTooShort {
+        uav: usize,
+        sortie: usize,
+        epochs: u32,
+        swap: u32,
+    },
+    #[error("UAV {uav} is off its start at {cell} at epoch {epoch}, outside its sorties")]
+    OffHome { uav: usize, epoch: usize, cell: Cell },
     #[error("the plan claims {claimed} but the trajectories give {actual}")]
     Claim { claimed: String, actual: String },
 }
@@ -270,10 +308,11 @@ pub fn check_plan(mission: &Mission, plan: &Plan) -> Result<Report, Violation> {
             format!("covered = {}", report.covered_at.is_some()),
         ));
     }
-    // With return to start the flight back comes after coverage.
+    check_sorties(mission, &plan.options, &plan.trajectories)?;
+    // With return to start (or sorties) the flight back comes after coverage.
     if let Some(at) = report.covered_at
         && (at > plan.epochs as usize
-            || (at != plan.epochs as usize && !plan.options.return_to_start()))
+            || (at != plan.epochs as usize && !plan.options.ends_home()))
     {
         return Err(claim(
             format!("coverage at epoch {}", plan.epochs),
@@ -293,6 +332,87 @@ pub fn check_plan(mission: &Mission, plan: &Plan) -> Result<Report, Violation> {
         ));
     }
     Ok(report)
+}
+
+/// Checks each UAV's listed sorties against its cells and the plan's battery limits: every
+/// sortie begins and ends on the UAV's start, lasts at most its endurance, follows the one
+/// before after at least the swap, and the UAV is off its start only inside a sortie. The
+/// trajectories are already checked to have the same length.
+///
+/// # Errors
+/// The first [`Violation`], UAV by UAV.
+fn check_sorties(
+    mission: &Mission,
+    options: &PlanOptions,
+    trajectories: &[Trajectory],
+) -> Result<(), Violation> {
+    let Some(limits) = options.sorties() else {
+        return match trajectories.iter().find(|t| !t.sorties.is_empty()) {
+            Some(t) => Err(Violation::SortiesWithoutLimits { uav: t.uav }),
+            None => Ok(()),
+        };
+    };
+    for (uav, trajectory) in trajectories.iter().enumerate() {
+        let home = mission.starts()[uav];
+        let cells = &trajectory.cells;
+        let length = cells.len() as u64;
+        let endurance = limits.endurance(uav);
+        let mut inside = vec![false; cells.len()];
+        let mut previous_last: Option<u32> = None;
+        for (sortie, span) in trajectory.sorties.iter().enumerate() {
+            let (first, last) = (span.first, span.last);
+            if first > last
+                || u64::from(last) >= length
+                || previous_last.is_some_and(|previous| first < previous)
+            {
+                return Err(Violation::SortieOrder {
+                    uav,
+                    sortie,
+                    first,
+                    last,
+                });
+            }
+            for epoch in [first, last] {
+                let found = cells[epoch as usize];
+                if found != home {
+                    return Err(Violation::SortieAway {
+                        uav,
+                        sortie,
+                        epoch,
+                        found,
+                    });
+                }
+            }
+            if last - first > endurance {
+                return Err(Violation::SortieTooLong {
+                    uav,
+                    sortie,
+                    epochs: last - first,
+                    endurance,
+                });
+            }
+            if let Some(previous) = previous_last
+                && first - previous < limits.swap()
+            {
+                return Err(Violation::SwapTooShort {
+                    uav,
+                    sortie,
+                    epochs: first - previous,
+                    swap: limits.swap(),
+                });
+            }
+            inside[first as usize..=last as usize].fill(true);
+            previous_last = Some(last);
+        }
+        if let Some(epoch) = (0..cells.len()).find(|&t| cells[t] != home && !inside[t]) {
+            return Err(Violation::OffHome {
+                uav,
+                epoch,
+                cell: cells[epoch],
+            });
+        }
+    }
+    Ok(())
 }
 
 fn claim(claimed: String, actual: String) -> Violation {
@@ -436,5 +556,152 @@ mod tests {
                 assert_eq!(result.is_ok(), ok, "k {k}, enter {enter}: {result:?}");
             }
         }
+    }
+
+    /// Checks one UAV's sorties on the corridor `...` from `(0, 0)` under an endurance and
+    /// a swap (`None`: no battery limits).
+    fn sorties(
+        limits: Option<(u32, u32)>,
+        cells: &[(usize, usize)],
+        spans: &[(u32, u32)],
+    ) -> Result<(), Violation> {
+        let m = mission("...\n", 1);
+        let options = match limits {
+            Some((endurance, swap)) => PlanOptions::default()
+                .with_sorties(vec![endurance], swap)
+                .unwrap(),
+            None => PlanOptions::default(),
+        };
+        let trajectory = Trajectory {
+            uav: 0,
+            cells: path(cells),
+            sorties: spans
+                .iter()
+                .map(|&(first, last)| crate::plan::model::Sortie { first, last })
+                .collect(),
+        };
+        check_sorties(&m, &options, &[trajectory])
+    }
+
+    /// Two sorties: out to the end and back (epochs 0 to 4), a swap of one epoch, out one
+    /// cell and back (5 to 7).
+    const TWO_SORTIES: [(usize, usize); 8] = [
+        (0, 0),
+        (0, 1),
+        (0, 2),
+        (0, 1),
+        (0, 0),
+        (0, 0),
+        (0, 1),
+        (0, 0),
+    ];
+
+    #[test]
+    fn sorties_within_their_limits_pass() {
+        assert_eq!(
+            sorties(Some((4, 1)), &TWO_SORTIES, &[(0, 4), (5, 7)]),
+            Ok(())
+        );
+        // A swap of 0 lets a sortie start in the epoch of the last landing.
+        assert_eq!(
+            sorties(Some((4, 0)), &TWO_SORTIES, &[(0, 4), (4, 7)]),
+            Ok(())
+        );
+    }
+
+    #[test]
+    fn each_sortie_rule_is_caught() {
+        let limits = Some((4, 1));
+        assert_eq!(
+            sorties(Some((3, 1)), &TWO_SORTIES, &[(0, 4), (5, 7)]),
+            Err(Violation::SortieTooLong {
+                uav: 0,
+                sortie: 0,
+                epochs: 4,
+                endurance: 3
+            })
+        );
+        assert_eq!(
+            sorties(Some((4, 2)), &TWO_SORTIES, &[(0, 4), (5, 7)]),
+            Err(Violation::SwapTooShort {
+                uav: 0,
+                sortie: 1,
+                epochs: 1,
+                swap: 2
+            })
+        );
+        assert_eq!(
+            sorties(limits, &TWO_SORTIES, &[(0, 4)]),
+            Err(Violation::OffHome {
+                uav: 0,
+                epoch: 6,
+                cell: Cell::new(0, 1)
+            })
+        );
+        assert_eq!(
+            sorties(limits, &TWO_SORTIES, &[(0, 3), (5, 7)]),
+            Err(Violation::SortieAway {
+                uav: 0,
+                sortie: 0,
+                epoch: 3,
+                found: Cell::new(0, 1)
+            })
+        );
+        assert_eq!(
+            sorties(limits, &TWO_SORTIES, &[(5, 7), (0, 4)]),
+            Err(Violation::SortieOrder {
+                uav: 0,
+                sortie: 1,
+                first: 0,
+                last: 4
+            })
+        );
+        assert_eq!(
+            sorties(limits, &TWO_SORTIES, &[(0, 4), (5, 8)]),
+            Err(Violation::SortieOrder {
+                uav: 0,
+                sortie: 1,
+                first: 5,
+                last: 8
+            })
+        );
+        assert_eq!(
+            sorties(None, &TWO_SORTIES, &[(0, 4), (5, 7)]),
+            Err(Violation::SortiesWithoutLimits { uav: 0 })
+        );
+        // Never back home: the last epoch is off home outside any sortie.
+        assert_eq!(
+            sorties(limits, &[(0, 0), (0, 1), (0, 2)], &[]),
+            Err(Violation::OffHome {
+                uav: 0,
+                epoch: 1,
+                cell: Cell::new(0, 1)
+            })
+        );
+    }
+
+    #[test]
+    fn a_uav_on_its_launch_pad_is_in_the_way_of_the_others() {
+        // UAV 0 waits on its pad cell (0, 1) between sorties; UAV 1 flies through it.
+        let m = Mission::new(
+            Grid::parse("...\n").unwrap(),
+            2,
+            &[Cell::new(0, 1), Cell::new(0, 0)],
+        )
+        .unwrap();
+        let paths = [
+            path(&[(0, 1), (0, 1), (0, 1)]),
+            path(&[(0, 0), (0, 1), (0, 2)]),
+        ];
+        assert_eq!(
+            check_trajectories(&m, Rules::Revisit, &PlanOptions::default(), &paths)
+                .unwrap_err(),
+            Violation::CoLocation {
+                uav: 0,
+                other: 1,
+                epoch: 1,
+                cell: Cell::new(0, 1)
+            }
+        );
     }
 }

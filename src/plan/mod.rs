@@ -21,9 +21,10 @@ pub use model::{grid, mission};
 
 pub use ga::{ConfigError, GaConfig, GaParameters};
 pub use model::{
-    Bounds, Cell, Grid, MAX_PERIOD, MAX_SEPARATION, MAX_TARGET_GAP, Mission, MissionError,
-    OptionsError, ParseError, Plan, PlanOptions, PlanStats, Planner, Progress, Stop, StopReason,
-    TargetGap, TargetGapError, Trajectory,
+    Bounds, Cell, Grid, MAX_PERIOD, MAX_SEPARATION, MAX_SORTIE_EPOCHS, MAX_SWAP_EPOCHS,
+    MAX_TARGET_GAP, MIN_SORTIE_EPOCHS, Mission, MissionError, OptionsError, ParseError, Plan,
+    PlanOptions, PlanStats, Planner, Progress, Sortie, Sorties, Stop, StopReason, TargetGap,
+    TargetGapError, Trajectory,
 };
 pub use paper::plan_paper;
 pub use revisit::{MAX_BUDGET, MAX_RESTARTS, RevisitConfig, RevisitParameters};

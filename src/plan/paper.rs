@@ -43,7 +43,11 @@ pub fn plan_paper(
         trajectories: cells
             .into_iter()
             .enumerate()
-            .map(|(uav, cells)| Trajectory { uav, cells })
+            .map(|(uav, cells)| Trajectory {
+                uav,
+                cells,
+                sorties: Vec::new(),
+            })
             .collect(),
         options: PlanOptions::default(),
         stats: PlanStats {

@@ -24,8 +24,10 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// Settings for `mission`: the options must fit its UAVs (no more speeds than UAVs) and
-    /// the planner (the paper planner flies neither home nor at other speeds).
+    /// Settings for `mission`: the options must fit its UAVs (no more speeds than UAVs, one
+    /// sortie limit for all or one per UAV), the planner (the paper planner flies neither
+    /// home, nor sorties, nor at other speeds), and the map (every UAV can fly to each cell
+    /// of its region and back within one sortie).
     ///
     /// # Errors
     /// An [`OptionsError`] naming the option at fault.
@@ -37,6 +39,7 @@ impl Settings {
         revisit: RevisitConfig,
     ) -> Result<Settings, OptionsError> {
         options.fit(mission.n_uavs(), planner)?;
+        options.fit_sorties(mission)?;
         Ok(Settings {
             planner,
             options,

@@ -654,3 +654,206 @@ fn every_planner_stops_within_its_target_gap() {
         }
     }
 }
+
+/// Battery-limited sorties on a mission: the endurance `fraction` of the way between the
+/// shortest sortie every UAV can fly (to its farthest cell and back) and twice that.
+fn sortie_settings(mission: &Mission, planner: Planner, extra: u32, swap: u32) -> Settings {
+    let grid = mission.grid();
+    let table = MoveTable::new(grid);
+    let farthest = mission
+        .starts()
+        .iter()
+        .map(|&start| {
+            let start = table.dense_of(grid.index(start)).unwrap() as u32;
+            distances(&table, &[start])
+                .into_iter()
+                .filter(|&d| d != UNREACHABLE)
+                .max()
+                .unwrap_or(0)
+        })
+        .max()
+        .unwrap_or(1);
+    let endurance = (2 * farthest).max(2) + extra;
+    let options = PlanOptions::default()
+        .with_sorties(vec![endurance], swap)
+        .unwrap();
+    Settings::new(
+        mission,
+        planner,
+        options,
+        GaConfig::default(),
+        revisit(RevisitParameters {
+            restarts: 4,
+            budget: 200,
+            ..RevisitParameters::default()
+        }),
+    )
+    .unwrap()
+}
+
+#[test]
+fn sortie_plans_on_random_fields_pass_the_checker() {
+    for seed in 0..6u64 {
+        let grid = generate::random_field(14, 18, 0.15, seed);
+        let pad = seed % 2 == 1;
+        let n_uavs = 2 + seed as usize % 3;
+        let starts = if pad {
+            generate::pad_starts(&grid, n_uavs, generate::top_middle(&grid))
+        } else {
+            generate::spread_starts(&grid, n_uavs)
+        };
+        let mission = Mission::new(grid, n_uavs, &starts).unwrap();
+        for planner in [Planner::Revisit, Planner::Greedy] {
+            for (extra, swap) in [(0, 0), (6, 3), (30, 10)] {
+                let settings = sortie_settings(&mission, planner, extra, swap);
+                let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
+                check_plan(&mission, &plan)
+                    .unwrap_or_else(|v| panic!("seed {seed}, {planner:?}, +{extra}/{swap}: {v}"));
+                assert!(
+                    plan.covered,
+                    "seed {seed}, pad {pad}, {planner:?}, +{extra}/{swap}: {:?}",
+                    plan.note
+                );
+                assert!(plan.epochs >= plan.bounds.sortie && plan.bounds.sortie > 0);
+                let limits = plan.options.sorties().unwrap();
+                for t in &plan.trajectories {
+                    assert!(t.sorties.iter().all(|s| s.epochs() <= limits.endurance(t.uav)));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_short_battery_needs_several_sorties_and_the_plan_says_so() {
+    let grid = generate::random_field(16, 16, 0.1, 2);
+    let starts = generate::spread_starts(&grid, 2);
+    let mission = Mission::new(grid, 2, &starts).unwrap();
+    let settings = sortie_settings(&mission, Planner::Revisit, 4, 5);
+    let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
+    check_plan(&mission, &plan).unwrap();
+    assert!(plan.covered);
+    assert!(plan.trajectories.iter().all(|t| t.sorties.len() >= 2));
+    // Every UAV ends its last sortie on its start, and the plan ends with the last landing.
+    let last = plan
+        .trajectories
+        .iter()
+        .filter_map(|t| t.sorties.last())
+        .map(|s| s.last)
+        .max();
+    assert_eq!(last, Some(plan.epochs));
+}
+
+#[test]
+fn sortie_plans_are_the_same_on_any_number_of_threads() {
+    let grid = generate::random_field(20, 20, 0.1, 4);
+    let starts = generate::pad_starts(&grid, 3, generate::top_middle(&grid));
+    let mission = Mission::new(grid, 3, &starts).unwrap();
+    let settings = sortie_settings(&mission, Planner::Revisit, 10, 4);
+    let on = |threads| {
+        crate::pool(Some(threads))
+            .unwrap()
+            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}))
+    };
+    let one = on(1);
+    check_plan(&mission, &one).unwrap();
+    for threads in 2..=4 {
+        assert_eq!(one, on(threads), "{threads} threads");
+    }
+}
+
+#[test]
+fn the_paper_planner_refuses_sorties_and_an_unreachable_cell_is_named() {
+    let mission = open_mission(6, 1);
+    let options = PlanOptions::default().with_sorties(vec![40], 0).unwrap();
+    let err = Settings::new(
+        &mission,
+        Planner::Paper,
+        options.clone(),
+        GaConfig::default(),
+        RevisitConfig::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(err, OptionsError::Unsupported { .. }), "{err}");
+    // The farthest cell is `far` moves away: `2 far` epochs there and back.
+    let home = mission.starts()[0];
+    let far = mission
+        .grid()
+        .free_cells()
+        .map(|c| c.manhattan(home))
+        .max()
+        .unwrap() as u32;
+    let first_far = mission
+        .grid()
+        .free_cells()
+        .find(|c| c.manhattan(home) as u32 == far)
+        .unwrap();
+    let fits = |endurance: u32| {
+        Settings::new(
+            &mission,
+            Planner::Revisit,
+            PlanOptions::default()
+                .with_sorties(vec![endurance], 0)
+                .unwrap(),
+            GaConfig::default(),
+            RevisitConfig::default(),
+        )
+    };
+    assert_eq!(
+        fits(2 * far - 1).unwrap_err(),
+        OptionsError::SortieReach {
+            uav: 0,
+            cell: first_far,
+            endurance: 2 * far - 1,
+            needed: u64::from(2 * far)
+        }
+    );
+    assert!(fits(2 * far).is_ok());
+    let two = PlanOptions::default().with_sorties(vec![30, 30], 0).unwrap();
+    assert!(matches!(
+        Settings::new(
+            &mission,
+            Planner::Greedy,
+            two,
+            GaConfig::default(),
+            RevisitConfig::default()
+        ),
+        Err(OptionsError::SortieCount {
+            given: 2,
+            n_uavs: 1
+        })
+    ));
+}
+
+#[test]
+fn the_sortie_bound_is_exact_on_a_corridor_flown_from_its_middle() {
+    // Home in the middle of a corridor of 2a + 1 cells, an endurance of 2a: each side takes
+    // its own sortie of 2a epochs, with the swap between them, and no plan does better.
+    for (a, swap) in [(2usize, 3u32), (3, 0), (4, 7)] {
+        let grid = Grid::parse(&".".repeat(2 * a + 1)).unwrap();
+        let mission = Mission::new(grid, 1, &[Cell::new(0, a)]).unwrap();
+        let options = PlanOptions::default()
+            .with_sorties(vec![2 * a as u32], swap)
+            .unwrap();
+        let bounds = Bounds::with_options(&mission, &options);
+        let optimum = 4 * a as u32 + swap;
+        assert_eq!(bounds.sortie, optimum, "a {a}, swap {swap}");
+        let settings = Settings::new(
+            &mission,
+            Planner::Revisit,
+            options,
+            GaConfig::default(),
+            RevisitConfig::default(),
+        )
+        .unwrap();
+        let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
+        check_plan(&mission, &plan).unwrap();
+        assert_eq!(plan.epochs, optimum);
+        assert!(plan.optimal());
+    }
+    // From its end, one sortie out and back covers it: the bound allows exactly that.
+    let grid = Grid::parse("....").unwrap();
+    let mission = Mission::new(grid, 1, &[Cell::new(0, 0)]).unwrap();
+    let options = PlanOptions::default().with_sorties(vec![6], 9).unwrap();
+    assert_eq!(Bounds::with_options(&mission, &options).sortie, 6);
+}

@@ -46,6 +46,13 @@ pub struct PlanView {
     /// the last `k` epochs (0: never two in one cell, no swaps).
     #[serde(default)]
     pub separation_epochs: u32,
+    /// With battery limits: the most epochs one sortie may last, one for all UAVs or one per
+    /// UAV; empty without.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sortie_epochs: Vec<u32>,
+    /// With battery limits: the fewest epochs on the ground between two sorties.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swap_epochs: Option<u32>,
     pub stats: StatsView,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
@@ -100,6 +107,9 @@ pub struct BoundsView {
     /// Absent from plans stored before the release bound existed.
     #[serde(default)]
     pub release: u32,
+    /// The sortie bound; 0 without battery limits.
+    #[serde(default)]
+    pub sortie: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -109,6 +119,10 @@ pub struct UavPathView {
     pub start: CellView,
     /// `cells[t]` is the UAV's cell at epoch `t`; a wait repeats the cell.
     pub cells: Vec<CellView>,
+    /// With battery limits: its sorties as `[first_epoch, last_epoch]`, on its start at both
+    /// ends; between them it is on its start changing its battery.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sorties: Vec<[u32; 2]>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -164,6 +178,7 @@ impl PlanView {
                 parity: plan.bounds.parity,
                 reach: plan.bounds.reach,
                 release: plan.bounds.release,
+                sortie: plan.bounds.sortie,
             },
             optimal: plan.optimal(),
             coverage: plan.coverage(),
@@ -176,6 +191,7 @@ impl PlanView {
                     uav: t.uav,
                     start: cell_view(t.cells[0]),
                     cells: t.cells.iter().copied().map(cell_view).collect(),
+                    sorties: t.sorties.iter().map(|s| [s.first, s.last]).collect(),
                 })
                 .collect(),
             return_to_start: plan.options.return_to_start(),
@@ -183,6 +199,12 @@ impl PlanView {
                 .map(|uav| plan.options.period(uav))
                 .collect(),
             separation_epochs: plan.options.separation(),
+            sortie_epochs: plan
+                .options
+                .sorties()
+                .map(|limits| limits.endurances().to_vec())
+                .unwrap_or_default(),
+            swap_epochs: plan.options.sorties().map(|limits| limits.swap()),
             stats: StatsView {
                 generations: plan.stats.generations,
                 best_generation: plan.stats.best_generation,
@@ -208,6 +230,10 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
         .ok_or_else(|| format!("unknown planner {:?}", view.planner))?;
     let options = PlanOptions::new(view.return_to_start, view.periods.clone())
         .and_then(|options| options.with_separation(view.separation_epochs))
+        .and_then(|options| match view.swap_epochs {
+            Some(swap) => options.with_sorties(view.sortie_epochs.clone(), swap),
+            None => Ok(options),
+        })
         .map_err(|err| err.to_string())?;
     Ok(Plan {
         planner,
@@ -219,6 +245,7 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
             parity: view.bounds.parity,
             reach: view.bounds.reach,
             release: view.bounds.release,
+            sortie: view.bounds.sortie,
             lower: view.lower_bound,
         },
         unvisited: view.unvisited.iter().copied().map(cell_from_view).collect(),
@@ -229,6 +256,11 @@ pub fn plan_from_view(view: &PlanView, n_free: usize) -> Result<Plan, String> {
             .map(|path| crate::plan::Trajectory {
                 uav: path.uav,
                 cells: path.cells.iter().copied().map(cell_from_view).collect(),
+                sorties: path
+                    .sorties
+                    .iter()
+                    .map(|&[first, last]| crate::plan::Sortie { first, last })
+                    .collect(),
             })
             .collect(),
         options,

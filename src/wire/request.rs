@@ -76,6 +76,36 @@ pub struct CreateJobRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub separation_epochs: Option<u32>,
+    /// Battery limits: the most epochs one sortie may last, take-off to landing, for all
+    /// UAVs (a number) or per UAV (a list). The revisit and greedy planners.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub sortie_epochs: Option<SortieEpochsView>,
+    /// Battery limits: the fewest epochs on the ground between two sorties (default 0).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub swap_epochs: Option<u32>,
+    /// `sortie_epochs` in seconds, for a georeferenced mission (`geo` or `field`): one
+    /// epoch is one cell at the mission's speed; rounded down to whole epochs.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub endurance_s: Option<f64>,
+    /// `swap_epochs` in seconds, for a georeferenced mission; rounded up to whole epochs.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub swap_s: Option<f64>,
     /// The search ends at this many seconds with the best plan found (stop reason
     /// `time_limit`); at most the server's `--max-time-limit`.
     #[serde(
@@ -169,6 +199,26 @@ where
 {
     T::deserialize(deserializer).map(Some)
 }
+
+/// A request's `sortie_epochs`: one limit for all UAVs, or one per UAV.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum SortieEpochsView {
+    All(u32),
+    Each(Vec<u32>),
+}
+
+impl SortieEpochsView {
+    fn limits(&self) -> Vec<u32> {
+        match self {
+            SortieEpochsView::All(epochs) => vec![*epochs],
+            SortieEpochsView::Each(each) => each.clone(),
+        }
+    }
+}
+
+/// The longest accepted `endurance_s` or `swap_s`: a week.
+const MAX_SORTIE_S: f64 = 7.0 * 24.0 * 3600.0;
 
 /// The planner of a mission that names none: the revisit planner, which covers every
 /// connected map and matches or beats the paper planner's epochs on all the paper's maps.
@@ -486,6 +536,36 @@ impl CreateJobRequest {
             .map_err(|err| InputError::at(FieldPath::new("speeds"), err))?
             .with_separation(separation)
             .map_err(|err| InputError::at(FieldPath::new("separation_epochs"), err))?;
+        let epoch_s = placed
+            .geo
+            .as_ref()
+            .map(|geo| geo.cell_size_m() / flight.speed_m_s());
+        let sorties = self.sortie_limits(epoch_s)?;
+        // The field a sortie error names: the one the limits came from.
+        let sortie_field = if self.sortie_epochs.is_some() {
+            "sortie_epochs"
+        } else {
+            "endurance_s"
+        };
+        let swap_field = if self.swap_epochs.is_some() || self.swap_s.is_none() {
+            "swap_epochs"
+        } else {
+            "swap_s"
+        };
+        let options = match sorties {
+            Some((endurance, swap)) => {
+                options
+                    .with_sorties(endurance, swap)
+                    .map_err(|err| match err {
+                        OptionsError::SwapEpochs { .. } => {
+                            InputError::at(FieldPath::new(swap_field), err)
+                        }
+                        _ => InputError::at(FieldPath::new(sortie_field), err),
+                    })?
+            }
+            None => options,
+        };
+        let has_sorties = options.sorties().is_some();
         let revisit = self.revisit.config()?;
         let settings =
             Settings::new(&mission, planner, options, config, revisit).map_err(|err| {
@@ -493,6 +573,11 @@ impl CreateJobRequest {
                 let field = match err {
                     OptionsError::TooManyPeriods { .. } | OptionsError::Period { .. } => "speeds",
                     OptionsError::Separation { .. } => "separation_epochs",
+                    OptionsError::SortieEpochs { .. }
+                    | OptionsError::SortieCount { .. }
+                    | OptionsError::SortieReach { .. } => sortie_field,
+                    OptionsError::SwapEpochs { .. } => swap_field,
+                    OptionsError::Unsupported { .. } if has_sorties => sortie_field,
                     OptionsError::Unsupported { .. } if return_to_start => "return_to_start",
                     OptionsError::Unsupported { .. } if separation > 0 => "separation_epochs",
                     OptionsError::Unsupported { .. } => "speeds",
@@ -552,6 +637,96 @@ impl CreateJobRequest {
             flight,
             time_limit,
         })
+    }
+}
+
+impl CreateJobRequest {
+    /// The battery limits, `(endurance per UAV or for all, swap)` in epochs, from
+    /// `sortie_epochs` and `swap_epochs`, or `endurance_s` and `swap_s` through `epoch_s`,
+    /// the seconds an epoch lasts in a georeferenced mission; `None` without limits.
+    ///
+    /// # Errors
+    /// An [`InputError`] naming the field: seconds without a georeference or out of range,
+    /// epochs and seconds that disagree, a swap without an endurance.
+    fn sortie_limits(&self, epoch_s: Option<f64>) -> Result<Option<(Vec<u32>, u32)>, InputError> {
+        let seconds = |name: &'static str, value: f64| -> Result<f64, InputError> {
+            let Some(epoch_s) = epoch_s else {
+                return Err(InputError::at(
+                    FieldPath::new(name),
+                    "needs a georeferenced mission (geo or field), which gives the cell size \
+                     and speed; give epochs instead",
+                ));
+            };
+            if !(value.is_finite() && value > 0.0 && value <= MAX_SORTIE_S) {
+                return Err(InputError::at(
+                    FieldPath::new(name),
+                    format!(
+                        "must be a number of seconds above 0 and at most {MAX_SORTIE_S}, got \
+                         {value}"
+                    ),
+                ));
+            }
+            // A hair of tolerance so that a whole number of epochs given in seconds stays whole.
+            Ok(value / epoch_s)
+        };
+        let from_seconds = self
+            .endurance_s
+            .map(|value| seconds("endurance_s", value))
+            .transpose()?
+            .map(|epochs| (epochs + 1e-9).floor().min(f64::from(u32::MAX)) as u32);
+        let endurance = match (&self.sortie_epochs, from_seconds) {
+            (Some(given), Some(epochs)) => {
+                let given = given.limits();
+                if given.iter().any(|&e| e != epochs) {
+                    return Err(InputError::at(
+                        FieldPath::new("endurance_s"),
+                        format!(
+                            "is {epochs} epochs at the mission's speed, but sortie_epochs gives \
+                             {given:?}; give one of them"
+                        ),
+                    ));
+                }
+                Some(given)
+            }
+            (Some(given), None) => Some(given.limits()),
+            (None, Some(epochs)) => Some(vec![epochs]),
+            (None, None) => None,
+        };
+        let swap_from_seconds = self
+            .swap_s
+            .map(|value| {
+                if value == 0.0 {
+                    Ok(0.0)
+                } else {
+                    seconds("swap_s", value)
+                }
+            })
+            .transpose()?
+            .map(|epochs| (epochs - 1e-9).ceil().clamp(0.0, f64::from(u32::MAX)) as u32);
+        let swap = match (self.swap_epochs, swap_from_seconds) {
+            (Some(given), Some(epochs)) if given != epochs => {
+                return Err(InputError::at(
+                    FieldPath::new("swap_s"),
+                    format!(
+                        "is {epochs} epochs at the mission's speed, but swap_epochs gives \
+                         {given}; give one of them"
+                    ),
+                ));
+            }
+            (given, from_seconds) => given.or(from_seconds),
+        };
+        match (endurance, swap) {
+            (Some(endurance), swap) => Ok(Some((endurance, swap.unwrap_or(0)))),
+            (None, Some(_)) => Err(InputError::at(
+                FieldPath::new(if self.swap_epochs.is_some() {
+                    "swap_epochs"
+                } else {
+                    "swap_s"
+                }),
+                "a battery swap needs a sortie limit (sortie_epochs or endurance_s)",
+            )),
+            (None, None) => Ok(None),
+        }
     }
 }
 

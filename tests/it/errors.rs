@@ -4,6 +4,11 @@ use serde_json::{Value, json};
 
 use crate::helpers::{assert_problem, small_mission, spawn_app};
 
+/// A georeference of 10 m cells flown at 4 m/s: 2.5 s an epoch.
+fn geo() -> Value {
+    json!({ "origin": { "lat": 47.3977, "lon": 8.5456 }, "cell_size_m": 10, "altitude_m": 25, "speed_m_s": 4 })
+}
+
 fn mission(patch: impl FnOnce(&mut Value)) -> Value {
     let mut mission = json!({
         "map": { "rows": ["....", ".#..", "...."] },
@@ -193,6 +198,82 @@ async fn bad_missions_get_a_problem_that_names_the_field() {
             mission(|m| m["speeds"] = json!([1, 1, 1, 1, 1, 1, 1, 1, 1])),
             422,
             "speeds",
+        ),
+        (
+            "sorties with the paper planner",
+            mission(|m| {
+                m["planner"] = json!("paper");
+                m["sortie_epochs"] = json!(40);
+            }),
+            422,
+            "sortie_epochs",
+        ),
+        (
+            "a sortie too short to reach a cell and come back",
+            mission(|m| m["sortie_epochs"] = json!(3)),
+            422,
+            "sortie_epochs",
+        ),
+        (
+            "a sortie of one epoch",
+            mission(|m| m["sortie_epochs"] = json!(1)),
+            422,
+            "sortie_epochs",
+        ),
+        (
+            "sortie limits for more UAVs than fly",
+            mission(|m| m["sortie_epochs"] = json!([40, 40, 40])),
+            422,
+            "sortie_epochs",
+        ),
+        (
+            "a sortie limit that is not a number",
+            mission(|m| m["sortie_epochs"] = json!("long")),
+            422,
+            "sortie_epochs",
+        ),
+        (
+            "a swap without a sortie limit",
+            mission(|m| m["swap_epochs"] = json!(5)),
+            422,
+            "swap_epochs",
+        ),
+        (
+            "an endurance in seconds without a georeference",
+            mission(|m| m["endurance_s"] = json!(600)),
+            422,
+            "endurance_s",
+        ),
+        (
+            "an endurance in seconds and in epochs that disagree",
+            mission(|m| {
+                m["geo"] = geo();
+                m["sortie_epochs"] = json!(30);
+                // 10 m cells at 4 m/s: 2.5 s an epoch, so 50 s is 20 epochs.
+                m["endurance_s"] = json!(50);
+            }),
+            422,
+            "endurance_s",
+        ),
+        (
+            "a swap in seconds and in epochs that disagree",
+            mission(|m| {
+                m["geo"] = geo();
+                m["endurance_s"] = json!(50);
+                m["swap_epochs"] = json!(2);
+                m["swap_s"] = json!(10);
+            }),
+            422,
+            "swap_s",
+        ),
+        (
+            "a negative endurance in seconds",
+            mission(|m| {
+                m["geo"] = geo();
+                m["endurance_s"] = json!(-5);
+            }),
+            422,
+            "endurance_s",
         ),
         (
             "zero revisit restarts",

@@ -475,3 +475,39 @@ async fn head_answers_an_export_from_its_headers_without_a_body() {
     assert_eq!(head.status(), StatusCode::NOT_FOUND);
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_battery_limited_mission_lists_every_uavs_sorties() {
+    let app = spawn_app().await;
+    // 10 m cells at 4 m/s: 2.5 s an epoch, so 75 s of endurance is 30 epochs and a swap of
+    // 6 s takes 3 (rounded up).
+    let mut mission = map6_with_geo();
+    mission["map"] = json!({ "rows": vec!["........"; 8] });
+    mission["uavs"] = json!(2);
+    mission["starts"] = json!([[0, 0], [7, 7]]);
+    mission.as_object_mut().unwrap().remove("flight");
+    mission["endurance_s"] = json!(75);
+    mission["swap_s"] = json!(6);
+    let id = succeeded(&app, &mission).await;
+    let job = app.job(&id).await;
+    assert_schema("Job", &job);
+    // The checker holds every sortie to its endurance, the swaps, and the UAVs to their
+    // starts outside their sorties.
+    let view = check_result(&job);
+    assert!(view.covered);
+    assert_eq!(view.sortie_epochs, vec![30]);
+    assert_eq!(view.swap_epochs, Some(3));
+    assert!(view.bounds.sortie > 0 && view.lower_bound >= view.bounds.sortie);
+    // 62 cells to cover, at most 29 new ones a sortie: some UAV flies two or more.
+    assert!(view.paths.iter().any(|path| path.sorties.len() >= 2), "{view:?}");
+    for path in &view.paths {
+        assert!(path.sorties.iter().all(|[first, last]| last - first <= 30));
+        let last = path.sorties.last().map_or(0, |s| s[1]);
+        assert!(last <= view.epochs);
+    }
+    assert_eq!(
+        view.paths.iter().filter_map(|p| p.sorties.last()).map(|s| s[1]).max(),
+        Some(view.epochs)
+    );
+    app.stop().await;
+}

@@ -41,6 +41,15 @@ pub struct Bounds {
     /// crowded together (a launch pad): they share few cells near the pad in the first
     /// epochs, where the count bound lets each of them visit a new cell every epoch.
     pub release: u32,
+    /// Sorties (0 without battery limits): a sortie of `L` epochs visits at most
+    /// `L - 2r + 1` new cells at `r` or more moves from its UAV's start (it needs `r`
+    /// epochs to get there and `r` to get back), and all sorties together visit at most the
+    /// cells nearer than `r`; sorties of at most the endurance `E`, a swap of `s` between
+    /// them, so in `T` epochs a UAV visits at most
+    /// `min over r of near(r) + max over m of (min(m E, T - (m - 1) s) - m (2r - 1))` new
+    /// cells. The smallest `T` at which the UAVs together can visit every cell but the
+    /// starts.
+    pub sortie: u32,
     /// The largest of the above.
     pub lower: u32,
 }
@@ -59,7 +68,7 @@ impl Bounds {
         let periods: Vec<u64> = (0..n_uavs)
             .map(|uav| u64::from(options.period(uav)))
             .collect();
-        let back = options.return_to_start();
+        let back = options.ends_home();
 
         // Distance: the nearest start counts in time, so weigh each start by its period.
         let mut distance = 0u64;
@@ -151,13 +160,17 @@ impl Bounds {
             floor
         };
         let release = release_bound(&per_start, &periods, n_free);
+        let sortie = options.sorties().map_or(0, |limits| {
+            sortie_bound(&per_start, |uav| limits.endurance(uav), limits.swap())
+        });
         let clamp = |value: u64| u32::try_from(value).unwrap_or(u32::MAX);
-        let (count, distance, parity, reach, release) = (
+        let (count, distance, parity, reach, release, sortie) = (
             clamp(count),
             clamp(distance),
             clamp(parity),
             clamp(reach),
             clamp(release),
+            clamp(sortie),
         );
         Bounds {
             count,
@@ -165,9 +178,92 @@ impl Bounds {
             parity,
             reach,
             release,
-            lower: count.max(distance).max(parity).max(reach).max(release),
+            sortie,
+            lower: count
+                .max(distance)
+                .max(parity)
+                .max(reach)
+                .max(release)
+                .max(sortie),
         }
     }
+}
+
+/// The sortie bound (see [`Bounds::sortie`]) from each UAV's move distances to every dense
+/// cell, its endurance and the swap, all in epochs.
+fn sortie_bound(per_start: &[Vec<u32>], endurance: impl Fn(usize) -> u32, swap: u32) -> u64 {
+    let n_cells = per_start.first().map_or(0, Vec::len);
+    // Cells that are a start: visited at epoch 0, new to no sortie.
+    let n_new = (0..n_cells)
+        .filter(|&cell| per_start.iter().all(|moves| moves[cell] != 0))
+        .count() as u64;
+    if n_new == 0 {
+        return 0;
+    }
+    // Per UAV, `near[r]`: its cells at 1 to `r - 1` moves, for every `r` with `2r - 1 <= E`
+    // (beyond, a sortie reaches no cell at `r` moves and back, and a larger `r` only
+    // loosens the bound).
+    let swap = u64::from(swap);
+    let uavs: Vec<(u64, Vec<u64>)> = per_start
+        .iter()
+        .enumerate()
+        .map(|(uav, moves)| {
+            let endurance = u64::from(endurance(uav));
+            let max_r = endurance.div_ceil(2) as usize;
+            let mut at = vec![0u64; max_r + 1];
+            for &d in moves {
+                if d != UNREACHABLE && (d as usize) < at.len() {
+                    at[d as usize] += 1;
+                }
+            }
+            let mut near = vec![0u64; max_r + 1];
+            for r in 2..=max_r {
+                near[r] = near[r - 1] + at[r - 1];
+            }
+            (endurance, near)
+        })
+        .collect();
+    // New cells a UAV can visit in `epochs` epochs.
+    let capacity = |epochs: u64, (endurance, near): &(u64, Vec<u64>)| -> u64 {
+        let mut best = u64::MAX;
+        for (r, &near) in near.iter().enumerate().skip(1) {
+            let lost = 2 * r as u64 - 1;
+            // Full sorties pay while they fit; past that each one more only costs: the best
+            // count is where `m E` meets the time left, or one above.
+            let fit = (epochs + swap) / (endurance + swap);
+            let far = [fit, fit + 1]
+                .into_iter()
+                .filter(|&m| m >= 1 && (m - 1) * swap <= epochs)
+                .map(|m| {
+                    (m * endurance)
+                        .min(epochs - (m - 1) * swap)
+                        .saturating_sub(m * lost)
+                })
+                .max()
+                .unwrap_or(0);
+            best = best.min(near + far);
+        }
+        best
+    };
+    let enough = |epochs: u64| uavs.iter().map(|uav| capacity(epochs, uav)).sum::<u64>() >= n_new;
+    let mut high = 1u64;
+    while !enough(high) {
+        high *= 2;
+        if high > u64::from(u32::MAX) {
+            return u64::from(u32::MAX);
+        }
+    }
+    let mut low = 0u64;
+    // `enough(high)` holds and `enough(low)` does not (no new cell in 0 epochs).
+    while high - low > 1 {
+        let mid = low + (high - low) / 2;
+        if enough(mid) {
+            high = mid;
+        } else {
+            low = mid;
+        }
+    }
+    high
 }
 
 /// The release bound (see [`Bounds::release`]) from each UAV's move distances to every

@@ -17,9 +17,10 @@ pub use graph::MoveTable;
 pub use grid::{Cell, Grid, ParseError, ParseErrorKind};
 pub use mission::{Mission, MissionError};
 pub use options::{
-    MAX_PERIOD, MAX_SEPARATION, MAX_TARGET_GAP, OptionsError, PlanOptions, TargetGap,
-    TargetGapError,
+    MAX_PERIOD, MAX_SEPARATION, MAX_SORTIE_EPOCHS, MAX_SWAP_EPOCHS, MAX_TARGET_GAP,
+    MIN_SORTIE_EPOCHS, OptionsError, PlanOptions, Sorties, TargetGap, TargetGapError,
+    round_trip_epochs,
 };
-pub use plan::{Plan, PlanStats, Progress, Stop, StopReason, Trajectory};
+pub use plan::{Plan, PlanStats, Progress, Sortie, Stop, StopReason, Trajectory};
 pub use planner::Planner;
 pub(crate) use planner::Rules;

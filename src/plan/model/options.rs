@@ -1,9 +1,11 @@
 //! Plan options beyond the paper's setting (return to start, UAV speeds, a separation in
-//! time between UAVs), valid by construction, and the check of their fit to a mission and
-//! planner.
+//! time between UAVs, battery-limited sorties), valid by construction, and the check of
+//! their fit to a mission and planner.
 //!
 //! No I/O here; the options' defaults are the paper's setting.
 
+use super::graph::{MoveTable, UNREACHABLE, distances};
+use super::mission::Mission;
 use super::planner::Planner;
 
 /// Options beyond the paper's setting, valid by construction: every period is in range.
@@ -19,7 +21,51 @@ pub struct PlanOptions {
     /// the last `k` epochs (0 is the paper's rule: never two UAVs in one cell, no swaps). At
     /// most [`MAX_SEPARATION`].
     separation: u32,
+    /// Battery-limited sorties: each UAV flies sorties from and back to its start, each at
+    /// most its endurance long, with a battery swap on the ground between them.
+    sorties: Option<Sorties>,
 }
+
+/// Battery limits, valid by construction: one endurance for every UAV or one per UAV, each
+/// from [`MIN_SORTIE_EPOCHS`] to [`MAX_SORTIE_EPOCHS`], and a swap of at most
+/// [`MAX_SWAP_EPOCHS`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Sorties {
+    /// The most epochs one sortie may last, take-off to landing: one entry for all UAVs, or
+    /// one per UAV (`fit` checks the count).
+    endurance: Vec<u32>,
+    /// The fewest epochs a UAV stays on its start between two sorties.
+    swap: u32,
+}
+
+impl Sorties {
+    /// The endurance of UAV `uav`, in epochs.
+    pub fn endurance(&self, uav: usize) -> u32 {
+        match self.endurance.as_slice() {
+            [all] => *all,
+            each => each.get(uav).copied().unwrap_or(each[0]),
+        }
+    }
+
+    /// The endurances as given: one for all UAVs, or one per UAV.
+    pub fn endurances(&self) -> &[u32] {
+        &self.endurance
+    }
+
+    /// The fewest epochs on the ground between two sorties.
+    pub fn swap(&self) -> u32 {
+        self.swap
+    }
+}
+
+/// The shortest accepted sortie, in epochs: one cell out and back.
+pub const MIN_SORTIE_EPOCHS: u32 = 2;
+
+/// The longest accepted sortie, in epochs.
+pub const MAX_SORTIE_EPOCHS: u32 = 1_000_000;
+
+/// The longest accepted battery swap, in epochs.
+pub const MAX_SWAP_EPOCHS: u32 = 1_000_000;
 
 /// The largest accepted separation, in epochs.
 pub const MAX_SEPARATION: u32 = 16;
@@ -36,6 +82,26 @@ pub enum OptionsError {
     Period { uav: usize, period: u32 },
     #[error("the separation must be from 0 to {max} epochs, got {separation}", max = MAX_SEPARATION)]
     Separation { separation: u32 },
+    #[error(
+        "sortie of UAV {uav}: a sortie must last from {min} to {max} epochs, got {epochs}",
+        min = MIN_SORTIE_EPOCHS,
+        max = MAX_SORTIE_EPOCHS
+    )]
+    SortieEpochs { uav: usize, epochs: u32 },
+    #[error("{given} sortie limits given for {n_uavs} UAVs (give one for all, or one per UAV)")]
+    SortieCount { given: usize, n_uavs: usize },
+    #[error("the swap must be at most {max} epochs, got {epochs}", max = MAX_SWAP_EPOCHS)]
+    SwapEpochs { epochs: u32 },
+    #[error(
+        "UAV {uav} cannot reach {cell} and come back within its sortie of {endurance} epochs \
+         (it needs {needed})"
+    )]
+    SortieReach {
+        uav: usize,
+        cell: super::grid::Cell,
+        endurance: u32,
+        needed: u64,
+    },
     #[error("the {planner} planner cannot {what}; use the revisit or greedy planner")]
     Unsupported {
         planner: &'static str,
@@ -61,7 +127,49 @@ impl PlanOptions {
             return_to_start,
             periods,
             separation: 0,
+            sorties: None,
         })
+    }
+
+    /// The same options with battery-limited sorties: `endurance` is the most epochs one
+    /// sortie may last, take-off to landing (one entry for all UAVs, or one per UAV), and
+    /// `swap` the fewest epochs on the ground between two sorties.
+    ///
+    /// # Errors
+    /// [`OptionsError::SortieEpochs`] naming the first endurance outside
+    /// `MIN_SORTIE_EPOCHS..=MAX_SORTIE_EPOCHS` (or UAV 0 for an empty list),
+    /// [`OptionsError::SwapEpochs`] for a swap above [`MAX_SWAP_EPOCHS`].
+    pub fn with_sorties(
+        mut self,
+        endurance: Vec<u32>,
+        swap: u32,
+    ) -> Result<PlanOptions, OptionsError> {
+        if endurance.is_empty() {
+            return Err(OptionsError::SortieEpochs { uav: 0, epochs: 0 });
+        }
+        if let Some((uav, &epochs)) = endurance
+            .iter()
+            .enumerate()
+            .find(|&(_, &e)| !(MIN_SORTIE_EPOCHS..=MAX_SORTIE_EPOCHS).contains(&e))
+        {
+            return Err(OptionsError::SortieEpochs { uav, epochs });
+        }
+        if swap > MAX_SWAP_EPOCHS {
+            return Err(OptionsError::SwapEpochs { epochs: swap });
+        }
+        self.sorties = Some(Sorties { endurance, swap });
+        Ok(self)
+    }
+
+    /// The battery limits, if the UAVs fly sorties.
+    pub fn sorties(&self) -> Option<&Sorties> {
+        self.sorties.as_ref()
+    }
+
+    /// Whether every UAV ends the plan on its start: with return to start, or at the end of
+    /// its last sortie.
+    pub fn ends_home(&self) -> bool {
+        self.return_to_start || self.sorties.is_some()
     }
 
     /// The same options with a separation of `separation` epochs: no UAV enters a cell that
@@ -113,7 +221,7 @@ impl PlanOptions {
     /// Whether the UAVs move as in the paper (no return, all at speed 1), whatever the
     /// separation.
     pub(crate) fn moves_as_in_paper(&self) -> bool {
-        !self.return_to_start && self.periods.iter().all(|&p| p == 1)
+        !self.ends_home() && self.periods.iter().all(|&p| p == 1)
     }
 
     /// Checks that the options fit a mission of `n_uavs` UAVs and the planner.
@@ -127,7 +235,22 @@ impl PlanOptions {
                 n_uavs,
             });
         }
+        if let Some(sorties) = &self.sorties
+            && sorties.endurance.len() != 1
+            && sorties.endurance.len() != n_uavs
+        {
+            return Err(OptionsError::SortieCount {
+                given: sorties.endurance.len(),
+                n_uavs,
+            });
+        }
         if planner == Planner::Paper {
+            if self.sorties.is_some() {
+                return Err(OptionsError::Unsupported {
+                    planner: "paper",
+                    what: "fly battery-limited sorties (its UAVs never re-enter a cell)",
+                });
+            }
             if self.return_to_start {
                 return Err(OptionsError::Unsupported {
                     planner: "paper",
@@ -148,6 +271,53 @@ impl PlanOptions {
             }
         }
         Ok(())
+    }
+
+    /// Checks that every UAV with a sortie limit can reach every cell of its region and come
+    /// back within one sortie: at distance `d` and period `p` the round trip lasts
+    /// `(2d - 1) p + 1` epochs, take-off to landing (it leaves home in an epoch divisible by
+    /// `p`). A cell no UAV could fly to would make a plan without end.
+    ///
+    /// # Errors
+    /// [`OptionsError::SortieReach`] naming the first UAV and its farthest cell.
+    pub(crate) fn fit_sorties(&self, mission: &Mission) -> Result<(), OptionsError> {
+        let Some(sorties) = &self.sorties else {
+            return Ok(());
+        };
+        let grid = mission.grid();
+        let table = MoveTable::new(grid);
+        for (uav, &start) in mission.starts().iter().enumerate() {
+            let start = table.dense_of(grid.index(start)).expect("starts are free") as u32;
+            let from_start = distances(&table, &[start]);
+            let period = u64::from(self.period(uav));
+            let endurance = sorties.endurance(uav);
+            let farthest = (0..table.n_free())
+                .filter(|&cell| from_start[cell] != UNREACHABLE)
+                .max_by_key(|&cell| (from_start[cell], std::cmp::Reverse(cell)));
+            if let Some(cell) = farthest {
+                let needed = round_trip_epochs(from_start[cell], period);
+                if needed > u64::from(endurance) {
+                    return Err(OptionsError::SortieReach {
+                        uav,
+                        cell: table.cell(cell),
+                        endurance,
+                        needed,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The epochs, take-off to landing, of the shortest sortie that reaches a cell `moves` away
+/// at period `period`: it leaves in an epoch divisible by `period`, so the epoch before is
+/// its take-off, and makes `2 moves` moves, one every `period` epochs.
+pub fn round_trip_epochs(moves: u32, period: u64) -> u64 {
+    if moves == 0 {
+        0
+    } else {
+        (2 * u64::from(moves) - 1) * period + 1
     }
 }
 

@@ -82,6 +82,24 @@ impl<'a> Stop<'a> {
 pub struct Trajectory {
     pub uav: usize,
     pub cells: Vec<Cell>,
+    /// With battery limits: the UAV's sorties in order, each from its take-off to its
+    /// landing, both on its start; it is off its start only inside one. Empty without.
+    pub sorties: Vec<Sortie>,
+}
+
+/// One sortie: the UAV is on its start at epoch `first` and takes off after it, and lands
+/// back on its start at epoch `last`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Sortie {
+    pub first: u32,
+    pub last: u32,
+}
+
+impl Sortie {
+    /// Its length in epochs, take-off to landing.
+    pub fn epochs(self) -> u32 {
+        self.last.saturating_sub(self.first)
+    }
 }
 
 /// How the plan was found.

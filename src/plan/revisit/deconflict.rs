@@ -15,6 +15,13 @@
 //! within the last `k` epochs (it cannot follow closely); such a wait always ends, so it
 //! never counts towards stepping aside.
 //!
+//! With battery limits a UAV decides its landings as it flies: before each step it checks
+//! that it can still fly home from the next cell within its endurance, less a margin for
+//! waits on the way; if not, it flies home, lands, waits out the swap, flies back to that
+//! cell and carries on. On the ground it never steps aside during a swap (it would take
+//! off), and the sorties it flew are recorded; a sortie that waits made longer than the
+//! endurance leaves the timing unfinished, for the caller to retry with a larger margin.
+//!
 //! It times the routes it is given and never chooses them: detours aside, every UAV flies
 //! its route's cells in order. No I/O here.
 
@@ -43,6 +50,20 @@ pub(super) struct Flight<'r> {
     pub(super) return_to_start: bool,
     /// No UAV enters a cell that another UAV was in within the last `separation` epochs.
     pub(super) separation: u32,
+    /// Battery limits, if the UAVs fly sorties.
+    pub(super) sorties: Option<SortieFlight<'r>>,
+}
+
+/// Battery limits for the timing, in epochs.
+pub(super) struct SortieFlight<'r> {
+    /// Per UAV, the most epochs one sortie may last.
+    pub(super) endurance: &'r [u32],
+    /// The fewest epochs on the ground between two sorties.
+    pub(super) swap: u32,
+    /// Per UAV, the moves from its start to every dense cell.
+    pub(super) home_moves: &'r [Vec<u32>],
+    /// Epochs kept in hand for waits on the way home.
+    pub(super) margin: u32,
 }
 
 /// Timed trajectories: `cells[u][t]` is UAV `u`'s dense cell at epoch `t`.
@@ -50,8 +71,27 @@ pub(super) struct Timed {
     pub(super) cells: Vec<Vec<u32>>,
     /// The epoch at which every route cell had been visited, if that happened.
     pub(super) covered_at: Option<u32>,
-    /// Whether every UAV finished its route (and, if asked, is back at its start).
+    /// Whether every UAV finished its route (and, if asked or flying sorties, is back at
+    /// its start), every sortie within its endurance.
     pub(super) finished: bool,
+    /// With battery limits, each UAV's sorties as (take-off, landing) epochs.
+    pub(super) sorties: Vec<Vec<(u32, u32)>>,
+}
+
+/// A UAV's battery state when it flies sorties.
+#[derive(Default)]
+struct Battery {
+    /// Off the ground, since the take-off epoch (the last one on its start).
+    airborne: Option<u32>,
+    /// Flying home to land.
+    returning: bool,
+    /// On the ground, it may take off in this epoch or later (the swap is over).
+    ready_at: u32,
+    /// The rest of its route, flown after the landing.
+    resume: VecDeque<u32>,
+    /// Moves left to fly back to where the route resumes; the margin waits until then, so
+    /// that a sortie always gets there.
+    transit: usize,
 }
 
 struct Uav {
@@ -62,6 +102,7 @@ struct Uav {
     /// After stepping aside: stay in this cell until this epoch, so that the UAV it made
     /// way for, however slow, gets past before it comes back.
     hold: Option<(u32, u32)>,
+    battery: Battery,
 }
 
 /// Times the routes, stopping after `max_epochs` at the latest; `None` when a stop request
@@ -95,7 +136,7 @@ pub(super) fn deconflict(
             for &cell in &queue {
                 must_visit[cell as usize] = true;
             }
-            if flight.return_to_start {
+            if flight.return_to_start && flight.sorties.is_none() {
                 let end = queue.back().copied().unwrap_or(start);
                 queue.extend(
                     search
@@ -109,9 +150,11 @@ pub(super) fn deconflict(
                 waited: 0,
                 period: flight.periods[uav].max(1),
                 hold: None,
+                battery: Battery::default(),
             }
         })
         .collect();
+    let mut sorties: Vec<Vec<(u32, u32)>> = vec![Vec::new(); n_uavs];
     let mut remaining = must_visit.iter().filter(|&&m| m).count();
     for &start in flight.starts {
         if std::mem::take(&mut must_visit[start as usize]) {
@@ -123,7 +166,11 @@ pub(super) fn deconflict(
 
     let mut epoch = 0;
     let mut blocked = Vec::with_capacity(n_uavs);
-    while epoch < max_epochs && uavs.iter().any(|u| !u.queue.is_empty()) {
+    while epoch < max_epochs
+        && uavs
+            .iter()
+            .any(|u| !u.queue.is_empty() || u.battery.airborne.is_some())
+    {
         if stop.requested() {
             return None;
         }
@@ -131,6 +178,11 @@ pub(super) fn deconflict(
         blocked.clear();
         for uav in 0..n_uavs {
             if epoch % uavs[uav].period != 0 {
+                continue;
+            }
+            if let Some(limits) = &flight.sorties
+                && !battery_allows(&mut uavs[uav], uav, limits, flight, epoch, table, &mut search)
+            {
                 continue;
             }
             if let Some((cell, until)) = uavs[uav].hold {
@@ -171,13 +223,19 @@ pub(super) fn deconflict(
             if !blocker_stuck {
                 continue;
             }
-            // The parked blocker yields; between two blocked UAVs the higher-numbered one.
+            // The parked blocker yields; between two blocked UAVs the higher-numbered one. A
+            // UAV changing its battery cannot take off to make way.
             let (yielder, keeper) = if uavs[blocker].queue.is_empty() || blocker > uav {
                 (blocker, uav)
             } else {
                 (uav, blocker)
             };
-            if !step_aside(
+            let swapping = |state: &Uav| {
+                flight.sorties.is_some()
+                    && state.battery.airborne.is_none()
+                    && epoch < state.battery.ready_at
+            };
+            if swapping(&uavs[yielder]) || !step_aside(
                 table,
                 &mut uavs,
                 &occupant,
@@ -216,6 +274,12 @@ pub(super) fn deconflict(
                 }
             }
         }
+        if let Some(limits) = &flight.sorties {
+            for (uav, state) in uavs.iter_mut().enumerate() {
+                let home = flight.starts[uav];
+                land_or_take_off(state, home, limits, epoch, &mut sorties[uav], table, &mut search);
+            }
+        }
         for (uav, state) in uavs.iter().enumerate() {
             cells[uav].push(state.position);
             last_seen[state.position as usize] = (uav as u32, epoch);
@@ -229,12 +293,114 @@ pub(super) fn deconflict(
     for trajectory in &mut cells {
         trajectory.truncate(last_move + 1);
     }
-    let finished = uavs.iter().all(|u| u.queue.is_empty());
+    let within = flight.sorties.as_ref().is_none_or(|limits| {
+        sorties.iter().enumerate().all(|(uav, flown)| {
+            flown
+                .iter()
+                .all(|&(first, last)| last - first <= limits.endurance[uav])
+        })
+    });
+    let finished = within
+        && uavs
+            .iter()
+            .all(|u| u.queue.is_empty() && u.battery.airborne.is_none());
     Some(Timed {
         cells,
         covered_at,
         finished,
+        sorties,
     })
+}
+
+/// Whether a UAV flying sorties may move in `epoch` as far as its battery goes: not while it
+/// changes its battery on the ground. In the air, it turns home when its route is done or
+/// when it could not get home from the route's next cell within its endurance (less the
+/// margin, once it is back where its route resumes).
+fn battery_allows(
+    state: &mut Uav,
+    uav: usize,
+    limits: &SortieFlight<'_>,
+    flight: &Flight<'_>,
+    epoch: u32,
+    table: &MoveTable,
+    search: &mut SearchBuffers,
+) -> bool {
+    let Some(took_off) = state.battery.airborne else {
+        return epoch >= state.battery.ready_at;
+    };
+    if state.battery.returning {
+        return true;
+    }
+    while state.queue.front() == Some(&state.position) {
+        state.queue.pop_front();
+    }
+    let turn_home = match state.queue.front() {
+        None => true,
+        Some(&next) => {
+            let margin = if state.battery.transit > 0 {
+                0
+            } else {
+                limits.margin
+            };
+            let home = u64::from(limits.home_moves[uav][next as usize]) * u64::from(state.period);
+            u64::from(epoch - took_off) + home + u64::from(margin)
+                > u64::from(limits.endurance[uav])
+        }
+    };
+    if turn_home {
+        let home = flight.starts[uav];
+        state.battery.resume = std::mem::take(&mut state.queue);
+        state.queue = search
+            .shortest_path(table, state.position, home, |_| true)
+            .unwrap_or_default()
+            .into();
+        state.battery.returning = true;
+        state.battery.transit = 0;
+        state.hold = None;
+    }
+    true
+}
+
+/// At the end of `epoch`: a UAV on the ground that left its start took off in the epoch
+/// before; one in the air back on its start with nothing more to fly out lands, records its
+/// sortie, and will fly back to where its route resumes after the swap.
+fn land_or_take_off(
+    state: &mut Uav,
+    home: u32,
+    limits: &SortieFlight<'_>,
+    epoch: u32,
+    sorties: &mut Vec<(u32, u32)>,
+    table: &MoveTable,
+    search: &mut SearchBuffers,
+) {
+    match state.battery.airborne {
+        None if state.position != home => {
+            state.battery.airborne = Some(epoch - 1);
+            state.battery.returning = false;
+        }
+        Some(took_off)
+            if state.position == home
+                && (state.battery.returning || state.queue.iter().all(|&c| c == home)) =>
+        {
+            sorties.push((took_off, epoch));
+            state.battery.airborne = None;
+            state.battery.returning = false;
+            state.battery.ready_at = epoch + limits.swap + 1;
+            let resume = std::mem::take(&mut state.battery.resume);
+            state.queue.clear();
+            state.battery.transit = 0;
+            if let Some(&next) = resume.front() {
+                // Back out by a shortest way to the cell the route resumes at.
+                let mut out = search
+                    .shortest_path(table, home, next, |_| true)
+                    .unwrap_or_default();
+                state.battery.transit = out.len();
+                out.pop();
+                state.queue = out.into_iter().chain(resume).collect();
+            }
+        }
+        _ => {}
+    }
 }
 
 /// Moves `uav` to the next cell of its queue, which is free.
@@ -244,6 +410,7 @@ fn advance(state: &mut Uav, uav: usize, occupant: &mut [u32]) {
     occupant[next as usize] = uav as u32;
     state.position = next;
     state.waited = 0;
+    state.battery.transit = state.battery.transit.saturating_sub(1);
 }
 
 /// Moves `yielder` off the next cells of `keeper`'s route: it flies to the nearest free,
@@ -271,7 +438,7 @@ fn step_aside(
         return false;
     };
     let mut queue: VecDeque<u32> = detour.iter().copied().collect();
-    if !uavs[yielder].queue.is_empty() || flight.return_to_start {
+    if !uavs[yielder].queue.is_empty() || flight.return_to_start || flight.sorties.is_some() {
         // Come back the same way, then carry on with the route (or stay home).
         queue.extend(detour.iter().rev().skip(1).copied());
         queue.push_back(from);

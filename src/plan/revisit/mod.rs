@@ -3,7 +3,9 @@
 //! A plan is built in three layers. Territories assign every free cell to a UAV
 //! (`territory`, or `split`, which cuts one covering tour of the whole map). Each UAV's
 //! route covers its territory greedily and is shortened by 2-opt and Or-opt (`route`).
-//! Deconfliction times the routes into epochs without collisions (`deconflict`). One
+//! Deconfliction times the routes into epochs without collisions (`deconflict`), and with
+//! battery limits cuts them into sorties as it flies them (the territory search weighs the
+//! cost of those sorties, `sortie`). One
 //! restart builds one such plan (`restart`); this module runs the restarts and keeps the
 //! best.
 //!
@@ -32,6 +34,7 @@
 mod deconflict;
 mod restart;
 mod route;
+mod sortie;
 mod split;
 mod territory;
 
@@ -43,8 +46,8 @@ use rayon::prelude::*;
 use crate::plan::ga::{ConfigError, Engine, GaConfig, GaParameters};
 use crate::plan::model::graph::{UNREACHABLE, distances};
 use crate::plan::model::{
-    Bounds, Cell, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules, Stop,
-    StopReason, TargetGap, Trajectory,
+    Bounds, Cell, Mission, MoveTable, Plan, PlanOptions, PlanStats, Planner, Progress, Rules,
+    Sortie, Stop, StopReason, TargetGap, Trajectory,
 };
 use restart::{Candidate, Planning};
 
@@ -222,7 +225,18 @@ pub(crate) fn plan_revisit(
     // kept epoch by epoch).
     let max_period = u64::from(periods.iter().copied().max().unwrap_or(1));
     let slowest = max_period + u64::from(options.separation());
-    let max_epochs = u32::try_from((4 * table.n_free() as u64 + 16) * slowest).unwrap_or(u32::MAX);
+    let mut max_epochs = (4 * table.n_free() as u64 + 16) * slowest;
+    if let Some(limits) = options.sorties() {
+        // Sorties add flights home and swaps: room for one sortie per quarter endurance of
+        // that flying, each with its swap and a round trip.
+        let shortest = (0..starts.len())
+            .map(|uav| u64::from(limits.endurance(uav)))
+            .min()
+            .unwrap_or(1);
+        let n_sorties = max_epochs / (shortest / 4).max(1) + 16;
+        max_epochs += n_sorties * (u64::from(limits.swap()) + shortest);
+    }
+    let max_epochs = u32::try_from(max_epochs).unwrap_or(u32::MAX);
     let distances: Vec<Vec<u32>> = starts.iter().map(|&s| distances(&table, &[s])).collect();
     // Every cell is reachable from some start (the mission says so), but the starts may
     // lie in separate regions.
@@ -350,6 +364,7 @@ pub(crate) fn plan_revisit(
                 epochs: outcome.epochs,
                 covered_at: Some(outcome.epochs),
                 finished: true,
+                sorties: vec![Vec::new(); cells.len()],
                 evaluations: 0,
             };
         }
@@ -359,14 +374,25 @@ pub(crate) fn plan_revisit(
             reason = reached;
         }
     }
+    // With sorties, a plan whose UAVs did not all land, or flew a sortie past its endurance,
+    // has no truthful form: the UAVs stay at their starts, with a note.
+    let sorties_failed = options.sorties().is_some() && !best.complete();
+    if sorties_failed {
+        best = planning.at_starts();
+    }
     let table = &planning.table;
     let trajectories: Vec<Trajectory> = best
         .cells
         .iter()
+        .zip(&best.sorties)
         .enumerate()
-        .map(|(uav, cells)| Trajectory {
+        .map(|(uav, (cells, sorties))| Trajectory {
             uav,
             cells: cells.iter().map(|&c| table.cell(c as usize)).collect(),
+            sorties: sorties
+                .iter()
+                .map(|&(first, last)| Sortie { first, last })
+                .collect(),
         })
         .collect();
     let mut seen = vec![false; table.n_free()];
@@ -383,18 +409,18 @@ pub(crate) fn plan_revisit(
     let complete = covered && best.finished;
     // A plan that covers the map but could not bring every UAV home is served truthfully as
     // a plan without the flight back, ending at coverage.
-    let returned = options.return_to_start() && complete;
+    let returned = options.ends_home() && complete;
     let epochs = if covered && !returned {
         best.covered_at.unwrap_or(0)
     } else {
         best.cells[0].len() as u32 - 1
     };
-    let plan_options = if returned {
+    let plan_options = if returned || options.sorties().is_some() {
         options.clone()
     } else {
         options.clone().without_return()
     };
-    let bounds = if returned == options.return_to_start() {
+    let bounds = if plan_options == *options {
         bounds
     } else {
         Bounds::with_options(mission, &plan_options)
@@ -407,7 +433,12 @@ pub(crate) fn plan_revisit(
         })
         .collect();
     let note = (!complete).then(|| {
-        if reason == StopReason::Cancelled && !covered {
+        if sorties_failed && reason != StopReason::Cancelled {
+            "the UAVs could not fly every sortie within its endurance (they block each other \
+             near their starts or in narrow passages), so this plan keeps them at their \
+             starts; try other starts, fewer UAVs or a longer endurance"
+                .to_owned()
+        } else if reason == StopReason::Cancelled && !covered {
             format!(
                 "the run was stopped before it found a complete plan; {} free cells are left \
                  unvisited",

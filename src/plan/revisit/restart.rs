@@ -9,8 +9,9 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::deconflict::{Flight, deconflict};
+use super::deconflict::{Flight, SortieFlight, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
+use super::sortie::{Battery, sortie_cost};
 use super::split::split_tour;
 use super::territory::{assign, grow};
 use crate::plan::model::graph::SearchBuffers;
@@ -26,6 +27,10 @@ const BALANCE_WORK: usize = 16_000_000;
 
 /// Route cells the local search may build per unit of its evaluation budget.
 const WORK_PER_EVALUATION: u64 = 1000;
+
+/// Epochs kept in hand for waits on a sortie's way home, tried in turn until every sortie
+/// keeps within its endurance.
+const SORTIE_MARGINS: [u32; 4] = [0, 4, 12, 32];
 
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
@@ -87,8 +92,11 @@ pub(super) struct Candidate {
     pub(super) epochs: u32,
     /// The epoch at which every free cell had been visited, if that happened.
     pub(super) covered_at: Option<u32>,
-    /// Every UAV flew its whole route (and, when asked, got home).
+    /// Every UAV flew its whole route (and, when asked or flying sorties, got home, every
+    /// sortie within its endurance).
     pub(super) finished: bool,
+    /// With battery limits, each UAV's sorties as (take-off, landing) epochs.
+    pub(super) sorties: Vec<Vec<(u32, u32)>>,
     /// Route evaluations the restart spent.
     pub(super) evaluations: u64,
 }
@@ -145,12 +153,16 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 &route,
-                self.options.return_to_start(),
+                self.options.ends_home(),
                 search,
                 self.stop,
             )
         {
             route = shorter;
+        }
+        if let Some(battery) = self.battery(uav) {
+            let cost = sortie_cost(&route, &battery);
+            return (route, cost);
         }
         let mut moves = route.len() as u64;
         if self.options.return_to_start() {
@@ -309,7 +321,7 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 route,
-                self.options.return_to_start(),
+                self.options.ends_home(),
                 &mut search,
                 self.stop,
             ) {
@@ -319,7 +331,7 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 route,
-                self.options.return_to_start(),
+                self.options.ends_home(),
                 &mut search,
                 self.stop,
             ) {
@@ -338,32 +350,70 @@ impl Planning<'_> {
         Some(candidate)
     }
 
-    /// Times routes into epochs without conflicts; `None` when a stop request cut the
-    /// timing short.
-    fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Option<Candidate> {
-        let timed = deconflict(
-            &self.table,
-            &Flight {
-                starts: &self.starts,
-                routes,
-                periods: &self.periods,
-                return_to_start: self.options.return_to_start(),
-                separation: self.options.separation(),
-            },
-            self.max_epochs,
-            self.stop,
-        )?;
-        let epochs = match timed.covered_at {
-            Some(at) if !self.options.return_to_start() => at,
-            _ => timed.cells[0].len() as u32 - 1,
-        };
-        Some(Candidate {
-            cells: timed.cells,
-            epochs,
-            covered_at: timed.covered_at,
-            finished: timed.finished,
-            evaluations,
+    /// UAV `uav`'s battery limits, if the UAVs fly sorties.
+    fn battery(&self, uav: usize) -> Option<Battery<'_>> {
+        self.options.sorties().map(|limits| Battery {
+            home: self.starts[uav],
+            home_moves: &self.distances[uav],
+            endurance: limits.endurance(uav),
+            swap: limits.swap(),
+            period: self.periods[uav],
         })
+    }
+
+    /// Times routes into epochs without conflicts; `None` when a stop request cut the
+    /// timing short. With sorties, a timing whose waits stretched a sortie past its
+    /// endurance is tried again with a larger margin kept for the way home.
+    fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Option<Candidate> {
+        let endurance: Vec<u32> = (0..self.starts.len())
+            .map(|uav| self.options.sorties().map_or(0, |l| l.endurance(uav)))
+            .collect();
+        let margins: &[u32] = if self.options.sorties().is_some() {
+            &SORTIE_MARGINS
+        } else {
+            &[0]
+        };
+        let mut best: Option<Candidate> = None;
+        for &margin in margins {
+            let timed = deconflict(
+                &self.table,
+                &Flight {
+                    starts: &self.starts,
+                    routes,
+                    periods: &self.periods,
+                    return_to_start: self.options.return_to_start(),
+                    separation: self.options.separation(),
+                    sorties: self.options.sorties().map(|limits| SortieFlight {
+                        endurance: &endurance,
+                        swap: limits.swap(),
+                        home_moves: &self.distances,
+                        margin,
+                    }),
+                },
+                self.max_epochs,
+                self.stop,
+            )?;
+            let epochs = match timed.covered_at {
+                Some(at) if !self.options.ends_home() => at,
+                _ => timed.cells[0].len() as u32 - 1,
+            };
+            let candidate = Candidate {
+                cells: timed.cells,
+                epochs,
+                covered_at: timed.covered_at,
+                finished: timed.finished,
+                sorties: timed.sorties,
+                evaluations,
+            };
+            let complete = candidate.complete();
+            if best.as_ref().is_none_or(|b| candidate.beats(b)) {
+                best = Some(candidate);
+            }
+            if complete {
+                break;
+            }
+        }
+        best
     }
 
     /// The plan of a run stopped before any restart finished: every UAV at its start.
@@ -378,6 +428,7 @@ impl Planning<'_> {
             epochs: 0,
             covered_at: covered.then_some(0),
             finished: covered,
+            sorties: vec![Vec::new(); self.starts.len()],
             evaluations: 0,
         }
     }
