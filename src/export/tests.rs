@@ -31,6 +31,7 @@ pub(crate) fn plan_view(paths: &[&[CellView]]) -> PlanView {
             parity: epochs,
             reach: epochs,
             release: epochs,
+            sortie: 0,
         },
         optimal: false,
         coverage: 0.0,
@@ -43,11 +44,14 @@ pub(crate) fn plan_view(paths: &[&[CellView]]) -> PlanView {
                 uav,
                 start: cells.first().copied().unwrap_or([0, 0]),
                 cells: cells.to_vec(),
+                sorties: Vec::new(),
             })
             .collect(),
         return_to_start: false,
         periods: vec![1; paths.len()],
         separation_epochs: 0,
+        sortie_epochs: Vec::new(),
+        swap_epochs: None,
         drift: None,
         stats: StatsView {
             generations: 0,
