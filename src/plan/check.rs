@@ -99,7 +99,9 @@ pub enum Violation {
         first: u32,
         last: u32,
     },
-    #[error("UAV {uav} is at {found} at epoch {epoch}, an end of its sortie {sortie}, not on its start")]
+    #[error(
+        "UAV {uav} is at {found} at epoch {epoch}, an end of its sortie {sortie}, not on its start"
+    )]
     SortieAway {
         uav: usize,
         sortie: usize,
@@ -124,7 +126,11 @@ pub enum Violation {
         swap: u32,
     },
     #[error("UAV {uav} is off its start at {cell} at epoch {epoch}, outside its sorties")]
-    OffHome { uav: usize, epoch: usize, cell: Cell },
+    OffHome {
+        uav: usize,
+        epoch: usize,
+        cell: Cell,
+    },
     #[error("the plan claims {claimed} but the trajectories give {actual}")]
     Claim { claimed: String, actual: String },
 }
@@ -311,8 +317,7 @@ pub fn check_plan(mission: &Mission, plan: &Plan) -> Result<Report, Violation> {
     check_sorties(mission, &plan.options, &plan.trajectories)?;
     // With return to start (or sorties) the flight back comes after coverage.
     if let Some(at) = report.covered_at
-        && (at > plan.epochs as usize
-            || (at != plan.epochs as usize && !plan.options.ends_home()))
+        && (at > plan.epochs as usize || (at != plan.epochs as usize && !plan.options.ends_home()))
     {
         return Err(claim(
             format!("coverage at epoch {}", plan.epochs),
@@ -694,8 +699,7 @@ mod tests {
             path(&[(0, 0), (0, 1), (0, 2)]),
         ];
         assert_eq!(
-            check_trajectories(&m, Rules::Revisit, &PlanOptions::default(), &paths)
-                .unwrap_err(),
+            check_trajectories(&m, Rules::Revisit, &PlanOptions::default(), &paths).unwrap_err(),
             Violation::CoLocation {
                 uav: 0,
                 other: 1,

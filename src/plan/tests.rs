@@ -717,7 +717,11 @@ fn sortie_plans_on_random_fields_pass_the_checker() {
                 assert!(plan.epochs >= plan.bounds.sortie && plan.bounds.sortie > 0);
                 let limits = plan.options.sorties().unwrap();
                 for t in &plan.trajectories {
-                    assert!(t.sorties.iter().all(|s| s.epochs() <= limits.endurance(t.uav)));
+                    assert!(
+                        t.sorties
+                            .iter()
+                            .all(|s| s.epochs() <= limits.endurance(t.uav))
+                    );
                 }
             }
         }
@@ -809,7 +813,9 @@ fn the_paper_planner_refuses_sorties_and_an_unreachable_cell_is_named() {
         }
     );
     assert!(fits(2 * far).is_ok());
-    let two = PlanOptions::default().with_sorties(vec![30, 30], 0).unwrap();
+    let two = PlanOptions::default()
+        .with_sorties(vec![30, 30], 0)
+        .unwrap();
     assert!(matches!(
         Settings::new(
             &mission,

@@ -66,6 +66,10 @@ pub(super) struct SortieFlight<'r> {
     pub(super) margin: u32,
 }
 
+/// In a route flown in sorties: the UAV, back on its start, lands here and changes its
+/// battery before it flies the rest (a route's petals, `sortie::petal_route`).
+pub(super) const LAND: u32 = u32::MAX;
+
 /// Timed trajectories: `cells[u][t]` is UAV `u`'s dense cell at epoch `t`.
 pub(super) struct Timed {
     pub(super) cells: Vec<Vec<u32>>,
@@ -133,7 +137,7 @@ pub(super) fn deconflict(
             occupant[start as usize] = uav as u32;
             last_seen[start as usize] = (uav as u32, 0);
             let mut queue: VecDeque<u32> = flight.routes[uav].iter().copied().collect();
-            for &cell in &queue {
+            for &cell in queue.iter().filter(|&&cell| cell != LAND) {
                 must_visit[cell as usize] = true;
             }
             if flight.return_to_start && flight.sorties.is_none() {
@@ -181,7 +185,15 @@ pub(super) fn deconflict(
                 continue;
             }
             if let Some(limits) = &flight.sorties
-                && !battery_allows(&mut uavs[uav], uav, limits, flight, epoch, table, &mut search)
+                && !battery_allows(
+                    &mut uavs[uav],
+                    uav,
+                    limits,
+                    flight,
+                    epoch,
+                    table,
+                    &mut search,
+                )
             {
                 continue;
             }
@@ -235,15 +247,17 @@ pub(super) fn deconflict(
                     && state.battery.airborne.is_none()
                     && epoch < state.battery.ready_at
             };
-            if swapping(&uavs[yielder]) || !step_aside(
-                table,
-                &mut uavs,
-                &occupant,
-                (yielder, keeper),
-                flight,
-                epoch,
-                &mut search,
-            ) {
+            if swapping(&uavs[yielder])
+                || !step_aside(
+                    table,
+                    &mut uavs,
+                    &occupant,
+                    (yielder, keeper),
+                    flight,
+                    epoch,
+                    &mut search,
+                )
+            {
                 // Nowhere to step aside to (the keeper's way fills the space): the blocked
                 // UAV goes round the blocker instead, if there is a way.
                 reroute(table, &mut uavs[uav], &occupant, &mut search);
@@ -277,7 +291,15 @@ pub(super) fn deconflict(
         if let Some(limits) = &flight.sorties {
             for (uav, state) in uavs.iter_mut().enumerate() {
                 let home = flight.starts[uav];
-                land_or_take_off(state, home, limits, epoch, &mut sorties[uav], table, &mut search);
+                land_or_take_off(
+                    state,
+                    home,
+                    limits,
+                    epoch,
+                    &mut sorties[uav],
+                    table,
+                    &mut search,
+                );
             }
         }
         for (uav, state) in uavs.iter().enumerate() {
@@ -325,7 +347,12 @@ fn battery_allows(
     table: &MoveTable,
     search: &mut SearchBuffers,
 ) -> bool {
+    let home = flight.starts[uav];
     let Some(took_off) = state.battery.airborne else {
+        // On the ground a landing of the route is behind it.
+        while matches!(state.queue.front(), Some(&cell) if cell == LAND || cell == home) {
+            state.queue.pop_front();
+        }
         return epoch >= state.battery.ready_at;
     };
     if state.battery.returning {
@@ -333,6 +360,20 @@ fn battery_allows(
     }
     while state.queue.front() == Some(&state.position) {
         state.queue.pop_front();
+    }
+    if state.queue.front() == Some(&LAND) {
+        if state.position == home {
+            // It lands at the end of this epoch.
+            return false;
+        }
+        // Sent away from home just before a landing (stepping aside): back first.
+        let back = search
+            .shortest_path(table, state.position, home, |_| true)
+            .unwrap_or_default();
+        for cell in back.into_iter().rev() {
+            state.queue.push_front(cell);
+        }
+        return true;
     }
     let turn_home = match state.queue.front() {
         None => true,
@@ -348,7 +389,6 @@ fn battery_allows(
         }
     };
     if turn_home {
-        let home = flight.starts[uav];
         state.battery.resume = std::mem::take(&mut state.queue);
         state.queue = search
             .shortest_path(table, state.position, home, |_| true)
@@ -380,7 +420,20 @@ fn land_or_take_off(
         }
         Some(took_off)
             if state.position == home
-                && (state.battery.returning || state.queue.iter().all(|&c| c == home)) =>
+                && !state.battery.returning
+                && state.queue.front() == Some(&LAND) =>
+        {
+            // A landing of the route: the rest of it follows the swap.
+            sorties.push((took_off, epoch));
+            state.queue.pop_front();
+            state.battery.airborne = None;
+            state.battery.ready_at = epoch + limits.swap + 1;
+            state.battery.transit = 0;
+        }
+        Some(took_off)
+            if state.position == home
+                && (state.battery.returning
+                    || state.queue.iter().all(|&c| c == home || c == LAND)) =>
         {
             sorties.push((took_off, epoch));
             state.battery.airborne = None;

@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::deconflict::{Flight, SortieFlight, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
-use super::sortie::{Battery, sortie_cost};
+use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
 use super::territory::{assign, grow};
 use crate::plan::model::graph::SearchBuffers;
@@ -245,10 +245,19 @@ impl Planning<'_> {
                     (restart > 2).then_some(&mut rng),
                 )
             };
-            let (routes, costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
+            let (routes, mut costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
                 .map(|uav| self.route(&labels, uav, &mut search))
                 .unzip();
             evaluations += n_uavs as u64;
+            if self.options.sorties().is_some() {
+                // Sorties are flown as petals when those are faster: weigh the territories
+                // by the faster of the two.
+                for (uav, cost) in costs.iter_mut().enumerate() {
+                    if let Some(petals) = self.petal_epochs(&labels, uav, &mut search) {
+                        *cost = (*cost).min(petals);
+                    }
+                }
+            }
             let worst = costs.iter().copied().max().unwrap_or(0);
             let mean = costs.iter().sum::<u64>() as f64 / n_uavs as f64;
             for uav in 0..n_uavs {
@@ -347,6 +356,12 @@ impl Planning<'_> {
                 candidate = plain;
             }
         }
+        if self.options.sorties().is_some() {
+            let petals = self.petals(&labels, evaluations, &mut search)?;
+            if petals.beats(&candidate) {
+                candidate = petals;
+            }
+        }
         Some(candidate)
     }
 
@@ -361,13 +376,86 @@ impl Planning<'_> {
         })
     }
 
+    /// The epochs UAV `uav`'s territory takes flown as petals, without conflicts; `None`
+    /// when a stop request cut it short.
+    fn petal_epochs(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> Option<u64> {
+        let limits = self.options.sorties()?;
+        let territory: Vec<u32> = (0..labels.len() as u32)
+            .filter(|&cell| labels[cell as usize] == uav as u32)
+            .collect();
+        let period = u64::from(self.periods[uav]);
+        let max_moves = u64::from(limits.endurance(uav)).saturating_sub(1) / period + 1;
+        let route = petal_route(
+            &self.table,
+            self.starts[uav],
+            &territory,
+            max_moves,
+            search,
+            self.stop,
+        )?;
+        Some(petal_cost(&route, self.periods[uav], limits.swap()))
+    }
+
+    /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
+    /// from home, timed; a timing whose waits stretched a sortie past its endurance is tried
+    /// again with petals shorter by a margin. `None` when a stop request cut it short.
+    fn petals(
+        &self,
+        labels: &[u32],
+        evaluations: u64,
+        search: &mut SearchBuffers,
+    ) -> Option<Candidate> {
+        let limits = self.options.sorties()?;
+        let n_uavs = self.starts.len();
+        let territories: Vec<Vec<u32>> = (0..n_uavs)
+            .map(|uav| {
+                (0..labels.len() as u32)
+                    .filter(|&cell| labels[cell as usize] == uav as u32)
+                    .collect()
+            })
+            .collect();
+        let mut best: Option<Candidate> = None;
+        for &margin in &SORTIE_MARGINS {
+            let mut routes = Vec::with_capacity(n_uavs);
+            for uav in 0..n_uavs {
+                // A sortie of `m` moves lasts `(m - 1) p + 1` epochs, take-off to landing.
+                let period = u64::from(self.periods[uav]);
+                let epochs = u64::from(limits.endurance(uav)).saturating_sub(u64::from(margin));
+                let max_moves = epochs.saturating_sub(1) / period + 1;
+                let route = petal_route(
+                    &self.table,
+                    self.starts[uav],
+                    &territories[uav],
+                    max_moves,
+                    search,
+                    self.stop,
+                );
+                if self.stop.requested() {
+                    return None;
+                }
+                // A margin too large to fit the farthest cell: no petals at this margin.
+                let Some(route) = route else { break };
+                routes.push(route);
+            }
+            if routes.len() < n_uavs {
+                break;
+            }
+            let candidate = self.timed_once(&routes, evaluations, 0)?;
+            let complete = candidate.complete();
+            if best.as_ref().is_none_or(|b| candidate.beats(b)) {
+                best = Some(candidate);
+            }
+            if complete {
+                break;
+            }
+        }
+        Some(best.unwrap_or_else(|| self.at_starts()))
+    }
+
     /// Times routes into epochs without conflicts; `None` when a stop request cut the
     /// timing short. With sorties, a timing whose waits stretched a sortie past its
     /// endurance is tried again with a larger margin kept for the way home.
     fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Option<Candidate> {
-        let endurance: Vec<u32> = (0..self.starts.len())
-            .map(|uav| self.options.sorties().map_or(0, |l| l.endurance(uav)))
-            .collect();
         let margins: &[u32] = if self.options.sorties().is_some() {
             &SORTIE_MARGINS
         } else {
@@ -375,6 +463,25 @@ impl Planning<'_> {
         };
         let mut best: Option<Candidate> = None;
         for &margin in margins {
+            let candidate = self.timed_once(routes, evaluations, margin)?;
+            let complete = candidate.complete();
+            if best.as_ref().is_none_or(|b| candidate.beats(b)) {
+                best = Some(candidate);
+            }
+            if complete {
+                break;
+            }
+        }
+        best
+    }
+
+    /// Times routes into epochs without conflicts, keeping `margin` epochs in hand for
+    /// waits on a sortie's way home; `None` when a stop request cut the timing short.
+    fn timed_once(&self, routes: &[Vec<u32>], evaluations: u64, margin: u32) -> Option<Candidate> {
+        let endurance: Vec<u32> = (0..self.starts.len())
+            .map(|uav| self.options.sorties().map_or(0, |l| l.endurance(uav)))
+            .collect();
+        {
             let timed = deconflict(
                 &self.table,
                 &Flight {
@@ -397,23 +504,15 @@ impl Planning<'_> {
                 Some(at) if !self.options.ends_home() => at,
                 _ => timed.cells[0].len() as u32 - 1,
             };
-            let candidate = Candidate {
+            Some(Candidate {
                 cells: timed.cells,
                 epochs,
                 covered_at: timed.covered_at,
                 finished: timed.finished,
                 sorties: timed.sorties,
                 evaluations,
-            };
-            let complete = candidate.complete();
-            if best.as_ref().is_none_or(|b| candidate.beats(b)) {
-                best = Some(candidate);
-            }
-            if complete {
-                break;
-            }
+            })
         }
-        best
     }
 
     /// The plan of a run stopped before any restart finished: every UAV at its start.

@@ -4,7 +4,17 @@
 //! where it stopped), and the epochs that takes.
 //!
 //! Deconfliction decides the real landings as it times the routes; this estimate only ranks
-//! territories, so that those far from home get fewer cells. No I/O here.
+//! territories, so that those far from home get fewer cells.
+//!
+//! A territory is also flown as petals (`petal_route`): the cells in order of their bearing
+//! from home cut into wedges, each a closed tour from home that fits one sortie, flown out
+//! along one side of its wedge and back along the other, so that the flights out and home
+//! cover new cells instead of crossing covered ones. No I/O here.
+
+use super::deconflict::LAND;
+use super::route::{greedy_route, improve_route};
+use crate::plan::model::graph::SearchBuffers;
+use crate::plan::model::{MoveTable, Stop};
 
 /// A UAV's battery limits and the way home, for [`sortie_cost`].
 pub(super) struct Battery<'a> {
@@ -47,6 +57,182 @@ pub(super) fn sortie_cost(route: &[u32], battery: &Battery<'_>) -> u64 {
         position = next;
     }
     epochs + home_time(position)
+}
+
+/// Wedges one to this many cells larger than the bisection's that a petal tries.
+const PROBES: usize = 8;
+
+/// The epochs a route of petals takes without conflicts: each sortie of `m` moves lasts
+/// `(m - 1) period + 1` epochs, take-off to landing, and a swap follows all but the last.
+pub(super) fn petal_cost(route: &[u32], period: u32, swap: u32) -> u64 {
+    let period = u64::from(period.max(1));
+    let mut total = 0u64;
+    let mut sorties = 0u64;
+    for sortie in route.split(|&cell| cell == LAND).filter(|s| !s.is_empty()) {
+        total += (sortie.len() as u64 - 1) * period + 1;
+        sorties += 1;
+    }
+    total + sorties.saturating_sub(1) * u64::from(swap)
+}
+
+/// A territory flown as petals: `cells` (its dense cells, home excepted) in order of their
+/// bearing from `home`, cut into wedges of consecutive bearings, each the largest whose
+/// closed tour from home takes at most `max_moves` moves. The route is every tour in turn,
+/// each ending on home and followed by [`LAND`]. `None` when a stop request cut it short or
+/// some cell lies too far for a sortie of `max_moves` moves.
+pub(super) fn petal_route(
+    table: &MoveTable,
+    home: u32,
+    cells: &[u32],
+    max_moves: u64,
+    search: &mut SearchBuffers,
+    stop: Stop<'_>,
+) -> Option<Vec<u32>> {
+    let order = by_bearing(table, home, cells);
+    let mut target = vec![false; table.n_free()];
+    let mut route = Vec::new();
+    let mut first = 0;
+    while first < order.len() {
+        if stop.requested() {
+            return None;
+        }
+        // The largest wedge that fits, by bisection: a wedge of one cell must fit, and the
+        // tour's length grows with the wedge (near enough: a greedy tour is not monotone,
+        // so the bisection finds a wedge that fits, not always the largest).
+        let mut fits = 1usize;
+        let mut tour = petal(
+            table,
+            home,
+            &order[first..first + 1],
+            &mut target,
+            search,
+            stop,
+        )?;
+        if tour.len() as u64 > max_moves {
+            return None;
+        }
+        let mut too_many = (order.len() - first + 1).min(max_moves as usize + 1);
+        while too_many - fits > 1 {
+            let mid = fits + (too_many - fits) / 2;
+            let candidate = petal(
+                table,
+                home,
+                &order[first..first + mid],
+                &mut target,
+                search,
+                stop,
+            )?;
+            if candidate.len() as u64 <= max_moves {
+                fits = mid;
+                tour = candidate;
+            } else {
+                too_many = mid;
+            }
+        }
+        // The bisection may stop short where a greedy tour grows and shrinks again: a few
+        // larger wedges get their chance.
+        let mut larger = fits + 1;
+        while larger <= (fits + PROBES).min(order.len() - first) {
+            let candidate = petal(
+                table,
+                home,
+                &order[first..first + larger],
+                &mut target,
+                search,
+                stop,
+            )?;
+            if candidate.len() as u64 <= max_moves {
+                fits = larger;
+                tour = candidate;
+            }
+            larger += 1;
+        }
+        route.extend_from_slice(&tour);
+        route.push(LAND);
+        first += fits;
+    }
+    Some(route)
+}
+
+/// `cells` by bearing from `home` (ties by distance, then cell), the first after the widest
+/// gap between bearings, so that a wedge never wraps round the gap.
+fn by_bearing(table: &MoveTable, home: u32, cells: &[u32]) -> Vec<u32> {
+    let at = table.cell(home as usize);
+    let mut keyed: Vec<(f64, usize, u32)> = cells
+        .iter()
+        .filter(|&&cell| cell != home)
+        .map(|&cell| {
+            let c = table.cell(cell as usize);
+            let (dr, dc) = (c.row as f64 - at.row as f64, c.col as f64 - at.col as f64);
+            (dr.atan2(dc), c.manhattan(at), cell)
+        })
+        .collect();
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let n = keyed.len();
+    if n < 2 {
+        return keyed.into_iter().map(|k| k.2).collect();
+    }
+    let widest = (0..n)
+        .max_by(|&i, &j| {
+            let gap = |k: usize| {
+                let next = if k + 1 == n {
+                    keyed[0].0 + std::f64::consts::TAU
+                } else {
+                    keyed[k + 1].0
+                };
+                next - keyed[k].0
+            };
+            gap(i).total_cmp(&gap(j)).then(j.cmp(&i))
+        })
+        .unwrap_or(n - 1);
+    keyed.rotate_left((widest + 1) % n);
+    keyed.into_iter().map(|k| k.2).collect()
+}
+
+/// A closed tour from `home` over `wedge` (cells in bearing order), home included at its
+/// end: greedily over the wedge's first half, then on over its second half, shortened by
+/// 2-opt and Or-opt as a closed tour, then home. `target` is all false on entry and exit.
+fn petal(
+    table: &MoveTable,
+    home: u32,
+    wedge: &[u32],
+    target: &mut [bool],
+    search: &mut SearchBuffers,
+    stop: Stop<'_>,
+) -> Option<Vec<u32>> {
+    let half = wedge.len().div_ceil(2);
+    for &cell in &wedge[..half] {
+        target[cell as usize] = true;
+    }
+    let mut tour = greedy_route(table, home, target, search, None, stop);
+    let mut wanted = false;
+    for &cell in &wedge[half..] {
+        target[cell as usize] = true;
+        wanted = true;
+    }
+    for &cell in &tour {
+        target[cell as usize] = false;
+    }
+    if wanted {
+        let from = tour.last().copied().unwrap_or(home);
+        tour.extend(greedy_route(table, from, target, search, None, stop));
+    }
+    for &cell in wedge {
+        target[cell as usize] = false;
+    }
+    if stop.requested() {
+        return None;
+    }
+    if let Some(shorter) = improve_route(table, home, &tour, true, search, stop) {
+        tour = shorter;
+    }
+    let end = tour.last().copied().unwrap_or(home);
+    if end != home {
+        let mut back = Vec::new();
+        search.path_into(table, end, home, &mut back);
+        tour.extend(back);
+    }
+    Some(tour)
 }
 
 #[cfg(test)]
