@@ -47,8 +47,9 @@ pub struct Bounds {
     /// cells nearer than `r`; sorties of at most the endurance `E`, a swap of `s` between
     /// them, so in `T` epochs a UAV visits at most
     /// `min over r of near(r) + max over m of (min(m E, T - (m - 1) s) - m (2r - 1))` new
-    /// cells. The smallest `T` at which the UAVs together can visit every cell but the
-    /// starts.
+    /// cells, and never more than the cells within `E / 2` moves of its start (no sortie
+    /// gets farther and back). The smallest `T` at which the UAVs together can visit every
+    /// cell but the starts.
     pub sortie: u32,
     /// The largest of the above.
     pub lower: u32,
@@ -204,7 +205,7 @@ fn sortie_bound(per_start: &[Vec<u32>], endurance: impl Fn(usize) -> u32, swap: 
     // (beyond, a sortie reaches no cell at `r` moves and back, and a larger `r` only
     // loosens the bound).
     let swap = u64::from(swap);
-    let uavs: Vec<(u64, Vec<u64>)> = per_start
+    let uavs: Vec<(u64, Vec<u64>, u64)> = per_start
         .iter()
         .enumerate()
         .map(|(uav, moves)| {
@@ -220,12 +221,18 @@ fn sortie_bound(per_start: &[Vec<u32>], endurance: impl Fn(usize) -> u32, swap: 
             for r in 2..=max_r {
                 near[r] = near[r - 1] + at[r - 1];
             }
-            (endurance, near)
+            // Every cell a UAV visits lies on a sortie there and back: at most `E / 2` moves
+            // from its start, so it visits at most those cells.
+            let reach = (1..at.len())
+                .filter(|&d| 2 * d as u64 <= endurance)
+                .map(|d| at[d])
+                .sum::<u64>();
+            (endurance, near, reach)
         })
         .collect();
     // New cells a UAV can visit in `epochs` epochs.
-    let capacity = |epochs: u64, (endurance, near): &(u64, Vec<u64>)| -> u64 {
-        let mut best = u64::MAX;
+    let capacity = |epochs: u64, (endurance, near, reach): &(u64, Vec<u64>, u64)| -> u64 {
+        let mut best = *reach;
         for (r, &near) in near.iter().enumerate().skip(1) {
             let lost = 2 * r as u64 - 1;
             // Full sorties pay while they fit; past that each one more only costs: the best

@@ -93,8 +93,8 @@ pub enum OptionsError {
     #[error("the swap must be at most {max} epochs, got {epochs}", max = MAX_SWAP_EPOCHS)]
     SwapEpochs { epochs: u32 },
     #[error(
-        "UAV {uav} cannot reach {cell} and come back within its sortie of {endurance} epochs \
-         (it needs {needed})"
+        "no UAV can reach {cell} and come back within one sortie: the nearest, UAV {uav}, \
+         needs {needed} epochs and its sortie lasts at most {endurance}"
     )]
     SortieReach {
         uav: usize,
@@ -273,37 +273,56 @@ impl PlanOptions {
         Ok(())
     }
 
-    /// Checks that every UAV with a sortie limit can reach every cell of its region and come
-    /// back within one sortie: at distance `d` and period `p` the round trip lasts
-    /// `(2d - 1) p + 1` epochs, take-off to landing (it leaves home in an epoch divisible by
-    /// `p`). A cell no UAV could fly to would make a plan without end.
+    /// Checks that some UAV can reach each free cell and come back within one of its
+    /// sorties: at distance `d` and period `p` the round trip lasts `(2d - 1) p + 1` epochs,
+    /// take-off to landing (it leaves home in an epoch divisible by `p`). A cell no UAV could
+    /// fly to would make a plan without end; the planners give each cell to a UAV that
+    /// reaches it.
     ///
     /// # Errors
-    /// [`OptionsError::SortieReach`] naming the first UAV and its farthest cell.
+    /// [`OptionsError::SortieReach`] naming the first such cell and the UAV that comes
+    /// nearest to reaching it.
     pub(crate) fn fit_sorties(&self, mission: &Mission) -> Result<(), OptionsError> {
         let Some(sorties) = &self.sorties else {
             return Ok(());
         };
         let grid = mission.grid();
         let table = MoveTable::new(grid);
-        for (uav, &start) in mission.starts().iter().enumerate() {
-            let start = table.dense_of(grid.index(start)).expect("starts are free") as u32;
-            let from_start = distances(&table, &[start]);
-            let period = u64::from(self.period(uav));
-            let endurance = sorties.endurance(uav);
-            let farthest = (0..table.n_free())
-                .filter(|&cell| from_start[cell] != UNREACHABLE)
-                .max_by_key(|&cell| (from_start[cell], std::cmp::Reverse(cell)));
-            if let Some(cell) = farthest {
-                let needed = round_trip_epochs(from_start[cell], period);
-                if needed > u64::from(endurance) {
-                    return Err(OptionsError::SortieReach {
+        let from_starts: Vec<Vec<u32>> = mission
+            .starts()
+            .iter()
+            .map(|&start| {
+                let start = table.dense_of(grid.index(start)).expect("starts are free") as u32;
+                distances(&table, &[start])
+            })
+            .collect();
+        for cell in 0..table.n_free() {
+            // Per UAV that reaches the cell at all: the epochs over its endurance, and the
+            // round trip (the one least over names the cell's nearest UAV).
+            let nearest = from_starts
+                .iter()
+                .enumerate()
+                .filter(|(_, from_start)| from_start[cell] != UNREACHABLE)
+                .map(|(uav, from_start)| {
+                    let needed = round_trip_epochs(from_start[cell], u64::from(self.period(uav)));
+                    let endurance = sorties.endurance(uav);
+                    (
+                        needed.saturating_sub(u64::from(endurance)),
                         uav,
-                        cell: table.cell(cell),
-                        endurance,
                         needed,
-                    });
-                }
+                        endurance,
+                    )
+                })
+                .min();
+            if let Some((over, uav, needed, endurance)) = nearest
+                && over > 0
+            {
+                return Err(OptionsError::SortieReach {
+                    uav,
+                    cell: table.cell(cell),
+                    endurance,
+                    needed,
+                });
             }
         }
         Ok(())

@@ -14,8 +14,8 @@ use super::route::{first_visits, greedy_route, improve_route, two_opt};
 use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
 use super::territory::{assign, grow};
-use crate::plan::model::graph::SearchBuffers;
-use crate::plan::model::{MoveTable, PlanOptions, Stop};
+use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
+use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
 /// On fields up to this many free cells the local search weighs routes after their 2-opt
 /// and Or-opt, not only greedy ones: better balanced territories for about three times the
@@ -215,7 +215,14 @@ impl Planning<'_> {
         let mut best: Option<Partition> = None;
         let mut evaluations = 0;
         if strategy == Strategy::Split {
-            best = Some(self.split(restart, &mut rng, &mut search)?);
+            let mut split = self.split(restart, &mut rng, &mut search)?;
+            if self.within_reach(&mut split.labels, &vec![1.0; n_uavs]) {
+                // Cells moved to a UAV that reaches them in one sortie: routes anew.
+                (split.routes, split.costs) = (0..n_uavs)
+                    .map(|uav| self.route(&split.labels, uav, &mut search))
+                    .unzip();
+            }
+            best = Some(split);
             evaluations += n_uavs as u64;
         }
         // Huge fields get fewer rounds, so a plan stays within minutes.
@@ -229,7 +236,7 @@ impl Planning<'_> {
             if self.stop.requested() {
                 return None;
             }
-            let labels = if strategy == Strategy::Assign {
+            let mut labels = if strategy == Strategy::Assign {
                 let sum: f64 = shares.iter().sum();
                 let capacities: Vec<usize> = shares
                     .iter()
@@ -245,6 +252,15 @@ impl Planning<'_> {
                     (restart > 2).then_some(&mut rng),
                 )
             };
+            // The cells a UAV cannot reach go to the others by distance, weighed by how
+            // loaded each was last round.
+            let load: Vec<f64> = if strategy == Strategy::Assign {
+                let sum: f64 = shares.iter().sum();
+                shares.iter().map(|s| sum / n_uavs as f64 / s).collect()
+            } else {
+                weights.clone()
+            };
+            self.within_reach(&mut labels, &load);
             let (routes, mut costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
                 .map(|uav| self.route(&labels, uav, &mut search))
                 .unzip();
@@ -283,7 +299,9 @@ impl Planning<'_> {
         if self.stop.requested() {
             return None;
         }
-        if local_search && n_uavs > 1 {
+        // With sorties the territories are weighed by their petals, which one cell more or
+        // less rarely changes (a sortie more or less does): the rounds alone balance them.
+        if local_search && n_uavs > 1 && self.options.sorties().is_none() {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(u64::from(restart) | 1 << 32);
             // The budget counts route evaluations, and also the cells they cover, so that
@@ -363,6 +381,44 @@ impl Planning<'_> {
             }
         }
         Some(candidate)
+    }
+
+    /// Whether UAV `uav` can fly to `cell` and back within one sortie (always, without
+    /// battery limits).
+    fn reaches(&self, uav: usize, cell: u32) -> bool {
+        self.options.sorties().is_none_or(|limits| {
+            let moves = self.distances[uav][cell as usize];
+            moves != UNREACHABLE
+                && round_trip_epochs(moves, u64::from(self.periods[uav]))
+                    <= u64::from(limits.endurance(uav))
+        })
+    }
+
+    /// Gives every cell whose UAV cannot fly to it and back within one sortie to the UAV
+    /// that can (the settings made sure one can) at the least distance times its `load`;
+    /// whether any cell moved.
+    fn within_reach(&self, labels: &mut [u32], load: &[f64]) -> bool {
+        if self.options.sorties().is_none() {
+            return false;
+        }
+        let mut moved = false;
+        for cell in 0..labels.len() as u32 {
+            if self.reaches(labels[cell as usize] as usize, cell) {
+                continue;
+            }
+            let nearest = (0..self.starts.len())
+                .filter(|&uav| self.reaches(uav, cell))
+                .min_by(|&a, &b| {
+                    let cost =
+                        |uav: usize| f64::from(self.distances[uav][cell as usize]) * load[uav];
+                    cost(a).total_cmp(&cost(b)).then(a.cmp(&b))
+                });
+            if let Some(uav) = nearest {
+                labels[cell as usize] = uav as u32;
+                moved = true;
+            }
+        }
+        moved
     }
 
     /// UAV `uav`'s battery limits, if the UAVs fly sorties.
@@ -582,7 +638,10 @@ impl Planning<'_> {
             }
             for &next in self.table.neighbours(cell) {
                 let other = labels[next as usize];
-                if other != uav as u32 && !moves.contains(&(cell as u32, other)) {
+                if other != uav as u32
+                    && self.reaches(other as usize, cell as u32)
+                    && !moves.contains(&(cell as u32, other))
+                {
                     moves.push((cell as u32, other));
                 }
             }
