@@ -1,5 +1,5 @@
 //! Every file an operator needs in one ZIP (`missions.zip`): each UAV's `.plan` and
-//! `.waypoints`, the GeoJSON, the KML and a short manifest (`manifest.json`: UAV to vehicle,
+//! `.waypoints` (with battery limits, one pair per sortie, `uav-N-sortie-M`), the GeoJSON, the KML and a short manifest (`manifest.json`: UAV to vehicle,
 //! altitude, speed, flight time, start time, drift and margin, the warnings).
 //!
 //! Written into memory with the `zip` crate (deflate); entries carry the DOS epoch as their
@@ -10,7 +10,7 @@ use std::io::{Cursor, Write as _};
 use serde::Serialize;
 
 use super::drift::missions_report;
-use super::mission::{FlownPlan, FreeArea, uav_mission};
+use super::mission::{FlownPlan, FreeArea, sortie_missions, uav_mission};
 use super::{ExportError, geojson, kml, qgc, require_geo, wpl, write};
 
 /// `Content-Type` of [`missions_zip`].
@@ -63,6 +63,22 @@ struct ManifestUav {
     drift_warning: bool,
     plan_file: String,
     waypoints_file: String,
+    /// With battery limits, one mission per sortie; `plan_file` and `waypoints_file` are
+    /// then the first sortie's.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    sorties: Vec<ManifestSortie>,
+}
+
+#[derive(Debug, Serialize)]
+struct ManifestSortie {
+    sortie: usize,
+    first_epoch: u32,
+    last_epoch: u32,
+    /// After the swarm's start, in seconds.
+    take_off_s: f64,
+    route_s: f64,
+    plan_file: String,
+    waypoints_file: String,
 }
 
 /// The ZIP of every UAV's mission files, the GeoJSON, the KML and the manifest.
@@ -87,16 +103,48 @@ pub fn missions_zip(flown: &FlownPlan<'_>) -> Result<Vec<u8>, ExportError> {
         let start = super::uav_path(flown.plan, flown.grid, mission.uav)?.cells[0];
         let fence = area.fence(geo, start);
         let entry = drift.uav(mission.uav);
-        let plan_file = write::plan_file(flight, mission.uav);
-        let waypoints_file = write::waypoints_file(flight, mission.uav);
-        files.push((
-            plan_file.clone(),
-            qgc::plan_text(flown, mission, &fence, entry).into_bytes(),
-        ));
-        files.push((
-            waypoints_file.clone(),
-            wpl::waypoints_text(mission).into_bytes(),
-        ));
+        let mut plan_file = write::plan_file(flight, mission.uav);
+        let mut waypoints_file = write::waypoints_file(flight, mission.uav);
+        // With battery limits each sortie is its own mission, from take-off to landing.
+        let mut sorties = Vec::new();
+        for sortie in sortie_missions(flown, mission.uav)? {
+            let stem = format!(
+                "{}-sortie-{}",
+                write::uav_stem(flight, mission.uav),
+                sortie.sortie + 1
+            );
+            let (plan, waypoints) = (format!("{stem}.plan"), format!("{stem}.waypoints"));
+            files.push((
+                plan.clone(),
+                qgc::plan_text(flown, &sortie.mission, &fence, entry).into_bytes(),
+            ));
+            files.push((
+                waypoints.clone(),
+                wpl::waypoints_text(&sortie.mission).into_bytes(),
+            ));
+            sorties.push(ManifestSortie {
+                sortie: sortie.sortie,
+                first_epoch: sortie.first_epoch,
+                last_epoch: sortie.last_epoch,
+                take_off_s: round_s(sortie.take_off_s),
+                route_s: round_s(sortie.mission.route_s),
+                plan_file: plan,
+                waypoints_file: waypoints,
+            });
+        }
+        if let Some(first) = sorties.first() {
+            plan_file.clone_from(&first.plan_file);
+            waypoints_file.clone_from(&first.waypoints_file);
+        } else {
+            files.push((
+                plan_file.clone(),
+                qgc::plan_text(flown, mission, &fence, entry).into_bytes(),
+            ));
+            files.push((
+                waypoints_file.clone(),
+                wpl::waypoints_text(mission).into_bytes(),
+            ));
+        }
         let descent_s = match flight.end_action() {
             crate::flight::EndAction::Land => mission.altitude_m / DESCENT_M_S,
             _ => 0.0,
@@ -116,6 +164,7 @@ pub fn missions_zip(flown: &FlownPlan<'_>) -> Result<Vec<u8>, ExportError> {
             drift_warning: entry.is_some_and(|d| d.warning),
             plan_file,
             waypoints_file,
+            sorties,
         });
     }
     files.push((

@@ -171,6 +171,88 @@ pub fn firmware_holds(planned_s: &[f64], firmware: Firmware) -> (Vec<f64>, f64) 
     (holds, worst)
 }
 
+/// One sortie of a battery-limited plan as its own mission: take-off from home, the
+/// sortie's waypoints, the end action (land, for a UAV that must change its battery).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SortieMission {
+    /// Its number among the UAV's sorties, from 0.
+    pub sortie: usize,
+    /// The epochs of its take-off and landing in the plan.
+    pub first_epoch: u32,
+    pub last_epoch: u32,
+    /// Its take-off after the swarm's start, in seconds.
+    pub take_off_s: f64,
+    pub mission: UavMission,
+}
+
+/// The missions of UAV `uav`'s sorties, one per sortie, in order; empty for a plan without
+/// battery limits. Each flies the plan's cells from the sortie's take-off to its landing;
+/// with a `start_time` on ArduPilot its `NAV_DELAY` waits until the sortie's own take-off
+/// time (the start plus the epochs before it, rounded up to a whole second, so it is never
+/// early).
+///
+/// # Errors
+/// As [`uav_mission`].
+pub fn sortie_missions(
+    flown: &FlownPlan<'_>,
+    uav: usize,
+) -> Result<Vec<SortieMission>, ExportError> {
+    let geo = require_geo(flown.geo)?;
+    let path = super::uav_path(flown.plan, flown.grid, uav)?;
+    let Some(view) = flown.plan.paths.iter().find(|p| p.uav == uav) else {
+        return Ok(Vec::new());
+    };
+    let epoch_s = flown.epoch_s(geo);
+    let n_sorties = view.sorties.len();
+    let mut missions = Vec::with_capacity(n_sorties);
+    for (sortie, &[first, last]) in view.sorties.iter().enumerate() {
+        let (from, to) = (first as usize, (last as usize).min(path.cells.len() - 1));
+        let mut plan = flown.plan.clone();
+        for other in &mut plan.paths {
+            if other.uav == uav {
+                other.cells = other.cells[from.min(to)..=to].to_vec();
+                other.sorties.clear();
+            }
+        }
+        let part = FlownPlan {
+            plan: &plan,
+            ..*flown
+        };
+        let mut mission = uav_mission(&part, uav)?;
+        let take_off_s = f64::from(first) * epoch_s;
+        let shift = take_off_s.ceil() as u32;
+        for item in &mut mission.items {
+            if item.command == NAV_DELAY && item.params[0] < 0.0 {
+                let of_day = (item.params[1] as u32 * 3600
+                    + item.params[2] as u32 * 60
+                    + item.params[3] as u32
+                    + shift)
+                    % 86_400;
+                item.params[1] = f64::from(of_day / 3600);
+                item.params[2] = f64::from(of_day / 60 % 60);
+                item.params[3] = f64::from(of_day % 60);
+            }
+        }
+        mission.notes.insert(
+            0,
+            format!(
+                "sortie {} of {n_sorties}: takes off at epoch {first}, {take_off_s:.1} s after \
+                 the start, and lands on its start at epoch {last}; change the battery before \
+                 the next",
+                sortie + 1
+            ),
+        );
+        missions.push(SortieMission {
+            sortie,
+            first_epoch: first,
+            last_epoch: last,
+            take_off_s,
+            mission,
+        });
+    }
+    Ok(missions)
+}
+
 /// The mission of UAV `uav` (numbered as in the plan JSON).
 ///
 /// # Errors

@@ -499,15 +499,74 @@ async fn a_battery_limited_mission_lists_every_uavs_sorties() {
     assert_eq!(view.swap_epochs, Some(3));
     assert!(view.bounds.sortie > 0 && view.lower_bound >= view.bounds.sortie);
     // 62 cells to cover, at most 29 new ones a sortie: some UAV flies two or more.
-    assert!(view.paths.iter().any(|path| path.sorties.len() >= 2), "{view:?}");
+    assert!(
+        view.paths.iter().any(|path| path.sorties.len() >= 2),
+        "{view:?}"
+    );
     for path in &view.paths {
         assert!(path.sorties.iter().all(|[first, last]| last - first <= 30));
         let last = path.sorties.last().map_or(0, |s| s[1]);
         assert!(last <= view.epochs);
     }
     assert_eq!(
-        view.paths.iter().filter_map(|p| p.sorties.last()).map(|s| s[1]).max(),
+        view.paths
+            .iter()
+            .filter_map(|p| p.sorties.last())
+            .map(|s| s[1])
+            .max(),
         Some(view.epochs)
     );
+
+    // The missions ZIP gives one mission per sortie, from take-off to landing on home.
+    let response = app
+        .client
+        .get(app.url(&format!("/v1/jobs/{id}/missions.zip")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), StatusCode::OK);
+    let bytes = response.bytes().await.unwrap();
+    let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes.to_vec())).expect("a ZIP");
+    let names: Vec<String> = archive
+        .file_names()
+        .map(|name| name.unwrap().into_owned())
+        .collect();
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut archive.by_name("manifest.json").unwrap(), &mut text)
+        .unwrap();
+    let manifest: Value = serde_json::from_str(&text).unwrap();
+    for path in &view.paths {
+        let entry = &manifest["uavs"][path.uav];
+        let sorties = entry["sorties"].as_array().unwrap();
+        assert_eq!(sorties.len(), path.sorties.len(), "{entry}");
+        assert!(
+            !names.contains(&format!("uav-{}.plan", path.uav)),
+            "{names:?}"
+        );
+        for (k, (sortie, [first, last])) in sorties.iter().zip(&path.sorties).enumerate() {
+            let plan_file = format!("uav-{}-sortie-{}.plan", path.uav, k + 1);
+            assert_eq!(sortie["plan_file"], plan_file.as_str());
+            assert!(names.contains(&plan_file), "{names:?}");
+            assert!(names.contains(&format!("uav-{}-sortie-{}.waypoints", path.uav, k + 1)));
+            assert_eq!(sortie["first_epoch"], *first);
+            assert_eq!(sortie["last_epoch"], *last);
+            // 2.5 s an epoch.
+            assert_eq!(sortie["take_off_s"], f64::from(*first) * 2.5);
+            // Each sortie's mission takes off from the UAV's start and lands on it.
+            let mut text = String::new();
+            std::io::Read::read_to_string(&mut archive.by_name(&plan_file).unwrap(), &mut text)
+                .unwrap();
+            let plan: Value = serde_json::from_str(&text).unwrap();
+            let items = plan["mission"]["items"].as_array().unwrap();
+            let (take_off, land) = (items.first().unwrap(), items.last().unwrap());
+            assert_eq!(take_off["command"], 22, "{plan}");
+            assert_eq!(land["command"], 21, "{plan}");
+            let at = |item: &Value| {
+                let params = item["params"].as_array().unwrap();
+                (params[4].as_f64().unwrap(), params[5].as_f64().unwrap())
+            };
+            assert_eq!(at(take_off), at(land));
+        }
+    }
     app.stop().await;
 }
