@@ -45,7 +45,12 @@ pub(crate) struct ScaleArgs {
     #[arg(long, value_name = "SHARE")]
     pub sortie_fraction: Option<f64>,
     /// With --sortie-fraction: the battery swap, in epochs.
-    #[arg(long, value_name = "N", default_value_t = 0, requires = "sortie_fraction")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0,
+        requires = "sortie_fraction"
+    )]
     pub sortie_swap: u32,
     /// Output directory for scale.md, scale.csv and the plots against free cells,
     /// scale.svg (time to plan) and scale-gap.svg (gap to the lower bound).

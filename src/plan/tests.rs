@@ -863,3 +863,55 @@ fn the_sortie_bound_is_exact_on_a_corridor_flown_from_its_middle() {
     let options = PlanOptions::default().with_sorties(vec![6], 9).unwrap();
     assert_eq!(Bounds::with_options(&mission, &options).sortie, 6);
 }
+
+#[test]
+fn a_cell_one_uav_cannot_reach_in_a_sortie_goes_to_one_that_can() {
+    // UAV 0 at the left end of a corridor of 21 cells, UAV 1 at the right end: with sorties
+    // of 24 epochs neither reaches the far end and back (40 epochs), but every cell has a
+    // UAV within 12 moves.
+    let grid = Grid::parse(&".".repeat(21)).unwrap();
+    let mission = Mission::new(grid, 2, &[Cell::new(0, 0), Cell::new(0, 20)]).unwrap();
+    for (endurance, swap) in [(24u32, 0u32), (24, 3), (30, 1)] {
+        let options = PlanOptions::default()
+            .with_sorties(vec![endurance], swap)
+            .unwrap();
+        for planner in [Planner::Revisit, Planner::Greedy] {
+            let settings = Settings::new(
+                &mission,
+                planner,
+                options.clone(),
+                GaConfig::default(),
+                RevisitConfig::default(),
+            )
+            .unwrap();
+            let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
+            check_plan(&mission, &plan).unwrap();
+            assert!(
+                plan.covered,
+                "{endurance}/{swap} {planner:?}: {:?}",
+                plan.note
+            );
+            assert!(plan.epochs >= plan.bounds.sortie);
+        }
+    }
+    // 16 epochs reach 8 moves out: the middle cells, 9 and 10 moves from either end, are
+    // out of every UAV's reach, and the settings name the first.
+    let options = PlanOptions::default().with_sorties(vec![16], 0).unwrap();
+    let err = Settings::new(
+        &mission,
+        Planner::Revisit,
+        options,
+        GaConfig::default(),
+        RevisitConfig::default(),
+    )
+    .unwrap_err();
+    assert_eq!(
+        err,
+        OptionsError::SortieReach {
+            uav: 0,
+            cell: Cell::new(0, 9),
+            endurance: 16,
+            needed: 18
+        }
+    );
+}

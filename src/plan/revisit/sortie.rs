@@ -254,6 +254,62 @@ mod tests {
     }
 
     #[test]
+    fn petals_cover_the_territory_in_closed_tours_that_fit_a_sortie() {
+        use crate::plan::model::{Grid, MoveTable, Stop};
+        use std::sync::atomic::AtomicBool;
+        let grid = Grid::parse(&"..........\n".repeat(10)).unwrap();
+        let table = MoveTable::new(&grid);
+        let home = 0u32;
+        let cells: Vec<u32> = (0..table.n_free() as u32).collect();
+        let flag = AtomicBool::new(false);
+        let mut search = SearchBuffers::default();
+        for max_moves in [36u64, 40, 60, 200] {
+            let route = petal_route(
+                &table,
+                home,
+                &cells,
+                max_moves,
+                &mut search,
+                Stop::new(&flag),
+            )
+            .unwrap();
+            let mut seen = vec![false; table.n_free()];
+            seen[home as usize] = true;
+            let petals: Vec<&[u32]> = route
+                .split(|&c| c == LAND)
+                .filter(|p| !p.is_empty())
+                .collect();
+            assert_eq!(route.last(), Some(&LAND));
+            for petal in &petals {
+                assert!(
+                    petal.len() as u64 <= max_moves,
+                    "{max_moves}: {}",
+                    petal.len()
+                );
+                assert_eq!(petal.last(), Some(&home));
+                let mut at = home;
+                for &cell in *petal {
+                    assert!(table.adjacent(at, cell), "{at} -> {cell}");
+                    seen[cell as usize] = true;
+                    at = cell;
+                }
+            }
+            assert!(seen.iter().all(|&s| s), "{max_moves}");
+            // 99 cells besides home, at most `max_moves - 1` new ones a sortie.
+            assert!(petals.len() as u64 >= 99u64.div_ceil(max_moves - 1));
+            assert_eq!(
+                petal_cost(&route, 1, 5),
+                petals.iter().map(|p| p.len() as u64).sum::<u64>() + 5 * (petals.len() as u64 - 1)
+            );
+        }
+        // The farthest cell is 18 moves away: a sortie of 35 moves cannot fly there and back.
+        assert_eq!(
+            petal_route(&table, home, &cells, 35, &mut search, Stop::new(&flag)),
+            None
+        );
+    }
+
+    #[test]
     fn one_sortie_is_the_route_and_the_way_home() {
         assert_eq!(cost(&[1, 2, 3], &[0, 1, 2, 3], 6, 5), 6);
         assert_eq!(cost(&[1, 2, 3, 2, 1], &[0, 1, 2, 3], 6, 5), 6);
