@@ -15,11 +15,20 @@
 //! within the last `k` epochs (it cannot follow closely); such a wait always ends, so it
 //! never counts towards stepping aside.
 //!
-//! A timing that makes no headway (the UAVs' cells still to fly, detours included, have
-//! not reached a new low for `stall_epochs`: UAVs that keep making way for each other, or
-//! wait on each other for good) ends there, unfinished, instead of at `max_epochs`: on a
-//! large field a deadlock would otherwise cost an epoch of searches for every epoch of
-//! the cap (four per free cell) and a trajectory as long.
+//! With battery limits a UAV decides its landings as it flies: before each step it checks
+//! that it can still fly home from the next cell within its endurance, less a margin for
+//! waits on the way; if not, it flies home, lands, waits out the swap, flies back to that
+//! cell and carries on. On the ground it never steps aside during a swap (it would take
+//! off), and the sorties it flew are recorded; a sortie that waits made longer than the
+//! endurance leaves the timing unfinished, for the caller to retry with a larger margin.
+//!
+//! A timing that makes no headway ends there, unfinished, instead of at `max_epochs`:
+//! when the UAVs' cells still to fly (detours and the rest of a landed route included)
+//! have not reached a new low for `stall_epochs` (which, with battery limits, also allow
+//! a flight home, a swap and the flight back), the UAVs keep making way for each other or
+//! wait on each other for good. On a large field such a deadlock would otherwise cost an
+//! epoch of searches for every epoch of the cap (four per free cell) and a trajectory as
+//! long.
 //!
 //! It times the routes it is given and never chooses them: detours aside, every UAV flies
 //! its route's cells in order. No I/O here.
@@ -62,15 +71,52 @@ pub(super) struct Flight<'r> {
     pub(super) return_to_start: bool,
     /// No UAV enters a cell that another UAV was in within the last `separation` epochs.
     pub(super) separation: u32,
+    /// Battery limits, if the UAVs fly sorties.
+    pub(super) sorties: Option<SortieFlight<'r>>,
 }
+
+/// Battery limits for the timing, in epochs.
+pub(super) struct SortieFlight<'r> {
+    /// Per UAV, the most epochs one sortie may last.
+    pub(super) endurance: &'r [u32],
+    /// The fewest epochs on the ground between two sorties.
+    pub(super) swap: u32,
+    /// Per UAV, the moves from its start to every dense cell.
+    pub(super) home_moves: &'r [Vec<u32>],
+    /// Epochs kept in hand for waits on the way home.
+    pub(super) margin: u32,
+}
+
+/// In a route flown in sorties: the UAV, back on its start, lands here and changes its
+/// battery before it flies the rest (a route's petals, `sortie::petal_route`).
+pub(super) const LAND: u32 = u32::MAX;
 
 /// Timed trajectories: `cells[u][t]` is UAV `u`'s dense cell at epoch `t`.
 pub(super) struct Timed {
     pub(super) cells: Vec<Vec<u32>>,
     /// The epoch at which every route cell had been visited, if that happened.
     pub(super) covered_at: Option<u32>,
-    /// Whether every UAV finished its route (and, if asked, is back at its start).
+    /// Whether every UAV finished its route (and, if asked or flying sorties, is back at
+    /// its start), every sortie within its endurance.
     pub(super) finished: bool,
+    /// With battery limits, each UAV's sorties as (take-off, landing) epochs.
+    pub(super) sorties: Vec<Vec<(u32, u32)>>,
+}
+
+/// A UAV's battery state when it flies sorties.
+#[derive(Default)]
+struct Battery {
+    /// Off the ground, since the take-off epoch (the last one on its start).
+    airborne: Option<u32>,
+    /// Flying home to land.
+    returning: bool,
+    /// On the ground, it may take off in this epoch or later (the swap is over).
+    ready_at: u32,
+    /// The rest of its route, flown after the landing.
+    resume: VecDeque<u32>,
+    /// Moves left to fly back to where the route resumes; the margin waits until then, so
+    /// that a sortie always gets there.
+    transit: usize,
 }
 
 struct Uav {
@@ -81,6 +127,7 @@ struct Uav {
     /// After stepping aside: stay in this cell until this epoch, so that the UAV it made
     /// way for, however slow, gets past before it comes back.
     hold: Option<(u32, u32)>,
+    battery: Battery,
 }
 
 /// Times the routes, stopping after `max_epochs` at the latest; `None` when a stop request
@@ -111,10 +158,10 @@ pub(super) fn deconflict(
             occupant[start as usize] = uav as u32;
             last_seen[start as usize] = (uav as u32, 0);
             let mut queue: VecDeque<u32> = flight.routes[uav].iter().copied().collect();
-            for &cell in &queue {
+            for &cell in queue.iter().filter(|&&cell| cell != LAND) {
                 must_visit[cell as usize] = true;
             }
-            if flight.return_to_start {
+            if flight.return_to_start && flight.sorties.is_none() {
                 let end = queue.back().copied().unwrap_or(start);
                 queue.extend(
                     search
@@ -128,9 +175,11 @@ pub(super) fn deconflict(
                 waited: 0,
                 period: flight.periods[uav].max(1),
                 hold: None,
+                battery: Battery::default(),
             }
         })
         .collect();
+    let mut sorties: Vec<Vec<(u32, u32)>> = vec![Vec::new(); n_uavs];
     let mut remaining = must_visit.iter().filter(|&&m| m).count();
     for &start in flight.starts {
         if std::mem::take(&mut must_visit[start as usize]) {
@@ -143,15 +192,27 @@ pub(super) fn deconflict(
     let mut epoch = 0;
     let mut blocked = Vec::with_capacity(n_uavs);
     let slowest = uavs.iter().map(|u| u.period).max().unwrap_or(1);
+    // A flight home, the swap and the flight back reach no new low.
+    let sortie_epochs = flight.sorties.as_ref().map_or(0, |limits| {
+        limits.endurance.iter().copied().max().unwrap_or(0) + limits.swap
+    });
     let stall_epochs = (STALL_EPOCHS * n_uavs as u32 + 2 * n_free.min(STALL_CELLS) as u32)
-        .saturating_mul(slowest.saturating_add(separation));
+        .saturating_mul(slowest.saturating_add(separation))
+        .saturating_add(sortie_epochs.saturating_mul(slowest));
     let mut lowest_left = usize::MAX;
     let mut low_at = 0;
-    while epoch < max_epochs && uavs.iter().any(|u| !u.queue.is_empty()) {
+    while epoch < max_epochs
+        && uavs
+            .iter()
+            .any(|u| !u.queue.is_empty() || u.battery.airborne.is_some())
+    {
         if stop.requested() {
             return None;
         }
-        let left: usize = uavs.iter().map(|u| u.queue.len()).sum();
+        let left: usize = uavs
+            .iter()
+            .map(|u| u.queue.len() + u.battery.resume.len())
+            .sum();
         if left < lowest_left {
             (lowest_left, low_at) = (left, epoch);
         } else if epoch - low_at > stall_epochs {
@@ -161,6 +222,19 @@ pub(super) fn deconflict(
         blocked.clear();
         for uav in 0..n_uavs {
             if epoch % uavs[uav].period != 0 {
+                continue;
+            }
+            if let Some(limits) = &flight.sorties
+                && !battery_allows(
+                    &mut uavs[uav],
+                    uav,
+                    limits,
+                    flight,
+                    epoch,
+                    table,
+                    &mut search,
+                )
+            {
                 continue;
             }
             if let Some((cell, until)) = uavs[uav].hold {
@@ -201,21 +275,29 @@ pub(super) fn deconflict(
             if !blocker_stuck {
                 continue;
             }
-            // The parked blocker yields; between two blocked UAVs the higher-numbered one.
+            // The parked blocker yields; between two blocked UAVs the higher-numbered one. A
+            // UAV changing its battery cannot take off to make way.
             let (yielder, keeper) = if uavs[blocker].queue.is_empty() || blocker > uav {
                 (blocker, uav)
             } else {
                 (uav, blocker)
             };
-            if !step_aside(
-                table,
-                &mut uavs,
-                &occupant,
-                (yielder, keeper),
-                flight,
-                epoch,
-                &mut search,
-            ) {
+            let swapping = |state: &Uav| {
+                flight.sorties.is_some()
+                    && state.battery.airborne.is_none()
+                    && epoch < state.battery.ready_at
+            };
+            if swapping(&uavs[yielder])
+                || !step_aside(
+                    table,
+                    &mut uavs,
+                    &occupant,
+                    (yielder, keeper),
+                    flight,
+                    epoch,
+                    &mut search,
+                )
+            {
                 // Nowhere to step aside to (the keeper's way fills the space): the blocked
                 // UAV goes round the blocker instead, if there is a way.
                 reroute(table, &mut uavs[uav], &occupant, &mut search);
@@ -246,6 +328,20 @@ pub(super) fn deconflict(
                 }
             }
         }
+        if let Some(limits) = &flight.sorties {
+            for (uav, state) in uavs.iter_mut().enumerate() {
+                let home = flight.starts[uav];
+                land_or_take_off(
+                    state,
+                    home,
+                    limits,
+                    epoch,
+                    &mut sorties[uav],
+                    table,
+                    &mut search,
+                );
+            }
+        }
         for (uav, state) in uavs.iter().enumerate() {
             cells[uav].push(state.position);
             last_seen[state.position as usize] = (uav as u32, epoch);
@@ -259,12 +355,145 @@ pub(super) fn deconflict(
     for trajectory in &mut cells {
         trajectory.truncate(last_move + 1);
     }
-    let finished = uavs.iter().all(|u| u.queue.is_empty());
+    let within = flight.sorties.as_ref().is_none_or(|limits| {
+        sorties.iter().enumerate().all(|(uav, flown)| {
+            flown
+                .iter()
+                .all(|&(first, last)| last - first <= limits.endurance[uav])
+        })
+    });
+    let finished = within
+        && uavs
+            .iter()
+            .all(|u| u.queue.is_empty() && u.battery.airborne.is_none());
     Some(Timed {
         cells,
         covered_at,
         finished,
+        sorties,
     })
+}
+
+/// Whether a UAV flying sorties may move in `epoch` as far as its battery goes: not while it
+/// changes its battery on the ground. In the air, it turns home when its route is done or
+/// when it could not get home from the route's next cell within its endurance (less the
+/// margin, once it is back where its route resumes).
+fn battery_allows(
+    state: &mut Uav,
+    uav: usize,
+    limits: &SortieFlight<'_>,
+    flight: &Flight<'_>,
+    epoch: u32,
+    table: &MoveTable,
+    search: &mut SearchBuffers,
+) -> bool {
+    let home = flight.starts[uav];
+    let Some(took_off) = state.battery.airborne else {
+        // On the ground a landing of the route is behind it.
+        while matches!(state.queue.front(), Some(&cell) if cell == LAND || cell == home) {
+            state.queue.pop_front();
+        }
+        return epoch >= state.battery.ready_at;
+    };
+    if state.battery.returning {
+        return true;
+    }
+    while state.queue.front() == Some(&state.position) {
+        state.queue.pop_front();
+    }
+    if state.queue.front() == Some(&LAND) {
+        if state.position == home {
+            // It lands at the end of this epoch.
+            return false;
+        }
+        // Sent away from home just before a landing (stepping aside): back first.
+        let back = search
+            .shortest_path(table, state.position, home, |_| true)
+            .unwrap_or_default();
+        for cell in back.into_iter().rev() {
+            state.queue.push_front(cell);
+        }
+        return true;
+    }
+    let turn_home = match state.queue.front() {
+        None => true,
+        Some(&next) => {
+            let margin = if state.battery.transit > 0 {
+                0
+            } else {
+                limits.margin
+            };
+            let home = u64::from(limits.home_moves[uav][next as usize]) * u64::from(state.period);
+            u64::from(epoch - took_off) + home + u64::from(margin)
+                > u64::from(limits.endurance[uav])
+        }
+    };
+    if turn_home {
+        state.battery.resume = std::mem::take(&mut state.queue);
+        state.queue = search
+            .shortest_path(table, state.position, home, |_| true)
+            .unwrap_or_default()
+            .into();
+        state.battery.returning = true;
+        state.battery.transit = 0;
+        state.hold = None;
+    }
+    true
+}
+
+/// At the end of `epoch`: a UAV on the ground that left its start took off in the epoch
+/// before; one in the air back on its start with nothing more to fly out lands, records its
+/// sortie, and will fly back to where its route resumes after the swap.
+fn land_or_take_off(
+    state: &mut Uav,
+    home: u32,
+    limits: &SortieFlight<'_>,
+    epoch: u32,
+    sorties: &mut Vec<(u32, u32)>,
+    table: &MoveTable,
+    search: &mut SearchBuffers,
+) {
+    match state.battery.airborne {
+        None if state.position != home => {
+            state.battery.airborne = Some(epoch - 1);
+            state.battery.returning = false;
+        }
+        Some(took_off)
+            if state.position == home
+                && !state.battery.returning
+                && state.queue.front() == Some(&LAND) =>
+        {
+            // A landing of the route: the rest of it follows the swap.
+            sorties.push((took_off, epoch));
+            state.queue.pop_front();
+            state.battery.airborne = None;
+            state.battery.ready_at = epoch + limits.swap + 1;
+            state.battery.transit = 0;
+        }
+        Some(took_off)
+            if state.position == home
+                && (state.battery.returning
+                    || state.queue.iter().all(|&c| c == home || c == LAND)) =>
+        {
+            sorties.push((took_off, epoch));
+            state.battery.airborne = None;
+            state.battery.returning = false;
+            state.battery.ready_at = epoch + limits.swap + 1;
+            let resume = std::mem::take(&mut state.battery.resume);
+            state.queue.clear();
+            state.battery.transit = 0;
+            if let Some(&next) = resume.front() {
+                // Back out by a shortest way to the cell the route resumes at.
+                let mut out = search
+                    .shortest_path(table, home, next, |_| true)
+                    .unwrap_or_default();
+                state.battery.transit = out.len();
+                out.pop();
+                state.queue = out.into_iter().chain(resume).collect();
+            }
+        }
+        _ => {}
+    }
 }
 
 /// Moves `uav` to the next cell of its queue, which is free.
@@ -274,6 +503,7 @@ fn advance(state: &mut Uav, uav: usize, occupant: &mut [u32]) {
     occupant[next as usize] = uav as u32;
     state.position = next;
     state.waited = 0;
+    state.battery.transit = state.battery.transit.saturating_sub(1);
 }
 
 /// Moves `yielder` off the next cells of `keeper`'s route: it flies to the nearest free,
@@ -302,7 +532,7 @@ fn step_aside(
         return false;
     };
     let mut queue: VecDeque<u32> = detour.iter().copied().collect();
-    if !uavs[yielder].queue.is_empty() || flight.return_to_start {
+    if !uavs[yielder].queue.is_empty() || flight.return_to_start || flight.sorties.is_some() {
         // Come back the same way, then carry on with the route (or stay home).
         queue.extend(detour.iter().rev().skip(1).copied());
         queue.push_back(from);
@@ -362,6 +592,7 @@ mod tests {
             periods: &[1, 1],
             return_to_start: false,
             separation: 0,
+            sorties: None,
         };
         let timed = deconflict(&table, &flight, u32::MAX, Stop::never()).unwrap();
         assert!(!timed.finished);

@@ -9,12 +9,13 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::deconflict::{Flight, deconflict};
+use super::deconflict::{Flight, SortieFlight, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
+use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
 use super::territory::{assign, grow};
-use crate::plan::model::graph::SearchBuffers;
-use crate::plan::model::{MoveTable, PlanOptions, Stop};
+use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
+use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
 /// On fields up to this many free cells the local search weighs routes after their 2-opt
 /// and Or-opt, not only greedy ones: better balanced territories for about three times the
@@ -26,6 +27,10 @@ const BALANCE_WORK: usize = 16_000_000;
 
 /// Route cells the local search may build per unit of its evaluation budget.
 const WORK_PER_EVALUATION: u64 = 1000;
+
+/// Epochs kept in hand for waits on a sortie's way home, tried in turn until every sortie
+/// keeps within its endurance.
+const SORTIE_MARGINS: [u32; 4] = [0, 4, 12, 32];
 
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
@@ -87,8 +92,11 @@ pub(super) struct Candidate {
     pub(super) epochs: u32,
     /// The epoch at which every free cell had been visited, if that happened.
     pub(super) covered_at: Option<u32>,
-    /// Every UAV flew its whole route (and, when asked, got home).
+    /// Every UAV flew its whole route (and, when asked or flying sorties, got home, every
+    /// sortie within its endurance).
     pub(super) finished: bool,
+    /// With battery limits, each UAV's sorties as (take-off, landing) epochs.
+    pub(super) sorties: Vec<Vec<(u32, u32)>>,
     /// Route evaluations the restart spent.
     pub(super) evaluations: u64,
 }
@@ -145,12 +153,16 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 &route,
-                self.options.return_to_start(),
+                self.options.ends_home(),
                 search,
                 self.stop,
             )
         {
             route = shorter;
+        }
+        if let Some(battery) = self.battery(uav) {
+            let cost = sortie_cost(&route, &battery);
+            return (route, cost);
         }
         let mut moves = route.len() as u64;
         if self.options.return_to_start() {
@@ -203,7 +215,14 @@ impl Planning<'_> {
         let mut best: Option<Partition> = None;
         let mut evaluations = 0;
         if strategy == Strategy::Split {
-            best = Some(self.split(restart, &mut rng, &mut search)?);
+            let mut split = self.split(restart, &mut rng, &mut search)?;
+            if self.within_reach(&mut split.labels, &vec![1.0; n_uavs]) {
+                // Cells moved to a UAV that reaches them in one sortie: routes anew.
+                (split.routes, split.costs) = (0..n_uavs)
+                    .map(|uav| self.route(&split.labels, uav, &mut search))
+                    .unzip();
+            }
+            best = Some(split);
             evaluations += n_uavs as u64;
         }
         // Huge fields get fewer rounds, so a plan stays within minutes.
@@ -217,7 +236,7 @@ impl Planning<'_> {
             if self.stop.requested() {
                 return None;
             }
-            let labels = if strategy == Strategy::Assign {
+            let mut labels = if strategy == Strategy::Assign {
                 let sum: f64 = shares.iter().sum();
                 let capacities: Vec<usize> = shares
                     .iter()
@@ -233,10 +252,28 @@ impl Planning<'_> {
                     (restart > 2).then_some(&mut rng),
                 )
             };
-            let (routes, costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
+            // The cells a UAV cannot reach go to the others by distance, weighed by how
+            // loaded each was last round.
+            let load: Vec<f64> = if strategy == Strategy::Assign {
+                let sum: f64 = shares.iter().sum();
+                shares.iter().map(|s| sum / n_uavs as f64 / s).collect()
+            } else {
+                weights.clone()
+            };
+            self.within_reach(&mut labels, &load);
+            let (routes, mut costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
                 .map(|uav| self.route(&labels, uav, &mut search))
                 .unzip();
             evaluations += n_uavs as u64;
+            if self.options.sorties().is_some() {
+                // Sorties are flown as petals when those are faster: weigh the territories
+                // by the faster of the two.
+                for (uav, cost) in costs.iter_mut().enumerate() {
+                    if let Some(petals) = self.petal_epochs(&labels, uav, &mut search) {
+                        *cost = (*cost).min(petals);
+                    }
+                }
+            }
             let worst = costs.iter().copied().max().unwrap_or(0);
             let mean = costs.iter().sum::<u64>() as f64 / n_uavs as f64;
             for uav in 0..n_uavs {
@@ -262,7 +299,9 @@ impl Planning<'_> {
         if self.stop.requested() {
             return None;
         }
-        if local_search && n_uavs > 1 {
+        // With sorties the territories are weighed by their petals, which one cell more or
+        // less rarely changes (a sortie more or less does): the rounds alone balance them.
+        if local_search && n_uavs > 1 && self.options.sorties().is_none() {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(u64::from(restart) | 1 << 32);
             // The budget counts route evaluations, and also the cells they cover, so that
@@ -309,7 +348,7 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 route,
-                self.options.return_to_start(),
+                self.options.ends_home(),
                 &mut search,
                 self.stop,
             ) {
@@ -319,7 +358,7 @@ impl Planning<'_> {
                 &self.table,
                 self.starts[uav],
                 route,
-                self.options.return_to_start(),
+                self.options.ends_home(),
                 &mut search,
                 self.stop,
             ) {
@@ -344,35 +383,201 @@ impl Planning<'_> {
             }
             candidate.evaluations = evaluations;
         }
+        if self.options.sorties().is_some() {
+            let petals = self.petals(&labels, evaluations, &mut search)?;
+            if petals.beats(&candidate) {
+                candidate = petals;
+            }
+        }
         Some(candidate)
     }
 
-    /// Times routes into epochs without conflicts; `None` when a stop request cut the
-    /// timing short.
-    pub(super) fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Option<Candidate> {
-        let timed = deconflict(
+    /// Whether UAV `uav` can fly to `cell` and back within one sortie (always, without
+    /// battery limits).
+    fn reaches(&self, uav: usize, cell: u32) -> bool {
+        self.options.sorties().is_none_or(|limits| {
+            let moves = self.distances[uav][cell as usize];
+            moves != UNREACHABLE
+                && round_trip_epochs(moves, u64::from(self.periods[uav]))
+                    <= u64::from(limits.endurance(uav))
+        })
+    }
+
+    /// Gives every cell whose UAV cannot fly to it and back within one sortie to the UAV
+    /// that can (the settings made sure one can) at the least distance times its `load`;
+    /// whether any cell moved.
+    fn within_reach(&self, labels: &mut [u32], load: &[f64]) -> bool {
+        if self.options.sorties().is_none() {
+            return false;
+        }
+        let mut moved = false;
+        for cell in 0..labels.len() as u32 {
+            if self.reaches(labels[cell as usize] as usize, cell) {
+                continue;
+            }
+            let nearest = (0..self.starts.len())
+                .filter(|&uav| self.reaches(uav, cell))
+                .min_by(|&a, &b| {
+                    let cost =
+                        |uav: usize| f64::from(self.distances[uav][cell as usize]) * load[uav];
+                    cost(a).total_cmp(&cost(b)).then(a.cmp(&b))
+                });
+            if let Some(uav) = nearest {
+                labels[cell as usize] = uav as u32;
+                moved = true;
+            }
+        }
+        moved
+    }
+
+    /// UAV `uav`'s battery limits, if the UAVs fly sorties.
+    fn battery(&self, uav: usize) -> Option<Battery<'_>> {
+        self.options.sorties().map(|limits| Battery {
+            home: self.starts[uav],
+            home_moves: &self.distances[uav],
+            endurance: limits.endurance(uav),
+            swap: limits.swap(),
+            period: self.periods[uav],
+        })
+    }
+
+    /// The epochs UAV `uav`'s territory takes flown as petals, without conflicts; `None`
+    /// when a stop request cut it short.
+    fn petal_epochs(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> Option<u64> {
+        let limits = self.options.sorties()?;
+        let territory: Vec<u32> = (0..labels.len() as u32)
+            .filter(|&cell| labels[cell as usize] == uav as u32)
+            .collect();
+        let period = u64::from(self.periods[uav]);
+        let max_moves = u64::from(limits.endurance(uav)).saturating_sub(1) / period + 1;
+        let route = petal_route(
             &self.table,
-            &Flight {
-                starts: &self.starts,
-                routes,
-                periods: &self.periods,
-                return_to_start: self.options.return_to_start(),
-                separation: self.options.separation(),
-            },
-            self.max_epochs,
+            self.starts[uav],
+            &territory,
+            max_moves,
+            search,
             self.stop,
         )?;
-        let epochs = match timed.covered_at {
-            Some(at) if !self.options.return_to_start() => at,
-            _ => timed.cells[0].len() as u32 - 1,
+        Some(petal_cost(&route, self.periods[uav], limits.swap()))
+    }
+
+    /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
+    /// from home, timed; a timing whose waits stretched a sortie past its endurance is tried
+    /// again with petals shorter by a margin. `None` when a stop request cut it short.
+    fn petals(
+        &self,
+        labels: &[u32],
+        evaluations: u64,
+        search: &mut SearchBuffers,
+    ) -> Option<Candidate> {
+        let limits = self.options.sorties()?;
+        let n_uavs = self.starts.len();
+        let territories: Vec<Vec<u32>> = (0..n_uavs)
+            .map(|uav| {
+                (0..labels.len() as u32)
+                    .filter(|&cell| labels[cell as usize] == uav as u32)
+                    .collect()
+            })
+            .collect();
+        let mut best: Option<Candidate> = None;
+        for &margin in &SORTIE_MARGINS {
+            let mut routes = Vec::with_capacity(n_uavs);
+            for uav in 0..n_uavs {
+                // A sortie of `m` moves lasts `(m - 1) p + 1` epochs, take-off to landing.
+                let period = u64::from(self.periods[uav]);
+                let epochs = u64::from(limits.endurance(uav)).saturating_sub(u64::from(margin));
+                let max_moves = epochs.saturating_sub(1) / period + 1;
+                let route = petal_route(
+                    &self.table,
+                    self.starts[uav],
+                    &territories[uav],
+                    max_moves,
+                    search,
+                    self.stop,
+                );
+                if self.stop.requested() {
+                    return None;
+                }
+                // A margin too large to fit the farthest cell: no petals at this margin.
+                let Some(route) = route else { break };
+                routes.push(route);
+            }
+            if routes.len() < n_uavs {
+                break;
+            }
+            let candidate = self.timed_once(&routes, evaluations, 0)?;
+            let complete = candidate.complete();
+            if best.as_ref().is_none_or(|b| candidate.beats(b)) {
+                best = Some(candidate);
+            }
+            if complete {
+                break;
+            }
+        }
+        Some(best.unwrap_or_else(|| self.at_starts()))
+    }
+
+    /// Times routes into epochs without conflicts; `None` when a stop request cut the
+    /// timing short. With sorties, a timing whose waits stretched a sortie past its
+    /// endurance is tried again with a larger margin kept for the way home.
+    pub(super) fn timed(&self, routes: &[Vec<u32>], evaluations: u64) -> Option<Candidate> {
+        let margins: &[u32] = if self.options.sorties().is_some() {
+            &SORTIE_MARGINS
+        } else {
+            &[0]
         };
-        Some(Candidate {
-            cells: timed.cells,
-            epochs,
-            covered_at: timed.covered_at,
-            finished: timed.finished,
-            evaluations,
-        })
+        let mut best: Option<Candidate> = None;
+        for &margin in margins {
+            let candidate = self.timed_once(routes, evaluations, margin)?;
+            let complete = candidate.complete();
+            if best.as_ref().is_none_or(|b| candidate.beats(b)) {
+                best = Some(candidate);
+            }
+            if complete {
+                break;
+            }
+        }
+        best
+    }
+
+    /// Times routes into epochs without conflicts, keeping `margin` epochs in hand for
+    /// waits on a sortie's way home; `None` when a stop request cut the timing short.
+    fn timed_once(&self, routes: &[Vec<u32>], evaluations: u64, margin: u32) -> Option<Candidate> {
+        let endurance: Vec<u32> = (0..self.starts.len())
+            .map(|uav| self.options.sorties().map_or(0, |l| l.endurance(uav)))
+            .collect();
+        {
+            let timed = deconflict(
+                &self.table,
+                &Flight {
+                    starts: &self.starts,
+                    routes,
+                    periods: &self.periods,
+                    return_to_start: self.options.return_to_start(),
+                    separation: self.options.separation(),
+                    sorties: self.options.sorties().map(|limits| SortieFlight {
+                        endurance: &endurance,
+                        swap: limits.swap(),
+                        home_moves: &self.distances,
+                        margin,
+                    }),
+                },
+                self.max_epochs,
+                self.stop,
+            )?;
+            let epochs = match timed.covered_at {
+                Some(at) if !self.options.ends_home() => at,
+                _ => timed.cells[0].len() as u32 - 1,
+            };
+            Some(Candidate {
+                cells: timed.cells,
+                epochs,
+                covered_at: timed.covered_at,
+                finished: timed.finished,
+                sorties: timed.sorties,
+                evaluations,
+            })
+        }
     }
 
     /// The plan of a run stopped before any restart finished: every UAV at its start.
@@ -387,6 +592,7 @@ impl Planning<'_> {
             epochs: 0,
             covered_at: covered.then_some(0),
             finished: covered,
+            sorties: vec![Vec::new(); self.starts.len()],
             evaluations: 0,
         }
     }
@@ -441,7 +647,10 @@ impl Planning<'_> {
             }
             for &next in self.table.neighbours(cell) {
                 let other = labels[next as usize];
-                if other != uav as u32 && !moves.contains(&(cell as u32, other)) {
+                if other != uav as u32
+                    && self.reaches(other as usize, cell as u32)
+                    && !moves.contains(&(cell as u32, other))
+                {
                     moves.push((cell as u32, other));
                 }
             }

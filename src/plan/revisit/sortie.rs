@@ -1,0 +1,328 @@
+//! Battery-limited sorties, as the territory search weighs them: a route cut into sorties
+//! the way deconfliction flies it without conflicts (follow the route while the UAV can
+//! still get home within its endurance, then fly home, change the battery, fly back to
+//! where it stopped), and the epochs that takes.
+//!
+//! Deconfliction decides the real landings as it times the routes; this estimate only ranks
+//! territories, so that those far from home get fewer cells.
+//!
+//! A territory is also flown as petals (`petal_route`): the cells in order of their bearing
+//! from home cut into wedges, each a closed tour from home that fits one sortie, flown out
+//! along one side of its wedge and back along the other, so that the flights out and home
+//! cover new cells instead of crossing covered ones. No I/O here.
+
+use super::deconflict::LAND;
+use super::route::{greedy_route, improve_route};
+use crate::plan::model::graph::SearchBuffers;
+use crate::plan::model::{MoveTable, Stop};
+
+/// A UAV's battery limits and the way home, for [`sortie_cost`].
+pub(super) struct Battery<'a> {
+    /// Its start, dense.
+    pub(super) home: u32,
+    /// Moves from its start to every dense cell.
+    pub(super) home_moves: &'a [u32],
+    /// The most epochs one sortie may last.
+    pub(super) endurance: u32,
+    /// The fewest epochs on the ground between two sorties.
+    pub(super) swap: u32,
+    /// It moves every `period` epochs.
+    pub(super) period: u32,
+}
+
+/// The epochs, without conflicts, to fly `route` (the cells after the start) in sorties,
+/// the last one ending on the start: every move takes `period` epochs, a sortie turns home
+/// before a cell it could not get home from in time, and every landing but the last is
+/// followed by the swap.
+pub(super) fn sortie_cost(route: &[u32], battery: &Battery<'_>) -> u64 {
+    let period = u64::from(battery.period.max(1));
+    let endurance = u64::from(battery.endurance);
+    let home_time = |cell: u32| u64::from(battery.home_moves[cell as usize]) * period;
+    let mut epochs = 0u64;
+    // Epochs since take-off; 0 on the ground (before the first move).
+    let mut elapsed = 0u64;
+    let mut position = battery.home;
+    for &next in route {
+        if next == position {
+            continue;
+        }
+        if elapsed > 0 && elapsed + period + home_time(next) > endurance {
+            // Home, the swap, and straight back out to `next`.
+            epochs += home_time(position) + u64::from(battery.swap) + home_time(next);
+            elapsed = home_time(next);
+        } else {
+            epochs += period;
+            elapsed += period;
+        }
+        position = next;
+    }
+    epochs + home_time(position)
+}
+
+/// Wedges one to this many cells larger than the bisection's that a petal tries.
+const PROBES: usize = 8;
+
+/// The epochs a route of petals takes without conflicts: each sortie of `m` moves lasts
+/// `(m - 1) period + 1` epochs, take-off to landing, and a swap follows all but the last.
+pub(super) fn petal_cost(route: &[u32], period: u32, swap: u32) -> u64 {
+    let period = u64::from(period.max(1));
+    let mut total = 0u64;
+    let mut sorties = 0u64;
+    for sortie in route.split(|&cell| cell == LAND).filter(|s| !s.is_empty()) {
+        total += (sortie.len() as u64 - 1) * period + 1;
+        sorties += 1;
+    }
+    total + sorties.saturating_sub(1) * u64::from(swap)
+}
+
+/// A territory flown as petals: `cells` (its dense cells, home excepted) in order of their
+/// bearing from `home`, cut into wedges of consecutive bearings, each the largest whose
+/// closed tour from home takes at most `max_moves` moves. The route is every tour in turn,
+/// each ending on home and followed by [`LAND`]. `None` when a stop request cut it short or
+/// some cell lies too far for a sortie of `max_moves` moves.
+pub(super) fn petal_route(
+    table: &MoveTable,
+    home: u32,
+    cells: &[u32],
+    max_moves: u64,
+    search: &mut SearchBuffers,
+    stop: Stop<'_>,
+) -> Option<Vec<u32>> {
+    let order = by_bearing(table, home, cells);
+    let mut target = vec![false; table.n_free()];
+    let mut route = Vec::new();
+    let mut first = 0;
+    while first < order.len() {
+        if stop.requested() {
+            return None;
+        }
+        // The largest wedge that fits, by bisection: a wedge of one cell must fit, and the
+        // tour's length grows with the wedge (near enough: a greedy tour is not monotone,
+        // so the bisection finds a wedge that fits, not always the largest).
+        let mut fits = 1usize;
+        let mut tour = petal(
+            table,
+            home,
+            &order[first..first + 1],
+            &mut target,
+            search,
+            stop,
+        )?;
+        if tour.len() as u64 > max_moves {
+            return None;
+        }
+        let mut too_many = (order.len() - first + 1).min(max_moves as usize + 1);
+        while too_many - fits > 1 {
+            let mid = fits + (too_many - fits) / 2;
+            let candidate = petal(
+                table,
+                home,
+                &order[first..first + mid],
+                &mut target,
+                search,
+                stop,
+            )?;
+            if candidate.len() as u64 <= max_moves {
+                fits = mid;
+                tour = candidate;
+            } else {
+                too_many = mid;
+            }
+        }
+        // The bisection may stop short where a greedy tour grows and shrinks again: a few
+        // larger wedges get their chance.
+        let mut larger = fits + 1;
+        while larger <= (fits + PROBES).min(order.len() - first) {
+            let candidate = petal(
+                table,
+                home,
+                &order[first..first + larger],
+                &mut target,
+                search,
+                stop,
+            )?;
+            if candidate.len() as u64 <= max_moves {
+                fits = larger;
+                tour = candidate;
+            }
+            larger += 1;
+        }
+        route.extend_from_slice(&tour);
+        route.push(LAND);
+        first += fits;
+    }
+    Some(route)
+}
+
+/// `cells` by bearing from `home` (ties by distance, then cell), the first after the widest
+/// gap between bearings, so that a wedge never wraps round the gap.
+fn by_bearing(table: &MoveTable, home: u32, cells: &[u32]) -> Vec<u32> {
+    let at = table.cell(home as usize);
+    let mut keyed: Vec<(f64, usize, u32)> = cells
+        .iter()
+        .filter(|&&cell| cell != home)
+        .map(|&cell| {
+            let c = table.cell(cell as usize);
+            let (dr, dc) = (c.row as f64 - at.row as f64, c.col as f64 - at.col as f64);
+            (dr.atan2(dc), c.manhattan(at), cell)
+        })
+        .collect();
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let n = keyed.len();
+    if n < 2 {
+        return keyed.into_iter().map(|k| k.2).collect();
+    }
+    let widest = (0..n)
+        .max_by(|&i, &j| {
+            let gap = |k: usize| {
+                let next = if k + 1 == n {
+                    keyed[0].0 + std::f64::consts::TAU
+                } else {
+                    keyed[k + 1].0
+                };
+                next - keyed[k].0
+            };
+            gap(i).total_cmp(&gap(j)).then(j.cmp(&i))
+        })
+        .unwrap_or(n - 1);
+    keyed.rotate_left((widest + 1) % n);
+    keyed.into_iter().map(|k| k.2).collect()
+}
+
+/// A closed tour from `home` over `wedge` (cells in bearing order), home included at its
+/// end: greedily over the wedge's first half, then on over its second half, shortened by
+/// 2-opt and Or-opt as a closed tour, then home. `target` is all false on entry and exit.
+fn petal(
+    table: &MoveTable,
+    home: u32,
+    wedge: &[u32],
+    target: &mut [bool],
+    search: &mut SearchBuffers,
+    stop: Stop<'_>,
+) -> Option<Vec<u32>> {
+    let half = wedge.len().div_ceil(2);
+    for &cell in &wedge[..half] {
+        target[cell as usize] = true;
+    }
+    let mut tour = greedy_route(table, home, target, search, None, stop);
+    let mut wanted = false;
+    for &cell in &wedge[half..] {
+        target[cell as usize] = true;
+        wanted = true;
+    }
+    for &cell in &tour {
+        target[cell as usize] = false;
+    }
+    if wanted {
+        let from = tour.last().copied().unwrap_or(home);
+        tour.extend(greedy_route(table, from, target, search, None, stop));
+    }
+    for &cell in wedge {
+        target[cell as usize] = false;
+    }
+    if stop.requested() {
+        return None;
+    }
+    if let Some(shorter) = improve_route(table, home, &tour, true, search, stop) {
+        tour = shorter;
+    }
+    let end = tour.last().copied().unwrap_or(home);
+    if end != home {
+        let mut back = Vec::new();
+        search.path_into(table, end, home, &mut back);
+        tour.extend(back);
+    }
+    Some(tour)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cost of `route` from cell 0, with `moves` the moves home from each cell.
+    fn cost(route: &[u32], moves: &[u32], endurance: u32, swap: u32) -> u64 {
+        sortie_cost(
+            route,
+            &Battery {
+                home: 0,
+                home_moves: moves,
+                endurance,
+                swap,
+                period: 1,
+            },
+        )
+    }
+
+    #[test]
+    fn petals_cover_the_territory_in_closed_tours_that_fit_a_sortie() {
+        use crate::plan::model::{Grid, MoveTable, Stop};
+        use std::sync::atomic::AtomicBool;
+        let grid = Grid::parse(&"..........\n".repeat(10)).unwrap();
+        let table = MoveTable::new(&grid);
+        let home = 0u32;
+        let cells: Vec<u32> = (0..table.n_free() as u32).collect();
+        let flag = AtomicBool::new(false);
+        let mut search = SearchBuffers::default();
+        for max_moves in [36u64, 40, 60, 200] {
+            let route = petal_route(
+                &table,
+                home,
+                &cells,
+                max_moves,
+                &mut search,
+                Stop::new(&flag),
+            )
+            .unwrap();
+            let mut seen = vec![false; table.n_free()];
+            seen[home as usize] = true;
+            let petals: Vec<&[u32]> = route
+                .split(|&c| c == LAND)
+                .filter(|p| !p.is_empty())
+                .collect();
+            assert_eq!(route.last(), Some(&LAND));
+            for petal in &petals {
+                assert!(
+                    petal.len() as u64 <= max_moves,
+                    "{max_moves}: {}",
+                    petal.len()
+                );
+                assert_eq!(petal.last(), Some(&home));
+                let mut at = home;
+                for &cell in *petal {
+                    assert!(table.adjacent(at, cell), "{at} -> {cell}");
+                    seen[cell as usize] = true;
+                    at = cell;
+                }
+            }
+            assert!(seen.iter().all(|&s| s), "{max_moves}");
+            // 99 cells besides home, at most `max_moves - 1` new ones a sortie.
+            assert!(petals.len() as u64 >= 99u64.div_ceil(max_moves - 1));
+            assert_eq!(
+                petal_cost(&route, 1, 5),
+                petals.iter().map(|p| p.len() as u64).sum::<u64>() + 5 * (petals.len() as u64 - 1)
+            );
+        }
+        // The farthest cell is 18 moves away: a sortie of 35 moves cannot fly there and back.
+        assert_eq!(
+            petal_route(&table, home, &cells, 35, &mut search, Stop::new(&flag)),
+            None
+        );
+    }
+
+    #[test]
+    fn one_sortie_is_the_route_and_the_way_home() {
+        assert_eq!(cost(&[1, 2, 3], &[0, 1, 2, 3], 6, 5), 6);
+        assert_eq!(cost(&[1, 2, 3, 2, 1], &[0, 1, 2, 3], 6, 5), 6);
+    }
+
+    #[test]
+    fn a_short_battery_lands_changes_and_flies_back_out() {
+        // Home in the middle of a corridor: one side (4 epochs), the swap, the other side.
+        let moves = [0, 1, 2, 1, 2];
+        assert_eq!(cost(&[1, 2, 1, 0, 3, 4], &moves, 4, 5), 4 + 5 + 4);
+        // Cut on the way back in: at 1 it cannot reach 2 and get home in time, so it lands,
+        // swaps, and flies straight out to 2.
+        let moves = [0, 1, 2, 3];
+        assert_eq!(cost(&[1, 2, 3, 2, 1, 2, 3], &moves, 6, 1), 6 + 1 + 6);
+    }
+}
