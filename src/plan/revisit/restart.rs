@@ -482,7 +482,7 @@ impl Planning<'_> {
         let mut best: Option<Candidate> = None;
         for &margin in &SORTIE_MARGINS {
             let mut routes = Vec::with_capacity(n_uavs);
-            for uav in 0..n_uavs {
+            for (uav, territory) in territories.iter().enumerate() {
                 // A sortie of `m` moves lasts `(m - 1) p + 1` epochs, take-off to landing.
                 let period = u64::from(self.periods[uav]);
                 let epochs = u64::from(limits.endurance(uav)).saturating_sub(u64::from(margin));
@@ -490,7 +490,7 @@ impl Planning<'_> {
                 let route = petal_route(
                     &self.table,
                     self.starts[uav],
-                    &territories[uav],
+                    territory,
                     max_moves,
                     search,
                     self.stop,
