@@ -66,19 +66,19 @@ impl Strategy {
 }
 
 /// A partition of the free cells into territories, with each UAV's route over its
-/// territory.
-struct Partition {
-    /// Per dense cell: the UAV whose territory it is.
-    labels: Vec<u32>,
+/// territory (for closed tours, `tour`'s territories of nodes and their tours).
+pub(super) struct Partition {
+    /// Per dense cell (per node, for closed tours): the UAV whose territory it is.
+    pub(super) labels: Vec<u32>,
     /// Per UAV: its route after its start.
-    routes: Vec<Vec<u32>>,
+    pub(super) routes: Vec<Vec<u32>>,
     /// Per UAV: its route's cost in epochs without conflicts.
-    costs: Vec<u64>,
+    pub(super) costs: Vec<u64>,
 }
 
 impl Partition {
     /// The largest route cost.
-    fn makespan(&self) -> u64 {
+    pub(super) fn makespan(&self) -> u64 {
         self.costs.iter().copied().max().unwrap_or(0)
     }
 }

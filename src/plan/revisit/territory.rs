@@ -5,7 +5,7 @@
 //! Territories only: the routes over them are `route`'s. No I/O here.
 
 use std::cmp::Reverse;
-use std::collections::BinaryHeap;
+use std::collections::{BinaryHeap, VecDeque};
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -13,6 +13,30 @@ use rand_chacha::ChaCha8Rng;
 use crate::plan::model::MoveTable;
 
 const NOBODY: u32 = u32::MAX;
+
+/// The next cell (or node) a territory growing over `frontier` claims: the first one no
+/// territory has yet (`label` says `u32::MAX`), dropping claimed ones on the way; with
+/// `rng`, first a look a random number (0 to 2) of entries ahead. `None` when the frontier
+/// runs out.
+pub(super) fn claim(
+    frontier: &mut VecDeque<u32>,
+    label: &[u32],
+    rng: Option<&mut ChaCha8Rng>,
+) -> Option<u32> {
+    let look_ahead = match rng {
+        Some(rng) if frontier.len() > 1 => rng.random_range(0..frontier.len().min(3)),
+        _ => 0,
+    };
+    if look_ahead > 0 && label[frontier[look_ahead] as usize] == NOBODY {
+        return frontier.remove(look_ahead);
+    }
+    while let Some(cell) = frontier.pop_front() {
+        if label[cell as usize] == NOBODY {
+            return Some(cell);
+        }
+    }
+    None
+}
 
 /// Territories grown from the starts by a balanced breadth-first search: the UAV with the
 /// least weighted work so far (cells times period times weight) claims the next cell of its
@@ -30,8 +54,7 @@ pub(super) fn grow(
     };
     let n_free = table.n_free();
     let mut label = vec![NOBODY; n_free];
-    let mut frontiers: Vec<std::collections::VecDeque<u32>> =
-        vec![Default::default(); starts.len()];
+    let mut frontiers: Vec<VecDeque<u32>> = vec![Default::default(); starts.len()];
     let mut sizes = vec![0u64; starts.len()];
     let mut heap = BinaryHeap::new();
     for (uav, &start) in starts.iter().enumerate() {
@@ -41,23 +64,9 @@ pub(super) fn grow(
         heap.push(Reverse((work(uav, 1), uav)));
     }
     while let Some(Reverse((_, uav))) = heap.pop() {
-        let frontier = &mut frontiers[uav];
-        let look_ahead = match rng.as_deref_mut() {
-            Some(rng) if frontier.len() > 1 => rng.random_range(0..frontier.len().min(3)),
-            _ => 0,
+        let Some(cell) = claim(&mut frontiers[uav], &label, rng.as_deref_mut()) else {
+            continue;
         };
-        let mut claimed = None;
-        if look_ahead > 0 && label[frontier[look_ahead] as usize] == NOBODY {
-            claimed = frontier.remove(look_ahead);
-        }
-        while claimed.is_none() {
-            match frontier.pop_front() {
-                Some(cell) if label[cell as usize] == NOBODY => claimed = Some(cell),
-                Some(_) => {}
-                None => break,
-            }
-        }
-        let Some(cell) = claimed else { continue };
         label[cell as usize] = uav as u32;
         sizes[uav] += 1;
         push_neighbours(table, cell, &label, &mut frontiers[uav]);
@@ -66,12 +75,7 @@ pub(super) fn grow(
     label
 }
 
-fn push_neighbours(
-    table: &MoveTable,
-    cell: u32,
-    label: &[u32],
-    frontier: &mut std::collections::VecDeque<u32>,
-) {
+fn push_neighbours(table: &MoveTable, cell: u32, label: &[u32], frontier: &mut VecDeque<u32>) {
     for &next in table.neighbours(cell as usize) {
         if label[next as usize] == NOBODY {
             frontier.push_back(next);

@@ -28,9 +28,10 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::restart::{Candidate, Planning};
+use super::restart::{Candidate, Partition, Planning};
 use super::route::{first_visits, improve_route};
 use super::split::split_tour;
+use super::territory::claim;
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE, distances_into};
 use crate::plan::model::{MoveTable, Stop};
 
@@ -309,23 +310,9 @@ impl Nodes {
             heap.push(Reverse((work(uav, sizes[uav]), uav)));
         }
         while let Some(Reverse((_, uav))) = heap.pop() {
-            let frontier = &mut frontiers[uav];
-            let look_ahead = match rng.as_deref_mut() {
-                Some(rng) if frontier.len() > 1 => rng.random_range(0..frontier.len().min(3)),
-                _ => 0,
+            let Some(node) = claim(&mut frontiers[uav], &label, rng.as_deref_mut()) else {
+                continue;
             };
-            let mut claimed = None;
-            if look_ahead > 0 && label[frontier[look_ahead] as usize] == NONE {
-                claimed = frontier.remove(look_ahead);
-            }
-            while claimed.is_none() {
-                match frontier.pop_front() {
-                    Some(node) if label[node as usize] == NONE => claimed = Some(node),
-                    Some(_) => {}
-                    None => break,
-                }
-            }
-            let Some(node) = claimed else { continue };
             label[node as usize] = uav as u32;
             sizes[uav] += self.cells_of(node).len();
             for &next in self.neighbours(node) {
@@ -797,20 +784,6 @@ pub(super) fn closed_tour(
     Some(route)
 }
 
-/// A partition into territories of nodes, with each UAV's closed tour.
-struct Tours {
-    /// Per node: its UAV.
-    labels: Vec<u32>,
-    routes: Vec<Vec<u32>>,
-    costs: Vec<u64>,
-}
-
-impl Tours {
-    fn makespan(&self) -> u64 {
-        self.costs.iter().copied().max().unwrap_or(0)
-    }
-}
-
 impl Planning<'_> {
     /// The closed tour of `uav` over the cells of `labels` (per dense cell) that are its
     /// own, and its cost in epochs without conflicts, the flight back included.
@@ -862,14 +835,14 @@ impl Planning<'_> {
             .iter()
             .map(|&s| nodes.node_of[s as usize])
             .collect();
-        let tours_of = |labels: Vec<u32>, search: &mut SearchBuffers| -> Option<Tours> {
+        let tours_of = |labels: Vec<u32>, search: &mut SearchBuffers| -> Option<Partition> {
             let cells = nodes.cell_labels(&labels);
             let (routes, costs) = (0..n_uavs)
                 .map(|uav| self.tour(&blocks, &cells, uav, search))
                 .collect::<Option<Vec<_>>>()?
                 .into_iter()
                 .unzip();
-            Some(Tours {
+            Some(Partition {
                 labels,
                 routes,
                 costs,
@@ -891,7 +864,7 @@ impl Planning<'_> {
             1
         };
         let mut evaluations = 0u64;
-        let mut best: Option<Tours> = None;
+        let mut best: Option<Partition> = None;
         for _ in 0..rounds {
             let labels = nodes.grow(
                 &seeds,
@@ -950,7 +923,7 @@ impl Planning<'_> {
         } else {
             None
         };
-        let Tours {
+        let Partition {
             mut labels,
             mut routes,
             mut costs,
