@@ -13,7 +13,7 @@ use super::deconflict::{Flight, SortieFlight, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
 use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
-use super::territory::{assign, grow};
+use super::territory::{assign, grow, power};
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
@@ -35,6 +35,11 @@ const SORTIE_MARGINS: [u32; 4] = [0, 4, 12, 32];
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
 
+/// The power partition's first step (offset change per epoch of cost off the mean, times
+/// the square root of the mean cost) and its shrinking per round.
+const POWER_STEP: f64 = 0.2;
+const POWER_DECAY: f64 = 0.9;
+
 /// How a restart finds its starting partition: by restart number modulo 3, so that every
 /// round of restarts tries all three (none wins on every map).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -44,7 +49,11 @@ enum Strategy {
     /// over the mean.
     Grow,
     /// Cells assigned to the nearest start under capacities (`territory::assign`); each
-    /// rebalancing round scales a UAV's capacity by the mean cost over its cost.
+    /// rebalancing round scales a UAV's capacity by the mean cost over its cost. Then as
+    /// many rounds of the power partition (`territory::power`), each moving a UAV's offset
+    /// by how far its cost is below the mean; the best partition of each kind is refined
+    /// into a plan and the better plan kept. Capacities serve sparse swarms well; with
+    /// dense ones they leave far UAVs the last cells, which offsets do not.
     Assign,
     /// One covering tour of the whole map cut among the UAVs (`split::split_tour`), with no
     /// rebalancing.
@@ -212,7 +221,23 @@ impl Planning<'_> {
             })
             .collect();
         let mut weights = vec![1.0; n_uavs];
+        // The power partition's offsets (see `Strategy::Assign`), jittered after the first
+        // three restarts from their own stream, so the other draws stay as they were.
+        let mut offsets: Vec<f64> = {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(u64::from(restart) | 2 << 32);
+            (0..n_uavs)
+                .map(|_| {
+                    if restart > 2 {
+                        rng.random_range(-2.0..2.0)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
         let mut best: Option<Partition> = None;
+        let mut best_power: Option<Partition> = None;
         let mut evaluations = 0;
         if strategy == Strategy::Split {
             let mut split = self.split(restart, &mut rng, &mut search)?;
@@ -232,11 +257,25 @@ impl Planning<'_> {
             Strategy::Grow | Strategy::Assign if local_search => BALANCE_ROUNDS.min(affordable),
             Strategy::Grow | Strategy::Assign => 1,
         };
-        for _ in 0..rounds {
+        let power_rounds = if strategy == Strategy::Assign {
+            rounds
+        } else {
+            0
+        };
+        for round in 0..rounds + power_rounds {
             if self.stop.requested() {
                 return None;
             }
-            let mut labels = if strategy == Strategy::Assign {
+            let power_round = round >= rounds;
+            let mut labels = if power_round {
+                power(
+                    &self.table,
+                    &self.distances,
+                    &self.periods,
+                    &offsets,
+                    &self.starts,
+                )
+            } else if strategy == Strategy::Assign {
                 let sum: f64 = shares.iter().sum();
                 let capacities: Vec<usize> = shares
                     .iter()
@@ -276,6 +315,15 @@ impl Planning<'_> {
             }
             let worst = costs.iter().copied().max().unwrap_or(0);
             let mean = costs.iter().sum::<u64>() as f64 / n_uavs as f64;
+            if power_round {
+                // A step that shrinks by round, in the measure's units: a territory's size
+                // moves with its boundary, about the square root of its cost long.
+                let step =
+                    POWER_STEP * POWER_DECAY.powi((round - rounds) as i32) / mean.max(1.0).sqrt();
+                for uav in 0..n_uavs {
+                    offsets[uav] += step * (mean - costs[uav] as f64);
+                }
+            }
             for uav in 0..n_uavs {
                 let cost = (costs[uav] as f64).max(1.0);
                 if mean > 0.0 {
@@ -283,19 +331,61 @@ impl Planning<'_> {
                     weights[uav] *= (cost / mean).powf(0.7);
                 }
             }
-            if best.as_ref().is_none_or(|best| worst < best.makespan()) {
-                best = Some(Partition {
+            let kept = if power_round {
+                &mut best_power
+            } else {
+                &mut best
+            };
+            if kept.as_ref().is_none_or(|best| worst < best.makespan()) {
+                *kept = Some(Partition {
                     labels,
                     routes,
                     costs,
                 });
             }
         }
+        let mut candidate = self.refine(best?, restart, budget, seed, local_search, evaluations)?;
+        if let Some(power) = best_power {
+            let other = self.refine(power, restart, budget, seed, local_search, evaluations)?;
+            let spent = candidate.evaluations + other.evaluations - evaluations;
+            if other.beats(&candidate) {
+                candidate = other;
+            }
+            candidate.evaluations = spent;
+        }
+        // With return to start, closed tours planned as such compete (`tour`).
+        if self.options.return_to_start() {
+            let tours = self.closed_tours(restart, budget, seed, local_search)?;
+            let evaluations = candidate.evaluations + tours.evaluations;
+            if tours.beats(&candidate) {
+                candidate = tours;
+            }
+            candidate.evaluations = evaluations;
+        }
+        Some(candidate)
+    }
+
+    /// A restart's partition refined into a timed plan: the boundary local search (with
+    /// `local_search`, within `budget` route evaluations, drawing from the ChaCha8 stream
+    /// `(seed, restart | 2^32)`), the routes shortened and timed, and with battery limits
+    /// the territories flown as petals where that is better. `None` when a stop request cut
+    /// it short.
+    fn refine(
+        &self,
+        partition: Partition,
+        restart: u32,
+        budget: u64,
+        seed: u64,
+        local_search: bool,
+        mut evaluations: u64,
+    ) -> Option<Candidate> {
+        let n_uavs = self.starts.len();
+        let search = &mut SearchBuffers::default();
         let Partition {
             mut labels,
             mut routes,
             mut costs,
-        } = best?;
+        } = partition;
         if self.stop.requested() {
             return None;
         }
@@ -319,8 +409,8 @@ impl Planning<'_> {
                     moves.shuffle(&mut rng);
                     for &(cell, to) in &moves {
                         labels[cell as usize] = to;
-                        let (route_from, cost_from) = self.route(&labels, from, &mut search);
-                        let (route_to, cost_to) = self.route(&labels, to as usize, &mut search);
+                        let (route_from, cost_from) = self.route(&labels, from, search);
+                        let (route_to, cost_to) = self.route(&labels, to as usize, search);
                         if self.stop.requested() {
                             return None;
                         }
@@ -349,7 +439,7 @@ impl Planning<'_> {
                 self.starts[uav],
                 route,
                 self.options.ends_home(),
-                &mut search,
+                search,
                 self.stop,
             ) {
                 *route = shorter;
@@ -359,7 +449,7 @@ impl Planning<'_> {
                 self.starts[uav],
                 route,
                 self.options.ends_home(),
-                &mut search,
+                search,
                 self.stop,
             ) {
                 *route = shorter;
@@ -374,17 +464,8 @@ impl Planning<'_> {
                 candidate = plain;
             }
         }
-        // With return to start, closed tours planned as such compete (`tour`).
-        if self.options.return_to_start() {
-            let tours = self.closed_tours(restart, budget, seed, local_search)?;
-            let evaluations = candidate.evaluations + tours.evaluations;
-            if tours.beats(&candidate) {
-                candidate = tours;
-            }
-            candidate.evaluations = evaluations;
-        }
         if self.options.sorties().is_some() {
-            let petals = self.petals(&labels, evaluations, &mut search)?;
+            let petals = self.petals(&labels, evaluations, search)?;
             if petals.beats(&candidate) {
                 candidate = petals;
             }

@@ -118,3 +118,121 @@ pub(super) fn assign(distances: &[Vec<u32>], periods: &[u32], capacities: &[usiz
     }
     label
 }
+
+/// Weight of the straight-line distance in the power partition's measure (the rest is
+/// the flight distance). Flight distances alone tie everywhere between neighbouring starts
+/// and give a pocket behind one gap whole to one UAV; the straight line splits both.
+const STRAIGHT_SHARE: f64 = 0.5;
+
+/// Territories as an additively weighted nearest-start (power) partition: a cell goes to
+/// the UAV with the least measure to it, times its period, less its `offsets` entry (ties
+/// to the lower UAV); the measure blends the flight distance (`distances`) with the
+/// straight-line one (`STRAIGHT_SHARE`). Raising an offset grows that territory, so
+/// offsets balance the territories smoothly where capacities (`assign`) hand the last
+/// cells to whichever UAV has room, however far. Starts stay with their UAVs; cells no UAV
+/// reaches keep no owner (the mission rules them out).
+pub(super) fn power(
+    table: &MoveTable,
+    distances: &[Vec<u32>],
+    periods: &[u32],
+    offsets: &[f64],
+    starts: &[u32],
+) -> Vec<u32> {
+    let n_free = distances.first().map_or(0, Vec::len);
+    let mut label = vec![NOBODY; n_free];
+    let mut best = vec![f64::INFINITY; n_free];
+    for (uav, dist) in distances.iter().enumerate() {
+        let period = f64::from(periods[uav]);
+        let home = table.cell(starts[uav] as usize);
+        for (cell, &d) in dist.iter().enumerate() {
+            if d == u32::MAX {
+                continue;
+            }
+            let here = table.cell(cell);
+            let straight =
+                (home.row.abs_diff(here.row) as f64).hypot(home.col.abs_diff(here.col) as f64);
+            let measure = f64::from(d) * (1.0 - STRAIGHT_SHARE) + straight * STRAIGHT_SHARE;
+            let score = measure * period - offsets[uav];
+            if score < best[cell] {
+                best[cell] = score;
+                label[cell] = uav as u32;
+            }
+        }
+    }
+    for (uav, &start) in starts.iter().enumerate() {
+        label[start as usize] = uav as u32;
+    }
+    label
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::model::Grid;
+    use crate::plan::model::graph::distances;
+
+    fn setting(map: &str, starts: &[(usize, usize)]) -> (MoveTable, Vec<u32>, Vec<Vec<u32>>) {
+        let grid = Grid::parse(map).unwrap();
+        let table = MoveTable::new(&grid);
+        let starts: Vec<u32> = starts
+            .iter()
+            .map(|&(row, col)| {
+                let index = grid.index(crate::plan::model::Cell::new(row, col));
+                table.dense_of(index).unwrap() as u32
+            })
+            .collect();
+        let dist = starts.iter().map(|&s| distances(&table, &[s])).collect();
+        (table, starts, dist)
+    }
+
+    fn sizes(labels: &[u32], n_uavs: usize) -> Vec<usize> {
+        (0..n_uavs as u32)
+            .map(|uav| labels.iter().filter(|&&l| l == uav).count())
+            .collect()
+    }
+
+    #[test]
+    fn the_power_partition_gives_every_cell_an_owner_and_grows_with_an_offset() {
+        let map = "........\n..##....\n..#..##.\n........\n.###.#..\n........\n";
+        let (table, starts, dist) = setting(map, &[(0, 0), (0, 1), (5, 7), (3, 4)]);
+        let periods = [1, 1, 2, 1];
+        let mut offsets = vec![0.0; starts.len()];
+        let mut previous = power(&table, &dist, &periods, &offsets, &starts);
+        for (uav, &start) in starts.iter().enumerate() {
+            assert_eq!(previous[start as usize], uav as u32);
+        }
+        assert!(previous.iter().all(|&l| (l as usize) < starts.len()));
+        // Raising UAV 1's offset step by step never takes a cell from it, and at last it
+        // holds all but the other starts.
+        for _ in 0..40 {
+            offsets[1] += 0.5;
+            let labels = power(&table, &dist, &periods, &offsets, &starts);
+            for cell in 0..labels.len() {
+                if previous[cell] == 1 {
+                    assert_eq!(labels[cell], 1, "cell {cell} left UAV 1");
+                }
+            }
+            previous = labels;
+        }
+        assert_eq!(sizes(&previous, 4)[1], table.n_free() - 3);
+    }
+
+    #[test]
+    fn offsets_share_a_field_finely_between_neighbouring_starts() {
+        // A corner start and its neighbour on an open field: flight distances differ by
+        // one almost everywhere, so by flight alone an offset gives the corner UAV either
+        // its column or the whole field; with the straight line it can get any share.
+        let map = "..........\n".repeat(10);
+        let (table, starts, dist) = setting(&map, &[(0, 0), (0, 1)]);
+        let mut shares = Vec::new();
+        for step in 0..=30 {
+            let offsets = [f64::from(step) * 0.05, 0.0];
+            shares.push(sizes(&power(&table, &dist, &[1, 1], &offsets, &starts), 2)[0]);
+        }
+        assert_eq!(shares[0], 10);
+        assert!(shares.windows(2).all(|w| w[0] <= w[1]));
+        shares.dedup();
+        assert!(shares.len() > 8, "{shares:?}");
+        assert!(shares.iter().any(|s| (40..=60).contains(s)), "{shares:?}");
+    }
+}
