@@ -8,7 +8,8 @@
 //! alone (every move is into a cell empty at that moment, so no swap or cycle arises). A
 //! blocked UAV waits; when it has waited `PATIENCE` epochs behind a UAV that is parked or
 //! blocked itself, one of the two steps aside (the parked one, or else the higher-numbered
-//! one) to the nearest cell off the other's way, holds there until the other, however
+//! one, or with `Yielding::LessWork` the one with less route left) to the nearest cell off
+//! the other's way, holds there until the other, however
 //! slow, can have passed, and comes back if it still has a route to fly.
 //!
 //! With a separation of `k` epochs, a UAV also waits before a cell that another UAV was in
@@ -33,6 +34,7 @@
 //! It times the routes it is given and never chooses them: detours aside, every UAV flies
 //! its route's cells in order. No I/O here.
 
+use std::cmp::Reverse;
 use std::collections::VecDeque;
 
 use crate::plan::model::graph::SearchBuffers;
@@ -73,6 +75,8 @@ pub(super) struct Flight<'r> {
     pub(super) separation: u32,
     /// Battery limits, if the UAVs fly sorties.
     pub(super) sorties: Option<SortieFlight<'r>>,
+    /// Who steps aside when two blocked UAVs block each other.
+    pub(super) yielding: Yielding,
 }
 
 /// Battery limits for the timing, in epochs.
@@ -101,6 +105,19 @@ pub(super) struct Timed {
     pub(super) finished: bool,
     /// With battery limits, each UAV's sorties as (take-off, landing) epochs.
     pub(super) sorties: Vec<Vec<(u32, u32)>>,
+    /// Two blocked UAVs met whom the other `Yielding` rule would have sent aside the other
+    /// way round: timing with that rule may give another plan.
+    pub(super) contested: bool,
+}
+
+/// Which of two UAVs blocking each other steps aside.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Yielding {
+    /// The higher-numbered one.
+    HigherNumbered,
+    /// The one with less work left (epochs of route to fly), ties to the higher-numbered:
+    /// the UAV that sets the makespan keeps its way.
+    LessWork,
 }
 
 /// A UAV's battery state when it flies sorties.
@@ -201,6 +218,11 @@ pub(super) fn deconflict(
         .saturating_add(sortie_epochs.saturating_mul(slowest));
     let mut lowest_left = usize::MAX;
     let mut low_at = 0;
+    // A UAV's work left: the epochs its route and the rest of a landed one take to fly.
+    let work = |state: &Uav| {
+        (state.queue.len() + state.battery.resume.len()) as u64 * u64::from(state.period)
+    };
+    let mut contested = false;
     while epoch < max_epochs
         && uavs
             .iter()
@@ -275,9 +297,16 @@ pub(super) fn deconflict(
             if !blocker_stuck {
                 continue;
             }
-            // The parked blocker yields; between two blocked UAVs the higher-numbered one. A
-            // UAV changing its battery cannot take off to make way.
-            let (yielder, keeper) = if uavs[blocker].queue.is_empty() || blocker > uav {
+            // The parked blocker yields; between two blocked UAVs the one `flight.yielding`
+            // names. A UAV changing its battery cannot take off to make way.
+            let by_work =
+                (work(&uavs[blocker]), Reverse(blocker)) < (work(&uavs[uav]), Reverse(uav));
+            contested |= by_work != (blocker > uav) && !uavs[blocker].queue.is_empty();
+            let blocker_yields = match flight.yielding {
+                Yielding::HigherNumbered => blocker > uav,
+                Yielding::LessWork => by_work,
+            };
+            let (yielder, keeper) = if uavs[blocker].queue.is_empty() || blocker_yields {
                 (blocker, uav)
             } else {
                 (uav, blocker)
@@ -371,6 +400,7 @@ pub(super) fn deconflict(
         covered_at,
         finished,
         sorties,
+        contested,
     })
 }
 
@@ -552,10 +582,12 @@ fn step_aside(
 /// Replaces the start of a blocked UAV's queue, up to the first cell after its blocked
 /// next one that is empty, by a shortest path through empty cells, when one exists.
 fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32], search: &mut SearchBuffers) {
+    // A landing in the queue (a petal's end) is as far as a way round may go.
     let Some(rejoin) = state
         .queue
         .iter()
         .skip(1)
+        .take_while(|&&cell| cell != LAND)
         .position(|&cell| occupant[cell as usize] == NOBODY)
         .map(|i| i + 1)
     else {
@@ -593,6 +625,7 @@ mod tests {
             return_to_start: false,
             separation: 0,
             sorties: None,
+            yielding: Yielding::HigherNumbered,
         };
         let timed = deconflict(&table, &flight, u32::MAX, Stop::never()).unwrap();
         assert!(!timed.finished);
@@ -600,5 +633,35 @@ mod tests {
         assert_eq!(timed.covered_at, Some(2));
         assert_eq!(timed.cells[0].last(), Some(&2));
         assert_eq!(timed.cells[1].last(), Some(&3));
+    }
+
+    #[test]
+    fn the_uav_with_less_work_left_steps_aside_under_that_rule() {
+        // A corridor with one pocket below its middle. UAV 0 flies three cells east and is
+        // nearly done when it meets UAV 1, which flies the whole corridor west: numbered
+        // order sends UAV 1 aside, which costs more than sending UAV 0 into the pocket.
+        let table = MoveTable::new(&Grid::parse(".......\n###.###\n").unwrap());
+        let routes = vec![vec![1, 2, 3, 4], vec![5, 4, 3, 2, 1, 0]];
+        let time = |yielding| {
+            let flight = Flight {
+                starts: &[0, 6],
+                routes: &routes,
+                periods: &[1, 1],
+                return_to_start: false,
+                separation: 0,
+                sorties: None,
+                yielding,
+            };
+            deconflict(&table, &flight, u32::MAX, Stop::never()).unwrap()
+        };
+        let numbered = time(Yielding::HigherNumbered);
+        let by_work = time(Yielding::LessWork);
+        assert!(numbered.finished && by_work.finished);
+        assert!(numbered.contested);
+        // Under the work rule UAV 0 used the pocket (dense cell 7) and UAV 1 never left
+        // the corridor's row; the plan is shorter.
+        assert!(by_work.cells[0].contains(&7));
+        assert!(by_work.cells[1].iter().all(|&c| c < 7));
+        assert!(by_work.cells[0].len() < numbered.cells[0].len());
     }
 }

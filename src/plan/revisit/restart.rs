@@ -9,7 +9,7 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::deconflict::{Flight, SortieFlight, deconflict};
+use super::deconflict::{Flight, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
 use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
@@ -622,43 +622,64 @@ impl Planning<'_> {
     }
 
     /// Times routes into epochs without conflicts, keeping `margin` epochs in hand for
-    /// waits on a sortie's way home; `None` when a stop request cut the timing short.
+    /// waits on a sortie's way home; `None` when a stop request cut the timing short. Where
+    /// two UAVs blocked each other and the UAV with less work left was not the one that
+    /// stepped aside, the routes are timed again with that one stepping aside
+    /// (`Yielding::LessWork`), and the better timing is kept.
     fn timed_once(&self, routes: &[Vec<u32>], evaluations: u64, margin: u32) -> Option<Candidate> {
+        let (first, contested) =
+            self.timed_with(routes, evaluations, margin, Yielding::HigherNumbered)?;
+        if !contested {
+            return Some(first);
+        }
+        let (second, _) = self.timed_with(routes, evaluations, margin, Yielding::LessWork)?;
+        Some(if second.beats(&first) { second } else { first })
+    }
+
+    /// Times routes with the given rule for who steps aside; the candidate and whether the
+    /// other rule would have chosen otherwise somewhere.
+    fn timed_with(
+        &self,
+        routes: &[Vec<u32>],
+        evaluations: u64,
+        margin: u32,
+        yielding: Yielding,
+    ) -> Option<(Candidate, bool)> {
         let endurance: Vec<u32> = (0..self.starts.len())
             .map(|uav| self.options.sorties().map_or(0, |l| l.endurance(uav)))
             .collect();
-        {
-            let timed = deconflict(
-                &self.table,
-                &Flight {
-                    starts: &self.starts,
-                    routes,
-                    periods: &self.periods,
-                    return_to_start: self.options.return_to_start(),
-                    separation: self.options.separation(),
-                    sorties: self.options.sorties().map(|limits| SortieFlight {
-                        endurance: &endurance,
-                        swap: limits.swap(),
-                        home_moves: &self.distances,
-                        margin,
-                    }),
-                },
-                self.max_epochs,
-                self.stop,
-            )?;
-            let epochs = match timed.covered_at {
-                Some(at) if !self.options.ends_home() => at,
-                _ => timed.cells[0].len() as u32 - 1,
-            };
-            Some(Candidate {
-                cells: timed.cells,
-                epochs,
-                covered_at: timed.covered_at,
-                finished: timed.finished,
-                sorties: timed.sorties,
-                evaluations,
-            })
-        }
+        let timed = deconflict(
+            &self.table,
+            &Flight {
+                starts: &self.starts,
+                routes,
+                periods: &self.periods,
+                return_to_start: self.options.return_to_start(),
+                separation: self.options.separation(),
+                sorties: self.options.sorties().map(|limits| SortieFlight {
+                    endurance: &endurance,
+                    swap: limits.swap(),
+                    home_moves: &self.distances,
+                    margin,
+                }),
+                yielding,
+            },
+            self.max_epochs,
+            self.stop,
+        )?;
+        let epochs = match timed.covered_at {
+            Some(at) if !self.options.ends_home() => at,
+            _ => timed.cells[0].len() as u32 - 1,
+        };
+        let candidate = Candidate {
+            cells: timed.cells,
+            epochs,
+            covered_at: timed.covered_at,
+            finished: timed.finished,
+            sorties: timed.sorties,
+            evaluations,
+        };
+        Some((candidate, timed.contested))
     }
 
     /// The plan of a run stopped before any restart finished: every UAV at its start.
