@@ -13,9 +13,9 @@
 //! search over them; only while that plan is incomplete (UAVs that block each other in
 //! crowded spaces) does it try further rounds of restarts. The revisit planner searches:
 //! each restart takes its starting partition by restart number modulo 3 (grown by a
-//! balanced breadth-first search, assigned to the nearest start under capacities, or cut
-//! from one tour), restarts 0 to 2 deterministically and later ones jittered; rebalances
-//! it over rounds; and runs a local search that moves boundary cells from the UAV with the
+//! balanced breadth-first search, assigned to the nearest start under capacities and then
+//! by a power partition, or cut from one tour), restarts 0 to 2 deterministically and
+//! later ones jittered; rebalances it over rounds; and runs a local search that moves boundary cells from the UAV with the
 //! longest route down to a neighbouring territory while the longer of the two new routes
 //! is shorter than the old one (the territory-boundary local search of multi-robot
 //! coverage planning). On small maps without options, when the restarts did not reach the
