@@ -398,6 +398,9 @@ impl Planning<'_> {
             // routes over huge territories do not stretch it without end.
             let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
             let mut work = 0u64;
+            // Only the local search's own evaluations count against its budget: the rounds
+            // before it spent one per UAV each, which with dense swarms left it little.
+            let budget = budget.saturating_add(evaluations);
             // From the costliest UAV down: a boundary cell moves to a neighbouring territory
             // when that lowers the larger of the two routes. Moves between UAVs below the
             // makespan make room for the costliest one next time round.
