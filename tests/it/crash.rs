@@ -216,11 +216,13 @@ fn culprit_mission() -> Value {
     })
 }
 
-/// An innocent job: a paper mission that would run for hours, stopped by its 10 s time
-/// limit, after which it succeeds with its best plan.
+/// An innocent job: a paper mission that would run for hours, stopped by its 30 s time
+/// limit, after which it succeeds with its best plan. The limit leaves the culprit beside
+/// it time to reach its failing allocation on a loaded machine: with 10 s the innocents
+/// sometimes finished first, and the culprit crashed alone from the start.
 fn innocent_mission() -> Value {
     let mut mission = endless_mission();
-    mission["time_limit_s"] = serde_json::json!(10);
+    mission["time_limit_s"] = serde_json::json!(30);
     mission
 }
 
