@@ -239,14 +239,7 @@ fn the_revisit_planner_is_the_same_on_any_number_of_threads() {
             ..RevisitParameters::default()
         },
     );
-    let on = |threads| {
-        crate::pool(Some(threads))
-            .unwrap()
-            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}))
-    };
-    let one = on(1);
-    assert_eq!(one, on(2));
-    assert_eq!(one, on(3));
+    same_on_any_threads(&mission, &settings, 3);
 }
 
 #[test]
@@ -269,17 +262,7 @@ fn the_revisit_planner_is_the_same_on_any_number_of_threads_on_a_large_field() {
             ..RevisitParameters::default()
         },
     );
-    let on = |threads| {
-        crate::pool(Some(threads))
-            .unwrap()
-            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}))
-    };
-    let one = on(1);
-    check_plan(&mission, &one).unwrap();
-    assert!(one.covered);
-    for threads in 2..=4 {
-        assert_eq!(one, on(threads), "{threads} threads");
-    }
+    assert!(same_on_any_threads(&mission, &settings, 4).covered);
 }
 
 #[test]
@@ -657,6 +640,22 @@ fn every_planner_stops_within_its_target_gap() {
 
 /// Battery-limited sorties on a mission: the endurance `fraction` of the way between the
 /// shortest sortie every UAV can fly (to its farthest cell and back) and twice that.
+/// Solves `mission` on 1 to `max_threads` worker threads: the plan passes the checker and
+/// is the same on every count. The plan on one thread.
+fn same_on_any_threads(mission: &Mission, settings: &Settings, max_threads: usize) -> Plan {
+    let on = |threads| {
+        crate::pool(Some(threads))
+            .unwrap()
+            .install(|| solve(mission, settings, &AtomicBool::new(false), |_| {}))
+    };
+    let one = on(1);
+    check_plan(mission, &one).unwrap();
+    for threads in 2..=max_threads {
+        assert_eq!(one, on(threads), "{threads} threads");
+    }
+    one
+}
+
 fn sortie_settings(mission: &Mission, planner: Planner, extra: u32, swap: u32) -> Settings {
     let grid = mission.grid();
     let table = MoveTable::new(grid);
@@ -754,16 +753,7 @@ fn sortie_plans_are_the_same_on_any_number_of_threads() {
     let starts = generate::pad_starts(&grid, 3, generate::top_middle(&grid));
     let mission = Mission::new(grid, 3, &starts).unwrap();
     let settings = sortie_settings(&mission, Planner::Revisit, 10, 4);
-    let on = |threads| {
-        crate::pool(Some(threads))
-            .unwrap()
-            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}))
-    };
-    let one = on(1);
-    check_plan(&mission, &one).unwrap();
-    for threads in 2..=4 {
-        assert_eq!(one, on(threads), "{threads} threads");
-    }
+    same_on_any_threads(&mission, &settings, 4);
 }
 
 #[test]
@@ -993,14 +983,5 @@ fn closed_tours_are_the_same_on_any_number_of_threads() {
             ..RevisitParameters::default()
         },
     );
-    let on = |threads| {
-        crate::pool(Some(threads))
-            .unwrap()
-            .install(|| solve(&mission, &settings, &AtomicBool::new(false), |_| {}))
-    };
-    let one = on(1);
-    check_plan(&mission, &one).unwrap();
-    for threads in 2..=3 {
-        assert_eq!(one, on(threads), "{threads} threads");
-    }
+    same_on_any_threads(&mission, &settings, 3);
 }

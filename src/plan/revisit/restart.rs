@@ -222,10 +222,12 @@ impl Planning<'_> {
             .collect();
         let mut weights = vec![1.0; n_uavs];
         // The power partition's offsets (see `Strategy::Assign`), jittered after the first
-        // three restarts from their own stream, so the other draws stay as they were.
+        // three restarts from the stream `(seed, restart | 2^33)`, apart from this restart's
+        // other draws so those stay as they were (the closed tours, `tour`, draw from the
+        // same stream for their own growth).
         let mut offsets: Vec<f64> = {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            rng.set_stream(u64::from(restart) | 2 << 32);
+            rng.set_stream(u64::from(restart) | 1 << 33);
             (0..n_uavs)
                 .map(|_| {
                     if restart > 2 {

@@ -485,21 +485,28 @@ impl Builder<'_> {
         }
     }
 
+    /// The cells that can end the insertion of pending `first`: its two neighbours on its
+    /// unit's cycle, or `first` itself (twice) for a cell of no unit; equal for a cycle of
+    /// two.
+    fn lasts(&self, first: u32) -> [u32; 2] {
+        match self.unit_of[first as usize] {
+            NONE => [first, first],
+            unit => {
+                let cycle = &self.units[unit as usize];
+                let n = cycle.len();
+                let k = self.unit_pos[first as usize] as usize;
+                [cycle[(k + n - 1) % n], cycle[(k + 1) % n]]
+            }
+        }
+    }
+
     /// Queues the insertions of the pending neighbours of `at`, a cell of the order.
     fn queue_beside(&mut self, at: u32, search: &mut SearchBuffers) {
         for &first in self.table.neighbours(at as usize) {
             if !self.pending[first as usize] {
                 continue;
             }
-            let lasts = match self.unit_of[first as usize] {
-                NONE => [first, first],
-                unit => {
-                    let cycle = &self.units[unit as usize];
-                    let n = cycle.len();
-                    let k = self.unit_pos[first as usize] as usize;
-                    [cycle[(k + n - 1) % n], cycle[(k + 1) % n]]
-                }
-            };
+            let lasts = self.lasts(first);
             for last in lasts {
                 for side in [Side::After, Side::Before] {
                     let insertion = Insertion {
@@ -538,17 +545,9 @@ impl Builder<'_> {
             self.n_pending -= 1;
             return;
         };
-        let lasts = match self.unit_of[first as usize] {
-            NONE => vec![first],
-            unit => {
-                let cycle = &self.units[unit as usize];
-                let n = cycle.len();
-                let k = self.unit_pos[first as usize] as usize;
-                vec![cycle[(k + n - 1) % n], cycle[(k + 1) % n]]
-            }
-        };
+        let lasts = self.lasts(first);
         let mut best: Option<(i64, Insertion)> = None;
-        for &last in &lasts {
+        for &last in &lasts[..if lasts[0] == lasts[1] { 1 } else { 2 }] {
             for side in [Side::After, Side::Before] {
                 let insertion = Insertion {
                     first,
