@@ -96,54 +96,38 @@ pub(super) fn petal_route(
         if stop.requested() {
             return None;
         }
-        // The largest wedge that fits, by bisection: a wedge of one cell must fit, and the
-        // tour's length grows with the wedge (near enough: a greedy tour is not monotone,
-        // so the bisection finds a wedge that fits, not always the largest).
-        let mut fits = 1usize;
-        let mut tour = petal(
-            table,
-            home,
-            &order[first..first + 1],
-            &mut target,
-            search,
-            stop,
-        )?;
-        if tour.len() as u64 > max_moves {
-            return None;
-        }
-        let mut too_many = (order.len() - first + 1).min(max_moves as usize + 1);
-        while too_many - fits > 1 {
-            let mid = fits + (too_many - fits) / 2;
-            let candidate = petal(
+        // The closed tour of the wedge of the next `len` cells, if it fits in a sortie.
+        let mut fitting = |len: usize| -> Option<Option<Vec<u32>>> {
+            let tour = petal(
                 table,
                 home,
-                &order[first..first + mid],
+                &order[first..first + len],
                 &mut target,
                 search,
                 stop,
             )?;
-            if candidate.len() as u64 <= max_moves {
-                fits = mid;
-                tour = candidate;
-            } else {
-                too_many = mid;
+            Some((tour.len() as u64 <= max_moves).then_some(tour))
+        };
+        // The largest wedge that fits, by bisection: a wedge of one cell must fit (else a
+        // cell lies too far for a sortie), and the tour's length grows with the wedge (near
+        // enough: a greedy tour is not monotone, so the bisection finds a wedge that fits,
+        // not always the largest).
+        let mut fits = 1usize;
+        let mut tour = fitting(1)??;
+        let mut too_many = (order.len() - first + 1).min(max_moves as usize + 1);
+        while too_many - fits > 1 {
+            let mid = fits + (too_many - fits) / 2;
+            match fitting(mid)? {
+                Some(candidate) => (fits, tour) = (mid, candidate),
+                None => too_many = mid,
             }
         }
         // The bisection may stop short where a greedy tour grows and shrinks again: a few
         // larger wedges get their chance.
         let mut larger = fits + 1;
         while larger <= (fits + PROBES).min(order.len() - first) {
-            let candidate = petal(
-                table,
-                home,
-                &order[first..first + larger],
-                &mut target,
-                search,
-                stop,
-            )?;
-            if candidate.len() as u64 <= max_moves {
-                fits = larger;
-                tour = candidate;
+            if let Some(candidate) = fitting(larger)? {
+                (fits, tour) = (larger, candidate);
             }
             larger += 1;
         }
