@@ -112,6 +112,12 @@ pub(crate) struct RevisitArgs {
     /// Revisit planner: route evaluations per restart's local search.
     #[arg(long, default_value_t = RevisitParameters::default().budget)]
     pub budget: u64,
+    /// Revisit planner: the decoder GA's population on small maps.
+    #[arg(long, default_value_t = RevisitParameters::default().decoder_population)]
+    pub decoder_population: usize,
+    /// Revisit planner: the decoder GA's generation limit on small maps.
+    #[arg(long, default_value_t = RevisitParameters::default().decoder_generations)]
+    pub decoder_generations: u32,
 }
 
 impl RevisitArgs {
@@ -124,9 +130,19 @@ impl RevisitArgs {
         RevisitConfig::new(RevisitParameters {
             restarts: self.restarts,
             budget: self.budget,
+            decoder_population: self.decoder_population,
+            decoder_generations: self.decoder_generations,
             ..RevisitParameters::default()
         })
-        .map_err(|err| flag_error(&err))
+        .map_err(|mut err| {
+            // The decoder GA names its own fields; here they have the decoder's flags.
+            err.field = match err.field {
+                "population" => "decoder_population",
+                "generations" => "decoder_generations",
+                field => field,
+            };
+            flag_error(&err)
+        })
     }
 }
 
