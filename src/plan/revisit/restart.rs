@@ -32,6 +32,9 @@ const WORK_PER_EVALUATION: u64 = 1000;
 /// keeps within its endurance.
 const SORTIE_MARGINS: [u32; 4] = [0, 4, 12, 32];
 
+/// Rounds of handing the cells a route flies over to its UAV (`absorb_transits`).
+const TRANSIT_PASSES: usize = 3;
+
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
 
@@ -391,6 +394,12 @@ impl Planning<'_> {
         if self.stop.requested() {
             return None;
         }
+        // Before the local search, the handover lets it balance what each UAV must still
+        // fly; with return to start, where the closed tours compete, it led the search to
+        // longer plans (on 32 x 32 fields with 16 UAVs).
+        if local_search && !self.options.return_to_start() {
+            evaluations += self.absorb_transits(&mut labels, &mut routes, &mut costs, search)?;
+        }
         // With sorties the territories are weighed by their petals, which one cell more or
         // less rarely changes (a sortie more or less does): the rounds alone balance them.
         if local_search && n_uavs > 1 && self.options.sorties().is_none() {
@@ -436,6 +445,7 @@ impl Planning<'_> {
                 }
                 break;
             }
+            evaluations += self.absorb_transits(&mut labels, &mut routes, &mut costs, search)?;
         }
         let mut shortened = routes.clone();
         for (uav, route) in shortened.iter_mut().enumerate() {
@@ -476,6 +486,62 @@ impl Planning<'_> {
             }
         }
         Some(candidate)
+    }
+
+    /// Hands every cell that a UAV's route flies over on its way to the UAV that flies
+    /// there, so the cell's owner need not come for it, and routes the owners anew over
+    /// what is left; an owner keeps its old route when the new one is not shorter (the old
+    /// one still covers the smaller territory). Every route still covers its territory, so
+    /// the plan covers the map, and no route gets longer. Repeated while an owner's route
+    /// got shorter (its new way may pass other cells), a few times at most. The route
+    /// evaluations spent, or `None` when a stop request cut it short. Not with battery
+    /// limits, whose sorties each end at home.
+    fn absorb_transits(
+        &self,
+        labels: &mut [u32],
+        routes: &mut [Vec<u32>],
+        costs: &mut [u64],
+        search: &mut SearchBuffers,
+    ) -> Option<u64> {
+        if self.options.sorties().is_some() || self.starts.len() < 2 {
+            return Some(0);
+        }
+        let n_uavs = self.starts.len();
+        let mut evaluations = 0;
+        for _ in 0..TRANSIT_PASSES {
+            let mut lost = vec![false; n_uavs];
+            let mut handed = vec![false; labels.len()];
+            for &start in &self.starts {
+                handed[start as usize] = true;
+            }
+            for (uav, route) in routes.iter().enumerate() {
+                for &cell in route {
+                    let owner = labels[cell as usize] as usize;
+                    if owner != uav && !handed[cell as usize] {
+                        handed[cell as usize] = true;
+                        labels[cell as usize] = uav as u32;
+                        lost[owner] = true;
+                    }
+                }
+            }
+            let mut shorter = false;
+            for uav in (0..n_uavs).filter(|&uav| lost[uav]) {
+                let (route, cost) = self.route(labels, uav, search);
+                if self.stop.requested() {
+                    return None;
+                }
+                evaluations += 1;
+                if cost < costs[uav] {
+                    routes[uav] = route;
+                    costs[uav] = cost;
+                    shorter = true;
+                }
+            }
+            if !shorter {
+                break;
+            }
+        }
+        Some(evaluations)
     }
 
     /// Whether UAV `uav` can fly to `cell` and back within one sortie (always, without
@@ -763,5 +829,87 @@ impl Planning<'_> {
             }
         }
         moves
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::generate::{pad_starts, random_field, top_middle};
+    use crate::plan::model::Grid;
+    use crate::plan::model::graph::distances;
+
+    fn planning<'m>(table: MoveTable, starts: &[u32], options: &'m PlanOptions) -> Planning<'m> {
+        Planning {
+            distances: starts.iter().map(|&s| distances(&table, &[s])).collect(),
+            starts: starts.to_vec(),
+            periods: vec![1; starts.len()],
+            table,
+            options,
+            max_epochs: 1000,
+            connected: true,
+            stop: Stop::never(),
+        }
+    }
+
+    #[test]
+    fn cells_a_route_flies_over_go_to_its_uav_and_their_owner_stays_home() {
+        // A 1 x 9 corridor: UAV 0 owns cells 2 to 4 and UAV 1, which starts next to it,
+        // owns cells 5 to 8, so UAV 1 flies over UAV 0's whole territory on its way.
+        let options = PlanOptions::default();
+        let plan = planning(
+            MoveTable::new(&Grid::parse(".........\n").unwrap()),
+            &[0, 1],
+            &options,
+        );
+        let mut labels = vec![0, 1, 0, 0, 0, 1, 1, 1, 1];
+        let search = &mut SearchBuffers::default();
+        let (mut routes, mut costs): (Vec<_>, Vec<_>) =
+            (0..2).map(|uav| plan.route(&labels, uav, search)).unzip();
+        assert_eq!(routes, vec![vec![1, 2, 3, 4], vec![2, 3, 4, 5, 6, 7, 8]]);
+        plan.absorb_transits(&mut labels, &mut routes, &mut costs, search)
+            .unwrap();
+        // UAV 1's start is its own whatever UAV 0 flew; cells 2 to 4 are UAV 1's now.
+        assert_eq!(labels, vec![0, 1, 1, 1, 1, 1, 1, 1, 1]);
+        assert_eq!(routes, vec![vec![], vec![2, 3, 4, 5, 6, 7, 8]]);
+        assert_eq!(costs, vec![0, 7]);
+    }
+
+    #[test]
+    fn after_the_handover_every_route_still_covers_its_territory_and_none_is_longer() {
+        // Eight UAVs on a pad in the top middle of a field with obstacles.
+        let grid = random_field(16, 16, 0.2, 3);
+        let pad = pad_starts(&grid, 8, top_middle(&grid));
+        let table = MoveTable::new(&grid);
+        let starts: Vec<u32> = pad
+            .iter()
+            .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
+            .collect();
+        let options = PlanOptions::default();
+        let plan = planning(table, &starts, &options);
+        let mut labels = grow(&plan.table, &plan.starts, &plan.periods, &[1.0; 8], None);
+        let search = &mut SearchBuffers::default();
+        let (mut routes, mut costs): (Vec<_>, Vec<_>) =
+            (0..8).map(|uav| plan.route(&labels, uav, search)).unzip();
+        let before = costs.clone();
+        plan.absorb_transits(&mut labels, &mut routes, &mut costs, search)
+            .unwrap();
+        assert!(
+            costs
+                .iter()
+                .zip(&before)
+                .all(|(after, before)| after <= before)
+        );
+        assert!(
+            costs.iter().max() < before.iter().max(),
+            "{before:?} {costs:?}"
+        );
+        for (cell, &uav) in labels.iter().enumerate() {
+            let uav = uav as usize;
+            assert!(
+                plan.starts[uav] == cell as u32 || routes[uav].contains(&(cell as u32)),
+                "cell {cell} of UAV {uav} is off its route"
+            );
+        }
     }
 }
