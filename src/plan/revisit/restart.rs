@@ -13,7 +13,7 @@ use super::deconflict::{Flight, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
 use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
-use super::territory::{assign, grow, power};
+use super::territory::{assign, clustered, grow, power, sectors};
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
@@ -56,7 +56,10 @@ enum Strategy {
     /// many rounds of the power partition (`territory::power`), each moving a UAV's offset
     /// by how far its cost is below the mean; the best partition of each kind is refined
     /// into a plan and the better plan kept. Capacities serve sparse swarms well; with
-    /// dense ones they leave far UAVs the last cells, which offsets do not.
+    /// dense ones they leave far UAVs the last cells, which offsets do not. Where the starts
+    /// crowd together (`territory::clustered`), the second kind is sectors by bearing from
+    /// them (`territory::sectors`), each round scaling a UAV's share by the mean cost over
+    /// its cost: near-coincident starts make every nearest-start measure tie.
     Assign,
     /// One covering tour of the whole map cut among the UAVs (`split::split_tour`), with no
     /// rebalancing.
@@ -241,6 +244,8 @@ impl Planning<'_> {
                 })
                 .collect()
         };
+        let crowded = clustered(&self.table, &self.starts);
+        let mut sector_shares = shares.clone();
         let mut best: Option<Partition> = None;
         let mut best_power: Option<Partition> = None;
         let mut evaluations = 0;
@@ -272,7 +277,9 @@ impl Planning<'_> {
                 return None;
             }
             let power_round = round >= rounds;
-            let mut labels = if power_round {
+            let mut labels = if power_round && crowded {
+                sectors(&self.table, &self.starts, &sector_shares)
+            } else if power_round {
                 power(
                     &self.table,
                     &self.distances,
@@ -327,6 +334,7 @@ impl Planning<'_> {
                     POWER_STEP * POWER_DECAY.powi((round - rounds) as i32) / mean.max(1.0).sqrt();
                 for uav in 0..n_uavs {
                     offsets[uav] += step * (mean - costs[uav] as f64);
+                    sector_shares[uav] *= (mean / (costs[uav] as f64).max(1.0)).powf(0.5);
                 }
             }
             for uav in 0..n_uavs {

@@ -165,6 +165,84 @@ pub(super) fn power(
     label
 }
 
+/// Whether the starts crowd together like a launch pad: none is farther from their centre
+/// than twice the square root of their number, plus one cell.
+pub(super) fn clustered(table: &MoveTable, starts: &[u32]) -> bool {
+    let (centre_row, centre_col) = centre(table, starts);
+    let reach = 2.0 * (starts.len() as f64).sqrt() + 1.0;
+    starts.iter().all(|&start| {
+        let cell = table.cell(start as usize);
+        (cell.row as f64 - centre_row).hypot(cell.col as f64 - centre_col) <= reach
+    })
+}
+
+/// The mean row and column of the starts.
+fn centre(table: &MoveTable, starts: &[u32]) -> (f64, f64) {
+    let n = starts.len().max(1) as f64;
+    let (rows, cols) = starts.iter().fold((0.0, 0.0), |(r, c), &start| {
+        let cell = table.cell(start as usize);
+        (r + cell.row as f64, c + cell.col as f64)
+    });
+    (rows / n, cols / n)
+}
+
+/// Territories as sectors around the starts' centre: cells in order of their bearing from
+/// it (starting after the widest bearing without cells), cut into consecutive runs, one per
+/// UAV in the order of its start's bearing, of `shares` of all cells. A UAV of crowded
+/// starts then covers new cells from its start outwards, on its own bearing, where
+/// territories around each start make the far ones fly over the near ones. Starts stay
+/// with their UAVs.
+pub(super) fn sectors(table: &MoveTable, starts: &[u32], shares: &[f64]) -> Vec<u32> {
+    let n_free = table.n_free();
+    let (centre_row, centre_col) = centre(table, starts);
+    let bearing = |cell: usize| {
+        let here = table.cell(cell);
+        (here.row as f64 - centre_row).atan2(here.col as f64 - centre_col)
+    };
+    let mut order: Vec<(f64, usize)> = (0..n_free).map(|cell| (bearing(cell), cell)).collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    // Start after the widest gap between consecutive bearings (round the circle).
+    let mut cut = 0;
+    let mut widest = f64::NEG_INFINITY;
+    for i in 0..order.len() {
+        let next = order[(i + 1) % order.len()].0;
+        let gap = (next - order[i].0).rem_euclid(std::f64::consts::TAU);
+        if gap > widest {
+            widest = gap;
+            cut = (i + 1) % order.len();
+        }
+    }
+    order.rotate_left(cut);
+    let first = order.first().map_or(0.0, |o| o.0);
+    let turned = |angle: f64| (angle - first).rem_euclid(std::f64::consts::TAU);
+    let mut uavs: Vec<usize> = (0..starts.len()).collect();
+    uavs.sort_by(|&a, &b| {
+        turned(bearing(starts[a] as usize))
+            .total_cmp(&turned(bearing(starts[b] as usize)))
+            .then(a.cmp(&b))
+    });
+    let total: f64 = shares.iter().sum::<f64>().max(f64::MIN_POSITIVE);
+    let mut label = vec![NOBODY; n_free];
+    let mut next = 0;
+    let mut share_so_far = 0.0;
+    for (i, &uav) in uavs.iter().enumerate() {
+        share_so_far += shares[uav] / total;
+        let end = if i + 1 == uavs.len() {
+            order.len()
+        } else {
+            ((share_so_far * n_free as f64).round() as usize).clamp(next, order.len())
+        };
+        for &(_, cell) in &order[next..end] {
+            label[cell] = uav as u32;
+        }
+        next = end;
+    }
+    for (uav, &start) in starts.iter().enumerate() {
+        label[start as usize] = uav as u32;
+    }
+    label
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,5 +312,48 @@ mod tests {
         shares.dedup();
         assert!(shares.len() > 8, "{shares:?}");
         assert!(shares.iter().any(|s| (40..=60).contains(s)), "{shares:?}");
+    }
+
+    #[test]
+    fn starts_on_a_pad_are_clustered_and_starts_along_the_border_are_not() {
+        use crate::plan::generate::{pad_starts, random_field, spread_starts, top_middle};
+        let grid = random_field(32, 32, 0.2, 1);
+        let table = MoveTable::new(&grid);
+        let dense = |cells: Vec<crate::plan::model::Cell>| -> Vec<u32> {
+            cells
+                .iter()
+                .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
+                .collect()
+        };
+        for k in [4, 16, 32] {
+            assert!(clustered(
+                &table,
+                &dense(pad_starts(&grid, k, top_middle(&grid)))
+            ));
+            assert!(!clustered(&table, &dense(spread_starts(&grid, k))));
+        }
+    }
+
+    #[test]
+    fn sectors_cut_the_field_by_bearing_from_the_pad() {
+        // Two UAVs side by side on the top border of an open 5 x 9 field, the pad's centre
+        // between them: the western one gets every cell west of it, the eastern one every
+        // cell east, each a half by the shares.
+        let (table, starts, _) = setting(&".........\n".repeat(5), &[(0, 3), (0, 5)]);
+        let labels = sectors(&table, &starts, &[1.0, 1.0]);
+        for (cell, &label) in labels.iter().enumerate() {
+            let col = table.cell(cell).col;
+            if col < 4 {
+                assert_eq!(label, 0, "{:?}", table.cell(cell));
+            } else if col > 4 {
+                assert_eq!(label, 1, "{:?}", table.cell(cell));
+            }
+        }
+        let size = |uav| labels.iter().filter(|&&l| l == uav).count();
+        assert_eq!((size(0), size(1)), (22, 23));
+        // Shares of one to three: the eastern UAV's sector shrinks to a quarter.
+        let labels = sectors(&table, &starts, &[3.0, 1.0]);
+        assert_eq!(labels.iter().filter(|&&l| l == 1).count(), 11);
+        assert!(labels.iter().all(|&l| l != NOBODY));
     }
 }
