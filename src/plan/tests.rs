@@ -530,19 +530,25 @@ fn crowded_uavs_behind_a_corridor_still_get_a_complete_plan() {
 fn two_regions_with_their_own_starts_are_both_covered() {
     // A wall splits the field; each region has a UAV. No single tour covers both, so the
     // split restarts grow territories instead.
-    let grid = Grid::parse("....#....\n....#....\n....#....\n").unwrap();
-    let starts = [Cell::new(0, 0), Cell::new(0, 8)];
-    let mission = Mission::new(grid, 2, &starts).unwrap();
-    for planner in [Planner::Revisit, Planner::Greedy] {
+    // The second has its starts crowded together like a pad, either side of a wall: sectors
+    // from the pad would hand cells across it, so those restarts partition otherwise.
+    let split = Grid::parse("....#....\n....#....\n....#....\n").unwrap();
+    let spread = Mission::new(split, 2, &[Cell::new(0, 0), Cell::new(0, 8)]).unwrap();
+    let walled = Grid::parse("..........\n##########\n..........\n..........\n").unwrap();
+    let crowded = Mission::new(walled, 2, &[Cell::new(0, 4), Cell::new(2, 5)]).unwrap();
+    for (mission, planner) in [spread, crowded]
+        .iter()
+        .flat_map(|m| [(m, Planner::Revisit), (m, Planner::Greedy)])
+    {
         let settings = settings(
-            &mission,
+            mission,
             planner,
             (false, Vec::new()),
             GaParameters::default(),
             RevisitParameters::default(),
         );
-        let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
-        check_plan(&mission, &plan).unwrap();
+        let plan = solve(mission, &settings, &AtomicBool::new(false), |_| {});
+        check_plan(mission, &plan).unwrap();
         assert!(plan.covered, "{:?}", plan.note);
     }
 }

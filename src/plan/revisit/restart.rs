@@ -57,7 +57,8 @@ enum Strategy {
     /// by how far its cost is below the mean; the best partition of each kind is refined
     /// into a plan and the better plan kept. Capacities serve sparse swarms well; with
     /// dense ones they leave far UAVs the last cells, which offsets do not. Where the starts
-    /// crowd together (`territory::clustered`), the second kind is sectors by bearing from
+    /// crowd together (`territory::clustered`) on one connected region of free cells, the
+    /// second kind is sectors by bearing from
     /// them (`territory::sectors`), each round scaling a UAV's share by the mean cost over
     /// its cost: near-coincident starts make every nearest-start measure tie.
     Assign,
@@ -244,7 +245,8 @@ impl Planning<'_> {
                 })
                 .collect()
         };
-        let crowded = clustered(&self.table, &self.starts);
+        // Sectors hand out cells by bearing alone, so only on one connected region.
+        let crowded = self.connected && clustered(&self.table, &self.starts);
         let mut sector_shares = shares.clone();
         let mut best: Option<Partition> = None;
         let mut best_power: Option<Partition> = None;
