@@ -58,9 +58,9 @@ enum Strategy {
     /// into a plan and the better plan kept. Capacities serve sparse swarms well; with
     /// dense ones they leave far UAVs the last cells, which offsets do not. Where the starts
     /// crowd together (`territory::clustered`) on one connected region of free cells, the
-    /// second kind is sectors by bearing from
-    /// them (`territory::sectors`), each round scaling a UAV's share by the mean cost over
-    /// its cost: near-coincident starts make every nearest-start measure tie.
+    /// second kind is sectors by bearing from them (`territory::sectors`), each round
+    /// scaling a UAV's share by the mean cost over its cost: near-coincident starts make
+    /// every nearest-start measure tie.
     Assign,
     /// One covering tour of the whole map cut among the UAVs (`split::split_tour`), with no
     /// rebalancing.
