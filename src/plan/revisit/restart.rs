@@ -13,7 +13,7 @@ use super::deconflict::{Flight, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
 use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
-use super::territory::{assign, clustered, grow, power, sectors};
+use super::territory::{Sectors, assign, clustered, grow, power};
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
@@ -246,7 +246,8 @@ impl Planning<'_> {
                 .collect()
         };
         // Sectors hand out cells by bearing alone, so only on one connected region.
-        let crowded = self.connected && clustered(&self.table, &self.starts);
+        let sectors = (self.connected && clustered(&self.table, &self.starts))
+            .then(|| Sectors::new(&self.table, &self.starts));
         let mut sector_shares = shares.clone();
         let mut best: Option<Partition> = None;
         let mut best_power: Option<Partition> = None;
@@ -279,8 +280,8 @@ impl Planning<'_> {
                 return None;
             }
             let power_round = round >= rounds;
-            let mut labels = if power_round && crowded {
-                sectors(&self.table, &self.starts, &sector_shares)
+            let mut labels = if let Some(sectors) = sectors.as_ref().filter(|_| power_round) {
+                sectors.labels(&sector_shares)
             } else if power_round {
                 power(
                     &self.table,
@@ -336,13 +337,16 @@ impl Planning<'_> {
                     POWER_STEP * POWER_DECAY.powi((round - rounds) as i32) / mean.max(1.0).sqrt();
                 for uav in 0..n_uavs {
                     offsets[uav] += step * (mean - costs[uav] as f64);
-                    sector_shares[uav] *= (mean / (costs[uav] as f64).max(1.0)).powf(0.5);
                 }
             }
             for uav in 0..n_uavs {
                 let cost = (costs[uav] as f64).max(1.0);
                 if mean > 0.0 {
-                    shares[uav] *= (mean / cost).powf(0.5);
+                    let scale = (mean / cost).powf(0.5);
+                    shares[uav] *= scale;
+                    if power_round {
+                        sector_shares[uav] *= scale;
+                    }
                     weights[uav] *= (cost / mean).powf(0.7);
                 }
             }

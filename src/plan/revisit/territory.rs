@@ -188,59 +188,80 @@ fn centre(table: &MoveTable, starts: &[u32]) -> (f64, f64) {
 
 /// Territories as sectors around the starts' centre: cells in order of their bearing from
 /// it (starting after the widest bearing without cells), cut into consecutive runs, one per
-/// UAV in the order of its start's bearing, of `shares` of all cells. A UAV of crowded
+/// UAV in the order of its start's bearing, of given shares of all cells. A UAV of crowded
 /// starts then covers new cells from its start outwards, on its own bearing, where
-/// territories around each start make the far ones fly over the near ones. Starts stay
-/// with their UAVs.
-pub(super) fn sectors(table: &MoveTable, starts: &[u32], shares: &[f64]) -> Vec<u32> {
-    let n_free = table.n_free();
-    let (centre_row, centre_col) = centre(table, starts);
-    let bearing = |cell: usize| {
-        let here = table.cell(cell);
-        (here.row as f64 - centre_row).atan2(here.col as f64 - centre_col)
-    };
-    let mut order: Vec<(f64, usize)> = (0..n_free).map(|cell| (bearing(cell), cell)).collect();
-    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    // Start after the widest gap between consecutive bearings (round the circle).
-    let mut cut = 0;
-    let mut widest = f64::NEG_INFINITY;
-    for i in 0..order.len() {
-        let next = order[(i + 1) % order.len()].0;
-        let gap = (next - order[i].0).rem_euclid(std::f64::consts::TAU);
-        if gap > widest {
-            widest = gap;
-            cut = (i + 1) % order.len();
-        }
-    }
-    order.rotate_left(cut);
-    let first = order.first().map_or(0.0, |o| o.0);
-    let turned = |angle: f64| (angle - first).rem_euclid(std::f64::consts::TAU);
-    let mut uavs: Vec<usize> = (0..starts.len()).collect();
-    uavs.sort_by(|&a, &b| {
-        turned(bearing(starts[a] as usize))
-            .total_cmp(&turned(bearing(starts[b] as usize)))
-            .then(a.cmp(&b))
-    });
-    let total: f64 = shares.iter().sum::<f64>().max(f64::MIN_POSITIVE);
-    let mut label = vec![NOBODY; n_free];
-    let mut next = 0;
-    let mut share_so_far = 0.0;
-    for (i, &uav) in uavs.iter().enumerate() {
-        share_so_far += shares[uav] / total;
-        let end = if i + 1 == uavs.len() {
-            order.len()
-        } else {
-            ((share_so_far * n_free as f64).round() as usize).clamp(next, order.len())
+/// territories around each start make the far ones fly over the near ones. The orders are
+/// found once; each cut (`Sectors::labels`) only walks them.
+pub(super) struct Sectors {
+    /// Every free cell, in order of bearing.
+    cells: Vec<usize>,
+    /// The UAVs in order of their start's bearing.
+    uavs: Vec<usize>,
+    starts: Vec<u32>,
+}
+
+impl Sectors {
+    pub(super) fn new(table: &MoveTable, starts: &[u32]) -> Sectors {
+        let (centre_row, centre_col) = centre(table, starts);
+        let bearing = |cell: usize| {
+            let here = table.cell(cell);
+            (here.row as f64 - centre_row).atan2(here.col as f64 - centre_col)
         };
-        for &(_, cell) in &order[next..end] {
-            label[cell] = uav as u32;
+        let mut order: Vec<(f64, usize)> = (0..table.n_free())
+            .map(|cell| (bearing(cell), cell))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // Start after the widest gap between consecutive bearings (round the circle).
+        let mut cut = 0;
+        let mut widest = f64::NEG_INFINITY;
+        for i in 0..order.len() {
+            let next = order[(i + 1) % order.len()].0;
+            let gap = (next - order[i].0).rem_euclid(std::f64::consts::TAU);
+            if gap > widest {
+                widest = gap;
+                cut = (i + 1) % order.len();
+            }
         }
-        next = end;
+        order.rotate_left(cut);
+        let first = order.first().map_or(0.0, |o| o.0);
+        let turned = |angle: f64| (angle - first).rem_euclid(std::f64::consts::TAU);
+        let mut uavs: Vec<usize> = (0..starts.len()).collect();
+        uavs.sort_by(|&a, &b| {
+            turned(bearing(starts[a] as usize))
+                .total_cmp(&turned(bearing(starts[b] as usize)))
+                .then(a.cmp(&b))
+        });
+        Sectors {
+            cells: order.into_iter().map(|(_, cell)| cell).collect(),
+            uavs,
+            starts: starts.to_vec(),
+        }
     }
-    for (uav, &start) in starts.iter().enumerate() {
-        label[start as usize] = uav as u32;
+
+    /// The sectors for `shares` (per UAV, in any unit). Starts stay with their UAVs.
+    pub(super) fn labels(&self, shares: &[f64]) -> Vec<u32> {
+        let n_free = self.cells.len();
+        let total: f64 = shares.iter().sum::<f64>().max(f64::MIN_POSITIVE);
+        let mut label = vec![NOBODY; n_free];
+        let mut next = 0;
+        let mut share_so_far = 0.0;
+        for (i, &uav) in self.uavs.iter().enumerate() {
+            share_so_far += shares[uav] / total;
+            let end = if i + 1 == self.uavs.len() {
+                n_free
+            } else {
+                ((share_so_far * n_free as f64).round() as usize).clamp(next, n_free)
+            };
+            for &cell in &self.cells[next..end] {
+                label[cell] = uav as u32;
+            }
+            next = end;
+        }
+        for (uav, &start) in self.starts.iter().enumerate() {
+            label[start as usize] = uav as u32;
+        }
+        label
     }
-    label
 }
 
 #[cfg(test)]
@@ -340,7 +361,8 @@ mod tests {
         // between them: the western one gets every cell west of it, the eastern one every
         // cell east, each a half by the shares.
         let (table, starts, _) = setting(&".........\n".repeat(5), &[(0, 3), (0, 5)]);
-        let labels = sectors(&table, &starts, &[1.0, 1.0]);
+        let sectors = Sectors::new(&table, &starts);
+        let labels = sectors.labels(&[1.0, 1.0]);
         for (cell, &label) in labels.iter().enumerate() {
             let col = table.cell(cell).col;
             if col < 4 {
@@ -352,7 +374,7 @@ mod tests {
         let size = |uav| labels.iter().filter(|&&l| l == uav).count();
         assert_eq!((size(0), size(1)), (22, 23));
         // Shares of one to three: the eastern UAV's sector shrinks to a quarter.
-        let labels = sectors(&table, &starts, &[3.0, 1.0]);
+        let labels = sectors.labels(&[3.0, 1.0]);
         assert_eq!(labels.iter().filter(|&&l| l == 1).count(), 11);
         assert!(labels.iter().all(|&l| l != NOBODY));
     }
