@@ -9,8 +9,8 @@
 //! blocked UAV waits; when it has waited `PATIENCE` epochs behind a UAV that is parked or
 //! blocked itself, one of the two steps aside (the parked one, or else the higher-numbered
 //! one, or with `Yielding::LessWork` the one with less route left) to the nearest cell off
-//! the other's way, holds there until the other, however
-//! slow, can have passed, and comes back if it still has a route to fly.
+//! the other's way, holds there until the other, however slow, can have passed, and comes
+//! back if it still has a route to fly.
 //!
 //! With a separation of `k` epochs, a UAV also waits before a cell that another UAV was in
 //! within the last `k` epochs (it cannot follow closely); such a wait always ends, so it
@@ -612,22 +612,27 @@ mod tests {
     use super::*;
     use crate::plan::model::Grid;
 
+    /// Two UAVs at speed 1 from `starts` along `routes`, timed with no epoch cap.
+    fn time(table: &MoveTable, starts: &[u32], routes: &[Vec<u32>], yielding: Yielding) -> Timed {
+        let flight = Flight {
+            starts,
+            routes,
+            periods: &[1, 1],
+            return_to_start: false,
+            separation: 0,
+            sorties: None,
+            yielding,
+        };
+        deconflict(table, &flight, u32::MAX, Stop::never()).unwrap()
+    }
+
     #[test]
     fn a_deadlock_ends_the_timing_unfinished() {
         // Two UAVs fly at each other down a 1 x 6 corridor: neither can step aside or go
         // round. Without an end to stalls this would run to the cap (here none).
         let table = MoveTable::new(&Grid::parse("......\n").unwrap());
         let routes = vec![vec![1, 2, 3, 4, 5], vec![4, 3, 2, 1, 0]];
-        let flight = Flight {
-            starts: &[0, 5],
-            routes: &routes,
-            periods: &[1, 1],
-            return_to_start: false,
-            separation: 0,
-            sorties: None,
-            yielding: Yielding::HigherNumbered,
-        };
-        let timed = deconflict(&table, &flight, u32::MAX, Stop::never()).unwrap();
+        let timed = time(&table, &[0, 5], &routes, Yielding::HigherNumbered);
         assert!(!timed.finished);
         // They met in the middle, which covered the corridor, and stayed there.
         assert_eq!(timed.covered_at, Some(2));
@@ -642,20 +647,8 @@ mod tests {
         // order sends UAV 1 aside, which costs more than sending UAV 0 into the pocket.
         let table = MoveTable::new(&Grid::parse(".......\n###.###\n").unwrap());
         let routes = vec![vec![1, 2, 3, 4], vec![5, 4, 3, 2, 1, 0]];
-        let time = |yielding| {
-            let flight = Flight {
-                starts: &[0, 6],
-                routes: &routes,
-                periods: &[1, 1],
-                return_to_start: false,
-                separation: 0,
-                sorties: None,
-                yielding,
-            };
-            deconflict(&table, &flight, u32::MAX, Stop::never()).unwrap()
-        };
-        let numbered = time(Yielding::HigherNumbered);
-        let by_work = time(Yielding::LessWork);
+        let numbered = time(&table, &[0, 6], &routes, Yielding::HigherNumbered);
+        let by_work = time(&table, &[0, 6], &routes, Yielding::LessWork);
         assert!(numbered.finished && by_work.finished);
         assert!(numbered.contested);
         // Under the work rule UAV 0 used the pocket (dense cell 7) and UAV 1 never left
