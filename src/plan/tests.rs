@@ -530,8 +530,8 @@ fn crowded_uavs_behind_a_corridor_still_get_a_complete_plan() {
 fn two_regions_with_their_own_starts_are_both_covered() {
     // A wall splits the field; each region has a UAV. No single tour covers both, so the
     // split restarts grow territories instead.
-    // The second has its starts crowded together like a pad, either side of a wall: sectors
-    // from the pad would hand cells across it, so those restarts partition otherwise.
+    // The second has its starts crowded together like a pad, either side of a wall: crowded
+    // starts get sectors from the pad only where the free cells form one region.
     let split = Grid::parse("....#....\n....#....\n....#....\n").unwrap();
     let spread = Mission::new(split, 2, &[Cell::new(0, 0), Cell::new(0, 8)]).unwrap();
     let walled = Grid::parse("..........\n##########\n..........\n..........\n").unwrap();
@@ -644,8 +644,6 @@ fn every_planner_stops_within_its_target_gap() {
     }
 }
 
-/// Battery-limited sorties on a mission: the endurance `fraction` of the way between the
-/// shortest sortie every UAV can fly (to its farthest cell and back) and twice that.
 /// Solves `mission` on 1 to `max_threads` worker threads: the plan passes the checker and
 /// is the same on every count. The plan on one thread.
 fn same_on_any_threads(mission: &Mission, settings: &Settings, max_threads: usize) -> Plan {
@@ -662,6 +660,8 @@ fn same_on_any_threads(mission: &Mission, settings: &Settings, max_threads: usiz
     one
 }
 
+/// Battery-limited sorties on a mission: the endurance `fraction` of the way between the
+/// shortest sortie every UAV can fly (to its farthest cell and back) and twice that.
 fn sortie_settings(mission: &Mission, planner: Planner, extra: u32, swap: u32) -> Settings {
     let grid = mission.grid();
     let table = MoveTable::new(grid);

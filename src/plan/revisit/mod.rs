@@ -14,14 +14,14 @@
 //! crowded spaces) does it try further rounds of restarts. The revisit planner searches:
 //! each restart takes its starting partition by restart number modulo 3 (grown by a
 //! balanced breadth-first search, assigned to the nearest start under capacities and then
-//! by a power partition (sectors from a launch pad), or cut from one tour), restarts 0 to 2 deterministically and
-//! later ones jittered; rebalances it over rounds; and runs a local search that moves boundary cells from the UAV with the
-//! longest route down to a neighbouring territory while the longer of the two new routes
-//! is shorter than the old one (the territory-boundary local search of multi-robot
-//! coverage planning), with the cells a route flies over handed to its UAV before and after
-//! it. On small maps without options, when the restarts did not reach the
-//! lower bound, the revisit decoder GA (the `ga` engine under `Rules::Revisit`) runs too,
-//! and the better plan wins.
+//! by a power partition (sectors from a launch pad), or cut from one tour), restarts 0 to 2
+//! deterministically and later ones jittered; rebalances it over rounds; and runs a local
+//! search that moves boundary cells from the UAV with the longest route down to a
+//! neighbouring territory while the longer of the two new routes is shorter than the old
+//! one (the territory-boundary local search of multi-robot coverage planning), with the
+//! cells a route flies over handed to its UAV before and after it. On small maps without
+//! options, when the restarts did not reach the lower bound, the revisit decoder GA (the
+//! `ga` engine under `Rules::Revisit`) runs too, and the better plan wins.
 //!
 //! Restarts run in parallel on the caller's rayon pool, in rounds of four; each draws from
 //! its own ChaCha8 streams (see `Planning::search`), and the best plan wins with ties to
