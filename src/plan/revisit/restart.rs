@@ -58,7 +58,7 @@ enum Strategy {
     /// into a plan and the better plan kept. Capacities serve sparse swarms well; with
     /// dense ones they leave far UAVs the last cells, which offsets do not. Where the starts
     /// crowd together (`territory::clustered`) on one connected region of free cells, the
-    /// second kind is sectors by bearing from them (`territory::sectors`), each round
+    /// second kind is sectors by bearing from them (`territory::Sectors`), each round
     /// scaling a UAV's share by the mean cost over its cost: near-coincident starts make
     /// every nearest-start measure tie.
     Assign,
