@@ -5,6 +5,8 @@
 //! The rounds of restarts and the choice among them are `mod.rs`'s; this module never sees
 //! another restart. No I/O here.
 
+use std::collections::HashSet;
+
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -426,6 +428,11 @@ impl Planning<'_> {
             // Only the local search's own evaluations count against its budget: the rounds
             // before it spent one per UAV each, which with dense swarms left it little.
             let budget = budget.saturating_add(evaluations);
+            // A move's outcome depends on its two territories alone, so a move that failed
+            // fails again until one of them changes: each territory's version counts its
+            // changes, and a failed move is not evaluated again at the same two versions.
+            let mut versions = vec![0u32; n_uavs];
+            let mut failed: HashSet<(u32, u32, u32, u32)> = HashSet::new();
             // From the costliest UAV down: a boundary cell moves to a neighbouring territory
             // when that lowers the larger of the two routes. Moves between UAVs below the
             // makespan make room for the costliest one next time round.
@@ -436,6 +443,10 @@ impl Planning<'_> {
                     let mut moves = self.boundary_moves(&labels, from);
                     moves.shuffle(&mut rng);
                     for &(cell, to) in &moves {
+                        let tried = (cell, to, versions[from], versions[to as usize]);
+                        if failed.contains(&tried) {
+                            continue;
+                        }
                         labels[cell as usize] = to;
                         let (route_from, cost_from) = self.route(&labels, from, search);
                         let (route_to, cost_to) = self.route(&labels, to as usize, search);
@@ -449,9 +460,12 @@ impl Planning<'_> {
                             costs[from] = cost_from;
                             routes[to as usize] = route_to;
                             costs[to as usize] = cost_to;
+                            versions[from] += 1;
+                            versions[to as usize] += 1;
                             continue 'improve;
                         }
                         labels[cell as usize] = from as u32;
+                        failed.insert(tried);
                         if evaluations >= budget || work >= work_budget {
                             break 'improve;
                         }

@@ -22,7 +22,7 @@
 //! linear in its territory, with short bounded searches. No I/O here.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, VecDeque};
+use std::collections::{BinaryHeap, HashSet, VecDeque};
 
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
@@ -931,6 +931,10 @@ impl Planning<'_> {
             let mut cells = nodes.cell_labels(&labels);
             let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
             let mut work = 0u64;
+            // A failed move is not evaluated again until one of its territories changes (as
+            // in the open routes' local search, `restart`).
+            let mut versions = vec![0u32; n_uavs];
+            let mut failed: HashSet<(u32, u32, u32, u32)> = HashSet::new();
             // From the costliest UAV down: a boundary node moves to a neighbouring territory
             // when that lowers the larger of the two tours.
             'improve: while evaluations < budget && work < work_budget {
@@ -940,6 +944,10 @@ impl Planning<'_> {
                     let mut moves = boundary_moves(&nodes, &labels, from as u32, seeds[from]);
                     moves.shuffle(&mut rng);
                     for &(node, to) in &moves {
+                        let tried = (node, to, versions[from], versions[to as usize]);
+                        if failed.contains(&tried) {
+                            continue;
+                        }
                         let relabel = |cells: &mut [u32], uav: u32| {
                             for &cell in nodes.cells_of(node) {
                                 cells[cell as usize] = uav;
@@ -958,9 +966,12 @@ impl Planning<'_> {
                             costs[from] = cost_from;
                             routes[to as usize] = route_to;
                             costs[to as usize] = cost_to;
+                            versions[from] += 1;
+                            versions[to as usize] += 1;
                             continue 'improve;
                         }
                         relabel(&mut cells, from as u32);
+                        failed.insert(tried);
                         if evaluations >= budget || work >= work_budget {
                             break 'improve;
                         }
