@@ -448,14 +448,22 @@ impl Planning<'_> {
                             continue;
                         }
                         labels[cell as usize] = to;
-                        let (route_from, cost_from) = self.route(&labels, from, search);
+                        // The receiver's route first, the cheaper: where it is not shorter
+                        // than the giver's, the move fails whatever the giver's route.
                         let (route_to, cost_to) = self.route(&labels, to as usize, search);
+                        evaluations += 1;
+                        work += route_to.len() as u64;
+                        let mut shorter = None;
+                        if cost_to < costs[from] {
+                            let (route_from, cost_from) = self.route(&labels, from, search);
+                            evaluations += 1;
+                            work += route_from.len() as u64;
+                            shorter = (cost_from < costs[from]).then_some((route_from, cost_from));
+                        }
                         if self.stop.requested() {
                             return None;
                         }
-                        evaluations += 2;
-                        work += (route_from.len() + route_to.len()) as u64;
-                        if cost_from.max(cost_to) < costs[from] {
+                        if let Some((route_from, cost_from)) = shorter {
                             routes[from] = route_from;
                             costs[from] = cost_from;
                             routes[to as usize] = route_to;

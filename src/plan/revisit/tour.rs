@@ -954,13 +954,20 @@ impl Planning<'_> {
                             }
                         };
                         relabel(&mut cells, to);
-                        let (route_from, cost_from) =
-                            self.tour(&blocks, &cells, from, &mut search)?;
+                        // The receiver's tour first (see `restart`'s local search).
                         let (route_to, cost_to) =
                             self.tour(&blocks, &cells, to as usize, &mut search)?;
-                        evaluations += 2;
-                        work += (route_from.len() + route_to.len()) as u64;
-                        if cost_from.max(cost_to) < costs[from] {
+                        evaluations += 1;
+                        work += route_to.len() as u64;
+                        let mut shorter = None;
+                        if cost_to < costs[from] {
+                            let (route_from, cost_from) =
+                                self.tour(&blocks, &cells, from, &mut search)?;
+                            evaluations += 1;
+                            work += route_from.len() as u64;
+                            shorter = (cost_from < costs[from]).then_some((route_from, cost_from));
+                        }
+                        if let Some((route_from, cost_from)) = shorter {
                             labels[node as usize] = to;
                             routes[from] = route_from;
                             costs[from] = cost_from;
