@@ -123,6 +123,12 @@ pub struct Scratch {
     /// Revisit decoder: the UAV heading for a cell (valid when `claim_stamp` is current).
     claim_owner: Vec<u32>,
     claim_stamp: Vec<u32>,
+    /// Revisit decoder: per UAV, the unvisited cells it is heading for, and their sum; empty
+    /// under the paper's rules.
+    claims: Vec<u32>,
+    claimed: u32,
+    /// Cells no UAV has visited yet in this simulation.
+    unvisited: u32,
 }
 
 impl Scratch {
@@ -253,6 +259,7 @@ impl Simulator {
         if self.rules == Rules::Revisit {
             return self.run_revisit(genes, scratch, recorder);
         }
+        scratch.claims.clear();
         self.epochs(scratch, recorder, |uav, here, scratch| {
             if self.table.n_moves(here) == 0 {
                 return None;
@@ -306,9 +313,10 @@ impl Simulator {
         }
         recorder.epoch(0, &scratch.positions);
 
+        scratch.unvisited = (n_free - visited) as u32;
         let mut outcome = FlightOutcome {
             epochs: 0,
-            unvisited: (n_free - visited) as u32,
+            unvisited: scratch.unvisited,
             latency: 0,
         };
         if visited < n_free {
@@ -331,6 +339,11 @@ impl Simulator {
                         scratch.any[target] = stamp;
                         visited += 1;
                         outcome.latency += epoch;
+                        scratch.unvisited -= 1;
+                        if !scratch.claims.is_empty() && scratch.claim_stamp[target] == stamp {
+                            scratch.claims[scratch.claim_owner[target] as usize] -= 1;
+                            scratch.claimed -= 1;
+                        }
                     }
                     moved = true;
                     recorder.visit(uav, target);
@@ -401,6 +414,9 @@ impl Simulator {
         if scratch.stamp == 1 {
             scratch.claim_stamp.fill(0);
         }
+        scratch.claims.clear();
+        scratch.claims.resize(self.starts.len(), 0);
+        scratch.claimed = 0;
         self.epochs(scratch, recorder, |uav, here, scratch| {
             self.revisit_step(uav, here, genes, scratch)
         })
@@ -441,12 +457,18 @@ impl Simulator {
         if let Some((next, _)) = best {
             return Some(next);
         }
-        // Nearest unvisited cell nobody else is heading for.
+        // Nearest unvisited cell nobody else is heading for: none when the others head for
+        // every unvisited cell, which late in a flight saves a search of the whole map.
+        if scratch.unvisited <= scratch.claimed - scratch.claims[uav] {
+            return None;
+        }
         let Scratch {
             any,
             claim_owner,
             claim_stamp,
             search,
+            claims,
+            claimed,
             ..
         } = scratch;
         let here = here as u32;
@@ -461,6 +483,10 @@ impl Simulator {
                 any[cell] != stamp && !claimed_by_other
             },
         )?;
+        if claim_stamp[goal as usize] != stamp {
+            claims[uav] += 1;
+            *claimed += 1;
+        }
         claim_stamp[goal as usize] = stamp;
         claim_owner[goal as usize] = uav as u32;
         Some(search.first_step(here, goal) as usize)
