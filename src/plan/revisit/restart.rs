@@ -45,6 +45,47 @@ const BALANCE_ROUNDS: usize = 40;
 const POWER_STEP: f64 = 0.2;
 const POWER_DECAY: f64 = 0.9;
 
+/// The moves of a boundary local search that failed, by the versions of their two
+/// territories. A move's outcome depends on its two territories alone (each route or tour
+/// is built over its own territory), so a move that failed fails again until one of them
+/// changes; each territory's version counts its changes, and a move is skipped while it
+/// failed at the current two versions.
+pub(super) struct FailedMoves {
+    versions: Vec<u32>,
+    failed: HashSet<(u32, u32, u32, u32)>,
+}
+
+impl FailedMoves {
+    pub(super) fn new(n_uavs: usize) -> FailedMoves {
+        FailedMoves {
+            versions: vec![0; n_uavs],
+            failed: HashSet::new(),
+        }
+    }
+
+    fn key(&self, item: u32, from: usize, to: u32) -> (u32, u32, u32, u32) {
+        (item, to, self.versions[from], self.versions[to as usize])
+    }
+
+    /// Whether moving `item` from `from`'s territory to `to`'s failed at their current
+    /// versions.
+    pub(super) fn failed(&self, item: u32, from: usize, to: u32) -> bool {
+        self.failed.contains(&self.key(item, from, to))
+    }
+
+    /// Records that moving `item` from `from` to `to` failed.
+    pub(super) fn fail(&mut self, item: u32, from: usize, to: u32) {
+        let key = self.key(item, from, to);
+        self.failed.insert(key);
+    }
+
+    /// Records that the territories of `from` and `to` changed.
+    pub(super) fn moved(&mut self, from: usize, to: u32) {
+        self.versions[from] += 1;
+        self.versions[to as usize] += 1;
+    }
+}
+
 /// How a restart finds its starting partition: by restart number modulo 3, so that every
 /// round of restarts tries all three (none wins on every map).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -428,11 +469,7 @@ impl Planning<'_> {
             // Only the local search's own evaluations count against its budget: the rounds
             // before it spent one per UAV each, which with dense swarms left it little.
             let budget = budget.saturating_add(evaluations);
-            // A move's outcome depends on its two territories alone, so a move that failed
-            // fails again until one of them changes: each territory's version counts its
-            // changes, and a failed move is not evaluated again at the same two versions.
-            let mut versions = vec![0u32; n_uavs];
-            let mut failed: HashSet<(u32, u32, u32, u32)> = HashSet::new();
+            let mut failed = FailedMoves::new(n_uavs);
             // From the costliest UAV down: a boundary cell moves to a neighbouring territory
             // when that lowers the larger of the two routes. Moves between UAVs below the
             // makespan make room for the costliest one next time round.
@@ -443,8 +480,7 @@ impl Planning<'_> {
                     let mut moves = self.boundary_moves(&labels, from);
                     moves.shuffle(&mut rng);
                     for &(cell, to) in &moves {
-                        let tried = (cell, to, versions[from], versions[to as usize]);
-                        if failed.contains(&tried) {
+                        if failed.failed(cell, from, to) {
                             continue;
                         }
                         labels[cell as usize] = to;
@@ -468,12 +504,11 @@ impl Planning<'_> {
                             costs[from] = cost_from;
                             routes[to as usize] = route_to;
                             costs[to as usize] = cost_to;
-                            versions[from] += 1;
-                            versions[to as usize] += 1;
+                            failed.moved(from, to);
                             continue 'improve;
                         }
                         labels[cell as usize] = from as u32;
-                        failed.insert(tried);
+                        failed.fail(cell, from, to);
                         if evaluations >= budget || work >= work_budget {
                             break 'improve;
                         }

@@ -22,13 +22,13 @@
 //! linear in its territory, with short bounded searches. No I/O here.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashSet, VecDeque};
+use std::collections::{BinaryHeap, VecDeque};
 
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::restart::{Candidate, Partition, Planning};
+use super::restart::{Candidate, FailedMoves, Partition, Planning};
 use super::route::{first_visits, improve_route};
 use super::split::split_tour;
 use super::territory::claim;
@@ -931,10 +931,7 @@ impl Planning<'_> {
             let mut cells = nodes.cell_labels(&labels);
             let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
             let mut work = 0u64;
-            // A failed move is not evaluated again until one of its territories changes (as
-            // in the open routes' local search, `restart`).
-            let mut versions = vec![0u32; n_uavs];
-            let mut failed: HashSet<(u32, u32, u32, u32)> = HashSet::new();
+            let mut failed = FailedMoves::new(n_uavs);
             // From the costliest UAV down: a boundary node moves to a neighbouring territory
             // when that lowers the larger of the two tours.
             'improve: while evaluations < budget && work < work_budget {
@@ -944,8 +941,7 @@ impl Planning<'_> {
                     let mut moves = boundary_moves(&nodes, &labels, from as u32, seeds[from]);
                     moves.shuffle(&mut rng);
                     for &(node, to) in &moves {
-                        let tried = (node, to, versions[from], versions[to as usize]);
-                        if failed.contains(&tried) {
+                        if failed.failed(node, from, to) {
                             continue;
                         }
                         let relabel = |cells: &mut [u32], uav: u32| {
@@ -973,12 +969,11 @@ impl Planning<'_> {
                             costs[from] = cost_from;
                             routes[to as usize] = route_to;
                             costs[to as usize] = cost_to;
-                            versions[from] += 1;
-                            versions[to as usize] += 1;
+                            failed.moved(from, to);
                             continue 'improve;
                         }
                         relabel(&mut cells, from as u32);
-                        failed.insert(tried);
+                        failed.fail(node, from, to);
                         if evaluations >= budget || work >= work_budget {
                             break 'improve;
                         }
