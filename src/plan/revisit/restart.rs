@@ -470,6 +470,10 @@ impl Planning<'_> {
             // before it spent one per UAV each, which with dense swarms left it little.
             let budget = budget.saturating_add(evaluations);
             let mut failed = FailedMoves::new(n_uavs);
+            // Each UAV's boundary moves in cell order, kept until a move changes a label
+            // next to them: scanning the field for them after every accepted move cost as
+            // much as the routes on huge fields.
+            let mut boundaries: Vec<Option<Vec<(u32, u32)>>> = vec![None; n_uavs];
             // From the costliest UAV down: a boundary cell moves to a neighbouring territory
             // when that lowers the larger of the two routes. Moves between UAVs below the
             // makespan make room for the costliest one next time round.
@@ -477,7 +481,9 @@ impl Planning<'_> {
                 let mut by_cost: Vec<usize> = (0..n_uavs).collect();
                 by_cost.sort_by_key(|&u| (std::cmp::Reverse(costs[u]), u));
                 for &from in &by_cost {
-                    let mut moves = self.boundary_moves(&labels, from);
+                    let mut moves = boundaries[from]
+                        .get_or_insert_with(|| self.boundary_moves(&labels, from))
+                        .clone();
                     moves.shuffle(&mut rng);
                     for &(cell, to) in &moves {
                         if failed.failed(cell, from, to) {
@@ -505,6 +511,11 @@ impl Planning<'_> {
                             routes[to as usize] = route_to;
                             costs[to as usize] = cost_to;
                             failed.moved(from, to);
+                            boundaries[from] = None;
+                            boundaries[to as usize] = None;
+                            for &next in self.table.neighbours(cell as usize) {
+                                boundaries[labels[next as usize] as usize] = None;
+                            }
                             continue 'improve;
                         }
                         labels[cell as usize] = from as u32;
@@ -921,6 +932,26 @@ mod tests {
             connected: true,
             stop: Stop::never(),
         }
+    }
+
+    #[test]
+    fn a_failed_move_is_skipped_until_one_of_its_territories_changes() {
+        let mut failed = FailedMoves::new(4);
+        assert!(!failed.failed(7, 0, 1));
+        failed.fail(7, 0, 1);
+        assert!(failed.failed(7, 0, 1));
+        // Another cell, or the same cell to another territory, was never tried.
+        assert!(!failed.failed(8, 0, 1));
+        assert!(!failed.failed(7, 0, 2));
+        // A move between two other territories leaves it failed.
+        failed.moved(2, 3);
+        assert!(failed.failed(7, 0, 1));
+        // A change of the receiver's territory, or of the giver's, makes it worth a try.
+        failed.moved(3, 1);
+        assert!(!failed.failed(7, 0, 1));
+        failed.fail(7, 0, 1);
+        failed.moved(0, 2);
+        assert!(!failed.failed(7, 0, 1));
     }
 
     #[test]
