@@ -471,8 +471,8 @@ impl Planning<'_> {
             let budget = budget.saturating_add(evaluations);
             let mut failed = FailedMoves::new(n_uavs);
             // Each UAV's boundary moves in cell order, kept until a move changes a label
-            // next to them: scanning the field for them after every accepted move cost as
-            // much as the routes on huge fields.
+            // next to them, so that an accepted move does not cost a scan of the whole field
+            // for every UAV the search then goes through.
             let mut boundaries: Vec<Option<Vec<(u32, u32)>>> = vec![None; n_uavs];
             // From the costliest UAV down: a boundary cell moves to a neighbouring territory
             // when that lowers the larger of the two routes. Moves between UAVs below the
