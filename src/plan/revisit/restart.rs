@@ -490,8 +490,8 @@ impl Planning<'_> {
                             continue;
                         }
                         labels[cell as usize] = to;
-                        // The receiver's route first, the cheaper: where it is not shorter
-                        // than the giver's, the move fails whatever the giver's route.
+                        // The receiver's route first: where it is not shorter than the
+                        // giver's, the move fails whatever the giver's route.
                         let (route_to, cost_to) = self.route(&labels, to as usize, search);
                         evaluations += 1;
                         work += route_to.len() as u64;
