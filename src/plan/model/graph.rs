@@ -234,6 +234,52 @@ impl SearchBuffers {
         None
     }
 
+    /// Breadth-first distances from `from` to the cells that `node_of` numbers
+    /// (`node_of[cell]` is the cell's entry in `out`, or [`UNREACHABLE`] for a cell that is
+    /// none), written into `out`. The search stops once it has reached `wanted` of them
+    /// (`from` counts when it is one), so distances among cells that lie close together
+    /// cost a search of their neighbourhood, not of the whole field. Entries of cells it
+    /// did not reach are left as they were.
+    pub(crate) fn distances_to_nodes(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        node_of: &[u32],
+        wanted: usize,
+        out: &mut [u32],
+    ) {
+        let stamp = self.begin(table.n_free());
+        self.queue.push(from);
+        self.seen[from as usize] = stamp;
+        let mut found = 0;
+        if let Some(&node) = node_of.get(from as usize).filter(|&&n| n != UNREACHABLE) {
+            out[node as usize] = 0;
+            found += 1;
+        }
+        let mut level_start = 0;
+        let mut depth = 0;
+        while found < wanted && level_start < self.queue.len() {
+            depth += 1;
+            let level_end = self.queue.len();
+            for idx in level_start..level_end {
+                let cell = self.queue[idx];
+                for &next in table.neighbours(cell as usize) {
+                    if self.seen[next as usize] == stamp {
+                        continue;
+                    }
+                    self.seen[next as usize] = stamp;
+                    self.queue.push(next);
+                    let node = node_of[next as usize];
+                    if node != UNREACHABLE {
+                        out[node as usize] = depth;
+                        found += 1;
+                    }
+                }
+            }
+            level_start = level_end;
+        }
+    }
+
     /// Searches from `from` through cells allowed by `passable` for the nearest cell
     /// (other than `from`) satisfying `goal`; of equally near ones, the first the search
     /// reaches. Returns it; its path is then [`SearchBuffers::trace_into`]'s.
@@ -500,5 +546,30 @@ mod tests {
         });
         // Level 1 holds 0 and 2; the scan finishes it and stops before 3.
         assert_eq!(seen, vec![0, 2]);
+    }
+
+    #[test]
+    fn distances_to_nodes_are_the_full_searchs_and_stop_once_all_are_reached() {
+        // A ring of cells round a wall, and a tail below it.
+        let table = table("...\n.#.\n...\n#..\n");
+        let full = distances(&table, &[0]);
+        let mut search = SearchBuffers::default();
+        let nodes = [1u32, 5, 7];
+        let mut node_of = vec![UNREACHABLE; table.n_free()];
+        for (k, &cell) in nodes.iter().enumerate() {
+            node_of[cell as usize] = k as u32;
+        }
+        let mut out = vec![u32::MAX - 1; nodes.len()];
+        search.distances_to_nodes(&table, 0, &node_of, nodes.len(), &mut out);
+        let expected: Vec<u32> = nodes.iter().map(|&c| full[c as usize]).collect();
+        assert_eq!(out, expected);
+        // Wanting one node, the search stops at the nearest and leaves the rest alone.
+        let mut out = vec![u32::MAX - 1; nodes.len()];
+        search.distances_to_nodes(&table, 0, &node_of, 1, &mut out);
+        assert_eq!(out, vec![1, u32::MAX - 1, u32::MAX - 1]);
+        // A source that is a node counts itself, at distance 0.
+        let mut out = vec![u32::MAX - 1; nodes.len()];
+        search.distances_to_nodes(&table, 5, &node_of, 1, &mut out);
+        assert_eq!(out[1], 0);
     }
 }

@@ -41,6 +41,7 @@ mod territory;
 mod tour;
 
 use std::collections::HashMap;
+use std::sync::OnceLock;
 use std::sync::atomic::AtomicBool;
 
 use rayon::prelude::*;
@@ -245,6 +246,8 @@ pub(crate) fn plan_revisit(
     let connected = distances[0].iter().all(|&d| d != UNREACHABLE);
     let planning = Planning {
         distances,
+        assign_order: OnceLock::new(),
+        straight_lines: OnceLock::new(),
         table,
         starts,
         periods,

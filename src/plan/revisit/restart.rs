@@ -6,6 +6,7 @@
 //! another restart. No I/O here.
 
 use std::collections::HashSet;
+use std::sync::OnceLock;
 
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
@@ -15,7 +16,7 @@ use super::deconflict::{Flight, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
 use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
-use super::territory::{Sectors, assign, clustered, grow, power};
+use super::territory::{AssignOrder, Sectors, StraightLines, clustered, grow, power};
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
@@ -94,7 +95,7 @@ enum Strategy {
     /// (`territory::grow`); each rebalancing round scales a UAV's weight by its route cost
     /// over the mean.
     Grow,
-    /// Cells assigned to the nearest start under capacities (`territory::assign`); each
+    /// Cells assigned to the nearest start under capacities (`territory::AssignOrder`); each
     /// rebalancing round scales a UAV's capacity by the mean cost over its cost. Then as
     /// many rounds of the power partition (`territory::power`), each moving a UAV's offset
     /// by how far its cost is below the mean; the best partition of each kind is refined
@@ -181,6 +182,12 @@ pub(super) struct Planning<'m> {
     pub(super) table: MoveTable,
     /// Breadth-first distances from each UAV's start.
     pub(super) distances: Vec<Vec<u32>>,
+    /// The capacitated assignment's order of (cell, UAV) pairs, sorted by the first
+    /// restart that needs it.
+    pub(super) assign_order: OnceLock<AssignOrder>,
+    /// The power partition's straight-line lengths, computed by the first restart that
+    /// needs them.
+    pub(super) straight_lines: OnceLock<StraightLines>,
     /// Dense start cell of each UAV.
     pub(super) starts: Vec<u32>,
     /// Each UAV's period (it moves every `period`-th epoch).
@@ -225,10 +232,9 @@ impl Planning<'_> {
         }
         let mut moves = route.len() as u64;
         if self.options.return_to_start() {
+            // Moves are symmetric: the flight home is as long as the start's to the end.
             let end = route.last().copied().unwrap_or(self.starts[uav]);
-            moves += search
-                .within(&self.table, end, self.starts[uav], u32::MAX)
-                .map_or(0, u64::from);
+            moves += u64::from(self.distances[uav][end as usize]);
         }
         (route, moves * u64::from(self.periods[uav]))
     }
@@ -328,6 +334,8 @@ impl Planning<'_> {
             } else if power_round {
                 power(
                     &self.table,
+                    self.straight_lines
+                        .get_or_init(|| StraightLines::new(&self.table)),
                     &self.distances,
                     &self.periods,
                     &offsets,
@@ -339,7 +347,9 @@ impl Planning<'_> {
                     .iter()
                     .map(|s| (s / sum * n_free).ceil() as usize)
                     .collect();
-                assign(&self.distances, &self.periods, &capacities)
+                self.assign_order
+                    .get_or_init(|| AssignOrder::new(&self.distances, &self.periods))
+                    .labels(&capacities)
             } else {
                 grow(
                     &self.table,
@@ -924,6 +934,8 @@ mod tests {
     fn planning<'m>(table: MoveTable, starts: &[u32], options: &'m PlanOptions) -> Planning<'m> {
         Planning {
             distances: starts.iter().map(|&s| distances(&table, &[s])).collect(),
+            assign_order: OnceLock::new(),
+            straight_lines: OnceLock::new(),
             starts: starts.to_vec(),
             periods: vec![1; starts.len()],
             table,

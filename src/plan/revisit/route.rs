@@ -23,7 +23,7 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-use crate::plan::model::graph::{SearchBuffers, UNREACHABLE, distances_into};
+use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, Stop};
 
 const NONE: u32 = u32::MAX;
@@ -83,12 +83,18 @@ pub(super) fn greedy_route(
     route
 }
 
-/// The most targets a route's 2-opt improves (it keeps a distance matrix of their square).
+/// The most targets a route's 2-opt improves.
 const MAX_TWO_OPT: usize = 700;
 
 /// Improves a route by 2-opt over the order in which it first reaches its cells, with
 /// shortest-path distances (and the flight back to `start` when `closed`). Returns the new
 /// route when it is shorter, walking shortest paths between consecutive cells.
+///
+/// Distinct cells are at least one move apart, so reversing a stretch gains nothing unless
+/// one of the two legs it cuts is a jump (two moves or more): where the leg into the
+/// stretch is one move, only the jumps are tried as its other end. That tries the same
+/// reversals in the same order as trying every pair, and needs only the distances from the
+/// ends of jumps, which `NodeDistances` searches on demand.
 pub(super) fn two_opt(
     table: &MoveTable,
     start: u32,
@@ -97,41 +103,52 @@ pub(super) fn two_opt(
     search: &mut SearchBuffers,
     stop: Stop<'_>,
 ) -> Option<Vec<u32>> {
-    let n_free = table.n_free();
-    let nodes = first_visits(n_free, start, route);
+    let nodes = first_visits(table.n_free(), start, route);
     let n = nodes.len();
     if !(4..=MAX_TWO_OPT + 1).contains(&n) {
         return None;
     }
-    // dist[a * n + b]: moves between node a and node b (UNREACHABLE never happens: the
-    // nodes lie on one walk).
-    let mut dist = vec![UNREACHABLE; n * n];
-    let mut level = Vec::with_capacity(n_free);
-    let mut queue = Vec::with_capacity(n_free);
-    for (a, &from) in nodes.iter().enumerate() {
-        if stop.requested() {
-            return None;
-        }
-        distances_into(table, &[from], &mut level, &mut queue);
-        for (b, &to) in nodes.iter().enumerate() {
-            dist[a * n + b] = level[to as usize];
-        }
-    }
-    let d = |a: usize, b: usize| i64::from(dist[a * n + b]);
-    // order[k] is a node index; order[0] is the start and stays first.
+    let mut dist = NodeDistances::new(table, &nodes, search);
+    // order[k] is a node index; order[0] is the start and stays first. legs[p] is the
+    // distance from order[p] to the next node (for the last, back to the start when
+    // closed, else 0).
     let mut order: Vec<usize> = (0..n).collect();
-    let length = |order: &[usize]| -> i64 {
-        let open: i64 = order.windows(2).map(|w| d(w[0], w[1])).sum();
-        open + if closed { d(order[n - 1], order[0]) } else { 0 }
-    };
-    let before = length(&order);
+    let mut legs: Vec<u32> = (0..n)
+        .map(|p| {
+            if p + 1 < n {
+                if table.adjacent(nodes[p], nodes[p + 1]) {
+                    1
+                } else {
+                    dist.get(p, p + 1, search)
+                }
+            } else if closed {
+                dist.get(p, 0, search)
+            } else {
+                0
+            }
+        })
+        .collect();
+    let length = |legs: &[u32]| -> u64 { legs.iter().map(|&l| u64::from(l)).sum() };
+    let before = length(&legs);
+    let jumps_of = |legs: &[u32]| -> Vec<usize> { (0..n).filter(|&p| legs[p] >= 2).collect() };
+    let mut jumps = jumps_of(&legs);
     let mut improved = true;
     let mut passes = 0;
     while improved && passes < 50 && !stop.requested() {
         improved = false;
         passes += 1;
         for i in 1..n - 1 {
-            for j in i + 1..n {
+            if stop.requested() {
+                return None;
+            }
+            let mut j = i + 1;
+            while j < n {
+                if legs[i - 1] < 2 {
+                    match jumps.get(jumps.partition_point(|&p| p < j)) {
+                        Some(&p) => j = p,
+                        None => break,
+                    }
+                }
                 let (a, b, c) = (order[i - 1], order[i], order[j]);
                 let after_c = if j + 1 < n {
                     Some(order[j + 1])
@@ -140,18 +157,42 @@ pub(super) fn two_opt(
                 } else {
                     None
                 };
-                let delta = match after_c {
-                    Some(e) => d(a, c) + d(b, e) - d(a, b) - d(c, e),
-                    None => d(a, c) - d(a, b),
+                // Each distance is read from the row of the jump's end, searched once
+                // and read again for every other reversal that cuts the same jump.
+                let jump_in = legs[i - 1] >= 2;
+                let a_c = if jump_in {
+                    dist.get(a, c, search)
+                } else {
+                    dist.get(c, a, search)
+                };
+                let (delta, b_e) = match after_c {
+                    Some(e) => {
+                        let b_e = if jump_in {
+                            dist.get(b, e, search)
+                        } else {
+                            dist.get(e, b, search)
+                        };
+                        let delta = i64::from(a_c) + i64::from(b_e)
+                            - i64::from(legs[i - 1])
+                            - i64::from(legs[j]);
+                        (delta, b_e)
+                    }
+                    None => (i64::from(a_c) - i64::from(legs[i - 1]), 0),
                 };
                 if delta < 0 {
                     order[i..=j].reverse();
+                    // Moves are symmetric: the legs inside the stretch only turn round.
+                    legs[i..j].reverse();
+                    legs[i - 1] = a_c;
+                    legs[j] = b_e;
+                    jumps = jumps_of(&legs);
                     improved = true;
                 }
+                j += 1;
             }
         }
     }
-    if length(&order) >= before {
+    if length(&legs) >= before {
         return None;
     }
     let mut walk = Vec::new();
@@ -160,6 +201,68 @@ pub(super) fn two_opt(
         walk.extend(leg);
     }
     (walk.len() < route.len()).then_some(walk)
+}
+
+/// Moves between the nodes of a 2-opt (cells, by their index in `nodes`), one row of
+/// distances per node, searched the first time a distance from or to it is asked for.
+/// Each search stops once it has reached every node but the start, so it covers the
+/// neighbourhood of the territory the nodes crowd in, not the whole field; the start's row
+/// (searched at once) reaches them all, and gives every node's distance to the start.
+struct NodeDistances<'t> {
+    table: &'t MoveTable,
+    nodes: &'t [u32],
+    /// Per dense cell: its node index, or `UNREACHABLE` (the start is none, see above).
+    node_of: Vec<u32>,
+    /// Per node: its row's slot in `rows`, or `NONE`.
+    slot: Vec<u32>,
+    rows: Vec<u32>,
+}
+
+impl<'t> NodeDistances<'t> {
+    fn new(table: &'t MoveTable, nodes: &'t [u32], search: &mut SearchBuffers) -> Self {
+        let mut node_of = vec![UNREACHABLE; table.n_free()];
+        for (b, &cell) in nodes.iter().enumerate().skip(1) {
+            node_of[cell as usize] = b as u32;
+        }
+        let mut distances = NodeDistances {
+            table,
+            nodes,
+            node_of,
+            slot: vec![NONE; nodes.len()],
+            rows: Vec::new(),
+        };
+        distances.search_row(0, search);
+        distances
+    }
+
+    /// Moves between nodes `x` and `y` (UNREACHABLE never happens: the nodes lie on one
+    /// walk); searches the row of `x` when neither has one.
+    fn get(&mut self, x: usize, y: usize, search: &mut SearchBuffers) -> u32 {
+        let n = self.nodes.len();
+        if x == y {
+            return 0;
+        }
+        let row = match (self.slot[x], self.slot[y]) {
+            (NONE, NONE) => self.search_row(x, search),
+            (NONE, row) => return self.rows[row as usize * n + x],
+            (row, _) => row as usize,
+        };
+        self.rows[row * n + y]
+    }
+
+    /// Searches the row of node `x`; returns its slot.
+    fn search_row(&mut self, x: usize, search: &mut SearchBuffers) -> usize {
+        let n = self.nodes.len();
+        let row = self.rows.len() / n;
+        self.rows.resize(self.rows.len() + n, UNREACHABLE);
+        // The start's row is slot 0.
+        let to_start = if x == 0 { 0 } else { self.rows[x] };
+        let out = &mut self.rows[row * n..];
+        search.distances_to_nodes(self.table, self.nodes[x], &self.node_of, n - 1, out);
+        out[0] = to_start;
+        self.slot[x] = row as u32;
+        row
+    }
 }
 
 /// The start, then each cell of `route` where the route first reaches it.
@@ -536,5 +639,100 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// 2-opt as it was before it tried only the reversals that cut a jump: a full distance
+    /// matrix, every pair tried.
+    fn two_opt_every_pair(
+        table: &MoveTable,
+        start: u32,
+        route: &[u32],
+        closed: bool,
+        search: &mut SearchBuffers,
+    ) -> Option<Vec<u32>> {
+        let nodes = first_visits(table.n_free(), start, route);
+        let n = nodes.len();
+        if !(4..=MAX_TWO_OPT + 1).contains(&n) {
+            return None;
+        }
+        let rows: Vec<Vec<u32>> = nodes
+            .iter()
+            .map(|&from| crate::plan::model::graph::distances(table, &[from]))
+            .collect();
+        let d = |a: usize, b: usize| i64::from(rows[a][nodes[b] as usize]);
+        let mut order: Vec<usize> = (0..n).collect();
+        let length = |order: &[usize]| -> i64 {
+            let open: i64 = order.windows(2).map(|w| d(w[0], w[1])).sum();
+            open + if closed { d(order[n - 1], order[0]) } else { 0 }
+        };
+        let before = length(&order);
+        let mut improved = true;
+        let mut passes = 0;
+        while improved && passes < 50 {
+            improved = false;
+            passes += 1;
+            for i in 1..n - 1 {
+                for j in i + 1..n {
+                    let (a, b, c) = (order[i - 1], order[i], order[j]);
+                    let after_c = if j + 1 < n {
+                        Some(order[j + 1])
+                    } else if closed {
+                        Some(order[0])
+                    } else {
+                        None
+                    };
+                    let delta = match after_c {
+                        Some(e) => d(a, c) + d(b, e) - d(a, b) - d(c, e),
+                        None => d(a, c) - d(a, b),
+                    };
+                    if delta < 0 {
+                        order[i..=j].reverse();
+                        improved = true;
+                    }
+                }
+            }
+        }
+        if length(&order) >= before {
+            return None;
+        }
+        let mut walk = Vec::new();
+        for pair in order.windows(2) {
+            walk.extend(search.shortest_path(table, nodes[pair[0]], nodes[pair[1]], |_| true)?);
+        }
+        (walk.len() < route.len()).then_some(walk)
+    }
+
+    #[test]
+    fn two_opt_over_jumps_makes_the_reversals_of_two_opt_over_every_pair() {
+        let mut search = SearchBuffers::default();
+        let mut improved = 0;
+        for seed in 0..12 {
+            let grid = crate::plan::generate::random_field(14, 17, 0.1 + 0.02 * seed as f64, seed);
+            let table = MoveTable::new(&grid);
+            let start = (seed as u32 * 7) % table.n_free() as u32;
+            let mut target = vec![true; table.n_free()];
+            let greedy = greedy_route(&table, start, &mut target, &mut search, None, Stop::never());
+            let reach = crate::plan::model::graph::distances(&table, &[start]);
+            let mut cells: Vec<u32> = (0..table.n_free() as u32)
+                .filter(|&c| c != start && reach[c as usize] != UNREACHABLE)
+                .collect();
+            cells.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+            let mut shuffled = Vec::new();
+            let mut here = start;
+            for cell in cells.into_iter().take(60) {
+                search.path_into(&table, here, cell, &mut shuffled);
+                here = cell;
+            }
+            for route in [&greedy, &shuffled] {
+                for closed in [false, true] {
+                    let expected = two_opt_every_pair(&table, start, route, closed, &mut search);
+                    let got = two_opt(&table, start, route, closed, &mut search, Stop::never());
+                    assert_eq!(got, expected, "field {seed}, closed {closed}");
+                    improved += usize::from(got.is_some());
+                }
+            }
+        }
+        // Most routes tried get shorter, so the comparison covers many reversals.
+        assert!(improved >= 24, "only {improved} of 48 routes improved");
     }
 }

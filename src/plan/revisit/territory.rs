@@ -10,7 +10,7 @@ use std::collections::{BinaryHeap, VecDeque};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-use crate::plan::model::MoveTable;
+use crate::plan::model::{Cell, MoveTable};
 
 const NOBODY: u32 = u32::MAX;
 
@@ -88,35 +88,61 @@ fn push_neighbours(table: &MoveTable, cell: u32, label: &[u32], frontier: &mut V
 /// room under its capacity. Unlike a plain nearest-start (Voronoi) partition this splits a
 /// region behind a bottleneck between UAVs; cells left over when capacities run out go to
 /// the nearest UAV.
-pub(super) fn assign(distances: &[Vec<u32>], periods: &[u32], capacities: &[usize]) -> Vec<u32> {
-    let n_free = distances.first().map_or(0, Vec::len);
-    let mut pairs: Vec<(u64, u32, u32)> = Vec::with_capacity(n_free * distances.len());
-    for (uav, dist) in distances.iter().enumerate() {
-        for (cell, &d) in dist.iter().enumerate() {
-            if d != u32::MAX {
-                pairs.push((
-                    u64::from(d) * u64::from(periods[uav]),
-                    cell as u32,
-                    uav as u32,
-                ));
+///
+/// The order of the pairs depends on the distances and periods alone, so it is sorted once
+/// per mission (`AssignOrder::new`) and every round's capacities only walk it
+/// (`AssignOrder::labels`): on a huge field with many UAVs, sorting the pairs anew each
+/// round was a quarter of the planner's time (256 x 256, 64 UAVs).
+pub(super) struct AssignOrder {
+    /// Every (cell, UAV) pair a UAV reaches, in order of (travel time, cell, UAV).
+    pairs: Vec<(u32, u32)>,
+    n_free: usize,
+    n_uavs: usize,
+}
+
+impl AssignOrder {
+    pub(super) fn new(distances: &[Vec<u32>], periods: &[u32]) -> AssignOrder {
+        let n_free = distances.first().map_or(0, Vec::len);
+        let mut keyed: Vec<(u64, u32, u32)> = Vec::with_capacity(n_free * distances.len());
+        for (uav, dist) in distances.iter().enumerate() {
+            for (cell, &d) in dist.iter().enumerate() {
+                if d != u32::MAX {
+                    keyed.push((
+                        u64::from(d) * u64::from(periods[uav]),
+                        cell as u32,
+                        uav as u32,
+                    ));
+                }
             }
         }
-    }
-    pairs.sort_unstable();
-    let mut label = vec![NOBODY; n_free];
-    let mut sizes = vec![0usize; distances.len()];
-    for &(_, cell, uav) in &pairs {
-        if label[cell as usize] == NOBODY && sizes[uav as usize] < capacities[uav as usize] {
-            label[cell as usize] = uav;
-            sizes[uav as usize] += 1;
+        keyed.sort_unstable();
+        AssignOrder {
+            pairs: keyed
+                .into_iter()
+                .map(|(_, cell, uav)| (cell, uav))
+                .collect(),
+            n_free,
+            n_uavs: distances.len(),
         }
     }
-    for &(_, cell, uav) in &pairs {
-        if label[cell as usize] == NOBODY {
-            label[cell as usize] = uav;
+
+    /// The territories for `capacities` (cells per UAV).
+    pub(super) fn labels(&self, capacities: &[usize]) -> Vec<u32> {
+        let mut label = vec![NOBODY; self.n_free];
+        let mut sizes = vec![0usize; self.n_uavs];
+        for &(cell, uav) in &self.pairs {
+            if label[cell as usize] == NOBODY && sizes[uav as usize] < capacities[uav as usize] {
+                label[cell as usize] = uav;
+                sizes[uav as usize] += 1;
+            }
         }
+        for &(cell, uav) in &self.pairs {
+            if label[cell as usize] == NOBODY {
+                label[cell as usize] = uav;
+            }
+        }
+        label
     }
-    label
 }
 
 /// Weight of the straight-line distance in the power partition's measure (the rest is
@@ -128,11 +154,12 @@ const STRAIGHT_SHARE: f64 = 0.5;
 /// the UAV with the least measure to it, times its period, less its `offsets` entry (ties
 /// to the lower UAV); the measure blends the flight distance (`distances`) with the
 /// straight-line one (`STRAIGHT_SHARE`). Raising an offset grows that territory, so
-/// offsets balance the territories smoothly where capacities (`assign`) hand the last
+/// offsets balance the territories smoothly where capacities (`AssignOrder`) hand the last
 /// cells to whichever UAV has room, however far. Starts stay with their UAVs; cells no UAV
 /// reaches keep no owner (the mission rules them out).
 pub(super) fn power(
     table: &MoveTable,
+    straight_lines: &StraightLines,
     distances: &[Vec<u32>],
     periods: &[u32],
     offsets: &[f64],
@@ -150,7 +177,7 @@ pub(super) fn power(
             }
             let here = table.cell(cell);
             let straight =
-                (home.row.abs_diff(here.row) as f64).hypot(home.col.abs_diff(here.col) as f64);
+                straight_lines.length(home.row.abs_diff(here.row), home.col.abs_diff(here.col));
             let measure = f64::from(d) * (1.0 - STRAIGHT_SHARE) + straight * STRAIGHT_SHARE;
             let score = measure * period - offsets[uav];
             if score < best[cell] {
@@ -163,6 +190,37 @@ pub(super) fn power(
         label[start as usize] = uav as u32;
     }
     label
+}
+
+/// Straight-line lengths between cells by their row and column differences, each the
+/// `hypot` of the two, computed once per mission: `power` needs one per cell and UAV in
+/// every round, and computing them there was a seventh of a huge field's time (256 x 256,
+/// 64 UAVs).
+pub(super) struct StraightLines {
+    /// One more than the largest column difference between free cells.
+    cols: usize,
+    lengths: Vec<f64>,
+}
+
+impl StraightLines {
+    pub(super) fn new(table: &MoveTable) -> StraightLines {
+        let span = |of: fn(Cell) -> usize| {
+            let (low, high) = (0..table.n_free())
+                .map(|cell| of(table.cell(cell)))
+                .fold((usize::MAX, 0), |(low, high), x| (low.min(x), high.max(x)));
+            high.saturating_sub(low) + 1
+        };
+        let (rows, cols) = (span(|cell| cell.row), span(|cell| cell.col));
+        let lengths = (0..rows * cols)
+            .map(|k| ((k / cols) as f64).hypot((k % cols) as f64))
+            .collect();
+        StraightLines { cols, lengths }
+    }
+
+    /// The straight line across `rows` rows and `cols` columns.
+    pub(super) fn length(&self, rows: usize, cols: usize) -> f64 {
+        self.lengths[rows * self.cols + cols]
+    }
 }
 
 /// Whether the starts crowd together like a launch pad: none is farther from their centre
@@ -296,7 +354,14 @@ mod tests {
         let (table, starts, dist) = setting(map, &[(0, 0), (0, 1), (5, 7), (3, 4)]);
         let periods = [1, 1, 2, 1];
         let mut offsets = vec![0.0; starts.len()];
-        let mut previous = power(&table, &dist, &periods, &offsets, &starts);
+        let mut previous = power(
+            &table,
+            &StraightLines::new(&table),
+            &dist,
+            &periods,
+            &offsets,
+            &starts,
+        );
         for (uav, &start) in starts.iter().enumerate() {
             assert_eq!(previous[start as usize], uav as u32);
         }
@@ -305,7 +370,14 @@ mod tests {
         // holds all but the other starts.
         for _ in 0..40 {
             offsets[1] += 0.5;
-            let labels = power(&table, &dist, &periods, &offsets, &starts);
+            let labels = power(
+                &table,
+                &StraightLines::new(&table),
+                &dist,
+                &periods,
+                &offsets,
+                &starts,
+            );
             for cell in 0..labels.len() {
                 if previous[cell] == 1 {
                     assert_eq!(labels[cell], 1, "cell {cell} left UAV 1");
@@ -326,7 +398,19 @@ mod tests {
         let mut shares = Vec::new();
         for step in 0..=30 {
             let offsets = [f64::from(step) * 0.05, 0.0];
-            shares.push(sizes(&power(&table, &dist, &[1, 1], &offsets, &starts), 2)[0]);
+            shares.push(
+                sizes(
+                    &power(
+                        &table,
+                        &StraightLines::new(&table),
+                        &dist,
+                        &[1, 1],
+                        &offsets,
+                        &starts,
+                    ),
+                    2,
+                )[0],
+            );
         }
         assert_eq!(shares[0], 10);
         assert!(shares.windows(2).all(|w| w[0] <= w[1]));
