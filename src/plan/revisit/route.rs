@@ -113,21 +113,23 @@ pub(super) fn two_opt(
     // distance from order[p] to the next node (for the last, back to the start when
     // closed, else 0).
     let mut order: Vec<usize> = (0..n).collect();
-    let mut legs: Vec<u32> = (0..n)
-        .map(|p| {
-            if p + 1 < n {
-                if table.adjacent(nodes[p], nodes[p + 1]) {
-                    1
-                } else {
-                    dist.get(p, p + 1, search)
-                }
-            } else if closed {
-                dist.get(p, 0, search)
+    let mut legs: Vec<u32> = Vec::with_capacity(n);
+    for p in 0..n {
+        if stop.requested() {
+            return None;
+        }
+        legs.push(if p + 1 < n {
+            if table.adjacent(nodes[p], nodes[p + 1]) {
+                1
             } else {
-                0
+                dist.get(p, p + 1, search)
             }
-        })
-        .collect();
+        } else if closed {
+            dist.get(p, 0, search)
+        } else {
+            0
+        });
+    }
     let length = |legs: &[u32]| -> u64 { legs.iter().map(|&l| u64::from(l)).sum() };
     let before = length(&legs);
     let jumps_of = |legs: &[u32]| -> Vec<usize> { (0..n).filter(|&p| legs[p] >= 2).collect() };
@@ -138,11 +140,12 @@ pub(super) fn two_opt(
         improved = false;
         passes += 1;
         for i in 1..n - 1 {
-            if stop.requested() {
-                return None;
-            }
             let mut j = i + 1;
             while j < n {
+                // A pair may search two rows of distances.
+                if stop.requested() {
+                    return None;
+                }
                 if legs[i - 1] < 2 {
                     match jumps.get(jumps.partition_point(|&p| p < j)) {
                         Some(&p) => j = p,
