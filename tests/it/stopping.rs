@@ -64,7 +64,8 @@ fn summary(job: &Value) -> Value {
 /// - revisit: 300 x 300 with 100 UAVs and the most restarts and the largest budget the
 ///   default limits admit (one round of restarts ran over a minute past a 20 s timeout);
 /// - greedy: a 301 x 301 comb (60,601 free cells) with 184 UAVs, about the most UAVs the
-///   planner's memory guard admits there; it plans for about 10 s on one core.
+///   planner's memory guard admits there, flying closed tours: about 10 s on one core (open
+///   paths there plan in under a second since 2-opt searches only from the ends of jumps).
 fn worst_missions() -> Vec<(&'static str, Value)> {
     vec![
         (
@@ -82,7 +83,12 @@ fn worst_missions() -> Vec<(&'static str, Value)> {
         ),
         (
             "greedy",
-            json!({ "map": { "rows": comb_rows(301) }, "uavs": 184, "planner": "greedy" }),
+            json!({
+                "map": { "rows": comb_rows(301) },
+                "uavs": 184,
+                "planner": "greedy",
+                "return_to_start": true
+            }),
         ),
     ]
 }

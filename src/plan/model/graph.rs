@@ -549,7 +549,7 @@ mod tests {
     }
 
     #[test]
-    fn distances_to_nodes_are_the_full_searchs_and_stop_once_all_are_reached() {
+    fn distances_to_nodes_are_the_full_searches_and_stop_once_all_are_reached() {
         // A ring of cells round a wall, and a tail below it.
         let table = table("...\n.#.\n...\n#..\n");
         let full = distances(&table, &[0]);
