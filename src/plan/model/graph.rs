@@ -236,8 +236,9 @@ impl SearchBuffers {
 
     /// Breadth-first distances from `from` to the cells that `node_of` numbers
     /// (`node_of[cell]` is the cell's entry in `out`, or [`UNREACHABLE`] for a cell that is
-    /// none), written into `out`. The search stops once it has reached `wanted` of them
-    /// (`from` counts when it is one), so distances among cells that lie close together
+    /// none), written into `out` ([`SearchBuffers::scan_levels`]). The search stops at the
+    /// end of the level in which it has reached `wanted` of them (`from` counts when it is
+    /// one), so distances among cells that lie close together
     /// cost a search of their neighbourhood, not of the whole field. Entries of cells it
     /// did not reach are left as they were.
     pub(crate) fn distances_to_nodes(
@@ -248,36 +249,22 @@ impl SearchBuffers {
         wanted: usize,
         out: &mut [u32],
     ) {
-        let stamp = self.begin(table.n_free());
-        self.queue.push(from);
-        self.seen[from as usize] = stamp;
         let mut found = 0;
-        if let Some(&node) = node_of.get(from as usize).filter(|&&n| n != UNREACHABLE) {
-            out[node as usize] = 0;
+        if node_of[from as usize] != UNREACHABLE {
+            out[node_of[from as usize] as usize] = 0;
             found += 1;
         }
-        let mut level_start = 0;
-        let mut depth = 0;
-        while found < wanted && level_start < self.queue.len() {
-            depth += 1;
-            let level_end = self.queue.len();
-            for idx in level_start..level_end {
-                let cell = self.queue[idx];
-                for &next in table.neighbours(cell as usize) {
-                    if self.seen[next as usize] == stamp {
-                        continue;
-                    }
-                    self.seen[next as usize] = stamp;
-                    self.queue.push(next);
-                    let node = node_of[next as usize];
-                    if node != UNREACHABLE {
-                        out[node as usize] = depth;
-                        found += 1;
-                    }
-                }
-            }
-            level_start = level_end;
+        if found >= wanted {
+            return;
         }
+        self.scan_levels(table, from, |cell, depth| {
+            let node = node_of[cell as usize];
+            if node != UNREACHABLE {
+                out[node as usize] = depth;
+                found += 1;
+            }
+            found >= wanted
+        });
     }
 
     /// Searches from `from` through cells allowed by `passable` for the nearest cell
@@ -328,22 +315,24 @@ impl SearchBuffers {
         None
     }
 
-    /// Searches from `from` one distance level at a time: `visit` sees each cell as the
-    /// search first reaches it, and the search stops at the end of the first level in
-    /// which `visit` returned true (or when it has reached every cell). Every reached
-    /// cell's path is then [`SearchBuffers::trace_into`]'s.
+    /// Searches from `from` one distance level at a time: `visit` sees each cell, with its
+    /// distance, as the search first reaches it, and the search stops at the end of the
+    /// first level in which `visit` returned true (or when it has reached every cell).
+    /// Every reached cell's path is then [`SearchBuffers::trace_into`]'s.
     pub(crate) fn scan_levels(
         &mut self,
         table: &MoveTable,
         from: u32,
-        mut visit: impl FnMut(u32) -> bool,
+        mut visit: impl FnMut(u32, u32) -> bool,
     ) {
         let stamp = self.begin(table.n_free());
         self.queue.push(from);
         self.seen[from as usize] = stamp;
         let mut level_start = 0;
+        let mut depth = 0;
         let mut found = false;
         while !found && level_start < self.queue.len() {
+            depth += 1;
             let level_end = self.queue.len();
             for idx in level_start..level_end {
                 let cell = self.queue[idx];
@@ -354,7 +343,7 @@ impl SearchBuffers {
                     self.seen[next as usize] = stamp;
                     self.parent[next as usize] = cell;
                     self.queue.push(next);
-                    found |= visit(next);
+                    found |= visit(next, depth);
                 }
             }
             level_start = level_end;
@@ -540,7 +529,7 @@ mod tests {
         let table = table("....\n");
         let mut search = SearchBuffers::default();
         let mut seen = Vec::new();
-        search.scan_levels(&table, 1, |cell| {
+        search.scan_levels(&table, 1, |cell, _| {
             seen.push(cell);
             cell == 0
         });

@@ -54,7 +54,7 @@ pub(super) fn greedy_route(
         // Among the nearest targets, the one with the fewest onward targets (the first
         // reached of equals, or with `rng` a random one of them).
         let mut best: Option<(u32, (usize, u64))> = None;
-        search.scan_levels(table, here, |next| {
+        search.scan_levels(table, here, |next, _| {
             if !target[next as usize] {
                 return false;
             }

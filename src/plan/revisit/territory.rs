@@ -354,14 +354,8 @@ mod tests {
         let (table, starts, dist) = setting(map, &[(0, 0), (0, 1), (5, 7), (3, 4)]);
         let periods = [1, 1, 2, 1];
         let mut offsets = vec![0.0; starts.len()];
-        let mut previous = power(
-            &table,
-            &StraightLines::new(&table),
-            &dist,
-            &periods,
-            &offsets,
-            &starts,
-        );
+        let lines = StraightLines::new(&table);
+        let mut previous = power(&table, &lines, &dist, &periods, &offsets, &starts);
         for (uav, &start) in starts.iter().enumerate() {
             assert_eq!(previous[start as usize], uav as u32);
         }
@@ -370,14 +364,7 @@ mod tests {
         // holds all but the other starts.
         for _ in 0..40 {
             offsets[1] += 0.5;
-            let labels = power(
-                &table,
-                &StraightLines::new(&table),
-                &dist,
-                &periods,
-                &offsets,
-                &starts,
-            );
+            let labels = power(&table, &lines, &dist, &periods, &offsets, &starts);
             for cell in 0..labels.len() {
                 if previous[cell] == 1 {
                     assert_eq!(labels[cell], 1, "cell {cell} left UAV 1");
@@ -395,22 +382,12 @@ mod tests {
         // its column or the whole field; with the straight line it can get any share.
         let map = "..........\n".repeat(10);
         let (table, starts, dist) = setting(&map, &[(0, 0), (0, 1)]);
+        let lines = StraightLines::new(&table);
         let mut shares = Vec::new();
         for step in 0..=30 {
             let offsets = [f64::from(step) * 0.05, 0.0];
-            shares.push(
-                sizes(
-                    &power(
-                        &table,
-                        &StraightLines::new(&table),
-                        &dist,
-                        &[1, 1],
-                        &offsets,
-                        &starts,
-                    ),
-                    2,
-                )[0],
-            );
+            let labels = power(&table, &lines, &dist, &[1, 1], &offsets, &starts);
+            shares.push(sizes(&labels, 2)[0]);
         }
         assert_eq!(shares[0], 10);
         assert!(shares.windows(2).all(|w| w[0] <= w[1]));
