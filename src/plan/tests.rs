@@ -245,7 +245,8 @@ fn the_revisit_planner_is_the_same_on_any_number_of_threads() {
 #[test]
 fn the_revisit_planner_is_the_same_on_any_number_of_threads_on_a_large_field() {
     // A field of more than 4096 free cells, where the territory search weighs greedy
-    // routes, and routes long enough for many cut-off searches.
+    // routes and then, for the last part of its budget, shortened ones; and routes long
+    // enough for many cut-off searches.
     let grid = generate::random_field(72, 72, 0.15, 3);
     let starts = generate::spread_starts(&grid, 4);
     let mission = Mission::new(grid, 4, &starts).unwrap();

@@ -20,9 +20,11 @@ use super::territory::{AssignOrder, Sectors, StraightLines, clustered, grow, pow
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
-/// On fields up to this many free cells the local search weighs routes after their 2-opt
-/// and Or-opt, not only greedy ones: better balanced territories for about three times the
-/// time, which larger fields cannot afford.
+/// On fields up to this many free cells the rounds and the whole local search weigh routes
+/// after their Or-opt (`improve_route`), not only greedy ones: better balanced territories
+/// for about three times the time. On a field of `n` more cells the local search weighs
+/// greedy routes, then shortened ones for the last `SHORTENED_SEARCH_CELLS / n` of its
+/// budget: its time changes smoothly with the field's size, with no step at one size.
 const SHORTENED_SEARCH_CELLS: usize = 4096;
 
 /// Cells of routes the balancing rounds may build per restart (fewer rounds on huge fields).
@@ -202,9 +204,33 @@ pub(super) struct Planning<'m> {
 }
 
 impl Planning<'_> {
+    /// Whether the rounds, and all of the local search, weigh shortened routes: on fields
+    /// of up to `SHORTENED_SEARCH_CELLS` free cells.
+    fn shortens_everywhere(&self) -> bool {
+        self.table.n_free() <= SHORTENED_SEARCH_CELLS
+    }
+
+    /// The part of a local-search budget `total` spent weighing shortened routes: all of
+    /// it on fields of up to `SHORTENED_SEARCH_CELLS` free cells, `SHORTENED_SEARCH_CELLS`
+    /// in `n_free` of it on larger ones.
+    fn shortened_share(&self, total: u64) -> u64 {
+        let (cells, n_free) = (SHORTENED_SEARCH_CELLS as u128, self.table.n_free() as u128);
+        if n_free <= cells {
+            total
+        } else {
+            (u128::from(total) * cells / n_free) as u64
+        }
+    }
+
     /// The route of `uav` over its territory, and its cost in epochs without conflicts:
-    /// greedy, then shortened on fields of up to `SHORTENED_SEARCH_CELLS` free cells.
-    fn route(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> (Vec<u32>, u64) {
+    /// greedy, then with `shorten` shortened by `improve_route`.
+    fn route(
+        &self,
+        labels: &[u32],
+        uav: usize,
+        search: &mut SearchBuffers,
+        shorten: bool,
+    ) -> (Vec<u32>, u64) {
         let mut target: Vec<bool> = labels.iter().map(|&l| l == uav as u32).collect();
         let mut route = greedy_route(
             &self.table,
@@ -214,7 +240,7 @@ impl Planning<'_> {
             None,
             self.stop,
         );
-        if self.table.n_free() <= SHORTENED_SEARCH_CELLS
+        if shorten
             && let Some(shorter) = improve_route(
                 &self.table,
                 self.starts[uav],
@@ -306,7 +332,9 @@ impl Planning<'_> {
             if self.within_reach(&mut split.labels, &vec![1.0; n_uavs]) {
                 // Cells moved to a UAV that reaches them in one sortie: routes anew.
                 (split.routes, split.costs) = (0..n_uavs)
-                    .map(|uav| self.route(&split.labels, uav, &mut search))
+                    .map(|uav| {
+                        self.route(&split.labels, uav, &mut search, self.shortens_everywhere())
+                    })
                     .unzip();
             }
             best = Some(split);
@@ -369,7 +397,7 @@ impl Planning<'_> {
             };
             self.within_reach(&mut labels, &load);
             let (routes, mut costs): (Vec<Vec<u32>>, Vec<u64>) = (0..n_uavs)
-                .map(|uav| self.route(&labels, uav, &mut search))
+                .map(|uav| self.route(&labels, uav, &mut search, self.shortens_everywhere()))
                 .unzip();
             evaluations += n_uavs as u64;
             if self.options.sorties().is_some() {
@@ -461,11 +489,14 @@ impl Planning<'_> {
         if self.stop.requested() {
             return None;
         }
+        // Whether `routes` and `costs` are of shortened routes (see `SHORTENED_SEARCH_CELLS`).
+        let mut shortened = self.shortens_everywhere();
         // Before the local search, the handover lets it balance what each UAV must still
         // fly; with return to start, where the closed tours compete, it led the search to
         // longer plans (on 32 x 32 fields with 16 UAVs).
         if local_search && !self.options.return_to_start() {
-            evaluations += self.absorb_transits(&mut labels, &mut routes, &mut costs, search)?;
+            evaluations +=
+                self.absorb_transits(&mut labels, &mut routes, &mut costs, search, shortened)?;
         }
         // With sorties the territories are weighed by their petals, which one cell more or
         // less rarely changes (a sortie more or less does): the rounds alone balance them.
@@ -473,74 +504,115 @@ impl Planning<'_> {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(u64::from(restart) | 1 << 32);
             // The budget counts route evaluations, and also the cells they cover, so that
-            // routes over huge territories do not stretch it without end.
+            // routes over huge territories do not stretch it without end. Only the local
+            // search's own evaluations count against it: the rounds before it spent one
+            // per UAV each, which with dense swarms left it little.
             let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
             let mut work = 0u64;
-            // Only the local search's own evaluations count against its budget: the rounds
-            // before it spent one per UAV each, which with dense swarms left it little.
-            let budget = budget.saturating_add(evaluations);
-            let mut failed = FailedMoves::new(n_uavs);
             // Each UAV's boundary moves in cell order, kept until a move changes a label
             // next to them, so that an accepted move does not cost a scan of the whole field
             // for every UAV the search then goes through.
             let mut boundaries: Vec<Option<Vec<(u32, u32)>>> = vec![None; n_uavs];
-            // From the costliest UAV down: a boundary cell moves to a neighbouring territory
-            // when that lowers the larger of the two routes. Moves between UAVs below the
-            // makespan make room for the costliest one next time round.
-            'improve: while evaluations < budget && work < work_budget {
-                let mut by_cost: Vec<usize> = (0..n_uavs).collect();
-                by_cost.sort_by_key(|&u| (std::cmp::Reverse(costs[u]), u));
-                for &from in &by_cost {
-                    let mut moves = boundaries[from]
-                        .get_or_insert_with(|| self.boundary_moves(&labels, from))
-                        .clone();
-                    moves.shuffle(&mut rng);
-                    for &(cell, to) in &moves {
-                        if failed.failed(cell, from, to) {
-                            continue;
-                        }
-                        labels[cell as usize] = to;
-                        // The receiver's route first: where it is not shorter than the
-                        // giver's, the move fails whatever the giver's route.
-                        let (route_to, cost_to) = self.route(&labels, to as usize, search);
+            // Greedy routes for the first part of the budget, shortened ones for the rest
+            // (all of it on fields of up to `SHORTENED_SEARCH_CELLS` free cells).
+            for shorten in [false, true] {
+                let (phase_evaluations, phase_work) = if shorten {
+                    (
+                        self.shortened_share(budget),
+                        self.shortened_share(work_budget),
+                    )
+                } else {
+                    (
+                        budget - self.shortened_share(budget),
+                        work_budget - self.shortened_share(work_budget),
+                    )
+                };
+                if phase_evaluations == 0 || phase_work == 0 {
+                    continue;
+                }
+                if shorten && !shortened {
+                    // The costs compared must be of one kind: every route shortened anew,
+                    // unless the route it has is shorter still (after the handover a UAV
+                    // may keep a route over more than its territory).
+                    for uav in 0..n_uavs {
+                        let (route, cost) = self.route(&labels, uav, search, true);
                         evaluations += 1;
-                        work += route_to.len() as u64;
-                        let mut shorter = None;
-                        if cost_to < costs[from] {
-                            let (route_from, cost_from) = self.route(&labels, from, search);
-                            evaluations += 1;
-                            work += route_from.len() as u64;
-                            shorter = (cost_from < costs[from]).then_some((route_from, cost_from));
-                        }
-                        if self.stop.requested() {
-                            return None;
-                        }
-                        if let Some((route_from, cost_from)) = shorter {
-                            routes[from] = route_from;
-                            costs[from] = cost_from;
-                            routes[to as usize] = route_to;
-                            costs[to as usize] = cost_to;
-                            failed.moved(from, to);
-                            boundaries[from] = None;
-                            boundaries[to as usize] = None;
-                            for &next in self.table.neighbours(cell as usize) {
-                                boundaries[labels[next as usize] as usize] = None;
-                            }
-                            continue 'improve;
-                        }
-                        labels[cell as usize] = from as u32;
-                        failed.fail(cell, from, to);
-                        if evaluations >= budget || work >= work_budget {
-                            break 'improve;
+                        work += route.len() as u64;
+                        if cost < costs[uav] {
+                            (routes[uav], costs[uav]) = (route, cost);
                         }
                     }
+                    if self.stop.requested() {
+                        return None;
+                    }
+                    shortened = true;
                 }
-                break;
+                let evaluation_cap = evaluations.saturating_add(phase_evaluations);
+                let work_cap = work.saturating_add(phase_work);
+                // Moves that failed on greedy costs may succeed on shortened ones.
+                let mut failed = FailedMoves::new(n_uavs);
+                // From the costliest UAV down: a boundary cell moves to a neighbouring
+                // territory when that lowers the larger of the two routes. Moves between
+                // UAVs below the makespan make room for the costliest one next time round.
+                'improve: while evaluations < evaluation_cap && work < work_cap {
+                    let mut by_cost: Vec<usize> = (0..n_uavs).collect();
+                    by_cost.sort_by_key(|&u| (std::cmp::Reverse(costs[u]), u));
+                    for &from in &by_cost {
+                        let mut moves = boundaries[from]
+                            .get_or_insert_with(|| self.boundary_moves(&labels, from))
+                            .clone();
+                        moves.shuffle(&mut rng);
+                        for &(cell, to) in &moves {
+                            if failed.failed(cell, from, to) {
+                                continue;
+                            }
+                            labels[cell as usize] = to;
+                            // The receiver's route first: where it is not shorter than the
+                            // giver's, the move fails whatever the giver's route.
+                            let (route_to, cost_to) =
+                                self.route(&labels, to as usize, search, shorten);
+                            evaluations += 1;
+                            work += route_to.len() as u64;
+                            let mut better = None;
+                            if cost_to < costs[from] {
+                                let (route_from, cost_from) =
+                                    self.route(&labels, from, search, shorten);
+                                evaluations += 1;
+                                work += route_from.len() as u64;
+                                better =
+                                    (cost_from < costs[from]).then_some((route_from, cost_from));
+                            }
+                            if self.stop.requested() {
+                                return None;
+                            }
+                            if let Some((route_from, cost_from)) = better {
+                                routes[from] = route_from;
+                                costs[from] = cost_from;
+                                routes[to as usize] = route_to;
+                                costs[to as usize] = cost_to;
+                                failed.moved(from, to);
+                                boundaries[from] = None;
+                                boundaries[to as usize] = None;
+                                for &next in self.table.neighbours(cell as usize) {
+                                    boundaries[labels[next as usize] as usize] = None;
+                                }
+                                continue 'improve;
+                            }
+                            labels[cell as usize] = from as u32;
+                            failed.fail(cell, from, to);
+                            if evaluations >= evaluation_cap || work >= work_cap {
+                                break 'improve;
+                            }
+                        }
+                    }
+                    break;
+                }
             }
-            evaluations += self.absorb_transits(&mut labels, &mut routes, &mut costs, search)?;
+            evaluations +=
+                self.absorb_transits(&mut labels, &mut routes, &mut costs, search, shortened)?;
         }
-        let mut shortened = routes.clone();
-        for (uav, route) in shortened.iter_mut().enumerate() {
+        let mut final_routes = routes.clone();
+        for (uav, route) in final_routes.iter_mut().enumerate() {
             if let Some(shorter) = two_opt(
                 &self.table,
                 self.starts[uav],
@@ -562,10 +634,10 @@ impl Planning<'_> {
                 *route = shorter;
             }
         }
-        let mut candidate = self.timed(&shortened, evaluations)?;
+        let mut candidate = self.timed(&final_routes, evaluations)?;
         // Shorter routes can meet head-on where the longer ones did not; in crowded spaces
         // deconfliction may then fail, so the unshortened routes get their chance.
-        if !candidate.complete() && shortened != routes {
+        if !candidate.complete() && final_routes != routes {
             let plain = self.timed(&routes, evaluations)?;
             if plain.beats(&candidate) {
                 candidate = plain;
@@ -582,7 +654,7 @@ impl Planning<'_> {
 
     /// Hands every cell that a UAV's route flies over on its way to the UAV that flies
     /// there, so the cell's owner need not come for it, and routes the owners anew over
-    /// what is left; an owner keeps its old route when the new one is not shorter (the old
+    /// what is left (with `shorten`, shortened routes); an owner keeps its old route when the new one is not shorter (the old
     /// one still covers the smaller territory). Every route still covers its territory, so
     /// the plan covers the map, and no route gets longer. Repeated while an owner's route
     /// got shorter (its new way may pass other cells), a few times at most. The route
@@ -594,6 +666,7 @@ impl Planning<'_> {
         routes: &mut [Vec<u32>],
         costs: &mut [u64],
         search: &mut SearchBuffers,
+        shorten: bool,
     ) -> Option<u64> {
         if self.options.sorties().is_some() || self.starts.len() < 2 {
             return Some(0);
@@ -618,7 +691,7 @@ impl Planning<'_> {
             }
             let mut shorter = false;
             for uav in (0..n_uavs).filter(|&uav| lost[uav]) {
-                let (route, cost) = self.route(labels, uav, search);
+                let (route, cost) = self.route(labels, uav, search, shorten);
                 if self.stop.requested() {
                     return None;
                 }
@@ -967,6 +1040,27 @@ mod tests {
     }
 
     #[test]
+    fn the_shortened_share_of_the_local_search_fades_with_the_field_and_never_steps() {
+        let options = PlanOptions::default();
+        let share = |side: usize| {
+            let grid = Grid::parse(&format!("{}\n", ".".repeat(side)).repeat(side)).unwrap();
+            let plan = planning(MoveTable::new(&grid), &[0], &options);
+            (plan.shortens_everywhere(), plan.shortened_share(1_000_000))
+        };
+        // Up to 4096 free cells all of it, above that 4096 in n_free of it: one step of
+        // the side moves the share by about what it moves the field.
+        assert_eq!(share(64), (true, 1_000_000));
+        assert_eq!(share(65), (false, 1_000_000 * 4096 / (65 * 65)));
+        assert_eq!(share(128), (false, 250_000));
+        let shares: Vec<u64> = (64..200).map(|side| share(side).1).collect();
+        assert!(
+            shares
+                .windows(2)
+                .all(|w| w[1] <= w[0] && w[1] * 100 >= w[0] * 95)
+        );
+    }
+
+    #[test]
     fn cells_a_route_flies_over_go_to_its_uav_and_their_owner_stays_home() {
         // A 1 x 9 corridor: UAV 0 owns cells 2 to 4 and UAV 1, which starts next to it,
         // owns cells 5 to 8, so UAV 1 flies over UAV 0's whole territory on its way.
@@ -978,10 +1072,11 @@ mod tests {
         );
         let mut labels = vec![0, 1, 0, 0, 0, 1, 1, 1, 1];
         let search = &mut SearchBuffers::default();
-        let (mut routes, mut costs): (Vec<_>, Vec<_>) =
-            (0..2).map(|uav| plan.route(&labels, uav, search)).unzip();
+        let (mut routes, mut costs): (Vec<_>, Vec<_>) = (0..2)
+            .map(|uav| plan.route(&labels, uav, search, true))
+            .unzip();
         assert_eq!(routes, vec![vec![1, 2, 3, 4], vec![2, 3, 4, 5, 6, 7, 8]]);
-        plan.absorb_transits(&mut labels, &mut routes, &mut costs, search)
+        plan.absorb_transits(&mut labels, &mut routes, &mut costs, search, true)
             .unwrap();
         // UAV 1's start is its own whatever UAV 0 flew; cells 2 to 4 are UAV 1's now.
         assert_eq!(labels, vec![0, 1, 1, 1, 1, 1, 1, 1, 1]);
@@ -1003,10 +1098,11 @@ mod tests {
         let plan = planning(table, &starts, &options);
         let mut labels = grow(&plan.table, &plan.starts, &plan.periods, &[1.0; 8], None);
         let search = &mut SearchBuffers::default();
-        let (mut routes, mut costs): (Vec<_>, Vec<_>) =
-            (0..8).map(|uav| plan.route(&labels, uav, search)).unzip();
+        let (mut routes, mut costs): (Vec<_>, Vec<_>) = (0..8)
+            .map(|uav| plan.route(&labels, uav, search, true))
+            .unzip();
         let before = costs.clone();
-        plan.absorb_transits(&mut labels, &mut routes, &mut costs, search)
+        plan.absorb_transits(&mut labels, &mut routes, &mut costs, search, true)
             .unwrap();
         assert!(
             costs
