@@ -22,9 +22,10 @@ use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
 /// On fields up to this many free cells the rounds and the whole local search weigh routes
 /// after their Or-opt (`improve_route`), not only greedy ones: better balanced territories
-/// for about three times the time. On a field of `n` more cells the local search weighs
+/// for about three times the time. On a larger field of `n` cells the local search weighs
 /// greedy routes, then shortened ones for the last `SHORTENED_SEARCH_CELLS / n` of its
-/// budget: its time changes smoothly with the field's size, with no step at one size.
+/// budget (none where that share cannot pay for shortening every route once): its time
+/// changes smoothly with the field's size, with no step at 4096 cells.
 const SHORTENED_SEARCH_CELLS: usize = 4096;
 
 /// Cells of routes the balancing rounds may build per restart (fewer rounds on huge fields).
@@ -527,7 +528,14 @@ impl Planning<'_> {
                         work_budget - self.shortened_share(work_budget),
                     )
                 };
-                if phase_evaluations == 0 || phase_work == 0 {
+                // Shortening every route anew costs about their cells: a phase that
+                // cannot afford more is skipped (with the default budget, past about
+                // 128,000 free cells).
+                let cells: u64 = routes.iter().map(|route| route.len() as u64).sum();
+                if phase_evaluations == 0
+                    || phase_work == 0
+                    || (shorten && !shortened && phase_work <= cells)
+                {
                     continue;
                 }
                 if shorten && !shortened {
