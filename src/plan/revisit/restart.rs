@@ -21,11 +21,11 @@ use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
 /// On fields up to this many free cells the rounds and the whole local search weigh routes
-/// after their Or-opt (`improve_route`), not only greedy ones: better balanced territories
-/// for about three times the time. On a larger field of `n` cells the local search weighs
-/// greedy routes, then shortened ones for the last `SHORTENED_SEARCH_CELLS / n` of its
-/// budget (none where that share cannot pay for shortening every route once): its time
-/// changes smoothly with the field's size, with no step at 4096 cells.
+/// after their 2-opt and Or-opt (`improve_route`), not only greedy ones: better balanced
+/// territories for about three times the time. On a larger field of `n` cells the local
+/// search weighs greedy routes, then shortened ones for the last 4096 / `n` of its budget
+/// (none where that share is no more than the cells of all routes): its time changes
+/// smoothly with the field's size, with no step at 4096 cells.
 const SHORTENED_SEARCH_CELLS: usize = 4096;
 
 /// Cells of routes the balancing rounds may build per restart (fewer rounds on huge fields).
@@ -467,10 +467,10 @@ impl Planning<'_> {
     }
 
     /// A restart's partition refined into a timed plan: the boundary local search (with
-    /// `local_search`, within `budget` route evaluations, drawing from the ChaCha8 stream
-    /// `(seed, restart | 2^32)`), the routes shortened and timed, and with battery limits
-    /// the territories flown as petals where that is better. `None` when a stop request cut
-    /// it short.
+    /// `local_search`, within `budget` route evaluations, and one more per UAV where it
+    /// switches to shortened routes; drawing from the ChaCha8 stream `(seed, restart |
+    /// 2^32)`), the routes shortened and timed, and with battery limits the territories
+    /// flown as petals where that is better. `None` when a stop request cut it short.
     fn refine(
         &self,
         partition: Partition,
@@ -528,9 +528,9 @@ impl Planning<'_> {
                         work_budget - self.shortened_share(work_budget),
                     )
                 };
-                // Shortening every route anew costs about their cells: a phase that
-                // cannot afford more is skipped (with the default budget, past about
-                // 128,000 free cells).
+                // Shortening every route anew, paid on top of the share, costs about their
+                // cells: a share no larger than that is not worth the switch and is skipped
+                // (with the default budget, past about 128,000 free cells).
                 let cells: u64 = routes.iter().map(|route| route.len() as u64).sum();
                 if phase_evaluations == 0
                     || phase_work == 0
@@ -539,9 +539,9 @@ impl Planning<'_> {
                     continue;
                 }
                 if shorten && !shortened {
-                    // The costs compared must be of one kind: every route shortened anew,
-                    // unless the route it has is shorter still (after the handover a UAV
-                    // may keep a route over more than its territory).
+                    // From here moves are weighed by shortened routes, so every route is
+                    // shortened anew, unless the route it has is shorter still (after the
+                    // handover a UAV may keep a route over more than its territory).
                     for uav in 0..n_uavs {
                         let (route, cost) = self.route(&labels, uav, search, true);
                         evaluations += 1;
@@ -662,12 +662,12 @@ impl Planning<'_> {
 
     /// Hands every cell that a UAV's route flies over on its way to the UAV that flies
     /// there, so the cell's owner need not come for it, and routes the owners anew over
-    /// what is left (with `shorten`, shortened routes); an owner keeps its old route when the new one is not shorter (the old
-    /// one still covers the smaller territory). Every route still covers its territory, so
-    /// the plan covers the map, and no route gets longer. Repeated while an owner's route
-    /// got shorter (its new way may pass other cells), a few times at most. The route
-    /// evaluations spent, or `None` when a stop request cut it short. Not with battery
-    /// limits, whose sorties each end at home.
+    /// what is left (with `shorten`, shortened routes); an owner keeps its old route when
+    /// the new one is not shorter (the old one still covers the smaller territory). Every
+    /// route still covers its territory, so the plan covers the map, and no route gets
+    /// longer. Repeated while an owner's route got shorter (its new way may pass other
+    /// cells), a few times at most. The route evaluations spent, or `None` when a stop
+    /// request cut it short. Not with battery limits, whose sorties each end at home.
     fn absorb_transits(
         &self,
         labels: &mut [u32],
