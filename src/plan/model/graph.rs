@@ -238,9 +238,9 @@ impl SearchBuffers {
     /// (`node_of[cell]` is the cell's entry in `out`, or [`UNREACHABLE`] for a cell that is
     /// none), written into `out` ([`SearchBuffers::scan_levels`]). The search stops at the
     /// end of the level in which it has reached `wanted` of them (`from` counts when it is
-    /// one), so distances among cells that lie close together
-    /// cost a search of their neighbourhood, not of the whole field. Entries of cells it
-    /// did not reach are left as they were.
+    /// one), so distances among cells that lie close together cost a search of their
+    /// neighbourhood, not of the whole field. Entries of cells it did not reach are left
+    /// as they were.
     pub(crate) fn distances_to_nodes(
         &mut self,
         table: &MoveTable,

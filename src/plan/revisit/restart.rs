@@ -528,17 +528,17 @@ impl Planning<'_> {
                         work_budget - self.shortened_share(work_budget),
                     )
                 };
-                // Shortening every route anew, paid on top of the share, costs about their
-                // cells: a share no larger than that is not worth the switch and is skipped
-                // (with the default budget, past about 128,000 free cells).
-                let cells: u64 = routes.iter().map(|route| route.len() as u64).sum();
-                if phase_evaluations == 0
-                    || phase_work == 0
-                    || (shorten && !shortened && phase_work <= cells)
-                {
+                if phase_evaluations == 0 || phase_work == 0 {
                     continue;
                 }
                 if shorten && !shortened {
+                    // Shortening every route anew, paid on top of the share, costs about
+                    // their cells: a share no larger than that is not worth the switch and
+                    // is skipped (with the default budget, past about 128,000 free cells).
+                    let cells: u64 = routes.iter().map(|route| route.len() as u64).sum();
+                    if phase_work <= cells {
+                        continue;
+                    }
                     // From here moves are weighed by shortened routes, so every route is
                     // shortened anew, unless the route it has is shorter still (after the
                     // handover a UAV may keep a route over more than its territory).

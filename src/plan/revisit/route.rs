@@ -153,35 +153,23 @@ pub(super) fn two_opt(
                     }
                 }
                 let (a, b, c) = (order[i - 1], order[i], order[j]);
-                let after_c = if j + 1 < n {
-                    Some(order[j + 1])
-                } else if closed {
-                    Some(order[0])
-                } else {
-                    None
-                };
-                // Each distance is read from the row of the jump's end, searched once
-                // and read again for every other reversal that cuts the same jump.
+                // The distance between a node of the leg into the stretch and one of the
+                // leg out, read from the row of the jump's end: searched once and read
+                // again for every other reversal that cuts the same jump.
                 let jump_in = legs[i - 1] >= 2;
-                let a_c = if jump_in {
-                    dist.get(a, c, search)
-                } else {
-                    dist.get(c, a, search)
-                };
-                let (delta, b_e) = match after_c {
-                    Some(e) => {
-                        let b_e = if jump_in {
-                            dist.get(b, e, search)
-                        } else {
-                            dist.get(e, b, search)
-                        };
-                        let delta = i64::from(a_c) + i64::from(b_e)
-                            - i64::from(legs[i - 1])
-                            - i64::from(legs[j]);
-                        (delta, b_e)
+                let mut from_jump = |on_leg_in: usize, on_leg_out: usize| {
+                    if jump_in {
+                        dist.get(on_leg_in, on_leg_out, search)
+                    } else {
+                        dist.get(on_leg_out, on_leg_in, search)
                     }
-                    None => (i64::from(a_c) - i64::from(legs[i - 1]), 0),
                 };
+                let a_c = from_jump(a, c);
+                // Past the end of an open route both the leg out of the stretch and its
+                // replacement are 0.
+                let b_e = successor(&order, j, closed).map_or(0, |e| from_jump(b, e));
+                let delta =
+                    i64::from(a_c) + i64::from(b_e) - i64::from(legs[i - 1]) - i64::from(legs[j]);
                 if delta < 0 {
                     order[i..=j].reverse();
                     // Moves are symmetric: the legs inside the stretch only turn round.
@@ -204,6 +192,15 @@ pub(super) fn two_opt(
         walk.extend(leg);
     }
     (walk.len() < route.len()).then_some(walk)
+}
+
+/// The node after position `j` of a 2-opt's `order`: the next one, or on a closed tour
+/// after the last the start; `None` after the last of an open one.
+fn successor(order: &[usize], j: usize, closed: bool) -> Option<usize> {
+    match order.get(j + 1) {
+        Some(&next) => Some(next),
+        None => closed.then_some(order[0]),
+    }
 }
 
 /// Moves between the nodes of a 2-opt (cells, by their index in `nodes`), one row of
@@ -677,14 +674,7 @@ mod tests {
             for i in 1..n - 1 {
                 for j in i + 1..n {
                     let (a, b, c) = (order[i - 1], order[i], order[j]);
-                    let after_c = if j + 1 < n {
-                        Some(order[j + 1])
-                    } else if closed {
-                        Some(order[0])
-                    } else {
-                        None
-                    };
-                    let delta = match after_c {
+                    let delta = match successor(&order, j, closed) {
                         Some(e) => d(a, c) + d(b, e) - d(a, b) - d(c, e),
                         None => d(a, c) - d(a, b),
                     };

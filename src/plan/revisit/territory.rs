@@ -97,7 +97,6 @@ pub(super) struct AssignOrder {
     /// Every (cell, UAV) pair a UAV reaches, in order of (travel time, cell, UAV).
     pairs: Vec<(u32, u32)>,
     n_free: usize,
-    n_uavs: usize,
 }
 
 impl AssignOrder {
@@ -122,14 +121,13 @@ impl AssignOrder {
                 .map(|(_, cell, uav)| (cell, uav))
                 .collect(),
             n_free,
-            n_uavs: distances.len(),
         }
     }
 
-    /// The territories for `capacities` (cells per UAV).
+    /// The territories for `capacities` (cells per UAV, one entry for every UAV).
     pub(super) fn labels(&self, capacities: &[usize]) -> Vec<u32> {
         let mut label = vec![NOBODY; self.n_free];
-        let mut sizes = vec![0usize; self.n_uavs];
+        let mut sizes = vec![0usize; capacities.len()];
         for &(cell, uav) in &self.pairs {
             if label[cell as usize] == NOBODY && sizes[uav as usize] < capacities[uav as usize] {
                 label[cell as usize] = uav;
