@@ -27,6 +27,7 @@ pub use model::{
     TargetGapError, Trajectory,
 };
 pub use paper::plan_paper;
+pub(crate) use revisit::WEDGE_BYTES;
 pub use revisit::{MAX_BUDGET, MAX_RESTARTS, RevisitConfig, RevisitParameters};
 pub use solve::{Settings, solve};
 

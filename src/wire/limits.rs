@@ -58,7 +58,9 @@ const TIMED_BYTES_PER_PAIR: u64 = 64;
 /// - the revisit and greedy planners: 32 bytes a pair (distances from every start, the
 ///   bounds, territories and timed routes) and per free cell 128 bytes for the up to four
 ///   restarts of a round that run at once; on maps small enough for the decoder GA, its two
-///   generations of genomes too;
+///   generations of genomes too; on fields of up to 4,096 free cells, the free-cell graph's
+///   distance rows (2 bytes a pair of free cells, 32 a free cell); with sorties, the store of
+///   petal wedges (16 MiB);
 /// - on missions of up to 2^18 pairs, the timed bound's flow network (64 bytes a pair).
 pub fn memory_estimate(input: &PlanInput) -> u64 {
     let grid = input.mission.grid();
@@ -81,7 +83,21 @@ pub fn memory_estimate(input: &PlanInput) -> u64 {
                 } else {
                     0
                 };
-            (32 * pairs + 128 * n_free).saturating_add(decoder)
+            // The free-cell graph's distance rows, on fields small enough for them.
+            let rows = if grid.n_free() <= crate::plan::model::graph::ROW_CELLS {
+                2 * n_free * n_free + 32 * n_free
+            } else {
+                0
+            };
+            // The petals' wedges, with sorties.
+            let wedges = if input.settings.options().sorties().is_some() {
+                crate::plan::WEDGE_BYTES as u64
+            } else {
+                0
+            };
+            (32 * pairs + 128 * n_free)
+                .saturating_add(decoder)
+                .saturating_add(rows + wedges)
         }
     };
     // The timed bound's flow network, on missions small enough for it.

@@ -5,7 +5,13 @@
 //! Every search here expands a cell's neighbours in that order and records a cell's parent
 //! when it first reaches it, so paths and ties come out the same whoever searches. Searches
 //! that run many times share stamped `SearchBuffers`, so a search costs nothing to reset.
+//! On fields of up to [`ROW_CELLS`] free cells the table also keeps the moves from each
+//! cell to every other, a row per cell searched once when first asked for: the distance
+//! questions the route search asks millions of times are then lookups, and a path search
+//! only walks the cells on shortest paths (it takes the same path as the full search).
 //! No I/O here, and nothing of any planner.
+
+use std::sync::{Arc, OnceLock};
 
 use super::grid::{Cell, Grid};
 
@@ -29,6 +35,26 @@ pub struct MoveTable {
     cells: Vec<Cell>,
     /// Row-major grid index to dense index, or `NO_CELL`.
     dense: Vec<u32>,
+    /// The moves from each cell to every other, one row per cell, on fields of up to
+    /// [`ROW_CELLS`] free cells (none above); shared by the table's clones.
+    rows: Arc<DistanceRows>,
+}
+
+/// The most free cells on which a [`MoveTable`] keeps its distance rows: 2 bytes per pair
+/// of cells, so at most 32 MiB for a field.
+pub(crate) const ROW_CELLS: usize = 4096;
+
+/// A row's entry for a cell its source does not reach.
+const ROW_UNREACHABLE: u16 = u16::MAX;
+
+/// Breadth-first distances from each cell, a row computed on its first use and kept.
+struct DistanceRows(Box<[OnceLock<Box<[u16]>>]>);
+
+impl std::fmt::Debug for DistanceRows {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let kept = self.0.iter().filter(|row| row.get().is_some()).count();
+        write!(f, "DistanceRows({kept} of {} kept)", self.0.len())
+    }
 }
 
 impl MoveTable {
@@ -50,12 +76,39 @@ impl MoveTable {
             moves.push(row);
             n_moves.push(n as u8);
         }
+        let rows = if cells.len() <= ROW_CELLS {
+            (0..cells.len()).map(|_| OnceLock::new()).collect()
+        } else {
+            Box::default()
+        };
         MoveTable {
             moves,
             n_moves,
             cells,
             dense,
+            rows: Arc::new(DistanceRows(rows)),
         }
+    }
+
+    /// The same table without distance rows, as on a field of more than [`ROW_CELLS`]
+    /// free cells.
+    #[cfg(test)]
+    pub(crate) fn without_rows(mut self) -> MoveTable {
+        self.rows = Arc::new(DistanceRows(Box::default()));
+        self
+    }
+
+    /// The moves from `from` to every dense cell ([`ROW_UNREACHABLE`] where it does not
+    /// reach), on fields of up to [`ROW_CELLS`] free cells; searched on the first call.
+    fn row(&self, from: u32) -> Option<&[u16]> {
+        let row = self.rows.0.get(from as usize)?.get_or_init(|| {
+            let mut dist = Vec::new();
+            distances_into(self, &[from], &mut dist, &mut Vec::new());
+            dist.into_iter()
+                .map(|d| u16::try_from(d).unwrap_or(ROW_UNREACHABLE))
+                .collect()
+        });
+        Some(row)
     }
 
     #[inline]
@@ -204,6 +257,11 @@ impl SearchBuffers {
         if apart(from) > limit {
             return None;
         }
+        if let Some(row) = table.row(from) {
+            let moves = row[to as usize];
+            return (moves != ROW_UNREACHABLE && u32::from(moves) <= limit)
+                .then_some(u32::from(moves));
+        }
         let stamp = self.begin(table.n_free());
         self.queue.push(from);
         self.seen[from as usize] = stamp;
@@ -315,6 +373,45 @@ impl SearchBuffers {
         None
     }
 
+    /// [`SearchBuffers::nearest`] for the one goal `to`, given the moves to it from every
+    /// cell (`to_row`): the search only reaches cells one move nearer `to` than the cell it
+    /// reaches them from, that is the cells on shortest paths, and leaves the same parents
+    /// on them as the full search. Every neighbour of such a cell one move nearer `from`
+    /// is on a shortest path as well, so none of them is left out, and by induction on the
+    /// distance from `from` the search meets the kept cells in the same order.
+    fn nearest_on_shortest_paths(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        to: u32,
+        to_row: &[u16],
+    ) -> Option<u32> {
+        if to_row[from as usize] == ROW_UNREACHABLE {
+            return None;
+        }
+        let stamp = self.begin(table.n_free());
+        self.queue.push(from);
+        self.seen[from as usize] = stamp;
+        let mut head = 0;
+        while head < self.queue.len() {
+            let cell = self.queue[head];
+            head += 1;
+            let nearer = to_row[cell as usize] - 1;
+            for &next in table.neighbours(cell as usize) {
+                if self.seen[next as usize] == stamp || to_row[next as usize] != nearer {
+                    continue;
+                }
+                self.seen[next as usize] = stamp;
+                self.parent[next as usize] = cell;
+                if next == to {
+                    return Some(next);
+                }
+                self.queue.push(next);
+            }
+        }
+        None
+    }
+
     /// Searches from `from` one distance level at a time: `visit` sees each cell, with its
     /// distance, as the search first reaches it, and the search stops at the end of the
     /// first level in which `visit` returned true (or when it has reached every cell).
@@ -380,7 +477,15 @@ impl SearchBuffers {
         if from == to {
             return;
         }
-        let found = self.nearest(table, from, |_| true, |cell| cell == to);
+        if table.adjacent(from, to) {
+            // The search reaches `to` from `from` before any other cell.
+            walk.push(to);
+            return;
+        }
+        let found = match table.row(to) {
+            Some(to_row) => self.nearest_on_shortest_paths(table, from, to, to_row),
+            None => self.nearest(table, from, |_| true, |cell| cell == to),
+        };
         debug_assert!(found.is_some(), "{to} is unreachable from {from}");
         self.trace_into(from, to, walk);
     }
@@ -469,27 +574,58 @@ mod tests {
 
     #[test]
     fn within_answers_as_the_full_search_does_for_every_limit() {
-        // Fields with walls and blobs, where the grid distance often undercuts the moves.
+        // Fields with walls and blobs, where the grid distance often undercuts the moves;
+        // with distance rows and without (the bounded search).
         let mut search = SearchBuffers::default();
         for seed in 0..4 {
             let grid = crate::plan::generate::random_field(18, 23, 0.3, seed);
-            let table = MoveTable::new(&grid);
-            let n = table.n_free() as u32;
-            for from in (0..n).step_by(7) {
-                let dist = distances(&table, &[from]);
-                for to in (0..n).step_by(5) {
-                    let d = dist[to as usize];
-                    for limit in [0, 1, 2, d.saturating_sub(1), d, d + 1, d + 9, u32::MAX] {
-                        let expected = (d <= limit).then_some(d);
-                        assert_eq!(
-                            search.within(&table, from, to, limit),
-                            expected,
-                            "seed {seed}, {from} to {to} within {limit}"
-                        );
+            for table in [MoveTable::new(&grid), MoveTable::new(&grid).without_rows()] {
+                let n = table.n_free() as u32;
+                for from in (0..n).step_by(7) {
+                    let dist = distances(&table, &[from]);
+                    for to in (0..n).step_by(5) {
+                        let d = dist[to as usize];
+                        for limit in [0, 1, 2, d.saturating_sub(1), d, d + 1, d + 9, u32::MAX] {
+                            let expected = (d <= limit).then_some(d);
+                            assert_eq!(
+                                search.within(&table, from, to, limit),
+                                expected,
+                                "seed {seed}, {from} to {to} within {limit}"
+                            );
+                        }
                     }
                 }
             }
         }
+    }
+
+    #[test]
+    fn paths_on_shortest_paths_alone_are_the_full_search_paths() {
+        // The search that only walks cells on shortest paths (with distance rows) takes the
+        // path the full search takes, on fields with walls and blobs and many ties; the
+        // distance rows also answer on a field split in two.
+        let (mut with_rows, mut full) = (SearchBuffers::default(), SearchBuffers::default());
+        for seed in 0..4 {
+            let grid = crate::plan::generate::random_field(21, 17, 0.25, seed);
+            let table = MoveTable::new(&grid);
+            let plain = MoveTable::new(&grid).without_rows();
+            let n = table.n_free() as u32;
+            for from in (0..n).step_by(3) {
+                for to in (0..n).step_by(4) {
+                    let (mut a, mut b) = (vec![from], vec![from]);
+                    with_rows.path_into(&table, from, to, &mut a);
+                    full.path_into(&plain, from, to, &mut b);
+                    assert_eq!(a, b, "seed {seed}, {from} to {to}");
+                    let moves = distances(&table, &[from])[to as usize];
+                    assert_eq!(a.len() as u32 - 1, moves, "seed {seed}, {from} to {to}");
+                }
+            }
+        }
+        let split = MoveTable::new(&Grid::parse("..#..\n").unwrap());
+        assert_eq!(
+            SearchBuffers::default().within(&split, 0, 3, u32::MAX),
+            None
+        );
     }
 
     #[test]

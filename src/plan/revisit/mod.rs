@@ -53,6 +53,8 @@ use crate::plan::model::{
     Sortie, Stop, StopReason, TargetGap, Trajectory,
 };
 use restart::{Candidate, Planning};
+pub(crate) use sortie::WEDGE_BYTES;
+use sortie::Wedges;
 
 /// Parameters of the revisit planner, not yet validated. Defaults live in
 /// [`RevisitParameters::default`] and are the documented CLI and API defaults.
@@ -255,6 +257,7 @@ pub(crate) fn plan_revisit(
         max_epochs,
         connected,
         stop,
+        wedges: Wedges::default(),
     };
     let (restarts, local_search) = match planner {
         Planner::Greedy => (1, false),

@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::deconflict::{Flight, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
-use super::sortie::{Battery, petal_cost, petal_route, sortie_cost};
+use super::sortie::{Battery, Wedges, petal_cost, petal_route, sortie_cost};
 use super::split::split_tour;
 use super::territory::{AssignOrder, Sectors, StraightLines, clustered, grow, power};
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
@@ -202,6 +202,8 @@ pub(super) struct Planning<'m> {
     pub(super) connected: bool,
     /// The caller's stop request, checked in every loop of a restart.
     pub(super) stop: Stop<'m>,
+    /// The wedges of petals weighed so far, by all restarts.
+    pub(super) wedges: Wedges,
 }
 
 impl Planning<'_> {
@@ -780,6 +782,7 @@ impl Planning<'_> {
             self.starts[uav],
             &territory,
             max_moves,
+            &self.wedges,
             search,
             self.stop,
         )?;
@@ -817,6 +820,7 @@ impl Planning<'_> {
                     self.starts[uav],
                     territory,
                     max_moves,
+                    &self.wedges,
                     search,
                     self.stop,
                 );
@@ -1024,6 +1028,7 @@ mod tests {
             max_epochs: 1000,
             connected: true,
             stop: Stop::never(),
+            wedges: Wedges::default(),
         }
     }
 

@@ -9,7 +9,12 @@
 //! A territory is also flown as petals (`petal_route`): the cells in order of their bearing
 //! from home cut into wedges, each a closed tour from home that fits one sortie, flown out
 //! along one side of its wedge and back along the other, so that the flights out and home
-//! cover new cells instead of crossing covered ones. No I/O here.
+//! cover new cells instead of crossing covered ones. The same wedges come up again and
+//! again (in every balancing round and restart that leaves a UAV the same cells), so a
+//! plan weighs each once (`Wedges`). No I/O here.
+
+use std::collections::HashMap;
+use std::sync::Mutex;
 
 use super::deconflict::LAND;
 use super::route::{greedy_route, improve_route};
@@ -85,6 +90,7 @@ pub(super) fn petal_route(
     home: u32,
     cells: &[u32],
     max_moves: u64,
+    wedges: &Wedges,
     search: &mut SearchBuffers,
     stop: Stop<'_>,
 ) -> Option<Vec<u32>> {
@@ -96,46 +102,167 @@ pub(super) fn petal_route(
         if stop.requested() {
             return None;
         }
-        // The closed tour of the wedge of the next `len` cells, if it fits in a sortie.
-        let mut fitting = |len: usize| -> Option<Option<Vec<u32>>> {
-            let tour = petal(
-                table,
-                home,
-                &order[first..first + len],
-                &mut target,
-                search,
-                stop,
-            )?;
-            Some((tour.len() as u64 <= max_moves).then_some(tour))
+        // Whether the wedge of the next `len` cells fits in a sortie, as weighed before
+        // or now. Shortening never lengthens a tour, so a greedy tour that fits is kept as
+        // it is until its wedge is chosen, and only one that does not is shortened to see.
+        let mut fitting = |len: usize| -> Option<bool> {
+            let key = Wedges::key(home, max_moves, &order[first..first + len]);
+            if let Some(fits) = wedges.fits(&key) {
+                return Some(fits);
+            }
+            let greedy = greedy_petal(table, home, &key[2..], &mut target, search, stop)?;
+            let end = greedy.last().copied().unwrap_or(home);
+            let back = search.within(table, end, home, u32::MAX)?;
+            let weighed = if greedy.len() as u64 + u64::from(back) <= max_moves {
+                Some(Petal::Greedy(greedy))
+            } else {
+                let tour = finish_petal(table, home, greedy, search, stop)?;
+                (tour.len() as u64 <= max_moves).then_some(Petal::Tour(tour))
+            };
+            let fits = weighed.is_some();
+            wedges.put(key, weighed);
+            Some(fits)
         };
         // The largest wedge that fits, by bisection: a wedge of one cell must fit (else a
         // cell lies too far for a sortie), and the tour's length grows with the wedge (near
         // enough: a greedy tour is not monotone, so the bisection finds a wedge that fits,
         // not always the largest).
+        if !fitting(1)? {
+            return None;
+        }
         let mut fits = 1usize;
-        let mut tour = fitting(1)??;
         let mut too_many = (order.len() - first + 1).min(max_moves as usize + 1);
         while too_many - fits > 1 {
             let mid = fits + (too_many - fits) / 2;
-            match fitting(mid)? {
-                Some(candidate) => (fits, tour) = (mid, candidate),
-                None => too_many = mid,
+            if fitting(mid)? {
+                fits = mid;
+            } else {
+                too_many = mid;
             }
         }
         // The bisection may stop short where a greedy tour grows and shrinks again: a few
         // larger wedges get their chance.
         let mut larger = fits + 1;
         while larger <= (fits + PROBES).min(order.len() - first) {
-            if let Some(candidate) = fitting(larger)? {
-                (fits, tour) = (larger, candidate);
+            if fitting(larger)? {
+                fits = larger;
             }
             larger += 1;
         }
+        let key = Wedges::key(home, max_moves, &order[first..first + fits]);
+        let tour = match wedges.petal(&key) {
+            Some(Petal::Tour(tour)) => tour,
+            weighed => {
+                let greedy = match weighed {
+                    Some(Petal::Greedy(greedy)) => greedy,
+                    _ => greedy_petal(table, home, &key[2..], &mut target, search, stop)?,
+                };
+                let tour = finish_petal(table, home, greedy, search, stop)?;
+                wedges.put(key, Some(Petal::Tour(tour.clone())));
+                tour
+            }
+        };
         route.extend_from_slice(&tour);
         route.push(LAND);
         first += fits;
     }
     Some(route)
+}
+
+/// A wedge's tour that fits in a sortie: greedy, to be shortened once the wedge is chosen,
+/// or already shortened and closed.
+#[derive(Clone)]
+enum Petal {
+    Greedy(Vec<u32>),
+    Tour(Vec<u32>),
+}
+
+/// The most bytes [`Wedges`] keeps, keys, tours and their entries together; when full it
+/// starts again empty.
+pub(crate) const WEDGE_BYTES: usize = 16 << 20;
+
+/// The bytes of one kept wedge besides its cells: its map entry and two allocations.
+const WEDGE_ENTRY_BYTES: usize = 96;
+
+/// A wedge's key (home, the sortie's most moves, its cells) to its tour, `None` where it
+/// does not fit.
+type WedgeMap = HashMap<Box<[u32]>, Option<Petal>>;
+
+/// The wedges a plan has weighed: whether each fits in a sortie from its home, and its tour
+/// when it does, shared by all the plan's restarts. A wedge's outcome depends on nothing
+/// else, so the plans are the same whichever search weighed it first, and with the store
+/// full, emptied or shared by any number of threads.
+pub(super) struct Wedges {
+    /// Keyed by home, the sortie's most moves, and the wedge's cells in order; `None`
+    /// for a wedge that does not fit. With the bytes it holds.
+    weighed: Mutex<(WedgeMap, usize)>,
+    /// The most bytes it holds.
+    capacity: usize,
+}
+
+impl Default for Wedges {
+    fn default() -> Wedges {
+        Wedges {
+            weighed: Mutex::default(),
+            capacity: WEDGE_BYTES,
+        }
+    }
+}
+
+impl Wedges {
+    /// A store that holds at most `capacity` bytes.
+    #[cfg(test)]
+    fn with_capacity(capacity: usize) -> Wedges {
+        Wedges {
+            capacity,
+            ..Wedges::default()
+        }
+    }
+
+    /// The map, whether or not a thread panicked while holding it (every change to it is
+    /// whole by the time a panic could come).
+    fn lock(&self) -> std::sync::MutexGuard<'_, (WedgeMap, usize)> {
+        self.weighed
+            .lock()
+            .unwrap_or_else(|poison| poison.into_inner())
+    }
+
+    fn key(home: u32, max_moves: u64, wedge: &[u32]) -> Box<[u32]> {
+        let max_moves = u32::try_from(max_moves).unwrap_or(u32::MAX);
+        [home, max_moves].iter().chain(wedge).copied().collect()
+    }
+
+    /// Whether a wedge weighed before fits; `None` if it was not weighed (or no longer kept).
+    fn fits(&self, key: &[u32]) -> Option<bool> {
+        self.lock().0.get(key).map(Option::is_some)
+    }
+
+    /// The tour of a wedge weighed before, if it fits and is still kept.
+    fn petal(&self, key: &[u32]) -> Option<Petal> {
+        self.lock().0.get(key).cloned().flatten()
+    }
+
+    fn put(&self, key: Box<[u32]>, petal: Option<Petal>) {
+        let size = |key_len: usize, petal: &Option<Petal>| {
+            let tour = match petal {
+                Some(Petal::Greedy(tour) | Petal::Tour(tour)) => tour.len(),
+                None => 0,
+            };
+            WEDGE_ENTRY_BYTES + 4 * (key_len + tour)
+        };
+        let key_len = key.len();
+        let bytes = size(key_len, &petal);
+        let mut weighed = self.lock();
+        let (map, kept) = &mut *weighed;
+        if *kept + bytes > self.capacity {
+            map.clear();
+            *kept = 0;
+        }
+        *kept += bytes;
+        if let Some(old) = map.insert(key, petal) {
+            *kept -= size(key_len, &old);
+        }
+    }
 }
 
 /// `cells` by bearing from `home` (ties by distance, then cell), the first after the widest
@@ -173,10 +300,10 @@ fn by_bearing(table: &MoveTable, home: u32, cells: &[u32]) -> Vec<u32> {
     keyed.into_iter().map(|k| k.2).collect()
 }
 
-/// A closed tour from `home` over `wedge` (cells in bearing order), home included at its
-/// end: greedily over the wedge's first half, then on over its second half, shortened by
-/// 2-opt and Or-opt as a closed tour, then home. `target` is all false on entry and exit.
-fn petal(
+/// A greedy tour from `home` over `wedge` (cells in bearing order): over the wedge's first
+/// half, then on over its second half; not yet home. `target` is all false on entry and
+/// exit. `None` when a stop request cut it short.
+fn greedy_petal(
     table: &MoveTable,
     home: u32,
     wedge: &[u32],
@@ -204,11 +331,24 @@ fn petal(
     for &cell in wedge {
         target[cell as usize] = false;
     }
-    if stop.requested() {
-        return None;
-    }
+    (!stop.requested()).then_some(tour)
+}
+
+/// A wedge's closed tour from `home`, home included at its end: its greedy tour
+/// ([`greedy_petal`]) shortened by 2-opt and Or-opt as a closed tour, then home. `None`
+/// when a stop request cut it short.
+fn finish_petal(
+    table: &MoveTable,
+    home: u32,
+    mut tour: Vec<u32>,
+    search: &mut SearchBuffers,
+    stop: Stop<'_>,
+) -> Option<Vec<u32>> {
     if let Some(shorter) = improve_route(table, home, &tour, true, search, stop) {
         tour = shorter;
+    }
+    if stop.requested() {
+        return None;
     }
     let end = tour.last().copied().unwrap_or(home);
     if end != home {
@@ -247,16 +387,26 @@ mod tests {
         let cells: Vec<u32> = (0..table.n_free() as u32).collect();
         let flag = AtomicBool::new(false);
         let mut search = SearchBuffers::default();
+        // One store for all the calls, and one that holds a few wedges at a time.
+        let (shared, small) = (Wedges::default(), Wedges::with_capacity(1500));
         for max_moves in [36u64, 40, 60, 200] {
-            let route = petal_route(
-                &table,
-                home,
-                &cells,
-                max_moves,
-                &mut search,
-                Stop::new(&flag),
-            )
-            .unwrap();
+            let mut petals_with = |wedges: &Wedges| {
+                petal_route(
+                    &table,
+                    home,
+                    &cells,
+                    max_moves,
+                    wedges,
+                    &mut search,
+                    Stop::new(&flag),
+                )
+                .unwrap()
+            };
+            let route = petals_with(&Wedges::default());
+            // Wedges weighed before, or forgotten, give the same petals.
+            for wedges in [&shared, &shared, &small, &small] {
+                assert_eq!(petals_with(wedges), route, "{max_moves}");
+            }
             let mut seen = vec![false; table.n_free()];
             seen[home as usize] = true;
             let petals: Vec<&[u32]> = route
@@ -288,7 +438,15 @@ mod tests {
         }
         // The farthest cell is 18 moves away: a sortie of 35 moves cannot fly there and back.
         assert_eq!(
-            petal_route(&table, home, &cells, 35, &mut search, Stop::new(&flag)),
+            petal_route(
+                &table,
+                home,
+                &cells,
+                35,
+                &Wedges::default(),
+                &mut search,
+                Stop::new(&flag)
+            ),
             None
         );
     }

@@ -245,6 +245,20 @@ fn the_limits_name_the_field_and_the_flag() {
         estimate,
         16 * MIB + 128 * 10_000 + 32 * 2_000_000 + 128 * 10_000
     );
+    // Up to 4,096 free cells, the distance rows (2 bytes a pair of free cells and 32 a free
+    // cell); with sorties, the store of petal wedges; 64 bytes a pair for the timed bound.
+    let small = r#"{"map": {"rows": ["........", "........"]}, "uavs": 2, "planner": "greedy"}"#;
+    let rows = 2 * 16 * 16 + 32 * 16;
+    let small_estimate = 16 * MIB + 128 * 16 + 32 * 32 + 128 * 16 + rows + 64 * 32;
+    assert_eq!(
+        crate::wire::memory_estimate(&check(small).unwrap()),
+        small_estimate
+    );
+    let sorties = r#"{"map": {"rows": ["........", "........"]}, "uavs": 2, "planner": "greedy", "sortie_epochs": 20}"#;
+    assert_eq!(
+        crate::wire::memory_estimate(&check(sorties).unwrap()),
+        small_estimate + 16 * MIB
+    );
     let limits = Limits {
         max_job_memory: 64 * MIB,
         ..Limits::default()
