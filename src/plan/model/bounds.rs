@@ -65,7 +65,11 @@ pub struct Bounds {
     /// `min over r of near(r) + max over m of (min(m E, T - (m - 1) s) - m (2r - 1))` new
     /// cells, and never more than the cells within `E / 2` moves of its start (no sortie
     /// gets farther and back). The smallest `T` at which the UAVs together can visit every
-    /// cell but the starts.
+    /// cell but the starts, and, on missions of up to `TIMED_MAX_PAIRS` (free cell, UAV)
+    /// pairs, at which the cells can be shared out so that each goes to a UAV within `E / 2`
+    /// moves of it and no UAV gets more than that many new cells at `r` or more moves from
+    /// its start, for any `r` (a transportation problem whose nodes of one UAV form a chain
+    /// by distance, solved as a maximum flow): it sees the cells that only a few UAVs reach.
     pub sortie: u32,
     /// The largest of the above.
     pub lower: u32,
@@ -223,86 +227,164 @@ impl Bounds {
 }
 
 /// The sortie bound (see [`Bounds::sortie`]) from each UAV's move distances to every dense
-/// cell, its endurance and the swap, all in epochs.
+/// cell, its endurance and the swap, all in epochs. On missions of up to `TIMED_MAX_PAIRS`
+/// (free cell, UAV) pairs, it also shares the cells out among the UAVs that can reach them
+/// (`Sorties::fit`).
 fn sortie_bound(per_start: &[Vec<u32>], endurance: impl Fn(usize) -> u32, swap: u32) -> u64 {
-    let n_cells = per_start.first().map_or(0, Vec::len);
-    // Cells that are a start: visited at epoch 0, new to no sortie.
-    let n_new = (0..n_cells)
-        .filter(|&cell| per_start.iter().all(|moves| moves[cell] != 0))
-        .count() as u64;
-    if n_new == 0 {
+    let sorties = Sorties::new(per_start, endurance, swap);
+    if sorties.n_new == 0 {
         return 0;
     }
-    // Per UAV, `near[r]`: its cells at 1 to `r - 1` moves, for every `r` with `2r - 1 <= E`
-    // (beyond, a sortie reaches no cell at `r` moves and back, and a larger `r` only
-    // loosens the bound).
-    let swap = u64::from(swap);
-    let uavs: Vec<(u64, Vec<u64>, u64)> = per_start
-        .iter()
-        .enumerate()
-        .map(|(uav, moves)| {
-            let endurance = u64::from(endurance(uav));
-            let max_r = endurance.div_ceil(2) as usize;
-            let mut at = vec![0u64; max_r + 1];
-            for &d in moves {
-                if d != UNREACHABLE && (d as usize) < at.len() {
-                    at[d as usize] += 1;
+    let pooled = smallest(|epochs| sorties.pooled(epochs));
+    let pairs = sorties.new_cells.len() * per_start.len();
+    if pairs <= TIMED_MAX_PAIRS {
+        smallest_from(pooled, |epochs| sorties.fit(epochs))
+    } else {
+        pooled
+    }
+}
+
+/// A mission's UAVs under battery limits, for the sortie bound.
+struct Sorties<'a> {
+    per_start: &'a [Vec<u32>],
+    /// The dense cells that are no UAV's start (a start is visited at epoch 0).
+    new_cells: Vec<usize>,
+    n_new: u64,
+    /// Per UAV: its endurance, `near[r]` (its cells at 1 to `r - 1` moves, for every `r`
+    /// with `2r - 1 <= E`: beyond, a sortie reaches no cell at `r` moves and back, and a
+    /// larger `r` only loosens the bound) and its reach (its cells within `E / 2` moves).
+    uavs: Vec<(u64, Vec<u64>, u64)>,
+    swap: u64,
+}
+
+impl<'a> Sorties<'a> {
+    fn new(per_start: &'a [Vec<u32>], endurance: impl Fn(usize) -> u32, swap: u32) -> Self {
+        let n_cells = per_start.first().map_or(0, Vec::len);
+        let new_cells: Vec<usize> = (0..n_cells)
+            .filter(|&cell| per_start.iter().all(|moves| moves[cell] != 0))
+            .collect();
+        let uavs = per_start
+            .iter()
+            .enumerate()
+            .map(|(uav, moves)| {
+                let endurance = u64::from(endurance(uav));
+                let max_r = endurance.div_ceil(2) as usize;
+                let mut at = vec![0u64; max_r + 1];
+                for &d in moves {
+                    if d != UNREACHABLE && (d as usize) < at.len() {
+                        at[d as usize] += 1;
+                    }
+                }
+                let mut near = vec![0u64; max_r + 1];
+                for r in 2..=max_r {
+                    near[r] = near[r - 1] + at[r - 1];
+                }
+                // Every cell a UAV visits lies on a sortie there and back: at most `E / 2`
+                // moves from its start, so it visits at most those cells.
+                let reach = (1..at.len())
+                    .filter(|&d| 2 * d as u64 <= endurance)
+                    .map(|d| at[d])
+                    .sum::<u64>();
+                (endurance, near, reach)
+            })
+            .collect();
+        Sorties {
+            per_start,
+            n_new: new_cells.len() as u64,
+            new_cells,
+            uavs,
+            swap: u64::from(swap),
+        }
+    }
+
+    /// The most new cells UAV `uav` can visit in `epochs` epochs at `r` or more moves from
+    /// its start: a sortie of `L` epochs visits at most `L - 2r + 1` of them, and `m`
+    /// sorties fly at most `min(m E, epochs - (m - 1) s)` epochs.
+    fn far(&self, uav: usize, epochs: u64, r: usize) -> u64 {
+        let (endurance, swap) = (self.uavs[uav].0, self.swap);
+        let lost = 2 * r as u64 - 1;
+        // Full sorties pay while they fit; past that each one more only costs: the best
+        // count is where `m E` meets the time left, or one above.
+        let fit = (epochs + swap) / (endurance + swap);
+        [fit, fit + 1]
+            .into_iter()
+            .filter(|&m| m >= 1 && (m - 1) * swap <= epochs)
+            .map(|m| {
+                (m * endurance)
+                    .min(epochs - (m - 1) * swap)
+                    .saturating_sub(m * lost)
+            })
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Whether the UAVs together can visit every new cell in `epochs` epochs, each at most
+    /// `min(reach, min over r of near(r) + far(r))` of them, whichever cells those are.
+    fn pooled(&self, epochs: u64) -> bool {
+        let capacity = |uav: usize| -> u64 {
+            let (_, near, reach) = &self.uavs[uav];
+            let mut best = *reach;
+            for (r, &near) in near.iter().enumerate().skip(1) {
+                best = best.min(near + self.far(uav, epochs, r));
+            }
+            best
+        };
+        (0..self.uavs.len()).map(capacity).sum::<u64>() >= self.n_new
+    }
+
+    /// Whether every new cell can go to a UAV that reaches it (within `E / 2` moves) with
+    /// no UAV taking more than `far(r)` cells at `r` or more moves from its start, for any
+    /// `r`, in `epochs` epochs: a maximum flow. Nodes: the source, the sink, one per group
+    /// of cells with the same distances, then per UAV one per distance `1..=E / 2`; a group
+    /// feeds, for every UAV that reaches it, the node of its distance; the node of
+    /// distance `r` passes on to `r - 1` (the node of 1 to the sink) at most `far(r)`.
+    fn fit(&self, epochs: u64) -> bool {
+        let n_uavs = self.uavs.len();
+        let max_r: Vec<usize> = self.uavs.iter().map(|u| (u.0 / 2) as usize).collect();
+        let mut groups: std::collections::HashMap<Vec<u32>, u64> = Default::default();
+        for &cell in &self.new_cells {
+            let reach: Vec<u32> = (0..n_uavs)
+                .map(|uav| {
+                    let d = self.per_start[uav][cell];
+                    if d != UNREACHABLE && (d as usize) <= max_r[uav] {
+                        d
+                    } else {
+                        UNREACHABLE
+                    }
+                })
+                .collect();
+            if reach.iter().all(|&d| d == UNREACHABLE) {
+                return false;
+            }
+            *groups.entry(reach).or_default() += 1;
+        }
+        let mut groups: Vec<_> = groups.into_iter().collect();
+        groups.sort_unstable();
+        // Node of UAV `uav` at distance `r >= 1`: `first[uav] + r - 1`.
+        let mut first = vec![0usize; n_uavs];
+        let mut nodes = 2 + groups.len();
+        for uav in 0..n_uavs {
+            first[uav] = nodes;
+            nodes += max_r[uav];
+        }
+        let mut flow = MaxFlow::new(nodes);
+        for (g, (reach, cells)) in groups.iter().enumerate() {
+            flow.edge(0, 2 + g, *cells);
+            for (uav, &d) in reach.iter().enumerate() {
+                if d != UNREACHABLE {
+                    flow.edge(2 + g, first[uav] + d as usize - 1, *cells);
                 }
             }
-            let mut near = vec![0u64; max_r + 1];
-            for r in 2..=max_r {
-                near[r] = near[r - 1] + at[r - 1];
+        }
+        for uav in 0..n_uavs {
+            for r in 1..=max_r[uav] {
+                let node = first[uav] + r - 1;
+                let onward = if r == 1 { 1 } else { node - 1 };
+                flow.edge(node, onward, self.far(uav, epochs, r));
             }
-            // Every cell a UAV visits lies on a sortie there and back: at most `E / 2` moves
-            // from its start, so it visits at most those cells.
-            let reach = (1..at.len())
-                .filter(|&d| 2 * d as u64 <= endurance)
-                .map(|d| at[d])
-                .sum::<u64>();
-            (endurance, near, reach)
-        })
-        .collect();
-    // New cells a UAV can visit in `epochs` epochs.
-    let capacity = |epochs: u64, (endurance, near, reach): &(u64, Vec<u64>, u64)| -> u64 {
-        let mut best = *reach;
-        for (r, &near) in near.iter().enumerate().skip(1) {
-            let lost = 2 * r as u64 - 1;
-            // Full sorties pay while they fit; past that each one more only costs: the best
-            // count is where `m E` meets the time left, or one above.
-            let fit = (epochs + swap) / (endurance + swap);
-            let far = [fit, fit + 1]
-                .into_iter()
-                .filter(|&m| m >= 1 && (m - 1) * swap <= epochs)
-                .map(|m| {
-                    (m * endurance)
-                        .min(epochs - (m - 1) * swap)
-                        .saturating_sub(m * lost)
-                })
-                .max()
-                .unwrap_or(0);
-            best = best.min(near + far);
         }
-        best
-    };
-    let enough = |epochs: u64| uavs.iter().map(|uav| capacity(epochs, uav)).sum::<u64>() >= n_new;
-    let mut high = 1u64;
-    while !enough(high) {
-        high *= 2;
-        if high > u64::from(u32::MAX) {
-            return u64::from(u32::MAX);
-        }
+        flow.max_flow(0, 1) >= self.n_new
     }
-    let mut low = 0u64;
-    // `enough(high)` holds and `enough(low)` does not (no new cell in 0 epochs).
-    while high - low > 1 {
-        let mid = low + (high - low) / 2;
-        if enough(mid) {
-            high = mid;
-        } else {
-            low = mid;
-        }
-    }
-    high
 }
 
 /// The release bound (see [`Bounds::release`]) from each UAV's move distances to every
@@ -823,6 +905,49 @@ mod tests {
             }
         }
         assert!(above > 0, "the timed bound never binds");
+    }
+
+    #[test]
+    fn the_sortie_bound_sees_cells_that_only_one_uav_reaches() {
+        // A 10 x 10 room with UAV 0 in its bottom-left corner and UAV 1 in its top-right
+        // one, and an 8 x 8 room 10 cells down a corridor from UAV 1. With sorties of 50
+        // epochs a UAV reaches 25 moves out: UAV 1 the whole far room, UAV 0 none of it.
+        // Pooled, the UAVs' capacities cover the cells early, as UAV 0 could take more of
+        // the near room; but UAV 1 must fly the far room itself, a few cells a sortie.
+        let mut map = String::new();
+        for row in 0..10 {
+            let corridor = if row == 0 { "." } else { "#" };
+            let far = if row < 8 { "........" } else { "########" };
+            map.push_str(&format!("{}{}{far}\n", ".".repeat(10), corridor.repeat(10)));
+        }
+        let grid = Grid::parse(&map).unwrap();
+        let starts = [Cell::new(9, 0), Cell::new(0, 9)];
+        let mission = Mission::new(grid.clone(), 2, &starts).unwrap();
+        let (endurance, swap) = (50, 2);
+        let options = PlanOptions::default()
+            .with_sorties(vec![endurance], swap)
+            .unwrap();
+        let bounds = Bounds::with_options(&mission, &options);
+        let table = MoveTable::new(&grid);
+        let per_start: Vec<Vec<u32>> = starts
+            .iter()
+            .map(|&s| distances(&table, &[table.dense_of(grid.index(s)).unwrap() as u32]))
+            .collect();
+        let pooled =
+            smallest(|epochs| Sorties::new(&per_start, |_| endurance, swap).pooled(epochs));
+        // UAV 1 alone on the cells UAV 0 cannot reach (those it can count as starts here,
+        // 0 moves: none to visit), a bound on its own.
+        let alone: Vec<Vec<u32>> = vec![
+            per_start[1]
+                .iter()
+                .zip(&per_start[0])
+                .map(|(&own, &other)| if 2 * other > endurance { own } else { 0 })
+                .collect(),
+        ];
+        let lone = smallest(|epochs| Sorties::new(&alone, |_| endurance, swap).pooled(epochs));
+        assert!(pooled < lone, "pooled {pooled}, UAV 1 alone {lone}");
+        assert!(u64::from(bounds.sortie) >= lone, "{bounds:?}, alone {lone}");
+        assert_eq!(bounds.lower, bounds.sortie);
     }
 
     #[test]
