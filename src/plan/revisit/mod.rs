@@ -258,6 +258,7 @@ pub(crate) fn plan_revisit(
         connected,
         stop,
         wedges: Wedges::default(),
+        petal_ranks: OnceLock::new(),
     };
     let (restarts, local_search) = match planner {
         Planner::Greedy => (1, false),

@@ -14,7 +14,9 @@ use rand_chacha::ChaCha8Rng;
 
 use super::deconflict::{Flight, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, two_opt};
-use super::sortie::{Battery, Wedges, petal_cost, petal_route, sortie_cost};
+use super::sortie::{
+    Battery, PetalOrder, Wedges, petal_cost, petal_route, sortie_cost, tree_ranks,
+};
 use super::split::split_tour;
 use super::territory::{AssignOrder, Sectors, StraightLines, clustered, grow, power};
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
@@ -204,6 +206,9 @@ pub(super) struct Planning<'m> {
     pub(super) stop: Stop<'m>,
     /// The wedges of petals weighed so far, by all restarts.
     pub(super) wedges: Wedges,
+    /// Per UAV, the cells' ranks in its shortest-path tree (`sortie::tree_ranks`), by the
+    /// first restart that flies petals.
+    pub(super) petal_ranks: OnceLock<Vec<Vec<u32>>>,
 }
 
 impl Planning<'_> {
@@ -777,16 +782,49 @@ impl Planning<'_> {
             .collect();
         let period = u64::from(self.periods[uav]);
         let max_moves = u64::from(limits.endurance(uav)).saturating_sub(1) / period + 1;
-        let route = petal_route(
-            &self.table,
-            self.starts[uav],
-            &territory,
-            max_moves,
-            &self.wedges,
-            search,
-            self.stop,
-        )?;
+        let route = self.petal_route(uav, &territory, max_moves, search)?;
         Some(petal_cost(&route, self.periods[uav], limits.swap()))
+    }
+
+    /// UAV `uav`'s territory flown as petals of at most `max_moves` moves: its cells cut
+    /// into wedges by bearing and by branches of its shortest-path tree, whichever flies
+    /// in fewer epochs (by bearing of equals). `None` when a stop request cut it short or
+    /// a cell lies too far for such a sortie.
+    fn petal_route(
+        &self,
+        uav: usize,
+        territory: &[u32],
+        max_moves: u64,
+        search: &mut SearchBuffers,
+    ) -> Option<Vec<u32>> {
+        let limits = self.options.sorties()?;
+        let ranks = self.petal_ranks.get_or_init(|| {
+            (0..self.starts.len())
+                .map(|uav| tree_ranks(&self.table, self.starts[uav], &self.distances[uav]))
+                .collect()
+        });
+        let home = self.starts[uav];
+        let mut route = |order: PetalOrder<'_>| {
+            petal_route(
+                &self.table,
+                home,
+                &order.arrange(&self.table, home, territory),
+                max_moves,
+                &self.wedges,
+                search,
+                self.stop,
+            )
+        };
+        let bearing = route(PetalOrder::Bearing)?;
+        let Some(tree) = route(PetalOrder::Tree(&ranks[uav])) else {
+            return (!self.stop.requested()).then_some(bearing);
+        };
+        let cost = |route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
+        Some(if cost(&tree) < cost(&bearing) {
+            tree
+        } else {
+            bearing
+        })
     }
 
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
@@ -815,15 +853,7 @@ impl Planning<'_> {
                 let period = u64::from(self.periods[uav]);
                 let epochs = u64::from(limits.endurance(uav)).saturating_sub(u64::from(margin));
                 let max_moves = epochs.saturating_sub(1) / period + 1;
-                let route = petal_route(
-                    &self.table,
-                    self.starts[uav],
-                    territory,
-                    max_moves,
-                    &self.wedges,
-                    search,
-                    self.stop,
-                );
+                let route = self.petal_route(uav, territory, max_moves, search);
                 if self.stop.requested() {
                     return None;
                 }
@@ -1029,6 +1059,7 @@ mod tests {
             connected: true,
             stop: Stop::never(),
             wedges: Wedges::default(),
+            petal_ranks: OnceLock::new(),
         }
     }
 

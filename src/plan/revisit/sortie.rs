@@ -7,9 +7,10 @@
 //! territories, so that those far from home get fewer cells.
 //!
 //! A territory is also flown as petals (`petal_route`): the cells in order of their bearing
-//! from home cut into wedges, each a closed tour from home that fits one sortie, flown out
-//! along one side of its wedge and back along the other, so that the flights out and home
-//! cover new cells instead of crossing covered ones. The same wedges come up again and
+//! from home, or of the branches of the shortest paths from home (`tree_ranks`, which
+//! follow the obstacles), cut into wedges, each a closed tour from home that fits one
+//! sortie, flown out along one side of its wedge and back along the other, so that the
+//! flights out and home cover new cells instead of crossing covered ones. The same wedges come up again and
 //! again (in every balancing round and restart that leaves a UAV the same cells), so a
 //! plan weighs each once (`Wedges`). No I/O here.
 
@@ -18,7 +19,7 @@ use std::sync::Mutex;
 
 use super::deconflict::LAND;
 use super::route::{greedy_route, improve_route};
-use crate::plan::model::graph::SearchBuffers;
+use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, Stop};
 
 /// A UAV's battery limits and the way home, for [`sortie_cost`].
@@ -80,21 +81,20 @@ pub(super) fn petal_cost(route: &[u32], period: u32, swap: u32) -> u64 {
     total + sorties.saturating_sub(1) * u64::from(swap)
 }
 
-/// A territory flown as petals: `cells` (its dense cells, home excepted) in order of their
-/// bearing from `home`, cut into wedges of consecutive bearings, each the largest whose
-/// closed tour from home takes at most `max_moves` moves. The route is every tour in turn,
+/// A territory flown as petals: `order` (its dense cells, home excepted, as
+/// [`PetalOrder::arrange`] lays them out) cut into wedges of consecutive cells, each the
+/// largest whose closed tour from home takes at most `max_moves` moves. The route is every tour in turn,
 /// each ending on home and followed by [`LAND`]. `None` when a stop request cut it short or
 /// some cell lies too far for a sortie of `max_moves` moves.
 pub(super) fn petal_route(
     table: &MoveTable,
     home: u32,
-    cells: &[u32],
+    order: &[u32],
     max_moves: u64,
     wedges: &Wedges,
     search: &mut SearchBuffers,
     stop: Stop<'_>,
 ) -> Option<Vec<u32>> {
-    let order = by_bearing(table, home, cells);
     let mut target = vec![false; table.n_free()];
     let mut route = Vec::new();
     let mut first = 0;
@@ -265,6 +265,67 @@ impl Wedges {
     }
 }
 
+/// The order in which a territory's cells are cut into wedges.
+#[derive(Clone, Copy)]
+pub(super) enum PetalOrder<'a> {
+    /// By bearing from home: wedges of the plane, for open fields.
+    Bearing,
+    /// By the ranks of [`tree_ranks`]: branches of the shortest paths from home, which
+    /// obstacles bend away from any bearing.
+    Tree(&'a [u32]),
+}
+
+impl PetalOrder<'_> {
+    /// `cells` but `home` in this order, for [`petal_route`].
+    pub(super) fn arrange(self, table: &MoveTable, home: u32, cells: &[u32]) -> Vec<u32> {
+        match self {
+            PetalOrder::Bearing => by_bearing(table, home, cells),
+            PetalOrder::Tree(ranks) => by_rank(ranks, home, cells),
+        }
+    }
+}
+
+/// Every dense cell's rank in a depth-first walk of the shortest-path tree from `home`
+/// (`home_moves` its moves to every cell; a cell's parent is its first neighbour one move
+/// nearer home, and a cell's children go by bearing from home): cells of one branch have
+/// consecutive ranks, so a run of ranks is a stretch of cells near one another by their
+/// paths from home. Cells `home` does not reach rank last.
+pub(super) fn tree_ranks(table: &MoveTable, home: u32, home_moves: &[u32]) -> Vec<u32> {
+    let n = table.n_free();
+    let by_angle = by_bearing(table, home, &(0..n as u32).collect::<Vec<u32>>());
+    let mut children: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for &cell in &by_angle {
+        let moves = home_moves[cell as usize];
+        if moves == UNREACHABLE || moves == 0 {
+            continue;
+        }
+        let parent = table
+            .neighbours(cell as usize)
+            .iter()
+            .copied()
+            .find(|&next| home_moves[next as usize].wrapping_add(1) == moves);
+        if let Some(parent) = parent {
+            children[parent as usize].push(cell);
+        }
+    }
+    let mut ranks = vec![u32::MAX; n];
+    let mut next_rank = 0u32;
+    let mut stack = vec![home];
+    while let Some(cell) = stack.pop() {
+        ranks[cell as usize] = next_rank;
+        next_rank += 1;
+        stack.extend(children[cell as usize].iter().rev());
+    }
+    ranks
+}
+
+/// `cells` but `home` by their `ranks` (ties by cell).
+fn by_rank(ranks: &[u32], home: u32, cells: &[u32]) -> Vec<u32> {
+    let mut order: Vec<u32> = cells.iter().copied().filter(|&c| c != home).collect();
+    order.sort_by_key(|&cell| (ranks[cell as usize], cell));
+    order
+}
+
 /// `cells` by bearing from `home` (ties by distance, then cell), the first after the widest
 /// gap between bearings, so that a wedge never wraps round the gap.
 fn by_bearing(table: &MoveTable, home: u32, cells: &[u32]) -> Vec<u32> {
@@ -394,7 +455,7 @@ mod tests {
                 petal_route(
                     &table,
                     home,
-                    &cells,
+                    &PetalOrder::Bearing.arrange(&table, home, &cells),
                     max_moves,
                     wedges,
                     &mut search,
@@ -441,7 +502,7 @@ mod tests {
             petal_route(
                 &table,
                 home,
-                &cells,
+                &PetalOrder::Bearing.arrange(&table, home, &cells),
                 35,
                 &Wedges::default(),
                 &mut search,
@@ -449,6 +510,53 @@ mod tests {
             ),
             None
         );
+    }
+
+    #[test]
+    fn tree_ranks_give_every_branch_of_the_shortest_paths_a_run_of_ranks() {
+        use crate::plan::model::MoveTable;
+        use crate::plan::model::graph::distances;
+        for seed in 0..3 {
+            let grid = crate::plan::generate::random_field(17, 21, 0.3, seed);
+            let table = MoveTable::new(&grid);
+            let home = (seed as u32 * 37) % table.n_free() as u32;
+            let moves = distances(&table, &[home]);
+            let ranks = tree_ranks(&table, home, &moves);
+            let n = table.n_free();
+            // Every cell once, home first.
+            let mut sorted = ranks.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..n as u32).collect::<Vec<u32>>(), "seed {seed}");
+            assert_eq!(ranks[home as usize], 0);
+            // A cell's parent: its first neighbour one move nearer home. A subtree's ranks
+            // run from its root's rank, one after another.
+            let parent: Vec<Option<u32>> = (0..n)
+                .map(|cell| {
+                    table
+                        .neighbours(cell)
+                        .iter()
+                        .copied()
+                        .find(|&next| moves[next as usize] + 1 == moves[cell])
+                })
+                .collect();
+            let mut size = vec![1u32; n];
+            let mut by_depth: Vec<usize> = (0..n).collect();
+            by_depth.sort_by_key(|&cell| std::cmp::Reverse(moves[cell]));
+            for &cell in &by_depth {
+                if let Some(p) = parent[cell] {
+                    size[p as usize] += size[cell];
+                }
+            }
+            for cell in 0..n {
+                if let Some(p) = parent[cell] {
+                    let (rp, rc) = (ranks[p as usize], ranks[cell]);
+                    assert!(
+                        rp < rc && rc + size[cell] <= rp + size[p as usize],
+                        "seed {seed}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
