@@ -341,25 +341,14 @@ impl<'a> Sorties<'a> {
     fn fit(&self, epochs: u64) -> bool {
         let n_uavs = self.uavs.len();
         let max_r: Vec<usize> = self.uavs.iter().map(|u| (u.0 / 2) as usize).collect();
-        let mut groups: std::collections::HashMap<Vec<u32>, u64> = Default::default();
-        for &cell in &self.new_cells {
-            let reach: Vec<u32> = (0..n_uavs)
-                .map(|uav| {
-                    let d = self.per_start[uav][cell];
-                    if d != UNREACHABLE && (d as usize) <= max_r[uav] {
-                        d
-                    } else {
-                        UNREACHABLE
-                    }
-                })
-                .collect();
-            if reach.iter().all(|&d| d == UNREACHABLE) {
-                return false;
-            }
-            *groups.entry(reach).or_default() += 1;
-        }
-        let mut groups: Vec<_> = groups.into_iter().collect();
-        groups.sort_unstable();
+        let Some(groups) = groups_by_reach(
+            self.per_start,
+            self.new_cells.iter().copied(),
+            |_| (),
+            |uav, _, d| d as usize <= max_r[uav],
+        ) else {
+            return false;
+        };
         // Node of UAV `uav` at distance `r >= 1`: `first[uav] + r - 1`.
         let mut first = vec![0usize; n_uavs];
         let mut nodes = 2 + groups.len();
@@ -368,7 +357,7 @@ impl<'a> Sorties<'a> {
             nodes += max_r[uav];
         }
         let mut flow = MaxFlow::new(nodes);
-        for (g, (reach, cells)) in groups.iter().enumerate() {
+        for (g, (((), reach), cells)) in groups.iter().enumerate() {
             flow.edge(0, 2 + g, *cells);
             for (uav, &d) in reach.iter().enumerate() {
                 if d != UNREACHABLE {
@@ -542,25 +531,15 @@ impl Slots<'_> {
             }
             levels.push(at);
         }
-        let mut groups: std::collections::HashMap<(usize, Vec<u32>), u64> = Default::default();
-        for (cell, &colour) in self.cell_colours.iter().enumerate() {
-            let reach: Vec<u32> = (0..n_uavs)
-                .map(|uav| {
-                    let d = self.per_start[uav][cell];
-                    if d != UNREACHABLE && (d as usize) < levels[uav][colour].len() {
-                        d
-                    } else {
-                        UNREACHABLE
-                    }
-                })
-                .collect();
-            if reach.iter().all(|&d| d == UNREACHABLE) {
-                return false;
-            }
-            *groups.entry((colour, reach)).or_default() += 1;
-        }
-        let mut groups: Vec<_> = groups.into_iter().collect();
-        groups.sort_unstable();
+        let colours = self.cell_colours;
+        let Some(groups) = groups_by_reach(
+            self.per_start,
+            0..colours.len(),
+            |cell| colours[cell],
+            |uav, cell, d| (d as usize) < levels[uav][colours[cell]].len(),
+        ) else {
+            return false;
+        };
         let mut first = vec![[0usize; 2]; n_uavs];
         let mut nodes = 2 + groups.len();
         for uav in 0..n_uavs {
@@ -595,6 +574,44 @@ impl Slots<'_> {
         }
         flow.max_flow(0, 1) >= self.cell_colours.len() as u64
     }
+}
+
+/// A group of cells for [`groups_by_reach`]: its tag and the moves to it from every UAV's
+/// start, and how many cells it has.
+type ReachGroup<T> = ((T, Vec<u32>), u64);
+
+/// `cells` grouped by their moves from every UAV's start (kept where `reaches(uav, cell,
+/// moves)` holds, [`UNREACHABLE`] elsewhere) and by `tag(cell)`, each group with its cell
+/// count, in key order; `None` when some cell has no UAV that reaches it. The flow
+/// networks of the bounds need one supply node per group, not per cell.
+fn groups_by_reach<T: Ord + std::hash::Hash>(
+    per_start: &[Vec<u32>],
+    cells: impl Iterator<Item = usize>,
+    tag: impl Fn(usize) -> T,
+    reaches: impl Fn(usize, usize, u32) -> bool,
+) -> Option<Vec<ReachGroup<T>>> {
+    let mut groups: std::collections::HashMap<(T, Vec<u32>), u64> = Default::default();
+    for cell in cells {
+        let reach: Vec<u32> = per_start
+            .iter()
+            .enumerate()
+            .map(|(uav, moves)| {
+                let d = moves[cell];
+                if d != UNREACHABLE && reaches(uav, cell, d) {
+                    d
+                } else {
+                    UNREACHABLE
+                }
+            })
+            .collect();
+        if reach.iter().all(|&d| d == UNREACHABLE) {
+            return None;
+        }
+        *groups.entry((tag(cell), reach)).or_default() += 1;
+    }
+    let mut groups: Vec<_> = groups.into_iter().collect();
+    groups.sort_unstable();
+    Some(groups)
 }
 
 /// Dinic's maximum flow on a small network.

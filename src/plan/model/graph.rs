@@ -373,45 +373,6 @@ impl SearchBuffers {
         None
     }
 
-    /// [`SearchBuffers::nearest`] for the one goal `to`, given the moves to it from every
-    /// cell (`to_row`): the search only reaches cells one move nearer `to` than the cell it
-    /// reaches them from, that is the cells on shortest paths, and leaves the same parents
-    /// on them as the full search. Every neighbour of such a cell one move nearer `from`
-    /// is on a shortest path as well, so none of them is left out, and by induction on the
-    /// distance from `from` the search meets the kept cells in the same order.
-    fn nearest_on_shortest_paths(
-        &mut self,
-        table: &MoveTable,
-        from: u32,
-        to: u32,
-        to_row: &[u16],
-    ) -> Option<u32> {
-        if to_row[from as usize] == ROW_UNREACHABLE {
-            return None;
-        }
-        let stamp = self.begin(table.n_free());
-        self.queue.push(from);
-        self.seen[from as usize] = stamp;
-        let mut head = 0;
-        while head < self.queue.len() {
-            let cell = self.queue[head];
-            head += 1;
-            let nearer = to_row[cell as usize] - 1;
-            for &next in table.neighbours(cell as usize) {
-                if self.seen[next as usize] == stamp || to_row[next as usize] != nearer {
-                    continue;
-                }
-                self.seen[next as usize] = stamp;
-                self.parent[next as usize] = cell;
-                if next == to {
-                    return Some(next);
-                }
-                self.queue.push(next);
-            }
-        }
-        None
-    }
-
     /// Searches from `from` one distance level at a time: `visit` sees each cell, with its
     /// distance, as the search first reaches it, and the search stops at the end of the
     /// first level in which `visit` returned true (or when it has reached every cell).
@@ -482,9 +443,20 @@ impl SearchBuffers {
             walk.push(to);
             return;
         }
-        let found = match table.row(to) {
-            Some(to_row) => self.nearest_on_shortest_paths(table, from, to, to_row),
-            None => self.nearest(table, from, |_| true, |cell| cell == to),
+        let found = match (table.row(from), table.row(to)) {
+            // Only through cells on shortest paths from `from` to `to`. Each of them is
+            // reached first from the same cell as in the full search: every neighbour of
+            // such a cell one move nearer `from` is on a shortest path as well, so none of
+            // them is left out, and by induction on the distance from `from` the search
+            // meets them in the same order.
+            (Some(from_row), Some(to_row)) => {
+                let moves = u32::from(to_row[from as usize]);
+                let on_a_shortest_path = |cell: u32| {
+                    u32::from(from_row[cell as usize]) + u32::from(to_row[cell as usize]) == moves
+                };
+                self.nearest(table, from, on_a_shortest_path, |cell| cell == to)
+            }
+            _ => self.nearest(table, from, |_| true, |cell| cell == to),
         };
         debug_assert!(found.is_some(), "{to} is unreachable from {from}");
         self.trace_into(from, to, walk);
