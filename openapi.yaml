@@ -1017,9 +1017,9 @@ components:
                 or more moves from its start, the cells nearer than r at most once in all,
                 and sorties last at most the endurance with the swap between them; on
                 missions of up to 2^18 (free cell, UAV) pairs, each cell also goes to a UAV
-                that reaches it and back within one sortie, under those limits for each UAV
-                (a maximum flow), so cells that few UAVs reach count; 0 without battery
-                limits.
+                whose start is at most half the endurance away from it in moves, under
+                those limits for each UAV (a maximum flow), so cells that few UAVs reach
+                count; 0 without battery limits.
         optimal: { type: boolean }
         coverage: { type: number, minimum: 0, maximum: 1 }
         gap_percent: { oneOf: [{ type: number }, { type: 'null' }] }

@@ -60,7 +60,8 @@ const TIMED_BYTES_PER_PAIR: u64 = 64;
 ///   restarts of a round that run at once; on maps small enough for the decoder GA, its two
 ///   generations of genomes too; on fields of up to 4,096 free cells, the free-cell graph's
 ///   distance rows (2 bytes a pair of free cells, 32 a free cell); with sorties, the store of
-///   petal wedges (16 MiB);
+///   petal wedges (16 MiB, counted as 24 for its map's and the allocator's slack) and the
+///   petals' tree ranks (4 bytes a pair);
 /// - on missions of up to 2^18 pairs, the timed bound's flow network (64 bytes a pair).
 pub fn memory_estimate(input: &PlanInput) -> u64 {
     let grid = input.mission.grid();
@@ -89,9 +90,10 @@ pub fn memory_estimate(input: &PlanInput) -> u64 {
             } else {
                 0
             };
-            // The petals' wedges, with sorties.
+            // With sorties, the petals' wedges (and the room the store's map and the
+            // allocator keep beside them) and each UAV's tree ranks.
             let wedges = if input.settings.options().sorties().is_some() {
-                crate::plan::WEDGE_BYTES as u64
+                crate::plan::WEDGE_BYTES as u64 * 3 / 2 + 4 * pairs
             } else {
                 0
             };

@@ -236,17 +236,37 @@ fn sortie_bound(per_start: &[Vec<u32>], endurance: impl Fn(usize) -> u32, swap: 
         return 0;
     }
     let pooled = smallest(|epochs| sorties.pooled(epochs));
-    let pairs = sorties.new_cells.len() * per_start.len();
-    if pairs <= TIMED_MAX_PAIRS {
-        smallest_from(pooled, |epochs| sorties.fit(epochs))
-    } else {
-        pooled
+    let pairs = per_start.first().map_or(0, Vec::len) * per_start.len();
+    if pairs > TIMED_MAX_PAIRS {
+        return pooled;
     }
+    // Each UAV's chain ends at its farthest cell within `E / 2` moves: nodes beyond would
+    // carry no flow.
+    let max_r: Vec<usize> = (0..per_start.len())
+        .map(|uav| {
+            let half = (sorties.uavs[uav].0 / 2) as usize;
+            sorties
+                .new_cells
+                .iter()
+                .map(|&cell| per_start[uav][cell])
+                .filter(|&d| d != UNREACHABLE && d as usize <= half)
+                .max()
+                .map_or(0, |d| d as usize)
+        })
+        .collect();
+    let Some(groups) = groups_by_reach(
+        per_start,
+        sorties.new_cells.iter().copied(),
+        |_| (),
+        |uav, _, d| d as usize <= max_r[uav],
+    ) else {
+        return u64::from(u32::MAX);
+    };
+    smallest_from(pooled, |epochs| sorties.fit(&groups, &max_r, epochs))
 }
 
 /// A mission's UAVs under battery limits, for the sortie bound.
-struct Sorties<'a> {
-    per_start: &'a [Vec<u32>],
+struct Sorties {
     /// The dense cells that are no UAV's start (a start is visited at epoch 0).
     new_cells: Vec<usize>,
     n_new: u64,
@@ -257,8 +277,8 @@ struct Sorties<'a> {
     swap: u64,
 }
 
-impl<'a> Sorties<'a> {
-    fn new(per_start: &'a [Vec<u32>], endurance: impl Fn(usize) -> u32, swap: u32) -> Self {
+impl Sorties {
+    fn new(per_start: &[Vec<u32>], endurance: impl Fn(usize) -> u32, swap: u32) -> Self {
         let n_cells = per_start.first().map_or(0, Vec::len);
         let new_cells: Vec<usize> = (0..n_cells)
             .filter(|&cell| per_start.iter().all(|moves| moves[cell] != 0))
@@ -268,7 +288,11 @@ impl<'a> Sorties<'a> {
             .enumerate()
             .map(|(uav, moves)| {
                 let endurance = u64::from(endurance(uav));
-                let max_r = endurance.div_ceil(2) as usize;
+                // Past the farthest cell `near(r)` holds every reached cell, no fewer than
+                // `reach`: such `r` never bind, so the arrays end there, whatever `E`.
+                let farthest = moves.iter().filter(|&&d| d != UNREACHABLE).max();
+                let farthest = farthest.map_or(0, |&d| d as usize);
+                let max_r = (endurance.div_ceil(2) as usize).min(farthest + 1);
                 let mut at = vec![0u64; max_r + 1];
                 for &d in moves {
                     if d != UNREACHABLE && (d as usize) < at.len() {
@@ -289,7 +313,6 @@ impl<'a> Sorties<'a> {
             })
             .collect();
         Sorties {
-            per_start,
             n_new: new_cells.len() as u64,
             new_cells,
             uavs,
@@ -335,20 +358,13 @@ impl<'a> Sorties<'a> {
     /// Whether every new cell can go to a UAV that reaches it (within `E / 2` moves) with
     /// no UAV taking more than `far(r)` cells at `r` or more moves from its start, for any
     /// `r`, in `epochs` epochs: a maximum flow. Nodes: the source, the sink, one per group
-    /// of cells with the same distances, then per UAV one per distance `1..=E / 2`; a group
+    /// of cells with the same distances, then per UAV one per distance `1..=max_r`; a group
     /// feeds, for every UAV that reaches it, the node of its distance; the node of
     /// distance `r` passes on to `r - 1` (the node of 1 to the sink) at most `far(r)`.
-    fn fit(&self, epochs: u64) -> bool {
+    /// `groups` are the new cells by their moves from each start within `max_r[uav]`,
+    /// each UAV's farthest new cell within `E / 2` moves ([`groups_by_reach`]).
+    fn fit(&self, groups: &[ReachGroup<()>], max_r: &[usize], epochs: u64) -> bool {
         let n_uavs = self.uavs.len();
-        let max_r: Vec<usize> = self.uavs.iter().map(|u| (u.0 / 2) as usize).collect();
-        let Some(groups) = groups_by_reach(
-            self.per_start,
-            self.new_cells.iter().copied(),
-            |_| (),
-            |uav, _, d| d as usize <= max_r[uav],
-        ) else {
-            return false;
-        };
         // Node of UAV `uav` at distance `r >= 1`: `first[uav] + r - 1`.
         let mut first = vec![0usize; n_uavs];
         let mut nodes = 2 + groups.len();

@@ -41,7 +41,7 @@ pub struct MoveTable {
 }
 
 /// The most free cells on which a [`MoveTable`] keeps its distance rows: 2 bytes per pair
-/// of cells, so at most 32 MiB for a field.
+/// of cells, so about 32 MiB at most for a field.
 pub(crate) const ROW_CELLS: usize = 4096;
 
 /// A row's entry for a cell its source does not reach.
@@ -439,7 +439,7 @@ impl SearchBuffers {
             return;
         }
         if table.adjacent(from, to) {
-            // The search reaches `to` from `from` before any other cell.
+            // The search reaches `to` in its first level, from `from`.
             walk.push(to);
             return;
         }

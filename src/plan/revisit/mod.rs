@@ -246,6 +246,7 @@ pub(crate) fn plan_revisit(
     // Every cell is reachable from some start (the mission says so), but the starts may
     // lie in separate regions.
     let connected = distances[0].iter().all(|&d| d != UNREACHABLE);
+    let petal_ranks = starts.iter().map(|_| OnceLock::new()).collect();
     let planning = Planning {
         distances,
         assign_order: OnceLock::new(),
@@ -258,7 +259,7 @@ pub(crate) fn plan_revisit(
         connected,
         stop,
         wedges: Wedges::default(),
-        petal_ranks: OnceLock::new(),
+        petal_ranks,
     };
     let (restarts, local_search) = match planner {
         Planner::Greedy => (1, false),

@@ -207,8 +207,8 @@ pub(super) struct Planning<'m> {
     /// The wedges of petals weighed so far, by all restarts.
     pub(super) wedges: Wedges,
     /// Per UAV, the cells' ranks in its shortest-path tree (`sortie::tree_ranks`), by the
-    /// first restart that flies petals.
-    pub(super) petal_ranks: OnceLock<Vec<Vec<u32>>>,
+    /// first restart that flies its petals.
+    pub(super) petal_ranks: Vec<OnceLock<Vec<u32>>>,
 }
 
 impl Planning<'_> {
@@ -788,7 +788,7 @@ impl Planning<'_> {
 
     /// UAV `uav`'s territory flown as petals of at most `max_moves` moves: its cells cut
     /// into wedges by bearing and by branches of its shortest-path tree, whichever flies
-    /// in fewer epochs (by bearing of equals). `None` when a stop request cut it short or
+    /// in fewer epochs (bearing on ties). `None` when a stop request cut it short or
     /// a cell lies too far for such a sortie.
     fn petal_route(
         &self,
@@ -798,12 +798,9 @@ impl Planning<'_> {
         search: &mut SearchBuffers,
     ) -> Option<Vec<u32>> {
         let limits = self.options.sorties()?;
-        let ranks = self.petal_ranks.get_or_init(|| {
-            (0..self.starts.len())
-                .map(|uav| tree_ranks(&self.table, self.starts[uav], &self.distances[uav]))
-                .collect()
-        });
         let home = self.starts[uav];
+        let ranks = self.petal_ranks[uav]
+            .get_or_init(|| tree_ranks(&self.table, home, &self.distances[uav]));
         let mut route = |order: PetalOrder<'_>| {
             petal_route(
                 &self.table,
@@ -816,7 +813,7 @@ impl Planning<'_> {
             )
         };
         let bearing = route(PetalOrder::Bearing)?;
-        let Some(tree) = route(PetalOrder::Tree(&ranks[uav])) else {
+        let Some(tree) = route(PetalOrder::Tree(ranks)) else {
             return (!self.stop.requested()).then_some(bearing);
         };
         let cost = |route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
@@ -1059,7 +1056,7 @@ mod tests {
             connected: true,
             stop: Stop::never(),
             wedges: Wedges::default(),
-            petal_ranks: OnceLock::new(),
+            petal_ranks: starts.iter().map(|_| OnceLock::new()).collect(),
         }
     }
 

@@ -245,7 +245,7 @@ impl Wedges {
     fn put(&self, key: Box<[u32]>, petal: Option<Petal>) {
         let size = |key_len: usize, petal: &Option<Petal>| {
             let tour = match petal {
-                Some(Petal::Greedy(tour) | Petal::Tour(tour)) => tour.len(),
+                Some(Petal::Greedy(tour) | Petal::Tour(tour)) => tour.capacity(),
                 None => 0,
             };
             WEDGE_ENTRY_BYTES + 4 * (key_len + tour)
@@ -361,7 +361,7 @@ fn by_bearing(table: &MoveTable, home: u32, cells: &[u32]) -> Vec<u32> {
     keyed.into_iter().map(|k| k.2).collect()
 }
 
-/// A greedy tour from `home` over `wedge` (cells in bearing order): over the wedge's first
+/// A greedy tour from `home` over `wedge` (cells in petal order): over the wedge's first
 /// half, then on over its second half; not yet home. `target` is all false on entry and
 /// exit. `None` when a stop request cut it short.
 fn greedy_petal(

@@ -257,7 +257,7 @@ fn the_limits_name_the_field_and_the_flag() {
     let sorties = r#"{"map": {"rows": ["........", "........"]}, "uavs": 2, "planner": "greedy", "sortie_epochs": 20}"#;
     assert_eq!(
         crate::wire::memory_estimate(&check(sorties).unwrap()),
-        small_estimate + 16 * MIB
+        small_estimate + 24 * MIB + 4 * 32
     );
     let limits = Limits {
         max_job_memory: 64 * MIB,
