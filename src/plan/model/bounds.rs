@@ -232,7 +232,7 @@ impl Bounds {
 /// (`Sorties::fit`).
 fn sortie_bound(per_start: &[Vec<u32>], endurance: impl Fn(usize) -> u32, swap: u32) -> u64 {
     let sorties = Sorties::new(per_start, endurance, swap);
-    if sorties.n_new == 0 {
+    if sorties.new_cells.is_empty() {
         return 0;
     }
     let pooled = smallest(|epochs| sorties.pooled(epochs));
@@ -269,7 +269,6 @@ fn sortie_bound(per_start: &[Vec<u32>], endurance: impl Fn(usize) -> u32, swap: 
 struct Sorties {
     /// The dense cells that are no UAV's start (a start is visited at epoch 0).
     new_cells: Vec<usize>,
-    n_new: u64,
     /// Per UAV: its endurance, `near[r]` (its cells at 1 to `r - 1` moves, for every `r`
     /// with `2r - 1 <= E`: beyond, a sortie reaches no cell at `r` moves and back, and a
     /// larger `r` only loosens the bound) and its reach (its cells within `E / 2` moves).
@@ -313,7 +312,6 @@ impl Sorties {
             })
             .collect();
         Sorties {
-            n_new: new_cells.len() as u64,
             new_cells,
             uavs,
             swap: u64::from(swap),
@@ -352,7 +350,7 @@ impl Sorties {
             }
             best
         };
-        (0..self.uavs.len()).map(capacity).sum::<u64>() >= self.n_new
+        (0..self.uavs.len()).map(capacity).sum::<u64>() >= self.new_cells.len() as u64
     }
 
     /// Whether every new cell can go to a UAV that reaches it (within `E / 2` moves) with
@@ -388,7 +386,7 @@ impl Sorties {
                 flow.edge(node, onward, self.far(uav, epochs, r));
             }
         }
-        flow.max_flow(0, 1) >= self.n_new
+        flow.max_flow(0, 1) >= self.new_cells.len() as u64
     }
 }
 

@@ -777,9 +777,7 @@ impl Planning<'_> {
     /// when a stop request cut it short.
     fn petal_epochs(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> Option<u64> {
         let limits = self.options.sorties()?;
-        let territory: Vec<u32> = (0..labels.len() as u32)
-            .filter(|&cell| labels[cell as usize] == uav as u32)
-            .collect();
+        let territory = territory(labels, uav);
         let period = u64::from(self.periods[uav]);
         let max_moves = u64::from(limits.endurance(uav)).saturating_sub(1) / period + 1;
         let route = self.petal_route(uav, &territory, max_moves, search)?;
@@ -835,13 +833,7 @@ impl Planning<'_> {
     ) -> Option<Candidate> {
         let limits = self.options.sorties()?;
         let n_uavs = self.starts.len();
-        let territories: Vec<Vec<u32>> = (0..n_uavs)
-            .map(|uav| {
-                (0..labels.len() as u32)
-                    .filter(|&cell| labels[cell as usize] == uav as u32)
-                    .collect()
-            })
-            .collect();
+        let territories: Vec<Vec<u32>> = (0..n_uavs).map(|uav| territory(labels, uav)).collect();
         let mut best: Option<Candidate> = None;
         for &margin in &SORTIE_MARGINS {
             let mut routes = Vec::with_capacity(n_uavs);
@@ -1034,6 +1026,13 @@ impl Planning<'_> {
         }
         moves
     }
+}
+
+/// UAV `uav`'s dense cells under `labels`, in cell order.
+fn territory(labels: &[u32], uav: usize) -> Vec<u32> {
+    (0..labels.len() as u32)
+        .filter(|&cell| labels[cell as usize] == uav as u32)
+        .collect()
 }
 
 #[cfg(test)]

@@ -10,9 +10,9 @@
 //! from home, or of the branches of the shortest paths from home (`tree_ranks`, which
 //! follow the obstacles), cut into wedges, each a closed tour from home that fits one
 //! sortie, flown out along one side of its wedge and back along the other, so that the
-//! flights out and home cover new cells instead of crossing covered ones. The same wedges come up again and
-//! again (in every balancing round and restart that leaves a UAV the same cells), so a
-//! plan weighs each once (`Wedges`). No I/O here.
+//! flights out and home cover new cells instead of crossing covered ones. The same wedges
+//! come up again and again (in every balancing round and restart that leaves a UAV the same
+//! cells), so a plan weighs each once (`Wedges`). No I/O here.
 
 use std::collections::HashMap;
 use std::sync::Mutex;
@@ -83,9 +83,9 @@ pub(super) fn petal_cost(route: &[u32], period: u32, swap: u32) -> u64 {
 
 /// A territory flown as petals: `order` (its dense cells, home excepted, as
 /// [`PetalOrder::arrange`] lays them out) cut into wedges of consecutive cells, each the
-/// largest whose closed tour from home takes at most `max_moves` moves. The route is every tour in turn,
-/// each ending on home and followed by [`LAND`]. `None` when a stop request cut it short or
-/// some cell lies too far for a sortie of `max_moves` moves.
+/// largest whose closed tour from home takes at most `max_moves` moves. The route is every
+/// tour in turn, each ending on home and followed by [`LAND`]. `None` when a stop request
+/// cut it short or some cell lies too far for a sortie of `max_moves` moves.
 pub(super) fn petal_route(
     table: &MoveTable,
     home: u32,
@@ -289,7 +289,7 @@ impl PetalOrder<'_> {
 /// (`home_moves` its moves to every cell; a cell's parent is its first neighbour one move
 /// nearer home, and a cell's children go by bearing from home): cells of one branch have
 /// consecutive ranks, so a run of ranks is a stretch of cells near one another by their
-/// paths from home. Cells `home` does not reach rank last.
+/// paths from home. Cells `home` does not reach keep the rank `u32::MAX`.
 pub(super) fn tree_ranks(table: &MoveTable, home: u32, home_moves: &[u32]) -> Vec<u32> {
     let n = table.n_free();
     let by_angle = by_bearing(table, home, &(0..n as u32).collect::<Vec<u32>>());
