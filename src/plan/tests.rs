@@ -427,9 +427,9 @@ fn reaching_the_lower_bound_stops_early() {
 }
 
 /// With default settings (but 150 generations, to keep the test quick) and a fixed seed the
-/// GA covers every map the paper's rules allow
-/// and lands within one epoch of the proven optimum (map 5 with 3 UAVs excepted: see
-/// docs/results.md; there it must still cover the map).
+/// GA covers every map the paper's rules allow and lands within one epoch of the proven
+/// optimum; on map 5 with 3 UAVs at the optimum itself, which only the memetic step's
+/// responses reach (its single-gene changes end 2 epochs above it).
 #[test]
 fn default_settings_reach_the_paper_rule_optima() {
     for map in BUILTIN {
@@ -446,7 +446,7 @@ fn default_settings_reach_the_paper_rule_optima() {
             let plan = run(&mission, &config);
             assert!(plan.covered, "{} k={n_uavs} not covered", map.name);
             let slack = if (map.name, n_uavs) == ("map5", 3) {
-                2
+                0
             } else {
                 1
             };

@@ -23,7 +23,12 @@
 //!   generation's worth of work, so on large fields the step costs no more than the
 //!   generation it follows and the work stays within a constant of what `--max-evaluations`
 //!   counts), or `POLISH_WORK` genes' worth of simulations where that is more (small maps,
-//!   where the climb is cheap and finds much of the plan's quality).
+//!   where the climb is cheap and finds much of the plan's quality). Under the paper's
+//!   rules, once no single move helps, the step searches whole walks of one UAV and then of
+//!   two anew against the others' flights (`respond`), within node budgets;
+//! - restart descent (paper's rules, with the memetic step): at each restart the fresh
+//!   population's best is polished too, so that every restart is a descent of its own and
+//!   not only fodder for the elites' offspring;
 //!
 //! Randomness: every child of generation `g` at index `i` draws from its own ChaCha8 stream
 //! `(seed, g, i)`, so the run is the same on any number of threads. The only shared state
@@ -37,6 +42,7 @@
 //! complete generation and the best so far is kept.
 
 mod config;
+mod respond;
 pub(crate) mod sim;
 
 pub use config::{ConfigError, GaConfig, GaParameters, MAX_GENERATIONS, MAX_POPULATION};
@@ -96,6 +102,8 @@ pub(crate) struct Engine {
     last_restart: u32,
     /// A stop request cut the initial population, a generation or a memetic step short.
     stopped: bool,
+    /// Search nodes the memetic step's responses may still expand in this run.
+    response_nodes: u64,
 }
 
 /// Genomes' worth of genes a memetic step may always simulate, on maps small enough that
@@ -171,6 +179,7 @@ impl Engine {
             best_generation: 0,
             last_restart: 0,
             stopped: false,
+            response_nodes: respond::RUN_NODES,
         };
         let population: Vec<Option<Individual>> = (0..engine.config.population)
             .into_par_iter()
@@ -292,6 +301,17 @@ impl Engine {
         next.extend(children.into_iter().flatten());
         self.population = next;
         self.generation = next_generation;
+        if restart && self.config.local_search && self.sim.rules() == Rules::Paper {
+            // A descent of its own from the fresh population's best, which the elites'
+            // offspring would otherwise crowd out before it is ever polished.
+            let fresh = (self.config.elites..self.population.len())
+                .min_by_key(|&idx| (self.population[idx].key(), idx));
+            if let Some(idx) = fresh {
+                let mut individual = self.population[idx].clone();
+                self.evaluations += self.polish(&mut individual, stop);
+                self.population[idx] = individual;
+            }
+        }
         self.after_generation(stop);
     }
 
@@ -439,8 +459,7 @@ impl Engine {
     /// improvement found. Returns the simulations it ran.
     fn polish(&mut self, individual: &mut Individual, stop: Stop<'_>) -> u64 {
         let budget = self.polish_budget();
-        let table = self.sim.table();
-        let n_free = table.n_free();
+        let n_free = self.sim.table().n_free();
         let mut scratch = Scratch::default();
         let mut read = Vec::new();
         let mut candidate = individual.genes.clone();
@@ -456,7 +475,7 @@ impl Engine {
             for &gene in &read {
                 let gene = gene as usize;
                 let original = individual.genes[gene];
-                for alternative in 0..table.n_moves(gene % n_free) {
+                for alternative in 0..self.sim.table().n_moves(gene % n_free) {
                     if alternative == original {
                         continue;
                     }
@@ -486,11 +505,79 @@ impl Engine {
                     }
                 }
             }
+            // No single move helps: search the walks of one UAV, then of two, anew.
+            if self.respond(individual, stop, &mut scratch, &mut evaluations, budget) {
+                continue 'climb;
+            }
+            stopped |= stop.requested();
             break;
         }
         individual.polished = true;
         self.stopped |= stopped;
         evaluations
+    }
+
+    /// The memetic step's responses (see `respond`), under the paper's rules on fields
+    /// with distance rows: for each UAV, then for each ordered pair of UAVs, a search for
+    /// new walks that cover the map one epoch sooner (or at all) with every other UAV's
+    /// flight unchanged. The first response whose genome simulates to a better key
+    /// replaces the individual's genes. Each search spends at most
+    /// [`respond::RESPONSE_NODES`] nodes and the run at most [`respond::RUN_NODES`]; the
+    /// nodes count as evaluations (one per `n_free`) toward the step's `budget`. Returns
+    /// whether the individual improved; a stop request ends the responses at once.
+    fn respond(
+        &mut self,
+        individual: &mut Individual,
+        stop: Stop<'_>,
+        scratch: &mut Scratch,
+        evaluations: &mut u64,
+        budget: u64,
+    ) -> bool {
+        if self.sim.rules() != Rules::Paper
+            || individual.fitness <= self.bounds.lower
+            || !self.sim.table().has_rows()
+        {
+            return false;
+        }
+        let max_epochs = self.sim.max_epochs();
+        let target = if individual.fitness > max_epochs {
+            max_epochs
+        } else {
+            individual.fitness - 1
+        };
+        let n_uavs = self.sim.n_uavs();
+        let n_free = self.sim.table().n_free().max(1) as u64;
+        let singles = (0..n_uavs).map(|uav| (uav, uav));
+        let pairs =
+            (0..n_uavs).flat_map(|a| (0..n_uavs).filter(move |&b| b != a).map(move |b| (a, b)));
+        for (first, second) in singles.chain(pairs) {
+            if *evaluations >= budget || self.response_nodes == 0 || stop.requested() {
+                return false;
+            }
+            let allowed = respond::RESPONSE_NODES.min(self.response_nodes);
+            let nodes = std::cell::Cell::new(allowed);
+            let genes = &individual.genes;
+            let response = if first == second {
+                respond::respond(&self.sim, genes, first, target, &nodes)
+            } else {
+                respond::respond_pair(&self.sim, genes, first, second, target, &nodes)
+            };
+            let spent = allowed - nodes.get();
+            self.response_nodes -= spent;
+            *evaluations += 1 + spent / n_free;
+            let Some(mut genes) = response else {
+                continue;
+            };
+            let (fitness, latency) = self.evaluate(&mut genes, None, scratch);
+            *evaluations += 1;
+            if (fitness, latency) < individual.key() {
+                individual.fitness = fitness;
+                individual.latency = latency;
+                individual.genes = genes;
+                return true;
+            }
+        }
+        false
     }
 
     /// Runs generations until the lower bound, the generation limit or a stop request,

@@ -185,6 +185,19 @@ impl Simulator {
         }
     }
 
+    /// The same mission flown by UAVs starting on `starts` (dense cells) instead.
+    pub(crate) fn with_starts(&self, starts: Vec<u32>) -> Simulator {
+        Simulator {
+            starts,
+            ..self.clone()
+        }
+    }
+
+    /// The dense start cell of `uav`.
+    pub(crate) fn start(&self, uav: usize) -> u32 {
+        self.starts[uav]
+    }
+
     pub(crate) fn rules(&self) -> Rules {
         self.rules
     }

@@ -98,9 +98,14 @@ impl MoveTable {
         self
     }
 
-    /// The moves from `from` to every dense cell ([`ROW_UNREACHABLE`] where it does not
-    /// reach), on fields of up to [`ROW_CELLS`] free cells; searched on the first call.
-    fn row(&self, from: u32) -> Option<&[u16]> {
+    /// Whether the table keeps distance rows (fields of up to [`ROW_CELLS`] free cells).
+    pub(crate) fn has_rows(&self) -> bool {
+        !self.rows.0.is_empty()
+    }
+
+    /// The moves from `from` to every dense cell (`u16::MAX` where it does not reach), on
+    /// fields of up to [`ROW_CELLS`] free cells; searched on the first call.
+    pub(crate) fn row(&self, from: u32) -> Option<&[u16]> {
         let row = self.rows.0.get(from as usize)?.get_or_init(|| {
             let mut dist = Vec::new();
             distances_into(self, &[from], &mut dist, &mut Vec::new());
