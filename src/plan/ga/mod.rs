@@ -38,8 +38,10 @@
 //! engine knows missions, movement maps and bounds (`model`), never territories or routes.
 //! `step` makes one generation; only `run` reports progress. The stop request ([`Stop`]) is
 //! checked before every simulation of the initial population, of a generation and of the
-//! memetic step; a generation cut short is dropped whole, so the population is always a
-//! complete generation and the best so far is kept.
+//! memetic step's climb, and before each of its responses (one response is at most
+//! `RESPONSE_NODES` nodes, milliseconds on the fields it runs on); a generation cut short
+//! is dropped whole, so the population is always a complete generation and the best so far
+//! is kept.
 
 mod config;
 mod respond;
@@ -509,7 +511,6 @@ impl Engine {
             if self.respond(individual, stop, &mut scratch, &mut evaluations, budget) {
                 continue 'climb;
             }
-            stopped |= stop.requested();
             break;
         }
         individual.polished = true;
@@ -517,14 +518,15 @@ impl Engine {
         evaluations
     }
 
-    /// The memetic step's responses (see `respond`), under the paper's rules on fields
-    /// with distance rows: for each UAV, then for each ordered pair of UAVs, a search for
-    /// new walks that cover the map one epoch sooner (or at all) with every other UAV's
-    /// flight unchanged. The first response whose genome simulates to a better key
-    /// replaces the individual's genes. Each search spends at most
+    /// The memetic step's responses (see `respond`), under the paper's rules on fields of
+    /// up to [`respond::RESPONSE_CELLS`] free cells: for each UAV, then for each ordered
+    /// pair of UAVs, a search for new walks that cover the map one epoch sooner (or at all)
+    /// with every other UAV's flight unchanged. The first response whose genome simulates
+    /// to a better key replaces the individual's genes. Each search spends at most
     /// [`respond::RESPONSE_NODES`] nodes and the run at most [`respond::RUN_NODES`]; the
     /// nodes count as evaluations (one per `n_free`) toward the step's `budget`. Returns
-    /// whether the individual improved; a stop request ends the responses at once.
+    /// whether the individual improved; a stop request, checked before each search, ends
+    /// the responses and marks the engine stopped.
     fn respond(
         &mut self,
         individual: &mut Individual,
@@ -535,7 +537,7 @@ impl Engine {
     ) -> bool {
         if self.sim.rules() != Rules::Paper
             || individual.fitness <= self.bounds.lower
-            || !self.sim.table().has_rows()
+            || self.sim.table().n_free() > respond::RESPONSE_CELLS
         {
             return false;
         }
@@ -551,7 +553,11 @@ impl Engine {
         let pairs =
             (0..n_uavs).flat_map(|a| (0..n_uavs).filter(move |&b| b != a).map(move |b| (a, b)));
         for (first, second) in singles.chain(pairs) {
-            if *evaluations >= budget || self.response_nodes == 0 || stop.requested() {
+            if stop.requested() {
+                self.stopped = true;
+                return false;
+            }
+            if *evaluations >= budget || self.response_nodes == 0 {
                 return false;
             }
             let allowed = respond::RESPONSE_NODES.min(self.response_nodes);

@@ -23,14 +23,29 @@ use std::cell::Cell;
 use super::sim::{Recorder, Scratch, Simulator};
 use crate::plan::model::MoveTable;
 
+/// The most free cells on which responses run. A node costs work that grows with the field
+/// (its checks scan the cells still to visit and the other UAVs' flights up to the target):
+/// about 0.13 us on 12 x 12 and 1.2 us on 20 x 20. At 144 cells the run's budget is then a
+/// few seconds at most; the paper's maps have up to 81.
+pub(crate) const RESPONSE_CELLS: usize = 144;
+
 /// Search nodes one response may expand: 128 Ki. On map 5 with 3 UAVs, 32 Ki to 4 Mi
 /// were tried (docs/results.md): below 128 Ki too few pairs are answered, above it the
-/// run's budget goes to a few long searches from one plan instead of many plans.
+/// run's budget goes to a few long searches from one plan instead of descents from many.
 pub(crate) const RESPONSE_NODES: u64 = 1 << 17;
 
 /// Search nodes all the responses of one GA run may expand: 16 Mi, about a second of work
-/// on one thread, as much as the GA's own 500 generations on the paper maps.
+/// on one thread on the paper's maps, as much as the GA's own 500 generations there.
 pub(crate) const RUN_NODES: u64 = 1 << 24;
+
+/// Moves from a distance row, with its unreachable mark as farther than any target.
+fn row_moves(row_entry: u16) -> u32 {
+    if row_entry == u16::MAX {
+        u32::MAX
+    } else {
+        u32::from(row_entry)
+    }
+}
 
 /// The flights of the UAVs that do not respond, epoch by epoch up to the target.
 #[derive(Clone)]
@@ -214,7 +229,7 @@ impl Walks<'_> {
                         .all(|(slot, (needed, dist))| {
                             seen[slot]
                                 || *needed == cell
-                                || u32::from(dist[cell as usize]) <= epochs_left
+                                || row_moves(dist[cell as usize]) <= epochs_left
                         });
                     if reachable {
                         next = Some(cell);
@@ -294,22 +309,17 @@ impl Moves {
     }
 }
 
-/// The cells `flights` leave unvisited by `target` (less `home`), each with its distances.
-/// The table keeps distance rows (the caller's check).
+/// The cells `flights` leave unvisited by `target` (less `home`), each with its distances;
+/// `None` on a field without distance rows.
 fn needed_cells<'t>(
     table: &'t MoveTable,
     flights: &Flights,
     home: u32,
     target: u32,
-) -> Vec<(u32, &'t [u16])> {
+) -> Option<Vec<(u32, &'t [u16])>> {
     (0..table.n_free() as u32)
         .filter(|&cell| cell != home && flights.first[cell as usize] > target)
-        .map(|cell| {
-            (
-                cell,
-                table.row(cell).expect("responses run on fields with rows"),
-            )
-        })
+        .map(|cell| Some((cell, table.row(cell)?)))
         .collect()
 }
 
@@ -325,11 +335,14 @@ fn within_reach(table: &MoveTable, needed: &[(u32, &[u16])], home: u32, target: 
     needed.len() <= target as usize
         && dead_ends <= 1
         && needed.iter().enumerate().all(|(i, (_, to_x))| {
-            let from_home = u32::from(to_x[home as usize]);
+            let from_home = row_moves(to_x[home as usize]);
             from_home <= target
                 && needed[i + 1..].iter().all(|(y, to_y)| {
-                    let apart = u32::from(to_x[*y as usize]);
-                    from_home.min(u32::from(to_y[home as usize])) + apart <= target
+                    let apart = row_moves(to_x[*y as usize]);
+                    from_home
+                        .min(row_moves(to_y[home as usize]))
+                        .saturating_add(apart)
+                        <= target
                 })
         })
 }
@@ -346,7 +359,7 @@ pub(crate) fn respond(
 ) -> Option<Vec<u8>> {
     let flights = Flights::without(sim, genes, &[uav], target);
     let home = sim.start(uav);
-    let needed = needed_cells(sim.table(), &flights, home, target);
+    let needed = needed_cells(sim.table(), &flights, home, target)?;
     if needed.is_empty() || !within_reach(sim.table(), &needed, home, target) {
         return None;
     }
@@ -381,8 +394,12 @@ pub(crate) fn respond_pair(
     let flights = Flights::without(sim, genes, &[first, second], target);
     // The cells left to the pair that `second` cannot reach in time are `first`'s to visit.
     let second_home = sim.start(second);
-    let mut needed = needed_cells(table, &flights, sim.start(first), target);
-    needed.retain(|(_, dist)| u32::from(dist[second_home as usize]) > target);
+    let mut needed = needed_cells(table, &flights, sim.start(first), target)?;
+    if needed.iter().all(|(cell, _)| *cell == second_home) {
+        // The others visit every cell in time: nothing is left for the pair to answer.
+        return None;
+    }
+    needed.retain(|(_, dist)| row_moves(dist[second_home as usize]) > target);
     if !within_reach(table, &needed, sim.start(first), target) {
         return None;
     }
@@ -401,7 +418,9 @@ pub(crate) fn respond_pair(
         }
         let with_first = flights.with(first, walk, target);
         let home = sim.start(second);
-        let needed = needed_cells(table, &with_first, home, target);
+        let Some(needed) = needed_cells(table, &with_first, home, target) else {
+            return false;
+        };
         if needed.is_empty() || !within_reach(table, &needed, home, target) {
             return false;
         }

@@ -98,11 +98,6 @@ impl MoveTable {
         self
     }
 
-    /// Whether the table keeps distance rows (fields of up to [`ROW_CELLS`] free cells).
-    pub(crate) fn has_rows(&self) -> bool {
-        !self.rows.0.is_empty()
-    }
-
     /// The moves from `from` to every dense cell (`u16::MAX` where it does not reach), on
     /// fields of up to [`ROW_CELLS`] free cells; searched on the first call.
     pub(crate) fn row(&self, from: u32) -> Option<&[u16]> {
