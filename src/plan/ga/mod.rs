@@ -519,7 +519,8 @@ impl Engine {
     }
 
     /// The memetic step's responses (see `respond`), under the paper's rules on fields of
-    /// up to [`respond::RESPONSE_CELLS`] free cells: for each UAV, then for each ordered
+    /// up to [`respond::RESPONSE_CELLS`] free cells, with targets whose epochs times UAVs
+    /// are at most [`respond::RESPONSE_SPAN`]: for each UAV, then for each ordered
     /// pair of UAVs, a search for new walks that cover the map one epoch sooner (or at all)
     /// with every other UAV's flight unchanged. The first response whose genome simulates
     /// to a better key replaces the individual's genes. Each search spends at most
@@ -542,12 +543,20 @@ impl Engine {
             return false;
         }
         let max_epochs = self.sim.max_epochs();
+        let n_uavs = self.sim.n_uavs();
+        // Every epoch of a flight moves some UAV and none moves more than `n_free` times, so
+        // no plan covers the map later than this: a larger target (a high `max_epochs`)
+        // would only cost the searches memory and time.
+        let horizon = u32::try_from(n_uavs * self.sim.table().n_free()).unwrap_or(u32::MAX);
         let target = if individual.fitness > max_epochs {
-            max_epochs
+            max_epochs.min(horizon)
         } else {
             individual.fitness - 1
         };
-        let n_uavs = self.sim.n_uavs();
+        // A search's checks scan the other UAVs' cells over every epoch up to the target.
+        if (target as usize + 1) * n_uavs > respond::RESPONSE_SPAN {
+            return false;
+        }
         let n_free = self.sim.table().n_free().max(1) as u64;
         let singles = (0..n_uavs).map(|uav| (uav, uav));
         let pairs =

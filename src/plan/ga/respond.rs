@@ -29,6 +29,11 @@ use crate::plan::model::MoveTable;
 /// few seconds at most; the paper's maps have up to 81.
 pub(crate) const RESPONSE_CELLS: usize = 144;
 
+/// The most (target epochs + 1) x UAVs a response takes on: the others' flights it keeps,
+/// and the cost of its stop check, grow with it. The paper's maps under the default epoch
+/// limit (twice the count bound) stay below 500.
+pub(crate) const RESPONSE_SPAN: usize = 4096;
+
 /// Search nodes one response may expand: 128 Ki. On map 5 with 3 UAVs, 32 Ki to 4 Mi
 /// were tried (docs/results.md): below 128 Ki too few pairs are answered, above it the
 /// run's budget goes to a few long searches from one plan instead of descents from many.
