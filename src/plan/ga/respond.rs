@@ -53,7 +53,6 @@ fn row_moves(row_entry: u16) -> u32 {
 }
 
 /// The flights of the UAVs that do not respond, epoch by epoch up to the target.
-#[derive(Clone)]
 struct Flights {
     /// The UAVs flown, in UAV order.
     uavs: Vec<usize>,
@@ -129,7 +128,7 @@ impl Flights {
 
     /// These flights and `uav` flying `walk` (one cell per epoch, then staying).
     fn with(&self, uav: usize, walk: &[u32], target: u32) -> Flights {
-        let slot = self.uavs.partition_point(|&other| other < uav);
+        let slot = self.earlier(uav);
         let width = self.uavs.len();
         let mut uavs = self.uavs.clone();
         uavs.insert(slot, uav);
@@ -151,13 +150,18 @@ impl Flights {
         }
     }
 
-    /// Moving `uav` from `here` to `next` in `epoch` leaves these flights as they are and
+    /// How many of the UAVs flown move before `uav` in an epoch (their place in a row).
+    fn earlier(&self, uav: usize) -> usize {
+        self.uavs.partition_point(|&other| other < uav)
+    }
+
+    /// Moving a UAV from `here` to `next` in `epoch` leaves these flights as they are and
     /// is not blocked: no UAV is in `next` when it moves (the earlier UAVs have moved, the
     /// later not yet), no earlier UAV found `here` taken, and no later one finds `next`.
-    fn free_move(&self, uav: usize, here: u32, next: u32, epoch: u32) -> bool {
-        let split = self.uavs.partition_point(|&other| other < uav);
-        let (earlier_after, later_after) = self.at(epoch).split_at(split);
-        let later_before = &self.at(epoch - 1)[split..];
+    /// `earlier` is [`Flights::earlier`] of the moving UAV.
+    fn free_move(&self, earlier: usize, here: u32, next: u32, epoch: u32) -> bool {
+        let (earlier_after, later_after) = self.at(epoch).split_at(earlier);
+        let later_before = &self.at(epoch - 1)[earlier..];
         !earlier_after.contains(&next)
             && !earlier_after.contains(&here)
             && !later_before.contains(&next)
@@ -203,6 +207,7 @@ impl Walks<'_> {
         let mut tried: Vec<u8> = vec![0];
         let mut order = vec![self.moves(home, &own, &slot_of)];
         let mut extended = true;
+        let earlier = self.flights.earlier(self.uav);
         loop {
             let depth = walk.len() - 1;
             let here = walk[depth];
@@ -222,7 +227,7 @@ impl Walks<'_> {
                 while (tried[depth] as usize) < moves.len() {
                     let cell = moves[tried[depth] as usize];
                     tried[depth] += 1;
-                    if !self.flights.free_move(self.uav, here, cell, epoch + 1) {
+                    if !self.flights.free_move(earlier, here, cell, epoch + 1) {
                         continue;
                     }
                     could_go_on = true;
@@ -475,6 +480,7 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    use super::super::sim::NoRecord;
     use super::*;
     use crate::plan::generate::{random_field, spread_starts};
     use crate::plan::model::{Bounds, Mission};
@@ -499,11 +505,7 @@ mod tests {
             let genes: Vec<u8> = (0..sim.genome_len())
                 .map(|gene| rng.random_range(0..sim.table().n_moves(gene % n_free).max(1)))
                 .collect();
-            let before = sim.simulate(
-                &genes,
-                &mut Scratch::default(),
-                &mut super::super::sim::NoRecord,
-            );
+            let before = sim.simulate(&genes, &mut Scratch::default(), &mut NoRecord);
             let target = if before.covered() {
                 before.epochs.saturating_sub(1)
             } else {
@@ -518,11 +520,7 @@ mod tests {
                         respond_pair(&sim, &genes, first, second, target, &budget)
                     };
                     let Some(response) = response else { continue };
-                    let after = sim.simulate(
-                        &response,
-                        &mut Scratch::default(),
-                        &mut super::super::sim::NoRecord,
-                    );
+                    let after = sim.simulate(&response, &mut Scratch::default(), &mut NoRecord);
                     assert!(
                         after.covered() && after.epochs <= target,
                         "seed {seed}: {after:?} for target {target}"
