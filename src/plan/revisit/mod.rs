@@ -18,8 +18,11 @@
 //! deterministically and later ones jittered; rebalances it over rounds; and runs a local
 //! search that moves boundary cells from the UAV with the longest route down to a
 //! neighbouring territory while the longer of the two new routes is shorter than the old
-//! one (the territory-boundary local search of multi-robot coverage planning), with the
-//! cells a route flies over handed to its UAV before and after it. On small maps without
+//! one (the territory-boundary local search of multi-robot coverage planning), kicked out
+//! of its local optima by moving a few cells of the costliest territory at once while its
+//! budget lasts, with the cells a route flies over handed to its UAV before and after it;
+//! the routes that make the makespan are then polished by an iterated local search when
+//! they are short (`route::polish_route`). On small maps without
 //! options, when the restarts did not reach the lower bound, the revisit decoder GA (the
 //! `ga` engine under `Rules::Revisit`) runs too, and the better plan wins.
 //!
@@ -256,6 +259,7 @@ pub(crate) fn plan_revisit(
         periods,
         options,
         max_epochs,
+        target_epochs: u64::from(target_epochs),
         connected,
         stop,
         wedges: Wedges::default(),

@@ -13,7 +13,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::deconflict::{Flight, SortieFlight, Yielding, deconflict};
-use super::route::{first_visits, greedy_route, improve_route, two_opt};
+use super::route::{first_visits, greedy_route, improve_route, polish_route, two_opt};
 use super::sortie::{
     Battery, PetalOrder, Wedges, petal_cost, petal_route, sortie_cost, tree_ranks,
 };
@@ -45,6 +45,13 @@ const TRANSIT_PASSES: usize = 3;
 
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
+
+/// The most cells one kick of the local search moves.
+const KICK_CELLS: usize = 4;
+
+/// Kicks in a row that found no better local optimum, after which the local search ends
+/// (where its budget has not ended it first).
+const KICKS_WITHOUT_GAIN: usize = 20;
 
 /// The power partition's first step (offset change per epoch of cost off the mean, times
 /// the square root of the mean cost) and its shrinking per round.
@@ -200,6 +207,9 @@ pub(super) struct Planning<'m> {
     pub(super) options: &'m PlanOptions,
     /// The epoch limit of deconfliction.
     pub(super) max_epochs: u32,
+    /// The makespan at which the whole search stops (the lower bound, or more under a
+    /// target gap): a restart whose routes are that short neither kicks nor polishes them.
+    pub(super) target_epochs: u64,
     /// Whether the free cells form one connected region.
     pub(super) connected: bool,
     /// The caller's stop request, checked in every loop of a restart.
@@ -260,9 +270,14 @@ impl Planning<'_> {
         {
             route = shorter;
         }
+        let cost = self.route_cost(uav, &route);
+        (route, cost)
+    }
+
+    /// A route's cost in epochs without conflicts (with battery limits, in sorties).
+    fn route_cost(&self, uav: usize, route: &[u32]) -> u64 {
         if let Some(battery) = self.battery(uav) {
-            let cost = sortie_cost(&route, &battery);
-            return (route, cost);
+            return sortie_cost(route, &battery);
         }
         let mut moves = route.len() as u64;
         if self.options.return_to_start() {
@@ -270,7 +285,7 @@ impl Planning<'_> {
             let end = route.last().copied().unwrap_or(self.starts[uav]);
             moves += u64::from(self.distances[uav][end as usize]);
         }
-        (route, moves * u64::from(self.periods[uav]))
+        moves * u64::from(self.periods[uav])
     }
 
     /// Runs restart `restart`: its starting partition (see `Strategy`), rebalanced over
@@ -475,9 +490,13 @@ impl Planning<'_> {
 
     /// A restart's partition refined into a timed plan: the boundary local search (with
     /// `local_search`, within `budget` route evaluations, and one more per UAV where it
-    /// switches to shortened routes; drawing from the ChaCha8 stream `(seed, restart |
-    /// 2^32)`), the routes shortened and timed, and with battery limits the territories
-    /// flown as petals where that is better. `None` when a stop request cut it short.
+    /// switches to shortened routes; at each local optimum a kick moves a few cells of the
+    /// costliest territory to a neighbour and the search goes on, until its budget ends or
+    /// `KICKS_WITHOUT_GAIN` kicks in a row found no better optimum, and the best optimum
+    /// is kept; drawing from the ChaCha8 stream `(seed, restart | 2^32)`), the routes
+    /// shortened, the longest ones polished (`polish_longest`), and timed, and with
+    /// battery limits the territories flown as petals where that is better. `None` when a
+    /// stop request cut it short.
     fn refine(
         &self,
         partition: Partition,
@@ -566,6 +585,11 @@ impl Planning<'_> {
                 let work_cap = work.saturating_add(phase_work);
                 // Moves that failed on greedy costs may succeed on shortened ones.
                 let mut failed = FailedMoves::new(n_uavs);
+                // The phase's best local optimum (by `cost_key`), with the local optima since
+                // it was found; the search kicks out of each (`kick`) until
+                // `KICKS_WITHOUT_GAIN` in a row found nothing better, then takes it back.
+                let mut best: Option<((u64, u64), Partition)> = None;
+                let mut stale = 0;
                 // From the costliest UAV down: a boundary cell moves to a neighbouring
                 // territory when that lowers the larger of the two routes. Moves between
                 // UAVs below the makespan make room for the costliest one next time round.
@@ -620,7 +644,52 @@ impl Planning<'_> {
                             }
                         }
                     }
-                    break;
+                    // A local optimum: kept when it is the best of the phase, then kicked.
+                    let key = cost_key(&costs);
+                    if best.as_ref().is_none_or(|(best, _)| key < *best) {
+                        let partition = Partition {
+                            labels: labels.clone(),
+                            routes: routes.clone(),
+                            costs: costs.clone(),
+                        };
+                        best = Some((key, partition));
+                        stale = 0;
+                    } else {
+                        stale += 1;
+                    }
+                    if stale >= KICKS_WITHOUT_GAIN || key.0 <= self.target_epochs {
+                        break;
+                    }
+                    let from = by_cost[0];
+                    let Some((to, chunk)) = self.kick(&labels, from, &mut rng) else {
+                        break;
+                    };
+                    for &cell in &chunk {
+                        labels[cell as usize] = to;
+                    }
+                    for uav in [from, to as usize] {
+                        let (route, cost) = self.route(&labels, uav, search, shorten);
+                        evaluations += 1;
+                        work += route.len() as u64;
+                        (routes[uav], costs[uav]) = (route, cost);
+                    }
+                    if self.stop.requested() {
+                        return None;
+                    }
+                    failed.moved(from, to);
+                    boundaries[from] = None;
+                    boundaries[to as usize] = None;
+                    for &cell in &chunk {
+                        for &next in self.table.neighbours(cell as usize) {
+                            boundaries[labels[next as usize] as usize] = None;
+                        }
+                    }
+                }
+                if let Some((key, partition)) = best.take()
+                    && key < cost_key(&costs)
+                {
+                    (labels, routes, costs) = (partition.labels, partition.routes, partition.costs);
+                    boundaries = vec![None; n_uavs];
                 }
             }
             evaluations +=
@@ -649,6 +718,7 @@ impl Planning<'_> {
                 *route = shorter;
             }
         }
+        self.polish_longest(&mut final_routes, restart, seed, search);
         let mut candidate = self.timed(&final_routes, evaluations)?;
         // Shorter routes can meet head-on where the longer ones did not; in crowded spaces
         // deconfliction may then fail, so the unshortened routes get their chance.
@@ -1006,6 +1076,79 @@ impl Planning<'_> {
         })
     }
 
+    /// Polishes the longest routes (`polish_route`), longest first, while one is at least as
+    /// long as every route polished before it (only those can shorten the makespan) and
+    /// longer than the search's target. Draws
+    /// from the ChaCha8 stream `(seed, restart | 2^34)`.
+    fn polish_longest(
+        &self,
+        routes: &mut [Vec<u32>],
+        restart: u32,
+        seed: u64,
+        search: &mut SearchBuffers,
+    ) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(u64::from(restart) | 1 << 34);
+        let cost = |uav: usize, route: &[u32]| self.route_cost(uav, route);
+        let mut by_cost: Vec<usize> = (0..routes.len()).collect();
+        by_cost.sort_by_key(|&u| (std::cmp::Reverse(cost(u, &routes[u])), u));
+        let mut longest = 0;
+        for uav in by_cost {
+            let before = cost(uav, &routes[uav]);
+            if before < longest || before <= self.target_epochs || self.stop.requested() {
+                break;
+            }
+            if let Some(shorter) = polish_route(
+                &self.table,
+                self.starts[uav],
+                &routes[uav],
+                self.options.ends_home(),
+                &mut rng,
+                search,
+                self.stop,
+            ) && cost(uav, &shorter) <= before
+            {
+                routes[uav] = shorter;
+            }
+            longest = longest.max(cost(uav, &routes[uav]));
+        }
+    }
+
+    /// A kick out of a local optimum: a few cells of `uav`'s territory, grown from a random
+    /// boundary cell, with the neighbour that gets them.
+    fn kick(&self, labels: &[u32], uav: usize, rng: &mut ChaCha8Rng) -> Option<(u32, Vec<u32>)> {
+        let moves = self.boundary_moves(labels, uav);
+        if moves.is_empty() {
+            return None;
+        }
+        let (cell, to) = moves[rng.random_range(0..moves.len())];
+        let size = rng.random_range(1..=KICK_CELLS);
+        let mut chunk = vec![cell];
+        let mut next = 0;
+        while chunk.len() < size && next < chunk.len() {
+            let mut around: Vec<u32> = self
+                .table
+                .neighbours(chunk[next] as usize)
+                .iter()
+                .copied()
+                .filter(|&c| {
+                    labels[c as usize] == uav as u32
+                        && c != self.starts[uav]
+                        && self.reaches(to as usize, c)
+                        && !chunk.contains(&c)
+                })
+                .collect();
+            around.shuffle(rng);
+            for c in around {
+                if chunk.len() < size {
+                    chunk.push(c);
+                }
+            }
+            next += 1;
+        }
+        Some((to, chunk))
+    }
+
     /// Cells of `uav`'s territory (its start excepted) next to another territory, with the
     /// neighbouring UAV, in cell order.
     fn boundary_moves(&self, labels: &[u32], uav: usize) -> Vec<(u32, u32)> {
@@ -1026,6 +1169,11 @@ impl Planning<'_> {
         }
         moves
     }
+}
+
+/// A plan's route costs as the local search ranks them: the makespan, then the sum.
+fn cost_key(costs: &[u64]) -> (u64, u64) {
+    (costs.iter().copied().max().unwrap_or(0), costs.iter().sum())
 }
 
 /// UAV `uav`'s dense cells under `labels`, in cell order.
@@ -1052,6 +1200,7 @@ mod tests {
             table,
             options,
             max_epochs: 1000,
+            target_epochs: 0,
             connected: true,
             stop: Stop::never(),
             wedges: Wedges::default(),

@@ -4,7 +4,9 @@
 //! Routes are built greedily (nearest uncovered cell first, ties to the cell with the
 //! fewest uncovered neighbours, Warnsdorff's rule) and improved by 2-opt over a distance
 //! matrix on small territories (`two_opt`) and by 2-opt and Or-opt around jumps on any
-//! (`improve_route`).
+//! (`improve_route`); a route of up to [`POLISH_NODES`] cells can be polished further by an
+//! iterated local search over a full distance matrix (`polish_route`), which the planner
+//! spends on the routes that make a plan's makespan.
 //!
 //! For `improve_route`, a coverage route is seen as a tour over the order in which it first
 //! reaches its cells, each leg a shortest path. Almost every leg of a good route is one
@@ -23,7 +25,7 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
+use crate::plan::model::graph::{SearchBuffers, UNREACHABLE, distances};
 use crate::plan::model::{MoveTable, Stop};
 
 const NONE: u32 = u32::MAX;
@@ -583,6 +585,165 @@ fn move_segment(
     tour.refresh(table, lo, hi + 1, d);
 }
 
+/// The most first visits (the start included) a route may have for `polish_route`.
+pub(super) const POLISH_NODES: usize = 64;
+
+/// Kicks of `polish_route`'s iterated local search.
+const POLISH_KICKS: usize = 300;
+
+/// Polishes a short coverage route by an iterated local search over the order of its first
+/// visits, on their full matrix of shortest-path distances: 2-opt and Or-opt (segments of
+/// one to three, either way round) to a local optimum, then kicks (a double bridge, or a
+/// reversal on short routes) from the best order found, each descended again and kept
+/// when no longer. Only routes of up to [`POLISH_NODES`] first visits. Returns the new
+/// route when it is shorter (with the flight back to `start` when `closed`), walking
+/// shortest paths between consecutive first visits; draws its kicks from `rng`.
+pub(super) fn polish_route(
+    table: &MoveTable,
+    start: u32,
+    route: &[u32],
+    closed: bool,
+    rng: &mut ChaCha8Rng,
+    d: &mut SearchBuffers,
+    stop: Stop<'_>,
+) -> Option<Vec<u32>> {
+    let nodes = first_visits(table.n_free(), start, route);
+    let n = nodes.len();
+    if !(4..=POLISH_NODES).contains(&n) {
+        return None;
+    }
+    // Node `n` ends every order: the start again on a closed tour, else a node at no
+    // distance from any, so an open route's last leg costs nothing.
+    let m = n + 1;
+    let mut dist = vec![0u32; m * m];
+    for (i, &cell) in nodes.iter().enumerate() {
+        let row: Vec<u32> = match table.row(cell) {
+            Some(row) => nodes.iter().map(|&c| u32::from(row[c as usize])).collect(),
+            None => {
+                let all = distances(table, &[cell]);
+                nodes.iter().map(|&c| all[c as usize]).collect()
+            }
+        };
+        if row
+            .iter()
+            .any(|&x| x == UNREACHABLE || x == u32::from(u16::MAX))
+        {
+            return None;
+        }
+        for (j, &x) in row.iter().enumerate() {
+            dist[i * m + j] = x;
+        }
+        if closed {
+            dist[i * m + n] = row[0];
+            dist[n * m + i] = row[0];
+        }
+    }
+    let at = |a: usize, b: usize| i64::from(dist[a * m + b]);
+    let length = |order: &[usize]| -> i64 { order.windows(2).map(|w| at(w[0], w[1])).sum() };
+    // The route as it is, with its flight back (the last cell it flies is a node).
+    let last = route
+        .last()
+        .and_then(|cell| nodes.iter().position(|node| node == cell))
+        .unwrap_or(0);
+    let before = route.len() as i64 + if closed { at(last, n) } else { 0 };
+    let descend = |order: &mut Vec<usize>| {
+        loop {
+            let mut improved = false;
+            // 2-opt: reverse order[i + 1..=j].
+            for i in 0..m - 2 {
+                for j in i + 2..m - 1 {
+                    let (a, b, c, e) = (order[i], order[i + 1], order[j], order[j + 1]);
+                    if at(a, c) + at(b, e) < at(a, b) + at(c, e) {
+                        order[i + 1..=j].reverse();
+                        improved = true;
+                    }
+                }
+            }
+            // Or-opt: order[s..=e] moves between order[p] and order[p + 1].
+            for len in 1..=3 {
+                let mut s = 1;
+                while s + len < m {
+                    let e = s + len - 1;
+                    let (prev, first, last, next) =
+                        (order[s - 1], order[s], order[e], order[e + 1]);
+                    let gain = at(prev, first) + at(last, next) - at(prev, next);
+                    let mut applied = false;
+                    for p in 0..m - 1 {
+                        if p + 1 >= s && p <= e {
+                            continue;
+                        }
+                        let (x, y) = (order[p], order[p + 1]);
+                        let forward = at(x, first) + at(last, y);
+                        let backward = at(x, last) + at(first, y);
+                        let cost = forward.min(backward);
+                        if cost < gain + at(x, y) {
+                            let mut segment: Vec<usize> = order.drain(s..=e).collect();
+                            if backward < forward {
+                                segment.reverse();
+                            }
+                            let p = if p > e { p - len } else { p };
+                            order.splice(p + 1..p + 1, segment);
+                            improved = true;
+                            applied = true;
+                            break;
+                        }
+                    }
+                    if !applied {
+                        s += 1;
+                    }
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+    };
+    let mut best: Vec<usize> = (0..m).collect();
+    descend(&mut best);
+    let mut best_length = length(&best);
+    let inner = m - 2;
+    for _ in 0..POLISH_KICKS {
+        if stop.requested() {
+            break;
+        }
+        let mut order = best.clone();
+        if inner >= 8 {
+            let mut cuts = [0usize; 3];
+            for cut in &mut cuts {
+                *cut = rng.random_range(2..=inner);
+            }
+            cuts.sort_unstable();
+            let [a, b, c] = cuts;
+            if a == b || b == c {
+                continue;
+            }
+            // order[1..a] + order[b..c] + order[a..b] + order[c..]
+            let mut kicked = order[..a].to_vec();
+            kicked.extend_from_slice(&order[b..c]);
+            kicked.extend_from_slice(&order[a..b]);
+            kicked.extend_from_slice(&order[c..]);
+            order = kicked;
+        } else {
+            let i = rng.random_range(1..=inner);
+            let j = rng.random_range(1..=inner);
+            order[i.min(j)..=i.max(j)].reverse();
+        }
+        descend(&mut order);
+        let l = length(&order);
+        if l <= best_length {
+            (best, best_length) = (order, l);
+        }
+    }
+    if best_length >= before {
+        return None;
+    }
+    let mut walk = Vec::with_capacity(route.len());
+    for w in best[..n].windows(2) {
+        d.path_into(table, nodes[w[0]], nodes[w[1]], &mut walk);
+    }
+    Some(walk)
+}
+
 #[cfg(test)]
 mod tests {
     use rand::SeedableRng;
@@ -727,5 +888,107 @@ mod tests {
         }
         // Most routes tried get shorter, so the comparison covers many reversals.
         assert!(improved >= 24, "only {improved} of 48 routes improved");
+    }
+    /// The shortest order of `nodes` from `nodes[0]` (every other node once, with the
+    /// flight back when `closed`), by dynamic programming over subsets.
+    fn held_karp(table: &MoveTable, nodes: &[u32], closed: bool) -> u64 {
+        let n = nodes.len();
+        let rows: Vec<Vec<u32>> = nodes
+            .iter()
+            .map(|&from| crate::plan::model::graph::distances(table, &[from]))
+            .collect();
+        let d = |a: usize, b: usize| u64::from(rows[a][nodes[b] as usize]);
+        let full = 1usize << (n - 1);
+        // `best[set * n + last]`: the shortest walk from the start through `set`, ending
+        // at `last`.
+        let mut best = vec![u64::MAX; full * n];
+        for last in 1..n {
+            best[(1 << (last - 1)) * n + last] = d(0, last);
+        }
+        for set in 1..full {
+            for last in 1..n {
+                let here = best[set * n + last];
+                if here == u64::MAX {
+                    continue;
+                }
+                for next in (1..n).filter(|next| set & 1 << (next - 1) == 0) {
+                    let to = (set | 1 << (next - 1)) * n + next;
+                    best[to] = best[to].min(here + d(last, next));
+                }
+            }
+        }
+        (1..n)
+            .map(|last| best[(full - 1) * n + last] + if closed { d(last, 0) } else { 0 })
+            .min()
+            .unwrap()
+    }
+
+    #[test]
+    fn polished_routes_are_shortest_covering_walks_on_small_territories() {
+        let mut search = SearchBuffers::default();
+        let mut polished = 0;
+        for seed in 0..24u64 {
+            let grid = crate::plan::generate::random_field(6, 7, 0.15, seed);
+            let table = MoveTable::new(&grid);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let start = rng.random_range(0..table.n_free() as u32);
+            // A route through a few random cells in a random order.
+            let reach = crate::plan::model::graph::distances(&table, &[start]);
+            let mut cells: Vec<u32> = (0..table.n_free() as u32)
+                .filter(|&c| c != start && reach[c as usize] != UNREACHABLE)
+                .collect();
+            if cells.len() < 8 {
+                continue;
+            }
+            cells.shuffle(&mut rng);
+            let mut route = Vec::new();
+            let mut here = start;
+            for &cell in &cells[..4 + seed as usize % 4] {
+                search.path_into(&table, here, cell, &mut route);
+                here = cell;
+            }
+            let nodes = first_visits(table.n_free(), start, &route);
+            if nodes.len() > 14 {
+                continue;
+            }
+            for closed in [false, true] {
+                let back = |r: &[u32], d: &mut SearchBuffers| {
+                    if closed {
+                        d.within(&table, *r.last().unwrap(), start, u32::MAX)
+                            .unwrap() as u64
+                    } else {
+                        0
+                    }
+                };
+                let optimum = held_karp(&table, &nodes, closed);
+                let mut kicks = ChaCha8Rng::seed_from_u64(seed);
+                let length = match polish_route(
+                    &table,
+                    start,
+                    &route,
+                    closed,
+                    &mut kicks,
+                    &mut search,
+                    Stop::never(),
+                ) {
+                    Some(walk) => {
+                        let mut here = start;
+                        for &cell in &walk {
+                            assert!(table.adjacent(here, cell), "{here} -> {cell} is no move");
+                            here = cell;
+                        }
+                        let covered = first_visits(table.n_free(), start, &walk);
+                        assert!(nodes.iter().all(|node| covered.contains(node)));
+                        let length = walk.len() as u64 + back(&walk, &mut search);
+                        assert!(length < route.len() as u64 + back(&route, &mut search));
+                        polished += 1;
+                        length
+                    }
+                    None => route.len() as u64 + back(&route, &mut search),
+                };
+                assert_eq!(length, optimum, "seed {seed}, closed {closed}");
+            }
+        }
+        assert!(polished >= 10, "only {polished} routes were polished");
     }
 }
