@@ -465,6 +465,37 @@ fn default_settings_reach_the_paper_rule_optima() {
     }
 }
 
+/// With default settings and a fixed seed the revisit planner reaches the proven revisit
+/// optimum on every paper map with 1 to 4 UAVs; on map 5 with 2 UAVs only since its local
+/// search kicks out of its optima and polishes the longest routes (before, 29 in 18% of
+/// runs and 30 in the rest).
+#[test]
+fn default_settings_reach_the_revisit_optima() {
+    for map in BUILTIN {
+        for n_uavs in 1..=4 {
+            let mission = Mission::new(map.grid().unwrap(), n_uavs, &[]).unwrap();
+            let settings = settings(
+                &mission,
+                Planner::Revisit,
+                (false, Vec::new()),
+                GaParameters {
+                    seed: 1,
+                    ..GaParameters::default()
+                },
+                RevisitParameters::default(),
+            );
+            let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
+            check_plan(&mission, &plan).unwrap();
+            assert_eq!(
+                plan.epochs,
+                map.revisit_optimum[n_uavs - 1],
+                "{} k={n_uavs}",
+                map.name
+            );
+        }
+    }
+}
+
 #[test]
 fn a_plan_never_undercuts_a_binding_reach_bound() {
     // The room of `bounds::tests::reach_binds_when_a_lone_uav_owns_a_room`: UAV 0 alone in

@@ -47,11 +47,11 @@ const TRANSIT_PASSES: usize = 3;
 const BALANCE_ROUNDS: usize = 40;
 
 /// The most cells one kick of the local search moves.
-const KICK_CELLS: usize = 4;
+pub(super) const KICK_CELLS: usize = 4;
 
 /// Kicks in a row that found no better local optimum, after which the local search ends
 /// (where its budget has not ended it first).
-const KICKS_WITHOUT_GAIN: usize = 20;
+pub(super) const KICKS_WITHOUT_GAIN: usize = 20;
 
 /// The power partition's first step (offset change per epoch of cost off the mean, times
 /// the square root of the mean cost) and its shrinking per round.
@@ -494,7 +494,8 @@ impl Planning<'_> {
     /// costliest territory to a neighbour and the search goes on, until its budget ends or
     /// `KICKS_WITHOUT_GAIN` kicks in a row found no better optimum, and the best optimum
     /// is kept; drawing from the ChaCha8 stream `(seed, restart | 2^32)`), the routes
-    /// shortened, the longest ones polished (`polish_longest`), and timed, and with
+    /// shortened, with `local_search` the longest ones polished (`polish_longest`, from the
+    /// stream `(seed, restart | 2^34)`), and timed, and with
     /// battery limits the territories flown as petals where that is better. `None` when a
     /// stop request cut it short.
     fn refine(
@@ -718,7 +719,14 @@ impl Planning<'_> {
                 *route = shorter;
             }
         }
-        self.polish_longest(&mut final_routes, restart, seed, search);
+        if local_search {
+            self.polish_longest(
+                &mut final_routes,
+                seed,
+                u64::from(restart) | 1 << 34,
+                search,
+            );
+        }
         let mut candidate = self.timed(&final_routes, evaluations)?;
         // Shorter routes can meet head-on where the longer ones did not; in crowded spaces
         // deconfliction may then fail, so the unshortened routes get their chance.
@@ -1078,17 +1086,16 @@ impl Planning<'_> {
 
     /// Polishes the longest routes (`polish_route`), longest first, while one is at least as
     /// long as every route polished before it (only those can shorten the makespan) and
-    /// longer than the search's target. Draws
-    /// from the ChaCha8 stream `(seed, restart | 2^34)`.
-    fn polish_longest(
+    /// longer than the search's target. Draws from the ChaCha8 stream `(seed, stream)`.
+    pub(super) fn polish_longest(
         &self,
         routes: &mut [Vec<u32>],
-        restart: u32,
         seed: u64,
+        stream: u64,
         search: &mut SearchBuffers,
     ) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(u64::from(restart) | 1 << 34);
+        rng.set_stream(stream);
         let cost = |uav: usize, route: &[u32]| self.route_cost(uav, route);
         let mut by_cost: Vec<usize> = (0..routes.len()).collect();
         by_cost.sort_by_key(|&u| (std::cmp::Reverse(cost(u, &routes[u])), u));
@@ -1172,7 +1179,7 @@ impl Planning<'_> {
 }
 
 /// A plan's route costs as the local search ranks them: the makespan, then the sum.
-fn cost_key(costs: &[u64]) -> (u64, u64) {
+pub(super) fn cost_key(costs: &[u64]) -> (u64, u64) {
     (costs.iter().copied().max().unwrap_or(0), costs.iter().sum())
 }
 

@@ -28,7 +28,9 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::restart::{Candidate, FailedMoves, Partition, Planning};
+use super::restart::{
+    Candidate, FailedMoves, KICK_CELLS, KICKS_WITHOUT_GAIN, Partition, Planning, cost_key,
+};
 use super::route::{first_visits, improve_route};
 use super::split::split_tour;
 use super::territory::claim;
@@ -813,9 +815,11 @@ impl Planning<'_> {
 
     /// One restart's plan of closed tours (see the module's notes): territories of nodes
     /// grown from the starts' nodes, rebalanced on tour lengths over rounds, improved by the
-    /// boundary local search within `budget` tour evaluations when `local_search`, then
-    /// timed. It draws from the ChaCha8 stream `(seed, restart | 2^33)`; restart 0 grows
-    /// without randomness. `None` when a stop request cut it short.
+    /// boundary local search within `budget` tour evaluations when `local_search` (kicked
+    /// out of its local optima as `restart`'s is) and the longest tours polished
+    /// (`Planning::polish_longest`, from the stream `(seed, restart | 2^35)`), then timed. It
+    /// draws from the ChaCha8 stream `(seed, restart | 2^33)`; restart 0 grows without
+    /// randomness. `None` when a stop request cut it short.
     pub(super) fn closed_tours(
         &self,
         restart: u32,
@@ -932,6 +936,9 @@ impl Planning<'_> {
             let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
             let mut work = 0u64;
             let mut failed = FailedMoves::new(n_uavs);
+            // The best local optimum, and the kicks since (see `restart`'s local search).
+            let mut kept: Option<((u64, u64), Partition)> = None;
+            let mut stale = 0;
             // From the costliest UAV down: a boundary node moves to a neighbouring territory
             // when that lowers the larger of the two tours.
             'improve: while evaluations < budget && work < work_budget {
@@ -979,8 +986,50 @@ impl Planning<'_> {
                         }
                     }
                 }
-                break;
+                // A local optimum: kept when it is the best so far, then kicked.
+                let key = cost_key(&costs);
+                if kept.as_ref().is_none_or(|(best, _)| key < *best) {
+                    let partition = Partition {
+                        labels: labels.clone(),
+                        routes: routes.clone(),
+                        costs: costs.clone(),
+                    };
+                    kept = Some((key, partition));
+                    stale = 0;
+                } else {
+                    stale += 1;
+                }
+                if stale >= KICKS_WITHOUT_GAIN || key.0 <= self.target_epochs {
+                    break;
+                }
+                let from = by_cost[0];
+                let Some((to, chunk)) = kick(&nodes, &labels, from as u32, seeds[from], &mut rng)
+                else {
+                    break;
+                };
+                for &node in &chunk {
+                    labels[node as usize] = to;
+                    for &cell in nodes.cells_of(node) {
+                        cells[cell as usize] = to;
+                    }
+                }
+                for uav in [from, to as usize] {
+                    let (route, cost) = self.tour(&blocks, &cells, uav, &mut search)?;
+                    evaluations += 1;
+                    work += route.len() as u64;
+                    (routes[uav], costs[uav]) = (route, cost);
+                }
+                failed.moved(from, to);
             }
+            // Only the routes are flown from here.
+            if let Some((key, partition)) = kept
+                && key < cost_key(&costs)
+            {
+                routes = partition.routes;
+            }
+        }
+        if local_search {
+            self.polish_longest(&mut routes, seed, u64::from(restart) | 1 << 35, &mut search);
         }
         let mut candidate = self.timed(&routes, evaluations)?;
         if let Some(stretches) = cut {
@@ -991,6 +1040,42 @@ impl Planning<'_> {
         }
         Some(candidate)
     }
+}
+
+/// A kick out of a local optimum of the closed tours' local search: a few nodes of `uav`'s
+/// territory (its seed excepted), grown from a random boundary node, with the neighbour
+/// that gets them.
+fn kick(
+    nodes: &Nodes,
+    labels: &[u32],
+    uav: u32,
+    seed: u32,
+    rng: &mut ChaCha8Rng,
+) -> Option<(u32, Vec<u32>)> {
+    let moves = boundary_moves(nodes, labels, uav, seed);
+    if moves.is_empty() {
+        return None;
+    }
+    let (node, to) = moves[rng.random_range(0..moves.len())];
+    let size = rng.random_range(1..=KICK_CELLS);
+    let mut chunk = vec![node];
+    let mut next = 0;
+    while chunk.len() < size && next < chunk.len() {
+        let mut around: Vec<u32> = nodes
+            .neighbours(chunk[next])
+            .iter()
+            .copied()
+            .filter(|&n| labels[n as usize] == uav && n != seed && !chunk.contains(&n))
+            .collect();
+        around.shuffle(rng);
+        for n in around {
+            if chunk.len() < size {
+                chunk.push(n);
+            }
+        }
+        next += 1;
+    }
+    Some((to, chunk))
 }
 
 /// Nodes of `uav`'s territory (its seed excepted) next to another territory, with the
