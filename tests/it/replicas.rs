@@ -166,12 +166,18 @@ async fn two_replicas_share_the_jobs_and_one_survives_the_other_being_killed() {
     a.kill();
     let killed = std::time::Instant::now();
     // What A finished is in the store now; B's counter moves while it works, so read the
-    // store between two equal readings of it.
+    // store between two equal readings of it. B counts a job just before its row turns
+    // terminal, so a job counted but not yet written would read as one A did not finish:
+    // the store is read twice, a moment apart, and must read the same both times (a row
+    // being written in between changes the second reading).
     let succeeded = r#"gaswarm_jobs_finished_total{status="succeeded"}"#;
+    let stored_succeeded = r#"gaswarm_jobs{status="succeeded"}"#;
     let (b_then, stored_then) = loop {
         let before = metric(&b.app, succeeded).await;
-        let stored = metric(&b.app, r#"gaswarm_jobs{status="succeeded"}"#).await;
-        if metric(&b.app, succeeded).await == before {
+        let stored = metric(&b.app, stored_succeeded).await;
+        tokio::time::sleep(std::time::Duration::from_millis(250)).await;
+        let stored_again = metric(&b.app, stored_succeeded).await;
+        if metric(&b.app, succeeded).await == before && stored_again == stored {
             break (before, stored);
         }
     };

@@ -19,8 +19,9 @@
 //! search that moves boundary cells from the UAV with the longest route down to a
 //! neighbouring territory while the longer of the two new routes is shorter than the old
 //! one (the territory-boundary local search of multi-robot coverage planning), kicked out
-//! of its local optima by moving a few cells of the costliest territory at once while its
-//! budget lasts, with the cells a route flies over handed to its UAV before and after it;
+//! of its local optima by moving a few cells of the costliest territory at once (until its
+//! budget ends, 20 kicks in a row find no better optimum or its routes reach the search's
+//! target), with the cells a route flies over handed to its UAV before and after it;
 //! the routes that make the makespan are then polished by an iterated local search when
 //! they are short (`route::polish_route`). On small maps without
 //! options, when the restarts did not reach the lower bound, the revisit decoder GA (the

@@ -1085,8 +1085,9 @@ impl Planning<'_> {
     }
 
     /// Polishes the longest routes (`polish_route`), longest first, while one is at least as
-    /// long as every route polished before it (only those can shorten the makespan) and
-    /// longer than the search's target. Draws from the ChaCha8 stream `(seed, stream)`.
+    /// long as every route polished before it (a route below that cannot shorten the
+    /// makespan; one tied with it is polished too, so that routes tied at the top can all
+    /// come down) and longer than the search's target. Draws from the ChaCha8 stream `(seed, stream)`.
     pub(super) fn polish_longest(
         &self,
         routes: &mut [Vec<u32>],

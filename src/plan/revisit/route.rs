@@ -617,6 +617,9 @@ pub(super) fn polish_route(
     let m = n + 1;
     let mut dist = vec![0u32; m * m];
     for (i, &cell) in nodes.iter().enumerate() {
+        if stop.requested() {
+            return None;
+        }
         let row: Vec<u32> = match table.row(cell) {
             Some(row) => nodes.iter().map(|&c| u32::from(row[c as usize])).collect(),
             None => {
@@ -717,7 +720,8 @@ pub(super) fn polish_route(
             if a == b || b == c {
                 continue;
             }
-            // order[1..a] + order[b..c] + order[a..b] + order[c..]
+            // order[..a] + order[b..c] + order[a..b] + order[c..]: the start, the first
+            // node after it and the last node before the end stay where they are.
             let mut kicked = order[..a].to_vec();
             kicked.extend_from_slice(&order[b..c]);
             kicked.extend_from_slice(&order[a..b]);
