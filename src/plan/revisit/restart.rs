@@ -47,11 +47,11 @@ const TRANSIT_PASSES: usize = 3;
 const BALANCE_ROUNDS: usize = 40;
 
 /// The most cells one kick of the local search moves.
-pub(super) const KICK_CELLS: usize = 4;
+const KICK_CELLS: usize = 4;
 
 /// Kicks in a row that found no better local optimum, after which the local search ends
 /// (where its budget has not ended it first).
-pub(super) const KICKS_WITHOUT_GAIN: usize = 20;
+const KICKS_WITHOUT_GAIN: usize = 20;
 
 /// The power partition's first step (offset change per epoch of cost off the mean, times
 /// the square root of the mean cost) and its shrinking per round.
@@ -586,11 +586,9 @@ impl Planning<'_> {
                 let work_cap = work.saturating_add(phase_work);
                 // Moves that failed on greedy costs may succeed on shortened ones.
                 let mut failed = FailedMoves::new(n_uavs);
-                // The phase's best local optimum (by `cost_key`), with the local optima since
-                // it was found; the search kicks out of each (`kick`) until
-                // `KICKS_WITHOUT_GAIN` in a row found nothing better, then takes it back.
-                let mut best: Option<((u64, u64), Partition)> = None;
-                let mut stale = 0;
+                // The phase's best local optimum; the search kicks out of each (`kick`) until
+                // `Optima::reached` says it is done, then takes the best back.
+                let mut optima = Optima::default();
                 // From the costliest UAV down: a boundary cell moves to a neighbouring
                 // territory when that lowers the larger of the two routes. Moves between
                 // UAVs below the makespan make room for the costliest one next time round.
@@ -645,20 +643,7 @@ impl Planning<'_> {
                             }
                         }
                     }
-                    // A local optimum: kept when it is the best of the phase, then kicked.
-                    let key = cost_key(&costs);
-                    if best.as_ref().is_none_or(|(best, _)| key < *best) {
-                        let partition = Partition {
-                            labels: labels.clone(),
-                            routes: routes.clone(),
-                            costs: costs.clone(),
-                        };
-                        best = Some((key, partition));
-                        stale = 0;
-                    } else {
-                        stale += 1;
-                    }
-                    if stale >= KICKS_WITHOUT_GAIN || key.0 <= self.target_epochs {
+                    if !optima.reached(&labels, &routes, &costs, self.target_epochs) {
                         break;
                     }
                     let from = by_cost[0];
@@ -686,9 +671,7 @@ impl Planning<'_> {
                         }
                     }
                 }
-                if let Some((key, partition)) = best.take()
-                    && key < cost_key(&costs)
-                {
+                if let Some(partition) = optima.better_than(&costs) {
                     (labels, routes, costs) = (partition.labels, partition.routes, partition.costs);
                     boundaries = vec![None; n_uavs];
                 }
@@ -1130,30 +1113,16 @@ impl Planning<'_> {
             return None;
         }
         let (cell, to) = moves[rng.random_range(0..moves.len())];
-        let size = rng.random_range(1..=KICK_CELLS);
-        let mut chunk = vec![cell];
-        let mut next = 0;
-        while chunk.len() < size && next < chunk.len() {
-            let mut around: Vec<u32> = self
-                .table
-                .neighbours(chunk[next] as usize)
-                .iter()
-                .copied()
-                .filter(|&c| {
-                    labels[c as usize] == uav as u32
-                        && c != self.starts[uav]
-                        && self.reaches(to as usize, c)
-                        && !chunk.contains(&c)
-                })
-                .collect();
-            around.shuffle(rng);
-            for c in around {
-                if chunk.len() < size {
-                    chunk.push(c);
-                }
-            }
-            next += 1;
-        }
+        let chunk = kick_chunk(
+            cell,
+            |c| self.table.neighbours(c as usize),
+            |c| {
+                labels[c as usize] == uav as u32
+                    && c != self.starts[uav]
+                    && self.reaches(to as usize, c)
+            },
+            rng,
+        );
         Some((to, chunk))
     }
 
@@ -1179,9 +1148,81 @@ impl Planning<'_> {
     }
 }
 
+/// A kick's chunk: 1 to `KICK_CELLS` items (cells, or closed tours' nodes), grown
+/// breadth-first from `first` over `neighbours` through the items `movable` allows, each
+/// item's neighbours taken in random order.
+pub(super) fn kick_chunk<'n>(
+    first: u32,
+    neighbours: impl Fn(u32) -> &'n [u32],
+    movable: impl Fn(u32) -> bool,
+    rng: &mut ChaCha8Rng,
+) -> Vec<u32> {
+    let size = rng.random_range(1..=KICK_CELLS);
+    let mut chunk = vec![first];
+    let mut next = 0;
+    while chunk.len() < size && next < chunk.len() {
+        let mut around: Vec<u32> = neighbours(chunk[next])
+            .iter()
+            .copied()
+            .filter(|&item| movable(item) && !chunk.contains(&item))
+            .collect();
+        around.shuffle(rng);
+        for item in around {
+            if chunk.len() < size {
+                chunk.push(item);
+            }
+        }
+        next += 1;
+    }
+    chunk
+}
+
 /// A plan's route costs as the local search ranks them: the makespan, then the sum.
-pub(super) fn cost_key(costs: &[u64]) -> (u64, u64) {
+fn cost_key(costs: &[u64]) -> (u64, u64) {
     (costs.iter().copied().max().unwrap_or(0), costs.iter().sum())
+}
+
+/// The best local optimum a boundary local search has reached (by `cost_key`), and the
+/// local optima reached since without beating it.
+#[derive(Default)]
+pub(super) struct Optima {
+    best: Option<((u64, u64), Partition)>,
+    stale: usize,
+}
+
+impl Optima {
+    /// Records a local optimum; whether the search should kick out of it: not after
+    /// `KICKS_WITHOUT_GAIN` optima in a row that beat no earlier one, nor once its longest
+    /// route is no longer than `target`.
+    pub(super) fn reached(
+        &mut self,
+        labels: &[u32],
+        routes: &[Vec<u32>],
+        costs: &[u64],
+        target: u64,
+    ) -> bool {
+        let key = cost_key(costs);
+        if self.best.as_ref().is_none_or(|(best, _)| key < *best) {
+            let partition = Partition {
+                labels: labels.to_vec(),
+                routes: routes.to_vec(),
+                costs: costs.to_vec(),
+            };
+            self.best = Some((key, partition));
+            self.stale = 0;
+        } else {
+            self.stale += 1;
+        }
+        self.stale < KICKS_WITHOUT_GAIN && key.0 > target
+    }
+
+    /// The best optimum, when it beats a search that ended at `costs`.
+    pub(super) fn better_than(self, costs: &[u64]) -> Option<Partition> {
+        let key = cost_key(costs);
+        self.best
+            .filter(|(best, _)| *best < key)
+            .map(|(_, partition)| partition)
+    }
 }
 
 /// UAV `uav`'s dense cells under `labels`, in cell order.

@@ -28,9 +28,7 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::restart::{
-    Candidate, FailedMoves, KICK_CELLS, KICKS_WITHOUT_GAIN, Partition, Planning, cost_key,
-};
+use super::restart::{Candidate, FailedMoves, Optima, Partition, Planning, kick_chunk};
 use super::route::{first_visits, improve_route};
 use super::split::split_tour;
 use super::territory::claim;
@@ -936,9 +934,8 @@ impl Planning<'_> {
             let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
             let mut work = 0u64;
             let mut failed = FailedMoves::new(n_uavs);
-            // The best local optimum, and the kicks since (see `restart`'s local search).
-            let mut kept: Option<((u64, u64), Partition)> = None;
-            let mut stale = 0;
+            // The best local optimum, kicked out of as in `restart`'s local search.
+            let mut optima = Optima::default();
             // From the costliest UAV down: a boundary node moves to a neighbouring territory
             // when that lowers the larger of the two tours.
             'improve: while evaluations < budget && work < work_budget {
@@ -986,20 +983,7 @@ impl Planning<'_> {
                         }
                     }
                 }
-                // A local optimum: kept when it is the best so far, then kicked.
-                let key = cost_key(&costs);
-                if kept.as_ref().is_none_or(|(best, _)| key < *best) {
-                    let partition = Partition {
-                        labels: labels.clone(),
-                        routes: routes.clone(),
-                        costs: costs.clone(),
-                    };
-                    kept = Some((key, partition));
-                    stale = 0;
-                } else {
-                    stale += 1;
-                }
-                if stale >= KICKS_WITHOUT_GAIN || key.0 <= self.target_epochs {
+                if !optima.reached(&labels, &routes, &costs, self.target_epochs) {
                     break;
                 }
                 let from = by_cost[0];
@@ -1022,9 +1006,7 @@ impl Planning<'_> {
                 failed.moved(from, to);
             }
             // Only the routes are flown from here.
-            if let Some((key, partition)) = kept
-                && key < cost_key(&costs)
-            {
+            if let Some(partition) = optima.better_than(&costs) {
                 routes = partition.routes;
             }
         }
@@ -1057,24 +1039,12 @@ fn kick(
         return None;
     }
     let (node, to) = moves[rng.random_range(0..moves.len())];
-    let size = rng.random_range(1..=KICK_CELLS);
-    let mut chunk = vec![node];
-    let mut next = 0;
-    while chunk.len() < size && next < chunk.len() {
-        let mut around: Vec<u32> = nodes
-            .neighbours(chunk[next])
-            .iter()
-            .copied()
-            .filter(|&n| labels[n as usize] == uav && n != seed && !chunk.contains(&n))
-            .collect();
-        around.shuffle(rng);
-        for n in around {
-            if chunk.len() < size {
-                chunk.push(n);
-            }
-        }
-        next += 1;
-    }
+    let chunk = kick_chunk(
+        node,
+        |n| nodes.neighbours(n),
+        |n| labels[n as usize] == uav && n != seed,
+        rng,
+    );
     Some((to, chunk))
 }
 
