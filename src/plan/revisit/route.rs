@@ -4,9 +4,9 @@
 //! Routes are built greedily (nearest uncovered cell first, ties to the cell with the
 //! fewest uncovered neighbours, Warnsdorff's rule) and improved by 2-opt over a distance
 //! matrix on small territories (`two_opt`) and by 2-opt and Or-opt around jumps on any
-//! (`improve_route`); a route of up to [`POLISH_NODES`] cells can be polished further by an
-//! iterated local search over a full distance matrix (`polish_route`), which the planner
-//! spends on the routes that make a plan's makespan.
+//! (`improve_route`); a route of up to [`POLISH_NODES`] first visits can be polished further
+//! by an iterated local search over a full distance matrix (`polish_route`), which the
+//! planner spends on the routes that make a plan's makespan.
 //!
 //! For `improve_route`, a coverage route is seen as a tour over the order in which it first
 //! reaches its cells, each leg a shortest path. Almost every leg of a good route is one
@@ -893,6 +893,7 @@ mod tests {
         // Most routes tried get shorter, so the comparison covers many reversals.
         assert!(improved >= 24, "only {improved} of 48 routes improved");
     }
+
     /// The shortest order of `nodes` from `nodes[0]` (every other node once, with the
     /// flight back when `closed`), by dynamic programming over subsets.
     fn held_karp(table: &MoveTable, nodes: &[u32], closed: bool) -> u64 {
