@@ -22,6 +22,7 @@ use std::cell::Cell;
 
 use super::sim::{Recorder, Scratch, Simulator};
 use crate::plan::model::MoveTable;
+use crate::plan::model::graph::row_moves;
 
 /// The most free cells on which responses run. A node costs work that grows with the field
 /// (its checks scan the cells still to visit and the other UAVs' flights up to the target):
@@ -42,15 +43,6 @@ pub(crate) const RESPONSE_NODES: u64 = 1 << 17;
 /// Search nodes all the responses of one GA run may expand: 16 Mi, about a second of work
 /// on one thread on the paper's maps, as much as the GA's own 500 generations there.
 pub(crate) const RUN_NODES: u64 = 1 << 24;
-
-/// Moves from a distance row, with its unreachable mark as farther than any target.
-fn row_moves(row_entry: u16) -> u32 {
-    if row_entry == u16::MAX {
-        u32::MAX
-    } else {
-        u32::from(row_entry)
-    }
-}
 
 /// The flights of the UAVs that do not respond, epoch by epoch up to the target.
 struct Flights {

@@ -57,6 +57,15 @@ impl std::fmt::Debug for DistanceRows {
     }
 }
 
+/// The moves a distance row's entry stands for: [`UNREACHABLE`] for its unreachable mark.
+pub(crate) fn row_moves(entry: u16) -> u32 {
+    if entry == ROW_UNREACHABLE {
+        UNREACHABLE
+    } else {
+        u32::from(entry)
+    }
+}
+
 impl MoveTable {
     pub(crate) fn new(grid: &Grid) -> MoveTable {
         let cells: Vec<Cell> = grid.free_cells().collect();

@@ -647,7 +647,9 @@ impl Planning<'_> {
                         break;
                     }
                     let from = by_cost[0];
-                    let Some((to, chunk)) = self.kick(&labels, from, &mut rng) else {
+                    let moves =
+                        boundaries[from].get_or_insert_with(|| self.boundary_moves(&labels, from));
+                    let Some((to, chunk)) = self.kick(&labels, moves, from, &mut rng) else {
                         break;
                     };
                     for &cell in &chunk {
@@ -1106,9 +1108,14 @@ impl Planning<'_> {
     }
 
     /// A kick out of a local optimum: a few cells of `uav`'s territory, grown from a random
-    /// boundary cell, with the neighbour that gets them.
-    fn kick(&self, labels: &[u32], uav: usize, rng: &mut ChaCha8Rng) -> Option<(u32, Vec<u32>)> {
-        let moves = self.boundary_moves(labels, uav);
+    /// one of its boundary `moves` (`boundary_moves`), with the neighbour that gets them.
+    fn kick(
+        &self,
+        labels: &[u32],
+        moves: &[(u32, u32)],
+        uav: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<(u32, Vec<u32>)> {
         if moves.is_empty() {
             return None;
         }

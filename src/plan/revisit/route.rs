@@ -25,7 +25,7 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-use crate::plan::model::graph::{SearchBuffers, UNREACHABLE, distances};
+use crate::plan::model::graph::{SearchBuffers, UNREACHABLE, row_moves};
 use crate::plan::model::{MoveTable, Stop};
 
 const NONE: u32 = u32::MAX;
@@ -616,21 +616,31 @@ pub(super) fn polish_route(
     // distance from any, so an open route's last leg costs nothing.
     let m = n + 1;
     let mut dist = vec![0u32; m * m];
+    // Without distance rows, each node's search stops once it has reached every node.
+    let mut node_of = Vec::new();
+    if table.row(start).is_none() {
+        node_of = vec![UNREACHABLE; table.n_free()];
+        for (i, &cell) in nodes.iter().enumerate() {
+            node_of[cell as usize] = i as u32;
+        }
+    }
+    let mut row = vec![UNREACHABLE; n];
     for (i, &cell) in nodes.iter().enumerate() {
         if stop.requested() {
             return None;
         }
-        let row: Vec<u32> = match table.row(cell) {
-            Some(row) => nodes.iter().map(|&c| u32::from(row[c as usize])).collect(),
-            None => {
-                let all = distances(table, &[cell]);
-                nodes.iter().map(|&c| all[c as usize]).collect()
+        match table.row(cell) {
+            Some(moves) => {
+                for (entry, &c) in row.iter_mut().zip(&nodes) {
+                    *entry = row_moves(moves[c as usize]);
+                }
             }
-        };
-        if row
-            .iter()
-            .any(|&x| x == UNREACHABLE || x == u32::from(u16::MAX))
-        {
+            None => {
+                row.fill(UNREACHABLE);
+                d.distances_to_nodes(table, cell, &node_of, n, &mut row);
+            }
+        }
+        if row.contains(&UNREACHABLE) {
             return None;
         }
         for (j, &x) in row.iter().enumerate() {
