@@ -109,7 +109,8 @@ pub(crate) struct RevisitArgs {
     /// Revisit planner: starting partitions searched.
     #[arg(long, default_value_t = RevisitParameters::default().restarts)]
     pub restarts: u32,
-    /// Revisit planner: route evaluations per restart's local search.
+    /// Revisit planner: route evaluations per restart's local search (up to 8 UAVs; (k/8)² times
+    /// as many with k > 8 UAVs, in routes of at most 1000 x budget cells).
     #[arg(long, default_value_t = RevisitParameters::default().budget)]
     pub budget: u64,
     /// Revisit planner: the decoder GA's population on small maps.

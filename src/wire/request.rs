@@ -365,7 +365,8 @@ pub struct RevisitParams {
         skip_serializing_if = "Option::is_none"
     )]
     pub restarts: Option<u32>,
-    /// Route evaluations per restart's local search.
+    /// Route evaluations per restart's local search (up to 8 UAVs; see
+    /// `RevisitParameters::budget`).
     #[serde(
         default,
         deserialize_with = "present",

@@ -6,7 +6,8 @@
 //! follow another into the cell it just left, and a swap cannot happen; a UAV blocked by
 //! one later in the order follows it too, once it has moved, so no UAV waits for the order
 //! alone (every move is into a cell empty at that moment, so no swap or cycle arises). A
-//! blocked UAV waits; when it has waited `PATIENCE` epochs behind a UAV that is parked or
+//! blocked UAV waits; when it has waited its patience (`Flight::patience`, `PATIENCE`
+//! epochs unless the caller tries others) behind a UAV that is parked or
 //! blocked itself, one of the two steps aside (the parked one, or else the higher-numbered
 //! one, or with `Yielding::LessWork` the one with less route left) to the nearest cell off
 //! the other's way, holds there until the other, however slow, can have passed, and comes
@@ -40,8 +41,9 @@ use std::collections::VecDeque;
 use crate::plan::model::graph::SearchBuffers;
 use crate::plan::model::{MoveTable, Stop};
 
-/// Epochs a UAV waits before a blockage is resolved by stepping aside.
-const PATIENCE: u32 = 2;
+/// Epochs a UAV waits before a blockage is resolved by stepping aside, unless the caller
+/// asks otherwise (`Flight::patience`).
+pub(super) const PATIENCE: u32 = 2;
 
 /// How many of the next cells of a UAV's route a yielding UAV keeps clear of.
 const KEEP_CLEAR: usize = 12;
@@ -77,6 +79,9 @@ pub(super) struct Flight<'r> {
     pub(super) sorties: Option<SortieFlight<'r>>,
     /// Who steps aside when two blocked UAVs block each other.
     pub(super) yielding: Yielding,
+    /// Epochs a UAV waits behind a parked or blocked one before one of them steps aside
+    /// (at least 1).
+    pub(super) patience: u32,
 }
 
 /// Battery limits for the timing, in epochs.
@@ -289,7 +294,7 @@ pub(super) fn deconflict(
             }
             blocked.push(uav);
             uavs[uav].waited += 1;
-            if uavs[uav].waited < PATIENCE {
+            if uavs[uav].waited < flight.patience.max(1) {
                 continue;
             }
             let blocker = blocker as usize;
@@ -622,6 +627,7 @@ mod tests {
             separation: 0,
             sorties: None,
             yielding,
+            patience: PATIENCE,
         };
         deconflict(table, &flight, u32::MAX, Stop::never()).unwrap()
     }

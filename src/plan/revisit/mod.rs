@@ -14,7 +14,8 @@
 //! crowded spaces) does it try further rounds of restarts. The revisit planner searches:
 //! each restart takes its starting partition by restart number modulo 3 (grown by a
 //! balanced breadth-first search, assigned to the nearest start under capacities and then
-//! by a power partition (sectors from a launch pad), or cut from one tour), restarts 0 to 2
+//! by a power partition (sectors from a launch pad), or cut from one tour; from a launch
+//! pad, sectors by the bearing of the way out instead of grown ones), restarts 0 to 2
 //! deterministically and later ones jittered; rebalances it over rounds; and runs a local
 //! search that moves boundary cells from the UAV with the longest route down to a
 //! neighbouring territory while the longer of the two new routes is shorter than the old
@@ -69,7 +70,10 @@ pub struct RevisitParameters {
     /// most `2^20 / free cells` rounds and at least one (`ROUND_CELLS`): huge fields search
     /// fewer.
     pub restarts: u32,
-    /// Route evaluations each restart's local search may spend (at most [`MAX_BUDGET`]).
+    /// Route evaluations each restart's local search may spend (at most [`MAX_BUDGET`]),
+    /// for swarms of up to 8 UAVs; with `k` > 8 UAVs the search over paths (not the closed
+    /// tours') may spend `(k / 8)²` times as many, while the route cells they build stay
+    /// capped at `1000 x budget` (see `restart::swarm_evaluations`).
     pub budget: u64,
     /// The revisit decoder GA (speed 1, no return) runs too on maps up to this many free
     /// cells when the restarts did not reach the lower bound, and the better plan wins.

@@ -12,7 +12,7 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::deconflict::{Flight, SortieFlight, Yielding, deconflict};
+use super::deconflict::{Flight, PATIENCE, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, polish_route, two_opt};
 use super::sortie::{
     Battery, PetalOrder, Wedges, petal_cost, petal_route, sortie_cost, tree_ranks,
@@ -36,12 +36,37 @@ const BALANCE_WORK: usize = 16_000_000;
 /// Route cells the local search may build per unit of its evaluation budget.
 const WORK_PER_EVALUATION: u64 = 1000;
 
+/// Swarms of up to this many UAVs get the local search's evaluation budget as it is
+/// (`swarm_evaluations`).
+const SWARM_UAVS: u64 = 8;
+
+/// The route evaluations a restart's local search may spend for a budget of `budget` and
+/// `n_uavs` UAVs: the budget, times `(n_uavs / SWARM_UAVS)²` for larger swarms. A move
+/// between two of `k` territories rarely lowers the makespan unless a chain of moves has
+/// made room for it, and the chains lengthen with the swarm: on 48 x 48 fields with 24
+/// UAVs the search spent the default budget before it reached a local optimum. The cells of
+/// the routes it builds stay capped at `budget x WORK_PER_EVALUATION`, so that on large
+/// fields (long routes) the search takes no longer than before.
+fn swarm_evaluations(budget: u64, n_uavs: usize) -> u64 {
+    let k = n_uavs as u64;
+    if k <= SWARM_UAVS {
+        budget
+    } else {
+        u64::try_from(u128::from(budget) * u128::from(k * k) / u128::from(SWARM_UAVS * SWARM_UAVS))
+            .unwrap_or(u64::MAX)
+    }
+}
+
 /// Epochs kept in hand for waits on a sortie's way home, tried in turn until every sortie
 /// keeps within its endurance.
 const SORTIE_MARGINS: [u32; 4] = [0, 4, 12, 32];
 
 /// Rounds of handing the cells a route flies over to its UAV (`absorb_transits`).
 const TRANSIT_PASSES: usize = 3;
+
+/// The other patiences (epochs a blocked UAV waits before one of two steps aside) tried
+/// when the timing at `deconflict::PATIENCE` lost epochs to waits (`Planning::timed_once`).
+const OTHER_PATIENCE: [u32; 2] = [1, 3];
 
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
@@ -105,7 +130,12 @@ impl FailedMoves {
 enum Strategy {
     /// Territories grown from the starts by a balanced breadth-first search
     /// (`territory::grow`); each rebalancing round scales a UAV's weight by its route cost
-    /// over the mean.
+    /// over the mean. Where the starts crowd together (`territory::clustered`) on one
+    /// connected region of free cells, sectors by the bearing of the way out of the pad
+    /// instead (`territory::Sectors::geodesic`), each round scaling a UAV's share by the
+    /// mean cost over its cost: from crowded starts the breadth-first territories wall the
+    /// inner UAVs in (on 32 x 32 fields with 16 UAVs on a pad, plans of over 280 epochs
+    /// where sectors give 80).
     Grow,
     /// Cells assigned to the nearest start under capacities (`territory::AssignOrder`); each
     /// rebalancing round scales a UAV's capacity by the mean cost over its cost. Then as
@@ -343,9 +373,14 @@ impl Planning<'_> {
                 })
                 .collect()
         };
-        // Sectors hand out cells by bearing alone, so only on one connected region.
-        let sectors = (self.connected && clustered(&self.table, &self.starts))
-            .then(|| Sectors::new(&self.table, &self.starts));
+        // Sectors hand out cells by bearing alone, so only on one connected region: by the
+        // bearing of the way out for the growth's restarts, by the straight one for the
+        // assignment's second kind (see `Strategy`).
+        let pad = self.connected && clustered(&self.table, &self.starts);
+        let sectors = pad.then(|| match strategy {
+            Strategy::Grow => Sectors::geodesic(&self.table, &self.starts),
+            _ => Sectors::new(&self.table, &self.starts),
+        });
         let mut sector_shares = shares.clone();
         let mut best: Option<Partition> = None;
         let mut best_power: Option<Partition> = None;
@@ -380,7 +415,9 @@ impl Planning<'_> {
                 return None;
             }
             let power_round = round >= rounds;
-            let mut labels = if let Some(sectors) = sectors.as_ref().filter(|_| power_round) {
+            // The rounds that cut sectors: all of a growth's, an assignment's second kind.
+            let sector_round = power_round || strategy == Strategy::Grow;
+            let mut labels = if let Some(sectors) = sectors.as_ref().filter(|_| sector_round) {
                 sectors.labels(&sector_shares)
             } else if power_round {
                 power(
@@ -448,7 +485,7 @@ impl Planning<'_> {
                 if mean > 0.0 {
                     let scale = (mean / cost).powf(0.5);
                     shares[uav] *= scale;
-                    if power_round {
+                    if sector_round {
                         sector_shares[uav] *= scale;
                     }
                     weights[uav] *= (cost / mean).powf(0.7);
@@ -489,7 +526,8 @@ impl Planning<'_> {
     }
 
     /// A restart's partition refined into a timed plan: the boundary local search (with
-    /// `local_search`, within `budget` route evaluations, and one more per UAV where it
+    /// `local_search`, within `swarm_evaluations(budget, k)` route evaluations and `budget x
+    /// WORK_PER_EVALUATION` route cells, and one more evaluation per UAV where it
     /// switches to shortened routes; at each local optimum a kick moves a few cells of the
     /// costliest territory to a neighbour and the search goes on, until its budget ends or
     /// `KICKS_WITHOUT_GAIN` kicks in a row found no better optimum, and the best optimum
@@ -536,6 +574,7 @@ impl Planning<'_> {
             // search's own evaluations count against it: the rounds before it spent one
             // per UAV each, which with dense swarms left it little.
             let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
+            let budget = swarm_evaluations(budget, n_uavs);
             let mut work = 0u64;
             // Each UAV's boundary moves in cell order, kept until a move changes a label
             // next to them, so that an accepted move does not cost a scan of the whole field
@@ -952,17 +991,70 @@ impl Planning<'_> {
     }
 
     /// Times routes into epochs without conflicts, keeping `margin` epochs in hand for
-    /// waits on a sortie's way home; `None` when a stop request cut the timing short. Where
-    /// two UAVs blocked each other and the UAV with less work left was not the one that
-    /// stepped aside, the routes are timed again with that one stepping aside
-    /// (`Yielding::LessWork`), and the better timing is kept.
+    /// waits on a sortie's way home; `None` when a stop request cut the timing short.
+    /// Without battery limits, where the timing is incomplete or longer than the longest
+    /// route (and its way home) alone, the routes are timed again with each of
+    /// `OTHER_PATIENCE` as the epochs a blocked UAV waits before one steps aside, and the
+    /// best timing is kept: no timing is worse than the one with the default patience.
     fn timed_once(&self, routes: &[Vec<u32>], evaluations: u64, margin: u32) -> Option<Candidate> {
-        let (first, contested) =
-            self.timed_with(routes, evaluations, margin, Yielding::HigherNumbered)?;
+        let mut best = self.timed_patiently(routes, evaluations, margin, PATIENCE)?;
+        if self.options.sorties().is_some() {
+            return Some(best);
+        }
+        let unhindered = self.unhindered_epochs(routes);
+        for patience in OTHER_PATIENCE {
+            if best.complete() && u64::from(best.epochs) <= unhindered {
+                break;
+            }
+            let other = self.timed_patiently(routes, evaluations, margin, patience)?;
+            if other.beats(&best) {
+                best = other;
+            }
+        }
+        Some(best)
+    }
+
+    /// The makespan of `routes` if no UAV ever waited: the longest route, with return to
+    /// start its way home included, at its UAV's speed.
+    fn unhindered_epochs(&self, routes: &[Vec<u32>]) -> u64 {
+        routes
+            .iter()
+            .enumerate()
+            .map(|(uav, route)| {
+                let home = match route.last() {
+                    Some(&last) if self.options.return_to_start() => {
+                        u64::from(self.distances[uav][last as usize])
+                    }
+                    _ => 0,
+                };
+                (route.len() as u64 + home) * u64::from(self.periods[uav])
+            })
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// `timed_with` at the given patience: where two UAVs blocked each other and the UAV
+    /// with less work left was not the one that stepped aside, the routes are timed again
+    /// with that one stepping aside (`Yielding::LessWork`), and the better timing is kept.
+    fn timed_patiently(
+        &self,
+        routes: &[Vec<u32>],
+        evaluations: u64,
+        margin: u32,
+        patience: u32,
+    ) -> Option<Candidate> {
+        let (first, contested) = self.timed_with(
+            routes,
+            evaluations,
+            margin,
+            Yielding::HigherNumbered,
+            patience,
+        )?;
         if !contested {
             return Some(first);
         }
-        let (second, _) = self.timed_with(routes, evaluations, margin, Yielding::LessWork)?;
+        let (second, _) =
+            self.timed_with(routes, evaluations, margin, Yielding::LessWork, patience)?;
         Some(if second.beats(&first) { second } else { first })
     }
 
@@ -974,6 +1066,7 @@ impl Planning<'_> {
         evaluations: u64,
         margin: u32,
         yielding: Yielding,
+        patience: u32,
     ) -> Option<(Candidate, bool)> {
         let endurance: Vec<u32> = (0..self.starts.len())
             .map(|uav| self.options.sorties().map_or(0, |l| l.endurance(uav)))
@@ -993,6 +1086,7 @@ impl Planning<'_> {
                     margin,
                 }),
                 yielding,
+                patience,
             },
             self.max_epochs,
             self.stop,
@@ -1262,6 +1356,59 @@ mod tests {
             wedges: Wedges::default(),
             petal_ranks: starts.iter().map(|_| OnceLock::new()).collect(),
         }
+    }
+
+    #[test]
+    fn the_local_search_budget_grows_with_the_square_of_large_swarms() {
+        for k in [1, 2, 8] {
+            assert_eq!(swarm_evaluations(4000, k), 4000);
+        }
+        assert_eq!(swarm_evaluations(4000, 12), 9000);
+        assert_eq!(swarm_evaluations(4000, 16), 16_000);
+        assert_eq!(swarm_evaluations(4000, 24), 36_000);
+        assert_eq!(swarm_evaluations(4000, 32), 64_000);
+        assert_eq!(swarm_evaluations(0, 64), 0);
+        assert_eq!(swarm_evaluations(u64::MAX, 64), u64::MAX);
+    }
+
+    #[test]
+    fn other_patiences_never_lengthen_a_timing_and_shorten_some() {
+        let options = PlanOptions::default();
+        let mut shortened = 0;
+        for seed in 0..6 {
+            let grid = random_field(24, 24, 0.2, seed);
+            let cells = pad_starts(&grid, 12, top_middle(&grid));
+            let table = MoveTable::new(&grid);
+            let starts: Vec<u32> = cells
+                .iter()
+                .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
+                .collect();
+            let plan = planning(table, &starts, &options);
+            let labels = Sectors::geodesic(&plan.table, &starts).labels(&[1.0; 12]);
+            let mut search = SearchBuffers::default();
+            let routes: Vec<Vec<u32>> = (0..12)
+                .map(|uav| plan.route(&labels, uav, &mut search, true).0)
+                .collect();
+            let default = plan.timed_patiently(&routes, 0, 0, PATIENCE).unwrap();
+            let best = plan.timed_once(&routes, 0, 0).unwrap();
+            assert!(best.complete(), "seed {seed}");
+            assert!(best.epochs <= default.epochs, "seed {seed}");
+            if best.epochs < default.epochs {
+                shortened += 1;
+            }
+            // Collision-free: one UAV per cell each epoch, each step to a neighbour or none.
+            for t in 0..best.cells[0].len() {
+                let here: HashSet<u32> = best.cells.iter().map(|c| c[t]).collect();
+                assert_eq!(here.len(), 12, "seed {seed}, epoch {t}");
+                for trajectory in &best.cells {
+                    if t > 0 && trajectory[t] != trajectory[t - 1] {
+                        let from = trajectory[t - 1] as usize;
+                        assert!(plan.table.neighbours(from).contains(&trajectory[t]));
+                    }
+                }
+            }
+        }
+        assert!(shortened > 0);
     }
 
     #[test]

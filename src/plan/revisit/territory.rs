@@ -10,6 +10,7 @@ use std::collections::{BinaryHeap, VecDeque};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
+use crate::plan::model::graph::distances;
 use crate::plan::model::{Cell, MoveTable};
 
 const NOBODY: u32 = u32::MAX;
@@ -242,12 +243,21 @@ fn centre(table: &MoveTable, starts: &[u32]) -> (f64, f64) {
     (rows / n, cols / n)
 }
 
+/// Cells up to this many moves from the nearest start keep their straight bearing in
+/// geodesic sectors (`Sectors::geodesic`); farther ones take their way's.
+const GEODESIC_RADIUS: u32 = 4;
+
 /// Territories as sectors around the starts' centre: cells in order of their bearing from
 /// it (starting after the widest bearing without cells), cut into consecutive runs, one per
 /// UAV in the order of its start's bearing, of given shares of all cells. A UAV of crowded
 /// starts then covers new cells from its start outwards, on its own bearing, where
 /// territories around each start make the far ones fly over the near ones. The orders are
 /// found once; each cut (`Sectors::labels`) only walks them.
+///
+/// The bearing is the straight one from the centre (`Sectors::new`), or the bearing of the
+/// way there (`Sectors::geodesic`): behind a wall, cells take the bearing of the way round
+/// it, so that a sector follows the flights out of the pad instead of lying behind a wall
+/// that its UAV must fly round through other sectors.
 pub(super) struct Sectors {
     /// Every free cell, in order of bearing.
     cells: Vec<usize>,
@@ -257,14 +267,57 @@ pub(super) struct Sectors {
 }
 
 impl Sectors {
+    /// Sectors by the straight bearing from the starts' centre.
     pub(super) fn new(table: &MoveTable, starts: &[u32]) -> Sectors {
+        Sectors::by_bearing(table, starts, false)
+    }
+
+    /// Sectors by the bearing of the way from the starts: up to `GEODESIC_RADIUS` moves
+    /// from the nearest start, a cell's straight bearing from the centre; farther, the mean
+    /// direction of its neighbours one move nearer (its breadth-first parents), or its own
+    /// straight bearing where those cancel out. One connected region only.
+    pub(super) fn geodesic(table: &MoveTable, starts: &[u32]) -> Sectors {
+        Sectors::by_bearing(table, starts, true)
+    }
+
+    fn by_bearing(table: &MoveTable, starts: &[u32], geodesic: bool) -> Sectors {
         let (centre_row, centre_col) = centre(table, starts);
         let bearing = |cell: usize| {
             let here = table.cell(cell);
             (here.row as f64 - centre_row).atan2(here.col as f64 - centre_col)
         };
-        let mut order: Vec<(f64, usize)> = (0..table.n_free())
-            .map(|cell| (bearing(cell), cell))
+        let bearings: Vec<f64> = if geodesic {
+            let from_starts = distances(table, starts);
+            let mut by_distance: Vec<usize> = (0..table.n_free()).collect();
+            by_distance.sort_unstable_by_key(|&cell| (from_starts[cell], cell));
+            // Unit vectors, parents first.
+            let mut direction = vec![(0.0f64, 0.0f64); table.n_free()];
+            for &cell in &by_distance {
+                let (mut x, mut y) = (0.0, 0.0);
+                if from_starts[cell] > GEODESIC_RADIUS {
+                    for &next in table.neighbours(cell) {
+                        if from_starts[next as usize] + 1 == from_starts[cell] {
+                            x += direction[next as usize].0;
+                            y += direction[next as usize].1;
+                        }
+                    }
+                }
+                let length = x.hypot(y);
+                direction[cell] = if length > 1e-9 {
+                    (x / length, y / length)
+                } else {
+                    let straight = bearing(cell);
+                    (straight.cos(), straight.sin())
+                };
+            }
+            direction.iter().map(|&(x, y)| y.atan2(x)).collect()
+        } else {
+            (0..table.n_free()).map(bearing).collect()
+        };
+        let mut order: Vec<(f64, usize)> = bearings
+            .iter()
+            .enumerate()
+            .map(|(cell, &angle)| (angle, cell))
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         // Start after the widest gap between consecutive bearings (round the circle).
@@ -436,5 +489,50 @@ mod tests {
         let labels = sectors.labels(&[3.0, 1.0]);
         assert_eq!(labels.iter().filter(|&&l| l == 1).count(), 11);
         assert!(labels.iter().all(|&l| l != NOBODY));
+    }
+
+    /// Whether the cells labelled `uav` form one connected region.
+    fn connected(table: &MoveTable, labels: &[u32], uav: u32) -> bool {
+        let own: Vec<usize> = (0..labels.len()).filter(|&c| labels[c] == uav).collect();
+        let mut seen = vec![false; labels.len()];
+        let mut stack = vec![own[0]];
+        seen[own[0]] = true;
+        let mut reached = 0;
+        while let Some(cell) = stack.pop() {
+            reached += 1;
+            for &next in table.neighbours(cell) {
+                let next = next as usize;
+                if labels[next] == uav && !std::mem::replace(&mut seen[next], true) {
+                    stack.push(next);
+                }
+            }
+        }
+        reached == own.len()
+    }
+
+    #[test]
+    fn geodesic_sectors_follow_the_way_round_a_wall() {
+        // A pad of two UAVs on the top border, a wall below it open only at its western
+        // end, two rows behind it; the western UAV's share is three times the eastern's.
+        // Straight bearings give the eastern UAV cells in the south-east behind the wall,
+        // cut off from the rest of its sector; by the bearing of the way out the cells
+        // behind the wall go with the gap that leads there, and each sector is one region.
+        let map = format!(
+            "{}.########\n{}",
+            ".........\n".repeat(2),
+            ".........\n".repeat(2)
+        );
+        let (table, starts, _) = setting(&map, &[(0, 3), (0, 5)]);
+        let behind = |cell: usize| table.cell(cell).row > 2;
+        let straight = Sectors::new(&table, &starts).labels(&[3.0, 1.0]);
+        assert!((0..table.n_free()).any(|cell| behind(cell) && straight[cell] == 1));
+        assert!(!connected(&table, &straight, 1));
+        let labels = Sectors::geodesic(&table, &starts).labels(&[3.0, 1.0]);
+        assert!((0..table.n_free()).all(|cell| !behind(cell) || labels[cell] == 0));
+        for (uav, &start) in starts.iter().enumerate() {
+            let uav = uav as u32;
+            assert_eq!(labels[start as usize], uav);
+            assert!(connected(&table, &labels, uav), "UAV {uav}");
+        }
     }
 }
