@@ -17,7 +17,8 @@
 //!
 //! # The margin
 //!
-//! UAVs on different altitude layers cannot meet, whatever their timing.
+//! UAVs on different altitude layers cannot meet in cruise, whatever their timing (the climb
+//! through the lower layers at take-off is `mission`'s: see `mission::climb_hold_s`).
 //! Two UAVs on one layer meet when one's lateness relative to the other bridges the time
 //! between their visits of a cell: if UAV `j` enters a cell `g` epochs after UAV `i` left it,
 //! a relative drift above `(g − 1)` epochs brings them within a cell of each other.
@@ -39,14 +40,18 @@ pub struct VehicleModel {
     pub clock_start_spread_s: f64,
     /// The spread of the UAVs' starts without one (started by hand), in seconds.
     pub hand_start_spread_s: f64,
+    /// The climb rate of the take-off, in m/s.
+    pub climb_m_s: f64,
 }
 
 impl VehicleModel {
-    /// ArduCopter's defaults: `WPNAV_ACCEL` 2.5 m/s²; `NAV_DELAY` waits for whole seconds.
+    /// ArduCopter's defaults: `WPNAV_ACCEL` 2.5 m/s², `WPNAV_SPEED_UP` 2.5 m/s; `NAV_DELAY`
+    /// waits for whole seconds.
     pub const ARDUCOPTER: VehicleModel = VehicleModel {
         accel_m_s2: 2.5,
         clock_start_spread_s: 1.0,
         hand_start_spread_s: 5.0,
+        climb_m_s: 2.5,
     };
 }
 

@@ -19,6 +19,21 @@
 //!
 //! A UAV of period `p` flies each leg in `p` epochs, so a cell it keeps for `L` epochs is a
 //! hold of `L − p` epochs.
+//!
+//! # The climb
+//!
+//! Each UAV takes off straight up at its start cell, through the altitudes of the UAVs on
+//! lower layers. Without a common clock start, the UAVs are started by hand a few seconds
+//! apart and each flies its route as soon as it is up, so a UAV of a lower layer that flies
+//! into the start cell of one of a higher layer early in its route (on a launch pad, often
+//! right behind it) could meet it there while it still climbs. Such a UAV holds over its
+//! start, before its route, until the other is above it whatever the spread of the starts
+//! ([`climb_hold_s`]: the hand spread of [`VehicleModel::ARDUCOPTER`], plus the climb
+//! through [`CLIMB_CLEARANCE_M`], less the time until it leaves for that cell); the hold is
+//! the first waypoint's, and the `.plan` files' `gaswarm` member says how much of it it is
+//! (`climb_hold_s`). With a common clock start every UAV is up before the clock time, and
+//! there is none; nor for the sorties of battery-limited plans, whose later take-offs this
+//! does not model.
 //! ArduPilot stores a hold as whole seconds: each hold is rounded up from what is still owed,
 //! carrying the rounding forward, so the UAV never leaves a waypoint before the plan says and
 //! is late by less than a second at any point; the largest lateness is reported.
@@ -36,6 +51,7 @@
 
 use ::geo::{Area, BoundingRect, ConvexHull, Coord, LineString, MultiPolygon, Polygon, Rect};
 
+use super::drift::VehicleModel;
 use super::{ExportError, require_geo, round_deg, timed_route};
 use crate::flight::{EndAction, Firmware, Flight};
 use crate::geo::{GeoRef, LatLon};
@@ -133,6 +149,9 @@ pub struct UavMission {
     pub waypoints: usize,
     /// The most the firmware's hold resolution makes the UAV late, in seconds (0 for PX4).
     pub hold_deviation_s: f64,
+    /// The part of the first waypoint's hold that waits for the climb of the UAVs beside it
+    /// (see the module's notes), in seconds.
+    pub climb_hold_s: f64,
     /// The planned time from the first waypoint to the last, holds included, in seconds.
     pub route_s: f64,
     /// The epoch of the UAV's last move (its part of the plan ends there).
@@ -268,10 +287,12 @@ pub fn uav_mission(flown: &FlownPlan<'_>, uav: usize) -> Result<UavMission, Expo
     let speed_m_s = flight.uav_speed_m_s(period);
     let epoch_s = flown.epoch_s(geo);
     let stops = timed_route(&path.cells, period);
-    let planned: Vec<f64> = stops
+    let mut planned: Vec<f64> = stops
         .iter()
         .map(|stop| stop.hold_epochs as f64 * epoch_s)
         .collect();
+    let climb_hold_s = climb_hold_s(flown, uav, &VehicleModel::ARDUCOPTER, epoch_s);
+    planned[0] += climb_hold_s;
     let (holds, hold_deviation_s) = firmware_holds(&planned, firmware);
     // ArduCopter does not use a waypoint's yaw (WP_YAW_BEHAVIOR decides) and Mission Planner
     // reads no nulls, so 0; PX4's NaN keeps the heading mode.
@@ -309,6 +330,11 @@ pub fn uav_mission(flown: &FlownPlan<'_>, uav: usize) -> Result<UavMission, Expo
         });
     }
     let mut notes = Vec::new();
+    if climb_hold_s > 0.0 {
+        notes.push(format!(
+            "holds {climb_hold_s:.1} s over its start before its route, so that the UAVs of higher layers that it follows out of their start cells have climbed above it"
+        ));
+    }
     match (flight.start_time_of_day(), firmware.waits_for_clock_time()) {
         (Some((hour, minute, second)), true) => items.push(Item {
             command: NAV_DELAY,
@@ -405,10 +431,46 @@ pub fn uav_mission(flown: &FlownPlan<'_>, uav: usize) -> Result<UavMission, Expo
         stops: stops.len().saturating_sub(2),
         items,
         hold_deviation_s,
+        climb_hold_s,
         route_s,
         last_move_epoch,
         notes,
     })
+}
+
+/// The band of altitude within which two UAVs count as at one altitude: a climbing UAV must
+/// be this far above another before that one may fly into its start cell.
+pub const CLIMB_CLEARANCE_M: f64 = 1.0;
+
+/// The seconds UAV `uav` holds over its start before its route (see the module's notes):
+/// for each UAV of a higher layer whose start cell it enters at plan epoch `e`, the hand
+/// spread of the starts plus the climb through [`CLIMB_CLEARANCE_M`], less the `e − 1`
+/// epochs before it leaves for that cell (it climbs as fast as the other, so the other has
+/// climbed past its altitude when it arrives, but for the spread); the largest of these, or
+/// 0. None with a common clock start, or for plans flown in sorties.
+pub fn climb_hold_s(flown: &FlownPlan<'_>, uav: usize, model: &VehicleModel, epoch_s: f64) -> f64 {
+    let flight = flown.flight;
+    let common_start = flight.start_time().is_some() && flight.firmware().waits_for_clock_time();
+    let sorties = flown.plan.paths.iter().any(|p| !p.sorties.is_empty());
+    let Some(path) = flown.plan.paths.iter().find(|p| p.uav == uav) else {
+        return 0.0;
+    };
+    if common_start || sorties {
+        return 0.0;
+    }
+    let altitude_m = flight.altitude_m(uav);
+    let needed_s = model.hand_start_spread_s + CLIMB_CLEARANCE_M / model.climb_m_s;
+    flown
+        .plan
+        .paths
+        .iter()
+        .filter(|other| other.uav != uav && flight.altitude_m(other.uav) > altitude_m)
+        .filter_map(|other| {
+            let start = *other.cells.first()?;
+            let entered = path.cells.iter().skip(1).position(|&cell| cell == start)? + 1;
+            Some(needed_s - (entered - 1) as f64 * epoch_s)
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The grid's free area as polygons in grid coordinates (x = column, y = row): made once per
@@ -534,6 +596,7 @@ mod tests {
     use super::*;
     use crate::export::tests::{MAP, geo, plan_view};
     use crate::flight::FlightParts;
+    use crate::wire::CellView;
 
     fn flight(edit: impl FnOnce(&mut FlightParts)) -> Flight {
         let mut parts = FlightParts::default();
@@ -593,6 +656,63 @@ mod tests {
         assert_eq!((left.inclusion[0].len(), right.inclusion[0].len()), (4, 4));
         assert_ne!(left, right);
         assert!(left.notes.is_empty());
+    }
+
+    #[test]
+    fn a_uav_that_follows_one_of_a_higher_layer_out_of_its_start_holds_for_its_climb() {
+        // UAV 1 (33 m) leaves its start at epoch 1 and UAV 0 (30 m) flies in behind it; later
+        // UAV 1 flies into UAV 0's start, climbed long before. Epochs of 2 s (10 m at 5 m/s).
+        let follow: &[CellView] = &[
+            [0, 0],
+            [0, 1],
+            [0, 2],
+            [0, 3],
+            [1, 3],
+            [2, 3],
+            [2, 3],
+            [2, 3],
+        ];
+        let ahead: &[CellView] = &[
+            [0, 1],
+            [0, 2],
+            [1, 2],
+            [2, 2],
+            [2, 1],
+            [2, 0],
+            [1, 0],
+            [0, 0],
+        ];
+        let plan = plan_view(&[follow, ahead]);
+        let flight = flight(|_| ());
+        let first = mission(&plan, &flight, 0);
+        // The hand spread (5 s) and the climb through 1 m at 2.5 m/s: 5.4 s, rounded up to whole
+        // seconds for ArduPilot on the first waypoint.
+        assert!((first.climb_hold_s - 5.4).abs() < 1e-9);
+        assert_eq!(first.items[2].command, NAV_WAYPOINT);
+        assert_eq!(first.items[2].params[0], 6.0);
+        assert!(
+            first
+                .notes
+                .iter()
+                .any(|n| n.contains("holds 5.4 s over its start"))
+        );
+        assert_eq!(mission(&plan, &flight, 1).climb_hold_s, 0.0);
+        // Two epochs of waiting at the start first: 4 s of the 5.4 s pass before it leaves.
+        let late: &[CellView] = &[
+            [0, 0],
+            [0, 0],
+            [0, 0],
+            [0, 1],
+            [0, 2],
+            [0, 3],
+            [1, 3],
+            [2, 3],
+        ];
+        let first = mission(&plan_view(&[late, ahead]), &flight, 0);
+        assert!((first.climb_hold_s - 1.4).abs() < 1e-9);
+        // With a common clock start every UAV is up before the clock time: no hold.
+        let clocked = self::flight(|p| p.start_time = Some(std::time::SystemTime::UNIX_EPOCH));
+        assert_eq!(mission(&plan, &clocked, 0).climb_hold_s, 0.0);
     }
 
     /// Grid rows from a rule: `free(row, col)`.

@@ -120,6 +120,9 @@ struct About<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     start_time: Option<String>,
     hold_deviation_s: f64,
+    /// The part of the first waypoint's hold that waits for the climb of the UAVs beside it
+    /// (see `export::mission`).
+    climb_hold_s: f64,
     /// How late the UAV can be at its end (see `export::drift`).
     #[serde(skip_serializing_if = "Option::is_none")]
     expected_drift_s: Option<f64>,
@@ -211,6 +214,7 @@ pub(crate) fn plan_text(
                 .start_time()
                 .map(|t| humantime::format_rfc3339_seconds(t).to_string()),
             hold_deviation_s: (mission.hold_deviation_s * 1000.0).round() / 1000.0,
+            climb_hold_s: (mission.climb_hold_s * 1000.0).round() / 1000.0,
             expected_drift_s: drift.map(|d| d.expected_drift_s),
             margin_s: drift.and_then(|d| d.margin_s),
             drift_warning: drift.is_some_and(|d| d.warning),

@@ -216,7 +216,11 @@ def check_dir(DIR, expect_holds):
             legs_m = sum(metres(a, b) for a, b in zip(positions, positions[1:]))
             # Each move is one cell; the spherical distance is within 0.5 % of the ellipsoid's.
             require(abs(legs_m - len(moves) * CELL_SIZE_M) <= 0.005 * max(legs_m, 1), f"legs {legs_m:.1f} m for {len(moves)} moves")
-            holds_s = sum(it["params"][0] for it in items)
+            # The first waypoint may also hold for the climb of the UAVs beside it (the
+            # `gaswarm` member says how long); the rest follows the plan's waits.
+            climb_s = qgc_plans[uav]["gaswarm"]["climb_hold_s"]
+            require(climb_s >= 0 and items[0]["params"][0] >= climb_s, f"climb hold {climb_s} s")
+            holds_s = sum(it["params"][0] for it in items) - climb_s
             waits_s = (last_move_epoch - len(moves)) * epoch_s
             # ArduPilot's whole-second holds are rounded up from what is still owed: never early,
             # late by under a second.
