@@ -15,7 +15,7 @@
 //! each restart takes its starting partition by restart number modulo 3 (grown by a
 //! balanced breadth-first search, assigned to the nearest start under capacities and then
 //! by a power partition (sectors from a launch pad), or cut from one tour; from a launch
-//! pad, sectors by the bearing of the way out instead of grown ones), restarts 0 to 2
+//! pad, sectors by the bearing of the way out besides grown ones), restarts 0 to 2
 //! deterministically and later ones jittered; rebalances it over rounds; and runs a local
 //! search that moves boundary cells from the UAV with the longest route down to a
 //! neighbouring territory while the longer of the two new routes is shorter than the old

@@ -131,11 +131,13 @@ enum Strategy {
     /// Territories grown from the starts by a balanced breadth-first search
     /// (`territory::grow`); each rebalancing round scales a UAV's weight by its route cost
     /// over the mean. Where the starts crowd together (`territory::clustered`) on one
-    /// connected region of free cells, sectors by the bearing of the way out of the pad
-    /// instead (`territory::Sectors::geodesic`), each round scaling a UAV's share by the
-    /// mean cost over its cost: from crowded starts the breadth-first territories wall the
-    /// inner UAVs in (on 32 x 32 fields with 16 UAVs on a pad, plans of over 280 epochs
-    /// where sectors give 80).
+    /// connected region of free cells, with local search, then as many rounds of sectors by
+    /// the bearing of the way out of the pad (`territory::Sectors::geodesic`), each round
+    /// scaling a UAV's share by the mean cost over its cost; the best partition of each kind
+    /// is refined into a plan and the better plan kept. From crowded starts the
+    /// breadth-first territories often wall the inner UAVs in (on 32 x 32 fields with 16
+    /// UAVs on a pad, plans of over 280 epochs where sectors give 80), but on tiny crowded
+    /// maps they can be the only ones whose routes do not block each other for good.
     Grow,
     /// Cells assigned to the nearest start under capacities (`territory::AssignOrder`); each
     /// rebalancing round scales a UAV's capacity by the mean cost over its cost. Then as
@@ -405,19 +407,21 @@ impl Planning<'_> {
             Strategy::Grow | Strategy::Assign if local_search => BALANCE_ROUNDS.min(affordable),
             Strategy::Grow | Strategy::Assign => 1,
         };
-        let power_rounds = if strategy == Strategy::Assign {
-            rounds
-        } else {
-            0
+        // A second kind of partition, each refined into a plan and the better kept: the
+        // assignment's power partition (or straight sectors), and from a pad the growth's
+        // sectors by the way out (see `Strategy`).
+        let second_kind = match strategy {
+            Strategy::Assign => true,
+            Strategy::Grow => local_search && sectors.is_some(),
+            Strategy::Split => false,
         };
+        let power_rounds = if second_kind { rounds } else { 0 };
         for round in 0..rounds + power_rounds {
             if self.stop.requested() {
                 return None;
             }
             let power_round = round >= rounds;
-            // The rounds that cut sectors: all of a growth's, an assignment's second kind.
-            let sector_round = power_round || strategy == Strategy::Grow;
-            let mut labels = if let Some(sectors) = sectors.as_ref().filter(|_| sector_round) {
+            let mut labels = if let Some(sectors) = sectors.as_ref().filter(|_| power_round) {
                 sectors.labels(&sector_shares)
             } else if power_round {
                 power(
@@ -485,7 +489,7 @@ impl Planning<'_> {
                 if mean > 0.0 {
                     let scale = (mean / cost).powf(0.5);
                     shares[uav] *= scale;
-                    if sector_round {
+                    if power_round {
                         sector_shares[uav] *= scale;
                     }
                     weights[uav] *= (cost / mean).powf(0.7);
