@@ -342,6 +342,12 @@ impl Flight {
     }
 
     /// The common start as UTC hour, minute and second of the day, as `NAV_DELAY` takes it.
+    /// Whether every UAV starts its route at one clock time: a start time the firmware
+    /// waits for (`NAV_DELAY`), after every UAV has taken off.
+    pub fn clock_start(&self) -> bool {
+        self.start_time.is_some() && self.firmware.waits_for_clock_time()
+    }
+
     pub fn start_time_of_day(&self) -> Option<(u32, u32, u32)> {
         let since_epoch = self
             .start_time?

@@ -135,8 +135,7 @@ pub fn report(
     epoch_s: f64,
 ) -> DriftReport {
     let flight = flown.flight;
-    let common_start = flight.start_time().is_some() && flight.firmware().waits_for_clock_time();
-    let start_spread_s = if common_start {
+    let start_spread_s = if flight.clock_start() {
         model.clock_start_spread_s
     } else {
         model.hand_start_spread_s

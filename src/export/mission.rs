@@ -450,27 +450,29 @@ pub const CLIMB_CLEARANCE_M: f64 = 1.0;
 /// 0. None with a common clock start, or for plans flown in sorties.
 pub fn climb_hold_s(flown: &FlownPlan<'_>, uav: usize, model: &VehicleModel, epoch_s: f64) -> f64 {
     let flight = flown.flight;
-    let common_start = flight.start_time().is_some() && flight.firmware().waits_for_clock_time();
-    let sorties = flown.plan.paths.iter().any(|p| !p.sorties.is_empty());
-    let Some(path) = flown.plan.paths.iter().find(|p| p.uav == uav) else {
+    let paths = &flown.plan.paths;
+    let Some(path) = paths.iter().find(|p| p.uav == uav) else {
         return 0.0;
     };
-    if common_start || sorties {
+    if flight.clock_start() || paths.iter().any(|p| !p.sorties.is_empty()) {
         return 0.0;
     }
     let altitude_m = flight.altitude_m(uav);
-    let needed_s = model.hand_start_spread_s + CLIMB_CLEARANCE_M / model.climb_m_s;
-    flown
-        .plan
-        .paths
+    let higher_starts: Vec<_> = paths
         .iter()
         .filter(|other| other.uav != uav && flight.altitude_m(other.uav) > altitude_m)
-        .filter_map(|other| {
-            let start = *other.cells.first()?;
-            let entered = path.cells.iter().skip(1).position(|&cell| cell == start)? + 1;
-            Some(needed_s - (entered - 1) as f64 * epoch_s)
-        })
-        .fold(0.0, f64::max)
+        .filter_map(|other| other.cells.first())
+        .collect();
+    // The hold shrinks as the entry comes later: the first entry into any of them decides.
+    let needed_s = model.hand_start_spread_s + CLIMB_CLEARANCE_M / model.climb_m_s;
+    // Only entries while the hold would still be positive matter.
+    let window = (needed_s / epoch_s).ceil() as usize;
+    path.cells
+        .iter()
+        .skip(1)
+        .take(window)
+        .position(|cell| higher_starts.contains(&cell))
+        .map_or(0.0, |idx| (needed_s - idx as f64 * epoch_s).max(0.0))
 }
 
 /// The grid's free area as polygons in grid coordinates (x = column, y = row): made once per
@@ -662,26 +664,10 @@ mod tests {
     fn a_uav_that_follows_one_of_a_higher_layer_out_of_its_start_holds_for_its_climb() {
         // UAV 1 (33 m) leaves its start at epoch 1 and UAV 0 (30 m) flies in behind it; later
         // UAV 1 flies into UAV 0's start, climbed long before. Epochs of 2 s (10 m at 5 m/s).
-        let follow: &[CellView] = &[
-            [0, 0],
-            [0, 1],
-            [0, 2],
-            [0, 3],
-            [1, 3],
-            [2, 3],
-            [2, 3],
-            [2, 3],
-        ];
-        let ahead: &[CellView] = &[
-            [0, 1],
-            [0, 2],
-            [1, 2],
-            [2, 2],
-            [2, 1],
-            [2, 0],
-            [1, 0],
-            [0, 0],
-        ];
+        #[rustfmt::skip]
+        let follow: &[CellView] = &[[0, 0], [0, 1], [0, 2], [0, 3], [1, 3], [2, 3], [2, 3], [2, 3]];
+        #[rustfmt::skip]
+        let ahead: &[CellView] = &[[0, 1], [0, 2], [1, 2], [2, 2], [2, 1], [2, 0], [1, 0], [0, 0]];
         let plan = plan_view(&[follow, ahead]);
         let flight = flight(|_| ());
         let first = mission(&plan, &flight, 0);
@@ -698,16 +684,8 @@ mod tests {
         );
         assert_eq!(mission(&plan, &flight, 1).climb_hold_s, 0.0);
         // Two epochs of waiting at the start first: 4 s of the 5.4 s pass before it leaves.
-        let late: &[CellView] = &[
-            [0, 0],
-            [0, 0],
-            [0, 0],
-            [0, 1],
-            [0, 2],
-            [0, 3],
-            [1, 3],
-            [2, 3],
-        ];
+        #[rustfmt::skip]
+        let late: &[CellView] = &[[0, 0], [0, 0], [0, 0], [0, 1], [0, 2], [0, 3], [1, 3], [2, 3]];
         let first = mission(&plan_view(&[late, ahead]), &flight, 0);
         assert!((first.climb_hold_s - 1.4).abs() < 1e-9);
         // With a common clock start every UAV is up before the clock time: no hold.

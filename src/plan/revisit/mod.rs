@@ -60,6 +60,7 @@ use crate::plan::model::{
 use restart::{Candidate, Planning};
 pub(crate) use sortie::WEDGE_BYTES;
 use sortie::Wedges;
+use territory::clustered;
 
 /// Parameters of the revisit planner, not yet validated. Defaults live in
 /// [`RevisitParameters::default`] and are the documented CLI and API defaults.
@@ -259,6 +260,9 @@ pub(crate) fn plan_revisit(
         distances,
         assign_order: OnceLock::new(),
         straight_lines: OnceLock::new(),
+        sectors: OnceLock::new(),
+        geodesic_sectors: OnceLock::new(),
+        pad: connected && clustered(&table, &starts),
         table,
         starts,
         periods,

@@ -18,7 +18,7 @@ use super::sortie::{
     Battery, PetalOrder, Wedges, petal_cost, petal_route, sortie_cost, tree_ranks,
 };
 use super::split::split_tour;
-use super::territory::{AssignOrder, Sectors, StraightLines, clustered, grow, power};
+use super::territory::{AssignOrder, Sectors, StraightLines, grow, power};
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
 use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
@@ -232,6 +232,13 @@ pub(super) struct Planning<'m> {
     /// The power partition's straight-line lengths, computed by the first restart that
     /// needs them.
     pub(super) straight_lines: OnceLock<StraightLines>,
+    /// Sectors from a pad by straight bearing and by the bearing of the way out (see
+    /// `Strategy`), each cut by the first restart that needs it.
+    pub(super) sectors: OnceLock<Sectors>,
+    pub(super) geodesic_sectors: OnceLock<Sectors>,
+    /// Whether the starts crowd together (`territory::clustered`) on one connected region
+    /// of free cells, where sectors hand out cells by bearing alone.
+    pub(super) pad: bool,
     /// Dense start cell of each UAV.
     pub(super) starts: Vec<u32>,
     /// Each UAV's period (it moves every `period`-th epoch).
@@ -375,13 +382,15 @@ impl Planning<'_> {
                 })
                 .collect()
         };
-        // Sectors hand out cells by bearing alone, so only on one connected region: by the
-        // bearing of the way out for the growth's restarts, by the straight one for the
-        // assignment's second kind (see `Strategy`).
-        let pad = self.connected && clustered(&self.table, &self.starts);
-        let sectors = pad.then(|| match strategy {
-            Strategy::Grow => Sectors::geodesic(&self.table, &self.starts),
-            _ => Sectors::new(&self.table, &self.starts),
+        // From a pad: by the bearing of the way out for the growth's restarts, by the
+        // straight one for the assignment's second kind (see `Strategy`).
+        let sectors = self.pad.then(|| match strategy {
+            Strategy::Grow => self
+                .geodesic_sectors
+                .get_or_init(|| Sectors::geodesic(&self.table, &self.starts)),
+            _ => self
+                .sectors
+                .get_or_init(|| Sectors::new(&self.table, &self.starts)),
         });
         let mut sector_shares = shares.clone();
         let mut best: Option<Partition> = None;
@@ -421,7 +430,7 @@ impl Planning<'_> {
                 return None;
             }
             let power_round = round >= rounds;
-            let mut labels = if let Some(sectors) = sectors.as_ref().filter(|_| power_round) {
+            let mut labels = if let Some(sectors) = sectors.filter(|_| power_round) {
                 sectors.labels(&sector_shares)
             } else if power_round {
                 power(
@@ -1018,21 +1027,12 @@ impl Planning<'_> {
         Some(best)
     }
 
-    /// The makespan of `routes` if no UAV ever waited: the longest route, with return to
-    /// start its way home included, at its UAV's speed.
+    /// The makespan of `routes` if no UAV ever waited: the largest route cost.
     fn unhindered_epochs(&self, routes: &[Vec<u32>]) -> u64 {
         routes
             .iter()
             .enumerate()
-            .map(|(uav, route)| {
-                let home = match route.last() {
-                    Some(&last) if self.options.return_to_start() => {
-                        u64::from(self.distances[uav][last as usize])
-                    }
-                    _ => 0,
-                };
-                (route.len() as u64 + home) * u64::from(self.periods[uav])
-            })
+            .map(|(uav, route)| self.route_cost(uav, route))
             .max()
             .unwrap_or(0)
     }
@@ -1343,12 +1343,27 @@ mod tests {
     use crate::plan::generate::{pad_starts, random_field, top_middle};
     use crate::plan::model::Grid;
     use crate::plan::model::graph::distances;
+    use crate::plan::revisit::territory::clustered;
+
+    /// The move table of `grid` and the dense cells of `n_uavs` starts on a pad in the
+    /// middle of its top border.
+    fn on_a_pad(grid: &Grid, n_uavs: usize) -> (MoveTable, Vec<u32>) {
+        let table = MoveTable::new(grid);
+        let starts = pad_starts(grid, n_uavs, top_middle(grid))
+            .iter()
+            .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
+            .collect();
+        (table, starts)
+    }
 
     fn planning<'m>(table: MoveTable, starts: &[u32], options: &'m PlanOptions) -> Planning<'m> {
         Planning {
             distances: starts.iter().map(|&s| distances(&table, &[s])).collect(),
             assign_order: OnceLock::new(),
             straight_lines: OnceLock::new(),
+            sectors: OnceLock::new(),
+            geodesic_sectors: OnceLock::new(),
+            pad: clustered(&table, starts),
             starts: starts.to_vec(),
             periods: vec![1; starts.len()],
             table,
@@ -1380,13 +1395,7 @@ mod tests {
         let options = PlanOptions::default();
         let mut shortened = 0;
         for seed in 0..6 {
-            let grid = random_field(24, 24, 0.2, seed);
-            let cells = pad_starts(&grid, 12, top_middle(&grid));
-            let table = MoveTable::new(&grid);
-            let starts: Vec<u32> = cells
-                .iter()
-                .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
-                .collect();
+            let (table, starts) = on_a_pad(&random_field(24, 24, 0.2, seed), 12);
             let plan = planning(table, &starts, &options);
             let labels = Sectors::geodesic(&plan.table, &starts).labels(&[1.0; 12]);
             let mut search = SearchBuffers::default();
@@ -1483,13 +1492,7 @@ mod tests {
     #[test]
     fn after_the_handover_every_route_still_covers_its_territory_and_none_is_longer() {
         // Eight UAVs on a pad in the top middle of a field with obstacles.
-        let grid = random_field(16, 16, 0.2, 3);
-        let pad = pad_starts(&grid, 8, top_middle(&grid));
-        let table = MoveTable::new(&grid);
-        let starts: Vec<u32> = pad
-            .iter()
-            .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
-            .collect();
+        let (table, starts) = on_a_pad(&random_field(16, 16, 0.2, 3), 8);
         let options = PlanOptions::default();
         let plan = planning(table, &starts, &options);
         let mut labels = grow(&plan.table, &plan.starts, &plan.periods, &[1.0; 8], None);

@@ -10,7 +10,7 @@ use std::collections::{BinaryHeap, VecDeque};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-use crate::plan::model::graph::distances;
+use crate::plan::model::graph::distances_into;
 use crate::plan::model::{Cell, MoveTable};
 
 const NOBODY: u32 = u32::MAX;
@@ -287,12 +287,13 @@ impl Sectors {
             (here.row as f64 - centre_row).atan2(here.col as f64 - centre_col)
         };
         let bearings: Vec<f64> = if geodesic {
-            let from_starts = distances(table, starts);
-            let mut by_distance: Vec<usize> = (0..table.n_free()).collect();
-            by_distance.sort_unstable_by_key(|&cell| (from_starts[cell], cell));
-            // Unit vectors, parents first.
+            // The search's queue holds the cells in order of distance: parents first.
+            let (mut from_starts, mut by_distance) = (Vec::new(), Vec::new());
+            distances_into(table, starts, &mut from_starts, &mut by_distance);
+            // Unit vectors.
             let mut direction = vec![(0.0f64, 0.0f64); table.n_free()];
             for &cell in &by_distance {
+                let cell = cell as usize;
                 let (mut x, mut y) = (0.0, 0.0);
                 if from_starts[cell] > GEODESIC_RADIUS {
                     for &next in table.neighbours(cell) {
