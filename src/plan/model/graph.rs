@@ -35,6 +35,8 @@ pub struct MoveTable {
     cells: Vec<Cell>,
     /// Row-major grid index to dense index, or `NO_CELL`.
     dense: Vec<u32>,
+    /// The grid's width, for [`MoveTable::dense_at`].
+    width: usize,
     /// The moves from each cell to every other, one row per cell, on fields of up to
     /// [`ROW_CELLS`] free cells (none above); shared by the table's clones.
     rows: Arc<DistanceRows>,
@@ -95,6 +97,7 @@ impl MoveTable {
             n_moves,
             cells,
             dense,
+            width: grid.width(),
             rows: Arc::new(DistanceRows(rows)),
         }
     }
@@ -154,6 +157,23 @@ impl MoveTable {
     #[inline]
     pub(crate) fn cell(&self, dense_cell: usize) -> Cell {
         self.cells[dense_cell]
+    }
+
+    /// The dense index of the cell at `row`, `col`; `None` for an obstacle or a cell off
+    /// the grid.
+    #[inline]
+    pub(crate) fn dense_at(&self, row: i64, col: i64) -> Option<usize> {
+        let (row, col) = (usize::try_from(row).ok()?, usize::try_from(col).ok()?);
+        if col >= self.width {
+            return None;
+        }
+        match *self
+            .dense
+            .get(row.checked_mul(self.width)?.checked_add(col)?)?
+        {
+            NO_CELL => None,
+            idx => Some(idx as usize),
+        }
     }
 
     /// The dense index of a free cell, given its row-major grid index.

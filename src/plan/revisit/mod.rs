@@ -256,6 +256,7 @@ pub(crate) fn plan_revisit(
     // lie in separate regions.
     let connected = distances[0].iter().all(|&d| d != UNREACHABLE);
     let petal_ranks = starts.iter().map(|_| OnceLock::new()).collect();
+    let fan_ranks = starts.iter().map(|_| OnceLock::new()).collect();
     let planning = Planning {
         distances,
         assign_order: OnceLock::new(),
@@ -273,6 +274,7 @@ pub(crate) fn plan_revisit(
         stop,
         wedges: Wedges::default(),
         petal_ranks,
+        fan_ranks,
     };
     let (restarts, local_search) = match planner {
         Planner::Greedy => (1, false),
@@ -389,6 +391,7 @@ pub(crate) fn plan_revisit(
                 finished: true,
                 sorties: vec![Vec::new(); cells.len()],
                 evaluations: 0,
+                routes: Vec::new(),
             };
         }
         if run.stop == StopReason::Cancelled {

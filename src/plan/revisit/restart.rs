@@ -15,11 +15,11 @@ use rand_chacha::ChaCha8Rng;
 use super::deconflict::{Flight, PATIENCE, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, polish_route, two_opt};
 use super::sortie::{
-    Battery, PetalOrder, Wedges, petal_cost, petal_route, sortie_cost, tree_ranks,
+    Battery, Wedges, by_rank, fan_ranks, petal_cost, petal_route, sortie_cost, tree_ranks,
 };
 use super::split::split_tour;
 use super::territory::{AssignOrder, Sectors, StraightLines, grow, power};
-use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
+use crate::plan::model::graph::{SearchBuffers, UNREACHABLE, distances_into};
 use crate::plan::model::{MoveTable, PlanOptions, Stop, round_trip_epochs};
 
 /// On fields up to this many free cells the rounds and the whole local search weigh routes
@@ -67,6 +67,16 @@ const TRANSIT_PASSES: usize = 3;
 /// The other patiences (epochs a blocked UAV waits before one of two steps aside) tried
 /// when the timing at `deconflict::PATIENCE` lost epochs to waits (`Planning::timed_once`).
 const OTHER_PATIENCE: [u32; 2] = [1, 3];
+
+/// Receivers tried for each last new cell in `Planning::hand_over_tails`.
+const TAIL_RECEIVERS: usize = 3;
+
+/// Timings per UAV that `Planning::hand_over_tails` may try.
+const TAIL_TIMINGS_PER_UAV: usize = 8;
+
+/// UAV-epochs of timing that `Planning::hand_over_tails` may spend (a timing of `k` UAVs
+/// over `T` epochs costs `k T`), so that huge plans try few handovers.
+const TAIL_WORK: u64 = 1 << 22;
 
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
@@ -188,6 +198,7 @@ impl Partition {
 }
 
 /// One restart's plan: every UAV's timed trajectory and how it ranks.
+#[derive(Clone)]
 pub(super) struct Candidate {
     /// Per UAV: its dense cell at every epoch.
     pub(super) cells: Vec<Vec<u32>>,
@@ -203,6 +214,9 @@ pub(super) struct Candidate {
     pub(super) sorties: Vec<Vec<(u32, u32)>>,
     /// Route evaluations the restart spent.
     pub(super) evaluations: u64,
+    /// Per UAV: the route it was timed from (its cells after the start, without the
+    /// timing's waits and detours), or its flown cells where no timing made it.
+    pub(super) routes: Vec<Vec<u32>>,
 }
 
 impl Candidate {
@@ -258,6 +272,9 @@ pub(super) struct Planning<'m> {
     /// Per UAV, the cells' ranks in its shortest-path tree (`sortie::tree_ranks`), by the
     /// first restart that flies its petals.
     pub(super) petal_ranks: Vec<OnceLock<Vec<u32>>>,
+    /// Per UAV, the cells' ranks in the fans of its shortest paths (`sortie::fan_ranks`),
+    /// likewise.
+    pub(super) fan_ranks: Vec<OnceLock<Vec<u32>>>,
 }
 
 impl Planning<'_> {
@@ -773,6 +790,9 @@ impl Planning<'_> {
                 candidate = plain;
             }
         }
+        if local_search {
+            candidate = self.hand_over_tails(candidate)?;
+        }
         if self.options.sorties().is_some() {
             let petals = self.petals(&labels, evaluations, search)?;
             if petals.beats(&candidate) {
@@ -900,9 +920,9 @@ impl Planning<'_> {
     }
 
     /// UAV `uav`'s territory flown as petals of at most `max_moves` moves: its cells cut
-    /// into wedges by bearing and by branches of its shortest-path tree, whichever flies
-    /// in fewer epochs (bearing on ties). `None` when a stop request cut it short or
-    /// a cell lies too far for such a sortie.
+    /// into wedges by the fans of its shortest paths and by their tree's branches,
+    /// whichever flies in fewer epochs (fans on ties). `None` when a stop request cut it
+    /// short or a cell lies too far for such a sortie.
     fn petal_route(
         &self,
         uav: usize,
@@ -912,29 +932,27 @@ impl Planning<'_> {
     ) -> Option<Vec<u32>> {
         let limits = self.options.sorties()?;
         let home = self.starts[uav];
-        let ranks = self.petal_ranks[uav]
+        let tree = self.petal_ranks[uav]
             .get_or_init(|| tree_ranks(&self.table, home, &self.distances[uav]));
-        let mut route = |order: PetalOrder<'_>| {
+        let fans =
+            self.fan_ranks[uav].get_or_init(|| fan_ranks(&self.table, home, &self.distances[uav]));
+        let mut route = |ranks: &[u32]| {
             petal_route(
                 &self.table,
                 home,
-                &order.arrange(&self.table, home, territory),
+                &by_rank(ranks, home, territory),
                 max_moves,
                 &self.wedges,
                 search,
                 self.stop,
             )
         };
-        let bearing = route(PetalOrder::Bearing)?;
-        let Some(tree) = route(PetalOrder::Tree(ranks)) else {
-            return (!self.stop.requested()).then_some(bearing);
+        let fan = route(fans)?;
+        let Some(tree) = route(tree) else {
+            return (!self.stop.requested()).then_some(fan);
         };
         let cost = |route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
-        Some(if cost(&tree) < cost(&bearing) {
-            tree
-        } else {
-            bearing
-        })
+        Some(if cost(&tree) < cost(&fan) { tree } else { fan })
     }
 
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
@@ -1027,6 +1045,112 @@ impl Planning<'_> {
         Some(best)
     }
 
+    /// The timed plan's last new cells handed to UAVs that are done sooner (without return
+    /// to start or sorties, on a complete plan): each UAV whose last first visit sets the
+    /// makespan gives that cell up (its route ends before it) to one of the UAVs that could
+    /// be there soonest by the timing (when it let them finish, plus the flight on from
+    /// their route's end, or a detour there and back from the nearest cell of their route,
+    /// which delays the rest of it; up to `TAIL_RECEIVERS` of them), and the routes are
+    /// timed again; a handover is kept when the plan is shorter, or as long with fewer UAVs
+    /// setting its makespan, so that the next ones can follow. Waits and detours are the
+    /// timing's, so this sees time that the route lengths the local search weighs do not:
+    /// UAVs that a pad or a crowd held up finish late, others early nearby. Within
+    /// `TAIL_WORK` UAV-epochs of timing and `TAIL_TIMINGS_PER_UAV` timings per UAV, each
+    /// counted as a route evaluation. `None` when a stop request cut it short.
+    pub(super) fn hand_over_tails(&self, mut best: Candidate) -> Option<Candidate> {
+        let search = &mut SearchBuffers::default();
+        let mut routes = std::mem::take(&mut best.routes);
+        let n_uavs = self.starts.len();
+        if n_uavs < 2 || self.options.ends_home() || !best.complete() {
+            best.routes = routes;
+            return Some(best);
+        }
+        let mut timings = (TAIL_TIMINGS_PER_UAV * n_uavs) as u64;
+        let mut work = 0u64;
+        let (mut from_tail, mut queue) = (Vec::new(), Vec::new());
+        'rounds: while let Some(makespan) = best.covered_at {
+            let tails = last_first_visits(&best.cells, makespan);
+            if tails.is_empty() {
+                break;
+            }
+            let binding = tails.len();
+            for &(giver, cell) in &tails {
+                let Some(cut) = routes[giver].iter().position(|&c| c == cell) else {
+                    continue;
+                };
+                distances_into(&self.table, &[cell], &mut from_tail, &mut queue);
+                // Receivers by the epoch they could be there: when the timing let them
+                // finish, plus the flight on from their route's end, or a detour there and
+                // back from the nearest cell of their route, which delays the rest of it.
+                let mut receivers: Vec<(u64, usize, usize)> = (0..n_uavs)
+                    .filter(|&uav| uav != giver)
+                    .filter_map(|uav| {
+                        let route = &routes[uav];
+                        let (moves, at) = std::iter::once(self.starts[uav])
+                            .chain(route.iter().copied())
+                            .enumerate()
+                            .filter(|&(_, c)| !matches!(from_tail[c as usize], 0 | UNREACHABLE))
+                            .map(|(at, c)| {
+                                let moves = u64::from(from_tail[c as usize]);
+                                (if at == route.len() { moves } else { 2 * moves }, at)
+                            })
+                            .min_by_key(|&(moves, at)| (moves, std::cmp::Reverse(at)))?;
+                        let done = u64::from(settled_at(&best.cells[uav]))
+                            + moves * u64::from(self.periods[uav]);
+                        Some((done, uav, at))
+                    })
+                    .filter(|&(done, _, _)| done < u64::from(makespan))
+                    .collect();
+                receivers.sort_unstable();
+                for &(_, receiver, at) in receivers.iter().take(TAIL_RECEIVERS) {
+                    if timings == 0 || work >= TAIL_WORK {
+                        break 'rounds;
+                    }
+                    timings -= 1;
+                    work += u64::from(makespan) * n_uavs as u64;
+                    let mut tried = routes.clone();
+                    tried[giver].truncate(cut);
+                    let route = &mut tried[receiver];
+                    let from = if at == 0 {
+                        self.starts[receiver]
+                    } else {
+                        route[at - 1]
+                    };
+                    let mut way = Vec::new();
+                    search.path_into(&self.table, from, cell, &mut way);
+                    if at < route.len() {
+                        // There and back to `from`, then on along the route.
+                        let back: Vec<u32> = way[..way.len() - 1]
+                            .iter()
+                            .rev()
+                            .copied()
+                            .chain(std::iter::once(from))
+                            .collect();
+                        way.extend(back);
+                    }
+                    route.splice(at..at, way);
+                    let timed = self.timed(&tried, best.evaluations + 1)?;
+                    let fewer = |c: &Candidate| {
+                        c.covered_at
+                            .map_or(usize::MAX, |at| last_first_visits(&c.cells, at).len())
+                    };
+                    let shorter = timed.complete()
+                        && (timed.epochs < best.epochs
+                            || (timed.epochs == best.epochs && fewer(&timed) < binding));
+                    if shorter {
+                        best = timed;
+                        routes = std::mem::take(&mut best.routes);
+                        continue 'rounds;
+                    }
+                    best.evaluations += 1;
+                }
+            }
+            break;
+        }
+        best.routes = routes;
+        Some(best)
+    }
+
     /// The makespan of `routes` if no UAV ever waited: the largest route cost.
     fn unhindered_epochs(&self, routes: &[Vec<u32>]) -> u64 {
         routes
@@ -1106,6 +1230,7 @@ impl Planning<'_> {
             finished: timed.finished,
             sorties: timed.sorties,
             evaluations,
+            routes: routes.to_vec(),
         };
         Some((candidate, timed.contested))
     }
@@ -1124,6 +1249,7 @@ impl Planning<'_> {
             finished: covered,
             sorties: vec![Vec::new(); self.starts.len()],
             evaluations: 0,
+            routes: vec![Vec::new(); self.starts.len()],
         }
     }
 
@@ -1337,6 +1463,44 @@ fn territory(labels: &[u32], uav: usize) -> Vec<u32> {
         .collect()
 }
 
+/// The UAVs whose first visit of a cell comes at epoch `at`, each with that cell, in UAV
+/// order (`cells[u][t]` is UAV `u`'s cell at epoch `t`; no two UAVs share a cell).
+fn last_first_visits(cells: &[Vec<u32>], at: u32) -> Vec<(usize, u32)> {
+    let n_cells = cells
+        .iter()
+        .flatten()
+        .copied()
+        .max()
+        .map_or(0, |c| c as usize + 1);
+    let mut seen = vec![false; n_cells];
+    let at = at as usize;
+    for t in 0..at {
+        for trajectory in cells {
+            if let Some(&cell) = trajectory.get(t).or(trajectory.last()) {
+                seen[cell as usize] = true;
+            }
+        }
+    }
+    cells
+        .iter()
+        .enumerate()
+        .filter_map(|(uav, trajectory)| {
+            let &cell = trajectory.get(at).or(trajectory.last())?;
+            (!seen[cell as usize]).then_some((uav, cell))
+        })
+        .collect()
+}
+
+/// The epoch from which a trajectory stays on one cell.
+fn settled_at(trajectory: &[u32]) -> u32 {
+    let last = trajectory.last();
+    let moving = trajectory
+        .iter()
+        .rposition(|c| Some(c) != last)
+        .map_or(0, |t| t + 1);
+    moving as u32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1374,6 +1538,7 @@ mod tests {
             stop: Stop::never(),
             wedges: Wedges::default(),
             petal_ranks: starts.iter().map(|_| OnceLock::new()).collect(),
+            fan_ranks: starts.iter().map(|_| OnceLock::new()).collect(),
         }
     }
 
@@ -1409,16 +1574,70 @@ mod tests {
             if best.epochs < default.epochs {
                 shortened += 1;
             }
-            // Collision-free: one UAV per cell each epoch, each step to a neighbour or none.
-            for t in 0..best.cells[0].len() {
-                let here: HashSet<u32> = best.cells.iter().map(|c| c[t]).collect();
-                assert_eq!(here.len(), 12, "seed {seed}, epoch {t}");
-                for trajectory in &best.cells {
-                    if t > 0 && trajectory[t] != trajectory[t - 1] {
-                        let from = trajectory[t - 1] as usize;
-                        assert!(plan.table.neighbours(from).contains(&trajectory[t]));
-                    }
+            assert_flies(&plan, &best, &format!("seed {seed}"));
+        }
+        assert!(shortened > 0);
+    }
+
+    /// Collision-free: one UAV per cell each epoch, each step to a neighbour or none.
+    fn assert_flies(plan: &Planning<'_>, timed: &Candidate, what: &str) {
+        let n_uavs = timed.cells.len();
+        for t in 0..timed.cells[0].len() {
+            let here: HashSet<u32> = timed.cells.iter().map(|c| c[t]).collect();
+            assert_eq!(here.len(), n_uavs, "{what}, epoch {t}");
+            for trajectory in &timed.cells {
+                if t > 0 && trajectory[t] != trajectory[t - 1] {
+                    let from = trajectory[t - 1] as usize;
+                    assert!(
+                        plan.table.neighbours(from).contains(&trajectory[t]),
+                        "{what}"
+                    );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_last_new_cells_go_to_uavs_done_sooner_and_no_plan_gets_longer() {
+        // A 1 x 9 corridor, a UAV at each end, one of them with the whole corridor to fly:
+        // the other takes its tail cell by cell until they meet halfway.
+        let options = PlanOptions::default();
+        let plan = planning(
+            MoveTable::new(&Grid::parse(".........\n").unwrap()),
+            &[0, 8],
+            &options,
+        );
+        let routes = vec![(1..8).collect::<Vec<u32>>(), Vec::new()];
+        let alone = plan.timed(&routes, 0).unwrap();
+        assert_eq!(alone.epochs, 7);
+        let shared = plan.hand_over_tails(alone).unwrap();
+        assert!(shared.complete());
+        assert_eq!(shared.epochs, 4);
+        assert_flies(&plan, &shared, "corridor");
+        // Twelve UAVs on a pad: never longer, still covering and collision-free, and
+        // shorter on some fields.
+        let search = &mut SearchBuffers::default();
+        let mut shortened = 0;
+        for seed in 0..6 {
+            let (table, starts) = on_a_pad(&random_field(24, 24, 0.2, seed), 12);
+            let plan = planning(table, &starts, &options);
+            let labels = Sectors::geodesic(&plan.table, &starts).labels(&[1.0; 12]);
+            let routes: Vec<Vec<u32>> = (0..12)
+                .map(|uav| plan.route(&labels, uav, search, true).0)
+                .collect();
+            let timed = plan.timed(&routes, 0).unwrap();
+            let handed = plan.hand_over_tails(timed.clone()).unwrap();
+            assert!(handed.complete(), "seed {seed}");
+            assert!(handed.epochs <= timed.epochs, "seed {seed}");
+            assert_eq!(handed.covered_at, Some(handed.epochs), "seed {seed}");
+            let mut seen = vec![false; plan.table.n_free()];
+            for &cell in handed.cells.iter().flatten() {
+                seen[cell as usize] = true;
+            }
+            assert!(seen.iter().all(|&s| s), "seed {seed}");
+            assert_flies(&plan, &handed, &format!("seed {seed}"));
+            if handed.epochs < timed.epochs {
+                shortened += 1;
             }
         }
         assert!(shortened > 0);

@@ -6,11 +6,12 @@
 //! Deconfliction decides the real landings as it times the routes; this estimate only ranks
 //! territories, so that those far from home get fewer cells.
 //!
-//! A territory is also flown as petals (`petal_route`): the cells in order of their bearing
-//! from home, or of the branches of the shortest paths from home (`tree_ranks`, which
-//! follow the obstacles), cut into wedges, each a closed tour from home that fits one
-//! sortie, flown out along one side of its wedge and back along the other, so that the
-//! flights out and home cover new cells instead of crossing covered ones. The same wedges
+//! A territory is also flown as petals (`petal_route`): the cells in order of the fans of
+//! the shortest paths from home (`fan_ranks`: by bearing from home, and behind an obstacle
+//! by bearing from the corner the way turns round), or of the branches of those paths
+//! (`tree_ranks`), cut into wedges, each a closed tour from home that fits one sortie,
+//! flown out along one side of its wedge and back along the other, so that the flights
+//! out and home cover new cells instead of crossing covered ones. The same wedges
 //! come up again and again (in every balancing round and restart that leaves a UAV the same
 //! cells), so a plan weighs each once (`Wedges`). No I/O here.
 
@@ -82,7 +83,7 @@ pub(super) fn petal_cost(route: &[u32], period: u32, swap: u32) -> u64 {
 }
 
 /// A territory flown as petals: `order` (its dense cells, home excepted, as
-/// [`PetalOrder::arrange`] lays them out) cut into wedges of consecutive cells, each the
+/// [`by_rank`] lays them out) cut into wedges of consecutive cells, each the
 /// largest whose closed tour from home takes at most `max_moves` moves. The route is every
 /// tour in turn, each ending on home and followed by [`LAND`]. `None` when a stop request
 /// cut it short or some cell lies too far for a sortie of `max_moves` moves.
@@ -265,26 +266,6 @@ impl Wedges {
     }
 }
 
-/// The order in which a territory's cells are cut into wedges.
-#[derive(Clone, Copy)]
-pub(super) enum PetalOrder<'a> {
-    /// By bearing from home: wedges of the plane, for open fields.
-    Bearing,
-    /// By the ranks of [`tree_ranks`]: branches of the shortest paths from home, which
-    /// obstacles bend away from any bearing.
-    Tree(&'a [u32]),
-}
-
-impl PetalOrder<'_> {
-    /// `cells` but `home` in this order, for [`petal_route`].
-    pub(super) fn arrange(self, table: &MoveTable, home: u32, cells: &[u32]) -> Vec<u32> {
-        match self {
-            PetalOrder::Bearing => by_bearing(table, home, cells),
-            PetalOrder::Tree(ranks) => by_rank(ranks, home, cells),
-        }
-    }
-}
-
 /// Every dense cell's rank in a depth-first walk of the shortest-path tree from `home`
 /// (`home_moves` its moves to every cell; a cell's parent is its first neighbour one move
 /// nearer home, and a cell's children go by bearing from home): cells of one branch have
@@ -319,8 +300,88 @@ pub(super) fn tree_ranks(table: &MoveTable, home: u32, home_moves: &[u32]) -> Ve
     ranks
 }
 
-/// `cells` but `home` by their `ranks` (ties by cell).
-fn by_rank(ranks: &[u32], home: u32, cells: &[u32]) -> Vec<u32> {
+/// The farthest, in rows or columns, that [`fan_ranks`] looks back along a straight line
+/// for the corner a cell's way turned last: a cell farther from it turns there itself (a
+/// bound on the work, and on open fields a fan of the plane is as good as one from home).
+const FAN_SIGHT: i64 = 64;
+
+/// Every dense cell's rank in the fans of the shortest paths from `home` (`home_moves`
+/// its moves to every cell): a cell belongs to the fan of its way's last corner, the
+/// corner of a neighbour one move nearer home when it sees that corner in a straight line
+/// over free cells, else that neighbour itself (an obstacle's corner, where the way
+/// turns); a fan's cells go by bearing from its corner (as [`by_bearing`] orders them),
+/// each followed at once by its own fan. On an open field this is the order by bearing
+/// from home; behind an obstacle, the cells in its shadow fan out from the corner the way
+/// turns round, so that a run of ranks is a thin wedge of the ways from home, flown out
+/// along one side and back along the other, where the plain bearing cuts across obstacles
+/// and the branches of [`tree_ranks`] give each sortie a whole subtree, near cells first.
+/// Cells `home` does not reach keep the rank `u32::MAX`.
+pub(super) fn fan_ranks(table: &MoveTable, home: u32, home_moves: &[u32]) -> Vec<u32> {
+    let n = table.n_free();
+    let mut by_distance: Vec<u32> = (0..n as u32)
+        .filter(|&cell| home_moves[cell as usize] != UNREACHABLE)
+        .collect();
+    by_distance.sort_by_key(|&cell| (home_moves[cell as usize], cell));
+    let mut corner = vec![u32::MAX; n];
+    corner[home as usize] = home;
+    let mut fans: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for &cell in &by_distance {
+        let moves = home_moves[cell as usize];
+        if moves == 0 {
+            continue;
+        }
+        let mut parents = table
+            .neighbours(cell as usize)
+            .iter()
+            .copied()
+            .filter(|&next| home_moves[next as usize].wrapping_add(1) == moves)
+            .peekable();
+        let Some(&first) = parents.peek() else {
+            continue;
+        };
+        let seen = parents
+            .map(|parent| corner[parent as usize])
+            .find(|&at| in_sight(table, at, cell));
+        let at = seen.unwrap_or(first);
+        corner[cell as usize] = at;
+        fans[at as usize].push(cell);
+    }
+    let mut ranks = vec![u32::MAX; n];
+    let mut next_rank = 0u32;
+    let mut stack = vec![home];
+    while let Some(cell) = stack.pop() {
+        ranks[cell as usize] = next_rank;
+        next_rank += 1;
+        let fan = std::mem::take(&mut fans[cell as usize]);
+        stack.extend(by_bearing(table, cell, &fan).iter().rev());
+    }
+    ranks
+}
+
+/// Whether the straight line between the centres of dense cells `from` and `to` crosses
+/// only free cells (sampled twice a row or column), within [`FAN_SIGHT`].
+fn in_sight(table: &MoveTable, from: u32, to: u32) -> bool {
+    let (a, b) = (table.cell(from as usize), table.cell(to as usize));
+    let (row, col) = (a.row as i64, a.col as i64);
+    let (dr, dc) = (b.row as i64 - row, b.col as i64 - col);
+    let span = dr.abs().max(dc.abs());
+    if span > FAN_SIGHT {
+        return false;
+    }
+    let steps = 2 * span;
+    // The nearest whole number to `origin + delta * i / steps`.
+    let round = |origin: i64, delta: i64, i: i64| {
+        (2 * (origin * steps + delta * i) + steps).div_euclid(2 * steps)
+    };
+    (1..steps).all(|i| {
+        table
+            .dense_at(round(row, dr, i), round(col, dc, i))
+            .is_some()
+    })
+}
+
+/// `cells` but `home` by their `ranks` (ties by cell), for [`petal_route`].
+pub(super) fn by_rank(ranks: &[u32], home: u32, cells: &[u32]) -> Vec<u32> {
     let mut order: Vec<u32> = cells.iter().copied().filter(|&c| c != home).collect();
     order.sort_by_key(|&cell| (ranks[cell as usize], cell));
     order
@@ -455,7 +516,7 @@ mod tests {
                 petal_route(
                     &table,
                     home,
-                    &PetalOrder::Bearing.arrange(&table, home, &cells),
+                    &by_bearing(&table, home, &cells),
                     max_moves,
                     wedges,
                     &mut search,
@@ -502,7 +563,7 @@ mod tests {
             petal_route(
                 &table,
                 home,
-                &PetalOrder::Bearing.arrange(&table, home, &cells),
+                &by_bearing(&table, home, &cells),
                 35,
                 &Wedges::default(),
                 &mut search,
@@ -557,6 +618,38 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn fans_are_the_bearing_on_an_open_field_and_turn_round_corners() {
+        use crate::plan::model::graph::distances;
+        use crate::plan::model::{Grid, MoveTable};
+        let grid = Grid::parse(&"............\n".repeat(12)).unwrap();
+        let table = MoveTable::new(&grid);
+        let all: Vec<u32> = (0..table.n_free() as u32).collect();
+        for home in [0u32, 77, 143] {
+            let ranks = fan_ranks(&table, home, &distances(&table, &[home]));
+            assert_eq!(by_rank(&ranks, home, &all), by_bearing(&table, home, &all));
+            assert_eq!(ranks[home as usize], 0);
+        }
+        // Home at the top left; row 1 is a wall but for its last cell. Row 0 goes out by
+        // bearing, then the way turns down at its end and fans back along row 2 from the
+        // corner it turns round.
+        let grid = Grid::parse("..........\n#########.\n..........\n").unwrap();
+        let table = MoveTable::new(&grid);
+        let ranks = fan_ranks(&table, 0, &distances(&table, &[0]));
+        let dense = |row: usize, col: usize| table.dense_at(row as i64, col as i64).unwrap();
+        let mut expected = vec![dense(0, 0)];
+        expected.extend((1..10).map(|col| dense(0, col)));
+        expected.push(dense(1, 9));
+        expected.extend((0..10).rev().map(|col| dense(2, col)));
+        let mut by_ranks: Vec<usize> = (0..table.n_free()).collect();
+        by_ranks.sort_by_key(|&cell| ranks[cell]);
+        assert_eq!(by_ranks, expected);
+        // Every cell once.
+        let mut sorted = ranks.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..table.n_free() as u32).collect::<Vec<u32>>());
     }
 
     #[test]
