@@ -76,7 +76,7 @@ const TAIL_TIMINGS_PER_UAV: usize = 8;
 
 /// UAV-epochs of timing that `Planning::hand_over_tails` may spend (a timing of `k` UAVs
 /// over `T` epochs costs `k T`), so that huge plans try few handovers.
-const TAIL_WORK: u64 = 1 << 22;
+const TAIL_WORK: u64 = 1 << 20;
 
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
@@ -215,7 +215,7 @@ pub(super) struct Candidate {
     /// Route evaluations the restart spent.
     pub(super) evaluations: u64,
     /// Per UAV: the route it was timed from (its cells after the start, without the
-    /// timing's waits and detours), or its flown cells where no timing made it.
+    /// timing's waits and detours); empty where no timing made the plan (the decoder GA's).
     pub(super) routes: Vec<Vec<u32>>,
 }
 

@@ -310,8 +310,8 @@ const FAN_SIGHT: i64 = 64;
 /// corner of a neighbour one move nearer home when it sees that corner in a straight line
 /// over free cells, else that neighbour itself (an obstacle's corner, where the way
 /// turns); a fan's cells go by bearing from its corner (as [`by_bearing`] orders them),
-/// each followed at once by its own fan. On an open field this is the order by bearing
-/// from home; behind an obstacle, the cells in its shadow fan out from the corner the way
+/// each followed at once by its own fan. On an open field within `FAN_SIGHT` rows and
+/// columns of home this is the order by bearing from home; behind an obstacle, the cells in its shadow fan out from the corner the way
 /// turns round, so that a run of ranks is a thin wedge of the ways from home, flown out
 /// along one side and back along the other, where the plain bearing cuts across obstacles
 /// and the branches of [`tree_ranks`] give each sortie a whole subtree, near cells first.
