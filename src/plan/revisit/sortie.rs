@@ -289,13 +289,20 @@ pub(super) fn tree_ranks(table: &MoveTable, home: u32, home_moves: &[u32]) -> Ve
             children[parent as usize].push(cell);
         }
     }
+    preorder_ranks(n, home, |cell| std::mem::take(&mut children[cell as usize]))
+}
+
+/// Every dense cell's rank in a depth-first walk from `root` that goes into the cells
+/// `children(cell)` gives, in their order, before the cell's next sibling (each cell is
+/// some one cell's child at most once); cells the walk never meets keep `u32::MAX`.
+fn preorder_ranks(n: usize, root: u32, mut children: impl FnMut(u32) -> Vec<u32>) -> Vec<u32> {
     let mut ranks = vec![u32::MAX; n];
     let mut next_rank = 0u32;
-    let mut stack = vec![home];
+    let mut stack = vec![root];
     while let Some(cell) = stack.pop() {
         ranks[cell as usize] = next_rank;
         next_rank += 1;
-        stack.extend(children[cell as usize].iter().rev());
+        stack.extend(children(cell).into_iter().rev());
     }
     ranks
 }
@@ -346,16 +353,9 @@ pub(super) fn fan_ranks(table: &MoveTable, home: u32, home_moves: &[u32]) -> Vec
         corner[cell as usize] = at;
         fans[at as usize].push(cell);
     }
-    let mut ranks = vec![u32::MAX; n];
-    let mut next_rank = 0u32;
-    let mut stack = vec![home];
-    while let Some(cell) = stack.pop() {
-        ranks[cell as usize] = next_rank;
-        next_rank += 1;
-        let fan = std::mem::take(&mut fans[cell as usize]);
-        stack.extend(by_bearing(table, cell, &fan).iter().rev());
-    }
-    ranks
+    preorder_ranks(n, home, |cell| {
+        by_bearing(table, cell, &fans[cell as usize])
+    })
 }
 
 /// Whether the straight line between the centres of dense cells `from` and `to` crosses
