@@ -391,7 +391,6 @@ pub(crate) fn plan_revisit(
                 finished: true,
                 sorties: vec![Vec::new(); cells.len()],
                 evaluations: 0,
-                routes: Vec::new(),
             };
         }
         if run.stop == StopReason::Cancelled {

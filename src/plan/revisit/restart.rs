@@ -214,9 +214,6 @@ pub(super) struct Candidate {
     pub(super) sorties: Vec<Vec<(u32, u32)>>,
     /// Route evaluations the restart spent.
     pub(super) evaluations: u64,
-    /// Per UAV: the route it was timed from (its cells after the start, without the
-    /// timing's waits and detours); empty where no timing made the plan (the decoder GA's).
-    pub(super) routes: Vec<Vec<u32>>,
 }
 
 impl Candidate {
@@ -782,16 +779,18 @@ impl Planning<'_> {
             );
         }
         let mut candidate = self.timed(&final_routes, evaluations)?;
+        let mut timed_routes = &final_routes;
         // Shorter routes can meet head-on where the longer ones did not; in crowded spaces
         // deconfliction may then fail, so the unshortened routes get their chance.
         if !candidate.complete() && final_routes != routes {
             let plain = self.timed(&routes, evaluations)?;
             if plain.beats(&candidate) {
                 candidate = plain;
+                timed_routes = &routes;
             }
         }
         if local_search {
-            candidate = self.hand_over_tails(candidate)?;
+            candidate = self.hand_over_tails(timed_routes.clone(), candidate, search)?;
         }
         if self.options.sorties().is_some() {
             let petals = self.petals(&labels, evaluations, search)?;
@@ -1056,20 +1055,24 @@ impl Planning<'_> {
     /// timing's, so this sees time that the route lengths the local search weighs do not:
     /// UAVs that a pad or a crowd held up finish late, others early nearby. Within
     /// `TAIL_WORK` UAV-epochs of timing and `TAIL_TIMINGS_PER_UAV` timings per UAV, each
-    /// counted as a route evaluation. `None` when a stop request cut it short.
-    pub(super) fn hand_over_tails(&self, mut best: Candidate) -> Option<Candidate> {
-        let search = &mut SearchBuffers::default();
-        let mut routes = std::mem::take(&mut best.routes);
+    /// counted as a route evaluation. `routes` are those `best` was timed from. `None`
+    /// when a stop request cut it short.
+    fn hand_over_tails(
+        &self,
+        mut routes: Vec<Vec<u32>>,
+        mut best: Candidate,
+        search: &mut SearchBuffers,
+    ) -> Option<Candidate> {
         let n_uavs = self.starts.len();
+        let n_free = self.table.n_free();
         if n_uavs < 2 || self.options.ends_home() || !best.complete() {
-            best.routes = routes;
             return Some(best);
         }
         let mut timings = (TAIL_TIMINGS_PER_UAV * n_uavs) as u64;
         let mut work = 0u64;
         let (mut from_tail, mut queue) = (Vec::new(), Vec::new());
         'rounds: while let Some(makespan) = best.covered_at {
-            let tails = last_first_visits(&best.cells, makespan);
+            let tails = last_first_visits(&best.cells, makespan, n_free);
             if tails.is_empty() {
                 break;
             }
@@ -1131,15 +1134,15 @@ impl Planning<'_> {
                     route.splice(at..at, way);
                     let timed = self.timed(&tried, best.evaluations + 1)?;
                     let fewer = |c: &Candidate| {
-                        c.covered_at
-                            .map_or(usize::MAX, |at| last_first_visits(&c.cells, at).len())
+                        c.covered_at.map_or(usize::MAX, |at| {
+                            last_first_visits(&c.cells, at, n_free).len()
+                        })
                     };
                     let shorter = timed.complete()
                         && (timed.epochs < best.epochs
                             || (timed.epochs == best.epochs && fewer(&timed) < binding));
                     if shorter {
-                        best = timed;
-                        routes = std::mem::take(&mut best.routes);
+                        (routes, best) = (tried, timed);
                         continue 'rounds;
                     }
                     best.evaluations += 1;
@@ -1147,7 +1150,6 @@ impl Planning<'_> {
             }
             break;
         }
-        best.routes = routes;
         Some(best)
     }
 
@@ -1230,7 +1232,6 @@ impl Planning<'_> {
             finished: timed.finished,
             sorties: timed.sorties,
             evaluations,
-            routes: routes.to_vec(),
         };
         Some((candidate, timed.contested))
     }
@@ -1249,7 +1250,6 @@ impl Planning<'_> {
             finished: covered,
             sorties: vec![Vec::new(); self.starts.len()],
             evaluations: 0,
-            routes: vec![Vec::new(); self.starts.len()],
         }
     }
 
@@ -1464,15 +1464,10 @@ fn territory(labels: &[u32], uav: usize) -> Vec<u32> {
 }
 
 /// The UAVs whose first visit of a cell comes at epoch `at`, each with that cell, in UAV
-/// order (`cells[u][t]` is UAV `u`'s cell at epoch `t`; no two UAVs share a cell).
-fn last_first_visits(cells: &[Vec<u32>], at: u32) -> Vec<(usize, u32)> {
-    let n_cells = cells
-        .iter()
-        .flatten()
-        .copied()
-        .max()
-        .map_or(0, |c| c as usize + 1);
-    let mut seen = vec![false; n_cells];
+/// order (`cells[u][t]` is UAV `u`'s dense cell of `n_free` at epoch `t`; no two UAVs share
+/// a cell).
+fn last_first_visits(cells: &[Vec<u32>], at: u32, n_free: usize) -> Vec<(usize, u32)> {
+    let mut seen = vec![false; n_free];
     let at = at as usize;
     for t in 0..at {
         for trajectory in cells {
@@ -1542,6 +1537,24 @@ mod tests {
         }
     }
 
+    /// A 1 x 9 corridor with UAVs at `starts`.
+    fn corridor<'m>(starts: &[u32], options: &'m PlanOptions) -> Planning<'m> {
+        planning(
+            MoveTable::new(&Grid::parse(".........\n").unwrap()),
+            starts,
+            options,
+        )
+    }
+
+    /// The routes of `n_uavs` UAVs over sectors by the way out (`Sectors::geodesic`).
+    fn sector_routes(plan: &Planning<'_>, search: &mut SearchBuffers) -> Vec<Vec<u32>> {
+        let n_uavs = plan.starts.len();
+        let labels = Sectors::geodesic(&plan.table, &plan.starts).labels(&vec![1.0; n_uavs]);
+        (0..n_uavs)
+            .map(|uav| plan.route(&labels, uav, search, true).0)
+            .collect()
+    }
+
     #[test]
     fn the_local_search_budget_grows_with_the_square_of_large_swarms() {
         for k in [1, 2, 8] {
@@ -1562,11 +1575,7 @@ mod tests {
         for seed in 0..6 {
             let (table, starts) = on_a_pad(&random_field(24, 24, 0.2, seed), 12);
             let plan = planning(table, &starts, &options);
-            let labels = Sectors::geodesic(&plan.table, &starts).labels(&[1.0; 12]);
-            let mut search = SearchBuffers::default();
-            let routes: Vec<Vec<u32>> = (0..12)
-                .map(|uav| plan.route(&labels, uav, &mut search, true).0)
-                .collect();
+            let routes = sector_routes(&plan, &mut SearchBuffers::default());
             let default = plan.timed_patiently(&routes, 0, 0, PATIENCE).unwrap();
             let best = plan.timed_once(&routes, 0, 0).unwrap();
             assert!(best.complete(), "seed {seed}");
@@ -1602,31 +1611,24 @@ mod tests {
         // A 1 x 9 corridor, a UAV at each end, one of them with the whole corridor to fly:
         // the other takes its tail cell by cell until they meet halfway.
         let options = PlanOptions::default();
-        let plan = planning(
-            MoveTable::new(&Grid::parse(".........\n").unwrap()),
-            &[0, 8],
-            &options,
-        );
+        let plan = corridor(&[0, 8], &options);
+        let search = &mut SearchBuffers::default();
         let routes = vec![(1..8).collect::<Vec<u32>>(), Vec::new()];
         let alone = plan.timed(&routes, 0).unwrap();
         assert_eq!(alone.epochs, 7);
-        let shared = plan.hand_over_tails(alone).unwrap();
+        let shared = plan.hand_over_tails(routes, alone, search).unwrap();
         assert!(shared.complete());
         assert_eq!(shared.epochs, 4);
         assert_flies(&plan, &shared, "corridor");
         // Twelve UAVs on a pad: never longer, still covering and collision-free, and
         // shorter on some fields.
-        let search = &mut SearchBuffers::default();
         let mut shortened = 0;
         for seed in 0..6 {
             let (table, starts) = on_a_pad(&random_field(24, 24, 0.2, seed), 12);
             let plan = planning(table, &starts, &options);
-            let labels = Sectors::geodesic(&plan.table, &starts).labels(&[1.0; 12]);
-            let routes: Vec<Vec<u32>> = (0..12)
-                .map(|uav| plan.route(&labels, uav, search, true).0)
-                .collect();
+            let routes = sector_routes(&plan, search);
             let timed = plan.timed(&routes, 0).unwrap();
-            let handed = plan.hand_over_tails(timed.clone()).unwrap();
+            let handed = plan.hand_over_tails(routes, timed.clone(), search).unwrap();
             assert!(handed.complete(), "seed {seed}");
             assert!(handed.epochs <= timed.epochs, "seed {seed}");
             assert_eq!(handed.covered_at, Some(handed.epochs), "seed {seed}");
@@ -1689,11 +1691,7 @@ mod tests {
         // A 1 x 9 corridor: UAV 0 owns cells 2 to 4 and UAV 1, which starts next to it,
         // owns cells 5 to 8, so UAV 1 flies over UAV 0's whole territory on its way.
         let options = PlanOptions::default();
-        let plan = planning(
-            MoveTable::new(&Grid::parse(".........\n").unwrap()),
-            &[0, 1],
-            &options,
-        );
+        let plan = corridor(&[0, 1], &options);
         let mut labels = vec![0, 1, 0, 0, 0, 1, 1, 1, 1];
         let search = &mut SearchBuffers::default();
         let (mut routes, mut costs): (Vec<_>, Vec<_>) = (0..2)
