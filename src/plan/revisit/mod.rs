@@ -24,7 +24,9 @@
 //! budget ends, 20 kicks in a row find no better optimum or its routes reach the search's
 //! target), with the cells a route flies over handed to its UAV before and after it;
 //! the routes that make the makespan are then polished by an iterated local search when
-//! they are short (`route::polish_route`). On small maps without
+//! they are short (`route::polish_route`), and short routes are balanced against one
+//! another by moving first visits and exchanging tails between them (`balance`), kept when
+//! their timed plan is better. On small maps without
 //! options, when the restarts did not reach the lower bound, the revisit decoder GA (the
 //! `ga` engine under `Rules::Revisit`) runs too, and the better plan wins.
 //!
@@ -37,6 +39,7 @@
 //! plan of the restarts that finished, or, when none did, the UAVs at their starts.
 //! No I/O here; the folder uses `model` and the `ga` engine, never the paper planner.
 
+mod balance;
 mod deconflict;
 mod restart;
 mod route;

@@ -12,6 +12,7 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::balance::balance_routes;
 use super::deconflict::{Flight, PATIENCE, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, polish_route, two_opt};
 use super::sortie::{
@@ -560,7 +561,9 @@ impl Planning<'_> {
     /// `KICKS_WITHOUT_GAIN` kicks in a row found no better optimum, and the best optimum
     /// is kept; drawing from the ChaCha8 stream `(seed, restart | 2^32)`), the routes
     /// shortened, with `local_search` the longest ones polished (`polish_longest`, from the
-    /// stream `(seed, restart | 2^34)`), and timed, and with
+    /// stream `(seed, restart | 2^34)`), and timed; short routes balanced against one
+    /// another (`balance_routes`, open paths only), polished again (from `(seed, restart |
+    /// 2^36)`) and timed, the better timing kept; and with
     /// battery limits the territories flown as petals where that is better. `None` when a
     /// stop request cut it short.
     fn refine(
@@ -779,6 +782,34 @@ impl Planning<'_> {
             );
         }
         let mut candidate = self.timed(&final_routes, evaluations)?;
+        // The routes balanced against one another as they will be flown (`balance`); open
+        // paths only: with return to start, where the closed tours compete, it shortened
+        // none of 18 plans on 32 x 32 fields and took time.
+        let balanced = if local_search && !self.options.ends_home() {
+            balance_routes(
+                &self.table,
+                &self.starts,
+                &final_routes,
+                &self.periods,
+                false,
+                search,
+                self.stop,
+            )
+        } else {
+            None
+        };
+        if self.stop.requested() {
+            return None;
+        }
+        if let Some(mut balanced) = balanced {
+            // Polished again from a stream of their own: the longest may have changed.
+            self.polish_longest(&mut balanced, seed, u64::from(restart) | 1 << 36, search);
+            let other = self.timed(&balanced, evaluations)?;
+            if other.beats(&candidate) {
+                candidate = other;
+                final_routes = balanced;
+            }
+        }
         let mut timed_routes = &final_routes;
         // Shorter routes can meet head-on where the longer ones did not; in crowded spaces
         // deconfliction may then fail, so the unshortened routes get their chance.

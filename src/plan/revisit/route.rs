@@ -585,6 +585,64 @@ fn move_segment(
     tour.refresh(table, lo, hi + 1, d);
 }
 
+/// 2-opt and Or-opt (segments of one to three, either way round) over `order` to a local
+/// optimum under the leg lengths `at`, its first and last entries kept in place.
+pub(super) fn descend<T: Copy>(order: &mut Vec<T>, at: impl Fn(T, T) -> i64) {
+    let m = order.len();
+    if m < 3 {
+        return;
+    }
+    loop {
+        let mut improved = false;
+        // 2-opt: reverse order[i + 1..=j].
+        for i in 0..m - 2 {
+            for j in i + 2..m - 1 {
+                let (a, b, c, e) = (order[i], order[i + 1], order[j], order[j + 1]);
+                if at(a, c) + at(b, e) < at(a, b) + at(c, e) {
+                    order[i + 1..=j].reverse();
+                    improved = true;
+                }
+            }
+        }
+        // Or-opt: order[s..=e] moves between order[p] and order[p + 1].
+        for len in 1..=3 {
+            let mut s = 1;
+            while s + len < m {
+                let e = s + len - 1;
+                let (prev, first, last, next) = (order[s - 1], order[s], order[e], order[e + 1]);
+                let gain = at(prev, first) + at(last, next) - at(prev, next);
+                let mut applied = false;
+                for p in 0..m - 1 {
+                    if p + 1 >= s && p <= e {
+                        continue;
+                    }
+                    let (x, y) = (order[p], order[p + 1]);
+                    let forward = at(x, first) + at(last, y);
+                    let backward = at(x, last) + at(first, y);
+                    let cost = forward.min(backward);
+                    if cost < gain + at(x, y) {
+                        let mut segment: Vec<T> = order.drain(s..=e).collect();
+                        if backward < forward {
+                            segment.reverse();
+                        }
+                        let p = if p > e { p - len } else { p };
+                        order.splice(p + 1..p + 1, segment);
+                        improved = true;
+                        applied = true;
+                        break;
+                    }
+                }
+                if !applied {
+                    s += 1;
+                }
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+}
+
 /// The most first visits (the start included) a route may have for `polish_route`.
 pub(super) const POLISH_NODES: usize = 64;
 
@@ -659,58 +717,7 @@ pub(super) fn polish_route(
         .and_then(|cell| nodes.iter().position(|node| node == cell))
         .unwrap_or(0);
     let before = route.len() as i64 + if closed { at(last, n) } else { 0 };
-    let descend = |order: &mut Vec<usize>| {
-        loop {
-            let mut improved = false;
-            // 2-opt: reverse order[i + 1..=j].
-            for i in 0..m - 2 {
-                for j in i + 2..m - 1 {
-                    let (a, b, c, e) = (order[i], order[i + 1], order[j], order[j + 1]);
-                    if at(a, c) + at(b, e) < at(a, b) + at(c, e) {
-                        order[i + 1..=j].reverse();
-                        improved = true;
-                    }
-                }
-            }
-            // Or-opt: order[s..=e] moves between order[p] and order[p + 1].
-            for len in 1..=3 {
-                let mut s = 1;
-                while s + len < m {
-                    let e = s + len - 1;
-                    let (prev, first, last, next) =
-                        (order[s - 1], order[s], order[e], order[e + 1]);
-                    let gain = at(prev, first) + at(last, next) - at(prev, next);
-                    let mut applied = false;
-                    for p in 0..m - 1 {
-                        if p + 1 >= s && p <= e {
-                            continue;
-                        }
-                        let (x, y) = (order[p], order[p + 1]);
-                        let forward = at(x, first) + at(last, y);
-                        let backward = at(x, last) + at(first, y);
-                        let cost = forward.min(backward);
-                        if cost < gain + at(x, y) {
-                            let mut segment: Vec<usize> = order.drain(s..=e).collect();
-                            if backward < forward {
-                                segment.reverse();
-                            }
-                            let p = if p > e { p - len } else { p };
-                            order.splice(p + 1..p + 1, segment);
-                            improved = true;
-                            applied = true;
-                            break;
-                        }
-                    }
-                    if !applied {
-                        s += 1;
-                    }
-                }
-            }
-            if !improved {
-                break;
-            }
-        }
-    };
+    let descend = |order: &mut Vec<usize>| descend(order, at);
     let mut best: Vec<usize> = (0..m).collect();
     descend(&mut best);
     let mut best_length = length(&best);
