@@ -26,7 +26,7 @@ use crate::plan::model::graph::{SearchBuffers, row_moves};
 use crate::plan::model::{MoveTable, Stop};
 
 /// The most first visits (the start included) a route may have for `balance_routes`.
-pub(super) const BALANCE_NODES: usize = 256;
+pub(super) const BALANCE_NODES: usize = 1024;
 
 /// Distance lookups `balance_routes` may spend on its moves, counted as it weighs them.
 const BALANCE_LOOKUPS: u64 = 1 << 24;
