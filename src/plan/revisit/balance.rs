@@ -2,8 +2,9 @@
 //! first visits and the field's shortest-path distances (legs between first visits are
 //! shortest paths). From the costliest route down, the best of these moves is made while it
 //! lowers the longer of the two routes it changes:
-//! - a first visit moves to a route holding a cell beside it, at the place that adds
-//!   least (the relocate move of vehicle routing);
+//! - a run of one to three (`SEGMENT`) consecutive first visits moves, either way round, to a
+//!   route holding a cell beside its first or last, at the place that adds least (the
+//!   relocate move of vehicle routing, and its run form, Or-opt between routes);
 //! - a first visit that another route holds too is dropped;
 //! - two routes next to each other exchange their tails after any two of their first
 //!   visits, each tail either way round (2-opt* of vehicle routing).
@@ -30,6 +31,9 @@ pub(super) const BALANCE_NODES: usize = 1024;
 
 /// Distance lookups `balance_routes` may spend on its moves, counted as it weighs them.
 const BALANCE_LOOKUPS: u64 = 1 << 24;
+
+/// The longest run of consecutive first visits one relocation moves.
+const SEGMENT: usize = 3;
 
 /// No route holds the cell.
 const NONE: u32 = u32::MAX;
@@ -146,43 +150,63 @@ pub(super) fn balance_routes(
                 let (prev, cell, next) = (own[at - 1], own[at], own[at + 1]);
                 let saved = leg(from, prev, cell) + leg(from, cell, next) - leg(from, prev, next);
                 lookups += 3;
-                if saved <= 0 {
-                    continue;
-                }
-                let left = before - saved * period(from);
-                let near_row = row(cell);
-                if holders[cell as usize] > 1 {
+                if saved > 0 && holders[cell as usize] > 1 {
+                    let left = before - saved * period(from);
                     offer(left, left, Move::Drop { at });
                     continue;
                 }
-                receivers.fill(false);
-                next_to(cell, &mut receivers);
-                for to in 0..n_uavs {
-                    if !receivers[to] || to == from || costs[to] >= before {
+                // Runs of one to three first visits from `at`, either way round.
+                for len in 1..=SEGMENT.min(own.len() - 1 - at) {
+                    let last = own[at + len - 1];
+                    let next = own[at + len];
+                    let inside = own_at[at + len - 1] - own_at[at];
+                    let saved = leg(from, prev, cell) + inside + leg(from, last, next)
+                        - leg(from, prev, next);
+                    lookups += 3;
+                    if saved <= 0 {
                         continue;
                     }
-                    let theirs = &orders[to];
-                    let their_at = &lengths[to];
-                    lookups += theirs.len() as u64;
-                    let (mut added, mut after) = (i64::MAX, 0);
-                    for q in 0..theirs.len() - 1 {
-                        let (a, b) = (theirs[q], theirs[q + 1]);
-                        let onward = if b == END {
-                            home(to, cell)
-                        } else {
-                            at_row(near_row, b)
-                        };
-                        let extra = at_row(near_row, a) + onward - (their_at[q + 1] - their_at[q]);
-                        if extra < added {
-                            (added, after) = (extra, q);
+                    let left = before - saved * period(from);
+                    let (first_row, last_row) = (row(cell), row(last));
+                    receivers.fill(false);
+                    next_to(cell, &mut receivers);
+                    next_to(last, &mut receivers);
+                    for to in 0..n_uavs {
+                        if !receivers[to] || to == from || costs[to] >= before {
+                            continue;
                         }
+                        let theirs = &orders[to];
+                        let their_at = &lengths[to];
+                        lookups += 2 * theirs.len() as u64;
+                        let (mut added, mut after, mut flip) = (i64::MAX, 0, false);
+                        for q in 0..theirs.len() - 1 {
+                            let (a, b) = (theirs[q], theirs[q + 1]);
+                            let (onward, backward) = if b == END {
+                                (home(to, last), home(to, cell))
+                            } else {
+                                (at_row(last_row, b), at_row(first_row, b))
+                            };
+                            let forward = at_row(first_row, a) + onward;
+                            let backward = at_row(last_row, a) + backward;
+                            let extra =
+                                forward.min(backward) + inside - (their_at[q + 1] - their_at[q]);
+                            if extra < added {
+                                (added, after, flip) = (extra, q, backward < forward);
+                            }
+                        }
+                        let grown = costs[to] + added * period(to);
+                        offer(
+                            left.max(grown),
+                            left + grown,
+                            Move::Relocate {
+                                at,
+                                len,
+                                to,
+                                after,
+                                flip,
+                            },
+                        );
                     }
-                    let grown = costs[to] + added * period(to);
-                    offer(
-                        left.max(grown),
-                        left + grown,
-                        Move::Relocate { at, to, after },
-                    );
                 }
             }
             // Tails exchanged (2-opt* of vehicle routing): `from` keeps its first visits
@@ -257,9 +281,18 @@ pub(super) fn balance_routes(
                     let cell = orders[from].remove(at);
                     holders[cell as usize] -= 1;
                 }
-                Move::Relocate { at, to, after } => {
-                    let cell = orders[from].remove(at);
-                    orders[to].insert(after + 1, cell);
+                Move::Relocate {
+                    at,
+                    len,
+                    to,
+                    after,
+                    flip,
+                } => {
+                    let mut run: Vec<u32> = orders[from].drain(at..at + len).collect();
+                    if flip {
+                        run.reverse();
+                    }
+                    orders[to].splice(after + 1..after + 1, run);
                     touched.push(to);
                 }
                 Move::Tails {
@@ -331,8 +364,15 @@ pub(super) fn balance_routes(
 enum Move {
     /// The first visit at `at` dropped: another route holds it too.
     Drop { at: usize },
-    /// The first visit at `at` moved to route `to`, after its entry `after`.
-    Relocate { at: usize, to: usize, after: usize },
+    /// The `len` first visits from `at` moved to route `to`, after its entry `after`,
+    /// reversed when `flip`.
+    Relocate {
+        at: usize,
+        len: usize,
+        to: usize,
+        after: usize,
+        flip: bool,
+    },
     /// The entries after `p` and route `to`'s after `q` exchanged, each reversed when its
     /// flag says so (`flip_from`: the tail `from` takes).
     Tails {
