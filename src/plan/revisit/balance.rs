@@ -16,9 +16,8 @@
 //! The territory search weighs a territory by the greedy route built over it; this step
 //! weighs routes by the order of their first visits, as they will be flown. It needs the
 //! distance rows (fields of up to 4,096 free cells) and routes of at most
-//! [`BALANCE_NODES`] first visits; its work is capped by [`BALANCE_LOOKUPS`]. The planner
-//! runs it on open paths; closed routes (each flying back to its start) are supported.
-//! No I/O here.
+//! [`BALANCE_NODES`] first visits; its work is capped by [`BALANCE_LOOKUPS`]. It is for
+//! open paths (no flight home): on closed tours it shortened no plan measured. No I/O here.
 
 use std::cmp::Reverse;
 
@@ -38,11 +37,11 @@ const SEGMENT: usize = 3;
 /// No route holds the cell.
 const NONE: u32 = u32::MAX;
 
-/// The end of every order: the start again on a closed route, else a node at no distance.
+/// The end of every order: a node at no distance from any (an open path ends anywhere).
 const END: u32 = u32::MAX;
 
 /// Balances the routes `routes` (each the path after its UAV's start in `starts`, flown at
-/// `periods`; with `closed`, each also flies back to its start) by moving first visits
+/// `periods`; open paths) by moving first visits
 /// and exchanging tails between them (see the module's notes). Every cell a route
 /// covers stays covered by some route. Returns the new routes, walking shortest paths
 /// between consecutive first visits, when a move was made (the costliest route then no
@@ -53,7 +52,6 @@ pub(super) fn balance_routes(
     starts: &[u32],
     routes: &[Vec<u32>],
     periods: &[u32],
-    closed: bool,
     search: &mut SearchBuffers,
     stop: Stop<'_>,
 ) -> Option<Vec<Vec<u32>>> {
@@ -77,38 +75,22 @@ pub(super) fn balance_routes(
             holders[cell as usize] += 1;
         }
     }
-    // Moves between two cells; unreachable pairs (starts in separate regions) are far
-    // enough never to be taken.
-    let moves = |a: u32, b: u32| -> i64 {
-        table.row(a).map_or(i64::from(u32::MAX), |row| {
-            i64::from(row_moves(row[b as usize]))
-        })
-    };
-    // A cell's distance row (every cell has one: the field has rows, `MoveTable::row`).
+    // A cell's distance row (every cell has one: the field has rows, `MoveTable::row`),
+    // and the moves to a cell from it; unreachable pairs (starts in separate regions) are
+    // far enough never to be taken.
     let row = |cell: u32| table.row(cell).unwrap_or_default();
     let at_row = |row: &[u16], cell: u32| {
         row.get(cell as usize)
             .map_or(i64::from(u32::MAX), |&m| i64::from(row_moves(m)))
     };
-    let homes: Vec<&[u16]> = starts.iter().map(|&start| row(start)).collect();
-    // The flight home from a route's last first visit.
-    let home = |uav: usize, cell: u32| if closed { at_row(homes[uav], cell) } else { 0 };
-    let leg = |uav: usize, a: u32, b: u32| -> i64 {
-        if b == END {
-            if closed { moves(a, starts[uav]) } else { 0 }
-        } else {
-            moves(a, b)
-        }
-    };
+    let leg = |a: u32, b: u32| -> i64 { if b == END { 0 } else { at_row(row(a), b) } };
     let period = |uav: usize| i64::from(periods[uav]);
     let cost = |uav: usize, order: &[u32]| -> i64 {
-        order.windows(2).map(|w| leg(uav, w[0], w[1])).sum::<i64>() * period(uav)
+        order.windows(2).map(|w| leg(w[0], w[1])).sum::<i64>() * period(uav)
     };
     let mut costs: Vec<i64> = (0..n_uavs).map(|uav| cost(uav, &orders[uav])).collect();
-    // Each order's length up to each of its entries, without the flight home.
-    let mut lengths: Vec<Vec<i64>> = (0..n_uavs)
-        .map(|uav| prefix(&orders[uav], |a, b| leg(uav, a, b)))
-        .collect();
+    // Each order's length up to each of its entries.
+    let mut lengths: Vec<Vec<i64>> = orders.iter().map(|order| prefix(order, leg)).collect();
     let mut lookups = 0u64;
     let mut changed = false;
     // A route holding each cell (for the routes next to a route), and the routes that may
@@ -124,13 +106,7 @@ pub(super) fn balance_routes(
         by_cost.sort_by_key(|&uav| (Reverse(costs[uav]), uav));
         for &from in &by_cost {
             let before = costs[from];
-            let next_to = |cell: u32, near: &mut [bool]| {
-                for &c in std::iter::once(&cell).chain(table.neighbours(cell as usize)) {
-                    if let Some(&uav) = owner.get(c as usize).filter(|&&u| u != NONE) {
-                        near[uav as usize] = true;
-                    }
-                }
-            };
+            let next_to = |cell: u32, near: &mut [bool]| mark_beside(table, &owner, cell, near);
             near.fill(false);
             for &cell in &orders[from][..orders[from].len() - 1] {
                 next_to(cell, &mut near);
@@ -148,7 +124,7 @@ pub(super) fn balance_routes(
             let own_at = &lengths[from];
             for at in 1..own.len() - 1 {
                 let (prev, cell, next) = (own[at - 1], own[at], own[at + 1]);
-                let saved = leg(from, prev, cell) + leg(from, cell, next) - leg(from, prev, next);
+                let saved = leg(prev, cell) + leg(cell, next) - leg(prev, next);
                 lookups += 3;
                 if saved > 0 && holders[cell as usize] > 1 {
                     let left = before - saved * period(from);
@@ -160,8 +136,7 @@ pub(super) fn balance_routes(
                     let last = own[at + len - 1];
                     let next = own[at + len];
                     let inside = own_at[at + len - 1] - own_at[at];
-                    let saved = leg(from, prev, cell) + inside + leg(from, last, next)
-                        - leg(from, prev, next);
+                    let saved = leg(prev, cell) + inside + leg(last, next) - leg(prev, next);
                     lookups += 3;
                     if saved <= 0 {
                         continue;
@@ -182,7 +157,7 @@ pub(super) fn balance_routes(
                         for q in 0..theirs.len() - 1 {
                             let (a, b) = (theirs[q], theirs[q + 1]);
                             let (onward, backward) = if b == END {
-                                (home(to, last), home(to, cell))
+                                (0, 0)
                             } else {
                                 (at_row(last_row, b), at_row(first_row, b))
                             };
@@ -229,24 +204,24 @@ pub(super) fn balance_routes(
                             continue;
                         }
                         let (grown_from, flip_from) = if q == their_last {
-                            (own_at[p] + home(from, own[p]), false)
+                            (own_at[p], false)
                         } else {
                             let (first, end) = (theirs[q + 1], theirs[their_last]);
                             let inside = their_at[their_last] - their_at[q + 1];
-                            let forward = at_row(head_row, first) + home(from, end);
-                            let backward = at_row(head_row, end) + home(from, first);
+                            let forward = at_row(head_row, first);
+                            let backward = at_row(head_row, end);
                             (
                                 own_at[p] + inside + forward.min(backward),
                                 backward < forward,
                             )
                         };
                         let (grown_to, flip_to) = if p == own_last {
-                            (their_at[q] + home(to, theirs[q]), false)
+                            (their_at[q], false)
                         } else {
                             let (first, end) = (own[p + 1], own[own_last]);
                             let tail_row = row(theirs[q]);
-                            let forward = at_row(tail_row, first) + home(to, end);
-                            let backward = at_row(tail_row, end) + home(to, first);
+                            let forward = at_row(tail_row, first);
+                            let backward = at_row(tail_row, end);
                             (
                                 their_at[q] + own_inside + forward.min(backward),
                                 backward < forward,
@@ -318,20 +293,16 @@ pub(super) fn balance_routes(
                 }
             }
             for &uav in &touched {
-                descend(&mut orders[uav], |a, b| leg(uav, a, b));
+                descend(&mut orders[uav], leg);
                 lookups += (orders[uav].len() as u64).pow(2);
                 costs[uav] = cost(uav, &orders[uav]);
-                lengths[uav] = prefix(&orders[uav], |a, b| leg(uav, a, b));
+                lengths[uav] = prefix(&orders[uav], leg);
             }
             owner = owners(&orders, n_free);
             near.fill(false);
             for &uav in &touched {
                 for &cell in &orders[uav][..orders[uav].len() - 1] {
-                    for &c in std::iter::once(&cell).chain(table.neighbours(cell as usize)) {
-                        if owner[c as usize] != NONE {
-                            near[owner[c as usize] as usize] = true;
-                        }
-                    }
+                    mark_beside(table, &owner, cell, &mut near);
                 }
                 near[uav] = true;
             }
@@ -384,6 +355,15 @@ enum Move {
     },
 }
 
+/// Marks in `near` the routes holding `cell` or a cell beside it, by `owner`.
+fn mark_beside(table: &MoveTable, owner: &[u32], cell: u32, near: &mut [bool]) {
+    for &c in std::iter::once(&cell).chain(table.neighbours(cell as usize)) {
+        if owner[c as usize] != NONE {
+            near[owner[c as usize] as usize] = true;
+        }
+    }
+}
+
 /// A route holding each cell as a first visit (the last one in UAV order), or `NONE`.
 fn owners(orders: &[Vec<u32>], n_free: usize) -> Vec<u32> {
     let mut owner = vec![NONE; n_free];
@@ -415,9 +395,9 @@ mod tests {
     use crate::plan::model::graph::{UNREACHABLE, distances};
     use crate::plan::revisit::route::greedy_route;
 
-    /// Each UAV's moves, with its flight home when `closed`; panics unless every route is
-    /// a walk of neighbours from its start and the routes together cover the field.
-    fn flown(table: &MoveTable, starts: &[u32], routes: &[Vec<u32>], closed: bool) -> Vec<u32> {
+    /// Each UAV's moves; panics unless every route is a walk of neighbours from its start
+    /// and the routes together cover the field.
+    fn flown(table: &MoveTable, starts: &[u32], routes: &[Vec<u32>]) -> Vec<u32> {
         let mut seen = vec![false; table.n_free()];
         let lengths = starts
             .iter()
@@ -430,12 +410,7 @@ mod tests {
                     seen[cell as usize] = true;
                     here = cell;
                 }
-                let home = if closed {
-                    distances(table, &[start])[here as usize]
-                } else {
-                    0
-                };
-                route.len() as u32 + home
+                route.len() as u32
             })
             .collect();
         assert!(seen.iter().all(|&s| s), "a cell is left out");
@@ -470,30 +445,25 @@ mod tests {
         let starts = [0, 8];
         let routes = vec![(1..9).collect::<Vec<u32>>(), Vec::new()];
         let mut search = SearchBuffers::default();
-        for closed in [false, true] {
-            let balanced = balance_routes(
-                &table,
-                &starts,
-                &routes,
-                &[1, 1],
-                closed,
-                &mut search,
-                Stop::never(),
-            )
-            .expect("one route flies the whole corridor");
-            let lengths = flown(&table, &starts, &balanced, closed);
-            // Open: 4 moves each way (cells 1-4 and 4-7, or a split like it); closed: the
-            // shorter half and back.
-            let longest = lengths.iter().copied().max().unwrap();
-            assert_eq!(longest, if closed { 8 } else { 4 }, "{balanced:?}");
-        }
+        let balanced = balance_routes(
+            &table,
+            &starts,
+            &routes,
+            &[1, 1],
+            &mut search,
+            Stop::never(),
+        )
+        .expect("one route flies the whole corridor");
+        // 4 moves each way (cells 1-4 and 4-7, or a split like it).
+        let lengths = flown(&table, &starts, &balanced);
+        assert_eq!(lengths.iter().copied().max(), Some(4), "{balanced:?}");
     }
 
     #[test]
     fn balanced_routes_cover_the_field_and_the_longest_never_grows() {
         let mut search = SearchBuffers::default();
         let mut shorter = 0;
-        for seed in 0..8u64 {
+        for seed in 0..16u64 {
             let grid = random_field(20, 20, 0.2, seed);
             let table = MoveTable::new(&grid);
             let n_uavs = 3 + seed as usize % 6;
@@ -503,35 +473,30 @@ mod tests {
                 .collect();
             let periods: Vec<u32> = (0..n_uavs).map(|uav| 1 + (uav % 2) as u32).collect();
             let routes = nearest_routes(&table, &starts, &mut search);
-            for closed in [false, true] {
-                let cost = |lengths: Vec<u32>| {
-                    lengths
-                        .iter()
-                        .zip(&periods)
-                        .map(|(l, p)| l * p)
-                        .max()
-                        .unwrap()
-                };
-                let before = cost(flown(&table, &starts, &routes, closed));
-                let Some(balanced) = balance_routes(
-                    &table,
-                    &starts,
-                    &routes,
-                    &periods,
-                    closed,
-                    &mut search,
-                    Stop::never(),
-                ) else {
-                    continue;
-                };
-                let after = cost(flown(&table, &starts, &balanced, closed));
-                assert!(
-                    after <= before,
-                    "field {seed}, closed {closed}: {before} -> {after}"
-                );
-                shorter += usize::from(after < before);
-            }
+            let cost = |lengths: Vec<u32>| {
+                lengths
+                    .iter()
+                    .zip(&periods)
+                    .map(|(l, p)| l * p)
+                    .max()
+                    .unwrap()
+            };
+            let before = cost(flown(&table, &starts, &routes));
+            let Some(balanced) = balance_routes(
+                &table,
+                &starts,
+                &routes,
+                &periods,
+                &mut search,
+                Stop::never(),
+            ) else {
+                continue;
+            };
+            let after = cost(flown(&table, &starts, &balanced));
+            assert!(after <= before, "field {seed}: {before} -> {after}");
+            shorter += usize::from(after < before);
         }
-        assert!(shorter >= 4, "only {shorter} of 16 plans got shorter");
+        // All 16 get shorter from routes over the cells nearest each start.
+        assert!(shorter >= 12, "only {shorter} of 16 plans got shorter");
     }
 }

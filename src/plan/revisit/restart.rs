@@ -791,7 +791,6 @@ impl Planning<'_> {
                 &self.starts,
                 &final_routes,
                 &self.periods,
-                false,
                 search,
                 self.stop,
             )
