@@ -13,7 +13,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::balance::balance_routes;
-use super::deconflict::{Flight, PATIENCE, SortieFlight, Yielding, deconflict};
+use super::deconflict::{Flight, LAND, PATIENCE, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, polish_route, two_opt};
 use super::sortie::{
     Battery, Wedges, by_rank, fan_ranks, petal_cost, petal_route, sortie_cost, tree_ranks,
@@ -65,6 +65,26 @@ const SORTIE_MARGINS: [u32; 4] = [0, 4, 12, 32];
 /// Rounds of handing the cells a route flies over to its UAV (`absorb_transits`).
 const TRANSIT_PASSES: usize = 3;
 
+/// The most sorties `Planning::move_sorties` moves off the UAV whose petals take longest.
+const SORTIE_MOVES: usize = 64;
+
+/// A sortie moved off the UAV whose petals take longest (`Planning::move_sorties`).
+struct SortieMove {
+    /// The longer of the two UAVs' times after the move, and their sum.
+    longer: u64,
+    sum: u64,
+    /// The giving UAV's route after it.
+    shrunk: Vec<u32>,
+    /// The receiving UAV and its route after it; none where the sortie is dropped.
+    receiver: Option<(usize, Vec<u32>)>,
+}
+
+impl SortieMove {
+    fn key(&self) -> (u64, u64) {
+        (self.longer, self.sum)
+    }
+}
+
 /// The other patiences (epochs a blocked UAV waits before one of two steps aside) tried
 /// when the timing at `deconflict::PATIENCE` lost epochs to waits (`Planning::timed_once`).
 const OTHER_PATIENCE: [u32; 2] = [1, 3];
@@ -93,6 +113,11 @@ const KICKS_WITHOUT_GAIN: usize = 20;
 /// the square root of the mean cost) and its shrinking per round.
 const POWER_STEP: f64 = 0.2;
 const POWER_DECAY: f64 = 0.9;
+
+/// With sorties, the power partition's first step (in moves of the measure) and its
+/// growth per round while a UAV's offset keeps moving the same way.
+const SORTIE_POWER_STEP: f64 = 2.0;
+const SORTIE_POWER_GROWTH: f64 = 1.5;
 
 /// The moves of a boundary local search that failed, by the versions of their two
 /// territories. A move's outcome depends on its two territories alone (each route or tour
@@ -440,6 +465,18 @@ impl Planning<'_> {
             Strategy::Split => false,
         };
         let power_rounds = if second_kind { rounds } else { 0 };
+        // With sorties, the power partition's measure sees each UAV's reach in a sortie
+        // (`territory::power`), and its offsets move by steps of their own (below).
+        let sortie_moves: Option<Vec<u64>> = self.options.sorties().map(|limits| {
+            (0..n_uavs)
+                .map(|uav| {
+                    let period = u64::from(self.periods[uav]);
+                    u64::from(limits.endurance(uav)).saturating_sub(1) / period + 1
+                })
+                .collect()
+        });
+        let mut sortie_steps = vec![SORTIE_POWER_STEP; n_uavs];
+        let mut sortie_signs = vec![0.0f64; n_uavs];
         for round in 0..rounds + power_rounds {
             if self.stop.requested() {
                 return None;
@@ -456,6 +493,7 @@ impl Planning<'_> {
                     &self.periods,
                     &offsets,
                     &self.starts,
+                    sortie_moves.as_deref(),
                 )
             } else if strategy == Strategy::Assign {
                 let sum: f64 = shares.iter().sum();
@@ -499,7 +537,25 @@ impl Planning<'_> {
             }
             let worst = costs.iter().copied().max().unwrap_or(0);
             let mean = costs.iter().sum::<u64>() as f64 / n_uavs as f64;
-            if power_round {
+            if power_round && sortie_moves.is_some() {
+                // A sortie plan's time jumps by a sortie at a time as its territory grows,
+                // so a step in proportion to the imbalance either stalls or overshoots:
+                // each UAV's offset moves by a step of its own towards the mean, which
+                // grows while the direction holds and halves when it turns.
+                for uav in 0..n_uavs {
+                    let sign = (mean - costs[uav] as f64).signum();
+                    if sign == 0.0 {
+                        continue;
+                    }
+                    if sign == sortie_signs[uav] {
+                        sortie_steps[uav] *= SORTIE_POWER_GROWTH;
+                    } else if sortie_signs[uav] != 0.0 {
+                        sortie_steps[uav] /= 2.0;
+                    }
+                    sortie_signs[uav] = sign;
+                    offsets[uav] += sign * sortie_steps[uav];
+                }
+            } else if power_round {
                 // A step that shrinks by round, in the measure's units: a territory's size
                 // moves with its boundary, about the square root of its cost long.
                 let step =
@@ -563,9 +619,10 @@ impl Planning<'_> {
     /// shortened, with `local_search` the longest ones polished (`polish_longest`, from the
     /// stream `(seed, restart | 2^34)`), and timed; short routes balanced against one
     /// another (`balance_routes`, open paths only), polished again (from `(seed, restart |
-    /// 2^36)`) and timed, the better timing kept; and with
-    /// battery limits the territories flown as petals where that is better. `None` when a
-    /// stop request cut it short.
+    /// 2^36)`) and timed, the better timing kept; and with battery limits the territories
+    /// flown as petals where that is better (the cells other petals fly over handed to
+    /// their flier, `absorb_petal_transits`, and sorties moved off the longest UAV,
+    /// `move_sorties`). `None` when a stop request cut it short.
     fn refine(
         &self,
         partition: Partition,
@@ -949,9 +1006,10 @@ impl Planning<'_> {
     }
 
     /// UAV `uav`'s territory flown as petals of at most `max_moves` moves: its cells cut
-    /// into wedges by the fans of its shortest paths and by their tree's branches,
-    /// whichever flies in fewer epochs (fans on ties). `None` when a stop request cut it
-    /// short or a cell lies too far for such a sortie.
+    /// into wedges by the fans of its shortest paths and by their tree's branches, each
+    /// laid out from either end, whichever of the four flies in fewer epochs (the first on
+    /// ties: fans, branches, then both reversed). `None` when a stop request cut it short
+    /// or a cell lies too far for such a sortie.
     fn petal_route(
         &self,
         uav: usize,
@@ -961,32 +1019,233 @@ impl Planning<'_> {
     ) -> Option<Vec<u32>> {
         let limits = self.options.sorties()?;
         let home = self.starts[uav];
-        let tree = self.petal_ranks[uav]
+        let branches = self.petal_ranks[uav]
             .get_or_init(|| tree_ranks(&self.table, home, &self.distances[uav]));
         let fans =
             self.fan_ranks[uav].get_or_init(|| fan_ranks(&self.table, home, &self.distances[uav]));
-        let mut route = |ranks: &[u32]| {
-            petal_route(
+        let cost = |route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
+        let mut best: Option<Vec<u32>> = None;
+        // Each layout from either end: where the wedges fall, and so how well the cells
+        // left for the last sorties group, depends on the end the cutting starts from.
+        for (ranks, reversed) in [
+            (fans, false),
+            (branches, false),
+            (fans, true),
+            (branches, true),
+        ] {
+            let mut order = by_rank(ranks, home, territory);
+            if reversed {
+                order.reverse();
+            }
+            let route = petal_route(
                 &self.table,
                 home,
-                &by_rank(ranks, home, territory),
+                &order,
                 max_moves,
                 &self.wedges,
                 search,
                 self.stop,
-            )
+            );
+            if self.stop.requested() {
+                return None;
+            }
+            let Some(route) = route else {
+                // Some cell lies too far for such a sortie, in every layout.
+                return None;
+            };
+            if best.as_ref().is_none_or(|best| cost(&route) < cost(best)) {
+                best = Some(route);
+            }
+        }
+        best
+    }
+
+    /// Hands every cell that a UAV's petals fly over to that UAV, so that its owner need
+    /// not come for it, and flies the owners' smaller territories as petals anew (each of
+    /// at most `max_moves` moves); an owner keeps its old petals when the new ones take no
+    /// fewer epochs (they still cover the larger territory). Every route still covers its
+    /// territory and none takes longer. Repeated while some owner's petals got shorter, a
+    /// few times at most. `None` when a stop request cut it short.
+    fn absorb_petal_transits(
+        &self,
+        labels: &[u32],
+        routes: &mut [Vec<u32>],
+        max_moves: &[u64],
+        search: &mut SearchBuffers,
+    ) -> Option<()> {
+        let limits = self.options.sorties()?;
+        let n_uavs = self.starts.len();
+        let cost = |uav: usize, route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
+        let mut labels = labels.to_vec();
+        for _ in 0..TRANSIT_PASSES {
+            let mut lost = vec![false; n_uavs];
+            let mut handed = vec![false; labels.len()];
+            for &start in &self.starts {
+                handed[start as usize] = true;
+            }
+            for (uav, route) in routes.iter().enumerate() {
+                for &cell in route.iter().filter(|&&cell| cell != LAND) {
+                    let owner = labels[cell as usize] as usize;
+                    if owner != uav && !handed[cell as usize] {
+                        handed[cell as usize] = true;
+                        labels[cell as usize] = uav as u32;
+                        lost[owner] = true;
+                    }
+                }
+            }
+            let mut shorter = false;
+            for uav in (0..n_uavs).filter(|&uav| lost[uav]) {
+                let route = self.petal_route(uav, &territory(&labels, uav), max_moves[uav], search);
+                if self.stop.requested() {
+                    return None;
+                }
+                if let Some(route) = route.filter(|r| cost(uav, r) < cost(uav, &routes[uav])) {
+                    routes[uav] = route;
+                    shorter = true;
+                }
+            }
+            if !shorter {
+                break;
+            }
+        }
+        Some(())
+    }
+
+    /// Moves sorties off the UAV whose petals take longest: the cells one of its sorties
+    /// alone covers go to another UAV, flown from its home as petals of their own after its
+    /// other sorties, or the sortie is dropped when it covers nothing alone; the move that
+    /// leaves the two UAVs' longer time least (then their sum) is made when it shortens the
+    /// longest, at most `SORTIE_MOVES` times. `None` when a stop request cut it short.
+    fn move_sorties(
+        &self,
+        routes: &mut [Vec<u32>],
+        max_moves: &[u64],
+        search: &mut SearchBuffers,
+    ) -> Option<()> {
+        let limits = self.options.sorties()?;
+        let n_uavs = self.starts.len();
+        let n_free = self.table.n_free();
+        let cost = |uav: usize, route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
+        let join = |sorties: &mut dyn Iterator<Item = &[u32]>| -> Vec<u32> {
+            let mut route = Vec::new();
+            for sortie in sorties {
+                route.extend_from_slice(sortie);
+                route.push(LAND);
+            }
+            route
         };
-        let fan = route(fans)?;
-        let Some(tree) = route(tree) else {
-            return (!self.stop.requested()).then_some(fan);
-        };
-        let cost = |route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
-        Some(if cost(&tree) < cost(&fan) { tree } else { fan })
+        for _ in 0..SORTIE_MOVES {
+            let costs: Vec<u64> = (0..n_uavs).map(|uav| cost(uav, &routes[uav])).collect();
+            let worst = (0..n_uavs)
+                .max_by_key(|&uav| (costs[uav], std::cmp::Reverse(uav)))
+                .unwrap_or(0);
+            // How many sorties, of every UAV, fly over each cell.
+            let mut flown = vec![0u32; n_free];
+            let mut stamp = vec![usize::MAX; n_free];
+            let mut id = 0;
+            for route in routes.iter() {
+                for sortie in route.split(|&cell| cell == LAND) {
+                    id += 1;
+                    for &cell in sortie {
+                        if stamp[cell as usize] != id {
+                            stamp[cell as usize] = id;
+                            flown[cell as usize] += 1;
+                        }
+                    }
+                }
+            }
+            for &start in &self.starts {
+                flown[start as usize] = u32::MAX;
+            }
+            let sorties: Vec<&[u32]> = routes[worst]
+                .split(|&cell| cell == LAND)
+                .filter(|sortie| !sortie.is_empty())
+                .collect();
+            let mut best: Option<SortieMove> = None;
+            let mut consider = |candidate: SortieMove| {
+                if best.as_ref().is_none_or(|b| candidate.key() < b.key()) {
+                    best = Some(candidate);
+                }
+            };
+            for (j, sortie) in sorties.iter().enumerate() {
+                let mut alone: Vec<u32> = sortie
+                    .iter()
+                    .copied()
+                    .filter(|&cell| flown[cell as usize] == 1)
+                    .collect();
+                alone.sort_unstable();
+                alone.dedup();
+                let without = join(
+                    &mut sorties
+                        .iter()
+                        .enumerate()
+                        .filter(|&(i, _)| i != j)
+                        .map(|(_, s)| *s),
+                );
+                let left = cost(worst, &without);
+                if alone.is_empty() {
+                    consider(SortieMove {
+                        longer: left,
+                        sum: left,
+                        shrunk: without,
+                        receiver: None,
+                    });
+                    continue;
+                }
+                for uav in (0..n_uavs).filter(|&uav| uav != worst && costs[uav] < costs[worst]) {
+                    // The cells it reaches in a sortie; the rest stay with `worst`, flown
+                    // as petals of their own.
+                    let (given, kept): (Vec<u32>, Vec<u32>) = alone.iter().partition(|&&cell| {
+                        2 * u64::from(self.distances[uav][cell as usize]) <= max_moves[uav]
+                    });
+                    if given.is_empty() {
+                        continue;
+                    }
+                    let Some(extra) = self.petal_route(uav, &given, max_moves[uav], search) else {
+                        if self.stop.requested() {
+                            return None;
+                        }
+                        continue;
+                    };
+                    let mut grown = routes[uav].clone();
+                    grown.extend_from_slice(&extra);
+                    let taken = cost(uav, &grown);
+                    let mut shrunk = without.clone();
+                    if !kept.is_empty() {
+                        let Some(rest) = self.petal_route(worst, &kept, max_moves[worst], search)
+                        else {
+                            if self.stop.requested() {
+                                return None;
+                            }
+                            continue;
+                        };
+                        shrunk.extend_from_slice(&rest);
+                    }
+                    let left = cost(worst, &shrunk);
+                    consider(SortieMove {
+                        longer: left.max(taken),
+                        sum: left + taken,
+                        shrunk,
+                        receiver: Some((uav, grown)),
+                    });
+                }
+            }
+            let Some(best) = best.filter(|b| b.longer < costs[worst]) else {
+                break;
+            };
+            routes[worst] = best.shrunk;
+            if let Some((uav, grown)) = best.receiver {
+                routes[uav] = grown;
+            }
+        }
+        Some(())
     }
 
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
-    /// from home, timed; a timing whose waits stretched a sortie past its endurance is tried
-    /// again with petals shorter by a margin. `None` when a stop request cut it short.
+    /// from home, the cells other petals fly over handed to their flier and sorties moved
+    /// off the longest UAV, timed; a timing whose waits stretched a sortie past its
+    /// endurance is tried again with petals shorter by a margin. `None` when a stop request
+    /// cut it short.
     fn petals(
         &self,
         labels: &[u32],
@@ -998,13 +1257,17 @@ impl Planning<'_> {
         let territories: Vec<Vec<u32>> = (0..n_uavs).map(|uav| territory(labels, uav)).collect();
         let mut best: Option<Candidate> = None;
         for &margin in &SORTIE_MARGINS {
+            // A sortie of `m` moves lasts `(m - 1) p + 1` epochs, take-off to landing.
+            let max_moves: Vec<u64> = (0..n_uavs)
+                .map(|uav| {
+                    let period = u64::from(self.periods[uav]);
+                    let epochs = u64::from(limits.endurance(uav)).saturating_sub(u64::from(margin));
+                    epochs.saturating_sub(1) / period + 1
+                })
+                .collect();
             let mut routes = Vec::with_capacity(n_uavs);
             for (uav, territory) in territories.iter().enumerate() {
-                // A sortie of `m` moves lasts `(m - 1) p + 1` epochs, take-off to landing.
-                let period = u64::from(self.periods[uav]);
-                let epochs = u64::from(limits.endurance(uav)).saturating_sub(u64::from(margin));
-                let max_moves = epochs.saturating_sub(1) / period + 1;
-                let route = self.petal_route(uav, territory, max_moves, search);
+                let route = self.petal_route(uav, territory, max_moves[uav], search);
                 if self.stop.requested() {
                     return None;
                 }
@@ -1015,6 +1278,8 @@ impl Planning<'_> {
             if routes.len() < n_uavs {
                 break;
             }
+            self.absorb_petal_transits(labels, &mut routes, &max_moves, search)?;
+            self.move_sorties(&mut routes, &max_moves, search)?;
             let candidate = self.timed_once(&routes, evaluations, 0)?;
             let complete = candidate.complete();
             if best.as_ref().is_none_or(|b| candidate.beats(b)) {
@@ -1529,7 +1794,7 @@ fn settled_at(trajectory: &[u32]) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::generate::{pad_starts, random_field, top_middle};
+    use crate::plan::generate::{pad_starts, random_field, spread_starts, top_middle};
     use crate::plan::model::Grid;
     use crate::plan::model::graph::distances;
     use crate::plan::revisit::territory::clustered;
@@ -1673,6 +1938,92 @@ mod tests {
             }
         }
         assert!(shortened > 0);
+    }
+
+    /// Every cell but the starts lies on some sortie of `routes`, every sortie is a walk
+    /// of adjacent cells from its UAV's home back to it within `max_moves` moves.
+    fn assert_petals_cover(
+        plan: &Planning<'_>,
+        routes: &[Vec<u32>],
+        max_moves: &[u64],
+        what: &str,
+    ) {
+        let mut seen = vec![false; plan.table.n_free()];
+        for (uav, route) in routes.iter().enumerate() {
+            let home = plan.starts[uav];
+            seen[home as usize] = true;
+            assert_eq!(route.last(), Some(&LAND), "{what}");
+            for sortie in route.split(|&cell| cell == LAND).filter(|s| !s.is_empty()) {
+                assert!(sortie.len() as u64 <= max_moves[uav], "{what}");
+                assert_eq!(sortie.last(), Some(&home), "{what}");
+                let mut at = home;
+                for &cell in sortie {
+                    assert!(plan.table.adjacent(at, cell), "{what}: {at} -> {cell}");
+                    seen[cell as usize] = true;
+                    at = cell;
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s), "{what}");
+    }
+
+    #[test]
+    fn cells_other_petals_fly_over_and_whole_sorties_move_off_the_longest_uav() {
+        // Random fields, four UAVs spread over the border, a short endurance: after each
+        // step every cell is still covered by sorties that fit; the handover of cells flown
+        // over lengthens no UAV's petals, the moves never lengthen the longest, and both
+        // shorten some.
+        let search = &mut SearchBuffers::default();
+        let (mut absorbed, mut moved) = (0, 0);
+        for seed in 0..6 {
+            let grid = random_field(24, 24, 0.2, seed);
+            let table = MoveTable::new(&grid);
+            let starts: Vec<u32> = spread_starts(&grid, 4)
+                .iter()
+                .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
+                .collect();
+            let reach = starts
+                .iter()
+                .map(|&s| distances(&table, &[s]))
+                .map(|d| d.iter().copied().filter(|&m| m != u32::MAX).max().unwrap())
+                .min()
+                .unwrap();
+            let endurance = 2 * reach + 16;
+            let options = PlanOptions::default()
+                .with_sorties(vec![endurance], 0)
+                .unwrap();
+            let plan = planning(table, &starts, &options);
+            let max_moves = vec![u64::from(endurance); 4];
+            let labels: Vec<u32> = (0..plan.table.n_free())
+                .map(|cell| {
+                    (0..4u32)
+                        .min_by_key(|&u| plan.distances[u as usize][cell])
+                        .unwrap()
+                })
+                .collect();
+            let what = format!("seed {seed}");
+            let mut routes: Vec<Vec<u32>> = (0..4)
+                .map(|uav| {
+                    plan.petal_route(uav, &territory(&labels, uav), max_moves[uav], search)
+                        .unwrap()
+                })
+                .collect();
+            assert_petals_cover(&plan, &routes, &max_moves, &what);
+            let cost = |_: usize, route: &[u32]| petal_cost(route, 1, 0);
+            let before: Vec<u64> = (0..4).map(|u| cost(u, &routes[u])).collect();
+            plan.absorb_petal_transits(&labels, &mut routes, &max_moves, search)
+                .unwrap();
+            assert_petals_cover(&plan, &routes, &max_moves, &what);
+            let after: Vec<u64> = (0..4).map(|u| cost(u, &routes[u])).collect();
+            assert!((0..4).all(|u| after[u] <= before[u]), "{what}");
+            absorbed += usize::from(after != before);
+            plan.move_sorties(&mut routes, &max_moves, search).unwrap();
+            assert_petals_cover(&plan, &routes, &max_moves, &what);
+            let longest = (0..4).map(|u| cost(u, &routes[u])).max().unwrap();
+            assert!(longest <= after.iter().copied().max().unwrap(), "{what}");
+            moved += usize::from(longest < after.iter().copied().max().unwrap());
+        }
+        assert!(absorbed > 0 && moved > 0, "{absorbed} {moved}");
     }
 
     #[test]

@@ -97,9 +97,13 @@ pub(super) fn petal_route(
     stop: Stop<'_>,
 ) -> Option<Vec<u32>> {
     let mut target = vec![false; table.n_free()];
+    let mut flown = vec![false; table.n_free()];
     let mut route = Vec::new();
-    let mut first = 0;
-    while first < order.len() {
+    // The cells still to visit, in order: a cell an earlier sortie flew over is covered.
+    let mut rest: Vec<u32> = order.to_vec();
+    let first = 0;
+    while !rest.is_empty() {
+        let order = &rest;
         if stop.requested() {
             return None;
         }
@@ -163,9 +167,16 @@ pub(super) fn petal_route(
                 tour
             }
         };
+        for &cell in &tour {
+            flown[cell as usize] = true;
+        }
         route.extend_from_slice(&tour);
         route.push(LAND);
-        first += fits;
+        rest = rest[fits..]
+            .iter()
+            .copied()
+            .filter(|&cell| !flown[cell as usize])
+            .collect();
     }
     Some(route)
 }

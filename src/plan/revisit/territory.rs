@@ -163,6 +163,7 @@ pub(super) fn power(
     periods: &[u32],
     offsets: &[f64],
     starts: &[u32],
+    sortie_moves: Option<&[u64]>,
 ) -> Vec<u32> {
     let n_free = distances.first().map_or(0, Vec::len);
     let mut label = vec![NOBODY; n_free];
@@ -177,7 +178,18 @@ pub(super) fn power(
             let here = table.cell(cell);
             let straight =
                 straight_lines.length(home.row.abs_diff(here.row), home.col.abs_diff(here.col));
-            let measure = f64::from(d) * (1.0 - STRAIGHT_SHARE) + straight * STRAIGHT_SHARE;
+            let mut measure = f64::from(d) * (1.0 - STRAIGHT_SHARE) + straight * STRAIGHT_SHARE;
+            if let Some(moves) = sortie_moves {
+                // Out of reach in one sortie; else a sortie whose nearest new cell lies `d`
+                // moves out covers at most about `moves - 2d` new cells, so a cell costs
+                // about `moves / (moves - 2d)` epochs: the measure is `d` near home and
+                // grows without bound towards half the sortie, the integral of that cost.
+                if 2 * u64::from(d) > moves[uav] {
+                    continue;
+                }
+                let half = (moves[uav] as f64 + 1.0) / 2.0;
+                measure = -half * (1.0 - measure / half).ln();
+            }
             let score = measure * period - offsets[uav];
             if score < best[cell] {
                 best[cell] = score;
@@ -407,7 +419,7 @@ mod tests {
         let periods = [1, 1, 2, 1];
         let mut offsets = vec![0.0; starts.len()];
         let lines = StraightLines::new(&table);
-        let mut previous = power(&table, &lines, &dist, &periods, &offsets, &starts);
+        let mut previous = power(&table, &lines, &dist, &periods, &offsets, &starts, None);
         for (uav, &start) in starts.iter().enumerate() {
             assert_eq!(previous[start as usize], uav as u32);
         }
@@ -416,7 +428,7 @@ mod tests {
         // holds all but the other starts.
         for _ in 0..40 {
             offsets[1] += 0.5;
-            let labels = power(&table, &lines, &dist, &periods, &offsets, &starts);
+            let labels = power(&table, &lines, &dist, &periods, &offsets, &starts, None);
             for cell in 0..labels.len() {
                 if previous[cell] == 1 {
                     assert_eq!(labels[cell], 1, "cell {cell} left UAV 1");
@@ -425,6 +437,54 @@ mod tests {
             previous = labels;
         }
         assert_eq!(sizes(&previous, 4)[1], table.n_free() - 3);
+    }
+
+    #[test]
+    fn with_sorties_no_cell_goes_beyond_its_uavs_reach_and_equal_reaches_split_as_without() {
+        let map = "..........\n".repeat(10);
+        let (table, starts, dist) = setting(&map, &[(0, 0), (9, 9), (0, 9)]);
+        let lines = StraightLines::new(&table);
+        let periods = [1, 1, 1];
+        // Equal sorties and no offsets: the measure grows with the same blend of distances
+        // for every UAV, so the partition is the one without sorties.
+        let plain = power(&table, &lines, &dist, &periods, &[0.0; 3], &starts, None);
+        let equal = power(
+            &table,
+            &lines,
+            &dist,
+            &periods,
+            &[0.0; 3],
+            &starts,
+            Some(&[40; 3]),
+        );
+        assert_eq!(plain, equal);
+        // UAV 0 favoured by a large offset, but flying sorties of 16 moves: it gets no cell
+        // more than 8 moves out, and no fewer cells than with a small offset.
+        let moves = [16, 40, 40];
+        let small = power(
+            &table,
+            &lines,
+            &dist,
+            &periods,
+            &[1.0, 0.0, 0.0],
+            &starts,
+            Some(&moves),
+        );
+        let large = power(
+            &table,
+            &lines,
+            &dist,
+            &periods,
+            &[60.0, 0.0, 0.0],
+            &starts,
+            Some(&moves),
+        );
+        for labels in [&small, &large] {
+            for (cell, &uav) in labels.iter().enumerate() {
+                assert!(2 * u64::from(dist[uav as usize][cell]) <= moves[uav as usize]);
+            }
+        }
+        assert!(sizes(&large, 3)[0] > sizes(&small, 3)[0]);
     }
 
     #[test]
@@ -438,7 +498,7 @@ mod tests {
         let mut shares = Vec::new();
         for step in 0..=30 {
             let offsets = [f64::from(step) * 0.05, 0.0];
-            let labels = power(&table, &lines, &dist, &[1, 1], &offsets, &starts);
+            let labels = power(&table, &lines, &dist, &[1, 1], &offsets, &starts, None);
             shares.push(sizes(&labels, 2)[0]);
         }
         assert_eq!(shares[0], 10);
