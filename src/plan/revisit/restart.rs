@@ -68,6 +68,11 @@ const TRANSIT_PASSES: usize = 3;
 /// The most sorties `Planning::move_sorties` moves off the UAV whose petals take longest.
 const SORTIE_MOVES: usize = 64;
 
+/// In `Planning::replan_alone`, a cell no petals fly over, and one that several UAVs'
+/// petals fly over.
+const NO_FLIER: u32 = u32::MAX;
+const SEVERAL_FLIERS: u32 = u32::MAX - 1;
+
 /// A sortie moved off the UAV whose petals take longest (`Planning::move_sorties`).
 struct SortieMove {
     /// The longer of the two UAVs' times after the move, and their sum.
@@ -1001,20 +1006,22 @@ impl Planning<'_> {
         let territory = territory(labels, uav);
         let period = u64::from(self.periods[uav]);
         let max_moves = u64::from(limits.endurance(uav)).saturating_sub(1) / period + 1;
-        let route = self.petal_route(uav, &territory, max_moves, search)?;
+        // The rounds weigh many territories: each layout from its first end only.
+        let route = self.petal_route(uav, &territory, max_moves, false, search)?;
         Some(petal_cost(&route, self.periods[uav], limits.swap()))
     }
 
     /// UAV `uav`'s territory flown as petals of at most `max_moves` moves: its cells cut
     /// into wedges by the fans of its shortest paths and by their tree's branches, each
-    /// laid out from either end, whichever of the four flies in fewer epochs (the first on
-    /// ties: fans, branches, then both reversed). `None` when a stop request cut it short
-    /// or a cell lies too far for such a sortie.
+    /// laid out from its first end and, with `both_ends`, from its last too, whichever
+    /// flies in fewer epochs (the first on ties: fans, branches, then both reversed).
+    /// `None` when a stop request cut it short or a cell lies too far for such a sortie.
     fn petal_route(
         &self,
         uav: usize,
         territory: &[u32],
         max_moves: u64,
+        both_ends: bool,
         search: &mut SearchBuffers,
     ) -> Option<Vec<u32>> {
         let limits = self.options.sorties()?;
@@ -1032,7 +1039,10 @@ impl Planning<'_> {
             (branches, false),
             (fans, true),
             (branches, true),
-        ] {
+        ]
+        .into_iter()
+        .take(if both_ends { 4 } else { 2 })
+        {
             let mut order = by_rank(ranks, home, territory);
             if reversed {
                 order.reverse();
@@ -1095,7 +1105,8 @@ impl Planning<'_> {
             }
             let mut shorter = false;
             for uav in (0..n_uavs).filter(|&uav| lost[uav]) {
-                let route = self.petal_route(uav, &territory(&labels, uav), max_moves[uav], search);
+                let route =
+                    self.petal_route(uav, &territory(&labels, uav), max_moves[uav], true, search);
                 if self.stop.requested() {
                     return None;
                 }
@@ -1201,7 +1212,8 @@ impl Planning<'_> {
                     if given.is_empty() {
                         continue;
                     }
-                    let Some(extra) = self.petal_route(uav, &given, max_moves[uav], search) else {
+                    let Some(extra) = self.petal_route(uav, &given, max_moves[uav], true, search)
+                    else {
                         if self.stop.requested() {
                             return None;
                         }
@@ -1212,7 +1224,8 @@ impl Planning<'_> {
                     let taken = cost(uav, &grown);
                     let mut shrunk = without.clone();
                     if !kept.is_empty() {
-                        let Some(rest) = self.petal_route(worst, &kept, max_moves[worst], search)
+                        let Some(rest) =
+                            self.petal_route(worst, &kept, max_moves[worst], true, search)
                         else {
                             if self.stop.requested() {
                                 return None;
@@ -1231,6 +1244,11 @@ impl Planning<'_> {
                 }
             }
             let Some(best) = best.filter(|b| b.longer < costs[worst]) else {
+                // No sortie moves with gain: the UAVs' petals flown anew over the cells
+                // that they alone cover may open new moves.
+                if self.replan_alone(routes, max_moves, search)? {
+                    continue;
+                }
                 break;
             };
             routes[worst] = best.shrunk;
@@ -1239,6 +1257,52 @@ impl Planning<'_> {
             }
         }
         Some(())
+    }
+
+    /// Flies each UAV's petals anew over the cells no other UAV's petals fly over, from
+    /// the longest down, kept where they take fewer epochs; whether any did. `None` when a
+    /// stop request cut it short.
+    fn replan_alone(
+        &self,
+        routes: &mut [Vec<u32>],
+        max_moves: &[u64],
+        search: &mut SearchBuffers,
+    ) -> Option<bool> {
+        let limits = self.options.sorties()?;
+        let n_uavs = self.starts.len();
+        let cost = |uav: usize, route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
+        let mut order: Vec<usize> = (0..n_uavs).collect();
+        order.sort_by_key(|&uav| (std::cmp::Reverse(cost(uav, &routes[uav])), uav));
+        let mut changed = false;
+        for uav in order {
+            // The UAVs whose petals fly over each cell: none, one (which), or several.
+            let mut flier = vec![NO_FLIER; self.table.n_free()];
+            for (other, route) in routes.iter().enumerate() {
+                for &cell in route.iter().filter(|&&cell| cell != LAND) {
+                    let at = &mut flier[cell as usize];
+                    if *at == NO_FLIER {
+                        *at = other as u32;
+                    } else if *at != other as u32 {
+                        *at = SEVERAL_FLIERS;
+                    }
+                }
+            }
+            for &start in &self.starts {
+                flier[start as usize] = NO_FLIER;
+            }
+            let alone: Vec<u32> = (0..flier.len() as u32)
+                .filter(|&cell| flier[cell as usize] == uav as u32)
+                .collect();
+            let route = self.petal_route(uav, &alone, max_moves[uav], true, search);
+            if self.stop.requested() {
+                return None;
+            }
+            if let Some(route) = route.filter(|route| cost(uav, route) < cost(uav, &routes[uav])) {
+                routes[uav] = route;
+                changed = true;
+            }
+        }
+        Some(changed)
     }
 
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
@@ -1267,7 +1331,7 @@ impl Planning<'_> {
                 .collect();
             let mut routes = Vec::with_capacity(n_uavs);
             for (uav, territory) in territories.iter().enumerate() {
-                let route = self.petal_route(uav, territory, max_moves[uav], search);
+                let route = self.petal_route(uav, territory, max_moves[uav], true, search);
                 if self.stop.requested() {
                     return None;
                 }
@@ -2004,7 +2068,7 @@ mod tests {
             let what = format!("seed {seed}");
             let mut routes: Vec<Vec<u32>> = (0..4)
                 .map(|uav| {
-                    plan.petal_route(uav, &territory(&labels, uav), max_moves[uav], search)
+                    plan.petal_route(uav, &territory(&labels, uav), max_moves[uav], true, search)
                         .unwrap()
                 })
                 .collect();
