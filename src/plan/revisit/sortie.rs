@@ -84,8 +84,9 @@ pub(super) fn petal_cost(route: &[u32], period: u32, swap: u32) -> u64 {
 
 /// A territory flown as petals: `order` (its dense cells, home excepted, as
 /// [`by_rank`] lays them out) cut into wedges of consecutive cells, each the
-/// largest whose closed tour from home takes at most `max_moves` moves. The route is every
-/// tour in turn, each ending on home and followed by [`LAND`]. `None` when a stop request
+/// largest whose closed tour from home takes at most `max_moves` moves; the cells a tour
+/// flies over are left out of the wedges after it. The route is every tour in turn, each
+/// ending on home and followed by [`LAND`]. `None` when a stop request
 /// cut it short or some cell lies too far for a sortie of `max_moves` moves.
 pub(super) fn petal_route(
     table: &MoveTable,
@@ -101,9 +102,7 @@ pub(super) fn petal_route(
     let mut route = Vec::new();
     // The cells still to visit, in order: a cell an earlier sortie flew over is covered.
     let mut rest: Vec<u32> = order.to_vec();
-    let first = 0;
     while !rest.is_empty() {
-        let order = &rest;
         if stop.requested() {
             return None;
         }
@@ -111,7 +110,7 @@ pub(super) fn petal_route(
         // or now. Shortening never lengthens a tour, so a greedy tour that fits is kept as
         // it is until its wedge is chosen, and only one that does not is shortened to see.
         let mut fitting = |len: usize| -> Option<bool> {
-            let key = Wedges::key(home, max_moves, &order[first..first + len]);
+            let key = Wedges::key(home, max_moves, &rest[..len]);
             if let Some(fits) = wedges.fits(&key) {
                 return Some(fits);
             }
@@ -136,7 +135,7 @@ pub(super) fn petal_route(
             return None;
         }
         let mut fits = 1usize;
-        let mut too_many = (order.len() - first + 1).min(max_moves as usize + 1);
+        let mut too_many = (rest.len() + 1).min(max_moves as usize + 1);
         while too_many - fits > 1 {
             let mid = fits + (too_many - fits) / 2;
             if fitting(mid)? {
@@ -148,13 +147,13 @@ pub(super) fn petal_route(
         // The bisection may stop short where a greedy tour grows and shrinks again: a few
         // larger wedges get their chance.
         let mut larger = fits + 1;
-        while larger <= (fits + PROBES).min(order.len() - first) {
+        while larger <= (fits + PROBES).min(rest.len()) {
             if fitting(larger)? {
                 fits = larger;
             }
             larger += 1;
         }
-        let key = Wedges::key(home, max_moves, &order[first..first + fits]);
+        let key = Wedges::key(home, max_moves, &rest[..fits]);
         let tour = match wedges.petal(&key) {
             Some(Petal::Tour(tour)) => tour,
             weighed => {

@@ -154,8 +154,10 @@ const STRAIGHT_SHARE: f64 = 0.5;
 /// to the lower UAV); the measure blends the flight distance (`distances`) with the
 /// straight-line one (`STRAIGHT_SHARE`). Raising an offset grows that territory, so
 /// offsets balance the territories smoothly where capacities (`AssignOrder`) hand the last
-/// cells to whichever UAV has room, however far. Starts stay with their UAVs; cells no UAV
-/// reaches keep no owner (the mission rules them out).
+/// cells to whichever UAV has room, however far. With `sortie_moves` (each UAV's most moves
+/// in one sortie) the measure is what a cell costs in sorties, and a cell beyond half a
+/// sortie is not the UAV's. Starts stay with their UAVs; cells no UAV reaches keep no owner
+/// (the mission rules them out).
 pub(super) fn power(
     table: &MoveTable,
     straight_lines: &StraightLines,
@@ -459,7 +461,7 @@ mod tests {
         );
         assert_eq!(plain, equal);
         // UAV 0 favoured by a large offset, but flying sorties of 16 moves: it gets no cell
-        // more than 8 moves out, and no fewer cells than with a small offset.
+        // more than 8 moves out, and more cells than with a small offset.
         let moves = [16, 40, 40];
         let small = power(
             &table,
