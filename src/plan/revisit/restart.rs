@@ -915,21 +915,7 @@ impl Planning<'_> {
         let n_uavs = self.starts.len();
         let mut evaluations = 0;
         for _ in 0..TRANSIT_PASSES {
-            let mut lost = vec![false; n_uavs];
-            let mut handed = vec![false; labels.len()];
-            for &start in &self.starts {
-                handed[start as usize] = true;
-            }
-            for (uav, route) in routes.iter().enumerate() {
-                for &cell in route {
-                    let owner = labels[cell as usize] as usize;
-                    if owner != uav && !handed[cell as usize] {
-                        handed[cell as usize] = true;
-                        labels[cell as usize] = uav as u32;
-                        lost[owner] = true;
-                    }
-                }
-            }
+            let lost = hand_flown_cells(labels, &self.starts, routes);
             let mut shorter = false;
             for uav in (0..n_uavs).filter(|&uav| lost[uav]) {
                 let (route, cost) = self.route(labels, uav, search, shorten);
@@ -1088,21 +1074,7 @@ impl Planning<'_> {
         let cost = |uav: usize, route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
         let mut labels = labels.to_vec();
         for _ in 0..TRANSIT_PASSES {
-            let mut lost = vec![false; n_uavs];
-            let mut handed = vec![false; labels.len()];
-            for &start in &self.starts {
-                handed[start as usize] = true;
-            }
-            for (uav, route) in routes.iter().enumerate() {
-                for &cell in route.iter().filter(|&&cell| cell != LAND) {
-                    let owner = labels[cell as usize] as usize;
-                    if owner != uav && !handed[cell as usize] {
-                        handed[cell as usize] = true;
-                        labels[cell as usize] = uav as u32;
-                        lost[owner] = true;
-                    }
-                }
-            }
+            let lost = hand_flown_cells(&mut labels, &self.starts, routes);
             let mut shorter = false;
             for uav in (0..n_uavs).filter(|&uav| lost[uav]) {
                 let route =
@@ -1816,6 +1788,27 @@ impl Optima {
 }
 
 /// UAV `uav`'s dense cells under `labels`, in cell order.
+/// Hands every cell a route flies over (the first route to fly over it, starts and
+/// landings aside) to that route's UAV in `labels`; which UAVs lost cells.
+fn hand_flown_cells(labels: &mut [u32], starts: &[u32], routes: &[Vec<u32>]) -> Vec<bool> {
+    let mut lost = vec![false; routes.len()];
+    let mut handed = vec![false; labels.len()];
+    for &start in starts {
+        handed[start as usize] = true;
+    }
+    for (uav, route) in routes.iter().enumerate() {
+        for &cell in route.iter().filter(|&&cell| cell != LAND) {
+            let owner = labels[cell as usize] as usize;
+            if owner != uav && !handed[cell as usize] {
+                handed[cell as usize] = true;
+                labels[cell as usize] = uav as u32;
+                lost[owner] = true;
+            }
+        }
+    }
+    lost
+}
+
 fn territory(labels: &[u32], uav: usize) -> Vec<u32> {
     (0..labels.len() as u32)
         .filter(|&cell| labels[cell as usize] == uav as u32)
