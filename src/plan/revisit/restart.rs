@@ -472,14 +472,10 @@ impl Planning<'_> {
         let power_rounds = if second_kind { rounds } else { 0 };
         // With sorties, the power partition's measure sees each UAV's reach in a sortie
         // (`territory::power`), and its offsets move by steps of their own (below).
-        let sortie_moves: Option<Vec<u64>> = self.options.sorties().map(|limits| {
-            (0..n_uavs)
-                .map(|uav| {
-                    let period = u64::from(self.periods[uav]);
-                    u64::from(limits.endurance(uav)).saturating_sub(1) / period + 1
-                })
-                .collect()
-        });
+        let sortie_moves: Option<Vec<u64>> = self
+            .options
+            .sorties()
+            .map(|_| (0..n_uavs).map(|uav| self.sortie_moves(uav, 0)).collect());
         let mut sortie_steps = vec![SORTIE_POWER_STEP; n_uavs];
         let mut sortie_signs = vec![0.0f64; n_uavs];
         for round in 0..rounds + power_rounds {
@@ -988,13 +984,26 @@ impl Planning<'_> {
     /// The epochs UAV `uav`'s territory takes flown as petals, without conflicts; `None`
     /// when a stop request cut it short.
     fn petal_epochs(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> Option<u64> {
-        let limits = self.options.sorties()?;
         let territory = territory(labels, uav);
-        let period = u64::from(self.periods[uav]);
-        let max_moves = u64::from(limits.endurance(uav)).saturating_sub(1) / period + 1;
         // The rounds weigh many territories: each layout from its first end only.
-        let route = self.petal_route(uav, &territory, max_moves, false, search)?;
-        Some(petal_cost(&route, self.periods[uav], limits.swap()))
+        let route = self.petal_route(uav, &territory, self.sortie_moves(uav, 0), false, search)?;
+        Some(self.petal_time(uav, &route))
+    }
+
+    /// The most moves UAV `uav` may fly in one sortie keeping `margin` epochs of its
+    /// endurance in hand: a sortie of `m` moves lasts `(m - 1) p + 1` epochs, take-off to
+    /// landing. 0 without battery limits.
+    fn sortie_moves(&self, uav: usize, margin: u32) -> u64 {
+        self.options.sorties().map_or(0, |limits| {
+            let epochs = u64::from(limits.endurance(uav)).saturating_sub(u64::from(margin));
+            epochs.saturating_sub(1) / u64::from(self.periods[uav]) + 1
+        })
+    }
+
+    /// The epochs UAV `uav`'s petal route takes without conflicts (`sortie::petal_cost`).
+    fn petal_time(&self, uav: usize, route: &[u32]) -> u64 {
+        let swap = self.options.sorties().map_or(0, |limits| limits.swap());
+        petal_cost(route, self.periods[uav], swap)
     }
 
     /// UAV `uav`'s territory flown as petals of at most `max_moves` moves: its cells cut
@@ -1010,13 +1019,13 @@ impl Planning<'_> {
         both_ends: bool,
         search: &mut SearchBuffers,
     ) -> Option<Vec<u32>> {
-        let limits = self.options.sorties()?;
+        self.options.sorties()?;
         let home = self.starts[uav];
         let branches = self.petal_ranks[uav]
             .get_or_init(|| tree_ranks(&self.table, home, &self.distances[uav]));
         let fans =
             self.fan_ranks[uav].get_or_init(|| fan_ranks(&self.table, home, &self.distances[uav]));
-        let cost = |route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
+        let cost = |route: &[u32]| self.petal_time(uav, route);
         let mut best: Option<Vec<u32>> = None;
         // Each layout from either end: where the wedges fall, and so how well the cells
         // left for the last sorties group, depends on the end the cutting starts from.
@@ -1069,9 +1078,9 @@ impl Planning<'_> {
         max_moves: &[u64],
         search: &mut SearchBuffers,
     ) -> Option<()> {
-        let limits = self.options.sorties()?;
+        self.options.sorties()?;
         let n_uavs = self.starts.len();
-        let cost = |uav: usize, route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
+        let cost = |uav: usize, route: &[u32]| self.petal_time(uav, route);
         let mut labels = labels.to_vec();
         for _ in 0..TRANSIT_PASSES {
             let lost = hand_flown_cells(&mut labels, &self.starts, routes);
@@ -1105,18 +1114,10 @@ impl Planning<'_> {
         max_moves: &[u64],
         search: &mut SearchBuffers,
     ) -> Option<()> {
-        let limits = self.options.sorties()?;
+        self.options.sorties()?;
         let n_uavs = self.starts.len();
         let n_free = self.table.n_free();
-        let cost = |uav: usize, route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
-        let join = |sorties: &mut dyn Iterator<Item = &[u32]>| -> Vec<u32> {
-            let mut route = Vec::new();
-            for sortie in sorties {
-                route.extend_from_slice(sortie);
-                route.push(LAND);
-            }
-            route
-        };
+        let cost = |uav: usize, route: &[u32]| self.petal_time(uav, route);
         for _ in 0..SORTIE_MOVES {
             let costs: Vec<u64> = (0..n_uavs).map(|uav| cost(uav, &routes[uav])).collect();
             let worst = (0..n_uavs)
@@ -1158,13 +1159,13 @@ impl Planning<'_> {
                     .collect();
                 alone.sort_unstable();
                 alone.dedup();
-                let without = join(
-                    &mut sorties
-                        .iter()
-                        .enumerate()
-                        .filter(|&(i, _)| i != j)
-                        .map(|(_, s)| *s),
-                );
+                // Its other sorties, each followed by its landing.
+                let without: Vec<u32> = sorties
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, _)| i != j)
+                    .flat_map(|(_, sortie)| sortie.iter().copied().chain([LAND]))
+                    .collect();
                 let left = cost(worst, &without);
                 if alone.is_empty() {
                     consider(SortieMove {
@@ -1240,9 +1241,9 @@ impl Planning<'_> {
         max_moves: &[u64],
         search: &mut SearchBuffers,
     ) -> Option<bool> {
-        let limits = self.options.sorties()?;
+        self.options.sorties()?;
         let n_uavs = self.starts.len();
-        let cost = |uav: usize, route: &[u32]| petal_cost(route, self.periods[uav], limits.swap());
+        let cost = |uav: usize, route: &[u32]| self.petal_time(uav, route);
         let mut order: Vec<usize> = (0..n_uavs).collect();
         order.sort_by_key(|&uav| (std::cmp::Reverse(cost(uav, &routes[uav])), uav));
         let mut changed = false;
@@ -1288,18 +1289,13 @@ impl Planning<'_> {
         evaluations: u64,
         search: &mut SearchBuffers,
     ) -> Option<Candidate> {
-        let limits = self.options.sorties()?;
+        self.options.sorties()?;
         let n_uavs = self.starts.len();
         let territories: Vec<Vec<u32>> = (0..n_uavs).map(|uav| territory(labels, uav)).collect();
         let mut best: Option<Candidate> = None;
         for &margin in &SORTIE_MARGINS {
-            // A sortie of `m` moves lasts `(m - 1) p + 1` epochs, take-off to landing.
             let max_moves: Vec<u64> = (0..n_uavs)
-                .map(|uav| {
-                    let period = u64::from(self.periods[uav]);
-                    let epochs = u64::from(limits.endurance(uav)).saturating_sub(u64::from(margin));
-                    epochs.saturating_sub(1) / period + 1
-                })
+                .map(|uav| self.sortie_moves(uav, margin))
                 .collect();
             let mut routes = Vec::with_capacity(n_uavs);
             for (uav, territory) in territories.iter().enumerate() {
