@@ -70,6 +70,9 @@ pub struct Bounds {
     /// moves of it and no UAV gets more than that many new cells at `r` or more moves from
     /// its start, for any `r` (a transportation problem whose nodes of one UAV form a chain
     /// by distance, solved as a maximum flow): it sees the cells that only a few UAVs reach.
+    /// And no earlier than any UAV can land from the sorties that fly the cells only it
+    /// reaches, counted on the tree of its cells by distance (`pocket_bound`): a sortie
+    /// flies into one dead end and back out before it flies into the next.
     pub sortie: u32,
     /// The largest of the above.
     pub lower: u32,
@@ -195,7 +198,13 @@ impl Bounds {
             floor
         };
         let sortie = options.sorties().map_or(0, |limits| {
-            sortie_bound(&per_start, |uav| limits.endurance(uav), limits.swap())
+            let endurance = |uav: usize| limits.endurance(uav);
+            sortie_bound(&per_start, endurance, limits.swap()).max(pocket_bound(
+                &table,
+                &per_start,
+                endurance,
+                limits.swap(),
+            ))
         });
         let clamp = |value: u64| u32::try_from(value).unwrap_or(u32::MAX);
         let (count, distance, parity, reach, release, timed, sortie) = (
@@ -388,6 +397,165 @@ impl Sorties {
         }
         flow.max_flow(0, 1) >= self.new_cells.len() as u64
     }
+}
+
+/// The pocket part of the sortie bound (see [`Bounds::sortie`]): the latest any UAV can
+/// land from the sorties that fly the cells only it reaches, from each UAV's move
+/// distances to every dense cell, its endurance and the swap, all in epochs.
+///
+/// A UAV's cells within `E / 2` moves form a tree by distance: a node is a connected part
+/// of the cells at `r` or more moves (its level `r`), its children the parts at `r + 1`
+/// or more inside it, and its layer the node's cells at exactly `r`. Moves change the
+/// distance by one, so a sortie that enters a node enters through its layer, comes back
+/// to the layer after each child it flies into, and leaves through the layer: it is at
+/// least `1 + k` epochs in the layer when it flies into `k` children, and at most
+/// `E + 1 - 2r` epochs in the node (it needs `r` to get there and `r` to get back).
+/// With `n` sorties into a node, `P` epochs in it, and the sums over its children:
+/// `P >= sum P_child + max(w, n + sum n_child)`, with `w` the layer's cells that only
+/// this UAV reaches, and `n (E + 1 - 2r) >= P`, `n >= n_child`, `n >= 1` where such
+/// cells lie in the node. The smallest such `n` and `P`, children first, bound every
+/// plan's (each is monotone in its children's). At the root, the start, `n` is the
+/// number of sorties `m`, and the UAV lands no earlier than `P - m + (m - 1) s`.
+///
+/// It sees what the sortie bound's flow does not: a sortie flies into one dead end and
+/// out again before the next, however close their far cells lie by distance from home.
+fn pocket_bound(
+    table: &MoveTable,
+    per_start: &[Vec<u32>],
+    endurance: impl Fn(usize) -> u32,
+    swap: u32,
+) -> u64 {
+    let n_cells = table.n_free();
+    let halves: Vec<u32> = (0..per_start.len()).map(|uav| endurance(uav) / 2).collect();
+    // Per cell, the one UAV that reaches it within half its endurance, if only one does
+    // (a start is visited at epoch 0 and is no UAV's own).
+    let sole: Vec<Option<usize>> = (0..n_cells)
+        .map(|cell| {
+            if per_start.iter().any(|moves| moves[cell] == 0) {
+                return None;
+            }
+            let mut reaching =
+                (0..per_start.len()).filter(|&uav| per_start[uav][cell] <= halves[uav]);
+            match (reaching.next(), reaching.next()) {
+                (Some(uav), None) => Some(uav),
+                _ => None,
+            }
+        })
+        .collect();
+    // Union-find over the dense cells, and per part's root its node so far.
+    let mut parent: Vec<u32> = vec![0; n_cells];
+    let mut node: Vec<PocketNode> = vec![PocketNode::default(); n_cells];
+    let mut by_level: Vec<Vec<u32>> = Vec::new();
+    let mut latest = 0u64;
+    for (uav, moves) in per_start.iter().enumerate() {
+        if !sole.contains(&Some(uav)) {
+            continue;
+        }
+        let half = halves[uav];
+        by_level.iter_mut().for_each(Vec::clear);
+        by_level.resize(half as usize + 1, Vec::new());
+        for (cell, &d) in moves.iter().enumerate() {
+            if d <= half {
+                by_level[d as usize].push(cell as u32);
+            }
+        }
+        let mut home = PocketNode::default();
+        for r in (0..=half).rev() {
+            let layer = &by_level[r as usize];
+            for &cell in layer {
+                parent[cell as usize] = cell;
+                node[cell as usize] = PocketNode {
+                    cells: u64::from(sole[cell as usize] == Some(uav)),
+                    ..PocketNode::default()
+                };
+            }
+            for &cell in layer {
+                for &next in table.neighbours(cell as usize) {
+                    if (r..=half).contains(&moves[next as usize]) {
+                        let (a, b) = (find(&mut parent, cell), find(&mut parent, next));
+                        if a != b {
+                            parent[a as usize] = b;
+                            let merged = node[a as usize];
+                            node[b as usize].absorb(merged);
+                        }
+                    }
+                }
+            }
+            // Every part of the cells at `r + 1` or more holds a cell next to one at `r`
+            // (on its shortest way home), so the parts with a cell in this layer are all
+            // the nodes of level `r`.
+            let cap = u64::from(endurance(uav)) + 1 - 2 * u64::from(r);
+            let mut roots: Vec<u32> = layer.iter().map(|&cell| find(&mut parent, cell)).collect();
+            roots.sort_unstable();
+            roots.dedup();
+            for root in roots {
+                node[root as usize] = node[root as usize].finish(cap);
+                home = node[root as usize];
+            }
+        }
+        // At level 0 the one node is the start's: its sorties are the UAV's.
+        let (m, positions) = (home.sum_n, home.sum_p);
+        if m > 0 {
+            latest = latest.max(positions - m + (m - 1) * u64::from(swap));
+        }
+    }
+    latest
+}
+
+/// A node of a UAV's distance tree in [`pocket_bound`], while its level is built: the
+/// sums over its children of the epochs in them and the sorties into them, the most
+/// sorties into one child, and its layer's cells that only this UAV reaches. Once built
+/// (`finish`), it reads as a child of its parent: `P` and `n` in both sums and the most.
+#[derive(Clone, Copy, Default)]
+struct PocketNode {
+    sum_p: u64,
+    sum_n: u64,
+    max_n: u64,
+    cells: u64,
+}
+
+impl PocketNode {
+    fn absorb(&mut self, other: PocketNode) {
+        self.sum_p += other.sum_p;
+        self.sum_n += other.sum_n;
+        self.max_n = self.max_n.max(other.max_n);
+        self.cells += other.cells;
+    }
+
+    /// The node's fewest sorties and epochs, for at most `cap` epochs a sortie in it, as
+    /// a child of its parent.
+    fn finish(self, cap: u64) -> PocketNode {
+        let (n, p) = if self.sum_p == 0 && self.cells == 0 {
+            (0, 0)
+        } else {
+            // `n cap >= sum_p + cells` and `n (cap - 1) >= sum_p + sum_n`; a node with
+            // children lies below `E / 2`, so `cap >= 2` there.
+            let mut n = self
+                .max_n
+                .max(1)
+                .max((self.sum_p + self.cells).div_ceil(cap));
+            if self.sum_p + self.sum_n > 0 {
+                n = n.max((self.sum_p + self.sum_n).div_ceil(cap.saturating_sub(1).max(1)));
+            }
+            (n, self.sum_p + self.cells.max(n + self.sum_n))
+        };
+        PocketNode {
+            sum_p: p,
+            sum_n: n,
+            max_n: n,
+            cells: 0,
+        }
+    }
+}
+
+/// The root of `cell`'s part, halving the path on the way.
+fn find(parent: &mut [u32], mut cell: u32) -> u32 {
+    while parent[cell as usize] != cell {
+        let up = parent[parent[cell as usize] as usize];
+        parent[cell as usize] = up;
+        cell = up;
+    }
+    cell
 }
 
 /// The release bound (see [`Bounds::release`]) from each UAV's move distances to every
@@ -979,6 +1147,74 @@ mod tests {
         assert!(pooled < lone, "pooled {pooled}, UAV 1 alone {lone}");
         assert!(u64::from(bounds.sortie) >= lone, "{bounds:?}, alone {lone}");
         assert_eq!(bounds.lower, bounds.sortie);
+    }
+
+    #[test]
+    fn the_pocket_bound_sees_that_a_sortie_flies_one_dead_end_at_a_time() {
+        // A plus of four arms of `a` cells round a UAV at its centre, sorties of `4a`
+        // epochs: a sortie flies two arms, out and back each, so the best plan is two
+        // full sorties and a swap. The flow counts all `4a` cells at one move or more as
+        // if one sortie of `4a` epochs could take them; the tree does not.
+        let (a, swap) = (5usize, 3u32);
+        let side = 2 * a + 1;
+        let mut map = String::new();
+        for row in 0..side {
+            for col in 0..side {
+                map.push(if row == a || col == a { '.' } else { '#' });
+            }
+            map.push('\n');
+        }
+        let grid = Grid::parse(&map).unwrap();
+        let starts = [Cell::new(a, a)];
+        let mission = Mission::new(grid.clone(), 1, &starts).unwrap();
+        let endurance = 4 * a as u32;
+        let options = PlanOptions::default()
+            .with_sorties(vec![endurance], swap)
+            .unwrap();
+        let table = MoveTable::new(&grid);
+        let per_start = vec![distances(
+            &table,
+            &[table.dense_of(grid.index(starts[0])).unwrap() as u32],
+        )];
+        let flow = sortie_bound(&per_start, |_| endurance, swap);
+        let pocket = pocket_bound(&table, &per_start, |_| endurance, swap);
+        assert_eq!(pocket, 2 * u64::from(endurance) + u64::from(swap));
+        assert!(flow < pocket, "flow {flow}, pocket {pocket}");
+        assert_eq!(
+            u64::from(Bounds::with_options(&mission, &options).sortie),
+            pocket
+        );
+    }
+
+    #[test]
+    fn the_pocket_bound_counts_only_the_cells_no_other_uav_reaches() {
+        // The plus again, a second UAV at the end of one arm: the cells it reaches within
+        // half a sortie are no longer the first UAV's alone. With sorties of 10 epochs
+        // the second UAV reaches all of its arm and the centre's neighbour on it; the
+        // first flies the other three arms, one a sortie (5 moves out and back each):
+        // `3 * 10 + 2 s`.
+        let (a, swap) = (5usize, 3u32);
+        let side = 2 * a + 1;
+        let mut map = String::new();
+        for row in 0..side {
+            for col in 0..side {
+                map.push(if row == a || col == a { '.' } else { '#' });
+            }
+            map.push('\n');
+        }
+        let grid = Grid::parse(&map).unwrap();
+        let starts = [Cell::new(a, a), Cell::new(a, 0)];
+        let table = MoveTable::new(&grid);
+        let per_start: Vec<Vec<u32>> = starts
+            .iter()
+            .map(|&s| distances(&table, &[table.dense_of(grid.index(s)).unwrap() as u32]))
+            .collect();
+        let endurance = 2 * a as u32;
+        let pocket = pocket_bound(&table, &per_start, |_| endurance, swap);
+        assert_eq!(pocket, 3 * u64::from(endurance) + 2 * u64::from(swap));
+        // Without the second UAV all four arms are the first's: four sorties.
+        let lone = pocket_bound(&table, &per_start[..1], |_| endurance, swap);
+        assert_eq!(lone, 4 * u64::from(endurance) + 3 * u64::from(swap));
     }
 
     #[test]
