@@ -16,7 +16,8 @@ use super::balance::balance_routes;
 use super::deconflict::{Flight, LAND, PATIENCE, SortieFlight, Yielding, deconflict};
 use super::route::{first_visits, greedy_route, improve_route, polish_route, two_opt};
 use super::sortie::{
-    Battery, Wedges, by_rank, fan_ranks, petal_cost, petal_route, sortie_cost, tree_ranks,
+    Battery, Wedges, by_rank, deep_petals, fan_ranks, petal_cost, petal_route, sortie_cost,
+    tree_ranks,
 };
 use super::split::split_tour;
 use super::territory::{AssignOrder, Sectors, StraightLines, grow, power};
@@ -64,6 +65,18 @@ const SORTIE_MARGINS: [u32; 4] = [0, 4, 12, 32];
 
 /// Rounds of handing the cells a route flies over to its UAV (`absorb_transits`).
 const TRANSIT_PASSES: usize = 3;
+
+/// The petal layouts [`Planning::petal_route`] weighs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Layouts {
+    /// The balancing rounds: the fans and the branches from their first end.
+    Rounds,
+    /// The fans and the branches from either end, and the farthest cells first
+    /// (`sortie::deep_petals`).
+    All,
+    /// The fans and the branches from either end.
+    Wedges,
+}
 
 /// The most sorties `Planning::move_sorties` moves off the UAV whose petals take longest.
 const SORTIE_MOVES: usize = 64;
@@ -986,7 +999,13 @@ impl Planning<'_> {
     fn petal_epochs(&self, labels: &[u32], uav: usize, search: &mut SearchBuffers) -> Option<u64> {
         let territory = territory(labels, uav);
         // The rounds weigh many territories: each layout from its first end only.
-        let route = self.petal_route(uav, &territory, self.sortie_moves(uav, 0), false, search)?;
+        let route = self.petal_route(
+            uav,
+            &territory,
+            self.sortie_moves(uav, 0),
+            Layouts::Rounds,
+            search,
+        )?;
         Some(self.petal_time(uav, &route))
     }
 
@@ -1008,19 +1027,21 @@ impl Planning<'_> {
 
     /// UAV `uav`'s territory flown as petals of at most `max_moves` moves: its cells cut
     /// into wedges by the fans of its shortest paths and by their tree's branches, each
-    /// laid out from its first end and, with `both_ends`, from its last too, whichever
-    /// flies in fewer epochs (the first on ties: fans, branches, then both reversed).
+    /// laid out from its first end and, unless for the rounds, from its last too, and with
+    /// [`Layouts::All`] also flown farthest first (`sortie::deep_petals`); whichever flies
+    /// in fewer epochs (the first on ties: fans, branches, both reversed, farthest first).
     /// `None` when a stop request cut it short or a cell lies too far for such a sortie.
     fn petal_route(
         &self,
         uav: usize,
         territory: &[u32],
         max_moves: u64,
-        both_ends: bool,
+        layouts: Layouts,
         search: &mut SearchBuffers,
     ) -> Option<Vec<u32>> {
         self.options.sorties()?;
         let home = self.starts[uav];
+        let both_ends = layouts != Layouts::Rounds;
         let branches = self.petal_ranks[uav]
             .get_or_init(|| tree_ranks(&self.table, home, &self.distances[uav]));
         let fans =
@@ -1062,6 +1083,25 @@ impl Planning<'_> {
                 best = Some(route);
             }
         }
+        if layouts == Layouts::All {
+            let deep = deep_petals(
+                &self.table,
+                home,
+                &self.distances[uav],
+                territory,
+                max_moves,
+                search,
+                self.stop,
+            );
+            if self.stop.requested() {
+                return None;
+            }
+            if let Some(deep) = deep
+                && best.as_ref().is_none_or(|best| cost(&deep) < cost(best))
+            {
+                best = Some(deep);
+            }
+        }
         best
     }
 
@@ -1076,6 +1116,7 @@ impl Planning<'_> {
         labels: &[u32],
         routes: &mut [Vec<u32>],
         max_moves: &[u64],
+        layouts: Layouts,
         search: &mut SearchBuffers,
     ) -> Option<()> {
         self.options.sorties()?;
@@ -1086,8 +1127,13 @@ impl Planning<'_> {
             let lost = hand_flown_cells(&mut labels, &self.starts, routes);
             let mut shorter = false;
             for uav in (0..n_uavs).filter(|&uav| lost[uav]) {
-                let route =
-                    self.petal_route(uav, &territory(&labels, uav), max_moves[uav], true, search);
+                let route = self.petal_route(
+                    uav,
+                    &territory(&labels, uav),
+                    max_moves[uav],
+                    layouts,
+                    search,
+                );
                 if self.stop.requested() {
                     return None;
                 }
@@ -1112,6 +1158,7 @@ impl Planning<'_> {
         &self,
         routes: &mut [Vec<u32>],
         max_moves: &[u64],
+        layouts: Layouts,
         search: &mut SearchBuffers,
     ) -> Option<()> {
         self.options.sorties()?;
@@ -1185,7 +1232,8 @@ impl Planning<'_> {
                     if given.is_empty() {
                         continue;
                     }
-                    let Some(extra) = self.petal_route(uav, &given, max_moves[uav], true, search)
+                    let Some(extra) =
+                        self.petal_route(uav, &given, max_moves[uav], layouts, search)
                     else {
                         if self.stop.requested() {
                             return None;
@@ -1198,7 +1246,7 @@ impl Planning<'_> {
                     let mut shrunk = without.clone();
                     if !kept.is_empty() {
                         let Some(rest) =
-                            self.petal_route(worst, &kept, max_moves[worst], true, search)
+                            self.petal_route(worst, &kept, max_moves[worst], layouts, search)
                         else {
                             if self.stop.requested() {
                                 return None;
@@ -1219,7 +1267,7 @@ impl Planning<'_> {
             let Some(best) = best.filter(|b| b.longer < costs[worst]) else {
                 // No sortie moves with gain: the UAVs' petals flown anew over the cells
                 // that they alone cover may open new moves.
-                if self.replan_alone(routes, max_moves, search)? {
+                if self.replan_alone(routes, max_moves, layouts, search)? {
                     continue;
                 }
                 break;
@@ -1239,6 +1287,7 @@ impl Planning<'_> {
         &self,
         routes: &mut [Vec<u32>],
         max_moves: &[u64],
+        layouts: Layouts,
         search: &mut SearchBuffers,
     ) -> Option<bool> {
         self.options.sorties()?;
@@ -1266,7 +1315,7 @@ impl Planning<'_> {
             let alone: Vec<u32> = (0..flier.len() as u32)
                 .filter(|&cell| flier[cell as usize] == uav as u32)
                 .collect();
-            let route = self.petal_route(uav, &alone, max_moves[uav], true, search);
+            let route = self.petal_route(uav, &alone, max_moves[uav], layouts, search);
             if self.stop.requested() {
                 return None;
             }
@@ -1280,9 +1329,11 @@ impl Planning<'_> {
 
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
     /// from home, the cells other petals fly over handed to their flier and sorties moved
-    /// off the longest UAV, timed; a timing whose waits stretched a sortie past its
-    /// endurance is tried again with petals shorter by a margin. `None` when a stop request
-    /// cut it short.
+    /// off the longest UAV, timed; once with every layout, once with the wedges alone (petals
+    /// that fly in fewer epochs alone can time longer beside the others'), the better
+    /// timing kept. A
+    /// timing whose waits stretched a sortie past its endurance is tried again with petals
+    /// shorter by a margin. `None` when a stop request cut it short.
     fn petals(
         &self,
         labels: &[u32],
@@ -1297,25 +1348,28 @@ impl Planning<'_> {
             let max_moves: Vec<u64> = (0..n_uavs)
                 .map(|uav| self.sortie_moves(uav, margin))
                 .collect();
-            let mut routes = Vec::with_capacity(n_uavs);
-            for (uav, territory) in territories.iter().enumerate() {
-                let route = self.petal_route(uav, territory, max_moves[uav], true, search);
-                if self.stop.requested() {
-                    return None;
+            let mut complete = false;
+            for layouts in [Layouts::All, Layouts::Wedges] {
+                let mut routes = Vec::with_capacity(n_uavs);
+                for (uav, territory) in territories.iter().enumerate() {
+                    let route = self.petal_route(uav, territory, max_moves[uav], layouts, search);
+                    if self.stop.requested() {
+                        return None;
+                    }
+                    // A margin too large to fit the farthest cell: no petals at this margin.
+                    let Some(route) = route else { break };
+                    routes.push(route);
                 }
-                // A margin too large to fit the farthest cell: no petals at this margin.
-                let Some(route) = route else { break };
-                routes.push(route);
-            }
-            if routes.len() < n_uavs {
-                break;
-            }
-            self.absorb_petal_transits(labels, &mut routes, &max_moves, search)?;
-            self.move_sorties(&mut routes, &max_moves, search)?;
-            let candidate = self.timed_once(&routes, evaluations, 0)?;
-            let complete = candidate.complete();
-            if best.as_ref().is_none_or(|b| candidate.beats(b)) {
-                best = Some(candidate);
+                if routes.len() < n_uavs {
+                    return Some(best.unwrap_or_else(|| self.at_starts()));
+                }
+                self.absorb_petal_transits(labels, &mut routes, &max_moves, layouts, search)?;
+                self.move_sorties(&mut routes, &max_moves, layouts, search)?;
+                let candidate = self.timed_once(&routes, evaluations, 0)?;
+                complete |= candidate.complete();
+                if best.as_ref().is_none_or(|b| candidate.beats(b)) {
+                    best = Some(candidate);
+                }
             }
             if complete {
                 break;
@@ -2057,20 +2111,27 @@ mod tests {
             let what = format!("seed {seed}");
             let mut routes: Vec<Vec<u32>> = (0..4)
                 .map(|uav| {
-                    plan.petal_route(uav, &territory(&labels, uav), max_moves[uav], true, search)
-                        .unwrap()
+                    plan.petal_route(
+                        uav,
+                        &territory(&labels, uav),
+                        max_moves[uav],
+                        Layouts::All,
+                        search,
+                    )
+                    .unwrap()
                 })
                 .collect();
             assert_petals_cover(&plan, &routes, &max_moves, &what);
             let cost = |_: usize, route: &[u32]| petal_cost(route, 1, 0);
             let before: Vec<u64> = (0..4).map(|u| cost(u, &routes[u])).collect();
-            plan.absorb_petal_transits(&labels, &mut routes, &max_moves, search)
+            plan.absorb_petal_transits(&labels, &mut routes, &max_moves, Layouts::All, search)
                 .unwrap();
             assert_petals_cover(&plan, &routes, &max_moves, &what);
             let after: Vec<u64> = (0..4).map(|u| cost(u, &routes[u])).collect();
             assert!((0..4).all(|u| after[u] <= before[u]), "{what}");
             absorbed += usize::from(after != before);
-            plan.move_sorties(&mut routes, &max_moves, search).unwrap();
+            plan.move_sorties(&mut routes, &max_moves, Layouts::All, search)
+                .unwrap();
             assert_petals_cover(&plan, &routes, &max_moves, &what);
             let longest = (0..4).map(|u| cost(u, &routes[u])).max().unwrap();
             assert!(longest <= after.iter().copied().max().unwrap(), "{what}");

@@ -13,7 +13,9 @@
 //! flown out along one side of its wedge and back along the other, so that the flights
 //! out and home cover new cells instead of crossing covered ones. The same wedges
 //! come up again and again (in every balancing round and restart that leaves a UAV the same
-//! cells), so a plan weighs each once (`Wedges`). No I/O here.
+//! cells), so a plan weighs each once (`Wedges`). Or a territory is flown farthest first
+//! (`deep_petals`): each sortie out to the farthest cell still to cover, on while it can
+//! get home, and back, out and home the ways that cover the most. No I/O here.
 
 use std::collections::HashMap;
 use std::sync::Mutex;
@@ -178,6 +180,204 @@ pub(super) fn petal_route(
             .collect();
     }
     Some(route)
+}
+
+/// A territory flown as petals from its far end: each sortie flies out to the cell still to
+/// cover farthest from home, over the shortest way there that covers the most cells still
+/// to cover, then on from cell to cell still to cover while it can get home in time (to a
+/// neighbour with the fewest neighbours still to cover, so that it leaves no stray cells
+/// behind, the farthest from home on ties; else to the nearest such cell it still has
+/// time for), then home the shortest way that covers the most. The flights out and home of
+/// the far sorties so cover the cells near home, which wedges cut by bearing or branch
+/// leave to sorties of their own. The route is every sortie in turn, each ending on home
+/// and followed by [`LAND`]. `None` when a stop request cut it short or some cell lies
+/// too far for a sortie of `max_moves` moves.
+pub(super) fn deep_petals(
+    table: &MoveTable,
+    home: u32,
+    home_moves: &[u32],
+    territory: &[u32],
+    max_moves: u64,
+    search: &mut SearchBuffers,
+    stop: Stop<'_>,
+) -> Option<Vec<u32>> {
+    let mut todo = vec![false; table.n_free()];
+    let mut left = 0usize;
+    for &cell in territory {
+        if cell != home && !todo[cell as usize] {
+            if 2 * u64::from(home_moves[cell as usize]) > max_moves {
+                return None;
+            }
+            todo[cell as usize] = true;
+            left += 1;
+        }
+    }
+    let mut ways = WaysHome::new(table.n_free());
+    let mut route = Vec::new();
+    let mut sortie = Vec::new();
+    while left > 0 {
+        if stop.requested() {
+            return None;
+        }
+        let target = territory
+            .iter()
+            .copied()
+            .filter(|&cell| todo[cell as usize])
+            .max_by_key(|&cell| (home_moves[cell as usize], std::cmp::Reverse(cell)))?;
+        sortie.clear();
+        ways.best_into(table, home_moves, &todo, target, &mut sortie);
+        sortie.pop();
+        sortie.reverse();
+        let mut fly = |cell: u32, todo: &mut [bool]| {
+            if std::mem::take(&mut todo[cell as usize]) {
+                left -= 1;
+            }
+        };
+        for &cell in &sortie {
+            fly(cell, &mut todo);
+        }
+        let mut at = target;
+        let mut used = u64::from(home_moves[target as usize]);
+        loop {
+            let fits =
+                |cell: u32, moves: u64| moves + u64::from(home_moves[cell as usize]) <= max_moves;
+            let next = table
+                .neighbours(at as usize)
+                .iter()
+                .copied()
+                .filter(|&next| todo[next as usize] && fits(next, used + 1))
+                .min_by_key(|&next| {
+                    let open = table
+                        .neighbours(next as usize)
+                        .iter()
+                        .filter(|&&beyond| todo[beyond as usize])
+                        .count();
+                    (open, std::cmp::Reverse(home_moves[next as usize]))
+                });
+            if let Some(next) = next {
+                sortie.push(next);
+                fly(next, &mut todo);
+                (at, used) = (next, used + 1);
+                continue;
+            }
+            // The nearest cell still to cover that the sortie has time for, the farthest
+            // from home among the nearest.
+            let spare = max_moves - used;
+            let mut found: Option<(u32, u32)> = None;
+            search.scan_levels(table, at, |cell, moves| {
+                let here = u64::from(moves);
+                if todo[cell as usize]
+                    && here + u64::from(home_moves[cell as usize]) <= spare
+                    && found.is_none_or(|(_, best)| home_moves[cell as usize] > best)
+                {
+                    found = Some((cell, home_moves[cell as usize]));
+                }
+                found.is_some() || here >= spare
+            });
+            let Some((next, _)) = found else { break };
+            let from = sortie.len();
+            search.trace_into(at, next, &mut sortie);
+            used += (sortie.len() - from) as u64;
+            for &cell in &sortie[from..] {
+                fly(cell, &mut todo);
+            }
+            at = next;
+        }
+        let from = sortie.len();
+        ways.best_into(table, home_moves, &todo, at, &mut sortie);
+        sortie.remove(from);
+        for &cell in &sortie[from..] {
+            fly(cell, &mut todo);
+        }
+        debug_assert!(sortie.len() as u64 <= max_moves);
+        route.extend_from_slice(&sortie);
+        route.push(LAND);
+    }
+    Some(route)
+}
+
+/// The shortest ways home from a cell that cover the most cells still to cover, for
+/// [`deep_petals`]: a count over the cells each one move nearer home than the last.
+struct WaysHome {
+    /// The cells on some shortest way home from the cell asked about, farthest first.
+    cone: Vec<u32>,
+    /// Per dense cell: the search that put it in `cone`.
+    seen: Vec<u32>,
+    stamp: u32,
+    /// Per dense cell in `cone`: the most cells still to cover on a shortest way home
+    /// from it (itself included), and its next cell on that way.
+    best: Vec<(u32, u32)>,
+}
+
+impl WaysHome {
+    fn new(n_free: usize) -> WaysHome {
+        WaysHome {
+            cone: Vec::new(),
+            seen: vec![0; n_free],
+            stamp: 0,
+            best: vec![(0, 0); n_free],
+        }
+    }
+
+    /// Appends to `walk` a shortest way from `from` home, `from` first and home last,
+    /// that covers the most cells still to cover (`todo`); on ties, the first neighbour
+    /// in slot order.
+    fn best_into(
+        &mut self,
+        table: &MoveTable,
+        home_moves: &[u32],
+        todo: &[bool],
+        from: u32,
+        walk: &mut Vec<u32>,
+    ) {
+        self.stamp += 1;
+        let stamp = self.stamp;
+        self.cone.clear();
+        self.cone.push(from);
+        self.seen[from as usize] = stamp;
+        let mut idx = 0;
+        while idx < self.cone.len() {
+            let cell = self.cone[idx];
+            idx += 1;
+            for &next in table.neighbours(cell as usize) {
+                if home_moves[next as usize] + 1 == home_moves[cell as usize]
+                    && self.seen[next as usize] != stamp
+                {
+                    self.seen[next as usize] = stamp;
+                    self.cone.push(next);
+                }
+            }
+        }
+        // Nearest home first: every cell's nearer neighbours are done before it.
+        for &cell in self.cone.iter().rev() {
+            let own = u32::from(todo[cell as usize]);
+            let onward = table
+                .neighbours(cell as usize)
+                .iter()
+                .copied()
+                .filter(|&next| {
+                    self.seen[next as usize] == stamp
+                        && home_moves[next as usize] + 1 == home_moves[cell as usize]
+                })
+                .fold(None, |best: Option<(u32, u32)>, next| {
+                    let count = self.best[next as usize].0;
+                    match best {
+                        Some((most, _)) if most >= count => best,
+                        _ => Some((count, next)),
+                    }
+                });
+            self.best[cell as usize] = match onward {
+                Some((count, next)) => (own + count, next),
+                None => (own, cell),
+            };
+        }
+        let mut at = from;
+        walk.push(at);
+        while home_moves[at as usize] > 0 {
+            at = self.best[at as usize].1;
+            walk.push(at);
+        }
+    }
 }
 
 /// A wedge's tour that fits in a sortie: greedy, to be shortened once the wedge is chosen,
@@ -581,6 +781,110 @@ mod tests {
             ),
             None
         );
+    }
+
+    #[test]
+    fn farthest_first_petals_cover_the_territory_in_closed_tours_that_fit_a_sortie() {
+        use crate::plan::generate;
+        use crate::plan::model::graph::distances;
+        use crate::plan::model::{MoveTable, Stop};
+        use std::sync::atomic::AtomicBool;
+        let flag = AtomicBool::new(false);
+        let mut search = SearchBuffers::default();
+        for seed in 0..4u64 {
+            let grid = generate::random_field(16, 20, 0.2, seed);
+            let table = MoveTable::new(&grid);
+            let home = 0u32;
+            let home_moves = distances(&table, &[home]);
+            // Every other cell of the field, so that the sorties fly over cells of others.
+            let territory: Vec<u32> = (1..table.n_free() as u32).step_by(2).collect();
+            let farthest = territory
+                .iter()
+                .map(|&c| u64::from(home_moves[c as usize]))
+                .max()
+                .unwrap();
+            for max_moves in [2 * farthest, 2 * farthest + 7, 5 * farthest] {
+                let route = deep_petals(
+                    &table,
+                    home,
+                    &home_moves,
+                    &territory,
+                    max_moves,
+                    &mut search,
+                    Stop::new(&flag),
+                )
+                .unwrap();
+                let mut seen = vec![false; table.n_free()];
+                assert_eq!(route.last(), Some(&LAND));
+                let petals: Vec<&[u32]> = route
+                    .split(|&c| c == LAND)
+                    .filter(|p| !p.is_empty())
+                    .collect();
+                for petal in &petals {
+                    assert!(petal.len() as u64 <= max_moves, "seed {seed}, {max_moves}");
+                    assert_eq!(petal.last(), Some(&home));
+                    let mut at = home;
+                    for &cell in *petal {
+                        assert!(table.adjacent(at, cell), "{at} -> {cell}");
+                        seen[cell as usize] = true;
+                        at = cell;
+                    }
+                }
+                assert!(territory.iter().all(|&c| seen[c as usize]), "seed {seed}");
+                // The first sortie flies out to the farthest cell.
+                assert!(
+                    petals[0]
+                        .iter()
+                        .any(|&c| u64::from(home_moves[c as usize]) == farthest)
+                );
+            }
+            // A sortie one move too short for the farthest cell and back.
+            let short = deep_petals(
+                &table,
+                home,
+                &home_moves,
+                &territory,
+                2 * farthest - 1,
+                &mut search,
+                Stop::new(&flag),
+            );
+            assert_eq!(short, None);
+        }
+    }
+
+    #[test]
+    fn farthest_first_petals_fly_two_arms_of_a_plus_a_sortie() {
+        // Four arms of 5 cells round home, sorties of 20 moves: the flight on from the end
+        // of one arm goes to the next arm, out to its end and home.
+        use crate::plan::model::graph::distances;
+        use crate::plan::model::{Grid, MoveTable, Stop};
+        use std::sync::atomic::AtomicBool;
+        let map: String = (0..11)
+            .map(|row| {
+                let line: String = (0..11)
+                    .map(|col| if row == 5 || col == 5 { '.' } else { '#' })
+                    .collect();
+                line + "\n"
+            })
+            .collect();
+        let grid = Grid::parse(&map).unwrap();
+        let table = MoveTable::new(&grid);
+        let home = table.dense_at(5, 5).unwrap() as u32;
+        let home_moves = distances(&table, &[home]);
+        let territory: Vec<u32> = (0..table.n_free() as u32).filter(|&c| c != home).collect();
+        let flag = AtomicBool::new(false);
+        let route = deep_petals(
+            &table,
+            home,
+            &home_moves,
+            &territory,
+            20,
+            &mut SearchBuffers::default(),
+            Stop::new(&flag),
+        )
+        .unwrap();
+        assert_eq!(route.len(), 2 * (20 + 1));
+        assert_eq!(petal_cost(&route, 1, 3), 2 * 20 + 3);
     }
 
     #[test]
