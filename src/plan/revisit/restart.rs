@@ -1329,11 +1329,11 @@ impl Planning<'_> {
 
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
     /// from home, the cells other petals fly over handed to their flier and sorties moved
-    /// off the longest UAV, timed; once with every layout, once with the wedges alone (petals
-    /// that fly in fewer epochs alone can time longer beside the others'), the better
-    /// timing kept. A
-    /// timing whose waits stretched a sortie past its endurance is tried again with petals
-    /// shorter by a margin. `None` when a stop request cut it short.
+    /// off the longest UAV, timed; once with every layout, and where some UAV's petals fly
+    /// farthest first, again with the wedges alone (petals that fly in fewer epochs alone
+    /// can time longer beside the others'), the better timing kept. A timing whose waits
+    /// stretched a sortie past its endurance is tried again with petals shorter by a
+    /// margin. `None` when a stop request cut it short.
     fn petals(
         &self,
         labels: &[u32],
@@ -1349,6 +1349,7 @@ impl Planning<'_> {
                 .map(|uav| self.sortie_moves(uav, margin))
                 .collect();
             let mut complete = false;
+            let mut first_routes: Option<Vec<Vec<u32>>> = None;
             for layouts in [Layouts::All, Layouts::Wedges] {
                 let mut routes = Vec::with_capacity(n_uavs);
                 for (uav, territory) in territories.iter().enumerate() {
@@ -1363,6 +1364,11 @@ impl Planning<'_> {
                 if routes.len() < n_uavs {
                     return Some(best.unwrap_or_else(|| self.at_starts()));
                 }
+                // The same petals as with every layout: the same timing.
+                if first_routes.as_ref() == Some(&routes) {
+                    break;
+                }
+                first_routes.get_or_insert_with(|| routes.clone());
                 self.absorb_petal_transits(labels, &mut routes, &max_moves, layouts, search)?;
                 self.move_sorties(&mut routes, &max_moves, layouts, search)?;
                 let candidate = self.timed_once(&routes, evaluations, 0)?;
