@@ -26,9 +26,10 @@
 //! the routes that make the makespan are then polished by an iterated local search when
 //! they are short (`route::polish_route`), and short routes are balanced against one
 //! another by moving first visits and exchanging tails between them (`balance`), kept when
-//! their timed plan is better. On small maps without
-//! options, when the restarts did not reach the lower bound, the revisit decoder GA (the
-//! `ga` engine under `Rules::Revisit`) runs too, and the better plan wins.
+//! their timed plan is better. On small maps without options, when the restarts did not
+//! reach the lower bound, the revisit decoder GA (the `ga` engine under `Rules::Revisit`)
+//! runs too, and the better plan wins; on maps of up to 128 free cells, up to twice as
+//! many restarts run again before it.
 //!
 //! Restarts run in parallel on the caller's rayon pool, in rounds of four; each draws from
 //! its own ChaCha8 streams (see `Planning::search`), and the best plan wins with ties to
@@ -72,7 +73,8 @@ pub struct RevisitParameters {
     /// Starting partitions searched by the revisit planner (1 to [`MAX_RESTARTS`]; the
     /// greedy planner ignores it and starts from one). Restarts run in rounds of four, at
     /// most `2^20 / free cells` rounds and at least one (`ROUND_CELLS`): huge fields search
-    /// fewer.
+    /// fewer. On maps of up to 128 free cells in the paper's setting (`SMALL_MAP_CELLS`), a
+    /// plan still above the lower bound gets up to `SMALL_MAP_ROUNDS` times as many.
     pub restarts: u32,
     /// Route evaluations each restart's local search may spend (at most [`MAX_BUDGET`]),
     /// for swarms of up to 8 UAVs; with `k` > 8 UAVs the search over paths (not the closed
@@ -203,6 +205,14 @@ const ROUND_CELLS: usize = 1 << 20;
 /// Rounds of restarts tried beyond the configured ones while no plan is complete.
 const EXTRA_ROUNDS: u32 = 8;
 
+/// On maps of up to `SMALL_MAP_CELLS` free cells in the paper's setting, the most rounds
+/// of restarts, as a multiple of the configured ones, while the best plan is above the
+/// lower bound (or the target gap).
+const SMALL_MAP_ROUNDS: u32 = 3;
+
+/// The largest maps, in free cells, that get `SMALL_MAP_ROUNDS`.
+const SMALL_MAP_CELLS: usize = 128;
+
 /// Plans a mission with the revisit planner (or, with `Planner::Greedy`, the constructive
 /// baseline). `cancel` stops the run within one route's or one simulation's work (see the
 /// module's notes); `progress` is called after each round, with rounds as generations and
@@ -291,6 +301,18 @@ pub(crate) fn plan_revisit(
         .unwrap_or(u32::MAX)
         .max(1);
     let rounds = restarts.div_ceil(batch).min(affordable);
+    // On tiny maps in the paper's setting, where a round costs little, a plan above the
+    // lower bound gets up to `SMALL_MAP_ROUNDS` times the rounds.
+    let small = planner == Planner::Revisit
+        && options.moves_as_in_paper()
+        && planning.table.n_free() <= SMALL_MAP_CELLS;
+    let deeper = if small {
+        rounds
+            .saturating_mul(SMALL_MAP_ROUNDS)
+            .min(affordable.max(rounds))
+    } else {
+        rounds
+    };
     let mut best: Option<Candidate> = None;
     let mut evaluations = 0;
     let mut done_rounds = 0;
@@ -302,7 +324,10 @@ pub(crate) fn plan_revisit(
     loop {
         if round == planned {
             let incomplete = best.as_ref().is_none_or(|b| !b.complete());
-            if incomplete && planned < rounds + EXTRA_ROUNDS.min(affordable) {
+            let above = best.as_ref().is_some_and(|b| b.epochs > target_epochs);
+            if (incomplete && planned < rounds + EXTRA_ROUNDS.min(affordable))
+                || (above && planned < deeper)
+            {
                 planned += 1;
             } else {
                 break;
