@@ -216,6 +216,17 @@ pub fn top_middle(grid: &Grid) -> Cell {
     Cell::new(0, grid.width() / 2)
 }
 
+/// A plus: four arms of `arm` free cells round a free centre at (`arm`, `arm`), the rest
+/// blocked. For tests of dead ends.
+#[cfg(test)]
+pub(crate) fn plus(arm: usize) -> Grid {
+    let side = 2 * arm + 1;
+    let free = (0..side * side)
+        .map(|idx| idx / side == arm || idx % side == arm)
+        .collect();
+    Grid::from_mask(side, side, free).expect("a plus is connected")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -790,16 +790,7 @@ fn a_plus_is_flown_two_arms_a_sortie_as_the_bound_says() {
     // Four arms of 5 cells round the UAV, sorties of 20 epochs (the farthest cell and
     // back, twice): two arms a sortie, out and back each, and the swap between. The
     // sortie bound sees that no sortie takes a third arm.
-    let map: String = (0..11)
-        .map(|row| {
-            let line: String = (0..11)
-                .map(|col| if row == 5 || col == 5 { '.' } else { '#' })
-                .collect();
-            line + "\n"
-        })
-        .collect();
-    let grid = Grid::parse(&map).unwrap();
-    let mission = Mission::new(grid, 1, &[Cell::new(5, 5)]).unwrap();
+    let mission = Mission::new(generate::plus(5), 1, &[Cell::new(5, 5)]).unwrap();
     let settings = sortie_settings(&mission, Planner::Revisit, 10, 3);
     let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
     check_plan(&mission, &plan).unwrap();

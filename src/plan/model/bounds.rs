@@ -1156,15 +1156,7 @@ mod tests {
         // full sorties and a swap. The flow counts all `4a` cells at one move or more as
         // if one sortie of `4a` epochs could take them; the tree does not.
         let (a, swap) = (5usize, 3u32);
-        let side = 2 * a + 1;
-        let mut map = String::new();
-        for row in 0..side {
-            for col in 0..side {
-                map.push(if row == a || col == a { '.' } else { '#' });
-            }
-            map.push('\n');
-        }
-        let grid = Grid::parse(&map).unwrap();
+        let grid = crate::plan::generate::plus(a);
         let starts = [Cell::new(a, a)];
         let mission = Mission::new(grid.clone(), 1, &starts).unwrap();
         let endurance = 4 * a as u32;
@@ -1194,15 +1186,7 @@ mod tests {
         // first flies the other three arms, one a sortie (5 moves out and back each):
         // `3 * 10 + 2 s`.
         let (a, swap) = (5usize, 3u32);
-        let side = 2 * a + 1;
-        let mut map = String::new();
-        for row in 0..side {
-            for col in 0..side {
-                map.push(if row == a || col == a { '.' } else { '#' });
-            }
-            map.push('\n');
-        }
-        let grid = Grid::parse(&map).unwrap();
+        let grid = crate::plan::generate::plus(a);
         let starts = [Cell::new(a, a), Cell::new(a, 0)];
         let table = MoveTable::new(&grid);
         let per_start: Vec<Vec<u32>> = starts

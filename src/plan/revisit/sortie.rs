@@ -709,6 +709,37 @@ mod tests {
         )
     }
 
+    /// The petals of `route`, each checked to be a closed walk from `home` of at most
+    /// `max_moves` moves, and the cells they fly over.
+    fn checked_petals<'r>(
+        table: &MoveTable,
+        home: u32,
+        route: &'r [u32],
+        max_moves: u64,
+    ) -> (Vec<&'r [u32]>, Vec<bool>) {
+        assert_eq!(route.last(), Some(&LAND));
+        let petals: Vec<&[u32]> = route
+            .split(|&c| c == LAND)
+            .filter(|p| !p.is_empty())
+            .collect();
+        let mut seen = vec![false; table.n_free()];
+        for petal in &petals {
+            assert!(
+                petal.len() as u64 <= max_moves,
+                "{max_moves}: {}",
+                petal.len()
+            );
+            assert_eq!(petal.last(), Some(&home));
+            let mut at = home;
+            for &cell in *petal {
+                assert!(table.adjacent(at, cell), "{at} -> {cell}");
+                seen[cell as usize] = true;
+                at = cell;
+            }
+        }
+        (petals, seen)
+    }
+
     #[test]
     fn petals_cover_the_territory_in_closed_tours_that_fit_a_sortie() {
         use crate::plan::model::{Grid, MoveTable, Stop};
@@ -739,27 +770,8 @@ mod tests {
             for wedges in [&shared, &shared, &small, &small] {
                 assert_eq!(petals_with(wedges), route, "{max_moves}");
             }
-            let mut seen = vec![false; table.n_free()];
+            let (petals, mut seen) = checked_petals(&table, home, &route, max_moves);
             seen[home as usize] = true;
-            let petals: Vec<&[u32]> = route
-                .split(|&c| c == LAND)
-                .filter(|p| !p.is_empty())
-                .collect();
-            assert_eq!(route.last(), Some(&LAND));
-            for petal in &petals {
-                assert!(
-                    petal.len() as u64 <= max_moves,
-                    "{max_moves}: {}",
-                    petal.len()
-                );
-                assert_eq!(petal.last(), Some(&home));
-                let mut at = home;
-                for &cell in *petal {
-                    assert!(table.adjacent(at, cell), "{at} -> {cell}");
-                    seen[cell as usize] = true;
-                    at = cell;
-                }
-            }
             assert!(seen.iter().all(|&s| s), "{max_moves}");
             // 99 cells besides home, at most `max_moves - 1` new ones a sortie.
             assert!(petals.len() as u64 >= 99u64.div_ceil(max_moves - 1));
@@ -814,22 +826,7 @@ mod tests {
                     Stop::new(&flag),
                 )
                 .unwrap();
-                let mut seen = vec![false; table.n_free()];
-                assert_eq!(route.last(), Some(&LAND));
-                let petals: Vec<&[u32]> = route
-                    .split(|&c| c == LAND)
-                    .filter(|p| !p.is_empty())
-                    .collect();
-                for petal in &petals {
-                    assert!(petal.len() as u64 <= max_moves, "seed {seed}, {max_moves}");
-                    assert_eq!(petal.last(), Some(&home));
-                    let mut at = home;
-                    for &cell in *petal {
-                        assert!(table.adjacent(at, cell), "{at} -> {cell}");
-                        seen[cell as usize] = true;
-                        at = cell;
-                    }
-                }
+                let (petals, seen) = checked_petals(&table, home, &route, max_moves);
                 assert!(territory.iter().all(|&c| seen[c as usize]), "seed {seed}");
                 // The first sortie flies out to the farthest cell.
                 assert!(
@@ -857,17 +854,9 @@ mod tests {
         // Four arms of 5 cells round home, sorties of 20 moves: the flight on from the end
         // of one arm goes to the next arm, out to its end and home.
         use crate::plan::model::graph::distances;
-        use crate::plan::model::{Grid, MoveTable, Stop};
+        use crate::plan::model::{MoveTable, Stop};
         use std::sync::atomic::AtomicBool;
-        let map: String = (0..11)
-            .map(|row| {
-                let line: String = (0..11)
-                    .map(|col| if row == 5 || col == 5 { '.' } else { '#' })
-                    .collect();
-                line + "\n"
-            })
-            .collect();
-        let grid = Grid::parse(&map).unwrap();
+        let grid = crate::plan::generate::plus(5);
         let table = MoveTable::new(&grid);
         let home = table.dense_at(5, 5).unwrap() as u32;
         let home_moves = distances(&table, &[home]);
