@@ -72,11 +72,15 @@ enum Layouts {
     /// The balancing rounds: the fans and the branches from their first end.
     Rounds,
     /// The fans and the branches from either end, and the farthest cells first
-    /// (`sortie::deep_petals`).
-    All,
+    /// (`sortie::deep_petals`) in this many ways: ties as they fall, then ties drawn from
+    /// seeds 1, 2, ...
+    Farthest(u64),
     /// The fans and the branches from either end.
     Wedges,
 }
+
+/// The final petals are timed with each of these layouts in turn (`Planning::petals`).
+const FINAL_LAYOUTS: [Layouts; 3] = [Layouts::Farthest(4), Layouts::Farthest(1), Layouts::Wedges];
 
 /// The most sorties `Planning::move_sorties` moves off the UAV whose petals take longest.
 const SORTIE_MOVES: usize = 64;
@@ -1028,8 +1032,9 @@ impl Planning<'_> {
     /// UAV `uav`'s territory flown as petals of at most `max_moves` moves: its cells cut
     /// into wedges by the fans of its shortest paths and by their tree's branches, each
     /// laid out from its first end and, unless for the rounds, from its last too, and with
-    /// [`Layouts::All`] also flown farthest first (`sortie::deep_petals`); whichever flies
-    /// in fewer epochs (the first on ties: fans, branches, both reversed, farthest first).
+    /// [`Layouts::Farthest`] also flown farthest first (`sortie::deep_petals`) in that many
+    /// ways; whichever flies in fewer epochs (the first on ties: fans, branches, both
+    /// reversed, farthest first).
     /// `None` when a stop request cut it short or a cell lies too far for such a sortie.
     fn petal_route(
         &self,
@@ -1083,22 +1088,26 @@ impl Planning<'_> {
                 best = Some(route);
             }
         }
-        if layouts == Layouts::All {
+        let ways = match layouts {
+            Layouts::Farthest(ways) => ways,
+            _ => 0,
+        };
+        for ties in 0..ways {
             let deep = deep_petals(
                 &self.table,
                 home,
                 &self.distances[uav],
                 territory,
                 max_moves,
+                ties,
                 search,
                 self.stop,
             );
             if self.stop.requested() {
                 return None;
             }
-            if let Some(deep) = deep
-                && best.as_ref().is_none_or(|best| cost(&deep) < cost(best))
-            {
+            let Some(deep) = deep else { break };
+            if best.as_ref().is_none_or(|best| cost(&deep) < cost(best)) {
                 best = Some(deep);
             }
         }
@@ -1329,11 +1338,12 @@ impl Planning<'_> {
 
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
     /// from home, the cells other petals fly over handed to their flier and sorties moved
-    /// off the longest UAV, timed; once with every layout, and where some UAV's petals fly
-    /// farthest first, again with the wedges alone (petals that fly in fewer epochs alone
-    /// can time longer beside the others'), the better timing kept. A timing whose waits
-    /// stretched a sortie past its endurance is tried again with petals shorter by a
-    /// margin. `None` when a stop request cut it short.
+    /// off the longest UAV, timed; with each of `FINAL_LAYOUTS` in turn (farthest first in
+    /// four ways, in one, and the wedges alone: petals that fly in fewer epochs alone can
+    /// time longer beside the others'), the best timing kept, and routes the same as an
+    /// earlier layout's timed once. A timing whose waits stretched a sortie past its
+    /// endurance is tried again with petals shorter by a margin. `None` when a stop
+    /// request cut it short.
     fn petals(
         &self,
         labels: &[u32],
@@ -1349,8 +1359,8 @@ impl Planning<'_> {
                 .map(|uav| self.sortie_moves(uav, margin))
                 .collect();
             let mut complete = false;
-            let mut first_routes: Option<Vec<Vec<u32>>> = None;
-            for layouts in [Layouts::All, Layouts::Wedges] {
+            let mut timed_routes: Vec<Vec<Vec<u32>>> = Vec::new();
+            for layouts in FINAL_LAYOUTS {
                 let mut routes = Vec::with_capacity(n_uavs);
                 for (uav, territory) in territories.iter().enumerate() {
                     let route = self.petal_route(uav, territory, max_moves[uav], layouts, search);
@@ -1364,13 +1374,13 @@ impl Planning<'_> {
                 if routes.len() < n_uavs {
                     return Some(best.unwrap_or_else(|| self.at_starts()));
                 }
-                // The same petals as with every layout: the same timing.
-                if first_routes.as_ref() == Some(&routes) {
-                    break;
-                }
-                first_routes.get_or_insert_with(|| routes.clone());
                 self.absorb_petal_transits(labels, &mut routes, &max_moves, layouts, search)?;
                 self.move_sorties(&mut routes, &max_moves, layouts, search)?;
+                // The same routes as with an earlier layout: the same timing.
+                if timed_routes.contains(&routes) {
+                    continue;
+                }
+                timed_routes.push(routes.clone());
                 let candidate = self.timed_once(&routes, evaluations, 0)?;
                 complete |= candidate.complete();
                 if best.as_ref().is_none_or(|b| candidate.beats(b)) {
@@ -2121,7 +2131,7 @@ mod tests {
                         uav,
                         &territory(&labels, uav),
                         max_moves[uav],
-                        Layouts::All,
+                        Layouts::Farthest(4),
                         search,
                     )
                     .unwrap()
@@ -2130,13 +2140,19 @@ mod tests {
             assert_petals_cover(&plan, &routes, &max_moves, &what);
             let cost = |_: usize, route: &[u32]| petal_cost(route, 1, 0);
             let before: Vec<u64> = (0..4).map(|u| cost(u, &routes[u])).collect();
-            plan.absorb_petal_transits(&labels, &mut routes, &max_moves, Layouts::All, search)
-                .unwrap();
+            plan.absorb_petal_transits(
+                &labels,
+                &mut routes,
+                &max_moves,
+                Layouts::Farthest(4),
+                search,
+            )
+            .unwrap();
             assert_petals_cover(&plan, &routes, &max_moves, &what);
             let after: Vec<u64> = (0..4).map(|u| cost(u, &routes[u])).collect();
             assert!((0..4).all(|u| after[u] <= before[u]), "{what}");
             absorbed += usize::from(after != before);
-            plan.move_sorties(&mut routes, &max_moves, Layouts::All, search)
+            plan.move_sorties(&mut routes, &max_moves, Layouts::Farthest(4), search)
                 .unwrap();
             assert_petals_cover(&plan, &routes, &max_moves, &what);
             let longest = (0..4).map(|u| cost(u, &routes[u])).max().unwrap();

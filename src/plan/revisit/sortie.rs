@@ -20,6 +20,9 @@
 use std::collections::HashMap;
 use std::sync::Mutex;
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 use super::deconflict::LAND;
 use super::route::{greedy_route, improve_route};
 use crate::plan::model::graph::{SearchBuffers, UNREACHABLE};
@@ -198,9 +201,11 @@ pub(super) fn deep_petals(
     home_moves: &[u32],
     territory: &[u32],
     max_moves: u64,
+    ties: u64,
     search: &mut SearchBuffers,
     stop: Stop<'_>,
 ) -> Option<Vec<u32>> {
+    let mut draws = (ties > 0).then(|| ChaCha8Rng::seed_from_u64(ties));
     let mut todo = vec![false; table.n_free()];
     let mut left = 0usize;
     for &cell in territory {
@@ -252,7 +257,8 @@ pub(super) fn deep_petals(
                         .iter()
                         .filter(|&&beyond| todo[beyond as usize])
                         .count();
-                    (open, std::cmp::Reverse(home_moves[next as usize]))
+                    let draw = draws.as_mut().map_or(0, |rng| rng.random::<u32>());
+                    (open, std::cmp::Reverse(home_moves[next as usize]), draw)
                 });
             if let Some(next) = next {
                 sortie.push(next);
@@ -822,6 +828,7 @@ mod tests {
                     &home_moves,
                     &territory,
                     max_moves,
+                    0,
                     &mut search,
                     Stop::new(&flag),
                 )
@@ -842,6 +849,7 @@ mod tests {
                 &home_moves,
                 &territory,
                 2 * farthest - 1,
+                0,
                 &mut search,
                 Stop::new(&flag),
             );
@@ -868,6 +876,7 @@ mod tests {
             &home_moves,
             &territory,
             20,
+            0,
             &mut SearchBuffers::default(),
             Stop::new(&flag),
         )
