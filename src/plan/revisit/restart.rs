@@ -1095,8 +1095,7 @@ impl Planning<'_> {
         for ties in 0..ways {
             let deep = deep_petals(
                 &self.table,
-                home,
-                &self.distances[uav],
+                (home, &self.distances[uav]),
                 territory,
                 max_moves,
                 ties,

@@ -193,12 +193,13 @@ pub(super) fn petal_route(
 /// time for), then home the shortest way that covers the most. The flights out and home of
 /// the far sorties so cover the cells near home, which wedges cut by bearing or branch
 /// leave to sorties of their own. The route is every sortie in turn, each ending on home
-/// and followed by [`LAND`]. `None` when a stop request cut it short or some cell lies
-/// too far for a sortie of `max_moves` moves.
+/// and followed by [`LAND`]. `home` is the UAV's start with its moves to every dense cell;
+/// `ties` 0 breaks the last ties by slot order, any other value by draws seeded with it.
+/// `None` when a stop request cut it short or some cell lies too far for a sortie of
+/// `max_moves` moves.
 pub(super) fn deep_petals(
     table: &MoveTable,
-    home: u32,
-    home_moves: &[u32],
+    (home, home_moves): (u32, &[u32]),
     territory: &[u32],
     max_moves: u64,
     ties: u64,
@@ -824,8 +825,7 @@ mod tests {
             for max_moves in [2 * farthest, 2 * farthest + 7, 5 * farthest] {
                 let route = deep_petals(
                     &table,
-                    home,
-                    &home_moves,
+                    (home, &home_moves),
                     &territory,
                     max_moves,
                     0,
@@ -845,8 +845,7 @@ mod tests {
             // A sortie one move too short for the farthest cell and back.
             let short = deep_petals(
                 &table,
-                home,
-                &home_moves,
+                (home, &home_moves),
                 &territory,
                 2 * farthest - 1,
                 0,
@@ -872,8 +871,7 @@ mod tests {
         let flag = AtomicBool::new(false);
         let route = deep_petals(
             &table,
-            home,
-            &home_moves,
+            (home, &home_moves),
             &territory,
             20,
             0,
