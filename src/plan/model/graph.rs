@@ -147,6 +147,16 @@ impl MoveTable {
         &self.moves[dense_cell][..self.n_moves[dense_cell] as usize]
     }
 
+    /// How many of a dense cell's neighbours `marked` holds (Warnsdorff's count of onward
+    /// cells).
+    #[inline]
+    pub(crate) fn marked_neighbours(&self, dense_cell: usize, marked: &[bool]) -> usize {
+        self.neighbours(dense_cell)
+            .iter()
+            .filter(|&&next| marked[next as usize])
+            .count()
+    }
+
     /// Whether dense cells `a` and `b` are one move apart.
     #[inline]
     pub(crate) fn adjacent(&self, a: u32, b: u32) -> bool {

@@ -60,11 +60,7 @@ pub(super) fn greedy_route(
             if !target[next as usize] {
                 return false;
             }
-            let onward = table
-                .neighbours(next as usize)
-                .iter()
-                .filter(|&&onward| target[onward as usize])
-                .count();
+            let onward = table.marked_neighbours(next as usize, target);
             let jitter = rng.as_deref_mut().map_or(0, |rng| rng.random::<u64>());
             let score = (onward, jitter);
             if best.is_none_or(|(_, s)| score < s) {

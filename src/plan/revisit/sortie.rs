@@ -253,11 +253,7 @@ pub(super) fn deep_petals(
                 .copied()
                 .filter(|&next| todo[next as usize] && fits(next, used + 1))
                 .min_by_key(|&next| {
-                    let open = table
-                        .neighbours(next as usize)
-                        .iter()
-                        .filter(|&&beyond| todo[beyond as usize])
-                        .count();
+                    let open = table.marked_neighbours(next as usize, &todo);
                     let draw = draws.as_mut().map_or(0, |rng| rng.random::<u32>());
                     (open, std::cmp::Reverse(home_moves[next as usize]), draw)
                 });
