@@ -85,6 +85,13 @@ const FINAL_LAYOUTS: [Layouts; 3] = [Layouts::Farthest(4), Layouts::Farthest(1),
 /// The most sorties `Planning::move_sorties` moves off the UAV whose petals take longest.
 const SORTIE_MOVES: usize = 64;
 
+/// The ways `Planning::rebuild_sorties` flies a group of sorties anew: ties as they fall,
+/// then drawn from seeds 1, 2, ...
+const REBUILD_WAYS: u64 = 4;
+
+/// The most sorties `Planning::rebuild_sorties` builds per UAV.
+const REBUILD_SORTIES: usize = 4000;
+
 /// In `Planning::replan_alone`, a cell no petals fly over, and one that several UAVs'
 /// petals fly over.
 const NO_FLIER: u32 = u32::MAX;
@@ -639,8 +646,9 @@ impl Planning<'_> {
     /// another (`balance_routes`, open paths only), polished again (from `(seed, restart |
     /// 2^36)`) and timed, the better timing kept; and with battery limits the territories
     /// flown as petals where that is better (the cells other petals fly over handed to
-    /// their flier, `absorb_petal_transits`, and sorties moved off the longest UAV,
-    /// `move_sorties`). `None` when a stop request cut it short.
+    /// their flier, `absorb_petal_transits`, sorties moved off the longest UAV,
+    /// `move_sorties`, and groups of sorties flown anew, `rebuild_sorties`). `None` when a
+    /// stop request cut it short.
     fn refine(
         &self,
         partition: Partition,
@@ -1288,6 +1296,111 @@ impl Planning<'_> {
         Some(())
     }
 
+    /// Ruin and recreate on each UAV's sorties, the longest UAV first: every two, then every
+    /// three of its sorties are flown anew farthest first (`sortie::deep_petals`, in
+    /// `REBUILD_WAYS` ways) over the cells that none of its other sorties and no other
+    /// UAV's route fly over; a rebuild is kept when the UAV's petals then take fewer epochs
+    /// (fewer sorties, or shorter ones), and the search starts again from it, within
+    /// `REBUILD_SORTIES` sorties built per UAV. Every route still covers what it covered
+    /// and none takes longer. `None` when a stop request cut it short.
+    fn rebuild_sorties(
+        &self,
+        routes: &mut [Vec<u32>],
+        max_moves: &[u64],
+        search: &mut SearchBuffers,
+    ) -> Option<()> {
+        self.options.sorties()?;
+        let n_uavs = self.starts.len();
+        let n_free = self.table.n_free();
+        let cost = |uav: usize, route: &[u32]| self.petal_time(uav, route);
+        let mut order: Vec<usize> = (0..n_uavs).collect();
+        order.sort_by_key(|&uav| (std::cmp::Reverse(cost(uav, &routes[uav])), uav));
+        let mut seen = vec![0u32; n_free];
+        let mut stamp = 0u32;
+        for uav in order {
+            let home = self.starts[uav];
+            let mut others = vec![false; n_free];
+            for (_, route) in routes.iter().enumerate().filter(|&(other, _)| other != uav) {
+                for &cell in route.iter().filter(|&&cell| cell != LAND) {
+                    others[cell as usize] = true;
+                }
+            }
+            let mut sorties: Vec<Vec<u32>> = routes[uav]
+                .split(|&cell| cell == LAND)
+                .filter(|sortie| !sortie.is_empty())
+                .map(<[u32]>::to_vec)
+                .collect();
+            let mut best = cost(uav, &routes[uav]);
+            let mut built = 0usize;
+            'rebuilt: while built < REBUILD_SORTIES {
+                let n = sorties.len();
+                let pairs = (0..n).flat_map(|i| (i + 1..n).map(move |j| vec![i, j]));
+                let triples = (0..n).flat_map(|i| {
+                    (i + 1..n).flat_map(move |j| (j + 1..n).map(move |l| vec![i, j, l]))
+                });
+                for group in pairs.chain(triples) {
+                    stamp += 1;
+                    for (_, sortie) in sorties
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| !group.contains(i))
+                    {
+                        for &cell in sortie {
+                            seen[cell as usize] = stamp;
+                        }
+                    }
+                    let mut todo = Vec::new();
+                    for &cell in group.iter().flat_map(|&i| &sorties[i]) {
+                        if cell != home && !others[cell as usize] && seen[cell as usize] != stamp {
+                            seen[cell as usize] = stamp;
+                            todo.push(cell);
+                        }
+                    }
+                    let kept = sorties
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| !group.contains(i))
+                        .flat_map(|(_, sortie)| sortie.iter().copied().chain([LAND]));
+                    let kept: Vec<u32> = kept.collect();
+                    for ties in 0..REBUILD_WAYS {
+                        let rebuilt = deep_petals(
+                            &self.table,
+                            (home, &self.distances[uav]),
+                            &todo,
+                            max_moves[uav],
+                            ties,
+                            search,
+                            self.stop,
+                        );
+                        if self.stop.requested() {
+                            return None;
+                        }
+                        let Some(rebuilt) = rebuilt else { break };
+                        built += rebuilt.iter().filter(|&&cell| cell == LAND).count().max(1);
+                        let mut route = kept.clone();
+                        route.extend_from_slice(&rebuilt);
+                        let epochs = cost(uav, &route);
+                        if epochs < best {
+                            best = epochs;
+                            routes[uav] = route;
+                            sorties = routes[uav]
+                                .split(|&cell| cell == LAND)
+                                .filter(|sortie| !sortie.is_empty())
+                                .map(<[u32]>::to_vec)
+                                .collect();
+                            continue 'rebuilt;
+                        }
+                        if built >= REBUILD_SORTIES {
+                            break 'rebuilt;
+                        }
+                    }
+                }
+                break;
+            }
+        }
+        Some(())
+    }
+
     /// Flies each UAV's petals anew over the cells no other UAV's petals fly over, from
     /// the longest down, kept where they take fewer epochs; whether any did. `None` when a
     /// stop request cut it short.
@@ -1336,8 +1449,9 @@ impl Planning<'_> {
     }
 
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
-    /// from home, the cells other petals fly over handed to their flier and sorties moved
-    /// off the longest UAV, timed; with each of `FINAL_LAYOUTS` in turn (farthest first in
+    /// from home, the cells other petals fly over handed to their flier, sorties moved off
+    /// the longest UAV and groups of each UAV's sorties flown anew where they then take
+    /// fewer epochs, timed; with each of `FINAL_LAYOUTS` in turn (farthest first in
     /// four ways, in one, and the wedges alone: petals that fly in fewer epochs alone can
     /// time longer beside the others'), the best timing kept, and routes the same as an
     /// earlier layout's timed once. A timing whose waits stretched a sortie past its
@@ -1375,6 +1489,7 @@ impl Planning<'_> {
                 }
                 self.absorb_petal_transits(labels, &mut routes, &max_moves, layouts, search)?;
                 self.move_sorties(&mut routes, &max_moves, layouts, search)?;
+                self.rebuild_sorties(&mut routes, &max_moves, search)?;
                 // The same routes as with an earlier layout: the same timing.
                 if timed_routes.contains(&routes) {
                     continue;
@@ -2159,6 +2274,63 @@ mod tests {
             moved += usize::from(longest < after.iter().copied().max().unwrap());
         }
         assert!(absorbed > 0 && moved > 0, "{absorbed} {moved}");
+    }
+
+    #[test]
+    fn groups_of_sorties_flown_anew_cover_the_same_cells_and_shorten_some_uavs() {
+        // Random fields, four UAVs spread over the border, territories by the nearest
+        // start, an endurance that just reaches the farthest cell: the rebuilds keep every
+        // cell covered by sorties that fit, lengthen no UAV's petals and shorten some.
+        let search = &mut SearchBuffers::default();
+        let mut shortened = 0;
+        for seed in 0..4 {
+            let grid = random_field(32, 32, 0.2, seed);
+            let table = MoveTable::new(&grid);
+            let starts: Vec<u32> = spread_starts(&grid, 4)
+                .iter()
+                .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
+                .collect();
+            let nearest: Vec<u32> = distances(&table, &starts);
+            let endurance = 2 * nearest
+                .iter()
+                .copied()
+                .filter(|&m| m != u32::MAX)
+                .max()
+                .unwrap()
+                + 4;
+            let options = PlanOptions::default()
+                .with_sorties(vec![endurance], 0)
+                .unwrap();
+            let plan = planning(table, &starts, &options);
+            let max_moves = vec![u64::from(endurance); 4];
+            let labels: Vec<u32> = (0..plan.table.n_free())
+                .map(|cell| {
+                    (0..4u32)
+                        .min_by_key(|&u| plan.distances[u as usize][cell])
+                        .unwrap()
+                })
+                .collect();
+            let what = format!("seed {seed}");
+            let mut routes: Vec<Vec<u32>> = (0..4)
+                .map(|uav| {
+                    let cells = territory(&labels, uav);
+                    plan.petal_route(uav, &cells, max_moves[uav], Layouts::Farthest(4), search)
+                        .unwrap()
+                })
+                .collect();
+            let cost = |route: &[u32]| petal_cost(route, 1, 0);
+            let before: Vec<u64> = routes.iter().map(|route| cost(route)).collect();
+            plan.rebuild_sorties(&mut routes, &max_moves, search)
+                .unwrap();
+            assert_petals_cover(&plan, &routes, &max_moves, &what);
+            let after: Vec<u64> = routes.iter().map(|route| cost(route)).collect();
+            assert!(
+                (0..4).all(|u| after[u] <= before[u]),
+                "{what}: {before:?} {after:?}"
+            );
+            shortened += (0..4).filter(|&u| after[u] < before[u]).count();
+        }
+        assert!(shortened > 0);
     }
 
     #[test]
