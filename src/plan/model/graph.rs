@@ -420,6 +420,20 @@ impl SearchBuffers {
         &mut self,
         table: &MoveTable,
         from: u32,
+        visit: impl FnMut(u32, u32) -> bool,
+    ) {
+        self.scan_levels_where(table, from, |_, _| true, visit);
+    }
+
+    /// [`SearchBuffers::scan_levels`] through the cells `keep` takes (with their distance)
+    /// only: a cell it refuses is neither visited nor searched on from. Where every cell on
+    /// some shortest path to a taken cell is taken too, every taken cell is reached by the
+    /// same path as without `keep`, in the same order.
+    pub(crate) fn scan_levels_where(
+        &mut self,
+        table: &MoveTable,
+        from: u32,
+        mut keep: impl FnMut(u32, u32) -> bool,
         mut visit: impl FnMut(u32, u32) -> bool,
     ) {
         let stamp = self.begin(table.n_free());
@@ -438,6 +452,9 @@ impl SearchBuffers {
                         continue;
                     }
                     self.seen[next as usize] = stamp;
+                    if !keep(next, depth) {
+                        continue;
+                    }
                     self.parent[next as usize] = cell;
                     self.queue.push(next);
                     found |= visit(next, depth);

@@ -267,15 +267,18 @@ pub(super) fn deep_petals(
             // from home among the nearest.
             let spare = max_moves - used;
             let mut found: Option<(u32, u32)> = None;
-            search.scan_levels(table, at, |cell, moves| {
-                let here = u64::from(moves);
+            // Only cells it could still fly home from: every cell on a shortest way to one
+            // is such a cell too, so the search goes no farther than it need.
+            let fits = |cell: u32, moves: u32| {
+                u64::from(moves) + u64::from(home_moves[cell as usize]) <= spare
+            };
+            search.scan_levels_where(table, at, fits, |cell, moves| {
                 if todo[cell as usize]
-                    && here + u64::from(home_moves[cell as usize]) <= spare
                     && found.is_none_or(|(_, best)| home_moves[cell as usize] > best)
                 {
                     found = Some((cell, home_moves[cell as usize]));
                 }
-                found.is_some() || here >= spare
+                found.is_some() || u64::from(moves) >= spare
             });
             let Some((next, _)) = found else { break };
             let from = sortie.len();
