@@ -92,6 +92,10 @@ const REBUILD_WAYS: u64 = 4;
 /// The most sorties `Planning::rebuild_sorties` builds per UAV.
 const REBUILD_SORTIES: usize = 4000;
 
+/// The ways, and the most sorties built, with which `Planning::move_sorties` flies a UAV's
+/// new sorties anew with its old ones, per sortie move weighed.
+const MERGE: (u64, usize) = (1, 16);
+
 /// In `Planning::replan_alone`, a cell no petals fly over, and one that several UAVs'
 /// petals fly over.
 const NO_FLIER: u32 = u32::MAX;
@@ -1167,20 +1171,42 @@ impl Planning<'_> {
 
     /// Moves sorties off the UAV whose petals take longest: the cells one of its sorties
     /// alone covers go to another UAV, flown from its home as petals of their own after its
-    /// other sorties, or the sortie is dropped when it covers nothing alone; the move that
-    /// leaves the two UAVs' longer time least (then their sum) is made when it shortens the
-    /// longest, at most `SORTIE_MOVES` times. `None` when a stop request cut it short.
+    /// other sorties (and the cells it does not reach as new petals of the longest UAV's),
+    /// with `merge` the new petals then flown anew with the old ones in pairs and threes
+    /// (`MERGE`; the longer UAV's first, the other's where it is then the longer), or
+    /// the sortie is dropped when it covers nothing alone; the move that leaves the two
+    /// UAVs' longer time least (then their sum) is made when it shortens the longest, at
+    /// most `SORTIE_MOVES` times. `None` when a stop request cut it short.
     fn move_sorties(
         &self,
         routes: &mut [Vec<u32>],
         max_moves: &[u64],
-        layouts: Layouts,
+        (layouts, merge): (Layouts, bool),
         search: &mut SearchBuffers,
     ) -> Option<()> {
         self.options.sorties()?;
         let n_uavs = self.starts.len();
         let n_free = self.table.n_free();
         let cost = |uav: usize, route: &[u32]| self.petal_time(uav, route);
+        let nobody = vec![false; n_free];
+        // A move's new petals: with `merge`, farthest first alone, as they are flown anew
+        // with the old ones that way.
+        let new_petals = |uav: usize, cells: &[u32], search: &mut SearchBuffers| {
+            if merge {
+                let home = (self.starts[uav], &self.distances[uav][..]);
+                deep_petals(
+                    &self.table,
+                    home,
+                    cells,
+                    max_moves[uav],
+                    0,
+                    search,
+                    self.stop,
+                )
+            } else {
+                self.petal_route(uav, cells, max_moves[uav], layouts, search)
+            }
+        };
         for _ in 0..SORTIE_MOVES {
             let costs: Vec<u64> = (0..n_uavs).map(|uav| cost(uav, &routes[uav])).collect();
             let worst = (0..n_uavs)
@@ -1248,9 +1274,7 @@ impl Planning<'_> {
                     if given.is_empty() {
                         continue;
                     }
-                    let Some(extra) =
-                        self.petal_route(uav, &given, max_moves[uav], layouts, search)
-                    else {
+                    let Some(extra) = new_petals(uav, &given, search) else {
                         if self.stop.requested() {
                             return None;
                         }
@@ -1258,12 +1282,9 @@ impl Planning<'_> {
                     };
                     let mut grown = routes[uav].clone();
                     grown.extend_from_slice(&extra);
-                    let taken = cost(uav, &grown);
                     let mut shrunk = without.clone();
                     if !kept.is_empty() {
-                        let Some(rest) =
-                            self.petal_route(worst, &kept, max_moves[worst], layouts, search)
-                        else {
+                        let Some(rest) = new_petals(worst, &kept, search) else {
                             if self.stop.requested() {
                                 return None;
                             }
@@ -1271,7 +1292,34 @@ impl Planning<'_> {
                         };
                         shrunk.extend_from_slice(&rest);
                     }
-                    let left = cost(worst, &shrunk);
+                    // Each UAV's new sorties flown anew with its old ones, which may then
+                    // take them in fewer: the longer of the two first, the other where it is
+                    // then the longer.
+                    let mut sides = [
+                        (uav, grown, sortie_count(&routes[uav]), false),
+                        (worst, shrunk, sortie_count(&without), kept.is_empty()),
+                    ];
+                    if merge {
+                        loop {
+                            let [taken, left] = sides.each_ref().map(|side| cost(side.0, &side.1));
+                            let longer = usize::from(left >= taken);
+                            let (who, route, fresh, merged) = &mut sides[longer];
+                            if *merged {
+                                break;
+                            }
+                            *route = self.rebuilt_route(
+                                *who,
+                                route,
+                                (&nobody, *fresh),
+                                max_moves[*who],
+                                MERGE,
+                                search,
+                            )?;
+                            *merged = true;
+                        }
+                    }
+                    let [(_, grown, ..), (_, shrunk, ..)] = sides;
+                    let (taken, left) = (cost(uav, &grown), cost(worst, &shrunk));
                     consider(SortieMove {
                         longer: left.max(taken),
                         sum: left + taken,
@@ -1297,12 +1345,10 @@ impl Planning<'_> {
     }
 
     /// Ruin and recreate on each UAV's sorties, the longest UAV first: every two, then every
-    /// three of its sorties are flown anew farthest first (`sortie::deep_petals`, in
-    /// `REBUILD_WAYS` ways) over the cells that none of its other sorties and no other
-    /// UAV's route fly over; a rebuild is kept when the UAV's petals then take fewer epochs
-    /// (fewer sorties, or shorter ones), and the search starts again from it, within
-    /// `REBUILD_SORTIES` sorties built per UAV. Every route still covers what it covered
-    /// and none takes longer. `None` when a stop request cut it short.
+    /// three of its sorties flown anew (`rebuilt_route`) over the cells that none of its
+    /// other sorties and no other UAV's route fly over, within `REBUILD_SORTIES` sorties
+    /// built per UAV. Every route still covers what it covered and none takes longer.
+    /// `None` when a stop request cut it short.
     fn rebuild_sorties(
         &self,
         routes: &mut [Vec<u32>],
@@ -1315,90 +1361,129 @@ impl Planning<'_> {
         let cost = |uav: usize, route: &[u32]| self.petal_time(uav, route);
         let mut order: Vec<usize> = (0..n_uavs).collect();
         order.sort_by_key(|&uav| (std::cmp::Reverse(cost(uav, &routes[uav])), uav));
-        let mut seen = vec![0u32; n_free];
-        let mut stamp = 0u32;
         for uav in order {
-            let home = self.starts[uav];
             let mut others = vec![false; n_free];
             for (_, route) in routes.iter().enumerate().filter(|&(other, _)| other != uav) {
                 for &cell in route.iter().filter(|&&cell| cell != LAND) {
                     others[cell as usize] = true;
                 }
             }
-            let mut sorties: Vec<Vec<u32>> = routes[uav]
-                .split(|&cell| cell == LAND)
-                .filter(|sortie| !sortie.is_empty())
-                .map(<[u32]>::to_vec)
-                .collect();
-            let mut best = cost(uav, &routes[uav]);
-            let mut built = 0usize;
-            'rebuilt: while built < REBUILD_SORTIES {
-                let n = sorties.len();
-                let pairs = (0..n).flat_map(|i| (i + 1..n).map(move |j| vec![i, j]));
-                let triples = (0..n).flat_map(|i| {
-                    (i + 1..n).flat_map(move |j| (j + 1..n).map(move |l| vec![i, j, l]))
-                });
-                for group in pairs.chain(triples) {
-                    stamp += 1;
-                    for (_, sortie) in sorties
-                        .iter()
-                        .enumerate()
-                        .filter(|(i, _)| !group.contains(i))
-                    {
-                        for &cell in sortie {
-                            seen[cell as usize] = stamp;
-                        }
-                    }
-                    let mut todo = Vec::new();
-                    for &cell in group.iter().flat_map(|&i| &sorties[i]) {
-                        if cell != home && !others[cell as usize] && seen[cell as usize] != stamp {
-                            seen[cell as usize] = stamp;
-                            todo.push(cell);
-                        }
-                    }
-                    let kept = sorties
-                        .iter()
-                        .enumerate()
-                        .filter(|(i, _)| !group.contains(i))
-                        .flat_map(|(_, sortie)| sortie.iter().copied().chain([LAND]));
-                    let kept: Vec<u32> = kept.collect();
-                    for ties in 0..REBUILD_WAYS {
-                        let rebuilt = deep_petals(
-                            &self.table,
-                            (home, &self.distances[uav]),
-                            &todo,
-                            max_moves[uav],
-                            ties,
-                            search,
-                            self.stop,
-                        );
-                        if self.stop.requested() {
-                            return None;
-                        }
-                        let Some(rebuilt) = rebuilt else { break };
-                        built += rebuilt.iter().filter(|&&cell| cell == LAND).count().max(1);
-                        let mut route = kept.clone();
-                        route.extend_from_slice(&rebuilt);
-                        let epochs = cost(uav, &route);
-                        if epochs < best {
-                            best = epochs;
-                            routes[uav] = route;
-                            sorties = routes[uav]
-                                .split(|&cell| cell == LAND)
-                                .filter(|sortie| !sortie.is_empty())
-                                .map(<[u32]>::to_vec)
-                                .collect();
-                            continue 'rebuilt;
-                        }
-                        if built >= REBUILD_SORTIES {
-                            break 'rebuilt;
-                        }
-                    }
-                }
-                break;
-            }
+            let rebuilt = self.rebuilt_route(
+                uav,
+                &routes[uav],
+                (&others, 0),
+                max_moves[uav],
+                (REBUILD_WAYS, REBUILD_SORTIES),
+                search,
+            )?;
+            routes[uav] = rebuilt;
         }
         Some(())
+    }
+
+    /// `uav`'s route of petals with groups of its sorties flown anew: every two, then every
+    /// three of them, each group holding a sortie from the `fresh`-th on or one flown anew
+    /// before, are flown farthest first (`sortie::deep_petals`, in `ways` ways: ties as
+    /// they fall, then drawn from seeds 1, 2, ...) over the cells that none of its other
+    /// sorties fly over and `others` does not mark; a rebuild is kept when the petals then
+    /// take fewer epochs (fewer sorties, or shorter ones), and the search starts again from
+    /// it, within `budget` sorties built. The route covers all it covered but the cells
+    /// `others` marks, and takes no longer. `None` when a stop request cut it short.
+    fn rebuilt_route(
+        &self,
+        uav: usize,
+        route: &[u32],
+        (others, fresh): (&[bool], usize),
+        max_moves: u64,
+        (ways, budget): (u64, usize),
+        search: &mut SearchBuffers,
+    ) -> Option<Vec<u32>> {
+        let home = self.starts[uav];
+        let cost = |route: &[u32]| self.petal_time(uav, route);
+        let mut sorties: Vec<(Vec<u32>, bool)> = route
+            .split(|&cell| cell == LAND)
+            .filter(|sortie| !sortie.is_empty())
+            .enumerate()
+            .map(|(i, sortie)| (sortie.to_vec(), i >= fresh))
+            .collect();
+        let mut best = (cost(route), route.to_vec());
+        let mut seen = vec![false; self.table.n_free()];
+        let mut built = 0usize;
+        'rebuilt: while built < budget {
+            let n = sorties.len();
+            let pairs = (0..n).flat_map(|i| (i + 1..n).map(move |j| vec![i, j]));
+            let triples = (0..n)
+                .flat_map(|i| (i + 1..n).flat_map(move |j| (j + 1..n).map(move |l| vec![i, j, l])));
+            let groups = pairs
+                .chain(triples)
+                .filter(|group| group.iter().any(|&i| sorties[i].1));
+            for group in groups {
+                let kept: Vec<u32> = sorties
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| !group.contains(i))
+                    .flat_map(|(_, (sortie, _))| sortie.iter().copied().chain([LAND]))
+                    .collect();
+                for &cell in &kept {
+                    if cell != LAND {
+                        seen[cell as usize] = true;
+                    }
+                }
+                let mut todo = Vec::new();
+                for &cell in group.iter().flat_map(|&i| &sorties[i].0) {
+                    if cell != home && !others[cell as usize] && !seen[cell as usize] {
+                        seen[cell as usize] = true;
+                        todo.push(cell);
+                    }
+                }
+                for &cell in kept.iter().chain(&todo) {
+                    if cell != LAND {
+                        seen[cell as usize] = false;
+                    }
+                }
+                for ties in 0..ways {
+                    let rebuilt = deep_petals(
+                        &self.table,
+                        (home, &self.distances[uav]),
+                        &todo,
+                        max_moves,
+                        ties,
+                        search,
+                        self.stop,
+                    );
+                    if self.stop.requested() {
+                        return None;
+                    }
+                    let Some(rebuilt) = rebuilt else { break };
+                    built += rebuilt.iter().filter(|&&cell| cell == LAND).count().max(1);
+                    let mut route = kept.clone();
+                    route.extend_from_slice(&rebuilt);
+                    let epochs = cost(&route);
+                    if epochs < best.0 {
+                        let mut next: Vec<(Vec<u32>, bool)> = sorties
+                            .iter()
+                            .enumerate()
+                            .filter(|(i, _)| !group.contains(i))
+                            .map(|(_, sortie)| sortie.clone())
+                            .collect();
+                        next.extend(
+                            rebuilt
+                                .split(|&cell| cell == LAND)
+                                .filter(|sortie| !sortie.is_empty())
+                                .map(|sortie| (sortie.to_vec(), true)),
+                        );
+                        sorties = next;
+                        best = (epochs, route);
+                        continue 'rebuilt;
+                    }
+                    if built >= budget {
+                        break 'rebuilt;
+                    }
+                }
+            }
+            break;
+        }
+        Some(best.1)
     }
 
     /// Flies each UAV's petals anew over the cells no other UAV's petals fly over, from
@@ -1451,12 +1536,14 @@ impl Planning<'_> {
     /// The territories flown as petals (`sortie::petal_route`), each sortie a closed tour
     /// from home, the cells other petals fly over handed to their flier, sorties moved off
     /// the longest UAV and groups of each UAV's sorties flown anew where they then take
-    /// fewer epochs, timed; with each of `FINAL_LAYOUTS` in turn (farthest first in
-    /// four ways, in one, and the wedges alone: petals that fly in fewer epochs alone can
-    /// time longer beside the others'), the best timing kept, and routes the same as an
-    /// earlier layout's timed once. A timing whose waits stretched a sortie past its
-    /// endurance is tried again with petals shorter by a margin. `None` when a stop
-    /// request cut it short.
+    /// fewer epochs, timed; then from there sorties moved again with each move's new
+    /// sorties flown anew with the old ones and groups flown anew again, timed too (alone,
+    /// in place of the first moves, it made some plans longer); with each of
+    /// `FINAL_LAYOUTS` in turn (farthest first in four ways, in one, and the wedges alone:
+    /// petals that fly in fewer epochs alone can time longer beside the others'), the best
+    /// timing kept, and routes the same as an earlier timing's timed once. A timing whose
+    /// waits stretched a sortie past its endurance is tried again with petals shorter by a
+    /// margin. `None` when a stop request cut it short.
     fn petals(
         &self,
         labels: &[u32],
@@ -1488,17 +1575,24 @@ impl Planning<'_> {
                     return Some(best.unwrap_or_else(|| self.at_starts()));
                 }
                 self.absorb_petal_transits(labels, &mut routes, &max_moves, layouts, search)?;
-                self.move_sorties(&mut routes, &max_moves, layouts, search)?;
+                self.move_sorties(&mut routes, &max_moves, (layouts, false), search)?;
                 self.rebuild_sorties(&mut routes, &max_moves, search)?;
-                // The same routes as with an earlier layout: the same timing.
-                if timed_routes.contains(&routes) {
-                    continue;
-                }
-                timed_routes.push(routes.clone());
-                let candidate = self.timed_once(&routes, evaluations, 0)?;
-                complete |= candidate.complete();
-                if best.as_ref().is_none_or(|b| candidate.beats(b)) {
-                    best = Some(candidate);
+                // Both timed: the second pass never lengthens the longest UAV's petals, but
+                // its routes can time longer beside one another.
+                let mut merged = routes.clone();
+                self.move_sorties(&mut merged, &max_moves, (layouts, true), search)?;
+                self.rebuild_sorties(&mut merged, &max_moves, search)?;
+                for routes in [routes, merged] {
+                    // The same routes as with an earlier layout: the same timing.
+                    if timed_routes.contains(&routes) {
+                        continue;
+                    }
+                    let candidate = self.timed_once(&routes, evaluations, 0)?;
+                    timed_routes.push(routes);
+                    complete |= candidate.complete();
+                    if best.as_ref().is_none_or(|b| candidate.beats(b)) {
+                        best = Some(candidate);
+                    }
                 }
             }
             if complete {
@@ -1919,6 +2013,11 @@ pub(super) fn kick_chunk<'n>(
     chunk
 }
 
+/// The sorties in a route of petals.
+fn sortie_count(route: &[u32]) -> usize {
+    route.iter().filter(|&&cell| cell == LAND).count()
+}
+
 /// A plan's route costs as the local search ranks them: the makespan, then the sum.
 fn cost_key(costs: &[u64]) -> (u64, u64) {
     (costs.iter().copied().max().unwrap_or(0), costs.iter().sum())
@@ -2266,8 +2365,13 @@ mod tests {
             let after: Vec<u64> = (0..4).map(|u| cost(u, &routes[u])).collect();
             assert!((0..4).all(|u| after[u] <= before[u]), "{what}");
             absorbed += usize::from(after != before);
-            plan.move_sorties(&mut routes, &max_moves, Layouts::Farthest(4), search)
-                .unwrap();
+            plan.move_sorties(
+                &mut routes,
+                &max_moves,
+                (Layouts::Farthest(4), false),
+                search,
+            )
+            .unwrap();
             assert_petals_cover(&plan, &routes, &max_moves, &what);
             let longest = (0..4).map(|u| cost(u, &routes[u])).max().unwrap();
             assert!(longest <= after.iter().copied().max().unwrap(), "{what}");
@@ -2277,12 +2381,14 @@ mod tests {
     }
 
     #[test]
-    fn groups_of_sorties_flown_anew_cover_the_same_cells_and_shorten_some_uavs() {
+    fn groups_of_sorties_flown_anew_and_merged_moves_cover_the_same_cells_and_shorten_some() {
         // Random fields, four UAVs spread over the border, territories by the nearest
         // start, an endurance that just reaches the farthest cell: the rebuilds keep every
-        // cell covered by sorties that fit, lengthen no UAV's petals and shorten some.
+        // cell covered by sorties that fit, lengthen no UAV's petals and shorten some; then
+        // the sortie moves that fly their new sorties anew with the old ones keep every
+        // cell covered, never lengthen the longest UAV and shorten it on some field.
         let search = &mut SearchBuffers::default();
-        let mut shortened = 0;
+        let (mut shortened, mut merged) = (0, 0);
         for seed in 0..4 {
             let grid = random_field(32, 32, 0.2, seed);
             let table = MoveTable::new(&grid);
@@ -2329,8 +2435,21 @@ mod tests {
                 "{what}: {before:?} {after:?}"
             );
             shortened += (0..4).filter(|&u| after[u] < before[u]).count();
+            // Sorties moved with each move's new sorties flown anew with the old ones.
+            let longest = after.iter().copied().max().unwrap();
+            plan.move_sorties(
+                &mut routes,
+                &max_moves,
+                (Layouts::Farthest(4), true),
+                search,
+            )
+            .unwrap();
+            assert_petals_cover(&plan, &routes, &max_moves, &what);
+            let moved = routes.iter().map(|route| cost(route)).max().unwrap();
+            assert!(moved <= longest, "{what}: {longest} -> {moved}");
+            merged += usize::from(moved < longest);
         }
-        assert!(shortened > 0);
+        assert!(shortened > 0 && merged > 0, "{shortened} {merged}");
     }
 
     #[test]
