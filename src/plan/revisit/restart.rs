@@ -2146,6 +2146,44 @@ mod tests {
         (table, starts)
     }
 
+    /// A random `size` x `size` field with four UAVs spread over its border.
+    fn four_on_the_border(size: usize, seed: u64) -> (MoveTable, Vec<u32>) {
+        let grid = random_field(size, size, 0.2, seed);
+        let table = MoveTable::new(&grid);
+        let starts = spread_starts(&grid, 4)
+            .iter()
+            .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
+            .collect();
+        (table, starts)
+    }
+
+    /// Each cell's UAV: the one whose start is fewest moves away.
+    fn nearest_labels(plan: &Planning<'_>) -> Vec<u32> {
+        (0..plan.table.n_free())
+            .map(|cell| {
+                (0..plan.starts.len() as u32)
+                    .min_by_key(|&u| plan.distances[u as usize][cell])
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    /// Each UAV's territory flown as petals in every layout, farthest first in four ways.
+    fn final_petals(
+        plan: &Planning<'_>,
+        labels: &[u32],
+        max_moves: &[u64],
+        search: &mut SearchBuffers,
+    ) -> Vec<Vec<u32>> {
+        (0..plan.starts.len())
+            .map(|uav| {
+                let cells = territory(labels, uav);
+                plan.petal_route(uav, &cells, max_moves[uav], Layouts::Farthest(4), search)
+                    .unwrap()
+            })
+            .collect()
+    }
+
     fn planning<'m>(table: MoveTable, starts: &[u32], options: &'m PlanOptions) -> Planning<'m> {
         Planning {
             distances: starts.iter().map(|&s| distances(&table, &[s])).collect(),
@@ -2312,12 +2350,7 @@ mod tests {
         let search = &mut SearchBuffers::default();
         let (mut absorbed, mut moved) = (0, 0);
         for seed in 0..6 {
-            let grid = random_field(24, 24, 0.2, seed);
-            let table = MoveTable::new(&grid);
-            let starts: Vec<u32> = spread_starts(&grid, 4)
-                .iter()
-                .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
-                .collect();
+            let (table, starts) = four_on_the_border(24, seed);
             let reach = starts
                 .iter()
                 .map(|&s| distances(&table, &[s]))
@@ -2330,26 +2363,9 @@ mod tests {
                 .unwrap();
             let plan = planning(table, &starts, &options);
             let max_moves = vec![u64::from(endurance); 4];
-            let labels: Vec<u32> = (0..plan.table.n_free())
-                .map(|cell| {
-                    (0..4u32)
-                        .min_by_key(|&u| plan.distances[u as usize][cell])
-                        .unwrap()
-                })
-                .collect();
+            let labels = nearest_labels(&plan);
             let what = format!("seed {seed}");
-            let mut routes: Vec<Vec<u32>> = (0..4)
-                .map(|uav| {
-                    plan.petal_route(
-                        uav,
-                        &territory(&labels, uav),
-                        max_moves[uav],
-                        Layouts::Farthest(4),
-                        search,
-                    )
-                    .unwrap()
-                })
-                .collect();
+            let mut routes = final_petals(&plan, &labels, &max_moves, search);
             assert_petals_cover(&plan, &routes, &max_moves, &what);
             let cost = |_: usize, route: &[u32]| petal_cost(route, 1, 0);
             let before: Vec<u64> = (0..4).map(|u| cost(u, &routes[u])).collect();
@@ -2390,12 +2406,7 @@ mod tests {
         let search = &mut SearchBuffers::default();
         let (mut shortened, mut merged) = (0, 0);
         for seed in 0..4 {
-            let grid = random_field(32, 32, 0.2, seed);
-            let table = MoveTable::new(&grid);
-            let starts: Vec<u32> = spread_starts(&grid, 4)
-                .iter()
-                .map(|&c| table.dense_of(grid.index(c)).unwrap() as u32)
-                .collect();
+            let (table, starts) = four_on_the_border(32, seed);
             let nearest: Vec<u32> = distances(&table, &starts);
             let endurance = 2 * nearest
                 .iter()
@@ -2409,21 +2420,9 @@ mod tests {
                 .unwrap();
             let plan = planning(table, &starts, &options);
             let max_moves = vec![u64::from(endurance); 4];
-            let labels: Vec<u32> = (0..plan.table.n_free())
-                .map(|cell| {
-                    (0..4u32)
-                        .min_by_key(|&u| plan.distances[u as usize][cell])
-                        .unwrap()
-                })
-                .collect();
+            let labels = nearest_labels(&plan);
             let what = format!("seed {seed}");
-            let mut routes: Vec<Vec<u32>> = (0..4)
-                .map(|uav| {
-                    let cells = territory(&labels, uav);
-                    plan.petal_route(uav, &cells, max_moves[uav], Layouts::Farthest(4), search)
-                        .unwrap()
-                })
-                .collect();
+            let mut routes = final_petals(&plan, &labels, &max_moves, search);
             let cost = |route: &[u32]| petal_cost(route, 1, 0);
             let before: Vec<u64> = routes.iter().map(|route| cost(route)).collect();
             plan.rebuild_sorties(&mut routes, &max_moves, search)
