@@ -17,7 +17,7 @@ use super::deconflict::{Flight, LAND, PATIENCE, SortieFlight, Yielding, deconfli
 use super::route::{first_visits, greedy_route, improve_route, polish_route, two_opt};
 use super::sortie::{
     Battery, Wedges, by_rank, deep_petals, fan_ranks, petal_cost, petal_route, sortie_cost,
-    tree_ranks,
+    sorties, tree_ranks,
 };
 use super::split::split_tour;
 use super::territory::{AssignOrder, Sectors, StraightLines, grow, power};
@@ -1217,7 +1217,7 @@ impl Planning<'_> {
             let mut stamp = vec![usize::MAX; n_free];
             let mut id = 0;
             for route in routes.iter() {
-                for sortie in route.split(|&cell| cell == LAND) {
+                for sortie in sorties(route) {
                     id += 1;
                     for &cell in sortie {
                         if stamp[cell as usize] != id {
@@ -1230,17 +1230,14 @@ impl Planning<'_> {
             for &start in &self.starts {
                 flown[start as usize] = u32::MAX;
             }
-            let sorties: Vec<&[u32]> = routes[worst]
-                .split(|&cell| cell == LAND)
-                .filter(|sortie| !sortie.is_empty())
-                .collect();
+            let flights: Vec<&[u32]> = sorties(&routes[worst]).collect();
             let mut best: Option<SortieMove> = None;
             let mut consider = |candidate: SortieMove| {
                 if best.as_ref().is_none_or(|b| candidate.key() < b.key()) {
                     best = Some(candidate);
                 }
             };
-            for (j, sortie) in sorties.iter().enumerate() {
+            for (j, sortie) in flights.iter().enumerate() {
                 let mut alone: Vec<u32> = sortie
                     .iter()
                     .copied()
@@ -1249,7 +1246,7 @@ impl Planning<'_> {
                 alone.sort_unstable();
                 alone.dedup();
                 // Its other sorties, each followed by its landing.
-                let without: Vec<u32> = sorties
+                let without: Vec<u32> = flights
                     .iter()
                     .enumerate()
                     .filter(|&(i, _)| i != j)
@@ -1296,8 +1293,8 @@ impl Planning<'_> {
                     // take them in fewer: the longer of the two first, the other where it is
                     // then the longer.
                     let mut sides = [
-                        (uav, grown, sortie_count(&routes[uav]), false),
-                        (worst, shrunk, sortie_count(&without), kept.is_empty()),
+                        (uav, grown, sorties(&routes[uav]).count(), false),
+                        (worst, shrunk, sorties(&without).count(), kept.is_empty()),
                     ];
                     if merge {
                         loop {
@@ -1400,47 +1397,42 @@ impl Planning<'_> {
     ) -> Option<Vec<u32>> {
         let home = self.starts[uav];
         let cost = |route: &[u32]| self.petal_time(uav, route);
-        let mut sorties: Vec<(Vec<u32>, bool)> = route
-            .split(|&cell| cell == LAND)
-            .filter(|sortie| !sortie.is_empty())
+        // Its sorties, each with whether it is fresh.
+        let mut flights: Vec<(Vec<u32>, bool)> = sorties(route)
             .enumerate()
             .map(|(i, sortie)| (sortie.to_vec(), i >= fresh))
             .collect();
-        let mut best = (cost(route), route.to_vec());
+        let mut best = cost(route);
+        let mut improved = false;
         let mut seen = vec![false; self.table.n_free()];
         let mut built = 0usize;
         'rebuilt: while built < budget {
-            let n = sorties.len();
+            let n = flights.len();
             let pairs = (0..n).flat_map(|i| (i + 1..n).map(move |j| vec![i, j]));
             let triples = (0..n)
                 .flat_map(|i| (i + 1..n).flat_map(move |j| (j + 1..n).map(move |l| vec![i, j, l])));
             let groups = pairs
                 .chain(triples)
-                .filter(|group| group.iter().any(|&i| sorties[i].1));
+                .filter(|group| group.iter().any(|&i| flights[i].1));
             for group in groups {
-                let kept: Vec<u32> = sorties
-                    .iter()
-                    .enumerate()
-                    .filter(|(i, _)| !group.contains(i))
-                    .flat_map(|(_, (sortie, _))| sortie.iter().copied().chain([LAND]))
-                    .collect();
-                for &cell in &kept {
-                    if cell != LAND {
-                        seen[cell as usize] = true;
-                    }
+                let (ruined, kept): (Vec<_>, Vec<_>) = (0..n).partition(|i| group.contains(i));
+                for &cell in kept.iter().flat_map(|&i| &flights[i].0) {
+                    seen[cell as usize] = true;
                 }
                 let mut todo = Vec::new();
-                for &cell in group.iter().flat_map(|&i| &sorties[i].0) {
+                for &cell in ruined.iter().flat_map(|&i| &flights[i].0) {
                     if cell != home && !others[cell as usize] && !seen[cell as usize] {
                         seen[cell as usize] = true;
                         todo.push(cell);
                     }
                 }
-                for &cell in kept.iter().chain(&todo) {
-                    if cell != LAND {
-                        seen[cell as usize] = false;
-                    }
+                for &cell in kept.iter().flat_map(|&i| &flights[i].0).chain(&todo) {
+                    seen[cell as usize] = false;
                 }
+                let kept_route: Vec<u32> = kept
+                    .iter()
+                    .flat_map(|&i| flights[i].0.iter().copied().chain([LAND]))
+                    .collect();
                 for ties in 0..ways {
                     let rebuilt = deep_petals(
                         &self.table,
@@ -1455,25 +1447,15 @@ impl Planning<'_> {
                         return None;
                     }
                     let Some(rebuilt) = rebuilt else { break };
-                    built += rebuilt.iter().filter(|&&cell| cell == LAND).count().max(1);
-                    let mut route = kept.clone();
+                    built += sorties(&rebuilt).count().max(1);
+                    let mut route = kept_route.clone();
                     route.extend_from_slice(&rebuilt);
                     let epochs = cost(&route);
-                    if epochs < best.0 {
-                        let mut next: Vec<(Vec<u32>, bool)> = sorties
-                            .iter()
-                            .enumerate()
-                            .filter(|(i, _)| !group.contains(i))
-                            .map(|(_, sortie)| sortie.clone())
-                            .collect();
-                        next.extend(
-                            rebuilt
-                                .split(|&cell| cell == LAND)
-                                .filter(|sortie| !sortie.is_empty())
-                                .map(|sortie| (sortie.to_vec(), true)),
-                        );
-                        sorties = next;
-                        best = (epochs, route);
+                    if epochs < best {
+                        best = epochs;
+                        improved = true;
+                        flights = kept.iter().map(|&i| flights[i].clone()).collect();
+                        flights.extend(sorties(&rebuilt).map(|sortie| (sortie.to_vec(), true)));
                         continue 'rebuilt;
                     }
                     if built >= budget {
@@ -1483,7 +1465,15 @@ impl Planning<'_> {
             }
             break;
         }
-        Some(best.1)
+        if !improved {
+            return Some(route.to_vec());
+        }
+        Some(
+            flights
+                .iter()
+                .flat_map(|(sortie, _)| sortie.iter().copied().chain([LAND]))
+                .collect(),
+        )
     }
 
     /// Flies each UAV's petals anew over the cells no other UAV's petals fly over, from
@@ -2011,11 +2001,6 @@ pub(super) fn kick_chunk<'n>(
         next += 1;
     }
     chunk
-}
-
-/// The sorties in a route of petals.
-fn sortie_count(route: &[u32]) -> usize {
-    route.iter().filter(|&&cell| cell == LAND).count()
 }
 
 /// A plan's route costs as the local search ranks them: the makespan, then the sum.

@@ -74,17 +74,25 @@ pub(super) fn sortie_cost(route: &[u32], battery: &Battery<'_>) -> u64 {
 /// Wedges one to this many cells larger than the bisection's that a petal tries.
 const PROBES: usize = 8;
 
+/// The sorties of a route of petals (or of a route cut by [`LAND`]), each its cells from
+/// the first move to its landing, in flight order.
+pub(super) fn sorties(route: &[u32]) -> impl Iterator<Item = &[u32]> {
+    route
+        .split(|&cell| cell == LAND)
+        .filter(|sortie| !sortie.is_empty())
+}
+
 /// The epochs a route of petals takes without conflicts: each sortie of `m` moves lasts
 /// `(m - 1) period + 1` epochs, take-off to landing, and a swap follows all but the last.
 pub(super) fn petal_cost(route: &[u32], period: u32, swap: u32) -> u64 {
     let period = u64::from(period.max(1));
     let mut total = 0u64;
-    let mut sorties = 0u64;
-    for sortie in route.split(|&cell| cell == LAND).filter(|s| !s.is_empty()) {
+    let mut flown = 0u64;
+    for sortie in sorties(route) {
         total += (sortie.len() as u64 - 1) * period + 1;
-        sorties += 1;
+        flown += 1;
     }
-    total + sorties.saturating_sub(1) * u64::from(swap)
+    total + flown.saturating_sub(1) * u64::from(swap)
 }
 
 /// A territory flown as petals: `order` (its dense cells, home excepted, as
@@ -724,10 +732,7 @@ mod tests {
         max_moves: u64,
     ) -> (Vec<&'r [u32]>, Vec<bool>) {
         assert_eq!(route.last(), Some(&LAND));
-        let petals: Vec<&[u32]> = route
-            .split(|&c| c == LAND)
-            .filter(|p| !p.is_empty())
-            .collect();
+        let petals: Vec<&[u32]> = sorties(route).collect();
         let mut seen = vec![false; table.n_free()];
         for petal in &petals {
             assert!(
