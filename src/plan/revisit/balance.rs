@@ -16,8 +16,9 @@
 //! The territory search weighs a territory by the greedy route built over it; this step
 //! weighs routes by the order of their first visits, as they will be flown. It needs the
 //! distance rows (fields of up to 4,096 free cells) and routes of at most
-//! [`BALANCE_NODES`] first visits; its work is capped by [`BALANCE_LOOKUPS`]. It is for
-//! open paths (no flight home): on closed tours it shortened no plan measured. No I/O here.
+//! [`BALANCE_NODES`] first visits; its work is capped by [`BALANCE_LOOKUPS`]. It balances
+//! open paths, and closed tours (`home`: each order ends at its start, every move weighed
+//! with the flight back): `tour` balances its spanning-tree tours so. No I/O here.
 
 use std::cmp::Reverse;
 
@@ -37,11 +38,13 @@ const SEGMENT: usize = 3;
 /// No route holds the cell.
 const NONE: u32 = u32::MAX;
 
-/// The end of every order: a node at no distance from any (an open path ends anywhere).
+/// The end of every open path's order: a node at no distance from any (an open path ends
+/// anywhere). A closed tour's order ends at its start instead, where the UAV flies home.
 const END: u32 = u32::MAX;
 
 /// Balances the routes `routes` (each the path after its UAV's start in `starts`, flown at
-/// `periods`; open paths) by moving first visits
+/// `periods`; open paths, or with `home` closed tours whose cost counts the flight back to
+/// the start, which the routes leave out as the timing adds it) by moving first visits
 /// and exchanging tails between them (see the module's notes). Every cell a route
 /// covers stays covered by some route. Returns the new routes, walking shortest paths
 /// between consecutive first visits, when a move was made (the costliest route then no
@@ -52,6 +55,7 @@ pub(super) fn balance_routes(
     starts: &[u32],
     routes: &[Vec<u32>],
     periods: &[u32],
+    home: bool,
     search: &mut SearchBuffers,
     stop: Stop<'_>,
 ) -> Option<Vec<Vec<u32>>> {
@@ -66,7 +70,7 @@ pub(super) fn balance_routes(
         if order.len() > BALANCE_NODES {
             return None;
         }
-        order.push(END);
+        order.push(if home { start } else { END });
         orders.push(order);
     }
     let mut holders = vec![0u32; n_free];
@@ -84,6 +88,10 @@ pub(super) fn balance_routes(
             .map_or(i64::from(u32::MAX), |&m| i64::from(row_moves(m)))
     };
     let leg = |a: u32, b: u32| -> i64 { if b == END { 0 } else { at_row(row(a), b) } };
+    // From `cell` to the end of `uav`'s order: home for a closed tour, nothing for a path.
+    let back = |cell: u32, uav: usize| {
+        if home { leg(cell, starts[uav]) } else { 0 }
+    };
     let period = |uav: usize| i64::from(periods[uav]);
     let cost = |uav: usize, order: &[u32]| -> i64 {
         order.windows(2).map(|w| leg(w[0], w[1])).sum::<i64>() * period(uav)
@@ -204,24 +212,24 @@ pub(super) fn balance_routes(
                             continue;
                         }
                         let (grown_from, flip_from) = if q == their_last {
-                            (own_at[p], false)
+                            (own_at[p] + back(own[p], from), false)
                         } else {
                             let (first, end) = (theirs[q + 1], theirs[their_last]);
                             let inside = their_at[their_last] - their_at[q + 1];
-                            let forward = at_row(head_row, first);
-                            let backward = at_row(head_row, end);
+                            let forward = at_row(head_row, first) + back(end, from);
+                            let backward = at_row(head_row, end) + back(first, from);
                             (
                                 own_at[p] + inside + forward.min(backward),
                                 backward < forward,
                             )
                         };
                         let (grown_to, flip_to) = if p == own_last {
-                            (their_at[q], false)
+                            (their_at[q] + back(theirs[q], to), false)
                         } else {
                             let (first, end) = (own[p + 1], own[own_last]);
                             let tail_row = row(theirs[q]);
-                            let forward = at_row(tail_row, first);
-                            let backward = at_row(tail_row, end);
+                            let forward = at_row(tail_row, first) + back(end, to);
+                            let backward = at_row(tail_row, end) + back(first, to);
                             (
                                 their_at[q] + own_inside + forward.min(backward),
                                 backward < forward,
@@ -395,9 +403,9 @@ mod tests {
     use crate::plan::model::graph::{UNREACHABLE, distances};
     use crate::plan::revisit::route::greedy_route;
 
-    /// Each UAV's moves; panics unless every route is a walk of neighbours from its start
-    /// and the routes together cover the field.
-    fn flown(table: &MoveTable, starts: &[u32], routes: &[Vec<u32>]) -> Vec<u32> {
+    /// Each UAV's moves (with `home`, the flight back to its start too); panics unless every
+    /// route is a walk of neighbours from its start and the routes together cover the field.
+    fn flown(table: &MoveTable, starts: &[u32], routes: &[Vec<u32>], home: bool) -> Vec<u32> {
         let mut seen = vec![false; table.n_free()];
         let lengths = starts
             .iter()
@@ -410,7 +418,12 @@ mod tests {
                     seen[cell as usize] = true;
                     here = cell;
                 }
-                route.len() as u32
+                let back = if home {
+                    distances(table, &[start])[here as usize]
+                } else {
+                    0
+                };
+                route.len() as u32 + back
             })
             .collect();
         assert!(seen.iter().all(|&s| s), "a cell is left out");
@@ -450,17 +463,21 @@ mod tests {
             &starts,
             &routes,
             &[1, 1],
+            false,
             &mut search,
             Stop::never(),
         )
         .expect("one route flies the whole corridor");
         // 4 moves each way (cells 1-4 and 4-7, or a split like it).
-        let lengths = flown(&table, &starts, &balanced);
+        let lengths = flown(&table, &starts, &balanced, false);
         assert_eq!(lengths.iter().copied().max(), Some(4), "{balanced:?}");
     }
 
-    #[test]
-    fn balanced_routes_cover_the_field_and_the_longest_never_grows() {
+    /// On 16 random 20 x 20 fields with 3 to 8 UAVs at two speeds, routes over the cells
+    /// nearest each start balanced as open paths or, with `home`, as closed tours: panics
+    /// unless every plan still covers the field and its longest route (with `home`, flight
+    /// back included) is no longer. The number of plans whose longest route got shorter.
+    fn balanced_on_random_fields(home: bool) -> usize {
         let mut search = SearchBuffers::default();
         let mut shorter = 0;
         for seed in 0..16u64 {
@@ -481,22 +498,57 @@ mod tests {
                     .max()
                     .unwrap()
             };
-            let before = cost(flown(&table, &starts, &routes));
+            let before = cost(flown(&table, &starts, &routes, home));
             let Some(balanced) = balance_routes(
                 &table,
                 &starts,
                 &routes,
                 &periods,
+                home,
                 &mut search,
                 Stop::never(),
             ) else {
                 continue;
             };
-            let after = cost(flown(&table, &starts, &balanced));
+            let after = cost(flown(&table, &starts, &balanced, home));
             assert!(after <= before, "field {seed}: {before} -> {after}");
             shorter += usize::from(after < before);
         }
-        // All 16 get shorter from routes over the cells nearest each start.
+        shorter
+    }
+
+    #[test]
+    fn balanced_routes_cover_the_field_and_the_longest_never_grows() {
+        // Most get shorter from routes over the cells nearest each start.
+        let shorter = balanced_on_random_fields(false);
         assert!(shorter >= 12, "only {shorter} of 16 plans got shorter");
+    }
+
+    #[test]
+    fn balanced_tours_cover_the_field_and_the_longest_with_its_flight_home_never_grows() {
+        let shorter = balanced_on_random_fields(true);
+        assert!(shorter >= 12, "only {shorter} of 16 plans got shorter");
+    }
+
+    #[test]
+    fn a_corridor_toured_from_one_end_is_shared_with_the_other() {
+        let table = MoveTable::new(&Grid::parse(".........\n").unwrap());
+        let starts = [0, 8];
+        let routes = vec![(1..9).collect::<Vec<u32>>(), Vec::new()];
+        let mut search = SearchBuffers::default();
+        let balanced = balance_routes(
+            &table,
+            &starts,
+            &routes,
+            &[1, 1],
+            true,
+            &mut search,
+            Stop::never(),
+        )
+        .expect("one tour flies the whole corridor and back");
+        // From 16 moves there and back to at most 8: four cells out and back from one end,
+        // the other three from the other.
+        let lengths = flown(&table, &starts, &balanced, true);
+        assert_eq!(lengths.iter().copied().max(), Some(8), "{balanced:?}");
     }
 }

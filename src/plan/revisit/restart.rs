@@ -870,14 +870,16 @@ impl Planning<'_> {
         }
         let mut candidate = self.timed(&final_routes, evaluations)?;
         // The routes balanced against one another as they will be flown (`balance`); open
-        // paths only: with return to start, where the closed tours compete, it shortened
-        // none of 18 plans on 32 x 32 fields and took time.
+        // paths only: with return to start `tour` balances its closed tours, and these open
+        // routes flown home, balanced as closed tours too, shortened none of 18 plans on
+        // 32 x 32 fields and took time.
         let balanced = if local_search && !self.options.ends_home() {
             balance_routes(
                 &self.table,
                 &self.starts,
                 &final_routes,
                 &self.periods,
+                false,
                 search,
                 self.stop,
             )

@@ -16,8 +16,10 @@
 //! Territories for such tours are grown over nodes, the blocks and the cells in no block,
 //! rather than over cells, so that a territory of whole blocks costs exactly its cells;
 //! they are rebalanced on tour lengths over rounds and improved by a boundary local search
-//! that moves nodes, as `restart` does with cells. `Planning::closed_tours` builds that
-//! plan; `restart` keeps it where it beats the plan of the open routes.
+//! that moves nodes, as `restart` does with cells. The tours of the best territories are
+//! then balanced against one another on their first visits, flight home included
+//! (`balance::balance_routes` with `home`). `Planning::closed_tours` builds that plan;
+//! `restart` keeps it where it beats the plan of the open routes.
 //! Every loop checks the caller's stop request (before each tour and each round); a tour is
 //! linear in its territory, with short bounded searches. No I/O here.
 
@@ -28,6 +30,7 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::balance::balance_routes;
 use super::restart::{Candidate, FailedMoves, Optima, Partition, Planning, kick_chunk};
 use super::route::{first_visits, improve_route};
 use super::split::split_tour;
@@ -815,8 +818,10 @@ impl Planning<'_> {
     /// grown from the starts' nodes, rebalanced on tour lengths over rounds, improved by the
     /// boundary local search within `budget` tour evaluations when `local_search` (kicked
     /// out of its local optima as `restart`'s is) and the longest tours polished
-    /// (`Planning::polish_longest`, from the stream `(seed, restart | 2^35)`), then timed. It
-    /// draws from the ChaCha8 stream `(seed, restart | 2^33)`; restart 0 grows without
+    /// (`Planning::polish_longest`, from the stream `(seed, restart | 2^35)`), then timed;
+    /// with `local_search` the tours are also balanced against one another (`balance_routes`
+    /// with the flight home), polished again (from `(seed, restart | 2^37)`) and timed, the
+    /// better timing kept. It draws from the ChaCha8 stream `(seed, restart | 2^33)`; restart 0 grows without
     /// randomness. `None` when a stop request cut it short.
     pub(super) fn closed_tours(
         &self,
@@ -1014,6 +1019,29 @@ impl Planning<'_> {
             self.polish_longest(&mut routes, seed, u64::from(restart) | 1 << 35, &mut search);
         }
         let mut candidate = self.timed(&routes, evaluations)?;
+        // The tours balanced against one another as they will be flown, home included.
+        if local_search
+            && let Some(mut balanced) = balance_routes(
+                &self.table,
+                &self.starts,
+                &routes,
+                &self.periods,
+                true,
+                &mut search,
+                self.stop,
+            )
+        {
+            self.polish_longest(
+                &mut balanced,
+                seed,
+                u64::from(restart) | 1 << 37,
+                &mut search,
+            );
+            let other = self.timed(&balanced, evaluations)?;
+            if other.beats(&candidate) {
+                candidate = other;
+            }
+        }
         if let Some(stretches) = cut {
             let flown = self.timed(&stretches, evaluations)?;
             if flown.beats(&candidate) {
