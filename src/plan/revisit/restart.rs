@@ -135,6 +135,10 @@ const TAIL_WORK: u64 = 1 << 20;
 /// Rounds of the territory rebalancing.
 const BALANCE_ROUNDS: usize = 40;
 
+/// The most rounds of `balance_routes` and the polish after it on one set of routes
+/// (`Planning::balanced_rounds`): a polish can open moves the balance could not make.
+const ROUTE_BALANCE_ROUNDS: u64 = 8;
+
 /// The most cells one kick of the local search moves.
 const KICK_CELLS: usize = 4;
 
@@ -647,8 +651,8 @@ impl Planning<'_> {
     /// is kept; drawing from the ChaCha8 stream `(seed, restart | 2^32)`), the routes
     /// shortened, with `local_search` the longest ones polished (`polish_longest`, from the
     /// stream `(seed, restart | 2^34)`), and timed; short routes balanced against one
-    /// another (`balance_routes`, open paths only), polished again (from `(seed, restart |
-    /// 2^36)`) and timed, the better timing kept; and with battery limits the territories
+    /// another, polished again and timed, in rounds (`balanced_rounds`, open paths only, from
+    /// the streams `(seed, restart | 2^36 | round << 40)`), the best timing kept; and with battery limits the territories
     /// flown as petals where that is better (the cells other petals fly over handed to
     /// their flier, `absorb_petal_transits`, sorties moved off the longest UAV,
     /// `move_sorties`, and groups of sorties flown anew, `rebuild_sorties`). `None` when a
@@ -871,31 +875,16 @@ impl Planning<'_> {
         let mut candidate = self.timed(&final_routes, evaluations)?;
         // The routes balanced against one another as they will be flown (`balance`); open
         // paths only: with return to start `tour` balances its closed tours, and these open
-        // routes flown home, balanced as closed tours too, shortened none of 18 plans on
-        // 32 x 32 fields and took time.
-        let balanced = if local_search && !self.options.ends_home() {
-            balance_routes(
-                &self.table,
-                &self.starts,
-                &final_routes,
-                &self.periods,
-                false,
-                search,
-                self.stop,
-            )
-        } else {
-            None
-        };
-        if self.stop.requested() {
-            return None;
-        }
-        if let Some(mut balanced) = balanced {
-            // Polished again from a stream of their own: the longest may have changed.
-            self.polish_longest(&mut balanced, seed, u64::from(restart) | 1 << 36, search);
-            let other = self.timed(&balanced, evaluations)?;
-            if other.beats(&candidate) {
+        // routes flown home, balanced as closed tours too (one round), shortened none of 18
+        // plans on 32 x 32 fields and took time.
+        if local_search && !self.options.ends_home() {
+            let stream = u64::from(restart) | 1 << 36;
+            let balanced = (final_routes.as_slice(), false);
+            if let Some((other, routes)) =
+                self.balanced_rounds(balanced, &candidate, (seed, stream), evaluations, search)?
+            {
                 candidate = other;
-                final_routes = balanced;
+                final_routes = routes;
             }
         }
         let mut timed_routes = &final_routes;
@@ -1888,6 +1877,55 @@ impl Planning<'_> {
             routes,
             costs,
         })
+    }
+
+    /// Routes balanced against one another as they will be flown (`balance_routes`; with
+    /// `home` as closed tours, the flight home counted), the longest then polished again
+    /// (`polish_longest`, from the ChaCha8 stream `(seed, stream | round << 40)` in round
+    /// `round`) and timed; again from those routes, for up to `ROUTE_BALANCE_ROUNDS`
+    /// rounds, while a round shortens the longest route flown alone and the balance finds a
+    /// move. The best timing that beats `candidate`, with its routes, or none; `None` when a
+    /// stop request cut it short.
+    pub(super) fn balanced_rounds(
+        &self,
+        (routes, home): (&[Vec<u32>], bool),
+        candidate: &Candidate,
+        (seed, stream): (u64, u64),
+        evaluations: u64,
+        search: &mut SearchBuffers,
+    ) -> Option<Option<(Candidate, Vec<Vec<u32>>)>> {
+        let mut best: Option<(Candidate, Vec<Vec<u32>>)> = None;
+        let mut alone = self.unhindered_epochs(routes);
+        let mut from = routes.to_vec();
+        for round in 0..ROUTE_BALANCE_ROUNDS {
+            let balanced = balance_routes(
+                &self.table,
+                &self.starts,
+                &from,
+                &self.periods,
+                home,
+                search,
+                self.stop,
+            );
+            if self.stop.requested() {
+                return None;
+            }
+            let Some(mut balanced) = balanced else {
+                break;
+            };
+            self.polish_longest(&mut balanced, seed, stream | round << 40, search);
+            let timed = self.timed(&balanced, evaluations)?;
+            if timed.beats(best.as_ref().map_or(candidate, |(b, _)| b)) {
+                best = Some((timed, balanced.clone()));
+            }
+            let now = self.unhindered_epochs(&balanced);
+            if now >= alone {
+                break;
+            }
+            alone = now;
+            from = balanced;
+        }
+        Some(best)
     }
 
     /// Polishes the longest routes (`polish_route`), longest first, while one is at least as

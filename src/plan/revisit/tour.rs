@@ -30,7 +30,6 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::balance::balance_routes;
 use super::restart::{Candidate, FailedMoves, Optima, Partition, Planning, kick_chunk};
 use super::route::{first_visits, improve_route};
 use super::split::split_tour;
@@ -819,9 +818,9 @@ impl Planning<'_> {
     /// boundary local search within `budget` tour evaluations when `local_search` (kicked
     /// out of its local optima as `restart`'s is) and the longest tours polished
     /// (`Planning::polish_longest`, from the stream `(seed, restart | 2^35)`), then timed;
-    /// with `local_search` the tours are also balanced against one another (`balance_routes`
-    /// with the flight home), polished again (from `(seed, restart | 2^37)`) and timed, the
-    /// better timing kept. It draws from the ChaCha8 stream `(seed, restart | 2^33)`; restart 0 grows without
+    /// with `local_search` the tours are also balanced against one another, polished again
+    /// and timed, in rounds (`Planning::balanced_rounds` with the flight home, from the
+    /// streams `(seed, restart | 2^37 | round << 40)`), the best timing kept. It draws from the ChaCha8 stream `(seed, restart | 2^33)`; restart 0 grows without
     /// randomness. `None` when a stop request cut it short.
     pub(super) fn closed_tours(
         &self,
@@ -1020,25 +1019,16 @@ impl Planning<'_> {
         }
         let mut candidate = self.timed(&routes, evaluations)?;
         // The tours balanced against one another as they will be flown, home included.
-        if local_search
-            && let Some(mut balanced) = balance_routes(
-                &self.table,
-                &self.starts,
-                &routes,
-                &self.periods,
-                true,
+        if local_search {
+            let stream = u64::from(restart) | 1 << 37;
+            let balanced = (routes.as_slice(), true);
+            if let Some((other, _)) = self.balanced_rounds(
+                balanced,
+                &candidate,
+                (seed, stream),
+                evaluations,
                 &mut search,
-                self.stop,
-            )
-        {
-            self.polish_longest(
-                &mut balanced,
-                seed,
-                u64::from(restart) | 1 << 37,
-                &mut search,
-            );
-            let other = self.timed(&balanced, evaluations)?;
-            if other.beats(&candidate) {
+            )? {
                 candidate = other;
             }
         }
