@@ -1020,6 +1020,19 @@ fn closed_tours_on_an_open_field_meet_the_count_bound() {
 }
 
 #[test]
+fn closed_tours_balanced_as_they_are_flown_meet_the_bound_on_open_fields() {
+    // Before the closed tours were balanced with their flights home, both plans ended 2
+    // epochs above the bound (52 and 100).
+    for (side, n_uavs, bound) in [(24, 12, 50), (28, 8, 98)] {
+        let grid = generate::random_field(side, side, 0.0, 0);
+        let starts = generate::spread_starts(&grid, n_uavs);
+        let plan = closed_plan(grid, &starts, 4, 1000);
+        assert_eq!(plan.bounds.lower, bound, "{side} x {side}, {n_uavs} UAVs");
+        assert_eq!(plan.epochs, bound, "{side} x {side}, {n_uavs} UAVs");
+    }
+}
+
+#[test]
 fn closed_tours_are_the_same_on_any_number_of_threads() {
     let grid = generate::maze_field(24, 24, 2, 0.1, 7);
     let starts = generate::spread_starts(&grid, 6);

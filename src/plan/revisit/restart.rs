@@ -652,8 +652,9 @@ impl Planning<'_> {
     /// shortened, with `local_search` the longest ones polished (`polish_longest`, from the
     /// stream `(seed, restart | 2^34)`), and timed; short routes balanced against one
     /// another, polished again and timed, in rounds (`balanced_rounds`, open paths only, from
-    /// the streams `(seed, restart | 2^36 | round << 40)`), the best timing kept; and with battery limits the territories
-    /// flown as petals where that is better (the cells other petals fly over handed to
+    /// the streams `(seed, restart | 2^36 | round << 40)`), the best timing kept; and with
+    /// battery limits the territories flown as petals where that is better (the cells other
+    /// petals fly over handed to
     /// their flier, `absorb_petal_transits`, sorties moved off the longest UAV,
     /// `move_sorties`, and groups of sorties flown anew, `rebuild_sorties`). `None` when a
     /// stop request cut it short.

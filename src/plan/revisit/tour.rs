@@ -17,8 +17,8 @@
 //! rather than over cells, so that a territory of whole blocks costs exactly its cells;
 //! they are rebalanced on tour lengths over rounds and improved by a boundary local search
 //! that moves nodes, as `restart` does with cells. The tours of the best territories are
-//! then balanced against one another on their first visits, flight home included
-//! (`balance::balance_routes` with `home`). `Planning::closed_tours` builds that plan;
+//! then balanced against one another on their first visits, flight home included, in
+//! rounds (`Planning::balanced_rounds`). `Planning::closed_tours` builds that plan;
 //! `restart` keeps it where it beats the plan of the open routes.
 //! Every loop checks the caller's stop request (before each tour and each round); a tour is
 //! linear in its territory, with short bounded searches. No I/O here.
@@ -820,8 +820,9 @@ impl Planning<'_> {
     /// (`Planning::polish_longest`, from the stream `(seed, restart | 2^35)`), then timed;
     /// with `local_search` the tours are also balanced against one another, polished again
     /// and timed, in rounds (`Planning::balanced_rounds` with the flight home, from the
-    /// streams `(seed, restart | 2^37 | round << 40)`), the best timing kept. It draws from the ChaCha8 stream `(seed, restart | 2^33)`; restart 0 grows without
-    /// randomness. `None` when a stop request cut it short.
+    /// streams `(seed, restart | 2^37 | round << 40)`), the best timing kept. It draws from
+    /// the ChaCha8 stream `(seed, restart | 2^33)`; restart 0 grows without randomness.
+    /// `None` when a stop request cut it short.
     pub(super) fn closed_tours(
         &self,
         restart: u32,
