@@ -452,8 +452,9 @@ mod tests {
             .collect()
     }
 
-    #[test]
-    fn a_corridor_flown_from_one_end_is_shared_with_the_other() {
+    /// The longest route, with `home` its flight back included, once a 1 x 9 corridor flown
+    /// (or toured) from one end by one UAV is balanced with a second UAV at the other end.
+    fn corridor_balanced(home: bool) -> Option<u32> {
         let table = MoveTable::new(&Grid::parse(".........\n").unwrap());
         let starts = [0, 8];
         let routes = vec![(1..9).collect::<Vec<u32>>(), Vec::new()];
@@ -463,14 +464,18 @@ mod tests {
             &starts,
             &routes,
             &[1, 1],
-            false,
+            home,
             &mut search,
             Stop::never(),
         )
-        .expect("one route flies the whole corridor");
+        .expect("one UAV flies the whole corridor");
+        flown(&table, &starts, &balanced, home).into_iter().max()
+    }
+
+    #[test]
+    fn a_corridor_flown_from_one_end_is_shared_with_the_other() {
         // 4 moves each way (cells 1-4 and 4-7, or a split like it).
-        let lengths = flown(&table, &starts, &balanced, false);
-        assert_eq!(lengths.iter().copied().max(), Some(4), "{balanced:?}");
+        assert_eq!(corridor_balanced(false), Some(4));
     }
 
     /// On 16 random 20 x 20 fields with 3 to 8 UAVs at two speeds, routes over the cells
@@ -532,23 +537,8 @@ mod tests {
 
     #[test]
     fn a_corridor_toured_from_one_end_is_shared_with_the_other() {
-        let table = MoveTable::new(&Grid::parse(".........\n").unwrap());
-        let starts = [0, 8];
-        let routes = vec![(1..9).collect::<Vec<u32>>(), Vec::new()];
-        let mut search = SearchBuffers::default();
-        let balanced = balance_routes(
-            &table,
-            &starts,
-            &routes,
-            &[1, 1],
-            true,
-            &mut search,
-            Stop::never(),
-        )
-        .expect("one tour flies the whole corridor and back");
         // From 16 moves there and back to at most 8: four cells out and back from one end,
         // the other three from the other.
-        let lengths = flown(&table, &starts, &balanced, true);
-        assert_eq!(lengths.iter().copied().max(), Some(8), "{balanced:?}");
+        assert_eq!(corridor_balanced(true), Some(8));
     }
 }
