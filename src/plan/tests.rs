@@ -694,7 +694,11 @@ fn same_on_any_threads(mission: &Mission, settings: &Settings, max_threads: usiz
 
 /// Battery-limited sorties on a mission: the endurance `fraction` of the way between the
 /// shortest sortie every UAV can fly (to its farthest cell and back) and twice that.
-fn sortie_settings(mission: &Mission, planner: Planner, extra: u32, swap: u32) -> Settings {
+fn sortie_settings(
+    mission: &Mission,
+    planner: Planner,
+    (extra, swap, home): (u32, u32, bool),
+) -> Settings {
     let grid = mission.grid();
     let table = MoveTable::new(grid);
     let farthest = mission
@@ -711,7 +715,8 @@ fn sortie_settings(mission: &Mission, planner: Planner, extra: u32, swap: u32) -
         .max()
         .unwrap_or(1);
     let endurance = (2 * farthest).max(2) + extra;
-    let options = PlanOptions::default()
+    let options = PlanOptions::new(home, Vec::new())
+        .unwrap()
         .with_sorties(vec![endurance], swap)
         .unwrap();
     Settings::new(
@@ -741,14 +746,17 @@ fn sortie_plans_on_random_fields_pass_the_checker() {
         };
         let mission = Mission::new(grid, n_uavs, &starts).unwrap();
         for planner in [Planner::Revisit, Planner::Greedy] {
-            for (extra, swap) in [(0, 0), (6, 3), (30, 10)] {
-                let settings = sortie_settings(&mission, planner, extra, swap);
+            // With return to start as well, the closed tours compete with the sorties.
+            for (extra, swap, home) in [(0, 0, false), (6, 3, false), (30, 10, false), (6, 3, true)]
+            {
+                let settings = sortie_settings(&mission, planner, (extra, swap, home));
                 let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
-                check_plan(&mission, &plan)
-                    .unwrap_or_else(|v| panic!("seed {seed}, {planner:?}, +{extra}/{swap}: {v}"));
+                check_plan(&mission, &plan).unwrap_or_else(|v| {
+                    panic!("seed {seed}, {planner:?}, +{extra}/{swap}, home {home}: {v}")
+                });
                 assert!(
                     plan.covered,
-                    "seed {seed}, pad {pad}, {planner:?}, +{extra}/{swap}: {:?}",
+                    "seed {seed}, pad {pad}, {planner:?}, +{extra}/{swap}, home {home}: {:?}",
                     plan.note
                 );
                 assert!(plan.epochs >= plan.bounds.sortie && plan.bounds.sortie > 0);
@@ -770,7 +778,7 @@ fn a_short_battery_needs_several_sorties_and_the_plan_says_so() {
     let grid = generate::random_field(16, 16, 0.1, 2);
     let starts = generate::spread_starts(&grid, 2);
     let mission = Mission::new(grid, 2, &starts).unwrap();
-    let settings = sortie_settings(&mission, Planner::Revisit, 4, 5);
+    let settings = sortie_settings(&mission, Planner::Revisit, (4, 5, false));
     let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
     check_plan(&mission, &plan).unwrap();
     assert!(plan.covered);
@@ -791,7 +799,7 @@ fn a_plus_is_flown_two_arms_a_sortie_as_the_bound_says() {
     // back, twice): two arms a sortie, out and back each, and the swap between. The
     // sortie bound sees that no sortie takes a third arm.
     let mission = Mission::new(generate::plus(5), 1, &[Cell::new(5, 5)]).unwrap();
-    let settings = sortie_settings(&mission, Planner::Revisit, 10, 3);
+    let settings = sortie_settings(&mission, Planner::Revisit, (10, 3, false));
     let plan = solve(&mission, &settings, &AtomicBool::new(false), |_| {});
     check_plan(&mission, &plan).unwrap();
     assert_eq!(plan.bounds.sortie, 2 * 20 + 3);
@@ -804,7 +812,7 @@ fn sortie_plans_are_the_same_on_any_number_of_threads() {
     let grid = generate::random_field(20, 20, 0.1, 4);
     let starts = generate::pad_starts(&grid, 3, generate::top_middle(&grid));
     let mission = Mission::new(grid, 3, &starts).unwrap();
-    let settings = sortie_settings(&mission, Planner::Revisit, 10, 4);
+    let settings = sortie_settings(&mission, Planner::Revisit, (10, 4, false));
     same_on_any_threads(&mission, &settings, 4);
 }
 
