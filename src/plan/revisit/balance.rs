@@ -524,15 +524,16 @@ mod tests {
 
     #[test]
     fn balanced_routes_cover_the_field_and_the_longest_never_grows() {
-        // Most get shorter from routes over the cells nearest each start.
+        // All 16 get shorter from routes over the cells nearest each start.
         let shorter = balanced_on_random_fields(false);
-        assert!(shorter >= 12, "only {shorter} of 16 plans got shorter");
+        assert_eq!(shorter, 16, "only {shorter} of 16 plans got shorter");
     }
 
     #[test]
     fn balanced_tours_cover_the_field_and_the_longest_with_its_flight_home_never_grows() {
+        // All 16 get shorter with their flights home too.
         let shorter = balanced_on_random_fields(true);
-        assert!(shorter >= 12, "only {shorter} of 16 plans got shorter");
+        assert_eq!(shorter, 16, "only {shorter} of 16 plans got shorter");
     }
 
     #[test]

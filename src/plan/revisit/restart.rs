@@ -880,9 +880,9 @@ impl Planning<'_> {
         // plans on 32 x 32 fields and took time.
         if local_search && !self.options.ends_home() {
             let stream = u64::from(restart) | 1 << 36;
-            let balanced = (final_routes.as_slice(), false);
+            let paths = (final_routes.as_slice(), false);
             if let Some((other, routes)) =
-                self.balanced_rounds(balanced, &candidate, (seed, stream), evaluations, search)?
+                self.balanced_rounds(paths, &candidate, (seed, stream), evaluations, search)?
             {
                 candidate = other;
                 final_routes = routes;
@@ -1027,6 +1027,22 @@ impl Planning<'_> {
         })
     }
 
+    /// `cells` flown by UAV `uav` farthest first (`sortie::deep_petals` with ties `ties`),
+    /// each sortie within `max_moves`: `Some(None)` when some cell lies too far, `None` when
+    /// a stop request cut it short.
+    fn farthest_first(
+        &self,
+        uav: usize,
+        cells: &[u32],
+        max_moves: u64,
+        ties: u64,
+        search: &mut SearchBuffers,
+    ) -> Option<Option<Vec<u32>>> {
+        let home = (self.starts[uav], &self.distances[uav][..]);
+        let petals = deep_petals(&self.table, home, cells, max_moves, ties, search, self.stop);
+        (!self.stop.requested()).then_some(petals)
+    }
+
     /// The epochs UAV `uav`'s petal route takes without conflicts (`sortie::petal_cost`).
     fn petal_time(&self, uav: usize, route: &[u32]) -> u64 {
         let swap = self.options.sorties().map_or(0, |limits| limits.swap());
@@ -1097,19 +1113,9 @@ impl Planning<'_> {
             _ => 0,
         };
         for ties in 0..ways {
-            let deep = deep_petals(
-                &self.table,
-                (home, &self.distances[uav]),
-                territory,
-                max_moves,
-                ties,
-                search,
-                self.stop,
-            );
-            if self.stop.requested() {
-                return None;
-            }
-            let Some(deep) = deep else { break };
+            let Some(deep) = self.farthest_first(uav, territory, max_moves, ties, search)? else {
+                break;
+            };
             if best.as_ref().is_none_or(|best| cost(&deep) < cost(best)) {
                 best = Some(deep);
             }
@@ -1185,16 +1191,9 @@ impl Planning<'_> {
         // with the old ones that way.
         let new_petals = |uav: usize, cells: &[u32], search: &mut SearchBuffers| {
             if merge {
-                let home = (self.starts[uav], &self.distances[uav][..]);
-                deep_petals(
-                    &self.table,
-                    home,
-                    cells,
-                    max_moves[uav],
-                    0,
-                    search,
-                    self.stop,
-                )
+                // A stop request is seen by the caller, as after `petal_route`.
+                self.farthest_first(uav, cells, max_moves[uav], 0, search)
+                    .flatten()
             } else {
                 self.petal_route(uav, cells, max_moves[uav], layouts, search)
             }
@@ -1426,19 +1425,10 @@ impl Planning<'_> {
                     .flat_map(|&i| flights[i].0.iter().copied().chain([LAND]))
                     .collect();
                 for ties in 0..ways {
-                    let rebuilt = deep_petals(
-                        &self.table,
-                        (home, &self.distances[uav]),
-                        &todo,
-                        max_moves,
-                        ties,
-                        search,
-                        self.stop,
-                    );
-                    if self.stop.requested() {
-                        return None;
-                    }
-                    let Some(rebuilt) = rebuilt else { break };
+                    let Some(rebuilt) = self.farthest_first(uav, &todo, max_moves, ties, search)?
+                    else {
+                        break;
+                    };
                     built += sorties(&rebuilt).count().max(1);
                     let mut route = kept_route.clone();
                     route.extend_from_slice(&rebuilt);

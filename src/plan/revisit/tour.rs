@@ -1022,14 +1022,10 @@ impl Planning<'_> {
         // The tours balanced against one another as they will be flown, home included.
         if local_search {
             let stream = u64::from(restart) | 1 << 37;
-            let balanced = (routes.as_slice(), true);
-            if let Some((other, _)) = self.balanced_rounds(
-                balanced,
-                &candidate,
-                (seed, stream),
-                evaluations,
-                &mut search,
-            )? {
+            let tours = (routes.as_slice(), true);
+            if let Some((other, _)) =
+                self.balanced_rounds(tours, &candidate, (seed, stream), evaluations, &mut search)?
+            {
                 candidate = other;
             }
         }
