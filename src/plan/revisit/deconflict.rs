@@ -11,7 +11,11 @@
 //! blocked itself, one of the two steps aside (the parked one, or else the higher-numbered
 //! one, or with `Yielding::LessWork` the one with less route left) to the nearest cell off
 //! the other's way, holds there until the other, however slow, can have passed, and comes
-//! back if it still has a route to fly.
+//! back if it still has a route to fly. With `Flight::round_parked`, a UAV blocked by a
+//! parked one first looks for a way round it no more than two moves longer: two UAVs
+//! parked side by side, where one can step aside only onto the other's way home, would
+//! otherwise make way for each other without end (the caller times stalled routes again
+//! with this rule).
 //!
 //! With a separation of `k` epochs, a UAV also waits before a cell that another UAV was in
 //! within the last `k` epochs (it cannot follow closely); such a wait always ends, so it
@@ -44,6 +48,10 @@ use crate::plan::model::{MoveTable, Stop};
 /// Epochs a UAV waits before a blockage is resolved by stepping aside, unless the caller
 /// asks otherwise (`Flight::patience`).
 pub(super) const PATIENCE: u32 = 2;
+
+/// The most moves a way round a parked UAV may add before the parked UAV steps aside
+/// instead (its detour out and back).
+const ROUND_PARKED: usize = 2;
 
 /// How many of the next cells of a UAV's route a yielding UAV keeps clear of.
 const KEEP_CLEAR: usize = 12;
@@ -82,6 +90,9 @@ pub(super) struct Flight<'r> {
     /// Epochs a UAV waits behind a parked or blocked one before one of them steps aside
     /// (at least 1).
     pub(super) patience: u32,
+    /// A UAV blocked by a parked one goes round it where that adds at most `ROUND_PARKED`
+    /// moves, before the parked one would step aside.
+    pub(super) round_parked: bool,
 }
 
 /// Battery limits for the timing, in epochs.
@@ -302,6 +313,22 @@ pub(super) fn deconflict(
             if !blocker_stuck {
                 continue;
             }
+            // With `round_parked`, round a parked blocker when that costs no more than its
+            // stepping aside would (two moves): a parked UAV that steps aside onto the way
+            // home of the UAV it let by is blocked by it in turn, and two UAVs parked side
+            // by side (a corner and its neighbour) can make way for each other without end.
+            if flight.round_parked
+                && uavs[blocker].queue.is_empty()
+                && reroute(
+                    table,
+                    &mut uavs[uav],
+                    &occupant,
+                    Some(ROUND_PARKED),
+                    &mut search,
+                )
+            {
+                continue;
+            }
             // The parked blocker yields; between two blocked UAVs the one `flight.yielding`
             // names. A UAV changing its battery cannot take off to make way.
             let by_work =
@@ -334,7 +361,7 @@ pub(super) fn deconflict(
             {
                 // Nowhere to step aside to (the keeper's way fills the space): the blocked
                 // UAV goes round the blocker instead, if there is a way.
-                reroute(table, &mut uavs[uav], &occupant, &mut search);
+                reroute(table, &mut uavs[uav], &occupant, None, &mut search);
             }
         }
         // A UAV blocked by one that moved later in the epoch follows it into the cell it
@@ -585,8 +612,16 @@ fn step_aside(
 }
 
 /// Replaces the start of a blocked UAV's queue, up to the first cell after its blocked
-/// next one that is empty, by a shortest path through empty cells, when one exists.
-fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32], search: &mut SearchBuffers) {
+/// next one that is empty, by a shortest path through empty cells, when one exists (and,
+/// with `extra`, is at most that many moves longer than the part it replaces). Whether it
+/// did.
+fn reroute(
+    table: &MoveTable,
+    state: &mut Uav,
+    occupant: &[u32],
+    extra: Option<usize>,
+    search: &mut SearchBuffers,
+) -> bool {
     // A landing in the queue (a petal's end) is as far as a way round may go.
     let Some(rejoin) = state
         .queue
@@ -596,20 +631,25 @@ fn reroute(table: &MoveTable, state: &mut Uav, occupant: &[u32], search: &mut Se
         .position(|&cell| occupant[cell as usize] == NOBODY)
         .map(|i| i + 1)
     else {
-        return;
+        return false;
     };
     let target = state.queue[rejoin];
-    if let Some(path) = search.path_to_nearest_among(
+    let Some(path) = search.path_to_nearest_among(
         table,
         state.position,
         |cell| occupant[cell as usize] == NOBODY,
         |cell| cell == target,
         DETOUR_CELLS,
-    ) {
-        let rest: Vec<u32> = state.queue.iter().skip(rejoin + 1).copied().collect();
-        state.queue = path.into_iter().chain(rest).collect();
-        state.waited = 0;
+    ) else {
+        return false;
+    };
+    if extra.is_some_and(|extra| path.len() > rejoin + 1 + extra) {
+        return false;
     }
+    let rest: Vec<u32> = state.queue.iter().skip(rejoin + 1).copied().collect();
+    state.queue = path.into_iter().chain(rest).collect();
+    state.waited = 0;
+    true
 }
 
 #[cfg(test)]
@@ -628,6 +668,7 @@ mod tests {
             sorties: None,
             yielding,
             patience: PATIENCE,
+            round_parked: false,
         };
         deconflict(table, &flight, u32::MAX, Stop::never()).unwrap()
     }
@@ -644,6 +685,44 @@ mod tests {
         assert_eq!(timed.covered_at, Some(2));
         assert_eq!(timed.cells[0].last(), Some(&2));
         assert_eq!(timed.cells[1].last(), Some(&3));
+    }
+
+    #[test]
+    fn a_uav_that_goes_round_a_parked_one_ends_a_trade_of_places_without_end() {
+        // Two homes side by side, the right one a corner:
+        //   . . . .
+        //   . . . .
+        //   . # B A
+        // B (UAV 0) is home from the start. A (UAV 1) flies a loop and comes home by B's
+        // cell. B steps aside by the only way there is, A's home, and the two then make
+        // way for each other on these cells without end. With `round_parked` A goes round
+        // B instead, by the cell above its home, no longer than its way through B.
+        let table = MoveTable::new(&Grid::parse("....\n....\n.#..\n").unwrap());
+        let routes = vec![vec![], vec![7, 3, 2, 6, 9]];
+        let flight = Flight {
+            starts: &[9, 10],
+            routes: &routes,
+            periods: &[1, 1],
+            return_to_start: true,
+            separation: 0,
+            sorties: None,
+            yielding: Yielding::HigherNumbered,
+            patience: PATIENCE,
+            round_parked: false,
+        };
+        // Without the rule they trade places until the timing stalls.
+        let stalled = deconflict(&table, &flight, u32::MAX, Stop::never()).unwrap();
+        assert!(!stalled.finished);
+        let flight = Flight {
+            round_parked: true,
+            ..flight
+        };
+        let timed = deconflict(&table, &flight, u32::MAX, Stop::never()).unwrap();
+        assert!(timed.finished);
+        assert!(timed.cells[0].iter().all(|&cell| cell == 9));
+        assert_eq!(timed.cells[1].last(), Some(&10));
+        // Out along its loop in five moves, then home round B in two, after a wait of one.
+        assert_eq!(timed.cells[1].len(), 1 + 4 + PATIENCE as usize + 2);
     }
 
     #[test]

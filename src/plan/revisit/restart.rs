@@ -1601,10 +1601,12 @@ impl Planning<'_> {
     /// waits on a sortie's way home; `None` when a stop request cut the timing short.
     /// Without battery limits, where the timing is incomplete or longer than the longest
     /// route (and its way home) alone, the routes are timed again with each of
-    /// `OTHER_PATIENCE` as the epochs a blocked UAV waits before one steps aside, and the
-    /// best timing is kept: no timing is worse than the one with the default patience.
+    /// `OTHER_PATIENCE` as the epochs a blocked UAV waits before one steps aside, and where
+    /// every timing stalled, once more with UAVs going round parked ones
+    /// (`Flight::round_parked`); the best timing is kept: no timing is worse than the one
+    /// with the default patience.
     fn timed_once(&self, routes: &[Vec<u32>], evaluations: u64, margin: u32) -> Option<Candidate> {
-        let mut best = self.timed_patiently(routes, evaluations, margin, PATIENCE)?;
+        let mut best = self.timed_patiently(routes, evaluations, margin, (PATIENCE, false))?;
         if self.options.sorties().is_some() {
             return Some(best);
         }
@@ -1613,7 +1615,13 @@ impl Planning<'_> {
             if best.complete() && u64::from(best.epochs) <= unhindered {
                 break;
             }
-            let other = self.timed_patiently(routes, evaluations, margin, patience)?;
+            let other = self.timed_patiently(routes, evaluations, margin, (patience, false))?;
+            if other.beats(&best) {
+                best = other;
+            }
+        }
+        if !best.complete() {
+            let other = self.timed_patiently(routes, evaluations, margin, (PATIENCE, true))?;
             if other.beats(&best) {
                 best = other;
             }
@@ -1740,28 +1748,24 @@ impl Planning<'_> {
             .unwrap_or(0)
     }
 
-    /// `timed_with` at the given patience: where two UAVs blocked each other and the UAV
-    /// with less work left was not the one that stepped aside, the routes are timed again
-    /// with that one stepping aside (`Yielding::LessWork`), and the better timing is kept.
+    /// `timed_with` at the given patience and rule for parked UAVs (`Flight::round_parked`):
+    /// where two UAVs blocked each other and the UAV with less work left was not the one
+    /// that stepped aside, the routes are timed again with that one stepping aside
+    /// (`Yielding::LessWork`), and the better timing is kept.
     fn timed_patiently(
         &self,
         routes: &[Vec<u32>],
         evaluations: u64,
         margin: u32,
-        patience: u32,
+        rules: (u32, bool),
     ) -> Option<Candidate> {
-        let (first, contested) = self.timed_with(
-            routes,
-            evaluations,
-            margin,
-            Yielding::HigherNumbered,
-            patience,
-        )?;
+        let (first, contested) =
+            self.timed_with(routes, evaluations, margin, Yielding::HigherNumbered, rules)?;
         if !contested {
             return Some(first);
         }
         let (second, _) =
-            self.timed_with(routes, evaluations, margin, Yielding::LessWork, patience)?;
+            self.timed_with(routes, evaluations, margin, Yielding::LessWork, rules)?;
         Some(if second.beats(&first) { second } else { first })
     }
 
@@ -1773,7 +1777,7 @@ impl Planning<'_> {
         evaluations: u64,
         margin: u32,
         yielding: Yielding,
-        patience: u32,
+        (patience, round_parked): (u32, bool),
     ) -> Option<(Candidate, bool)> {
         let endurance: Vec<u32> = (0..self.starts.len())
             .map(|uav| self.options.sorties().map_or(0, |l| l.endurance(uav)))
@@ -1794,6 +1798,7 @@ impl Planning<'_> {
                 }),
                 yielding,
                 patience,
+                round_parked,
             },
             self.max_epochs,
             self.stop,
@@ -2261,7 +2266,9 @@ mod tests {
             let (table, starts) = on_a_pad(&random_field(24, 24, 0.2, seed), 12);
             let plan = planning(table, &starts, &options);
             let routes = sector_routes(&plan, &mut SearchBuffers::default());
-            let default = plan.timed_patiently(&routes, 0, 0, PATIENCE).unwrap();
+            let default = plan
+                .timed_patiently(&routes, 0, 0, (PATIENCE, false))
+                .unwrap();
             let best = plan.timed_once(&routes, 0, 0).unwrap();
             assert!(best.complete(), "seed {seed}");
             assert!(best.epochs <= default.epochs, "seed {seed}");
@@ -2271,6 +2278,26 @@ mod tests {
             assert_flies(&plan, &best, &format!("seed {seed}"));
         }
         assert!(shortened > 0);
+    }
+
+    #[test]
+    fn a_timing_that_stalls_is_tried_again_with_uavs_going_round_parked_ones() {
+        // The homes of `deconflict`'s test of the rule: B (UAV 0) parked beside A's corner
+        // home, A (UAV 1) back from a loop by B's cell; with return to start.
+        let options = PlanOptions::new(true, Vec::new()).unwrap();
+        let table = MoveTable::new(&Grid::parse("....\n....\n.#..\n").unwrap());
+        let plan = planning(table, &[9, 10], &options);
+        let routes = vec![vec![], vec![7, 3, 2, 6, 9]];
+        for patience in [PATIENCE].into_iter().chain(OTHER_PATIENCE) {
+            let stalled = plan
+                .timed_patiently(&routes, 0, 0, (patience, false))
+                .unwrap();
+            assert!(!stalled.complete(), "patience {patience}");
+        }
+        let best = plan.timed_once(&routes, 0, 0).unwrap();
+        assert!(best.complete());
+        assert_eq!(best.cells[1].last(), Some(&10));
+        assert_flies(&plan, &best, "corner homes");
     }
 
     /// Collision-free: one UAV per cell each epoch, each step to a neighbour or none.
