@@ -721,7 +721,8 @@ mod tests {
         assert!(timed.finished);
         assert!(timed.cells[0].iter().all(|&cell| cell == 9));
         assert_eq!(timed.cells[1].last(), Some(&10));
-        // Out along its loop in five moves, then home round B in two, after a wait of one.
+        // Out along its loop in four moves, a wait of its patience behind B, then home
+        // round B in two.
         assert_eq!(timed.cells[1].len(), 1 + 4 + PATIENCE as usize + 2);
     }
 

@@ -1602,9 +1602,9 @@ impl Planning<'_> {
     /// Without battery limits, where the timing is incomplete or longer than the longest
     /// route (and its way home) alone, the routes are timed again with each of
     /// `OTHER_PATIENCE` as the epochs a blocked UAV waits before one steps aside, and where
-    /// every timing stalled, once more with UAVs going round parked ones
-    /// (`Flight::round_parked`); the best timing is kept: no timing is worse than the one
-    /// with the default patience.
+    /// the best of these is still incomplete (it stalled, or reached the epoch cap), once
+    /// more with UAVs going round parked ones (`Flight::round_parked`); the best timing is
+    /// kept: no timing is worse than the one with the default patience.
     fn timed_once(&self, routes: &[Vec<u32>], evaluations: u64, margin: u32) -> Option<Candidate> {
         let mut best = self.timed_patiently(routes, evaluations, margin, (PATIENCE, false))?;
         if self.options.sorties().is_some() {
