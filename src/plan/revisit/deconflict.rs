@@ -309,8 +309,9 @@ pub(super) fn deconflict(
                 continue;
             }
             let blocker = blocker as usize;
-            let blocker_stuck = uavs[blocker].queue.is_empty() || uavs[blocker].waited > 0;
-            if !blocker_stuck {
+            // A parked blocker has flown its route and waits where it is.
+            let parked = uavs[blocker].queue.is_empty();
+            if !parked && uavs[blocker].waited == 0 {
                 continue;
             }
             // With `round_parked`, round a parked blocker when that costs no more than its
@@ -318,7 +319,7 @@ pub(super) fn deconflict(
             // home of the UAV it let by is blocked by it in turn, and two UAVs parked side
             // by side (a corner and its neighbour) can make way for each other without end.
             if flight.round_parked
-                && uavs[blocker].queue.is_empty()
+                && parked
                 && reroute(
                     table,
                     &mut uavs[uav],
@@ -333,12 +334,12 @@ pub(super) fn deconflict(
             // names. A UAV changing its battery cannot take off to make way.
             let by_work =
                 (work(&uavs[blocker]), Reverse(blocker)) < (work(&uavs[uav]), Reverse(uav));
-            contested |= by_work != (blocker > uav) && !uavs[blocker].queue.is_empty();
+            contested |= by_work != (blocker > uav) && !parked;
             let blocker_yields = match flight.yielding {
                 Yielding::HigherNumbered => blocker > uav,
                 Yielding::LessWork => by_work,
             };
-            let (yielder, keeper) = if uavs[blocker].queue.is_empty() || blocker_yields {
+            let (yielder, keeper) = if parked || blocker_yields {
                 (blocker, uav)
             } else {
                 (uav, blocker)

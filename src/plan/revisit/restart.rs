@@ -654,10 +654,9 @@ impl Planning<'_> {
     /// another, polished again and timed, in rounds (`balanced_rounds`, open paths only, from
     /// the streams `(seed, restart | 2^36 | round << 40)`), the best timing kept; and with
     /// battery limits the territories flown as petals where that is better (the cells other
-    /// petals fly over handed to
-    /// their flier, `absorb_petal_transits`, sorties moved off the longest UAV,
-    /// `move_sorties`, and groups of sorties flown anew, `rebuild_sorties`). `None` when a
-    /// stop request cut it short.
+    /// petals fly over handed to their flier, `absorb_petal_transits`, sorties moved off the
+    /// longest UAV, `move_sorties`, and groups of sorties flown anew, `rebuild_sorties`).
+    /// `None` when a stop request cut it short.
     fn refine(
         &self,
         partition: Partition,
