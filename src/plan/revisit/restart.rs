@@ -49,7 +49,7 @@ const SWARM_UAVS: u64 = 8;
 /// UAVs the search spent the default budget before it reached a local optimum. The cells of
 /// the routes it builds stay capped at `budget x WORK_PER_EVALUATION`, so that on large
 /// fields (long routes) the search takes no longer than before.
-fn swarm_evaluations(budget: u64, n_uavs: usize) -> u64 {
+pub(super) fn swarm_evaluations(budget: u64, n_uavs: usize) -> u64 {
     let k = n_uavs as u64;
     if k <= SWARM_UAVS {
         budget
@@ -2148,7 +2148,7 @@ fn settled_at(trajectory: &[u32]) -> u32 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::plan::generate::{pad_starts, random_field, spread_starts, top_middle};
     use crate::plan::model::Grid;
@@ -2204,7 +2204,11 @@ mod tests {
             .collect()
     }
 
-    fn planning<'m>(table: MoveTable, starts: &[u32], options: &'m PlanOptions) -> Planning<'m> {
+    pub(in crate::plan::revisit) fn planning<'m>(
+        table: MoveTable,
+        starts: &[u32],
+        options: &'m PlanOptions,
+    ) -> Planning<'m> {
         Planning {
             distances: starts.iter().map(|&s| distances(&table, &[s])).collect(),
             assign_order: OnceLock::new(),

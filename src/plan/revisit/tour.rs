@@ -16,7 +16,10 @@
 //! Territories for such tours are grown over nodes, the blocks and the cells in no block,
 //! rather than over cells, so that a territory of whole blocks costs exactly its cells;
 //! they are rebalanced on tour lengths over rounds and improved by a boundary local search
-//! that moves nodes, as `restart` does with cells. The tours of the best territories are
+//! that moves nodes, as `restart` does with cells (`TourSearch`). Where no neighbour takes a
+//! node, nodes of costlier territories are offered to the cheapest UAVs, which fly to them
+//! over others' cells: in a maze, a UAV whose neighbour's cells near it are the neighbour's
+//! only way on is otherwise walled in with what it has. The tours of the best territories are
 //! then balanced against one another on their first visits, flight home included, in
 //! rounds (`Planning::balanced_rounds`). `Planning::closed_tours` builds that plan;
 //! `restart` keeps it where it beats the plan of the open routes.
@@ -30,7 +33,9 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::restart::{Candidate, FailedMoves, Optima, Partition, Planning, kick_chunk};
+use super::restart::{
+    Candidate, FailedMoves, Optima, Partition, Planning, kick_chunk, swarm_evaluations,
+};
 use super::route::{first_visits, improve_route};
 use super::split::split_tour;
 use super::territory::claim;
@@ -815,8 +820,9 @@ impl Planning<'_> {
 
     /// One restart's plan of closed tours (see the module's notes): territories of nodes
     /// grown from the starts' nodes, rebalanced on tour lengths over rounds, improved by the
-    /// boundary local search within `budget` tour evaluations when `local_search` (kicked
-    /// out of its local optima as `restart`'s is) and the longest tours polished
+    /// boundary local search (`TourSearch`) within `swarm_evaluations(budget, k)` tour
+    /// evaluations and `budget x WORK_PER_EVALUATION` tour cells when `local_search`
+    /// (kicked out of its local optima as `restart`'s is) and the longest tours polished
     /// (`Planning::polish_longest`, from the stream `(seed, restart | 2^35)`), then timed;
     /// with `local_search` the tours are also balanced against one another, polished again
     /// and timed, in rounds (`Planning::balanced_rounds` with the flight home, from the
@@ -930,90 +936,29 @@ impl Planning<'_> {
             None
         };
         let Partition {
-            mut labels,
+            labels,
             mut routes,
-            mut costs,
+            costs,
         } = best?;
         if local_search && n_uavs > 1 {
-            let mut cells = nodes.cell_labels(&labels);
-            let work_budget = budget.saturating_mul(WORK_PER_EVALUATION);
-            let mut work = 0u64;
-            let mut failed = FailedMoves::new(n_uavs);
-            // The best local optimum, kicked out of as in `restart`'s local search.
-            let mut optima = Optima::default();
-            // From the costliest UAV down: a boundary node moves to a neighbouring territory
-            // when that lowers the larger of the two tours.
-            'improve: while evaluations < budget && work < work_budget {
-                let mut by_cost: Vec<usize> = (0..n_uavs).collect();
-                by_cost.sort_by_key(|&u| (Reverse(costs[u]), u));
-                for &from in &by_cost {
-                    let mut moves = boundary_moves(&nodes, &labels, from as u32, seeds[from]);
-                    moves.shuffle(&mut rng);
-                    for &(node, to) in &moves {
-                        if failed.failed(node, from, to) {
-                            continue;
-                        }
-                        let relabel = |cells: &mut [u32], uav: u32| {
-                            for &cell in nodes.cells_of(node) {
-                                cells[cell as usize] = uav;
-                            }
-                        };
-                        relabel(&mut cells, to);
-                        // The receiver's tour first (see `restart`'s local search).
-                        let (route_to, cost_to) =
-                            self.tour(&blocks, &cells, to as usize, &mut search)?;
-                        evaluations += 1;
-                        work += route_to.len() as u64;
-                        let mut shorter = None;
-                        if cost_to < costs[from] {
-                            let (route_from, cost_from) =
-                                self.tour(&blocks, &cells, from, &mut search)?;
-                            evaluations += 1;
-                            work += route_from.len() as u64;
-                            shorter = (cost_from < costs[from]).then_some((route_from, cost_from));
-                        }
-                        if let Some((route_from, cost_from)) = shorter {
-                            labels[node as usize] = to;
-                            routes[from] = route_from;
-                            costs[from] = cost_from;
-                            routes[to as usize] = route_to;
-                            costs[to as usize] = cost_to;
-                            failed.moved(from, to);
-                            continue 'improve;
-                        }
-                        relabel(&mut cells, from as u32);
-                        failed.fail(node, from, to);
-                        if evaluations >= budget || work >= work_budget {
-                            break 'improve;
-                        }
-                    }
-                }
-                if !optima.reached(&labels, &routes, &costs, self.target_epochs) {
-                    break;
-                }
-                let from = by_cost[0];
-                let Some((to, chunk)) = kick(&nodes, &labels, from as u32, seeds[from], &mut rng)
-                else {
-                    break;
-                };
-                for &node in &chunk {
-                    labels[node as usize] = to;
-                    for &cell in nodes.cells_of(node) {
-                        cells[cell as usize] = to;
-                    }
-                }
-                for uav in [from, to as usize] {
-                    let (route, cost) = self.tour(&blocks, &cells, uav, &mut search)?;
-                    evaluations += 1;
-                    work += route.len() as u64;
-                    (routes[uav], costs[uav]) = (route, cost);
-                }
-                failed.moved(from, to);
-            }
-            // Only the routes are flown from here.
-            if let Some(partition) = optima.better_than(&costs) {
-                routes = partition.routes;
-            }
+            let mut tours = TourSearch {
+                plan: self,
+                blocks: &blocks,
+                nodes: &nodes,
+                seeds: &seeds,
+                cells: nodes.cell_labels(&labels),
+                labels,
+                routes,
+                costs,
+                evaluations,
+                budget: swarm_evaluations(budget, n_uavs),
+                work: 0,
+                work_budget: budget.saturating_mul(WORK_PER_EVALUATION),
+                failed: FailedMoves::new(n_uavs),
+                search,
+            };
+            routes = tours.improve(&mut rng)?;
+            (evaluations, search) = (tours.evaluations, tours.search);
         }
         if local_search {
             self.polish_longest(&mut routes, seed, u64::from(restart) | 1 << 35, &mut search);
@@ -1036,6 +981,200 @@ impl Planning<'_> {
             }
         }
         Some(candidate)
+    }
+}
+
+/// The closed tours' boundary local search over one restart's territories of nodes.
+struct TourSearch<'s, 'm> {
+    plan: &'s Planning<'m>,
+    blocks: &'s Blocks,
+    nodes: &'s Nodes,
+    /// Per UAV: its start's node, which stays its own.
+    seeds: &'s [u32],
+    /// Per node and per dense cell: its UAV.
+    labels: Vec<u32>,
+    cells: Vec<u32>,
+    /// Per UAV: its tour and the tour's cost.
+    routes: Vec<Vec<u32>>,
+    costs: Vec<u64>,
+    /// Tour evaluations spent (the rounds before the search included) and allowed.
+    evaluations: u64,
+    budget: u64,
+    /// Tour cells built (and cells searched for offers) so far, and allowed.
+    work: u64,
+    work_budget: u64,
+    failed: FailedMoves,
+    search: SearchBuffers,
+}
+
+impl TourSearch<'_, '_> {
+    fn spent(&self) -> bool {
+        self.evaluations >= self.budget || self.work >= self.work_budget
+    }
+
+    /// The closed tour of `uav` over its cells, counted against the budget.
+    fn tour(&mut self, uav: usize) -> Option<(Vec<u32>, u64)> {
+        let (route, cost) = self
+            .plan
+            .tour(self.blocks, &self.cells, uav, &mut self.search)?;
+        self.evaluations += 1;
+        self.work += route.len() as u64;
+        Some((route, cost))
+    }
+
+    fn relabel(&mut self, node: u32, uav: usize) {
+        for &cell in self.nodes.cells_of(node) {
+            self.cells[cell as usize] = uav as u32;
+        }
+    }
+
+    /// Moves `node` from `from`'s territory to `to`'s when both new tours are shorter than
+    /// `from`'s was; whether it moved. The receiver's tour is built first (see `restart`'s
+    /// local search). `None` when a stop request cut a tour short.
+    fn try_move(&mut self, node: u32, from: usize, to: usize) -> Option<bool> {
+        self.relabel(node, to);
+        let (route_to, cost_to) = self.tour(to)?;
+        if cost_to < self.costs[from] {
+            let (route_from, cost_from) = self.tour(from)?;
+            if cost_from < self.costs[from] {
+                self.labels[node as usize] = to as u32;
+                (self.routes[from], self.costs[from]) = (route_from, cost_from);
+                (self.routes[to], self.costs[to]) = (route_to, cost_to);
+                self.failed.moved(from, to as u32);
+                return Some(true);
+            }
+        }
+        self.relabel(node, from);
+        self.failed.fail(node, from, to as u32);
+        Some(false)
+    }
+
+    /// Nodes of costlier territories offered to the `REMOTE_RECEIVERS` cheapest UAVs,
+    /// which fly to them over other territories: per giver from the costliest down, its
+    /// nodes (its seed excepted) whose estimated cost to a receiver (the receiver's tour,
+    /// the node's cells and twice the moves to it from the receiver's cells or start) is
+    /// below the giver's tour, up to `REMOTE_OFFERS` of them, the cheapest first; taken
+    /// as the boundary moves are. Whether one moved.
+    fn remote_move(&mut self, by_cost: &[usize], near: &mut [Vec<u32>]) -> Option<bool> {
+        let receivers: Vec<usize> = by_cost
+            .iter()
+            .rev()
+            .take(REMOTE_RECEIVERS)
+            .copied()
+            .collect();
+        let mut sources: Vec<Vec<u32>> = receivers
+            .iter()
+            .map(|&uav| vec![self.plan.starts[uav]])
+            .collect();
+        for (cell, &owner) in self.cells.iter().enumerate() {
+            if let Some(at) = receivers.iter().position(|&uav| uav as u32 == owner) {
+                sources[at].push(cell as u32);
+            }
+        }
+        let mut queue = Vec::new();
+        for (near, sources) in near.iter_mut().zip(&sources) {
+            distances_into(&self.plan.table, sources, near, &mut queue);
+            self.work += self.plan.table.n_free() as u64;
+        }
+        for &from in by_cost {
+            let mut offers = Vec::new();
+            for (near, &to) in near.iter().zip(&receivers) {
+                if self.costs[to] >= self.costs[from] {
+                    continue;
+                }
+                for node in 0..self.nodes.len() as u32 {
+                    if self.labels[node as usize] != from as u32
+                        || node == self.seeds[from]
+                        || self.failed.failed(node, from, to as u32)
+                    {
+                        continue;
+                    }
+                    let cells = self.nodes.cells_of(node);
+                    let gap = near[cells[0] as usize];
+                    if gap == UNREACHABLE {
+                        continue;
+                    }
+                    let moves = 2 * u64::from(gap) + cells.len() as u64;
+                    let estimate = self.costs[to] + moves * u64::from(self.plan.periods[to]);
+                    if estimate < self.costs[from] {
+                        offers.push((estimate, node, to));
+                    }
+                }
+            }
+            offers.sort_unstable();
+            for &(_, node, to) in offers.iter().take(REMOTE_OFFERS) {
+                if self.try_move(node, from, to)? {
+                    return Some(true);
+                }
+                if self.spent() {
+                    return Some(false);
+                }
+            }
+        }
+        Some(false)
+    }
+
+    /// The search (see `Planning::closed_tours`): from the costliest UAV down, a boundary
+    /// node moves to a neighbouring territory when that lowers the larger of the two
+    /// tours; where none does, a node of a costlier territory to one of the cheapest UAVs
+    /// (`remote_move`); at each local optimum a kick, as in `restart`'s local search. The
+    /// best optimum's tours; `None` when a stop request cut it short.
+    fn improve(&mut self, rng: &mut ChaCha8Rng) -> Option<Vec<Vec<u32>>> {
+        let n_uavs = self.costs.len();
+        let mut optima = Optima::default();
+        let mut near = vec![Vec::new(); REMOTE_RECEIVERS.min(n_uavs)];
+        'improve: while !self.spent() {
+            let mut by_cost: Vec<usize> = (0..n_uavs).collect();
+            by_cost.sort_by_key(|&u| (Reverse(self.costs[u]), u));
+            for &from in &by_cost {
+                let mut moves =
+                    boundary_moves(self.nodes, &self.labels, from as u32, self.seeds[from]);
+                moves.shuffle(rng);
+                for &(node, to) in &moves {
+                    if self.failed.failed(node, from, to) {
+                        continue;
+                    }
+                    if self.try_move(node, from, to as usize)? {
+                        continue 'improve;
+                    }
+                    if self.spent() {
+                        break 'improve;
+                    }
+                }
+            }
+            if self.remote_move(&by_cost, &mut near)? {
+                continue;
+            }
+            if self.spent()
+                || !optima.reached(
+                    &self.labels,
+                    &self.routes,
+                    &self.costs,
+                    self.plan.target_epochs,
+                )
+            {
+                break;
+            }
+            let from = by_cost[0];
+            let Some((to, chunk)) =
+                kick(self.nodes, &self.labels, from as u32, self.seeds[from], rng)
+            else {
+                break;
+            };
+            for &node in &chunk {
+                self.labels[node as usize] = to;
+                self.relabel(node, to as usize);
+            }
+            for uav in [from, to as usize] {
+                (self.routes[uav], self.costs[uav]) = self.tour(uav)?;
+            }
+            self.failed.moved(from, to);
+        }
+        // Only the routes are flown from here.
+        Some(match optima.better_than(&self.costs) {
+            Some(partition) => partition.routes,
+            None => std::mem::take(&mut self.routes),
+        })
     }
 }
 
@@ -1062,6 +1201,14 @@ fn kick(
     );
     Some((to, chunk))
 }
+
+/// Where no neighbour takes a node in the closed tours' local search, the cheapest UAVs
+/// that are offered nodes of costlier territories, which they fly to over others' cells
+/// (`TourSearch::remote_move`).
+const REMOTE_RECEIVERS: usize = 4;
+
+/// The most such offers tried per costlier territory, the cheapest by estimate first.
+const REMOTE_OFFERS: usize = 8;
 
 /// Nodes of `uav`'s territory (its seed excepted) next to another territory, with the
 /// neighbouring UAV, in node order.

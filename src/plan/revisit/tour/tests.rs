@@ -2,7 +2,7 @@
 //! where the territory is made of whole blocks.
 
 use super::*;
-use crate::plan::model::{Grid, Mission};
+use crate::plan::model::{Grid, Mission, PlanOptions};
 
 fn table(map: &str) -> MoveTable {
     MoveTable::new(
@@ -109,4 +109,75 @@ fn a_block_with_two_starts_is_split() {
     let nodes = Nodes::new(&table, &blocks);
     assert_eq!(nodes.len(), 5);
     assert_ne!(nodes.node_of[0], nodes.node_of[1]);
+}
+
+#[test]
+fn a_uav_walled_in_by_its_neighbour_is_offered_far_nodes() {
+    // A T: a bar two cells high on a stem two cells wide, two UAVs side by side at the
+    // stem's foot. UAV 1 has nothing but its start; UAV 0 flies the rest.
+    let map = "..........\n..........\n####..####\n####..####\n####..####\n####..####\n";
+    let table = table(map);
+    let dense = |row: usize, col: usize| {
+        (0..table.n_free() as u32)
+            .find(|&c| (table.cell(c as usize).row, table.cell(c as usize).col) == (row, col))
+            .unwrap()
+    };
+    let starts = [dense(5, 4), dense(5, 5)];
+    let options = PlanOptions::new(true, Vec::new()).unwrap();
+    let plan = crate::plan::revisit::restart::tests::planning(table, &starts, &options);
+    let blocks = Blocks::new(&plan.table, &starts);
+    let nodes = Nodes::new(&plan.table, &blocks);
+    let seeds: Vec<u32> = starts.iter().map(|&s| nodes.node_of[s as usize]).collect();
+    let mut labels = vec![0; nodes.len()];
+    labels[seeds[1] as usize] = 1;
+    let cells = nodes.cell_labels(&labels);
+    let mut search = SearchBuffers::default();
+    let (routes, costs): (Vec<_>, Vec<_>) = (0..2)
+        .map(|uav| plan.tour(&blocks, &cells, uav, &mut search).unwrap())
+        .unzip();
+    let mut tours = TourSearch {
+        plan: &plan,
+        blocks: &blocks,
+        nodes: &nodes,
+        seeds: &seeds,
+        cells,
+        labels,
+        routes,
+        costs,
+        evaluations: 0,
+        budget: 1000,
+        work: 0,
+        work_budget: 1_000_000,
+        failed: FailedMoves::new(2),
+        search,
+    };
+    assert_eq!(tours.costs, [28, 0]);
+    // Its only boundary move leaves UAV 0's tour as long: it flies over that cell anyway.
+    let moves = boundary_moves(&nodes, &tours.labels, 0, seeds[0]);
+    assert_eq!(moves.len(), 1);
+    for (node, to) in moves {
+        assert_eq!(tours.try_move(node, 0, to as usize), Some(false));
+    }
+    // A far node of the bar, flown to over UAV 0's stem.
+    let mut near = vec![Vec::new(); 2];
+    assert_eq!(tours.remote_move(&[0, 1], &mut near), Some(true));
+    assert!(
+        tours.costs[0] < 28 && tours.costs[1] < 28,
+        "{:?}",
+        tours.costs
+    );
+    // From there the boundary moves share the bar out.
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let routes = tours.improve(&mut rng).unwrap();
+    let mut seen = vec![false; plan.table.n_free()];
+    let none = vec![NONE; plan.table.n_free()];
+    let mut longest = 0;
+    for (uav, route) in routes.iter().enumerate() {
+        longest = longest.max(closed_walk(&plan.table, &none, 0, starts[uav], route));
+        for &cell in route.iter().chain(&starts[uav..=uav]) {
+            seen[cell as usize] = true;
+        }
+    }
+    assert!(seen.iter().all(|&s| s), "every cell is flown");
+    assert!(longest <= 20, "{longest} moves");
 }
