@@ -1205,7 +1205,7 @@ fn kick(
 /// Where no neighbour takes a node in the closed tours' local search, the cheapest UAVs
 /// that are offered nodes of costlier territories, which they fly to over others' cells
 /// (`TourSearch::remote_move`).
-const REMOTE_RECEIVERS: usize = 4;
+const REMOTE_RECEIVERS: usize = 8;
 
 /// The most such offers tried per costlier territory, the cheapest by estimate first.
 const REMOTE_OFFERS: usize = 8;
