@@ -1054,39 +1054,35 @@ impl TourSearch<'_, '_> {
     /// nodes (its seed excepted) whose estimated cost to a receiver (the receiver's tour,
     /// the node's cells and twice the moves to it from the receiver's cells or start) is
     /// below the giver's tour, up to `REMOTE_OFFERS` of them, the cheapest first; taken
-    /// as the boundary moves are. Whether one moved.
-    fn remote_move(&mut self, by_cost: &[usize], near: &mut [Vec<u32>]) -> Option<bool> {
-        let receivers: Vec<usize> = by_cost
-            .iter()
-            .rev()
-            .take(REMOTE_RECEIVERS)
-            .copied()
-            .collect();
-        let mut sources: Vec<Vec<u32>> = receivers
-            .iter()
-            .map(|&uav| vec![self.plan.starts[uav]])
-            .collect();
-        for (cell, &owner) in self.cells.iter().enumerate() {
-            if let Some(at) = receivers.iter().position(|&uav| uav as u32 == owner) {
-                sources[at].push(cell as u32);
+    /// as the boundary moves are. Whether one moved. One receiver's distances at a time
+    /// (in `near`); each receiver's search and scan of the nodes cost about the free
+    /// cells, counted as work.
+    fn remote_move(&mut self, by_cost: &[usize], near: &mut Vec<u32>) -> Option<bool> {
+        let n_uavs = by_cost.len();
+        let mut owned: Vec<Vec<u32>> = vec![Vec::new(); n_uavs];
+        for node in 0..self.nodes.len() as u32 {
+            let owner = self.labels[node as usize] as usize;
+            if owner < n_uavs && node != self.seeds[owner] {
+                owned[owner].push(node);
             }
         }
-        let mut queue = Vec::new();
-        for (near, sources) in near.iter_mut().zip(&sources) {
-            distances_into(&self.plan.table, sources, near, &mut queue);
+        // Per giver: its cheapest offers so far, as (estimate, node, receiver).
+        let mut offers: Vec<Vec<(u64, u32, usize)>> = vec![Vec::new(); n_uavs];
+        let (mut sources, mut queue) = (Vec::new(), Vec::new());
+        for &to in by_cost.iter().rev().take(REMOTE_RECEIVERS) {
+            sources.clear();
+            sources.push(self.plan.starts[to]);
+            sources.extend(
+                (0..self.cells.len() as u32).filter(|&cell| self.cells[cell as usize] == to as u32),
+            );
+            distances_into(&self.plan.table, &sources, near, &mut queue);
             self.work += self.plan.table.n_free() as u64;
-        }
-        for &from in by_cost {
-            let mut offers = Vec::new();
-            for (near, &to) in near.iter().zip(&receivers) {
+            for (from, nodes) in owned.iter().enumerate() {
                 if self.costs[to] >= self.costs[from] {
                     continue;
                 }
-                for node in 0..self.nodes.len() as u32 {
-                    if self.labels[node as usize] != from as u32
-                        || node == self.seeds[from]
-                        || self.failed.failed(node, from, to as u32)
-                    {
+                for &node in nodes {
+                    if self.failed.failed(node, from, to as u32) {
                         continue;
                     }
                     let cells = self.nodes.cells_of(node);
@@ -1097,12 +1093,15 @@ impl TourSearch<'_, '_> {
                     let moves = 2 * u64::from(gap) + cells.len() as u64;
                     let estimate = self.costs[to] + moves * u64::from(self.plan.periods[to]);
                     if estimate < self.costs[from] {
-                        offers.push((estimate, node, to));
+                        offers[from].push((estimate, node, to));
                     }
                 }
+                offers[from].sort_unstable();
+                offers[from].truncate(REMOTE_OFFERS);
             }
-            offers.sort_unstable();
-            for &(_, node, to) in offers.iter().take(REMOTE_OFFERS) {
+        }
+        for &from in by_cost {
+            for (_, node, to) in std::mem::take(&mut offers[from]) {
                 if self.try_move(node, from, to)? {
                     return Some(true);
                 }
@@ -1122,7 +1121,7 @@ impl TourSearch<'_, '_> {
     fn improve(&mut self, rng: &mut ChaCha8Rng) -> Option<Vec<Vec<u32>>> {
         let n_uavs = self.costs.len();
         let mut optima = Optima::default();
-        let mut near = vec![Vec::new(); REMOTE_RECEIVERS.min(n_uavs)];
+        let mut near = Vec::new();
         'improve: while !self.spent() {
             let mut by_cost: Vec<usize> = (0..n_uavs).collect();
             by_cost.sort_by_key(|&u| (Reverse(self.costs[u]), u));

@@ -158,9 +158,11 @@ fn a_uav_walled_in_by_its_neighbour_is_offered_far_nodes() {
     for (node, to) in moves {
         assert_eq!(tours.try_move(node, 0, to as usize), Some(false));
     }
+    assert_eq!(tours.cells, nodes.cell_labels(&tours.labels));
     // A far node of the bar, flown to over UAV 0's stem.
-    let mut near = vec![Vec::new(); 2];
+    let mut near = Vec::new();
     assert_eq!(tours.remote_move(&[0, 1], &mut near), Some(true));
+    assert_eq!(tours.cells, nodes.cell_labels(&tours.labels));
     assert!(
         tours.costs[0] < 28 && tours.costs[1] < 28,
         "{:?}",
