@@ -871,7 +871,7 @@ components:
       additionalProperties: false
       properties:
         restarts: { type: integer, minimum: 1, maximum: 1024, default: 24, description: "Starting partitions of the territory search (a server takes at most --max-revisit-restarts, default 256). On maps of up to 128 free cells without speeds, return or sorties, a plan still above the lower bound after them gets up to three times as many." }
-        budget: { type: integer, minimum: 0, maximum: 10000000, default: 4000, description: "Route evaluations per restart's local search, for up to 8 UAVs; with k > 8 UAVs the searches over paths and over closed tours may spend (k / 8)^2 times as many, building routes of at most 1000 x budget cells in all (a server takes at most --max-revisit-budget, default 100000)." }
+        budget: { type: integer, minimum: 0, maximum: 10000000, default: 4000, description: "Route evaluations per restart's local search, for up to 8 UAVs; with k > 8 UAVs the searches over paths and (on fields of up to 4,096 free cells) over closed tours may spend (k / 8)^2 times as many, building routes of at most 1000 x budget cells in all (a server takes at most --max-revisit-budget, default 100000)." }
         population: { type: integer, minimum: 2, maximum: 100000, default: 300, description: Population of the decoder GA run on maps of up to 400 free cells. }
         generations: { type: integer, minimum: 0, maximum: 1000000, default: 200, description: Generations of that decoder GA. }
     JobStatus:

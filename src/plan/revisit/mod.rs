@@ -77,9 +77,10 @@ pub struct RevisitParameters {
     /// plan still above the lower bound gets up to `SMALL_MAP_ROUNDS` times as many.
     pub restarts: u32,
     /// Route evaluations each restart's local search may spend (at most [`MAX_BUDGET`]),
-    /// for swarms of up to 8 UAVs; with `k` > 8 UAVs the searches over paths and over
-    /// closed tours may spend `(k / 8)²` times as many, while the route cells they build
-    /// stay capped at `1000 x budget` (see `restart::swarm_evaluations`).
+    /// for swarms of up to 8 UAVs; with `k` > 8 UAVs the searches over paths and (on fields
+    /// of up to 4,096 free cells) over closed tours may spend `(k / 8)²` times as many,
+    /// while the route cells they build stay capped at `1000 x budget` (see
+    /// `restart::swarm_evaluations`).
     pub budget: u64,
     /// The revisit decoder GA (speed 1, no return) runs too on maps up to this many free
     /// cells when the restarts did not reach the lower bound, and the better plan wins.

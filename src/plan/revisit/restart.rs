@@ -340,7 +340,7 @@ pub(super) struct Planning<'m> {
 impl Planning<'_> {
     /// Whether the rounds, and all of the local search, weigh shortened routes: on fields
     /// of up to `SHORTENED_SEARCH_CELLS` free cells.
-    fn shortens_everywhere(&self) -> bool {
+    pub(super) fn shortens_everywhere(&self) -> bool {
         self.table.n_free() <= SHORTENED_SEARCH_CELLS
     }
 

@@ -17,8 +17,8 @@
 //! rather than over cells, so that a territory of whole blocks costs exactly its cells;
 //! they are rebalanced on tour lengths over rounds and improved by a boundary local search
 //! that moves nodes, as `restart` does with cells (`TourSearch`). Where no neighbour takes a
-//! node, nodes of costlier territories are offered to the cheapest UAVs, which fly to them
-//! over others' cells: in a maze, a UAV whose neighbour's cells near it are the neighbour's
+//! node, nodes of costlier territories are offered to the cheapest UAVs (on fields of up to
+//! 4,096 free cells), which fly to them over others' cells: in a maze, a UAV whose neighbour's cells near it are the neighbour's
 //! only way on is otherwise walled in with what it has. The tours of the best territories are
 //! then balanced against one another on their first visits, flight home included, in
 //! rounds (`Planning::balanced_rounds`). `Planning::closed_tours` builds that plan;
@@ -820,8 +820,10 @@ impl Planning<'_> {
 
     /// One restart's plan of closed tours (see the module's notes): territories of nodes
     /// grown from the starts' nodes, rebalanced on tour lengths over rounds, improved by the
-    /// boundary local search (`TourSearch`) within `swarm_evaluations(budget, k)` tour
-    /// evaluations and `budget x WORK_PER_EVALUATION` tour cells when `local_search`
+    /// boundary local search (`TourSearch`, with offers to the cheapest UAVs and
+    /// `swarm_evaluations(budget, k)` tour evaluations on fields of up to
+    /// `SHORTENED_SEARCH_CELLS` free cells, else `budget`) within `budget x
+    /// WORK_PER_EVALUATION` tour cells when `local_search`
     /// (kicked out of its local optima as `restart`'s is) and the longest tours polished
     /// (`Planning::polish_longest`, from the stream `(seed, restart | 2^35)`), then timed;
     /// with `local_search` the tours are also balanced against one another, polished again
@@ -941,6 +943,10 @@ impl Planning<'_> {
             costs,
         } = best?;
         if local_search && n_uavs > 1 {
+            // Offers, and the swarm's budget they need, where they were measured to gain:
+            // on larger fields the cells cap binds, and the swarm's budget alone made a 128 x
+            // 128 field's plan longer (docs/results.md, round nineteen).
+            let offers = self.shortens_everywhere();
             let mut tours = TourSearch {
                 plan: self,
                 blocks: &blocks,
@@ -951,7 +957,12 @@ impl Planning<'_> {
                 routes,
                 costs,
                 evaluations,
-                budget: swarm_evaluations(budget, n_uavs),
+                budget: if offers {
+                    swarm_evaluations(budget, n_uavs)
+                } else {
+                    budget
+                },
+                offers,
                 work: 0,
                 work_budget: budget.saturating_mul(WORK_PER_EVALUATION),
                 failed: FailedMoves::new(n_uavs),
@@ -1003,6 +1014,9 @@ struct TourSearch<'s, 'm> {
     /// Tour cells built (and cells searched for offers) so far, and allowed.
     work: u64,
     work_budget: u64,
+    /// Whether nodes are offered to the cheapest UAVs where no neighbour takes one
+    /// (`remote_move`).
+    offers: bool,
     failed: FailedMoves,
     search: SearchBuffers,
 }
@@ -1141,7 +1155,7 @@ impl TourSearch<'_, '_> {
                     }
                 }
             }
-            if self.remote_move(&by_cost, &mut near)? {
+            if self.offers && self.remote_move(&by_cost, &mut near)? {
                 continue;
             }
             if self.spent()

@@ -148,6 +148,7 @@ fn a_uav_walled_in_by_its_neighbour_is_offered_far_nodes() {
         budget: 1000,
         work: 0,
         work_budget: 1_000_000,
+        offers: true,
         failed: FailedMoves::new(2),
         search,
     };
