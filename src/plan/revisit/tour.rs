@@ -18,11 +18,12 @@
 //! they are rebalanced on tour lengths over rounds and improved by a boundary local search
 //! that moves nodes, as `restart` does with cells (`TourSearch`). Where no neighbour takes a
 //! node, nodes of costlier territories are offered to the cheapest UAVs (on fields of up to
-//! 4,096 free cells), which fly to them over others' cells: in a maze, a UAV whose neighbour's cells near it are the neighbour's
-//! only way on is otherwise walled in with what it has. The tours of the best territories are
-//! then balanced against one another on their first visits, flight home included, in
-//! rounds (`Planning::balanced_rounds`). `Planning::closed_tours` builds that plan;
-//! `restart` keeps it where it beats the plan of the open routes.
+//! 4,096 free cells), which fly to them over others' cells: in a maze, a UAV whose
+//! neighbour's cells near it are the neighbour's only way on is otherwise walled in with
+//! what it has. The tours of the best territories are then balanced against one another
+//! on their first visits, flight home included, in rounds (`Planning::balanced_rounds`).
+//! `Planning::closed_tours` builds that plan; `restart` keeps it where it beats the plan of
+//! the open routes.
 //! Every loop checks the caller's stop request (before each tour and each round); a tour is
 //! linear in its territory, with short bounded searches. No I/O here.
 

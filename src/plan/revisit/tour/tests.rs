@@ -117,11 +117,7 @@ fn a_uav_walled_in_by_its_neighbour_is_offered_far_nodes() {
     // stem's foot. UAV 1 has nothing but its start; UAV 0 flies the rest.
     let map = "..........\n..........\n####..####\n####..####\n####..####\n####..####\n";
     let table = table(map);
-    let dense = |row: usize, col: usize| {
-        (0..table.n_free() as u32)
-            .find(|&c| (table.cell(c as usize).row, table.cell(c as usize).col) == (row, col))
-            .unwrap()
-    };
+    let dense = |row: i64, col: i64| table.dense_at(row, col).unwrap() as u32;
     let starts = [dense(5, 4), dense(5, 5)];
     let options = PlanOptions::new(true, Vec::new()).unwrap();
     let plan = crate::plan::revisit::restart::tests::planning(table, &starts, &options);
